@@ -1,0 +1,17 @@
+#!/bin/sh
+# Installs every build and test dependency of keyhole from Debian 12 packages.
+# Used by the README's commands and by .ci/run; safe to run again.
+set -eu
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+PKGS="build-essential cmake ninja-build pkg-config ccache \
+  libbullet-dev libbullet-extras-dev libeigen3-dev libyaml-cpp-dev \
+  libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev"
+missing=""
+for p in $PKGS; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing
+fi

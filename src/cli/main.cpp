@@ -1,0 +1,124 @@
+// keyhole's command line (SPEC §5): run, validate.
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "io/outputs.hpp"
+#include "scene/scene.hpp"
+#include "sim/model.hpp"
+#include "sim/run.hpp"
+
+namespace {
+
+using namespace keyhole;
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitBadInput = 2;
+
+void print_errors(const SceneError& e) {
+  for (const auto& d : e.diagnostics()) std::cerr << d.str() << "\n";
+}
+
+std::string fmt_mm(double m) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g mm", m * 1e3);
+  return b;
+}
+
+void print_trial_line(const sim::TrialResult& r) {
+  std::string conv = r.metrics.convergence_time ? std::to_string(*r.metrics.convergence_time) : "-";
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "  %-16s %-9s %-14s final %-12s peak %-12s overshoot %-11s t_conv %s%s",
+                r.name.c_str(), to_string(r.controller), sim::to_string(r.status),
+                fmt_mm(r.metrics.final_error).c_str(), fmt_mm(r.metrics.peak_error).c_str(),
+                fmt_mm(r.metrics.overshoot).c_str(),
+                r.metrics.convergence_time ? (std::to_string(*r.metrics.convergence_time).substr(0, 6) + " s").c_str() : "-",
+                r.J_hat_updates > 0 ? ("  J_hat updates " + std::to_string(r.J_hat_updates)).c_str() : "");
+  (void)conv;
+  std::cout << line;
+  if (!r.stop_reason.empty()) std::cout << "  (stopped at " << r.end_time << " s: " << r.stop_reason << ")";
+  std::cout << "\n";
+}
+
+int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets) {
+  const Scene s = load_scene(scene_path, sets);
+  const sim::WorldModel m = sim::build_model(s);
+  std::cout << scene_path << ": ok (scene '" << s.name << "', " << s.trials.size() << " trial"
+            << (s.trials.size() == 1 ? "" : "s") << ")\n";
+  return kExitOk;
+}
+
+int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
+            const std::string& out_opt, int threads) {
+  const Scene s = load_scene(scene_path, sets);
+  const sim::WorldModel m = sim::build_model(s);
+  const std::filesystem::path out = out_opt.empty() ? std::filesystem::path("out") / s.name
+                                                    : std::filesystem::path(out_opt);
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  sim::Progress progress;
+  if (tty) {
+    progress = [](std::size_t done, std::size_t total) {
+      std::fprintf(stderr, "\rkeyhole: %zu/%zu trials", done, total);
+      if (done == total) std::fprintf(stderr, "\n");
+    };
+  }
+  const auto results = sim::run_scene(m, threads, progress);
+  io::write_outputs(out, s, results);
+  std::cout << "keyhole: scene '" << s.name << "': wrote " << out.string()
+            << " (summary.json, trials/*.csv)\n";
+  for (const auto& r : results) print_trial_line(r);
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"keyhole: a simulator for robotic keyhole surgery through an orifice of unknown behaviour"};
+  app.require_subcommand(1);
+  std::string scene_path, out_dir;
+  std::vector<std::string> sets;
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+
+  auto* run = app.add_subcommand("run", "run every trial of a scene and write its outputs");
+  run->add_option("scene", scene_path, "scene file (YAML)")->required();
+  run->add_option("--out", out_dir, "output folder (default out/<scene name>)");
+  run->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  run->add_option("--threads", threads, "trials run in parallel (outputs do not depend on it)")
+      ->check(CLI::Range(1, 256));
+
+  auto* val = app.add_subcommand("validate", "check a scene and its overrides, write nothing");
+  val->add_option("scene", scene_path, "scene file (YAML)")->required();
+  val->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "keyhole: error: " << e.what() << "\n" << "run 'keyhole --help' for usage\n";
+    return kExitBadInput;
+  }
+
+  try {
+    if (*run) return cmd_run(scene_path, sets, out_dir, threads);
+    if (*val) return cmd_validate(scene_path, sets);
+  } catch (const SceneError& e) {
+    print_errors(e);
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "keyhole: error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  return kExitFailure;
+}

@@ -1,0 +1,85 @@
+// The paper's three tip controllers and the Broyden estimator (eqs. 3, 5, 6, 12-14)
+// as plain functions of measurements and explicit state: fixed-size Eigen, no heap,
+// no Bullet. The same code runs in the simulator, the tests and the benchmarks.
+//
+// Every law ends in the low-level PI at W (eq. 3): it produces a W-space error
+// eps_W and the PI turns it into an equivalent force f at W; the robot maps f to
+// motor torques with J_r^T and adds gravity compensation.
+#pragma once
+
+#include <cstdint>
+
+#include "control/linalg.hpp"
+#include "scene/scene.hpp"
+
+namespace keyhole::control {
+
+struct BroydenParams {
+  double alpha = 0.5;     // eq. 12 gain
+  double r_eps = 1e-4;    // m, eq. 14 threshold on |dW|
+  Increment increment = Increment::consecutive;
+};
+
+// Explicit estimator state. `W_ref`, `T_ref` are the previous control iteration
+// (consecutive) or the point of the last accepted update (accumulated).
+struct BroydenState {
+  Mat3 J_hat = Mat3::Identity();
+  Vec3 W_ref = Vec3::Zero();
+  Vec3 T_ref = Vec3::Zero();
+  bool primed = false;
+  std::int64_t updates = 0;
+};
+
+enum class EstimateResult { primed, updated, below_threshold, rejected };
+
+// eq. 12: J + alpha (dT - J dW) dW^T / |dW|^2. Caller guarantees |dW| > 0.
+Mat3 broyden_update(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha);
+
+// One estimator iteration with the measurements W, T (m): applies eq. 12 when
+// |dW| > r_eps (eq. 14) and the result is finite; otherwise keeps J_hat.
+EstimateResult estimate(const BroydenParams& p, BroydenState& s, const Vec3& W, const Vec3& T);
+
+struct ControllerParams {
+  ControllerType type = ControllerType::tip;
+  double kp = 0.0;  // N/m
+  double ki = 0.0;  // N/(m s)
+  double kd = 0.0;  // N s/m, damping of the impedance at W (see pi_at_wrist)
+  double dt = 1e-3; // s, control period
+  BroydenParams broyden;
+};
+
+struct ControllerState {
+  Vec3 integral = Vec3::Zero();  // m s, the PI's integral of eps_W
+  Vec3 W_d = Vec3::Zero();       // m, wrist target (wrist law, locked mode)
+  Vec3 T_d = Vec3::Zero();       // m, tip target
+  BroydenState est;              // J_hat lives here for every law
+};
+
+struct Command {
+  Vec3 f = Vec3::Zero();      // N, equivalent force at W
+  Vec3 eps_W = Vec3::Zero();  // m, error the PI acted on
+  SolveKind solve = SolveKind::exact;
+};
+
+// Sets up a trial's state: J_hat0, targets from W0, T0 and dT (eq. 5 for the wrist
+// law, through the guarded solve), and the integral that holds the arm at rest.
+ControllerState init_controller(const ControllerParams& p, const Mat3& J_hat0, const Vec3& W0,
+                                const Vec3& T0, const Vec3& delta_T, const Vec3& integral0);
+
+// PI at W (eq. 3) on a given W-space error, with the impedance's damping on the
+// measured wrist velocity Wdot (m/s): f = kp eps + ki int(eps) - kd Wdot. Eq. 3 as
+// printed has no damping term, but a PI on a mass needs damping to be stable (the
+// s^2 term of m s^3 + c s^2 + kp s + ki); kd = 0 leaves only the arm's joint friction.
+Command pi_at_wrist(const ControllerParams& p, ControllerState& s, const Vec3& eps_W,
+                    const Vec3& Wdot);
+
+// Locked mode: hold W_d.
+Command control_locked(const ControllerParams& p, ControllerState& s, const Vec3& W,
+                       const Vec3& Wdot);
+
+// Adjust mode with the trial's law: wrist (eq. 3 with eq. 5), tip and adaptive
+// (eq. 6; the adaptive estimate must have run first, see estimate()).
+Command control_adjust(const ControllerParams& p, ControllerState& s, const Vec3& W,
+                       const Vec3& Wdot, const Vec3& T);
+
+}  // namespace keyhole::control

@@ -1,0 +1,136 @@
+#include "io/outputs.hpp"
+
+#include <unistd.h>
+
+#include <charconv>
+#include <fstream>
+#include <stdexcept>
+#include <system_error>
+
+#include <nlohmann/json.hpp>
+
+namespace keyhole::io {
+
+namespace fs = std::filesystem;
+using nlohmann::ordered_json;
+
+namespace {
+ordered_json mat_json(const Mat3& m) {
+  ordered_json rows = ordered_json::array();
+  for (int i = 0; i < 3; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2)});
+  return rows;
+}
+ordered_json vec_json(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+// shortest text that reads back to the same double: deterministic and exact
+void put(std::string& out, double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+}  // namespace
+
+std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results) {
+  ordered_json j;
+  j["scene"] = scene.name;
+  j["file"] = scene.file;
+  j["seed"] = scene.seed;
+  j["dt_s"] = scene.dt;
+  j["duration_s"] = scene.duration;
+  j["tolerance_mm"] = scene.metrics.tolerance * 1e3;
+  ordered_json trials = ordered_json::array();
+  for (const auto& r : results) {
+    ordered_json t;
+    t["name"] = r.name;
+    t["controller"] = to_string(r.controller);
+    t["mode"] = to_string(r.mode);
+    t["orifice"] = to_string(r.orifice);
+    t["status"] = sim::to_string(r.status);
+    t["final_error_mm"] = r.metrics.final_error * 1e3;
+    if (r.metrics.convergence_time) {
+      t["convergence_time_s"] = *r.metrics.convergence_time;
+    } else {
+      t["convergence_time_s"] = nullptr;
+    }
+    t["peak_error_mm"] = r.metrics.peak_error * 1e3;
+    t["overshoot_mm"] = r.metrics.overshoot * 1e3;
+    t["max_orifice_force_N"] = r.max_orifice_force;
+    t["final_J_hat"] = mat_json(r.final_J_hat);
+    t["J_hat_updates"] = r.J_hat_updates;
+    t["damped_solves"] = r.damped_solves;
+    t["end_time_s"] = r.end_time;
+    if (!r.stop_reason.empty()) t["stop_reason"] = r.stop_reason;
+    if (!r.log.empty()) {
+      t["T0"] = vec_json(r.log.front().T);
+      t["T_final"] = vec_json(r.log.back().T);
+    }
+    trials.push_back(std::move(t));
+  }
+  j["trials"] = std::move(trials);
+  return j.dump(2) + "\n";
+}
+
+std::string trial_csv(const sim::TrialResult& r) {
+  std::string out =
+      "t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,"
+      "Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z\n";
+  out.reserve(out.size() + r.log.size() * 400);
+  for (const auto& s : r.log) {
+    put(out, s.t);
+    auto vec = [&](const Vec3& v) {
+      for (int i = 0; i < 3; ++i) {
+        out += ',';
+        put(out, v[i]);
+      }
+    };
+    vec(s.W);
+    vec(s.W_d);
+    vec(s.T);
+    vec(s.T_d);
+    out += ',';
+    put(out, s.e);
+    for (int i = 0; i < 3; ++i) vec(s.J_hat.row(i).transpose());
+    vec(s.tau);
+    vec(s.F);
+    out += '\n';
+  }
+  return out;
+}
+
+namespace {
+void write_file(const fs::path& p, const std::string& text) {
+  std::ofstream f(p, std::ios::binary);
+  f << text;
+  f.close();
+  if (!f) throw std::runtime_error("cannot write " + p.string());
+}
+}  // namespace
+
+void write_outputs(const fs::path& dir, const Scene& scene,
+                   const std::vector<sim::TrialResult>& results) {
+  const fs::path target = fs::absolute(dir).lexically_normal();
+  const fs::path parent = target.parent_path();
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (ec) throw std::runtime_error("cannot create " + parent.string() + ": " + ec.message());
+  const std::string tag = "." + target.filename().string() + ".tmp-" + std::to_string(getpid());
+  const fs::path staging = parent / tag;
+  fs::remove_all(staging, ec);
+  try {
+    fs::create_directories(staging / "trials");
+    write_file(staging / "summary.json", summary_json(scene, results));
+    for (const auto& r : results) write_file(staging / "trials" / (r.name + ".csv"), trial_csv(r));
+    // swap in: the old output (if any) goes aside first, then is removed
+    const fs::path old = parent / (tag + ".old");
+    const bool had_old = fs::exists(target);
+    if (had_old) fs::rename(target, old);
+    fs::rename(staging, target);
+    if (had_old) fs::remove_all(old);
+  } catch (const std::exception& e) {
+    fs::remove_all(staging, ec);
+    throw std::runtime_error(std::string("cannot write outputs to ") + target.string() + ": " +
+                             e.what());
+  }
+}
+
+}  // namespace keyhole::io

@@ -1,0 +1,150 @@
+#include "robot/apollo.hpp"
+
+#include <btBulletDynamicsCommon.h>
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLink.h>
+
+namespace keyhole::robot {
+
+namespace {
+btVector3 bt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
+Vec3 eig(const btVector3& v) { return Vec3(v.x(), v.y(), v.z()); }
+// Bullet wants the rotation that maps parent-frame vectors into the child frame.
+btQuaternion parent_to_this(const Mat3& child_in_parent) {
+  const Eigen::Quaterniond q(Mat3(child_in_parent.transpose()));
+  return btQuaternion(q.x(), q.y(), q.z(), q.w());
+}
+// Any orthonormal frame whose z is `axis` (the shaft), for the instrument's inertia.
+Mat3 frame_with_z(const Vec3& axis) {
+  const Vec3 z = axis.normalized();
+  const Vec3 helper = std::abs(z.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  const Vec3 x = helper.cross(z).normalized();
+  Mat3 r;
+  r.col(0) = x;
+  r.col(1) = z.cross(x);
+  r.col(2) = z;
+  return r;
+}
+}  // namespace
+
+ApolloSim::ApolloSim(const KinematicModel& kin, const RobotConfig& robot,
+                     const InstrumentConfig& inst, const Joints& q0, const ApolloOptions& opt)
+    : tip_local_(kin.tip_local), q0_(q0), wrist_held_(opt.wrist_held), dt_(opt.dt) {
+  config_ = std::make_unique<btDefaultCollisionConfiguration>();
+  dispatcher_ = std::make_unique<btCollisionDispatcher>(config_.get());
+  broadphase_ = std::make_unique<btDbvtBroadphase>();
+  solver_ = std::make_unique<btMultiBodyConstraintSolver>();
+  world_ = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
+                                                      solver_.get(), config_.get());
+  world_->setGravity(bt(robot.gravity));
+
+  const bool has_instrument = inst.mass > 0.0;
+  const int n_links = 6 + (has_instrument ? 1 : 0);
+  // fixed base with its centre of mass at the robot frame's origin
+  mb_ = std::make_unique<btMultiBody>(n_links, 1.0, btVector3(1, 1, 1), true, false);
+  mb_->setBaseWorldTransform(btTransform::getIdentity());
+
+  Vec3 parent_com = Vec3::Zero();
+  for (int k = 0; k < 6; ++k) {
+    const DHRow& r = kin.dh[k];
+    const LinkParams& lp = kin.links[k];
+    com_[k] = lp.com;
+    damping_[k] = robot.joint_damping[k];
+    // frame k+1 origin in frame k: RotX(alpha) TransX(a) ... TransZ(d)
+    const Mat3 rx = Eigen::AngleAxisd(r.alpha, Vec3::UnitX()).toRotationMatrix();
+    const Vec3 origin = Vec3(r.a, 0, 0) + rx * Vec3(0, 0, r.d);
+    const btVector3 pivot_from_parent_com = bt(origin - parent_com);
+    const bool fixed = wrist_held_ && k >= 3;
+    const double theta = r.theta + (fixed ? q0[k] : 0.0);
+    const Mat3 rot = rx * Eigen::AngleAxisd(theta, Vec3::UnitZ()).toRotationMatrix();
+    if (fixed) {
+      mb_->setupFixed(k, lp.mass, bt(lp.inertia), k - 1, parent_to_this(rot),
+                      pivot_from_parent_com, bt(lp.com));
+    } else {
+      mb_->setupRevolute(k, lp.mass, bt(lp.inertia), k - 1, parent_to_this(rot),
+                         btVector3(0, 0, 1), pivot_from_parent_com, bt(lp.com), true);
+    }
+    parent_com = lp.com;
+  }
+  if (has_instrument) {
+    const Mat3 shaft = frame_with_z(inst.axis);
+    mb_->setupFixed(6, inst.mass, bt(inst.inertia), 5, parent_to_this(shaft), bt(-parent_com),
+                    btVector3(0, 0, inst.com_distance));
+  }
+  // Bullet's defaults quietly remove energy (0.04 damping) and clamp joint speed:
+  // keyhole models damping itself, as joint torques.
+  mb_->setLinearDamping(0.0);
+  mb_->setAngularDamping(0.0);
+  mb_->setMaxCoordinateVelocity(1e6);
+  mb_->setUseGyroTerm(true);
+  mb_->setCanSleep(false);
+  mb_->finalizeMultiDof();
+  for (int k = 0; k < 6; ++k) {
+    if (!(wrist_held_ && k >= 3)) {
+      mb_->setJointPos(k, q0[k]);
+      mb_->setJointVel(k, 0.0);
+    }
+  }
+  world_->addMultiBody(mb_.get());
+}
+
+ApolloSim::~ApolloSim() {
+  if (world_ && mb_) world_->removeMultiBody(mb_.get());
+}
+
+void ApolloSim::read(Joints& q, Joints& qd) const {
+  for (int k = 0; k < 6; ++k) {
+    if (wrist_held_ && k >= 3) {
+      q[k] = q0_[k];
+      qd[k] = 0.0;
+    } else {
+      q[k] = mb_->getJointPos(k);
+      qd[k] = mb_->getJointVel(k);
+    }
+  }
+}
+
+void ApolloSim::actuate(const Joints& tau) {
+  mb_->clearForcesAndTorques();
+  for (int k = 0; k < 6; ++k) {
+    if (wrist_held_ && k >= 3) continue;
+    // viscous joint friction, explicit: Bullet's own joint damping is not simulated
+    mb_->addJointTorque(k, tau[k] - damping_[k] * mb_->getJointVel(k));
+  }
+}
+
+void ApolloSim::step() { world_->stepSimulation(dt_, 0, dt_); }
+
+Iso3 ApolloSim::link_frame(int i) const {
+  const int k = i - 1;
+  const btMatrix3x3 r = mb_->localFrameToWorld(k, btMatrix3x3::getIdentity());
+  Iso3 t = Iso3::Identity();
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) t.linear()(a, b) = r[a][b];
+  t.translation() = eig(mb_->localPosToWorld(k, bt(-com_[k])));
+  return t;
+}
+
+Vec3 ApolloSim::tip_point() const { return link_frame(6) * tip_local_; }
+
+double ApolloSim::kinetic_energy() const {
+  // Bullet keeps spatial velocities per link after a step; recompute from them
+  double e = 0.0;
+  btAlignedObjectArray<btVector3> omega, vel;
+  omega.resize(mb_->getNumLinks() + 1);
+  vel.resize(mb_->getNumLinks() + 1);
+  mb_->compTreeLinkVelocities(&omega[0], &vel[0]);
+  for (int k = 0; k < mb_->getNumLinks(); ++k) {
+    const btMultibodyLink& l = mb_->getLink(k);
+    // velocities are in link-local coordinates, inertia is principal in the same axes
+    const btVector3 w = omega[k + 1], v = vel[k + 1];
+    e += 0.5 * l.m_mass * v.length2();
+    e += 0.5 * (l.m_inertiaLocal.x() * w.x() * w.x() + l.m_inertiaLocal.y() * w.y() * w.y() +
+                l.m_inertiaLocal.z() * w.z() * w.z());
+  }
+  return e;
+}
+
+}  // namespace keyhole::robot

@@ -1,0 +1,61 @@
+// Apollo as a double-precision Bullet btMultiBody (Featherstone): six revolute DH
+// links plus the instrument as a fixed seventh link. One instance per trial; it
+// owns its Bullet world, so trials share nothing mutable.
+#pragma once
+
+#include <memory>
+
+#include "robot/kinematics.hpp"
+
+class btMultiBody;
+class btMultiBodyDynamicsWorld;
+class btCollisionConfiguration;
+class btCollisionDispatcher;
+class btBroadphaseInterface;
+class btMultiBodyConstraintSolver;
+
+namespace keyhole::robot {
+
+struct ApolloOptions {
+  bool wrist_held = false;  // joints 4-6 built as fixed at q0 (the jacobian orifice)
+  double dt = 1e-3;         // s
+};
+
+class ApolloSim {
+ public:
+  ApolloSim(const KinematicModel& kin, const RobotConfig& robot, const InstrumentConfig& inst,
+            const Joints& q0, const ApolloOptions& opt);
+  ~ApolloSim();
+  ApolloSim(const ApolloSim&) = delete;
+  ApolloSim& operator=(const ApolloSim&) = delete;
+
+  // encoders: joint angles (rad) and rates (rad/s); held joints read their q0
+  void read(Joints& q, Joints& qd) const;
+  // motor torques (N m) for this step; viscous joint damping is added here
+  void actuate(const Joints& tau);
+  // one physics step of dt
+  void step();
+
+  // DH frame i (1..6) as Bullet has it, and the instrument tip, in the robot frame
+  Iso3 link_frame(int i) const;
+  Vec3 tip_point() const;
+  // kinetic energy of the arm and instrument, J (tests)
+  double kinetic_energy() const;
+  btMultiBody& multibody() { return *mb_; }
+
+ private:
+  std::unique_ptr<btCollisionConfiguration> config_;
+  std::unique_ptr<btCollisionDispatcher> dispatcher_;
+  std::unique_ptr<btBroadphaseInterface> broadphase_;
+  std::unique_ptr<btMultiBodyConstraintSolver> solver_;
+  std::unique_ptr<btMultiBodyDynamicsWorld> world_;
+  std::unique_ptr<btMultiBody> mb_;
+  std::array<Vec3, 6> com_;
+  Vec3 tip_local_;
+  Joints q0_;
+  std::array<double, 6> damping_;
+  bool wrist_held_;
+  double dt_;
+};
+
+}  // namespace keyhole::robot

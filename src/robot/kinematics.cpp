@@ -1,0 +1,91 @@
+#include "robot/kinematics.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace keyhole::robot {
+
+std::array<DHRow, 6> apollo_dh() {
+  const double pi = std::numbers::pi;
+  return {{{0.0, 0.0, 0.0, 0.0},
+           {pi / 2, 0.0, 0.0, 0.0},
+           {0.0, 0.25, 0.0, 0.0},
+           {pi / 2, 0.0, 0.30, 0.0},
+           {-pi / 4, 0.0, 0.0, 0.0},
+           {-pi / 2, 0.0, 0.0, 0.0}}};
+}
+
+KinematicModel make_kinematic_model(const RobotConfig& robot, const InstrumentConfig& inst) {
+  KinematicModel m;
+  m.dh = apollo_dh();
+  m.links = robot.links;
+  const Vec3 axis = inst.axis.normalized();
+  m.tip_local = inst.length * axis;
+  m.instrument_com = inst.com_distance * axis;
+  m.instrument_mass = inst.mass;
+  m.gravity = robot.gravity;
+  m.gravity_scale = robot.gravity_compensation;
+  return m;
+}
+
+namespace {
+Iso3 dh_transform(const DHRow& r, double q) {
+  Iso3 t = Iso3::Identity();
+  t.rotate(Eigen::AngleAxisd(r.alpha, Vec3::UnitX()));
+  t.translate(Vec3(r.a, 0, 0));
+  t.rotate(Eigen::AngleAxisd(r.theta + q, Vec3::UnitZ()));
+  t.translate(Vec3(0, 0, r.d));
+  return t;
+}
+}  // namespace
+
+void forward(const KinematicModel& m, const Joints& q, Frames& out) {
+  out.f[0] = Iso3::Identity();
+  for (int i = 0; i < 6; ++i) out.f[i + 1] = out.f[i] * dh_transform(m.dh[i], q[i]);
+}
+
+Frames forward(const KinematicModel& m, const Joints& q) {
+  Frames fr;
+  forward(m, q, fr);
+  return fr;
+}
+
+Vec3 tip(const KinematicModel& m, const Frames& fr) { return fr.f[6] * m.tip_local; }
+
+Eigen::Matrix<double, 3, 6> point_jacobian(const Frames& fr, const Vec3& p, int last) {
+  Eigen::Matrix<double, 3, 6> j = Eigen::Matrix<double, 3, 6>::Zero();
+  for (int i = 0; i < last; ++i) {
+    // joint i+1 turns about z of DH frame i+1
+    const Vec3 z = fr.f[i + 1].linear().col(2);
+    j.col(i) = z.cross(p - fr.f[i + 1].translation());
+  }
+  return j;
+}
+
+Mat3 wrist_jacobian(const Frames& fr) {
+  return point_jacobian(fr, fr.wrist(), 3).leftCols<3>();
+}
+
+Joints gravity_torque_full(const KinematicModel& m, const Frames& fr) {
+  Joints tau = Joints::Zero();
+  for (int k = 0; k < 6; ++k) {
+    const Vec3 c = fr.f[k + 1] * m.links[k].com;
+    tau -= point_jacobian(fr, c, k + 1).transpose() * (m.links[k].mass * m.gravity);
+  }
+  const Vec3 ci = fr.f[6] * m.instrument_com;
+  tau -= point_jacobian(fr, ci, 6).transpose() * (m.instrument_mass * m.gravity);
+  return tau;
+}
+
+Vec3 gravity_compensation(const KinematicModel& m, const Frames& fr) {
+  Vec3 tau = Vec3::Zero();
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 c = fr.f[k + 1] * m.links[k].com;
+    tau -= point_jacobian(fr, c, k + 1).leftCols<3>().transpose() * (m.links[k].mass * m.gravity);
+  }
+  const double load = m.links[3].mass + m.links[4].mass + m.links[5].mass + m.instrument_mass;
+  tau -= wrist_jacobian(fr).transpose() * (load * m.gravity);
+  return m.gravity_scale * tau;
+}
+
+}  // namespace keyhole::robot

@@ -1,0 +1,687 @@
+// Scene validation (SPEC §4) and `--set` overrides (SPEC §5). The YAML text becomes a
+// source-tracked tree (tree.hpp), overrides are spliced into that tree, and then one
+// pass reads it into a Scene that starts from default_scene(). Every problem is
+// collected, so a user fixes a scene in one round instead of one error per run.
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <initializer_list>
+#include <limits>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "control/linalg.hpp"
+#include "scene/scene.hpp"
+#include "scene/tree.hpp"
+
+namespace keyhole {
+namespace {
+
+using scene::SEntry;
+using scene::SNode;
+using scene::describe;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+std::string join(const std::string& path, std::size_t index) {
+  return join(path, std::to_string(index));
+}
+
+// Shortest text that reads back as the same double ("0.001", "1e+05").
+std::string fmt(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::string items(std::size_t n) {
+  return std::to_string(n) + (n == 1 ? " item" : " items");
+}
+
+// A number as YAML writes it. std::from_chars does the real work (no locale, whole
+// string); YAML's own .inf/.nan spellings are accepted so that they are reported as
+// "must be finite" rather than "not a number".
+bool parse_number(const std::string& text, double& v) {
+  std::string_view s = text;
+  bool neg = false;
+  if (!s.empty() && (s[0] == '+' || s[0] == '-')) {
+    neg = s[0] == '-';
+    s.remove_prefix(1);
+  }
+  if (s == ".inf" || s == ".Inf" || s == ".INF") {
+    v = neg ? -kInf : kInf;
+    return true;
+  }
+  if (text == ".nan" || text == ".NaN" || text == ".NAN") {
+    v = std::numeric_limits<double>::quiet_NaN();
+    return true;
+  }
+  if (s.empty() || s[0] == '+' || s[0] == '-') return false;  // "+-1", "--1"
+  double x = 0;
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), x);
+  if (r.ec != std::errc() || r.ptr != s.data() + s.size()) return false;
+  v = neg ? -x : x;
+  return true;
+}
+
+// Accepted interval of a number; the defaults mean "any finite value".
+struct Range {
+  double lo = -kInf;
+  double hi = kInf;
+  bool lo_open = false;  // lo < v instead of lo <= v
+  bool hi_open = false;
+};
+Range closed(double lo, double hi) { return {lo, hi, false, false}; }
+Range left_open(double lo, double hi) { return {lo, hi, true, false}; }  // lo < v <= hi
+Range at_least(double lo) { return {lo, kInf, false, false}; }
+Range any_finite() { return {}; }
+
+class Reader {
+ public:
+  explicit Reader(std::vector<Diagnostic>& diags) : diags_(diags) {}
+
+  void error(const SourceLoc& loc, const std::string& path, const std::string& msg) {
+    diags_.push_back(Diagnostic{loc, path, msg});
+  }
+
+  // ---- typed values -------------------------------------------------------------
+
+  bool number(const SNode& n, const std::string& path, const Range& r, double& out) {
+    double v = 0;
+    if (!n.is_scalar() || !parse_number(n.text, v)) {
+      error(n.loc, path, "expected a number, got " + describe(n));
+      return false;
+    }
+    if (!std::isfinite(v)) {
+      error(n.loc, path, "must be finite (got " + n.text + ")");
+      return false;
+    }
+    if (r.lo_open ? !(v > r.lo) : !(v >= r.lo)) {
+      error(n.loc, path, std::string(r.lo_open ? "must be > " : "must be >= ") + fmt(r.lo) +
+                             " (got " + n.text + ")");
+      return false;
+    }
+    if (r.hi_open ? !(v < r.hi) : !(v <= r.hi)) {
+      error(n.loc, path, std::string(r.hi_open ? "must be < " : "must be <= ") + fmt(r.hi) +
+                             " (got " + n.text + ")");
+      return false;
+    }
+    out = v;
+    return true;
+  }
+
+  // A list of exactly `count` items; `what` names the expected value in messages.
+  bool list_of(const SNode& n, const std::string& path, std::size_t count,
+               const std::string& what) {
+    if (!n.is_sequence()) {
+      error(n.loc, path, "expected " + what + ", got " + describe(n));
+      return false;
+    }
+    if (n.items.size() != count) {
+      error(n.loc, path, "expected " + what + ", got " + items(n.items.size()));
+      return false;
+    }
+    return true;
+  }
+
+  bool numbers(const SNode& n, const std::string& path, std::size_t count, const Range& r,
+               double* out) {
+    if (!list_of(n, path, count, "a list of " + std::to_string(count) + " numbers")) return false;
+    bool ok = true;
+    for (std::size_t i = 0; i < count; ++i) ok &= number(n.items[i], join(path, i), r, out[i]);
+    return ok;
+  }
+
+  bool vec3(const SNode& n, const std::string& path, const Range& r, Vec3& out) {
+    double v[3];
+    if (!numbers(n, path, 3, r, v)) return false;
+    out = Vec3(v[0], v[1], v[2]);
+    return true;
+  }
+
+  bool mat3(const SNode& n, const std::string& path, Mat3& out) {
+    const std::string what = "a 3x3 matrix (a list of 3 rows of 3 numbers)";
+    if (!n.is_sequence()) {
+      error(n.loc, path, "expected " + what + ", got " + describe(n));
+      return false;
+    }
+    if (n.items.size() != 3) {
+      error(n.loc, path, "expected " + what + ", got " + std::to_string(n.items.size()) +
+                             (n.items.size() == 1 ? " row" : " rows"));
+      return false;
+    }
+    bool ok = true;
+    Mat3 m;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const SNode& row = n.items[i];
+      const std::string rpath = join(path, i);
+      if (!row.is_sequence() || row.items.size() != 3) {
+        error(row.loc, rpath,
+              "expected " + what + ", got a row of " +
+                  (row.is_sequence() ? items(row.items.size()) : describe(row)));
+        ok = false;
+        continue;
+      }
+      for (std::size_t j = 0; j < 3; ++j)
+        ok &= number(row.items[j], join(rpath, j), any_finite(), m(i, j));
+    }
+    if (ok) out = m;
+    return ok;
+  }
+
+  // Index of the name written, or -1 (with an error).
+  int choice(const SNode& n, const std::string& path, std::initializer_list<const char*> names) {
+    std::string list;
+    int i = 0;
+    for (const char* name : names) {
+      if (n.is_scalar() && n.text == name) return i;
+      list += (i++ ? ", " : "") + std::string(name);
+    }
+    error(n.loc, path, "expected one of " + list + ", got " + describe(n));
+    return -1;
+  }
+
+  // An identifier-like name; it ends up in file and folder names, hence the charset.
+  bool name(const SNode& n, const std::string& path, bool allow_dot, std::string& out) {
+    if (!n.is_scalar()) {
+      error(n.loc, path, "expected a string, got " + describe(n));
+      return false;
+    }
+    const char* pattern = allow_dot ? "[A-Za-z0-9_.-]+" : "[A-Za-z0-9_-]+";
+    bool ok = !n.text.empty();
+    for (char ch : n.text) {
+      const bool alnum = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9');
+      if (!(alnum || ch == '_' || ch == '-' || (allow_dot && ch == '.'))) ok = false;
+    }
+    if (!ok) {
+      error(n.loc, path, std::string("must match ") + pattern + " (got '" + n.text + "')");
+      return false;
+    }
+    if (n.text == "." || n.text == "..") {  // would name the output folder's parent
+      error(n.loc, path, "must not be '.' or '..'");
+      return false;
+    }
+    out = n.text;
+    return true;
+  }
+
+  bool uint64(const SNode& n, const std::string& path, std::uint64_t& out) {
+    std::string_view s = n.is_scalar() ? std::string_view(n.text) : std::string_view();
+    const bool neg = !s.empty() && s[0] == '-';
+    if (!s.empty() && (s[0] == '+' || s[0] == '-')) s.remove_prefix(1);
+    const bool digits =
+        !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+    if (!n.is_scalar() || !digits) {
+      error(n.loc, path, "expected a non-negative integer, got " + describe(n));
+      return false;
+    }
+    if (neg && s.find_first_not_of('0') != std::string_view::npos) {
+      error(n.loc, path, "must be >= 0 (got " + n.text + ")");
+      return false;
+    }
+    std::uint64_t v = 0;
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (r.ec != std::errc()) {
+      error(n.loc, path, "must be <= " + std::to_string(std::numeric_limits<std::uint64_t>::max()) +
+                             " (got " + n.text + ")");
+      return false;
+    }
+    out = v;
+    return true;
+  }
+
+  // ---- maps -----------------------------------------------------------------------
+
+  // n must be a map whose keys are all in `keys`; unknown keys are reported at the key
+  // with the valid ones as a hint, and the known ones are still read.
+  bool open_map(const SNode& n, const std::string& path, std::initializer_list<const char*> keys) {
+    if (!n.is_map()) {
+      error(n.loc, path, "expected a map, got " + describe(n));
+      return false;
+    }
+    for (const SEntry& e : n.entries) {
+      bool known = false;
+      for (const char* k : keys) known = known || e.key == k;
+      if (known) continue;
+      std::string hint;
+      for (const char* k : keys) hint += (hint.empty() ? "" : ", ") + std::string(k);
+      error(e.key_loc, join(path, e.key), "unknown key '" + e.key + "' (valid keys: " + hint + ")");
+    }
+    return true;
+  }
+
+  const SNode* require(const SNode& map, const std::string& path, const char* key) {
+    const SNode* n = map.find(key);
+    if (!n) error(map.loc, join(path, key), std::string("missing required key '") + key + "'");
+    return n;
+  }
+
+  // ---- sections -------------------------------------------------------------------
+
+  void read(const SNode& root, const std::string& file, Scene& s) {
+    s.file = file;
+    const std::string stem = std::filesystem::path(file).stem().string();
+    if (!stem.empty()) s.name = stem;
+    s.trials.clear();
+
+    if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
+                             "controller", "metrics", "output", "trials"}))
+      return;
+    if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
+    if (const SNode* n = root.find("seed")) uint64(*n, "seed", s.seed);
+    if (const SNode* n = require(root, "", "time")) {
+      time(*n, s);
+    } else {
+      duration_ok_ = dt_ok_ = false;
+    }
+    if (const SNode* n = root.find("robot")) robot(*n, s.robot);
+    if (const SNode* n = root.find("instrument")) instrument(*n, s.instrument);
+    if (const SNode* n = root.find("orifice")) orifice(*n, s.orifice);
+    if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
+    if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
+    output(root.find("output"), s);
+    // Last: each trial starts from the scene's controller as written above.
+    if (const SNode* n = require(root, "", "trials")) trials(*n, s);
+  }
+
+  void time(const SNode& n, Scene& s) {
+    if (!open_map(n, "time", {"duration", "dt"})) {
+      duration_ok_ = dt_ok_ = false;
+      return;
+    }
+    const SNode* dur = require(n, "time", "duration");
+    duration_ok_ = dur && number(*dur, "time.duration", left_open(0, 1e5), s.duration);
+    const SNode* dt = n.find("dt");
+    if (dt) dt_ok_ = number(*dt, "time.dt", closed(1e-5, 0.05), s.dt);
+    if (duration_ok_ && dt_ok_ && s.duration < s.dt) {  // not even one step
+      error(dur->loc, "time.duration",
+            "must be >= time.dt = " + fmt(s.dt) + " (got " + dur->text + ")");
+      duration_ok_ = false;
+    }
+    // Bounds the step count (and so run time and memory) whatever the two values are.
+    if (duration_ok_ && dt_ok_ && s.duration / s.dt > 1e8) {
+      const SNode& at = dt ? *dt : *dur;
+      error(at.loc, dt ? "time.dt" : "time.duration",
+            "duration/dt must be <= 1e8 steps (got " + fmt(s.duration / s.dt) + ")");
+    }
+  }
+
+  void robot(const SNode& n, RobotConfig& r) {
+    if (!open_map(n, "robot", {"q0", "joint_damping", "q_min", "q_max", "gravity_compensation",
+                               "gravity", "links"}))
+      return;
+    const SNode* q0 = n.find("q0");
+    const SNode* qmin = n.find("q_min");
+    const SNode* qmax = n.find("q_max");
+    bool q0_ok = true, qmin_ok = true, qmax_ok = true;
+    if (q0) q0_ok = numbers(*q0, "robot.q0", 6, any_finite(), r.q0.data());
+    if (qmin) qmin_ok = numbers(*qmin, "robot.q_min", 6, any_finite(), r.q_min.data());
+    if (qmax) qmax_ok = numbers(*qmax, "robot.q_max", 6, any_finite(), r.q_max.data());
+    if (const SNode* d = n.find("joint_damping"))
+      numbers(*d, "robot.joint_damping", 6, at_least(0), r.joint_damping.data());
+    if (const SNode* g = n.find("gravity_compensation"))
+      number(*g, "robot.gravity_compensation", closed(0, 2), r.gravity_compensation);
+    if (const SNode* g = n.find("gravity")) {
+      Vec3 v;
+      if (vec3(*g, "robot.gravity", any_finite(), v)) {
+        if (v.norm() > 100)
+          error(g->loc, "robot.gravity", "must have |g| <= 100 (got |g| = " + fmt(v.norm()) + ")");
+        else
+          r.gravity = v;
+      }
+    }
+    if (const SNode* l = n.find("links")) links(*l, r);
+
+    // Limits and start pose together; blame what the user wrote, not a default.
+    if (!(qmin_ok && qmax_ok) || !(q0 || qmin || qmax)) return;
+    for (std::size_t i = 0; i < 6; ++i) {
+      const std::string j = std::to_string(i + 1);
+      if (!(r.q_min[i] < r.q_max[i])) {
+        if (!qmin && !qmax) continue;  // both defaults: not the user's doing
+        const bool at_max = qmax != nullptr;
+        const SNode& at = at_max ? qmax->items[i] : qmin->items[i];
+        error(at.loc, join(at_max ? "robot.q_max" : "robot.q_min", i),
+              "q_min must be < q_max for joint " + j + " (q_min = " + fmt(r.q_min[i]) +
+                  ", q_max = " + fmt(r.q_max[i]) + ")");
+        continue;
+      }
+      if (!q0_ok || (r.q0[i] >= r.q_min[i] && r.q0[i] <= r.q_max[i])) continue;
+      if (q0) {
+        error(q0->items[i].loc, join("robot.q0", i),
+              "must be within [q_min, q_max] = [" + fmt(r.q_min[i]) + ", " + fmt(r.q_max[i]) +
+                  "] (got " + q0->items[i].text + ")");
+      } else {
+        const bool low = r.q0[i] < r.q_min[i];
+        const SNode* lim = low ? qmin : qmax;
+        if (!lim) continue;  // the default limit excludes the default q0
+        error(lim->items[i].loc, join(lim == qmin ? "robot.q_min" : "robot.q_max", i),
+              "excludes the default q0 of joint " + j + " (" + fmt(r.q0[i]) + ")");
+      }
+    }
+  }
+
+  void links(const SNode& n, RobotConfig& r) {
+    if (!list_of(n, "robot.links", 6, "a list of 6 link maps")) return;
+    for (std::size_t i = 0; i < 6; ++i) {
+      const SNode& l = n.items[i];
+      const std::string path = join("robot.links", i);
+      if (!open_map(l, path, {"mass", "com", "inertia"})) continue;
+      LinkParams& p = r.links[i];
+      if (const SNode* m = l.find("mass")) number(*m, join(path, "mass"), left_open(0, 1000), p.mass);
+      if (const SNode* c = l.find("com")) {
+        Vec3 v;
+        if (vec3(*c, join(path, "com"), any_finite(), v)) {
+          if (v.norm() > 5)
+            error(c->loc, join(path, "com"), "must have |com| <= 5 (got " + fmt(v.norm()) + ")");
+          else
+            p.com = v;
+        }
+      }
+      if (const SNode* in = l.find("inertia")) vec3(*in, join(path, "inertia"), left_open(0, 1000), p.inertia);
+    }
+  }
+
+  void instrument(const SNode& n, InstrumentConfig& ins) {
+    if (!open_map(n, "instrument", {"length", "axis", "mass", "com_distance", "inertia"})) return;
+    const SNode* len = n.find("length");
+    const SNode* cd = n.find("com_distance");
+    bool len_ok = true, cd_ok = true;
+    if (len) len_ok = number(*len, "instrument.length", closed(0.01, 2), ins.length);
+    if (cd) cd_ok = number(*cd, "instrument.com_distance", at_least(0), ins.com_distance);
+    if (const SNode* a = n.find("axis")) {
+      Vec3 v;
+      if (vec3(*a, "instrument.axis", any_finite(), v)) {
+        // stableNorm: huge or tiny finite components must not overflow to inf or 0.
+        const double norm = v.stableNorm();
+        if (!(norm > 0) || !std::isfinite(norm))
+          error(a->loc, "instrument.axis", "must be a non-zero direction");
+        else
+          ins.axis = v / norm;
+      }
+    }
+    if (const SNode* m = n.find("mass")) number(*m, "instrument.mass", closed(0, 100), ins.mass);
+    if (const SNode* in = n.find("inertia")) vec3(*in, "instrument.inertia", closed(0, 100), ins.inertia);
+    if (len_ok && cd_ok && ins.com_distance > ins.length) {
+      if (cd)
+        error(cd->loc, "instrument.com_distance",
+              "must be <= instrument.length = " + fmt(ins.length) + " (got " + cd->text + ")");
+      else if (len)
+        error(len->loc, "instrument.length",
+              "must be >= the default com_distance " + fmt(ins.com_distance) + " (got " +
+                  len->text + ")");
+    }
+  }
+
+  void orifice(const SNode& n, OrificeConfig& o) {
+    if (!open_map(n, "orifice", {"type", "jacobian"})) return;
+    bool type_ok = true;
+    if (const SNode* t = n.find("type")) {
+      const int k = choice(*t, "orifice.type", {"jacobian", "fulcrum", "foam", "rectal"});
+      type_ok = k >= 0;
+      if (type_ok) o.type = static_cast<OrificeType>(k);
+      if (type_ok && o.type != OrificeType::jacobian) {
+        error(t->loc, "orifice.type",
+              std::string("orifice type '") + to_string(o.type) +
+                  "' is not available yet (only 'jacobian')");
+        type_ok = false;
+      }
+    }
+    if (const SNode* j = n.find("jacobian")) {
+      if (type_ok && o.type != OrificeType::jacobian)  // a J means nothing to other types
+        error(j->loc, "orifice.jacobian", "only allowed with orifice type 'jacobian'");
+      else
+        mat3(*j, "orifice.jacobian", o.jacobian);
+    }
+  }
+
+  // Sets only the keys present, so a trial's map overrides the scene's key by key.
+  void controller(const SNode& n, const std::string& path, ControllerConfig& c) {
+    if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden"})) return;
+    if (const SNode* t = n.find("type")) {
+      const int k = choice(*t, join(path, "type"), {"wrist", "tip", "adaptive"});
+      if (k >= 0) c.type = static_cast<ControllerType>(k);
+    }
+    if (const SNode* v = n.find("kp")) number(*v, join(path, "kp"), closed(0, 1e5), c.kp);
+    if (const SNode* v = n.find("ki")) number(*v, join(path, "ki"), closed(0, 1e5), c.ki);
+    if (const SNode* v = n.find("kd")) number(*v, join(path, "kd"), closed(0, 1e5), c.kd);
+    if (const SNode* j = n.find("J_hat0")) {
+      const std::string jpath = join(path, "J_hat0");
+      Mat3 m;
+      if (mat3(*j, jpath, m)) {
+        // Checked where written: that is the matrix every trial using it inverts.
+        const double ratio = control::hadamard_ratio(m);
+        if (!(ratio >= control::kSingularRatio))
+          error(j->loc, jpath,
+                "J_hat0 is singular (or nearly): the controller must invert it (Hadamard ratio " +
+                    fmt(ratio) + " < " + fmt(control::kSingularRatio) + ")");
+        else
+          c.J_hat0 = m;
+      }
+    }
+    if (const SNode* b = n.find("broyden")) {
+      const std::string bpath = join(path, "broyden");
+      if (open_map(*b, bpath, {"alpha", "r_eps", "increment"})) {
+        if (const SNode* v = b->find("alpha"))
+          number(*v, join(bpath, "alpha"), left_open(0, 1), c.broyden.alpha);
+        if (const SNode* v = b->find("r_eps"))
+          number(*v, join(bpath, "r_eps"), closed(0, 0.1), c.broyden.r_eps);
+        if (const SNode* v = b->find("increment")) {
+          const int k = choice(*v, join(bpath, "increment"), {"consecutive", "accumulated"});
+          if (k >= 0) c.broyden.increment = static_cast<Increment>(k);
+        }
+      }
+    }
+  }
+
+  void metrics(const SNode& n, MetricsConfig& m) {
+    if (!open_map(n, "metrics", {"tolerance", "divergence"})) return;
+    bool tol_ok = true;
+    if (const SNode* t = n.find("tolerance"))
+      tol_ok = number(*t, "metrics.tolerance", left_open(0, 1), m.tolerance);
+    if (const SNode* d = n.find("divergence")) {
+      double v = 0;
+      if (number(*d, "metrics.divergence", left_open(0, 100), v)) {
+        if (tol_ok && !(v > m.tolerance))
+          error(d->loc, "metrics.divergence",
+                "must be > metrics.tolerance = " + fmt(m.tolerance) + " (got " + d->text + ")");
+        else
+          m.divergence = v;
+      }
+    }
+  }
+
+  void output(const SNode* n, Scene& s) {
+    const SNode* log = nullptr;
+    if (n && open_map(*n, "output", {"log_dt"})) log = n->find("log_dt");
+    if (!log) {
+      // Unwritten: keep the default period but fit it to this run's step and length,
+      // so a short or coarse scene needs no output section.
+      if (duration_ok_ && dt_ok_) s.log_dt = std::clamp(s.log_dt, s.dt, std::max(s.dt, s.duration));
+      return;
+    }
+    double v = 0;
+    if (!number(*log, "output.log_dt", {0, kInf, true, false}, v)) return;
+    if (dt_ok_ && v < s.dt) {
+      error(log->loc, "output.log_dt", "must be >= time.dt = " + fmt(s.dt) + " (got " + log->text + ")");
+    } else if (duration_ok_ && v > s.duration) {
+      error(log->loc, "output.log_dt",
+            "must be <= time.duration = " + fmt(s.duration) + " (got " + log->text + ")");
+    } else {
+      s.log_dt = v;
+    }
+  }
+
+  void trials(const SNode& n, Scene& s) {
+    if (!n.is_sequence()) {
+      error(n.loc, "trials", "expected a list of trial maps, got " + describe(n));
+      return;
+    }
+    if (n.items.empty()) {
+      error(n.loc, "trials", "must list at least one trial");
+      return;
+    }
+    std::map<std::string, int> first_line;  // trial name -> line of its first use
+    for (std::size_t i = 0; i < n.items.size(); ++i) {
+      const SNode& t = n.items[i];
+      const std::string path = join("trials", i);
+      if (!open_map(t, path, {"name", "delta_T", "mode", "controller"})) continue;
+      TrialConfig trial;
+      trial.loc = t.loc;
+      trial.controller = s.controller;
+      if (const SNode* nm = require(t, path, "name")) {
+        if (name(*nm, join(path, "name"), false, trial.name)) {
+          const auto [it, fresh] = first_line.emplace(trial.name, nm->loc.line);
+          if (!fresh)
+            error(nm->loc, join(path, "name"),
+                  "duplicate trial name '" + trial.name + "' (first at line " +
+                      std::to_string(it->second) + ")");
+        }
+      }
+      if (const SNode* d = require(t, path, "delta_T")) {
+        Vec3 v;
+        if (vec3(*d, join(path, "delta_T"), any_finite(), v)) {
+          if (v.norm() > 0.2)
+            error(d->loc, join(path, "delta_T"),
+                  "must have |delta_T| <= 0.2 (got " + fmt(v.norm()) + ")");
+          else
+            trial.delta_T = v;
+        }
+      }
+      if (const SNode* m = t.find("mode")) {
+        const int k = choice(*m, join(path, "mode"), {"free", "locked", "adjust"});
+        if (k >= 0) trial.mode = static_cast<Mode>(k);
+      }
+      if (const SNode* c = t.find("controller")) controller(*c, join(path, "controller"), trial.controller);
+      s.trials.push_back(std::move(trial));
+    }
+  }
+
+ private:
+  std::vector<Diagnostic>& diags_;
+  bool duration_ok_ = true;  // false once a written value failed: skip cross-checks on it
+  bool dt_ok_ = true;
+};
+
+// ---- overrides ------------------------------------------------------------------
+
+// Splices one `PATH=VALUE` into the tree. Missing map keys are created (then
+// validated like any key); indexes must exist. Errors point at the override itself.
+void apply_override(SNode& root, const std::string& ov, std::vector<Diagnostic>& diags) {
+  const std::string label = "--set " + ov;
+  const SourceLoc at{label, 1, 1};
+  const std::size_t eq = ov.find('=');
+  if (eq == std::string::npos) {
+    diags.push_back({at, "", "expected PATH=VALUE, got '" + ov + "' (no '=')"});
+    return;
+  }
+  const std::string path = ov.substr(0, eq);
+  if (path.empty()) {
+    diags.push_back({at, "", "expected PATH=VALUE, got an empty PATH"});
+    return;
+  }
+  std::vector<std::string> parts;
+  for (std::size_t start = 0;;) {
+    const std::size_t dot = path.find('.', start);
+    parts.push_back(path.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  for (const std::string& p : parts) {
+    if (p.empty()) {
+      diags.push_back({at, path, "empty key in the override path"});
+      return;
+    }
+  }
+
+  std::vector<Diagnostic> value_diags;
+  SNode value = scene::parse_tree(ov.substr(eq + 1), label, value_diags, path);
+  if (!value_diags.empty()) {
+    for (Diagnostic& d : value_diags) {
+      if (d.path.empty()) d.path = path;
+      diags.push_back(std::move(d));
+    }
+    return;
+  }
+
+  SNode* node = &root;
+  std::string walked;
+  for (const std::string& key : parts) {
+    // An empty `key:` in the scene (or a node just created) can take new keys.
+    if (node->is_null()) node->kind = SNode::Kind::map;
+    if (node->is_map()) {
+      SNode* next = node->find(key);
+      if (!next) {
+        SNode fresh;
+        fresh.loc = at;
+        node->entries.push_back(SEntry{key, at, std::move(fresh)});
+        next = &node->entries.back().value;
+      }
+      node = next;
+    } else if (node->is_sequence()) {
+      std::size_t index = 0;
+      const auto r = std::from_chars(key.data(), key.data() + key.size(), index);
+      const std::string where = walked.empty() ? "the scene" : "'" + walked + "'";
+      if (r.ec != std::errc() || r.ptr != key.data() + key.size()) {
+        diags.push_back({at, path, where + " is a list: expected an index, got '" + key + "'"});
+        return;
+      }
+      if (index >= node->items.size()) {
+        diags.push_back({at, path, "index " + key + " is out of range: " + where + " has " +
+                                       items(node->items.size())});
+        return;
+      }
+      node = &node->items[index];
+    } else {
+      diags.push_back({at, path, "cannot set '" + key + "' inside '" + walked +
+                                     "': it is a scalar (" + describe(*node) + ")"});
+      return;
+    }
+    walked = join(walked, key);
+  }
+  *node = std::move(value);
+}
+
+}  // namespace
+
+Scene parse_scene(const std::string& text, const std::string& file,
+                  const std::vector<std::string>& overrides) {
+  std::vector<Diagnostic> diags;
+  SNode root = scene::parse_tree(text, file, diags);
+  // A syntax error leaves nothing to validate; more errors would only be noise.
+  if (root.is_null() && !diags.empty()) throw SceneError(std::move(diags));
+
+  for (const std::string& ov : overrides) apply_override(root, ov, diags);
+
+  Scene s = default_scene();
+  if (root.is_null()) {
+    diags.push_back({root.loc, "", "the scene is empty: expected a map with at least 'time' and 'trials'"});
+  } else if (!root.is_map()) {
+    diags.push_back({root.loc, "", "the scene must be a map of keys, got " + describe(root)});
+  } else {
+    Reader(diags).read(root, file, s);
+  }
+  if (diags.empty()) return s;
+
+  // File order for the scene's own errors; override errors after, in --set order.
+  const auto rank = [&](const Diagnostic& d) -> std::size_t {
+    if (d.loc.file == file) return 0;
+    for (std::size_t i = 0; i < overrides.size(); ++i)
+      if (d.loc.file == "--set " + overrides[i]) return i + 1;
+    return overrides.size() + 1;
+  };
+  std::stable_sort(diags.begin(), diags.end(), [&](const Diagnostic& a, const Diagnostic& b) {
+    const std::size_t ra = rank(a), rb = rank(b);
+    if (ra != rb) return ra < rb;
+    if (a.loc.line != b.loc.line) return a.loc.line < b.loc.line;
+    return a.loc.col < b.loc.col;
+  });
+  throw SceneError(std::move(diags));
+}
+
+}  // namespace keyhole

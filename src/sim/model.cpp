@@ -1,0 +1,23 @@
+#include "sim/model.hpp"
+
+#include "control/linalg.hpp"
+
+namespace keyhole::sim {
+
+WorldModel build_model(const Scene& scene) {
+  WorldModel m;
+  m.scene = scene;
+  m.kin = robot::make_kinematic_model(scene.robot, scene.instrument);
+  for (int i = 0; i < 6; ++i) m.q0[i] = scene.robot.q0[i];
+  robot::forward(m.kin, m.q0, m.frames0);
+  m.W0 = m.frames0.wrist();
+  m.T0 = robot::tip(m.kin, m.frames0);
+  m.J_r0 = robot::wrist_jacobian(m.frames0);
+  if (control::hadamard_ratio(m.J_r0) < control::kSingularRatio) {
+    throw SceneError({Diagnostic{SourceLoc{scene.file, 0, 0}, "robot.q0",
+                                 "the arm is singular at q0 (J_r cannot be inverted)"}});
+  }
+  return m;
+}
+
+}  // namespace keyhole::sim

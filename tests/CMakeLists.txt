@@ -1,0 +1,16 @@
+include(GoogleTest)
+
+function(keyhole_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE keyhole_core GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE KEYHOLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+keyhole_test(test_scene scene/test_parse.cpp)
+keyhole_test(test_robot robot/test_kinematics.cpp)
+keyhole_test(test_control control/test_controller.cpp)
+keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp)
+
+add_test(NAME cli.end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# End-to-end checks of the keyhole binary: exit codes, error format with the right
+# line, nothing written on bad input, byte-identical outputs for the same scene.
+set -u
+KEYHOLE="$1"
+SRC="$2"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+fail=0
+check() {  # check NAME CONDITION...
+  local name="$1"; shift
+  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
+}
+# expect_bad NAME EXPECTED_STDERR_REGEX ARGS... : exit 2, message matches, no output folder
+expect_bad() {
+  local name="$1" pattern="$2"; shift 2
+  rm -rf "$WORK/out"
+  "$KEYHOLE" "$@" >"$WORK/stdout" 2>"$WORK/stderr"
+  local rc=$?
+  check "$name: exit 2" test "$rc" -eq 2
+  check "$name: message" grep -Eq -- "$pattern" "$WORK/stderr"
+  check "$name: nothing written" test ! -e "$WORK/out"
+  if ! grep -Eq -- "$pattern" "$WORK/stderr"; then cat "$WORK/stderr"; fi
+}
+
+cp "$SRC/scenes/paper/fig07.yaml" "$WORK/good.yaml"
+
+# bad scene files: the error names file, line, column and key path
+sed 's/^  kp: 60 .*/  kp: fast/' "$WORK/good.yaml" >"$WORK/type.yaml"
+line=$(grep -n '^  kp: fast' "$WORK/type.yaml" | cut -d: -f1)
+expect_bad "wrong type" "type.yaml:$line:[0-9]+: error: controller.kp: " run "$WORK/type.yaml" --out "$WORK/out"
+
+sed 's/^  dt: 0.002 .*/  dt: 0.002\n  speed: 3/' "$WORK/good.yaml" >"$WORK/unknown.yaml"
+line=$(grep -n '^  speed: 3' "$WORK/unknown.yaml" | cut -d: -f1)
+expect_bad "unknown key" "unknown.yaml:$line:[0-9]+: error: time.speed: " run "$WORK/unknown.yaml" --out "$WORK/out"
+
+sed 's/delta_T: \[0.010, 0, 0\]/delta_T: [0.010, 0]/' "$WORK/good.yaml" >"$WORK/shape.yaml"
+line=$(grep -n 'delta_T: \[0.010, 0\]' "$WORK/shape.yaml" | head -1 | cut -d: -f1)
+expect_bad "wrong shape" "shape.yaml:$line:[0-9]+: error: trials.0.delta_T: " run "$WORK/shape.yaml" --out "$WORK/out"
+
+sed 's/^  ki: 20 .*/  ki: .nan/' "$WORK/good.yaml" >"$WORK/nan.yaml"
+line=$(grep -n '^  ki: .nan' "$WORK/nan.yaml" | cut -d: -f1)
+expect_bad "non-finite" "nan.yaml:$line:[0-9]+: error: controller.ki: .*finite" run "$WORK/nan.yaml" --out "$WORK/out"
+
+sed 's/^  dt: 0.002 .*/  dt: -1/' "$WORK/good.yaml" >"$WORK/range.yaml"
+line=$(grep -n '^  dt: -1' "$WORK/range.yaml" | cut -d: -f1)
+expect_bad "out of range" "range.yaml:$line:[0-9]+: error: time.dt: " run "$WORK/range.yaml" --out "$WORK/out"
+
+sed 's/^  J_hat0: .*/  J_hat0: [[1, 0, 0], [0, 1, 0], [0, 0, 0]]/' "$WORK/good.yaml" >"$WORK/singular.yaml"
+line=$(grep -n '^  J_hat0:' "$WORK/singular.yaml" | cut -d: -f1)
+expect_bad "singular J_hat0" "singular.yaml:$line:[0-9]+: error: controller.J_hat0: .*singular" run "$WORK/singular.yaml" --out "$WORK/out"
+
+# bad overrides
+expect_bad "override value" "error: controller.kp: " run "$WORK/good.yaml" --out "$WORK/out" --set controller.kp=abc
+expect_bad "override path" "error: trials.7" run "$WORK/good.yaml" --out "$WORK/out" --set trials.7.delta_T=[0,0,0]
+expect_bad "override unknown key" "error: controller.gain" run "$WORK/good.yaml" --out "$WORK/out" --set controller.gain=3
+expect_bad "override matrix" "error: controller.J_hat0" run "$WORK/good.yaml" --out "$WORK/out" --set 'controller.J_hat0=[[1,0],[0,1]]'
+# bad arguments
+expect_bad "unknown subcommand" "error" fly "$WORK/good.yaml"
+expect_bad "missing scene file" "nope.yaml" run "$WORK/nope.yaml" --out "$WORK/out"
+expect_bad "validate bad" "error: controller.kp" validate "$WORK/type.yaml"
+
+# validate writes nothing and says ok
+"$KEYHOLE" validate "$WORK/good.yaml" --set controller.kp=50 >"$WORK/stdout" 2>&1
+check "validate ok" test $? -eq 0
+check "validate message" grep -q "ok" "$WORK/stdout"
+
+# a run prints where it wrote and one line per trial, outputs complete
+"$KEYHOLE" run "$WORK/good.yaml" --out "$WORK/run1" >"$WORK/stdout" 2>"$WORK/stderr"
+check "run exit 0" test $? -eq 0
+check "run says where" grep -q "wrote $WORK/run1" "$WORK/stdout"
+check "run trial lines" test "$(grep -cE '^  (wrist|tip) ' "$WORK/stdout")" -eq 2
+check "summary written" test -s "$WORK/run1/summary.json"
+check "csv written" test -s "$WORK/run1/trials/wrist.csv" -a -s "$WORK/run1/trials/tip.csv"
+check "csv header" grep -q '^t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z$' "$WORK/run1/trials/tip.csv"
+check "no staging left" test -z "$(ls -A "$WORK" | grep tmp-)"
+
+# determinism: byte-identical outputs, whatever the thread count
+"$KEYHOLE" run "$WORK/good.yaml" --out "$WORK/run2" --threads 1 >/dev/null 2>&1
+check "identical outputs" diff -r "$WORK/run1" "$WORK/run2"
+
+# a diverged trial is a result: exit 0, status diverged, no NaN
+"$KEYHOLE" run "$SRC/scenes/paper/fig09.yaml" --out "$WORK/f9" >/dev/null 2>&1
+check "diverged exit 0" test $? -eq 0
+check "diverged status" grep -q '"status": "diverged"' "$WORK/f9/summary.json"
+check "no nan" test -z "$(grep -il 'nan\|inf' "$WORK/f9/summary.json" "$WORK/f9/trials/tip.csv")"
+
+# default output folder: out/<scene name>, relative to the working directory
+(cd "$WORK" && "$KEYHOLE" run "$WORK/good.yaml" >/dev/null 2>&1)
+check "default out dir" test -s "$WORK/out/fig07/summary.json"
+
+exit $fail

@@ -1,0 +1,844 @@
+// Scene parser: a full scene reads into the right fields, every kind of bad input
+// gives one precise diagnostic (file, line, column, key path, message), and `--set`
+// overrides splice in values that carry their own origin.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "scene/scene.hpp"
+
+namespace keyhole {
+namespace {
+
+// Every key of the format, with its unit and accepted range.
+const char* const kFullScene = R"(name: fig07            # optional; [A-Za-z0-9_.-]+; default: the file's stem
+seed: 7                # optional non-negative integer
+time:                  # required
+  duration: 12.5       # s, required, 0 < v <= 1e5
+  dt: 0.002            # s, physics and control step, 1e-5 <= v <= 0.05; duration/dt <= 1e8
+robot:                 # optional; unset keys keep the built-in robot
+  q0: [0.1, -0.2, 0.3, -0.4, 0.5, -0.6]          # rad, start pose, within [q_min, q_max]
+  joint_damping: [1, 1, 0.5, 0.2, 0.1, 0.05]     # N m s/rad, each >= 0
+  q_min: [-2, -2, -2, -2, -2, -2]                # rad, joint limits, finite
+  q_max: [2, 2, 2, 2, 2, 2]                      # rad, q_min < q_max per joint
+  gravity_compensation: 0.9                      # scale on the gravity model, [0, 2]
+  gravity: [0, 0, -9.8]                          # m/s^2, robot frame, |g| <= 100
+  links:               # exactly 6 maps (links 1..6); unset keys keep that link's default
+    - {mass: 3.5, com: [0, 0.1, 0], inertia: [0.1, 0.2, 0.3]}  # kg (0, 1000]; m, |com| <= 5; kg m^2, each (0, 1000]
+    - {}
+    - {mass: 2}
+    - {}
+    - {}
+    - {inertia: [0.01, 0.01, 0.01]}
+instrument:            # optional
+  length: 0.25         # m, |T - W|, [0.01, 2]
+  axis: [0, 0, 2]      # shaft direction W->T in the link-6 frame, non-zero, normalised
+  mass: 0.4            # kg, [0, 100]
+  com_distance: 0.1    # m, from W along the axis, [0, length]
+  inertia: [1e-3, 1e-3, 1e-4]  # kg m^2 about the COM, each [0, 100]
+orifice:               # optional
+  type: jacobian       # jacobian | fulcrum | foam | rectal (only jacobian in this build)
+  jacobian: [[-1, 0, 0], [0, -1, 0], [0, 0, 1]]  # T = T0 + J (W - W0); only with type jacobian
+controller:            # optional; the default controller of every trial
+  type: adaptive       # wrist | tip | adaptive
+  kp: 50               # N/m, [0, 1e5]
+  ki: 10               # N/(m s), [0, 1e5]
+  kd: 25               # N s/m, damping of the impedance at W, [0, 1e5]
+  J_hat0: [[-1, 0, 0], [0, -1, 0], [0, 0, 1]]    # initial estimate of J, must be invertible
+  broyden:
+    alpha: 0.4         # eq. 12 gain, (0, 1]
+    r_eps: 2.0e-4      # m, eq. 14 threshold, [0, 0.1]
+    increment: accumulated   # consecutive | accumulated
+metrics:               # optional
+  tolerance: 1.0e-3    # m, (0, 1]
+  divergence: 0.08     # m, (tolerance, 100]; default max(50 mm, 5 |dT|) per trial
+output:                # optional
+  log_dt: 0.02         # s, CSV sample period, [dt, duration]
+trials:                # required, at least one
+  - name: wrist        # required, [A-Za-z0-9_-]+, unique in the scene
+    delta_T: [0.01, 0, 0]    # m, required, commanded tip displacement, |dT| <= 0.2
+    mode: adjust       # free | locked | adjust (default)
+    controller:        # optional: overrides the scene's controller key by key
+      type: wrist
+      broyden: {alpha: 0.9}
+  - name: tip
+    delta_T: [0, -0.02, 0.005]
+    controller: {type: tip, kp: 80, J_hat0: [[2, 0, 0], [0, 2, 0], [0, 0, 2]]}
+  - name: hold
+    delta_T: [0, 0, 0]
+    mode: locked
+)";
+
+// The smallest valid scene; error tests below keep its shape so lines are easy to read.
+const char* const kMinimal = R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0.01, 0, 0]
+)";
+
+std::vector<Diagnostic> errors_of(const std::string& text,
+                                  const std::vector<std::string>& overrides = {}) {
+  try {
+    parse_scene(text, "s.yaml", overrides);
+  } catch (const SceneError& e) {
+    return e.diagnostics();
+  }
+  return {};
+}
+
+std::string dump(const std::vector<Diagnostic>& ds) {
+  std::string s;
+  for (const Diagnostic& d : ds) s += "\n  " + d.str();
+  return s;
+}
+
+struct Want {
+  int line;
+  int col;
+  std::string path;
+  std::string message;  // a substring of the message
+  std::string file = "s.yaml";
+};
+
+::testing::AssertionResult matches(const Diagnostic& d, const Want& w) {
+  if (d.loc.file == w.file && d.loc.line == w.line && d.loc.col == w.col && d.path == w.path &&
+      d.message.find(w.message) != std::string::npos)
+    return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure()
+         << "got " << d.str() << "\nwant " << w.file << ":" << w.line << ":" << w.col << ": "
+         << w.path << ": ..." << w.message << "...";
+}
+
+// Exactly one diagnostic, and it is the expected one.
+::testing::AssertionResult one_error(const std::string& text, const Want& w,
+                                     const std::vector<std::string>& overrides = {}) {
+  const std::vector<Diagnostic> ds = errors_of(text, overrides);
+  if (ds.size() != 1)
+    return ::testing::AssertionFailure() << "expected 1 error, got " << ds.size() << dump(ds);
+  return matches(ds[0], w);
+}
+
+// ---- valid scenes ---------------------------------------------------------------
+
+TEST(SceneParse, FullSceneReadsEveryField) {
+  const Scene s = parse_scene(kFullScene, "scenes/other.yaml");
+  EXPECT_EQ(s.name, "fig07");  // name: wins over the file stem
+  EXPECT_EQ(s.file, "scenes/other.yaml");
+  EXPECT_EQ(s.seed, 7u);
+  EXPECT_DOUBLE_EQ(s.duration, 12.5);
+  EXPECT_DOUBLE_EQ(s.dt, 0.002);
+  EXPECT_DOUBLE_EQ(s.log_dt, 0.02);
+
+  EXPECT_DOUBLE_EQ(s.robot.q0[5], -0.6);
+  EXPECT_DOUBLE_EQ(s.robot.joint_damping[2], 0.5);
+  EXPECT_DOUBLE_EQ(s.robot.q_min[0], -2);
+  EXPECT_DOUBLE_EQ(s.robot.q_max[4], 2);
+  EXPECT_DOUBLE_EQ(s.robot.gravity_compensation, 0.9);
+  EXPECT_TRUE(s.robot.gravity.isApprox(Vec3(0, 0, -9.8)));
+  const Scene d = default_scene();
+  EXPECT_DOUBLE_EQ(s.robot.links[0].mass, 3.5);
+  EXPECT_TRUE(s.robot.links[0].com.isApprox(Vec3(0, 0.1, 0)));
+  EXPECT_TRUE(s.robot.links[0].inertia.isApprox(Vec3(0.1, 0.2, 0.3)));
+  EXPECT_DOUBLE_EQ(s.robot.links[2].mass, 2);
+  EXPECT_EQ(s.robot.links[2].com, d.robot.links[2].com);  // unset: that link's default
+  EXPECT_EQ(s.robot.links[1].inertia, d.robot.links[1].inertia);
+  EXPECT_TRUE(s.robot.links[5].inertia.isApprox(Vec3(0.01, 0.01, 0.01)));
+  EXPECT_DOUBLE_EQ(s.robot.links[5].mass, d.robot.links[5].mass);
+
+  EXPECT_DOUBLE_EQ(s.instrument.length, 0.25);
+  EXPECT_TRUE(s.instrument.axis.isApprox(Vec3(0, 0, 1)));  // normalised
+  EXPECT_DOUBLE_EQ(s.instrument.mass, 0.4);
+  EXPECT_DOUBLE_EQ(s.instrument.com_distance, 0.1);
+  EXPECT_TRUE(s.instrument.inertia.isApprox(Vec3(1e-3, 1e-3, 1e-4)));
+
+  const Mat3 flip = Vec3(-1, -1, 1).asDiagonal();
+  EXPECT_EQ(s.orifice.type, OrificeType::jacobian);
+  EXPECT_TRUE(s.orifice.jacobian.isApprox(flip));
+
+  EXPECT_EQ(s.controller.type, ControllerType::adaptive);
+  EXPECT_DOUBLE_EQ(s.controller.kp, 50);
+  EXPECT_DOUBLE_EQ(s.controller.ki, 10);
+  EXPECT_DOUBLE_EQ(s.controller.kd, 25);
+  EXPECT_TRUE(s.controller.J_hat0.isApprox(flip));
+  EXPECT_DOUBLE_EQ(s.controller.broyden.alpha, 0.4);
+  EXPECT_DOUBLE_EQ(s.controller.broyden.r_eps, 2e-4);
+  EXPECT_EQ(s.controller.broyden.increment, Increment::accumulated);
+
+  EXPECT_DOUBLE_EQ(s.metrics.tolerance, 1e-3);
+  ASSERT_TRUE(s.metrics.divergence.has_value());
+  EXPECT_DOUBLE_EQ(*s.metrics.divergence, 0.08);
+
+  ASSERT_EQ(s.trials.size(), 3u);
+  // Trial 0 overrides type and broyden.alpha only: the rest is the scene's controller.
+  const TrialConfig& w = s.trials[0];
+  EXPECT_EQ(w.name, "wrist");
+  EXPECT_TRUE(w.delta_T.isApprox(Vec3(0.01, 0, 0)));
+  EXPECT_EQ(w.mode, Mode::adjust);
+  EXPECT_EQ(w.controller.type, ControllerType::wrist);
+  EXPECT_DOUBLE_EQ(w.controller.kp, 50);
+  EXPECT_DOUBLE_EQ(w.controller.ki, 10);
+  EXPECT_DOUBLE_EQ(w.controller.kd, 25);
+  EXPECT_TRUE(w.controller.J_hat0.isApprox(flip));
+  EXPECT_DOUBLE_EQ(w.controller.broyden.alpha, 0.9);
+  EXPECT_DOUBLE_EQ(w.controller.broyden.r_eps, 2e-4);
+  EXPECT_EQ(w.controller.broyden.increment, Increment::accumulated);
+  EXPECT_EQ(w.loc.file, "scenes/other.yaml");
+  EXPECT_EQ(w.loc.line, 45);
+  EXPECT_EQ(w.loc.col, 5);
+
+  const TrialConfig& t = s.trials[1];
+  EXPECT_EQ(t.controller.type, ControllerType::tip);
+  EXPECT_DOUBLE_EQ(t.controller.kp, 80);
+  EXPECT_DOUBLE_EQ(t.controller.ki, 10);
+  EXPECT_TRUE(t.controller.J_hat0.isApprox(2 * Mat3::Identity()));
+  EXPECT_DOUBLE_EQ(t.controller.broyden.alpha, 0.4);
+  EXPECT_TRUE(t.delta_T.isApprox(Vec3(0, -0.02, 0.005)));
+
+  const TrialConfig& h = s.trials[2];
+  EXPECT_EQ(h.name, "hold");
+  EXPECT_EQ(h.mode, Mode::locked);
+  EXPECT_EQ(h.controller.type, ControllerType::adaptive);
+  EXPECT_TRUE(h.controller.J_hat0.isApprox(flip));
+}
+
+TEST(SceneParse, MinimalSceneKeepsDefaults) {
+  const Scene s = parse_scene(kMinimal, "scenes/fig07.yaml");
+  const Scene d = default_scene();
+  EXPECT_EQ(s.name, "fig07");  // the file's stem
+  EXPECT_EQ(s.seed, d.seed);
+  EXPECT_DOUBLE_EQ(s.duration, 1);
+  EXPECT_DOUBLE_EQ(s.dt, d.dt);
+  EXPECT_DOUBLE_EQ(s.log_dt, d.log_dt);
+  EXPECT_EQ(s.robot.q0, d.robot.q0);
+  EXPECT_EQ(s.robot.q_min, d.robot.q_min);
+  EXPECT_EQ(s.robot.q_max, d.robot.q_max);
+  EXPECT_EQ(s.robot.joint_damping, d.robot.joint_damping);
+  EXPECT_EQ(s.robot.gravity, d.robot.gravity);
+  for (int i = 0; i < 6; ++i) EXPECT_DOUBLE_EQ(s.robot.links[i].mass, d.robot.links[i].mass);
+  EXPECT_EQ(s.instrument.axis, d.instrument.axis);
+  EXPECT_DOUBLE_EQ(s.instrument.length, d.instrument.length);
+  EXPECT_EQ(s.orifice.type, d.orifice.type);
+  EXPECT_EQ(s.orifice.jacobian, d.orifice.jacobian);
+  EXPECT_EQ(s.controller.type, d.controller.type);
+  EXPECT_EQ(s.controller.J_hat0, d.controller.J_hat0);
+  EXPECT_DOUBLE_EQ(s.controller.broyden.alpha, d.controller.broyden.alpha);
+  EXPECT_DOUBLE_EQ(s.metrics.tolerance, d.metrics.tolerance);
+  EXPECT_FALSE(s.metrics.divergence.has_value());
+  ASSERT_EQ(s.trials.size(), 1u);
+  EXPECT_EQ(s.trials[0].mode, Mode::adjust);
+  EXPECT_EQ(s.trials[0].controller.kp, d.controller.kp);
+}
+
+TEST(SceneParse, UnwrittenLogPeriodFitsAShortRun) {
+  const Scene s = parse_scene(R"(time: {duration: 0.005, dt: 0.001}
+trials: [{name: a, delta_T: [0, 0, 0]}]
+)", "s.yaml");
+  EXPECT_DOUBLE_EQ(s.log_dt, 0.005);
+}
+
+TEST(SceneParse, NumbersInYamlSpellings) {
+  const Scene s = parse_scene(R"(time: {duration: +1.5e1, dt: 1E-3}
+seed: 18446744073709551615
+trials: [{name: a, delta_T: ["0.01", -0, .5e-2]}]
+)", "s.yaml");
+  EXPECT_DOUBLE_EQ(s.duration, 15);
+  EXPECT_EQ(s.seed, 18446744073709551615u);
+  EXPECT_TRUE(s.trials[0].delta_T.isApprox(Vec3(0.01, 0, 0.005)));
+}
+
+// ---- one error, exactly located ----------------------------------------------------
+
+TEST(SceneErrors, UnknownTopLevelKey) {
+  const std::string text = std::string(kMinimal) + "colour: red\n";
+  EXPECT_TRUE(one_error(text, {6, 1, "colour", "unknown key 'colour' (valid keys: name, seed, time"}));
+}
+
+TEST(SceneErrors, UnknownNestedKeys) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+controller:
+  kpp: 3
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 3, "controller.kpp", "unknown key 'kpp' (valid keys: type, kp, ki, kd, J_hat0, broyden)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+    controller:
+      broyden: {alpha: 0.5, beta: 2}
+)", {7, 29, "trials.0.controller.broyden.beta", "unknown key 'beta'"}));
+}
+
+TEST(SceneErrors, WrongTypes) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: abc
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {2, 13, "time.duration", "expected a number, got 'abc'"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: {x: 1}
+)", {5, 14, "trials.0.delta_T", "expected a list of 3 numbers, got a map"}));
+  EXPECT_TRUE(one_error(R"(time: 3
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {1, 7, "time", "expected a map, got '3'"}));
+  // `robot:` with nothing is null, not an empty map; both errors are reported.
+  const auto ds = errors_of(R"(time:
+  duration: 1
+robot:
+trials:
+  - name: [a]
+    delta_T: [0, 0, 0]
+)");
+  ASSERT_EQ(ds.size(), 2u) << dump(ds);
+  EXPECT_TRUE(matches(ds[0], {3, 1, "robot", "expected a map, got null"}));
+  EXPECT_TRUE(matches(ds[1], {5, 11, "trials.0.name", "expected a string, got a list"}));
+  EXPECT_TRUE(one_error(R"(seed: 1.5
+time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {1, 7, "seed", "expected a non-negative integer, got '1.5'"}));
+  EXPECT_TRUE(one_error(R"(seed: -1
+time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {1, 7, "seed", "must be >= 0 (got -1)"}));
+}
+
+TEST(SceneErrors, WrongListLength) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0]
+)", {5, 14, "trials.0.delta_T", "expected a list of 3 numbers, got 2 items"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+robot:
+  q0: [0, 0, 0]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 7, "robot.q0", "expected a list of 6 numbers, got 3 items"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+robot:
+  links: [{}, {}]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 10, "robot.links", "expected a list of 6 link maps, got 2 items"}));
+}
+
+TEST(SceneErrors, WrongMatrixShape) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+controller:
+  J_hat0: [[1, 0, 0], [0, 1, 0]]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 11, "controller.J_hat0", "expected a 3x3 matrix (a list of 3 rows of 3 numbers)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+orifice:
+  jacobian:
+    - [1, 0, 0]
+    - [0, 1]
+    - [0, 0, 1]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {6, 7, "orifice.jacobian.1", "expected a 3x3 matrix (a list of 3 rows of 3 numbers)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+controller:
+  J_hat0: [[1, 0, 0], [0, 1, 0], [0, z, 1]]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 38, "controller.J_hat0.2.1", "expected a number, got 'z'"}));
+}
+
+TEST(SceneErrors, NonFinite) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, .nan, 0]
+)", {5, 18, "trials.0.delta_T.1", "must be finite (got .nan)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: .inf
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {2, 13, "time.duration", "must be finite (got .inf)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+controller:
+  kp: -.Inf
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 7, "controller.kp", "must be finite"}));
+}
+
+TEST(SceneErrors, OutOfRange) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: -1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {2, 13, "time.duration", "must be > 0 (got -1)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+  dt: 0.1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {3, 7, "time.dt", "must be <= 0.05 (got 0.1)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0.3, 0, 0]
+)", {5, 14, "trials.0.delta_T", "must have |delta_T| <= 0.2"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+controller:
+  broyden:
+    alpha: 0
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 12, "controller.broyden.alpha", "must be > 0 (got 0)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+robot:
+  joint_damping: [0, 0, -1, 0, 0, 0]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 25, "robot.joint_damping.2", "must be >= 0 (got -1)"}));
+  // Cross-checks name the other key's value.
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  log_dt: 0.0001
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 11, "output.log_dt", "must be >= time.dt = 0.001"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+metrics:
+  tolerance: 0.01
+  divergence: 0.005
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 15, "metrics.divergence", "must be > metrics.tolerance = 0.01"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+instrument:
+  length: 0.2
+  com_distance: 0.3
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 17, "instrument.com_distance", "must be <= instrument.length = 0.2"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+robot:
+  q0: [0, 0, 0, 5, 0, 0]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 17, "robot.q0.3", "must be within [q_min, q_max]"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+robot:
+  q_min: [-2, -2, -2, -2, -2, -2]
+  q_max: [2, 2, -3, 2, 2, 2]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 17, "robot.q_max.2", "q_min must be < q_max for joint 3"}));
+  // Limits that exclude the default start pose blame the limit the user wrote.
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+robot:
+  q_min: [-3, -3, -3, -3, -1, -3]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 27, "robot.q_min.4", "excludes the default q0 of joint 5"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+instrument:
+  axis: [0, 0, 0]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 9, "instrument.axis", "must be a non-zero direction"}));
+}
+
+TEST(SceneErrors, BadEnums) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+controller:
+  type: pid
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 9, "controller.type", "expected one of wrist, tip, adaptive, got 'pid'"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+    mode: loose
+)", {6, 11, "trials.0.mode", "expected one of free, locked, adjust, got 'loose'"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+orifice:
+  type: foam
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 9, "orifice.type", "orifice type 'foam' is not available yet (only 'jacobian')"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+orifice:
+  type: sponge
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 9, "orifice.type", "expected one of jacobian, fulcrum, foam, rectal, got 'sponge'"}));
+}
+
+TEST(SceneErrors, DuplicateKey) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+  duration: 2
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {3, 3, "time.duration", "duplicate key 'duration' (first at line 2)"}));
+}
+
+TEST(SceneErrors, DuplicateTrialName) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+  - name: a
+    delta_T: [0, 0, 0.01]
+)", {6, 11, "trials.1.name", "duplicate trial name 'a' (first at line 4)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a b
+    delta_T: [0, 0, 0]
+)", {4, 11, "trials.0.name", "must match [A-Za-z0-9_-]+ (got 'a b')"}));
+}
+
+TEST(SceneErrors, MissingRequiredKeys) {
+  EXPECT_TRUE(one_error(R"(seed: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {1, 1, "time", "missing required key 'time'"}));
+  EXPECT_TRUE(one_error(R"(time:
+  dt: 0.001
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {2, 3, "time.duration", "missing required key 'duration'"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+  - name: b
+    delta_T: [0, 0, 0]
+)", {4, 5, "trials.0.delta_T", "missing required key 'delta_T'"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials: []
+)", {3, 9, "trials", "at least one trial"}));
+}
+
+TEST(SceneErrors, SingularJHat0) {
+  // Exactly singular, at the scene level.
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+controller:
+  J_hat0: [[1, 0, 0], [0, 1, 0], [0, 0, 0]]
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 11, "controller.J_hat0", "J_hat0 is singular (or nearly): the controller must invert it"}));
+  // Nearly singular (Hadamard ratio 7e-5), written in a trial's controller.
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+  - name: b
+    delta_T: [0, 0, 0]
+    controller:
+      J_hat0: [[1, 0, 0], [0, 1, 0], [1, 1, 1.0e-4]]
+)", {9, 15, "trials.1.controller.J_hat0", "J_hat0 is singular (or nearly)"}));
+  // Well conditioned but badly scaled is fine: the ratio is scale-free.
+  EXPECT_NO_THROW(parse_scene(R"(time: {duration: 1}
+controller: {J_hat0: [[1.0e-6, 0, 0], [0, 1.0e+3, 0], [0, 0, 1]]}
+trials: [{name: a, delta_T: [0, 0, 0]}]
+)", "s.yaml"));
+}
+
+TEST(SceneErrors, YamlSyntaxError) {
+  const auto ds = errors_of(R"(time:
+  duration: 1
+trials:
+  - name: a
+    delta_T: [0, 0, 0
+  - name: b
+)");
+  ASSERT_EQ(ds.size(), 1u) << dump(ds);
+  EXPECT_EQ(ds[0].loc.file, "s.yaml");
+  EXPECT_EQ(ds[0].loc.line, 6);
+  EXPECT_EQ(ds[0].path, "");
+  EXPECT_NE(ds[0].message.find("end of sequence flow not found"), std::string::npos);
+  EXPECT_TRUE(one_error("time:\n  duration: 1\n trials: []\n", {3, 2, "", "end of map not found"}));
+  EXPECT_TRUE(one_error("time:\n  duration: 1\n\ttrials: []\n", {3, 1, "", "illegal tab"}));
+}
+
+TEST(SceneErrors, TopLevelMustBeAMap) {
+  EXPECT_TRUE(one_error("- 1\n- 2\n", {1, 1, "", "the scene must be a map of keys, got a list"}));
+  EXPECT_TRUE(one_error("", {1, 1, "", "the scene is empty"}));
+  EXPECT_TRUE(one_error("# only a comment\n", {1, 1, "", "the scene is empty"}));
+}
+
+TEST(SceneErrors, HostileYamlIsAnErrorNotACrash) {
+  // yaml-cpp turns a self-referencing alias into a cycle.
+  const auto ds = errors_of("time: &a [*a]\n");
+  const bool found = std::any_of(ds.begin(), ds.end(), [](const Diagnostic& d) {
+    return d.message.find("nesting too deep") != std::string::npos;
+  });
+  EXPECT_TRUE(found) << dump(ds);
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "robot: {q0: ~}\n", {6, 13, "robot.q0", "got null"}));
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "---\nseed: 2\n",
+                        {7, 1, "", "expected one YAML document, got 2"}));
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "[1]: 2\n", {6, 1, "", "map keys must be plain scalars"}));
+}
+
+TEST(SceneErrors, AllErrorsReportedInFileOrder) {
+  const auto ds = errors_of(R"(seed: x
+time:
+  duration: 0
+  dt: 1
+robot:
+  gravity: [0, 0]
+controller:
+  type: pid
+  J_hat0: [[0, 0, 0], [0, 1, 0], [0, 0, 1]]
+trials:
+  - name: a
+    delta_T: [0, 0, .nan]
+    speed: 3
+  - name: a
+)");
+  ASSERT_EQ(ds.size(), 10u) << dump(ds);
+  EXPECT_TRUE(matches(ds[0], {1, 7, "seed", "expected a non-negative integer, got 'x'"}));
+  EXPECT_TRUE(matches(ds[1], {3, 13, "time.duration", "must be > 0"}));
+  EXPECT_TRUE(matches(ds[2], {4, 7, "time.dt", "must be <= 0.05"}));
+  EXPECT_TRUE(matches(ds[3], {6, 12, "robot.gravity", "got 2 items"}));
+  EXPECT_TRUE(matches(ds[4], {8, 9, "controller.type", "expected one of"}));
+  EXPECT_TRUE(matches(ds[5], {9, 11, "controller.J_hat0", "singular"}));
+  EXPECT_TRUE(matches(ds[6], {12, 21, "trials.0.delta_T.2", "must be finite"}));
+  EXPECT_TRUE(matches(ds[7], {13, 5, "trials.0.speed", "unknown key 'speed'"}));
+  EXPECT_TRUE(matches(ds[8], {14, 5, "trials.1.delta_T", "missing required key"}));
+  EXPECT_TRUE(matches(ds[9], {14, 11, "trials.1.name", "duplicate trial name 'a'"}));
+}
+
+// ---- overrides --------------------------------------------------------------------
+
+TEST(SceneOverrides, ScalarListAndMatrixValues) {
+  const Scene s = parse_scene(kFullScene, "s.yaml",
+                              {"controller.kp=3", "trials.0.delta_T=[0, 0.01, 0]",
+                               "trials.1.delta_T.2=0.03",
+                               "controller.J_hat0=[[1,0,0],[0,1,0],[0,0,1]]", "seed=42"});
+  EXPECT_DOUBLE_EQ(s.controller.kp, 3);
+  EXPECT_DOUBLE_EQ(s.trials[0].controller.kp, 3);   // trials inherit the overridden value
+  EXPECT_DOUBLE_EQ(s.trials[1].controller.kp, 80);  // ... unless they set their own
+  EXPECT_TRUE(s.trials[0].delta_T.isApprox(Vec3(0, 0.01, 0)));
+  EXPECT_TRUE(s.trials[1].delta_T.isApprox(Vec3(0, -0.02, 0.03)));
+  EXPECT_TRUE(s.controller.J_hat0.isApprox(Mat3::Identity()));
+  EXPECT_TRUE(s.trials[2].controller.J_hat0.isApprox(Mat3::Identity()));
+  EXPECT_EQ(s.seed, 42u);
+}
+
+TEST(SceneOverrides, CreatesMissingKeys) {
+  const Scene s = parse_scene(kMinimal, "s.yaml",
+                              {"controller.broyden.alpha=0.25", "metrics.divergence=0.1",
+                               "trials.0.controller={type: wrist}", "time.dt=0.002"});
+  EXPECT_DOUBLE_EQ(s.controller.broyden.alpha, 0.25);
+  EXPECT_DOUBLE_EQ(*s.metrics.divergence, 0.1);
+  EXPECT_EQ(s.trials[0].controller.type, ControllerType::wrist);
+  EXPECT_DOUBLE_EQ(s.trials[0].controller.broyden.alpha, 0.25);
+  EXPECT_DOUBLE_EQ(s.dt, 0.002);
+  // Later overrides see earlier ones.
+  const Scene t = parse_scene(kMinimal, "s.yaml", {"seed=1", "seed=2"});
+  EXPECT_EQ(t.seed, 2u);
+}
+
+TEST(SceneOverrides, BadValueIsLocatedInTheOverride) {
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "time.dt", "expected a number, got 'abc'", "--set time.dt=abc"},
+                        {"time.dt=abc"}));
+  // Columns count inside VALUE.
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 23, "controller.J_hat0.2.2", "expected a number, got 'x'",
+                         "--set controller.J_hat0=[[1,0,0],[0,1,0],[0,0,x]]"},
+                        {"controller.J_hat0=[[1,0,0],[0,1,0],[0,0,x]]"}));
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 1, "controller.J_hat0", "J_hat0 is singular",
+                         "--set controller.J_hat0=[[1,0,0],[0,1,0],[0,0,0]]"},
+                        {"controller.J_hat0=[[1,0,0],[0,1,0],[0,0,0]]"}));
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "controller.kp", "expected a number, got null", "--set controller.kp="},
+                        {"controller.kp="}));
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 1, "trials.0.delta_T", "end of sequence flow not found",
+                         "--set trials.0.delta_T=[0,1"},
+                        {"trials.0.delta_T=[0,1"}));
+}
+
+TEST(SceneOverrides, BadPath) {
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 1, "trials.3.delta_T", "index 3 is out of range: 'trials' has 1 item",
+                         "--set trials.3.delta_T=[0,0,0]"},
+                        {"trials.3.delta_T=[0,0,0]"}));
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 1, "trials.first.name", "'trials' is a list: expected an index, got 'first'",
+                         "--set trials.first.name=b"},
+                        {"trials.first.name=b"}));
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 1, "controller.kpp", "unknown key 'kpp'", "--set controller.kpp=1"},
+                        {"controller.kpp=1"}));
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 1, "time.duration.x", "cannot set 'x' inside 'time.duration': it is a scalar",
+                         "--set time.duration.x=1"},
+                        {"time.duration.x=1"}));
+  EXPECT_TRUE(one_error(kMinimal,
+                        {1, 1, "time..dt", "empty key", "--set time..dt=1"},
+                        {"time..dt=1"}));
+}
+
+TEST(SceneOverrides, Malformed) {
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "", "expected PATH=VALUE, got 'time.dt' (no '=')", "--set time.dt"},
+                        {"time.dt"}));
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "", "empty PATH", "--set =3"}, {"=3"}));
+}
+
+TEST(SceneOverrides, ErrorsComeAfterTheFilesInSetOrder) {
+  const auto ds = errors_of(R"(time:
+  duration: 1
+  dt: 9
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {"controller.kp=-1", "nope", "controller.ki=x"});
+  ASSERT_EQ(ds.size(), 4u) << dump(ds);
+  EXPECT_TRUE(matches(ds[0], {3, 7, "time.dt", "must be <= 0.05"}));
+  EXPECT_TRUE(matches(ds[1], {1, 1, "controller.kp", "must be >= 0 (got -1)", "--set controller.kp=-1"}));
+  EXPECT_TRUE(matches(ds[2], {1, 1, "", "no '='", "--set nope"}));
+  EXPECT_TRUE(matches(ds[3], {1, 1, "controller.ki", "expected a number", "--set controller.ki=x"}));
+}
+
+// ---- messages and files -----------------------------------------------------------
+
+TEST(SceneMessages, DiagnosticFormat) {
+  EXPECT_EQ((Diagnostic{{"a.yaml", 3, 7}, "trials.0.delta_T", "expected a number"}).str(),
+            "a.yaml:3:7: error: trials.0.delta_T: expected a number");
+  EXPECT_EQ((Diagnostic{{"a.yaml", 2, 1}, "", "illegal map value"}).str(),
+            "a.yaml:2:1: error: illegal map value");
+  EXPECT_EQ((Diagnostic{{"a.yaml", 0, 0}, "", "cannot read scene file"}).str(),
+            "a.yaml: error: cannot read scene file");
+  const SceneError e({Diagnostic{{"f", 1, 2}, "x", "m1"}, Diagnostic{{"f", 3, 4}, "", "m2"}});
+  EXPECT_STREQ(e.what(), "f:1:2: error: x: m1\nf:3:4: error: m2");
+  EXPECT_EQ(e.diagnostics().size(), 2u);
+}
+
+TEST(SceneMessages, EnumNames) {
+  EXPECT_STREQ(to_string(OrificeType::jacobian), "jacobian");
+  EXPECT_STREQ(to_string(OrificeType::fulcrum), "fulcrum");
+  EXPECT_STREQ(to_string(OrificeType::foam), "foam");
+  EXPECT_STREQ(to_string(OrificeType::rectal), "rectal");
+  EXPECT_STREQ(to_string(ControllerType::wrist), "wrist");
+  EXPECT_STREQ(to_string(ControllerType::tip), "tip");
+  EXPECT_STREQ(to_string(ControllerType::adaptive), "adaptive");
+  EXPECT_STREQ(to_string(Increment::consecutive), "consecutive");
+  EXPECT_STREQ(to_string(Increment::accumulated), "accumulated");
+  EXPECT_STREQ(to_string(Mode::free), "free");
+  EXPECT_STREQ(to_string(Mode::locked), "locked");
+  EXPECT_STREQ(to_string(Mode::adjust), "adjust");
+}
+
+TEST(SceneFiles, LoadSceneReadsAFile) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("keyhole_test_parse_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / "probe-1.yaml";
+  std::ofstream(file) << kMinimal;
+  const Scene s = load_scene(file.string(), {"seed=5"});
+  EXPECT_EQ(s.name, "probe-1");
+  EXPECT_EQ(s.file, file.string());
+  EXPECT_EQ(s.seed, 5u);
+
+  // Errors name the path as given.
+  std::ofstream(file) << "time: {duration: 1}\ntrials: [{name: a, delta_T: [1, 0, 0]}]\n";
+  try {
+    load_scene(file.string());
+    ADD_FAILURE() << "expected a SceneError";
+  } catch (const SceneError& e) {
+    ASSERT_EQ(e.diagnostics().size(), 1u);
+    EXPECT_EQ(e.diagnostics()[0].loc.file, file.string());
+    EXPECT_EQ(e.diagnostics()[0].loc.line, 2);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SceneFiles, UnreadableFile) {
+  for (const std::string& path : {std::string("/nonexistent/keyhole/scene.yaml"),
+                                 std::filesystem::temp_directory_path().string()}) {
+    try {
+      load_scene(path);
+      ADD_FAILURE() << "expected a SceneError for " << path;
+    } catch (const SceneError& e) {
+      ASSERT_EQ(e.diagnostics().size(), 1u);
+      EXPECT_EQ(e.diagnostics()[0].str(), path + ": error: cannot read scene file");
+    }
+  }
+}
+
+}  // namespace
+}  // namespace keyhole
