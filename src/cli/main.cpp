@@ -34,17 +34,15 @@ std::string fmt_mm(double m) {
 }
 
 void print_trial_line(const sim::TrialResult& r) {
-  std::string conv = r.metrics.convergence_time ? std::to_string(*r.metrics.convergence_time) : "-";
+  char conv[32] = "-";
+  if (r.metrics.convergence_time) std::snprintf(conv, sizeof conv, "%.3f s", *r.metrics.convergence_time);
   char line[512];
-  std::snprintf(line, sizeof line,
-                "  %-16s %-9s %-14s final %-12s peak %-12s overshoot %-11s t_conv %s%s",
+  std::snprintf(line, sizeof line, "  %-16s %-9s %-14s final %-12s peak %-12s overshoot %-11s t_conv %s",
                 r.name.c_str(), to_string(r.controller), sim::to_string(r.status),
                 fmt_mm(r.metrics.final_error).c_str(), fmt_mm(r.metrics.peak_error).c_str(),
-                fmt_mm(r.metrics.overshoot).c_str(),
-                r.metrics.convergence_time ? (std::to_string(*r.metrics.convergence_time).substr(0, 6) + " s").c_str() : "-",
-                r.J_hat_updates > 0 ? ("  J_hat updates " + std::to_string(r.J_hat_updates)).c_str() : "");
-  (void)conv;
+                fmt_mm(r.metrics.overshoot).c_str(), conv);
   std::cout << line;
+  if (r.J_hat_updates > 0) std::cout << "  J_hat updates " << r.J_hat_updates;
   if (!r.stop_reason.empty()) std::cout << "  (stopped at " << r.end_time << " s: " << r.stop_reason << ")";
   std::cout << "\n";
 }

@@ -72,7 +72,9 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg)
   result_.orifice = sc.orifice.type;
   result_.log.reserve(static_cast<std::size_t>(steps_ / log_every_ + 2));
   F_.setZero();
-  tau3_.setZero();
+  // the t = 0 row logs the torque held before the move: the locked steady state
+  tau3_ = robot::gravity_compensation(model.kin, model.frames0);
+  if (cfg.mode != Mode::free) tau3_ += model.J_r0.transpose() * (params_.ki * integral0);
 
   // the first sample, t = 0
   if (sense()) {

@@ -24,7 +24,7 @@ struct Sample {
   Vec3 W, W_d, T, T_d;
   double e = 0.0;
   Mat3 J_hat;
-  Vec3 tau;  // motor torques of joints 1-3, N m
+  Vec3 tau;  // N m, motor torques of joints 1-3 held over the step that ended at t
   Vec3 F;    // force of the orifice on the instrument, N
 };
 

@@ -1,0 +1,12 @@
+#!/bin/sh
+# The main job: installs what keyhole needs, builds it, and runs the paper's
+# simulations (Figs. 7, 8, 9, 11), writing out/<scene>/summary.json and
+# out/<scene>/trials/*.csv.
+set -eu
+cd "$(dirname "$0")/.."
+./scripts/install-deps.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF >/dev/null
+cmake --build build --target keyhole
+for scene in scenes/paper/fig07.yaml scenes/paper/fig08.yaml scenes/paper/fig09.yaml scenes/paper/fig11.yaml; do
+  ./build/src/keyhole run "$scene"
+done

@@ -1,0 +1,43 @@
+// Result plots (SPEC §9): gnuplot data files and scripts for a run, rendered to PNG by
+// running gnuplot as a child process. The scripts are kept beside the PNGs and name
+// their data by relative path, so `cd DIR/plots && gnuplot tip.gp` re-renders (or
+// restyles) a plot.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "scene/scene.hpp"
+#include "sim/trial.hpp"
+
+namespace keyhole::plot {
+
+struct PlotReport {
+  std::vector<std::string> written;   // paths relative to `dir`, e.g. "plots/tip.png"
+  std::vector<std::string> warnings;  // plotter missing or failing; the run still counts
+};
+
+// Writes DIR/plots/ (replacing an existing one):
+//   tip.dat / tip.gp / tip.png           every trial's tip displacement along its
+//                                        commanded dT and its error, versus time (mm)
+//   <trial>_J_hat.dat / .gp / .png       the nine entries of J_hat versus time, for
+//                                        each trial with the adaptive controller
+// The folder is staged under DIR and renamed into place once complete. PNGs are
+// rendered with `gnuplot` (a name looked up on PATH, or a path); if it is missing or
+// fails, the .gp and .dat files are still written and a warning says so. Throws
+// std::runtime_error only when the files cannot be written.
+PlotReport write_plots(const std::filesystem::path& dir, const Scene& scene,
+                       const std::vector<sim::TrialResult>& results,
+                       const std::string& gnuplot = "gnuplot");
+
+// Runs `gnuplot -d SCRIPT` with the working directory `cwd` and waits for it. Returns
+// an empty string on success, else why it failed ("not found: ..." when the program
+// cannot be started because it does not exist). Exposed for tests.
+std::string run_gnuplot(const std::string& gnuplot, const std::filesystem::path& cwd,
+                        const std::string& script);
+
+// Whether `gnuplot --version` can be run and succeeds.
+bool gnuplot_available(const std::string& gnuplot = "gnuplot");
+
+}  // namespace keyhole::plot
