@@ -3,13 +3,16 @@ add_library(keyhole_core STATIC
   scene/defaults.cpp
   scene/tree.cpp
   scene/parse.cpp
+  scene/campaign.cpp
   control/linalg.cpp
   control/controller.cpp
+  orifice/orifice.cpp
   robot/kinematics.cpp
   robot/apollo.cpp
   sim/model.cpp
   sim/trial.cpp
   sim/metrics.cpp
+  plot/plot.cpp
   sim/run.cpp
   io/outputs.cpp
 )

@@ -11,6 +11,11 @@ keyhole_test(test_scene scene/test_parse.cpp)
 keyhole_test(test_robot robot/test_kinematics.cpp)
 keyhole_test(test_control control/test_controller.cpp)
 keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp)
+keyhole_test(test_plot plot/test_plot.cpp)
 
 add_test(NAME cli.end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+
+add_executable(test_no_alloc control/test_no_alloc.cpp)
+target_link_libraries(test_no_alloc PRIVATE keyhole_core GTest::gtest_main)
+gtest_discover_tests(test_no_alloc)

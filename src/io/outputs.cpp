@@ -60,6 +60,10 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
     t["damped_solves"] = r.damped_solves;
     t["end_time_s"] = r.end_time;
     if (!r.stop_reason.empty()) t["stop_reason"] = r.stop_reason;
+    if (r.probe_start) {
+      t["J_measured_start"] = mat_json(r.probe_start->J);
+      t["pivot_start"] = vec_json(r.probe_start->pivot);
+    }
     if (!r.log.empty()) {
       t["T0"] = vec_json(r.log.front().T);
       t["T_final"] = vec_json(r.log.back().T);

@@ -59,6 +59,13 @@ std::string quote(const std::string& s) {
   return out + "'";
 }
 
+// 6 significant digits, for labels (10 rather than 10.000000000000009)
+std::string short_num(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 6);
+  return std::string(buf, r.ptr);
+}
+
 std::string trial_title(const sim::TrialResult& r) {
   return r.name + " (" + to_string(r.controller) + ")";
 }
@@ -103,7 +110,7 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
 
   std::string lines;   // plot clauses, top panel
   std::string elines;  // plot clauses, bottom panel
-  std::map<double, int> targets;  // |dT| in mm -> first block that has it
+  std::map<std::string, double> targets;  // the distinct |dT| (label -> mm)
   int block = 0;
   for (const auto& r : results) {
     if (r.log.empty()) continue;  // an empty block would shift the indexes
@@ -136,13 +143,12 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
              " using 1:2" + style;
     elines += std::string(elines.empty() ? "" : ", \\\n     ") + "'tip.dat'" + idx +
               " using 1:3" + style;
-    targets.emplace(mag * 1e3, block);
+    targets.emplace(short_num(mag * 1e3), mag * 1e3);
     ++block;
   }
-  for (const auto& [mm, first] : targets) {
-    (void)first;
+  for (const auto& [label, mm] : targets) {
     const std::string title =
-        mm > 0 ? "target |dT| = " + num(mm) + " mm" : std::string("target (hold T0)");
+        mm > 0 ? "target |dT| = " + label + " mm" : std::string("target (hold T0)");
     lines += ", \\\n     " + num(mm) + " with lines dt 2 lw 1.5 lc rgb '#404040' title " +
              quote(title);
   }
@@ -155,20 +161,21 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   g += "set multiplot layout 2,1 title " + quote("scene " + scene.name) + " font ',13'\n";
   g += "set grid\n";
   g += "set autoscale xfix\n";
+  g += "set offsets 0, 0, graph 0.05, graph 0.05\n";
   g += "set xlabel 'time [s]'\n";
-  g += "set key bottom right box opaque\n";
-  if (block == 0) {
-    g += "set xrange [0:1]\nset yrange [0:1]\n";
-    g += "set label 1 'no samples' at graph 0.5, graph 0.5 center\n";
-  }
+  // the key beside the panels (never over a curve), fixed margins so they line up
+  g += "set key outside right top box\n";
+  g += "set lmargin at screen 0.08\n";
+  g += "set rmargin at screen 0.75\n";
+  if (block == 0) g += "set label 1 'no samples' at graph 0.5, graph 0.5 center\n";
   g += "set title 'tip displacement along the commanded direction dT'\n";
   g += "set ylabel 'displacement [mm]'\n";
-  g += block ? "plot " + lines + "\n" : "plot NaN notitle\n";
+  g += block ? "plot " + lines + "\n" : "plot [0:1][0:1] NaN notitle\n";
   g += "set title 'tip error'\n";
   g += "set ylabel 'error |T_d - T| [mm]'\n";
-  g += "set key top right box opaque\n";
   g += "set yrange [0:*]\n";
-  g += block ? "plot " + elines + "\n" : "plot NaN notitle\n";
+  g += "set offsets 0, 0, graph 0.05, 0\n";  // an error is never below 0
+  g += block ? "plot " + elines + "\n" : "plot [0:1][0:1] NaN notitle\n";
   g += "unset multiplot\n";
   g += "unset output\n";
   return p;
@@ -237,14 +244,13 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
        " font ',13'\n";
   g += "set grid\n";
   g += "set autoscale xfix\n";
-  g += "set offsets 0, 0, 0.05, 0.05\n";
+  g += "set offsets 0, 0, graph 0.05, graph 0.05\n";
   g += "set xlabel 'time [s]'\n";
   g += "set ylabel 'J_hat entry [-]'\n";
   g += "set key outside right top box\n";
   if (r.log.empty()) {
-    g += "set xrange [0:1]\nset yrange [0:1]\n";
     g += "set label 1 'no samples' at graph 0.5, graph 0.5 center\n";
-    g += "plot NaN notitle\n";
+    g += "plot [0:1][0:1] NaN notitle\n";
   } else {
     g += "plot " + lines + "\n";
   }
@@ -311,7 +317,9 @@ RunResult run_program(const std::vector<std::string>& args, const fs::path* cwd)
   if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return res;
   // exec failures inside the child (e.g. glibc fallbacks) surface as 127
   if (WIFEXITED(status) && WEXITSTATUS(status) == 127 && err.empty()) res.not_found = true;
+  // gnuplot's last line says what and where ("tip.gp" line 23: ...)
   while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
+  if (const auto nl = err.find_last_of('\n'); nl != std::string::npos) err.erase(0, nl + 1);
   res.error = WIFEXITED(status) ? "exit status " + std::to_string(WEXITSTATUS(status))
                                 : "killed by signal " + std::to_string(WTERMSIG(status));
   if (!err.empty()) res.error += ": " + err;

@@ -106,6 +106,14 @@ void ApolloSim::read(Joints& q, Joints& qd) const {
   }
 }
 
+void ApolloSim::set_state(const Joints& q, const Joints& qd) {
+  for (int k = 0; k < 6; ++k) {
+    if (held(k)) continue;
+    mb_->setJointPos(k, q[k]);
+    mb_->setJointVel(k, qd[k]);
+  }
+}
+
 void ApolloSim::actuate(const Joints& tau) {
   mb_->clearForcesAndTorques();
   for (int k = 0; k < 6; ++k) {

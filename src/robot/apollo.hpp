@@ -31,8 +31,11 @@ class ApolloSim {
 
   // encoders: joint angles (rad) and rates (rad/s); held joints read their q0
   void read(Joints& q, Joints& qd) const;
-  // motor torques (N m) for this step; viscous joint damping is added here
+  // sets joint angles and rates of the moving joints (held joints keep q0)
+  void set_state(const Joints& q, const Joints& qd);
+  // joint torques (N m) for this step; viscous joint damping is added here
   void actuate(const Joints& tau);
+  bool held(int joint) const { return wrist_held_ && joint >= 3; }
   // one physics step of dt
   void step();
 

@@ -49,8 +49,7 @@ Scene default_scene() {
   // a 0.3 m, 0.3 kg probe as a rod: m l^2 / 12 across, thin along
   in.inertia = Vec3(2.25e-3, 2.25e-3, 1.0e-4);
 
-  s.orifice.type = OrificeType::jacobian;
-  s.orifice.jacobian << -0.5, 0, 0, 0, 1, 0, 0, 0, -0.5;  // eq. 8
+  s.orifice = default_orifice(OrificeType::jacobian);
 
   s.controller.type = ControllerType::tip;
   // low impedance at W (paper §II-B): a 10 mm error pulls with 0.6 N
@@ -63,5 +62,67 @@ Scene default_scene() {
   s.metrics.tolerance = 5e-4;
   return s;
 }
+
+// The default robot holds the shaft along +y from W0 = (0.25, 0, -0.30) to
+// T0 = (0.25, 0.30, -0.30); each orifice sits on that shaft.
+OrificeConfig default_orifice(OrificeType type) {
+  OrificeConfig o;
+  o.type = type;
+  o.jacobian << -0.5, 0, 0, 0, 1, 0, 0, 0, -0.5;  // eq. 8
+  o.axis = Vec3(0, 1, 0);
+  switch (type) {
+    case OrificeType::jacobian:
+      o.point = Vec3::Zero();
+      break;
+    case OrificeType::fulcrum:
+      // A 0.10 m from the tip: the lever of eq. 7 gives J = diag(-0.5, 1, -0.5)
+      o.point = Vec3(0.25, 0.20, -0.30);
+      break;
+    case OrificeType::foam: {
+      // paper §V: a clamping jaw covered with ~2 cm of foam; its near face 0.10 m
+      // from the tip. Flexible polyurethane foam: E of order 10-100 kPa (Gibson &
+      // Ashby, Cellular Solids, 2nd ed., 1997); 30 kPa here. The jaw squeezes the
+      // foam 2 mm onto the 11 mm probe (wall at 9 mm).
+      o.point = Vec3(0.25, 0.20, -0.30);
+      NetworkConfig& n = o.network;
+      n.spacing = 0.005;
+      n.spokes = 8;
+      n.outer_radius = 0.04;
+      n.relaxation_time = 0.01;
+      n.contact_stiffness = 2000.0;
+      n.lateral_damping = 0.5;
+      n.friction = 0.2;
+      n.axial_damping = 0.5;
+      n.sections = {NetworkSection{0.02, 0.009, 30e3, 30e3, 30e3, 30e3}};
+      break;
+    }
+    case OrificeType::rectal: {
+      // the anal verge 0.13 m from the tip; the channel tilts up and sideways like the
+      // anorectal junction. Sphincter: 30 mm of relaxed muscle (E ~ 30 kPa: shear
+      // modulus ~10 kPa by supersonic shear imaging, Gennisson et al., Ultrasound Med
+      // Biol 36:789, 2010, times 3) squeezing the probe 3 mm. Rectum: a wider channel
+      // (12 mm) held by perirectal fat (3.25 kPa, Samani et al., Phys Med Biol 52:1565,
+      // 2007) laterally and posteriorly, and by the prostate anteriorly (55-63 kPa,
+      // Krouskop et al., Ultrasonic Imaging 20:260, 1998).
+      o.point = Vec3(0.25, 0.17, -0.30);
+      o.axis = Vec3(0.08, 1.0, 0.15).normalized();
+      NetworkConfig& n = o.network;
+      n.spacing = 0.01;
+      n.spokes = 8;
+      n.outer_radius = 0.05;
+      n.relaxation_time = 0.01;
+      n.contact_stiffness = 2000.0;
+      n.lateral_damping = 0.5;
+      n.friction = 0.2;
+      n.axial_damping = 0.5;
+      n.sections = {NetworkSection{0.03, 0.008, 30e3, 30e3, 30e3, 30e3},
+                    NetworkSection{0.10, 0.012, 10e3, 3.25e3, 60e3, 3.25e3}};
+      break;
+    }
+  }
+  return o;
+}
+
+const char* to_string(WristKind w) { return w == WristKind::passive ? "passive" : "rigid"; }
 
 }  // namespace keyhole

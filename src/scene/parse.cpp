@@ -271,7 +271,7 @@ class Reader {
     s.trials.clear();
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
-                             "controller", "metrics", "output", "trials"}))
+                             "controller", "metrics", "output", "trials", "campaign"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
     if (const SNode* n = root.find("seed")) uint64(*n, "seed", s.seed);
@@ -283,15 +283,21 @@ class Reader {
     if (const SNode* n = root.find("robot")) robot(*n, s.robot);
     if (const SNode* n = root.find("instrument")) instrument(*n, s.instrument);
     if (const SNode* n = root.find("orifice")) orifice(*n, s.orifice);
+    // physical orifices settle the probe in the tissue before t = 0 unless told
+    if (!settle_written_ && s.orifice.type != OrificeType::jacobian) s.settle = 2.0;
+    network_stability(root, s);
     if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
     if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
     output(root.find("output"), s);
     // Last: each trial starts from the scene's controller as written above.
-    if (const SNode* n = require(root, "", "trials")) trials(*n, s);
+    const SNode* camp = root.find("campaign");
+    if (camp) campaign(*camp, s);
+    if (const SNode* n = camp ? root.find("trials") : require(root, "", "trials")) trials(*n, s);
+    if (camp && s.campaign.enabled) expand_campaign(s);
   }
 
   void time(const SNode& n, Scene& s) {
-    if (!open_map(n, "time", {"duration", "dt"})) {
+    if (!open_map(n, "time", {"duration", "dt", "settle"})) {
       duration_ok_ = dt_ok_ = false;
       return;
     }
@@ -299,6 +305,11 @@ class Reader {
     duration_ok_ = dur && number(*dur, "time.duration", left_open(0, 1e5), s.duration);
     const SNode* dt = n.find("dt");
     if (dt) dt_ok_ = number(*dt, "time.dt", closed(1e-5, 0.05), s.dt);
+    dt_node_ = dt;
+    if (const SNode* st = n.find("settle")) {
+      settle_written_ = true;
+      number(*st, "time.settle", closed(0, 600), s.settle);
+    }
     if (duration_ok_ && dt_ok_ && s.duration < s.dt) {  // not even one step
       error(dur->loc, "time.duration",
             "must be >= time.dt = " + fmt(s.dt) + " (got " + dur->text + ")");
@@ -314,8 +325,12 @@ class Reader {
 
   void robot(const SNode& n, RobotConfig& r) {
     if (!open_map(n, "robot", {"q0", "joint_damping", "q_min", "q_max", "gravity_compensation",
-                               "gravity", "links"}))
+                               "gravity", "links", "wrist"}))
       return;
+    if (const SNode* w = n.find("wrist")) {
+      const int k = choice(*w, "robot.wrist", {"passive", "rigid"});
+      if (k >= 0) r.wrist = static_cast<WristKind>(k);
+    }
     const SNode* q0 = n.find("q0");
     const SNode* qmin = n.find("q_min");
     const SNode* qmax = n.find("q_max");
@@ -388,7 +403,8 @@ class Reader {
   }
 
   void instrument(const SNode& n, InstrumentConfig& ins) {
-    if (!open_map(n, "instrument", {"length", "axis", "mass", "com_distance", "inertia"})) return;
+    if (!open_map(n, "instrument", {"length", "axis", "mass", "com_distance", "inertia", "radius"})) return;
+    if (const SNode* r = n.find("radius")) number(*r, "instrument.radius", left_open(0, 0.1), ins.radius);
     const SNode* len = n.find("length");
     const SNode* cd = n.find("com_distance");
     bool len_ok = true, cd_ok = true;
@@ -419,18 +435,13 @@ class Reader {
   }
 
   void orifice(const SNode& n, OrificeConfig& o) {
-    if (!open_map(n, "orifice", {"type", "jacobian"})) return;
+    if (!open_map(n, "orifice", {"type", "jacobian", "point", "axis", "fulcrum", "network"})) return;
     bool type_ok = true;
     if (const SNode* t = n.find("type")) {
       const int k = choice(*t, "orifice.type", {"jacobian", "fulcrum", "foam", "rectal"});
       type_ok = k >= 0;
-      if (type_ok) o.type = static_cast<OrificeType>(k);
-      if (type_ok && o.type != OrificeType::jacobian) {
-        error(t->loc, "orifice.type",
-              std::string("orifice type '") + to_string(o.type) +
-                  "' is not available yet (only 'jacobian')");
-        type_ok = false;
-      }
+      // each type starts from its own documented defaults; the keys below refine them
+      if (type_ok) o = default_orifice(static_cast<OrificeType>(k));
     }
     if (const SNode* j = n.find("jacobian")) {
       if (type_ok && o.type != OrificeType::jacobian)  // a J means nothing to other types
@@ -438,6 +449,136 @@ class Reader {
       else
         mat3(*j, "orifice.jacobian", o.jacobian);
     }
+    if (const SNode* p = n.find("point")) {
+      Vec3 v;
+      if (vec3(*p, "orifice.point", any_finite(), v)) {
+        if (v.norm() > 5) error(p->loc, "orifice.point", "must have |point| <= 5 (got " + fmt(v.norm()) + ")");
+        else o.point = v;
+      }
+    }
+    if (const SNode* a = n.find("axis")) {
+      Vec3 v;
+      if (vec3(*a, "orifice.axis", any_finite(), v)) {
+        const double norm = v.stableNorm();
+        if (!(norm > 0) || !std::isfinite(norm)) error(a->loc, "orifice.axis", "must be a non-zero direction");
+        else o.axis = v / norm;
+      }
+    }
+    if (const SNode* f = n.find("fulcrum")) {
+      if (type_ok && o.type != OrificeType::fulcrum) {
+        error(f->loc, "orifice.fulcrum", "only allowed with orifice type 'fulcrum'");
+      } else if (open_map(*f, "orifice.fulcrum", {"stiffness", "damping", "axial_damping"})) {
+        if (const SNode* v = f->find("stiffness")) number(*v, "orifice.fulcrum.stiffness", left_open(0, 1e6), o.fulcrum.stiffness);
+        if (const SNode* v = f->find("damping")) number(*v, "orifice.fulcrum.damping", closed(0, 1e4), o.fulcrum.damping);
+        if (const SNode* v = f->find("axial_damping")) number(*v, "orifice.fulcrum.axial_damping", closed(0, 1e4), o.fulcrum.axial_damping);
+      }
+    }
+    if (const SNode* nw = n.find("network")) {
+      if (type_ok && o.type != OrificeType::foam && o.type != OrificeType::rectal)
+        error(nw->loc, "orifice.network", "only allowed with orifice types 'foam' and 'rectal'");
+      else
+        network(*nw, o.network);
+    }
+  }
+
+  void network(const SNode& n, NetworkConfig& c) {
+    const std::string path = "orifice.network";
+    if (!open_map(n, path, {"spacing", "spokes", "outer_radius", "relaxation_time", "contact_stiffness",
+                            "lateral_damping", "friction", "axial_damping", "sections"}))
+      return;
+    if (const SNode* v = n.find("spacing")) number(*v, join(path, "spacing"), closed(5e-4, 0.1), c.spacing);
+    if (const SNode* v = n.find("spokes")) {
+      double k = 0;
+      if (number(*v, join(path, "spokes"), closed(3, 64), k)) {
+        if (k != std::floor(k)) error(v->loc, join(path, "spokes"), "must be an integer (got " + v->text + ")");
+        else c.spokes = static_cast<int>(k);
+      }
+    }
+    if (const SNode* v = n.find("outer_radius")) number(*v, join(path, "outer_radius"), left_open(0, 1), c.outer_radius);
+    if (const SNode* v = n.find("relaxation_time")) {
+      relax_node_ = v;
+      number(*v, join(path, "relaxation_time"), left_open(0, 10), c.relaxation_time);
+    }
+    if (const SNode* v = n.find("contact_stiffness")) number(*v, join(path, "contact_stiffness"), left_open(0, 1e6), c.contact_stiffness);
+    if (const SNode* v = n.find("lateral_damping")) number(*v, join(path, "lateral_damping"), closed(0, 1e4), c.lateral_damping);
+    if (const SNode* v = n.find("friction")) number(*v, join(path, "friction"), closed(0, 5), c.friction);
+    if (const SNode* v = n.find("axial_damping")) number(*v, join(path, "axial_damping"), closed(0, 1e4), c.axial_damping);
+    if (const SNode* ss = n.find("sections")) {
+      const std::string sp = join(path, "sections");
+      if (!ss->is_sequence() || ss->items.empty()) {
+        error(ss->loc, sp, "expected a non-empty list of section maps, got " + describe(*ss));
+        return;
+      }
+      std::vector<NetworkSection> out;
+      for (std::size_t i = 0; i < ss->items.size(); ++i) {
+        const SNode& m = ss->items[i];
+        const std::string ip = join(sp, i);
+        NetworkSection sec = i < c.sections.size() ? c.sections[i] : (c.sections.empty() ? NetworkSection{} : c.sections.back());
+        if (open_map(m, ip, {"length", "wall_radius", "modulus", "anchor_modulus"})) {
+          if (const SNode* v = m.find("length")) number(*v, join(ip, "length"), left_open(0, 1), sec.length);
+          if (const SNode* v = m.find("wall_radius")) number(*v, join(ip, "wall_radius"), left_open(0, 0.5), sec.wall_radius);
+          if (const SNode* v = m.find("modulus")) number(*v, join(ip, "modulus"), left_open(0, 1e9), sec.modulus);
+          if (const SNode* v = m.find("anchor_modulus")) {
+            double a[3];
+            if (numbers(*v, join(ip, "anchor_modulus"), 3, left_open(0, 1e9), a)) {
+              sec.anchor_lateral = a[0];
+              sec.anchor_anterior = a[1];
+              sec.anchor_posterior = a[2];
+            }
+          }
+          if (!(sec.wall_radius < c.outer_radius))
+            error(m.loc, join(ip, "wall_radius"), "must be < orifice.network.outer_radius = " + fmt(c.outer_radius));
+        }
+        out.push_back(sec);
+      }
+      c.sections = out;
+    }
+  }
+
+  // The spring network is integrated explicitly: it is stable only for dt below its
+  // relaxation time (README, "Orifices"). Reported where the user can fix it.
+  void network_stability(const SNode& root, const Scene& s) {
+    (void)root;
+    if (s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal) return;
+    if (!dt_ok_ || s.dt < s.orifice.network.relaxation_time) return;
+    const std::string msg = "the spring network is unstable: time.dt = " + fmt(s.dt) +
+                            " must be < orifice.network.relaxation_time = " +
+                            fmt(s.orifice.network.relaxation_time);
+    if (relax_node_) error(relax_node_->loc, "orifice.network.relaxation_time", msg);
+    else if (dt_node_) error(dt_node_->loc, "time.dt", msg);
+    else error(root.loc, "time.dt", msg);
+  }
+
+  void campaign(const SNode& n, Scene& s) {
+    const std::string path = "campaign";
+    CampaignConfig& c = s.campaign;
+    if (!open_map(n, path, {"trials_per_controller", "controllers", "distance", "start_box"})) return;
+    c.enabled = true;
+    if (const SNode* v = n.find("trials_per_controller")) {
+      double k = 0;
+      if (number(*v, join(path, "trials_per_controller"), closed(1, 10000), k)) {
+        if (k != std::floor(k)) error(v->loc, join(path, "trials_per_controller"), "must be an integer (got " + v->text + ")");
+        else c.trials_per_controller = static_cast<int>(k);
+      }
+    }
+    if (const SNode* v = n.find("controllers")) {
+      if (!v->is_sequence() || v->items.empty()) {
+        error(v->loc, join(path, "controllers"), "expected a non-empty list of controller types, got " + describe(*v));
+      } else {
+        c.controllers.clear();
+        for (std::size_t i = 0; i < v->items.size(); ++i) {
+          const int k = choice(v->items[i], join(join(path, "controllers"), i), {"wrist", "tip", "adaptive"});
+          if (k < 0) continue;
+          const auto t = static_cast<ControllerType>(k);
+          if (std::find(c.controllers.begin(), c.controllers.end(), t) != c.controllers.end())
+            error(v->items[i].loc, join(join(path, "controllers"), i), "listed twice");
+          else
+            c.controllers.push_back(t);
+        }
+      }
+    }
+    if (const SNode* v = n.find("distance")) number(*v, join(path, "distance"), left_open(0, 0.2), c.distance);
+    if (const SNode* v = n.find("start_box")) vec3(*v, join(path, "start_box"), closed(0, 0.1), c.start_box);
   }
 
   // Sets only the keys present, so a trial's map overrides the scene's key by key.
@@ -530,7 +671,7 @@ class Reader {
     for (std::size_t i = 0; i < n.items.size(); ++i) {
       const SNode& t = n.items[i];
       const std::string path = join("trials", i);
-      if (!open_map(t, path, {"name", "delta_T", "mode", "controller"})) continue;
+      if (!open_map(t, path, {"name", "delta_T", "mode", "controller", "start_offset"})) continue;
       TrialConfig trial;
       trial.loc = t.loc;
       trial.controller = s.controller;
@@ -553,6 +694,7 @@ class Reader {
             trial.delta_T = v;
         }
       }
+      if (const SNode* o = t.find("start_offset")) vec3(*o, join(path, "start_offset"), closed(-0.1, 0.1), trial.start_offset);
       if (const SNode* m = t.find("mode")) {
         const int k = choice(*m, join(path, "mode"), {"free", "locked", "adjust"});
         if (k >= 0) trial.mode = static_cast<Mode>(k);
@@ -564,6 +706,9 @@ class Reader {
 
  private:
   std::vector<Diagnostic>& diags_;
+  const SNode* dt_node_ = nullptr;
+  const SNode* relax_node_ = nullptr;
+  bool settle_written_ = false;
   bool duration_ok_ = true;  // false once a written value failed: skip cross-checks on it
   bool dt_ok_ = true;
 };

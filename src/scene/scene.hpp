@@ -55,6 +55,9 @@ const char* to_string(ControllerType t);
 const char* to_string(Increment i);
 const char* to_string(Mode m);
 
+enum class WristKind { passive, rigid };
+const char* to_string(WristKind w);
+
 // One body of the arm, in its modified-DH link frame.
 struct LinkParams {
   double mass = 1.0;             // kg
@@ -69,6 +72,9 @@ struct RobotConfig {
   std::array<double, 6> q_min{};          // rad, joint limits (a trial that reaches one diverges)
   std::array<double, 6> q_max{};
   double gravity_compensation = 1.0;      // scale on tau_grav (1 = exact model)
+  // passive: joints 4-6 turn freely (the free wrist); rigid: they are locked at q0,
+  // a rigid instrument holder (the paper's opening comparison)
+  WristKind wrist = WristKind::passive;
   Vec3 gravity = Vec3(0, 0, -9.81);       // m/s^2, robot frame
 };
 
@@ -79,12 +85,54 @@ struct InstrumentConfig {
   double mass = 0.30;            // kg
   double com_distance = 0.15;    // m, from W along the axis
   Vec3 inertia = Vec3(2.3e-3, 2.3e-3, 1.0e-4);  // kg m^2 about the COM (x, y across, z along)
+  double radius = 0.011;         // m, shaft radius (a transrectal probe is ~22 mm across)
+};
+
+// A fixed insertion point A held by a stiff soft constraint on the shaft.
+struct FulcrumConfig {
+  double stiffness = 5000.0;     // N/m, lateral, shaft to A
+  double damping = 20.0;         // N s/m, lateral
+  double axial_damping = 5.0;    // N s/m, sliding along the shaft
+};
+
+// One stretch of a channel spring network, from the entry along the channel axis.
+struct NetworkSection {
+  double length = 0.02;          // m
+  double wall_radius = 0.009;    // m, channel wall at rest; < probe radius = preload
+  double modulus = 30e3;         // Pa, Young's modulus of the tissue between nodes
+  // Pa, modulus of the tissue that anchors the channel, by direction across it:
+  // lateral (x), anterior (+z side), posterior (-z side)
+  double anchor_lateral = 30e3;
+  double anchor_anterior = 30e3;
+  double anchor_posterior = 30e3;
+};
+
+// Spring network around a channel: rings of nodes (a wall ring touching the probe and
+// a middle ring) every `spacing` along the axis, springs to neighbours and to fixed
+// anchors at `outer_radius`. Nodes are overdamped (see README, "Orifices").
+struct NetworkConfig {
+  double spacing = 0.005;          // m between rings along the channel
+  int spokes = 8;                  // nodes per ring
+  double outer_radius = 0.04;      // m, where the tissue is held (jaw, pelvis)
+  double relaxation_time = 0.01;   // s, node damping = this x the node's stiffness
+  double contact_stiffness = 2000; // N/m, probe on one wall node
+  double lateral_damping = 0.5;    // N s/m per wall node in contact
+  double friction = 0.2;           // Coulomb coefficient, probe on tissue, along the shaft
+  double axial_damping = 0.5;      // N s/m per wall node in contact, along the shaft
+  std::vector<NetworkSection> sections;
 };
 
 struct OrificeConfig {
   OrificeType type = OrificeType::jacobian;
   Mat3 jacobian = Mat3::Identity();  // jacobian orifice: T = T0 + J (W - W0)
+  Vec3 point = Vec3::Zero();         // m: fulcrum A, or the channel's entry (robot frame)
+  Vec3 axis = Vec3(0, 1, 0);         // channel direction into the body (unit)
+  FulcrumConfig fulcrum;
+  NetworkConfig network;
 };
+
+// The documented defaults of each orifice type, placed for the default robot.
+OrificeConfig default_orifice(OrificeType type);
 
 struct BroydenConfig {
   double alpha = 0.5;                          // eq. 12 gain, (0, 1]
@@ -106,7 +154,19 @@ struct TrialConfig {
   Vec3 delta_T = Vec3::Zero();  // m, commanded tip displacement
   Mode mode = Mode::adjust;
   ControllerConfig controller;  // the scene's controller with the trial's overrides
+  Vec3 start_offset = Vec3::Zero();  // m, W start relative to the scene's W0 (settled there)
   SourceLoc loc;                // where the trial is defined (for late errors)
+};
+
+// A campaign generates trials from the seed (paper §V): for each controller, the same
+// `trials_per_controller` starts (W offsets drawn uniformly in +-start_box) and moves
+// of `distance` in a direction drawn uniformly across the insertion axis.
+struct CampaignConfig {
+  bool enabled = false;
+  int trials_per_controller = 20;
+  std::vector<ControllerType> controllers{ControllerType::tip, ControllerType::adaptive};
+  double distance = 0.02;              // m
+  Vec3 start_box = Vec3(0.01, 0.01, 0.01);  // m, half-widths
 };
 
 struct MetricsConfig {
@@ -121,17 +181,22 @@ struct Scene {
   double duration = 10.0;  // s
   double dt = 1e-3;        // s, physics and control step
   double log_dt = 0.01;    // s, CSV sample period
+  double settle = 0.0;     // s, locked settling before t = 0 (physical orifices)
   RobotConfig robot;
   InstrumentConfig instrument;
   OrificeConfig orifice;
   ControllerConfig controller;  // scene default
   MetricsConfig metrics;
+  CampaignConfig campaign;
   std::vector<TrialConfig> trials;
 };
 
 // The documented default of every key (Apollo from Table III, a tip controller, a
 // jacobian orifice with the paper's J). The parser starts from this.
 Scene default_scene();
+
+// Appends the campaign's generated trials (names <controller>_<index>).
+void expand_campaign(Scene& s);
 
 // Reads, overrides and validates a scene. `overrides` are `PATH=VALUE` strings
 // (SPEC §5) applied before validation. Throws SceneError with every problem found.

@@ -16,6 +16,7 @@ struct MetricsResult {
 
 class MetricsAccumulator {
  public:
+  MetricsAccumulator() = default;
   MetricsAccumulator(double tolerance, const Vec3& T0, const Vec3& delta_T);
   // one control sample at time t (s) with tip T and target T_d (m)
   void add(double t, const Vec3& T, const Vec3& T_d);
@@ -23,10 +24,10 @@ class MetricsAccumulator {
   double last_error() const { return last_error_; }
 
  private:
-  double tol_;
-  Vec3 T0_;
-  Vec3 u_;          // unit direction of dT (zero when dT = 0)
-  double dT_norm_;
+  double tol_ = 0.0;
+  Vec3 T0_ = Vec3::Zero();
+  Vec3 u_ = Vec3::Zero();   // unit direction of dT (zero when dT = 0)
+  double dT_norm_ = 0.0;
   double peak_ = 0.0;
   double overshoot_ = 0.0;
   double last_error_ = 0.0;

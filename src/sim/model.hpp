@@ -2,6 +2,7 @@
 // Trials read it concurrently and never change it.
 #pragma once
 
+#include "orifice/orifice.hpp"
 #include "robot/kinematics.hpp"
 #include "scene/scene.hpp"
 
@@ -15,6 +16,9 @@ struct WorldModel {
   Vec3 W0 = Vec3::Zero();  // m, wrist centre at q0
   Vec3 T0 = Vec3::Zero();  // m, instrument tip at q0 (the plant's T0 too)
   Mat3 J_r0 = Mat3::Zero();
+  orifice::OrificeModel orifice;
+  // joints 4-6 built fixed: the jacobian plant holds them, and a rigid holder too
+  bool wrist_held = true;
 };
 
 // Throws SceneError (located at the robot keys) when the start pose is unusable,

@@ -31,18 +31,22 @@ control::ControllerParams controller_params(const ControllerConfig& c, double dt
 Vec3 commanded(const TrialConfig& cfg) {
   return cfg.mode == Mode::adjust ? cfg.delta_T : Vec3::Zero();
 }
+// smooth 0 -> 1 over [0, 1] (zero velocity at both ends)
+double ramp(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
 }  // namespace
 
 Trial::Trial(const WorldModel& model, const TrialConfig& cfg)
-    : model_(model),
-      cfg_(cfg),
-      metrics_(model.scene.metrics.tolerance, model.T0, commanded(cfg)),
-      dt_(model.scene.dt) {
+    : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
   const Scene& sc = model.scene;
   robot::ApolloOptions opt;
-  opt.wrist_held = sc.orifice.type == OrificeType::jacobian;
+  opt.wrist_held = model.wrist_held;
   opt.dt = dt_;
   arm_ = std::make_unique<robot::ApolloSim>(model.kin, sc.robot, sc.instrument, model.q0, opt);
+  tissue_ = orifice::initial_state(model.orifice);
+  tau_motor_.setZero();
 
   plant_.J = sc.orifice.jacobian;
   plant_.W0 = model.W0;
@@ -51,38 +55,107 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg)
   params_ = controller_params(cfg.controller, dt_);
   // Start from the locked mode's steady state: the integral already balances what
   // gravity compensation misses (the held wrist's moment, a scaled model), so t = 0
-  // is an equilibrium and the transient is the adjust move alone.
+  // is an equilibrium and the transient is the adjust move alone. With a physical
+  // orifice the tissue's share is found by settling.
   Vec3 integral0 = Vec3::Zero();
-  if (params_.ki > 0.0) {
+  if (params_.ki > 0.0 && model.wrist_held) {
     const robot::Joints hold = robot::gravity_torque_full(model.kin, model.frames0);
     const Vec3 residual = hold.head<3>() - robot::gravity_compensation(model.kin, model.frames0);
     integral0 = control::guarded_solve(Mat3(params_.ki * model.J_r0.transpose()), residual).x;
   }
-  if (cfg.mode != Mode::adjust) params_.type = ControllerType::tip;  // W_d = W0
   ctrl_ = control::init_controller(params_, cfg.controller.J_hat0, model.W0, model.T0,
-                                   commanded(cfg), integral0);
+                                   Vec3::Zero(), integral0);
+  // the torque held before the move: the locked steady state
+  tau3_ = robot::gravity_compensation(model.kin, model.frames0) +
+          model.J_r0.transpose() * (params_.ki * integral0);
 
-  steps_ = std::llround(sc.duration / dt_);
-  log_every_ = std::max<std::int64_t>(1, std::llround(sc.log_dt / dt_));
-  divergence_ = sc.metrics.divergence.value_or(std::max(0.05, 5.0 * commanded(cfg).norm()));
+  settling_ = true;
+  sense();
+  if (!done_ && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) settle(sc.settle, cfg.start_offset);
+  settling_ = false;
+  start_clock();
+}
 
-  result_.name = cfg.name;
-  result_.controller = cfg.controller.type;
-  result_.mode = cfg.mode;
-  result_.orifice = sc.orifice.type;
-  result_.log.reserve(static_cast<std::size_t>(steps_ / log_every_ + 2));
-  F_.setZero();
-  // the t = 0 row logs the torque held before the move: the locked steady state
-  tau3_ = robot::gravity_compensation(model.kin, model.frames0);
-  if (cfg.mode != Mode::free) tau3_ += model.J_r0.transpose() * (params_.ki * integral0);
-
-  // the first sample, t = 0
-  if (sense()) {
-    log();
-  }
+Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& from,
+             const Vec3& W_hold, const control::ControllerParams& gains)
+    : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
+  const Scene& sc = model.scene;
+  robot::ApolloOptions opt;
+  opt.wrist_held = model.wrist_held;
+  opt.dt = dt_;
+  arm_ = std::make_unique<robot::ApolloSim>(model.kin, sc.robot, sc.instrument, from.q, opt);
+  arm_->set_state(from.q, from.qd);
+  tissue_ = orifice::initial_state(model.orifice);
+  tissue_.x = from.nodes;
+  tau_motor_.setZero();
+  plant_.J = sc.orifice.jacobian;
+  plant_.W0 = model.W0;
+  plant_.T0 = model.T0;
+  params_ = gains;
+  params_.dt = dt_;
+  params_.type = ControllerType::tip;
+  const Vec3 integral = params_.ki > 0.0 ? Vec3(from.f_integral / params_.ki) : Vec3::Zero();
+  ctrl_ = control::init_controller(params_, Mat3::Identity(), W_hold, Vec3::Zero(), Vec3::Zero(), integral);
+  ctrl_.W_d = W_hold;
+  tau3_.setZero();
+  settling_ = true;  // no metrics, no divergence: this is a measurement hold
+  sense();
+  steps_ = std::numeric_limits<std::int64_t>::max();
 }
 
 Trial::~Trial() = default;
+
+void Trial::settle(double duration, const Vec3& offset) {
+  // Positioning before the trial, as the urologist does before locking: W is held
+  // stiffly (the probe measurement's gains) and moved smoothly to W0 + offset over
+  // the first half, so the arm, the wrist and the tissue come to rest there. The
+  // trial's PI then takes over with the same integral force.
+  const control::ControllerParams trial_params = params_;
+  params_ = probe_hold_gains();
+  params_.dt = dt_;
+  params_.type = ControllerType::tip;
+  ctrl_.integral *= trial_params.ki > 0.0 ? trial_params.ki / params_.ki : 0.0;
+  const Vec3 W_start = model_.W0;
+  const std::int64_t n = std::max<std::int64_t>(1, std::llround(duration / dt_));
+  for (std::int64_t i = 1; i <= n && !done_; ++i) {
+    ctrl_.W_d = W_start + ramp(2.0 * static_cast<double>(i) / static_cast<double>(n)) * offset;
+    control();
+    actuate();
+    physics();
+    sense();
+  }
+  ctrl_.W_d = W_start + offset;
+  ctrl_.integral *= trial_params.ki > 0.0 ? params_.ki / trial_params.ki : 0.0;
+  params_ = trial_params;
+}
+
+void Trial::start_clock() {
+  const Scene& sc = model_.scene;
+  k_ = 0;
+  mode_ = cfg_.mode;
+  // t = 0 is wherever settling left the arm: the plant and the targets start there
+  plant_.W0 = W_;
+  plant_.T0 = T_;
+  if (model_.scene.orifice.type == OrificeType::jacobian) T_ = plant_.tip(W_);
+  control::ControllerParams p = params_;
+  if (cfg_.mode != Mode::adjust) p.type = ControllerType::tip;  // W_d = W0
+  const Vec3 integral = ctrl_.integral;
+  ctrl_ = control::init_controller(p, cfg_.controller.J_hat0, W_, T_, commanded(cfg_), integral);
+  metrics_ = MetricsAccumulator(sc.metrics.tolerance, T_, commanded(cfg_));
+  steps_ = std::llround(sc.duration / dt_);
+  log_every_ = std::max<std::int64_t>(1, std::llround(sc.log_dt / dt_));
+  divergence_ = sc.metrics.divergence.value_or(std::max(0.05, 5.0 * commanded(cfg_).norm()));
+
+  result_.name = cfg_.name;
+  result_.controller = cfg_.controller.type;
+  result_.mode = cfg_.mode;
+  result_.orifice = sc.orifice.type;
+  result_.log.reserve(static_cast<std::size_t>(steps_ / log_every_ + 2));
+  if (!done_) {
+    metrics_.add(0.0, T_, ctrl_.T_d);
+    log();
+  }
+}
 
 void Trial::stop(const std::string& reason) {
   result_.status = Status::diverged;
@@ -100,7 +173,7 @@ bool Trial::sense() {
   const Vec3 W = frames_.wrist();
   // the tip as the passive-joint encoders give it; with the jacobian orifice the
   // plant defines it from W
-  const Vec3 T = plant_.tip(W);
+  const Vec3 T = model_.orifice.physical() ? robot::tip(model_.kin, frames_) : plant_.tip(W);
   if (!W.allFinite() || !T.allFinite()) {
     stop("non-finite wrist or tip position");
     return false;
@@ -109,29 +182,37 @@ bool Trial::sense() {
   T_ = T;
   // W depends on q1..q3 only: its rate from the encoders' rates through J_r
   Wdot_ = robot::wrist_jacobian(frames_) * qd_.head<3>();
+  shaft_.W = W_;
+  const Vec3 tip_phys = robot::tip(model_.kin, frames_);
+  shaft_.length = (tip_phys - W_).norm();
+  shaft_.u = (tip_phys - W_) / shaft_.length;
+  shaft_.radius = model_.scene.instrument.radius;
+  shaft_.v_W = Wdot_;
+  shaft_.omega.setZero();
+  for (int j = 0; j < 6; ++j) shaft_.omega += frames_.f[j + 1].linear().col(2) * qd_[j];
+  if (settling_) return true;
+
   metrics_.add(time(), T_, ctrl_.T_d);
   const auto& rb = model_.scene.robot;
-  const int checked = model_.scene.orifice.type == OrificeType::jacobian ? 3 : 6;
+  const int checked = model_.wrist_held ? 3 : 6;
   for (int i = 0; i < checked; ++i) {
     if (q_[i] <= rb.q_min[i] || q_[i] >= rb.q_max[i]) {
       stop("joint " + std::to_string(i + 1) + " reached its limit");
       return true;  // the state is valid: log it, then stop
     }
   }
-  if (metrics_.last_error() > divergence_) {
-    stop("tip error passed the divergence threshold");
-  }
+  if (metrics_.last_error() > divergence_) stop("tip error passed the divergence threshold");
   return true;
 }
 
 void Trial::estimate() {
-  if (cfg_.mode == Mode::adjust && params_.type == ControllerType::adaptive) {
+  if (mode_ == Mode::adjust && params_.type == ControllerType::adaptive) {
     control::estimate(params_.broyden, ctrl_.est, W_, T_);
   }
 }
 
 void Trial::control() {
-  switch (cfg_.mode) {
+  switch (mode_) {
     case Mode::free: cmd_ = control::Command{}; break;
     case Mode::locked: cmd_ = control::control_locked(params_, ctrl_, W_, Wdot_); break;
     case Mode::adjust: cmd_ = control::control_adjust(params_, ctrl_, W_, Wdot_, T_); break;
@@ -140,15 +221,27 @@ void Trial::control() {
 }
 
 void Trial::actuate() {
-  // eq. 3 / eq. 6: tau = tau_grav + J_r^T f
+  // eq. 3 / eq. 6: tau = tau_grav + J_r^T f on the active joints; the wrist is passive
   const Mat3 Jr = robot::wrist_jacobian(frames_);
   tau3_ = robot::gravity_compensation(model_.kin, frames_) + Jr.transpose() * cmd_.f;
-  robot::Joints tau = robot::Joints::Zero();
-  tau.head<3>() = tau3_;
-  arm_->actuate(tau);
+  tau_motor_.setZero();
+  tau_motor_.head<3>() = tau3_;
 }
 
-void Trial::physics() { arm_->step(); }
+void Trial::physics() {
+  robot::Joints tau = tau_motor_;
+  if (model_.orifice.physical()) {
+    // the tissue's push on the shaft, as joint torques: tau_j = z_j . (M_W + (W - o_j) x F)
+    load_ = orifice::step(model_.orifice, tissue_, shaft_, dt_);
+    for (int j = 0; j < 6; ++j) {
+      const Vec3 z = frames_.f[j + 1].linear().col(2);
+      const Vec3 o = frames_.f[j + 1].translation();
+      tau[j] += z.dot(load_.M_W + (W_ - o).cross(load_.F));
+    }
+  }
+  arm_->actuate(tau);
+  arm_->step();
+}
 
 void Trial::log() {
   if (k_ % log_every_ != 0 && !done_ && k_ != steps_) return;
@@ -157,9 +250,9 @@ void Trial::log() {
   s.W = W_;
   // the W the PI is pulling towards: W_d of the wrist law and the locked mode,
   // W + J_hat^-1 (T_d - T) for the tip laws
-  if (cfg_.mode == Mode::free) {
+  if (mode_ == Mode::free) {
     s.W_d = W_;
-  } else if (cfg_.mode == Mode::locked || params_.type == ControllerType::wrist) {
+  } else if (mode_ == Mode::locked || params_.type == ControllerType::wrist) {
     s.W_d = ctrl_.W_d;
   } else {
     s.W_d = W_ + control::guarded_solve(ctrl_.est.J_hat, ctrl_.T_d - T_).x;
@@ -169,7 +262,7 @@ void Trial::log() {
   s.e = (ctrl_.T_d - T_).norm();
   s.J_hat = ctrl_.est.J_hat;
   s.tau = tau3_;
-  s.F = F_;
+  s.F = load_.F;
   result_.log.push_back(s);
 }
 
@@ -185,10 +278,29 @@ bool Trial::step() {
   physics();
   ++k_;
   const bool valid = sense();
-  result_.max_orifice_force = std::max(result_.max_orifice_force, F_.norm());
-  if (valid) log();
+  if (!settling_) {
+    result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
+    if (valid) log();
+  }
   if (k_ >= steps_) done_ = true;
   return !done_;
+}
+
+Snapshot Trial::snapshot() const {
+  Snapshot s;
+  s.q = q_;
+  s.qd = qd_;
+  s.nodes = tissue_.x;
+  s.f_integral = params_.ki * ctrl_.integral;
+  return s;
+}
+
+double Trial::energy() const {
+  double v = 0.0;
+  const auto& kin = model_.kin;
+  for (int k = 0; k < 6; ++k) v -= kin.links[k].mass * kin.gravity.dot(frames_.f[k + 1] * kin.links[k].com);
+  v -= kin.instrument_mass * kin.gravity.dot(frames_.f[6] * kin.instrument_com);
+  return v + arm_->kinetic_energy() + orifice::energy(model_.orifice, tissue_, shaft_);
 }
 
 TrialResult Trial::finish() {
@@ -210,7 +322,69 @@ TrialResult Trial::finish() {
 
 TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg) {
   Trial t(model, cfg);
-  return t.finish();
+  Probe p;
+  const bool measured = !t.done();
+  if (measured) p = measure_jacobian(model, cfg, t.snapshot());
+  TrialResult r = t.finish();
+  if (measured) r.probe_start = p;
+  return r;
+}
+
+control::ControllerParams probe_hold_gains() {
+  // 2000 N/m against the trials' 60: each 1 mm probe move (and the settling before a
+  // trial) is done in a fraction of a second. What the tissue does for a given W does
+  // not depend on how W got there, but for friction.
+  control::ControllerParams hold;
+  hold.kp = 2000.0;
+  hold.ki = 4000.0;
+  hold.kd = 150.0;
+  return hold;
+}
+
+Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at) {
+  const control::ControllerParams hold = probe_hold_gains();
+  constexpr double h = 1e-3;        // m
+  constexpr double hold_time = 1.0; // s
+  robot::Frames fr;
+  robot::forward(model.kin, at.q, fr);
+  const Vec3 W0 = fr.wrist();
+  Mat3 dW, dT;
+  Vec3 Tc = Vec3::Zero();
+  for (int k = 0; k < 3; ++k) {
+    Vec3 Wp[2], Tp[2];
+    for (int side = 0; side < 2; ++side) {
+      const Vec3 target = W0 + (side == 0 ? h : -h) * Vec3::Unit(k);
+      Trial t(model, cfg, at, target, hold);
+      const auto n = std::llround(hold_time / model.scene.dt);
+      for (std::int64_t i = 0; i < n && !t.done(); ++i) t.step();
+      Wp[side] = t.wrist();
+      Tp[side] = t.tip();
+    }
+    dW.col(k) = Wp[0] - Wp[1];
+    dT.col(k) = Tp[0] - Tp[1];
+    Tc += 0.5 * (Tp[0] + Tp[1]) / 3.0;
+  }
+  Probe p;
+  p.J = dT * dW.inverse();
+  p.W = W0;
+  // the tip at W0 itself, from the symmetric pairs
+  p.T = Tc;
+  // the point of the shaft that moves least laterally when W moves across it:
+  // delta(s) = dW + (s / L) (dT - dW) for the two lateral unit moves
+  const Vec3 u = (p.T - W0).normalized();
+  const double L = (p.T - W0).norm();
+  double num = 0.0, den = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 e = Vec3::Unit(k);
+    const Vec3 a = e - u.dot(e) * u;
+    const Vec3 dd = p.J * e - e;
+    const Vec3 b = dd - u.dot(dd) * u;
+    num += a.dot(b);
+    den += b.dot(b);
+  }
+  const double s = den > 0.0 ? -num / den * L : 0.0;
+  p.pivot = W0 + s * u;
+  return p;
 }
 
 }  // namespace keyhole::sim

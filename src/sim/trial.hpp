@@ -9,6 +9,7 @@
 
 #include "control/controller.hpp"
 #include "orifice/jacobian.hpp"
+#include "orifice/orifice.hpp"
 #include "robot/apollo.hpp"
 #include "sim/metrics.hpp"
 #include "sim/model.hpp"
@@ -25,7 +26,14 @@ struct Sample {
   double e = 0.0;
   Mat3 J_hat;
   Vec3 tau;  // N m, motor torques of joints 1-3 held over the step that ended at t
-  Vec3 F;    // force of the orifice on the instrument, N
+  Vec3 F;    // N, force of the orifice on the instrument over that step
+};
+
+// J measured by small settled W displacements (finite differences).
+struct Probe {
+  Mat3 J = Mat3::Zero();
+  Vec3 W = Vec3::Zero(), T = Vec3::Zero();
+  Vec3 pivot = Vec3::Zero();  // instantaneous centre of rotation on the shaft, m
 };
 
 struct TrialResult {
@@ -41,12 +49,24 @@ struct TrialResult {
   Mat3 final_J_hat = Mat3::Identity();
   std::int64_t J_hat_updates = 0;
   std::int64_t damped_solves = 0;  // control steps where J_hat was too near singular
+  std::optional<Probe> probe_start;  // J measured at t = 0
   std::vector<Sample> log;
+};
+
+// Everything needed to restart the physics from an instant.
+struct Snapshot {
+  robot::Joints q, qd;
+  std::vector<Vec3> nodes;
+  Vec3 f_integral = Vec3::Zero();  // N, the PI's integral force ki * int(eps)
 };
 
 class Trial {
  public:
+  // Settles in the locked mode at W0 + start_offset for time.settle, then t = 0.
   Trial(const WorldModel& model, const TrialConfig& cfg);
+  // A locked hold of W_hold from a snapshot, with the given gains (probe moves).
+  Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& from, const Vec3& W_hold,
+        const control::ControllerParams& gains);
   ~Trial();
   Trial(const Trial&) = delete;
   Trial& operator=(const Trial&) = delete;
@@ -54,13 +74,20 @@ class Trial {
   // Advances one dt; false once the trial has ended (duration reached or diverged).
   bool step();
   bool done() const { return done_; }
-  double time() const { return k_ * dt_; }
+  double time() const { return static_cast<double>(k_) * dt_; }
   // Runs to the end and returns the result (the trial cannot be stepped after).
   TrialResult finish();
 
   const Vec3& wrist() const { return W_; }
   const Vec3& tip() const { return T_; }
+  const Vec3& orifice_force() const { return load_.F; }
   const robot::ApolloSim& arm() const { return *arm_; }
+  const robot::Frames& frames() const { return frames_; }
+  const orifice::OrificeState& tissue() const { return tissue_; }
+  const orifice::Shaft& shaft() const { return shaft_; }
+  Snapshot snapshot() const;
+  // total mechanical energy: arm kinetic + gravity potential + tissue springs, J
+  double energy() const;
 
  private:
   bool sense();  // false when the state is unusable (non-finite, joint limit, diverged)
@@ -70,30 +97,43 @@ class Trial {
   void physics();
   void log();
   void stop(const std::string& reason);
+  void settle(double duration, const Vec3& offset);
+  void start_clock();
 
   const WorldModel& model_;
   const TrialConfig& cfg_;
   std::unique_ptr<robot::ApolloSim> arm_;
   orifice::JacobianPlant plant_;
+  orifice::OrificeState tissue_;
+  orifice::Shaft shaft_;
+  orifice::Load load_;
   control::ControllerParams params_;
   control::ControllerState ctrl_;
   control::Command cmd_;
   MetricsAccumulator metrics_;
   TrialResult result_;
 
+  Mode mode_;                 // the mode being run (locked while settling)
+  bool settling_ = false;
   double dt_;
   std::int64_t k_ = 0;        // current sample index, t = k dt
-  std::int64_t steps_;        // samples after the first
-  std::int64_t log_every_;
-  double divergence_;
+  std::int64_t steps_ = 0;    // samples after the first
+  std::int64_t log_every_ = 1;
+  double divergence_ = 0.0;
   bool done_ = false;
 
-  robot::Joints q_, qd_;
+  robot::Joints q_, qd_, tau_motor_;
   robot::Frames frames_;
-  Vec3 W_, Wdot_, T_, F_;
+  Vec3 W_, Wdot_, T_;
   Vec3 tau3_;
 };
 
 TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg);
+
+// The stiff W hold used to settle before a trial and to probe J.
+control::ControllerParams probe_hold_gains();
+
+// Measures J at the snapshot: W moved by +-h along each axis, each hold settled.
+Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at);
 
 }  // namespace keyhole::sim

@@ -521,11 +521,35 @@ trials:
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 orifice:
-  type: foam
+  type: sponge
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {4, 9, "orifice.type", "orifice type 'foam' is not available yet (only 'jacobian')"}));
+)", {4, 9, "orifice.type", "expected one of jacobian, fulcrum, foam, rectal, got 'sponge'"}));
+}
+
+TEST(SceneErrors, OrificeKeysBelongToTheirType) {
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+orifice:
+  type: fulcrum
+  network: {spacing: 0.01}
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 12, "orifice.network", "only allowed with orifice types 'foam' and 'rectal'"}));
+  // the explicit spring network must be stable at the scene's step
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+  dt: 0.002
+orifice:
+  type: foam
+  network:
+    relaxation_time: 0.001
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {7, 22, "orifice.network.relaxation_time", "the spring network is unstable"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 orifice:

@@ -1,0 +1,25 @@
+// Triangle meshes from files (OBJ, STL, ... anything assimp reads), flattened into
+// one vertex/index list in the file's own coordinates (m).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace keyhole::render {
+
+struct Mesh {
+  std::vector<float> positions;       // x y z per vertex, m
+  std::vector<float> normals;         // unit, one per vertex
+  std::vector<std::uint32_t> indices; // three per triangle
+  std::size_t vertex_count() const { return positions.size() / 3; }
+  std::size_t triangle_count() const { return indices.size() / 3; }
+};
+
+// Loads every mesh of the file with its node transforms applied, smooth normals
+// generated where the file has none. Throws std::runtime_error naming the path and
+// assimp's message for a missing, unreadable or corrupt file, or one with no
+// triangles.
+Mesh load_mesh(const std::string& path);
+
+}  // namespace keyhole::render

@@ -1,0 +1,259 @@
+// SPEC §11: a control step makes no heap allocation. Global operator new/delete are
+// replaced by counting versions (malloc/free underneath, so sanitizers still see
+// every block); the count is taken only inside a CountAllocations scope, on the
+// thread that opened it.
+#include <gtest/gtest.h>
+
+#include <cstddef>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+#include "control/controller.hpp"
+#include "control/linalg.hpp"
+
+namespace {
+
+thread_local bool t_counting = false;
+thread_local long t_allocations = 0;
+
+void* allocate(std::size_t n) {
+  if (t_counting) ++t_allocations;
+  return std::malloc(n == 0 ? 1 : n);
+}
+
+void* allocate_aligned(std::size_t n, std::align_val_t al) {
+  if (t_counting) ++t_allocations;
+  const auto a = static_cast<std::size_t>(al);
+  const std::size_t size = (n + a - 1) / a * a;  // aligned_alloc wants a multiple
+  return std::aligned_alloc(a, size == 0 ? a : size);
+}
+
+void* or_throw(void* p) {
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+
+}  // namespace
+
+// GCC pairs the inlined replacement new with free() and warns of a mismatch; both
+// sides are ours and consistent (malloc/aligned_alloc with free).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+void* operator new(std::size_t n) { return or_throw(allocate(n)); }
+void* operator new[](std::size_t n) { return or_throw(allocate(n)); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return allocate(n); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return allocate(n); }
+void* operator new(std::size_t n, std::align_val_t a) { return or_throw(allocate_aligned(n, a)); }
+void* operator new[](std::size_t n, std::align_val_t a) { return or_throw(allocate_aligned(n, a)); }
+void* operator new(std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
+  return allocate_aligned(n, a);
+}
+void* operator new[](std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
+  return allocate_aligned(n, a);
+}
+
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { std::free(p); }
+
+#pragma GCC diagnostic pop
+
+namespace keyhole::control {
+namespace {
+
+// Counts the allocations made on this thread while it lives.
+class CountAllocations {
+ public:
+  CountAllocations() {
+    t_allocations = 0;
+    t_counting = true;
+  }
+  ~CountAllocations() { t_counting = false; }
+  long count() const { return t_allocations; }
+};
+
+// Keeps a value observable so the compiler cannot drop the call that made it.
+template <class T>
+void keep(const T& v) {
+  asm volatile("" : : "r"(&v) : "memory");
+}
+
+Mat3 plant_J() {
+  Mat3 J;
+  J << -0.5, 0, 0, 0, 1, 0, 0, 0, -0.5;
+  return J;
+}
+
+ControllerParams params(ControllerType type) {
+  ControllerParams p;
+  p.type = type;
+  p.kp = 60.0;
+  p.ki = 20.0;
+  p.kd = 30.0;
+  p.dt = 0.002;
+  return p;
+}
+
+const Vec3 kW0(0.25, 0.0, -0.30);
+const Vec3 kT0(0.25, 0.30, -0.30);
+const Vec3 kDeltaT(0.010, 0.0, 0.0);
+
+TEST(NoAlloc, TheCounterSeesAVector) {
+  long n = 0;
+  {
+    CountAllocations c;
+    std::vector<double> v(100);
+    keep(v);
+    keep(v.data());
+    n = c.count();
+  }
+  EXPECT_GE(n, 1);
+}
+
+TEST(NoAlloc, ControlLocked) {
+  const ControllerParams p = params(ControllerType::tip);
+  ControllerState s = init_controller(p, plant_J(), kW0, kT0, kDeltaT, Vec3::Zero());
+  const Vec3 W = kW0 + Vec3(1e-3, 0, 0), Wdot(1e-3, 0, 0);
+  CountAllocations c;
+  const Command cmd = control_locked(p, s, W, Wdot);
+  keep(cmd);
+  EXPECT_EQ(c.count(), 0);
+}
+
+class NoAllocAdjust : public ::testing::TestWithParam<ControllerType> {};
+
+TEST_P(NoAllocAdjust, ControlAdjust) {
+  const ControllerParams p = params(GetParam());
+  ControllerState s = init_controller(p, plant_J(), kW0, kT0, kDeltaT, Vec3::Zero());
+  const Vec3 W = kW0 + Vec3(1e-3, 0, 0), Wdot(1e-3, 0, 0);
+  const Vec3 T = kT0 + plant_J() * (W - kW0);
+  CountAllocations c;
+  const Command cmd = control_adjust(p, s, W, Wdot, T);
+  keep(cmd);
+  EXPECT_EQ(c.count(), 0);
+}
+
+TEST_P(NoAllocAdjust, ControlAdjustNearSingularEstimate) {
+  // the damped branch of the solve (wrist ignores J_hat, still must not allocate)
+  ControllerParams p = params(GetParam());
+  ControllerState s = init_controller(p, plant_J(), kW0, kT0, kDeltaT, Vec3::Zero());
+  s.est.J_hat.row(2) = s.est.J_hat.row(0) * 1.0 + Eigen::RowVector3d(0, 0, 1e-9);
+  const Vec3 W = kW0, Wdot = Vec3::Zero(), T = kT0;
+  CountAllocations c;
+  const Command cmd = control_adjust(p, s, W, Wdot, T);
+  keep(cmd);
+  EXPECT_EQ(c.count(), 0);
+  if (GetParam() != ControllerType::wrist) {
+    EXPECT_EQ(cmd.solve, SolveKind::damped);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Laws, NoAllocAdjust,
+                         ::testing::Values(ControllerType::wrist, ControllerType::tip,
+                                           ControllerType::adaptive),
+                         [](const auto& info) { return std::string(to_string(info.param)); });
+
+TEST(NoAlloc, EstimateWithUpdate) {
+  BroydenParams p;
+  BroydenState s;
+  s.J_hat = plant_J();
+  ASSERT_EQ(estimate(p, s, kW0, kT0), EstimateResult::primed);
+  const Vec3 W = kW0 + Vec3(1e-3, 2e-3, 0), T = kT0 + Vec3(-0.4e-3, 2e-3, 0);
+  EstimateResult r;
+  long n = 0;
+  {
+    CountAllocations c;
+    r = estimate(p, s, W, T);
+    n = c.count();
+  }
+  EXPECT_EQ(r, EstimateResult::updated);
+  EXPECT_EQ(n, 0);
+}
+
+TEST(NoAlloc, EstimateBelowREps) {
+  BroydenParams p;
+  BroydenState s;
+  s.J_hat = plant_J();
+  ASSERT_EQ(estimate(p, s, kW0, kT0), EstimateResult::primed);
+  const Vec3 W = kW0 + Vec3(1e-6, 0, 0), T = kT0 + Vec3(-0.5e-6, 0, 0);
+  EstimateResult r;
+  long n = 0;
+  {
+    CountAllocations c;
+    r = estimate(p, s, W, T);
+    n = c.count();
+  }
+  EXPECT_EQ(r, EstimateResult::below_threshold);
+  EXPECT_EQ(n, 0);
+}
+
+TEST(NoAlloc, EstimatePriming) {
+  BroydenParams p;
+  BroydenState s;
+  long n = 0;
+  {
+    CountAllocations c;
+    const EstimateResult r = estimate(p, s, kW0, kT0);
+    keep(r);
+    n = c.count();
+  }
+  EXPECT_EQ(n, 0);
+}
+
+TEST(NoAlloc, GuardedSolveBothBranches) {
+  const Vec3 b(0.01, -0.005, 0.002);
+  Mat3 singular = plant_J();
+  singular.row(2) = 2.0 * singular.row(0);
+  SolveResult exact{}, damped{};
+  long n = 0;
+  {
+    CountAllocations c;
+    exact = guarded_solve(plant_J(), b);
+    damped = guarded_solve(singular, b);
+    n = c.count();
+  }
+  EXPECT_EQ(exact.kind, SolveKind::exact);
+  EXPECT_EQ(damped.kind, SolveKind::damped);
+  EXPECT_EQ(n, 0);
+}
+
+TEST(NoAlloc, BroydenUpdate) {
+  const Vec3 dW(1e-3, 2e-3, 0.0), dT(-0.5e-3, 2e-3, 0.0);
+  Mat3 next;
+  long n = 0;
+  {
+    CountAllocations c;
+    next = broyden_update(Mat3::Identity(), dW, dT, 0.5);
+    keep(next);
+    n = c.count();
+  }
+  EXPECT_TRUE(next.allFinite());
+  EXPECT_EQ(n, 0);
+}
+
+TEST(NoAlloc, HadamardRatio) {
+  long n = 0;
+  double r = 0.0;
+  {
+    CountAllocations c;
+    r = hadamard_ratio(plant_J());
+    keep(r);
+    n = c.count();
+  }
+  EXPECT_NEAR(r, 1.0, 1e-12);
+  EXPECT_EQ(n, 0);
+}
+
+}  // namespace
+}  // namespace keyhole::control
