@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <numbers>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -523,11 +524,102 @@ BENCHMARK(BM_guarded_solve_damped_naive);
 
 }  // namespace keyhole::bench
 
+namespace keyhole::bench {
+namespace {
+
+// Google Benchmark 1.7's CSV reporter takes its counter columns from the first
+// benchmark it reports and aborts when a later one adds a counter ("All counters
+// must be present in each run"); ours differ per benchmark (rtf, trials_per_s). This
+// one writes the same columns with a fixed set of counter names, blank where a
+// benchmark has none, and leaves the context preamble on the console.
+const std::vector<std::string> kCounterNames = {"restarts", "rtf", "trials_per_s"};
+
+std::string csv_quote(const std::string& s) {
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"') q += '"';
+    q += c;
+  }
+  return q + "\"";
+}
+
+class CsvReporter : public benchmark::BenchmarkReporter {
+ public:
+  bool ReportContext(const Context&) override {
+    std::ostream& out = GetOutputStream();
+    out << "name,iterations,real_time,cpu_time,time_unit,bytes_per_second,items_per_second,"
+           "label,error_occurred,error_message";
+    for (const auto& c : kCounterNames) out << "," << csv_quote(c);
+    out << "\n";
+    return true;
+  }
+
+  void ReportRuns(const std::vector<Run>& runs) override {
+    std::ostream& out = GetOutputStream();
+    out.precision(6);
+    for (const Run& r : runs) {
+      out << csv_quote(r.benchmark_name()) << ",";
+      if (r.error_occurred) {
+        out << ",,,,,,," << "true," << csv_quote(r.error_message);
+        for (std::size_t i = 0; i < kCounterNames.size(); ++i) out << ",";
+        out << "\n";
+        continue;
+      }
+      if (r.run_type == Run::RT_Aggregate && r.aggregate_unit == benchmark::kPercentage) {
+        // the coefficient of variation: a fraction, not a time (1.7 scales it as one)
+        out << r.iterations << "," << 100.0 * r.real_accumulated_time << ","
+            << 100.0 * r.cpu_accumulated_time << ",%,";
+      } else {
+        out << r.iterations << "," << r.GetAdjustedRealTime() << "," << r.GetAdjustedCPUTime()
+            << "," << benchmark::GetTimeUnitString(r.time_unit) << ",";
+      }
+      for (const char* builtin : {"bytes_per_second", "items_per_second"}) {
+        const auto it = r.counters.find(builtin);
+        if (it != r.counters.end()) out << it->second.value;
+        out << ",";
+      }
+      out << csv_quote(r.report_label) << ",,";
+      for (const auto& c : kCounterNames) {
+        out << ",";
+        const auto it = r.counters.find(c);
+        if (it != r.counters.end()) out << it->second.value;
+      }
+      out << "\n";
+      for (const auto& [name, value] : r.counters) {
+        if (name == "bytes_per_second" || name == "items_per_second") continue;
+        if (std::find(kCounterNames.begin(), kCounterNames.end(), name) == kCounterNames.end()) {
+          std::fprintf(stderr, "warning: counter %s is not in the CSV columns (bench_control.cpp)\n",
+                       name.c_str());
+        }
+      }
+    }
+  }
+};
+
+bool csv_file_requested(int argc, char** argv) {
+  bool out = false, csv = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind("--benchmark_out=", 0) == 0 && a.size() > 16) out = true;
+    if (a == "--benchmark_out_format=csv") csv = true;
+  }
+  return out && csv;
+}
+
+}  // namespace
+}  // namespace keyhole::bench
+
 int main(int argc, char** argv) {
+  const bool csv = keyhole::bench::csv_file_requested(argc, argv);  // before Initialize eats argv
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   if (!keyhole::bench::naive_agrees()) return 1;
-  benchmark::RunSpecifiedBenchmarks();
+  if (csv) {
+    keyhole::bench::CsvReporter file;
+    benchmark::RunSpecifiedBenchmarks(nullptr, &file);
+  } else {
+    benchmark::RunSpecifiedBenchmarks();
+  }
   benchmark::Shutdown();
   if (keyhole::bench::g_failed) {
     std::fprintf(stderr, "error: a benchmark did not run the branch it is named after\n");

@@ -153,7 +153,9 @@ void BM_campaign(benchmark::State& state) {
   for (int i = 0; i < kCampaignTrials; ++i) {
     const double th = 2.0 * std::numbers::pi * i / kCampaignTrials;
     const ControllerType type = i % 2 == 0 ? ControllerType::wrist : ControllerType::tip;
-    s.trials.push_back(trial(s, "t" + std::to_string(i), type,
+    std::string name = "t";
+    name += std::to_string(i);  // (not "t" + ...: GCC 12's false -Wrestrict)
+    s.trials.push_back(trial(s, name, type,
                              0.010 * Vec3(std::cos(th), 0.0, std::sin(th))));
   }
   const sim::WorldModel model = sim::build_model(s);

@@ -6,7 +6,7 @@ SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PKGS="build-essential cmake ninja-build pkg-config ccache \
   libbullet-dev libbullet-extras-dev libeigen3-dev libyaml-cpp-dev \
-  libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev"
+  libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -70,10 +70,47 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     };
   }
   const auto results = sim::run_scene(m, threads, progress);
-  io::write_outputs(out, s, results);
+  const auto warnings = io::write_outputs(out, s, results);
+  for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
   std::cout << "keyhole: scene '" << s.name << "': wrote " << out.string()
-            << " (summary.json, trials/*.csv)\n";
+            << " (summary.json, trials/*.csv, plots/)\n";
   for (const auto& r : results) print_trial_line(r);
+  if (s.campaign.enabled) std::cout << "  campaign: " << io::campaign_json(s, results) << "\n";
+  return kExitOk;
+}
+
+int cmd_probe(const std::string& scene_path, const std::vector<std::string>& sets,
+              const std::string& trial_name, const std::string& out_file) {
+  const Scene s = load_scene(scene_path, sets);
+  const sim::WorldModel m = sim::build_model(s);
+  TrialConfig start;
+  const TrialConfig* cfg = &start;
+  if (!trial_name.empty()) {
+    cfg = nullptr;
+    for (const auto& t : s.trials)
+      if (t.name == trial_name) cfg = &t;
+    if (!cfg) {
+      std::string names;
+      for (const auto& t : s.trials) names += (names.empty() ? "" : ", ") + t.name;
+      throw SceneError({Diagnostic{SourceLoc{scene_path, 0, 0}, "trials",
+                                   "no trial named '" + trial_name + "' (trials: " + names + ")"}});
+    }
+  } else {
+    // the scene's start pose: locked at W0, settled
+    start.name = "start";
+    start.mode = Mode::locked;
+    start.controller = s.controller;
+  }
+  sim::Trial trial(m, *cfg);
+  if (!trial_name.empty()) trial.finish();  // its end pose
+  const sim::Probe p = sim::measure_jacobian(m, *cfg, trial.snapshot());
+  const std::string json = io::probe_json(p);
+  if (out_file.empty()) {
+    std::cout << json;
+  } else {
+    io::write_text_atomic(out_file, json);
+    std::cout << "keyhole: wrote " << out_file << "\n";
+  }
   return kExitOk;
 }
 
@@ -97,6 +134,13 @@ int main(int argc, char** argv) {
   val->add_option("scene", scene_path, "scene file (YAML)")->required();
   val->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
 
+  std::string trial_name, probe_out;
+  auto* probe = app.add_subcommand("probe", "measure J at the start pose (or a trial's end) by small settled W moves");
+  probe->add_option("scene", scene_path, "scene file (YAML)")->required();
+  probe->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  probe->add_option("--trial", trial_name, "measure at the end pose of this trial");
+  probe->add_option("--out", probe_out, "write the JSON here instead of stdout");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -111,6 +155,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmd_run(scene_path, sets, out_dir, threads);
     if (*val) return cmd_validate(scene_path, sets);
+    if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
   } catch (const SceneError& e) {
     print_errors(e);
     return kExitBadInput;

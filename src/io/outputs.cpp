@@ -2,12 +2,15 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <charconv>
 #include <fstream>
 #include <stdexcept>
 #include <system_error>
 
 #include <nlohmann/json.hpp>
+
+#include "plot/plot.hpp"
 
 namespace keyhole::io {
 
@@ -29,6 +32,72 @@ void put(std::string& out, double v) {
   out.append(buf, r.ptr);
 }
 }  // namespace
+
+namespace {
+ordered_json campaign_stats(const Scene& scene, const std::vector<sim::TrialResult>& results) {
+  if (!scene.campaign.enabled) return nullptr;
+  ordered_json ctrls = ordered_json::object();
+  std::vector<double> medians;
+  for (ControllerType type : scene.campaign.controllers) {
+    int n = 0, ok = 0;
+    std::vector<double> t;
+    const std::string prefix = std::string(to_string(type)) + "_";
+    for (const auto& r : results) {
+      if (r.name.rfind(prefix, 0) != 0 || r.controller != type) continue;
+      ++n;
+      if (r.status == sim::Status::converged && r.metrics.convergence_time) {
+        ++ok;
+        t.push_back(*r.metrics.convergence_time);
+      }
+    }
+    ordered_json c;
+    c["trials"] = n;
+    c["converged"] = ok;
+    if (t.empty()) {
+      for (const char* k : {"median_convergence_time_s", "mean_convergence_time_s",
+                            "min_convergence_time_s", "max_convergence_time_s"})
+        c[k] = nullptr;
+      medians.push_back(-1.0);
+    } else {
+      std::sort(t.begin(), t.end());
+      const std::size_t m = t.size();
+      const double median = m % 2 ? t[m / 2] : 0.5 * (t[m / 2 - 1] + t[m / 2]);
+      double sum = 0.0;
+      for (double v : t) sum += v;
+      c["median_convergence_time_s"] = median;
+      c["mean_convergence_time_s"] = sum / static_cast<double>(m);
+      c["min_convergence_time_s"] = t.front();
+      c["max_convergence_time_s"] = t.back();
+      medians.push_back(median);
+    }
+    ctrls[to_string(type)] = std::move(c);
+  }
+  ordered_json j;
+  j["controllers"] = std::move(ctrls);
+  // the paper's comparison: the fixed-estimate tip law against the adaptive one
+  const auto& cs = scene.campaign.controllers;
+  const auto it = std::find(cs.begin(), cs.end(), ControllerType::tip);
+  const auto ia = std::find(cs.begin(), cs.end(), ControllerType::adaptive);
+  if (it != cs.end() && ia != cs.end() && medians[it - cs.begin()] > 0 && medians[ia - cs.begin()] > 0)
+    j["median_ratio"] = medians[it - cs.begin()] / medians[ia - cs.begin()];
+  else
+    j["median_ratio"] = nullptr;
+  return j;
+}
+}  // namespace
+
+std::string probe_json(const sim::Probe& p) {
+  ordered_json j;
+  j["J_measured"] = mat_json(p.J);
+  j["W"] = vec_json(p.W);
+  j["T"] = vec_json(p.T);
+  j["pivot"] = vec_json(p.pivot);
+  return j.dump(2) + "\n";
+}
+
+std::string campaign_json(const Scene& scene, const std::vector<sim::TrialResult>& results) {
+  return campaign_stats(scene, results).dump(2);
+}
 
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results) {
   ordered_json j;
@@ -71,6 +140,7 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
     trials.push_back(std::move(t));
   }
   j["trials"] = std::move(trials);
+  if (scene.campaign.enabled) j["campaign"] = campaign_stats(scene, results);
   return j.dump(2) + "\n";
 }
 
@@ -110,8 +180,22 @@ void write_file(const fs::path& p, const std::string& text) {
 }
 }  // namespace
 
-void write_outputs(const fs::path& dir, const Scene& scene,
-                   const std::vector<sim::TrialResult>& results) {
+void write_text_atomic(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp-" + std::to_string(getpid());
+  try {
+    if (path.has_parent_path()) fs::create_directories(path.parent_path());
+    write_file(tmp, text);
+    fs::rename(tmp, path);
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot write " + path.string() + ": " + e.what());
+  }
+}
+
+std::vector<std::string> write_outputs(const fs::path& dir, const Scene& scene,
+                                       const std::vector<sim::TrialResult>& results) {
+  std::vector<std::string> warnings;
   const fs::path target = fs::absolute(dir).lexically_normal();
   const fs::path parent = target.parent_path();
   std::error_code ec;
@@ -124,6 +208,7 @@ void write_outputs(const fs::path& dir, const Scene& scene,
     fs::create_directories(staging / "trials");
     write_file(staging / "summary.json", summary_json(scene, results));
     for (const auto& r : results) write_file(staging / "trials" / (r.name + ".csv"), trial_csv(r));
+    warnings = plot::write_plots(staging, scene, results).warnings;
     // swap in: the old output (if any) goes aside first, then is removed
     const fs::path old = parent / (tag + ".old");
     const bool had_old = fs::exists(target);
@@ -135,6 +220,7 @@ void write_outputs(const fs::path& dir, const Scene& scene,
     throw std::runtime_error(std::string("cannot write outputs to ") + target.string() + ": " +
                              e.what());
   }
+  return warnings;
 }
 
 }  // namespace keyhole::io

@@ -17,9 +17,19 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
 // One trial's samples as CSV with the SPEC §6 header.
 std::string trial_csv(const sim::TrialResult& r);
 
-// Writes everything to `dir` atomically; throws std::runtime_error on failure and
-// leaves no partial folder behind.
-void write_outputs(const std::filesystem::path& dir, const Scene& scene,
-                   const std::vector<sim::TrialResult>& results);
+// `keyhole probe` output: {"J_measured", "W", "T", "pivot"}.
+std::string probe_json(const sim::Probe& p);
+
+// Writes a file through a temporary beside it and a rename.
+void write_text_atomic(const std::filesystem::path& path, const std::string& text);
+
+// Campaign statistics (paper Fig. 15) as JSON, or null when the scene has no campaign.
+std::string campaign_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
+
+// Writes everything to `dir` atomically (summary, trial CSVs, plots); throws
+// std::runtime_error on failure and leaves no partial folder behind. Returns
+// warnings that do not fail the run (e.g. no plotting tool).
+std::vector<std::string> write_outputs(const std::filesystem::path& dir, const Scene& scene,
+                                       const std::vector<sim::TrialResult>& results);
 
 }  // namespace keyhole::io

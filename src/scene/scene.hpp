@@ -174,6 +174,25 @@ struct MetricsConfig {
   std::optional<double> divergence;   // m; default max(50 mm, 5 |dT|) per trial
 };
 
+// Off-screen snapshots (SPEC §8): each trial is captured at `times` and drawn as
+// snapshots/<trial>_<time>s.png after the run.
+struct RenderCamera {
+  Vec3 position = Vec3(0.9, -0.6, 0.3);   // m, robot frame
+  Vec3 look_at = Vec3(0.25, 0.15, -0.3);  // m
+  double fov_deg = 40.0;                  // vertical field of view
+};
+
+struct RenderConfig {
+  bool enabled = false;
+  std::vector<double> times;            // s, trial time of each snapshot
+  int width = 640, height = 480;        // pixels
+  std::optional<RenderCamera> camera;   // default: framing the instrument and orifice
+  // meshes (paths relative to the scene file's folder, or absolute); empty = built-in
+  std::array<std::string, 6> link_meshes;
+  std::string instrument_mesh;
+  std::string orifice_mesh;
+};
+
 struct Scene {
   std::string name;       // `name:` or the file's stem
   std::string file;       // path as given
@@ -188,6 +207,7 @@ struct Scene {
   ControllerConfig controller;  // scene default
   MetricsConfig metrics;
   CampaignConfig campaign;
+  RenderConfig render;
   std::vector<TrialConfig> trials;
 };
 

@@ -151,9 +151,14 @@ void Trial::start_clock() {
   result_.mode = cfg_.mode;
   result_.orifice = sc.orifice.type;
   result_.log.reserve(static_cast<std::size_t>(steps_ / log_every_ + 2));
+  if (sc.render.enabled) {
+    for (double t : sc.render.times) capture_steps_.push_back(std::llround(t / dt_));
+    std::sort(capture_steps_.begin(), capture_steps_.end());
+  }
   if (!done_) {
     metrics_.add(0.0, T_, ctrl_.T_d);
     log();
+    capture();
   }
 }
 
@@ -280,10 +285,30 @@ bool Trial::step() {
   const bool valid = sense();
   if (!settling_) {
     result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
-    if (valid) log();
+    if (valid) {
+      log();
+      capture();
+    }
   }
   if (k_ >= steps_) done_ = true;
   return !done_;
+}
+
+void Trial::capture() {
+  while (next_capture_ < capture_steps_.size() && capture_steps_[next_capture_] <= k_) {
+    if (capture_steps_[next_capture_] == k_) {
+      Capture c;
+      c.t = time();
+      c.q = q_;
+      c.nodes = tissue_.x;
+      c.W = W_;
+      c.T = T_;
+      c.T_d = ctrl_.T_d;
+      c.F = load_.F;
+      result_.captures.push_back(std::move(c));
+    }
+    ++next_capture_;
+  }
 }
 
 Snapshot Trial::snapshot() const {

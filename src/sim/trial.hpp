@@ -36,6 +36,16 @@ struct Probe {
   Vec3 pivot = Vec3::Zero();  // instantaneous centre of rotation on the shaft, m
 };
 
+// The state needed to draw one instant of a trial (rendered after the run, on the
+// main thread, so the physics never waits for a GPU).
+struct Capture {
+  double t = 0.0;                  // s
+  robot::Joints q;                 // rad
+  std::vector<Vec3> nodes;         // spring network node positions, m
+  Vec3 W = Vec3::Zero(), T = Vec3::Zero(), T_d = Vec3::Zero();
+  Vec3 F = Vec3::Zero();           // N, orifice force on the instrument
+};
+
 struct TrialResult {
   std::string name;
   ControllerType controller = ControllerType::tip;
@@ -51,6 +61,7 @@ struct TrialResult {
   std::int64_t damped_solves = 0;  // control steps where J_hat was too near singular
   std::optional<Probe> probe_start;  // J measured at t = 0
   std::vector<Sample> log;
+  std::vector<Capture> captures;     // at the scene's render times that the trial reached
 };
 
 // Everything needed to restart the physics from an instant.
@@ -99,6 +110,7 @@ class Trial {
   void stop(const std::string& reason);
   void settle(double duration, const Vec3& offset);
   void start_clock();
+  void capture();
 
   const WorldModel& model_;
   const TrialConfig& cfg_;
@@ -119,6 +131,8 @@ class Trial {
   std::int64_t k_ = 0;        // current sample index, t = k dt
   std::int64_t steps_ = 0;    // samples after the first
   std::int64_t log_every_ = 1;
+  std::vector<std::int64_t> capture_steps_;  // sample indexes to capture, ascending
+  std::size_t next_capture_ = 0;
   double divergence_ = 0.0;
   bool done_ = false;
 
