@@ -31,6 +31,20 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# Off-screen rendering (SPEC §8): meshes through assimp, PNG through libpng, and
+# EGL + OpenGL (glvnd) when present; without them the null backend is built and
+# scenes with `render:` fail with a clear message.
+find_package(assimp REQUIRED)
+find_package(PNG REQUIRED)
+option(KEYHOLE_WITH_EGL "Build the EGL renderer when EGL and OpenGL are found" ON)
+set(KEYHOLE_HAVE_EGL OFF)
+if(KEYHOLE_WITH_EGL)
+  find_package(OpenGL COMPONENTS OpenGL EGL)
+  if(OpenGL_OpenGL_FOUND AND OpenGL_EGL_FOUND)
+    set(KEYHOLE_HAVE_EGL ON)
+  endif()
+endif()
+message(STATUS "keyhole: EGL renderer: ${KEYHOLE_HAVE_EGL}")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 

@@ -532,7 +532,9 @@ namespace {
 // must be present in each run"); ours differ per benchmark (rtf, trials_per_s). This
 // one writes the same columns with a fixed set of counter names, blank where a
 // benchmark has none, and leaves the context preamble on the console.
-const std::vector<std::string> kCounterNames = {"restarts", "rtf", "trials_per_s"};
+const std::vector<std::string> kCounterNames = {"restarts", "rtf",     "trials_per_s", "nodes",
+                                                 "springs",  "ns_per_spring", "render_ms",
+                                                 "png_ms"};
 
 std::string csv_quote(const std::string& s) {
   std::string q = "\"";
@@ -609,11 +611,20 @@ bool csv_file_requested(int argc, char** argv) {
 }  // namespace
 }  // namespace keyhole::bench
 
+#ifdef KEYHOLE_BENCH_MUJOCO
+namespace keyhole::bench {
+bool mujoco_agrees();  // bench_mujoco.cpp: MuJoCo's W and T against robot::forward
+}  // namespace keyhole::bench
+#endif
+
 int main(int argc, char** argv) {
   const bool csv = keyhole::bench::csv_file_requested(argc, argv);  // before Initialize eats argv
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   if (!keyhole::bench::naive_agrees()) return 1;
+#ifdef KEYHOLE_BENCH_MUJOCO
+  if (!keyhole::bench::mujoco_agrees()) return 1;
+#endif
   if (csv) {
     keyhole::bench::CsvReporter file;
     benchmark::RunSpecifiedBenchmarks(nullptr, &file);

@@ -1,3 +1,25 @@
+# The off-screen renderer (SPEC §8): GL, assimp and libpng stay in this library.
+if(KEYHOLE_HAVE_EGL)
+  set(KEYHOLE_RENDER_BACKEND render/egl_backend.cpp)
+else()
+  set(KEYHOLE_RENDER_BACKEND render/null_backend.cpp)
+endif()
+add_library(keyhole_render STATIC
+  render/renderer.cpp
+  render/mesh.cpp
+  render/png.cpp
+  render/snapshot.cpp
+  render/assets.cpp
+  ${KEYHOLE_RENDER_BACKEND}
+)
+target_include_directories(keyhole_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(keyhole_render PUBLIC Eigen3::Eigen PRIVATE assimp::assimp PNG::PNG)
+if(KEYHOLE_HAVE_EGL)
+  target_link_libraries(keyhole_render PRIVATE OpenGL::OpenGL OpenGL::EGL)
+endif()
+# built-in meshes; an installed binary finds them through $KEYHOLE_ASSET_DIR
+target_compile_definitions(keyhole_render PRIVATE KEYHOLE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+
 add_library(keyhole_core STATIC
   scene/scene.cpp
   scene/defaults.cpp
@@ -15,9 +37,10 @@ add_library(keyhole_core STATIC
   plot/plot.cpp
   sim/run.cpp
   io/outputs.cpp
+  render/scene_frame.cpp
 )
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(keyhole_core PUBLIC Eigen3::Eigen PkgConfig::BULLET
+target_link_libraries(keyhole_core PUBLIC Eigen3::Eigen PkgConfig::BULLET keyhole_render
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 
 add_executable(keyhole cli/main.cpp)

@@ -22,3 +22,10 @@ trials:
   - {name: tip_z, delta_T: [0, 0, 0.010], controller: {type: tip}}
   - {name: adaptive_x, delta_T: [0.010, 0, 0], controller: {type: adaptive}}
   - {name: adaptive_z, delta_T: [0, 0, 0.010], controller: {type: adaptive}}
+# snapshots/<trial>_<t>s.png: the probe through the jaw, seen from beyond the tip;
+# springs blue when compressed, red when stretched
+render:
+  times: [0, 5, 15]
+  width: 640
+  height: 480
+  camera: {position: [0.52, 0.50, 0.02], look_at: [0.25, 0.20, -0.30], fov: 40}

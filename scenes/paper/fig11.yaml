@@ -24,3 +24,10 @@ controller:
 trials:
   - name: adaptive
     delta_T: [0.010, 0, 0]
+# snapshots/adaptive_<t>s.png: the tip (red) leaves the target (green) first, then
+# comes back to it; the trail is yellow
+render:
+  times: [0, 2.5, 5.0, 20.0]
+  width: 640
+  height: 480
+  camera: {position: [0.55, 0.75, 0.15], look_at: [0.24, 0.18, -0.30], fov: 45}

@@ -1,7 +1,10 @@
-// keyhole's command line (SPEC §5): run, validate.
+// keyhole's command line (SPEC §5): run, validate, probe, render.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <memory>
+#include <stdexcept>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -11,6 +14,9 @@
 #include <CLI/CLI.hpp>
 
 #include "io/outputs.hpp"
+#include "render/renderer.hpp"
+#include "render/scene_frame.hpp"
+#include "render/snapshot.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"
@@ -61,6 +67,9 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   const sim::WorldModel m = sim::build_model(s);
   const std::filesystem::path out = out_opt.empty() ? std::filesystem::path("out") / s.name
                                                     : std::filesystem::path(out_opt);
+  // a scene that asks for snapshots needs a renderer: say so before the trials run
+  std::unique_ptr<render::Renderer> renderer;
+  if (s.render.enabled) renderer = io::require_renderer();
   const bool tty = isatty(STDERR_FILENO) != 0;
   sim::Progress progress;
   if (tty) {
@@ -70,10 +79,19 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     };
   }
   const auto results = sim::run_scene(m, threads, progress);
-  const auto warnings = io::write_outputs(out, s, results);
+  std::size_t snapshots = 0;
+  io::OutputOptions opts;
+  opts.renderer = renderer.get();
+  opts.model = &m;
+  opts.snapshots_written = &snapshots;
+  const auto warnings = io::write_outputs(out, s, results, opts);
   for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
   std::cout << "keyhole: scene '" << s.name << "': wrote " << out.string()
-            << " (summary.json, trials/*.csv, plots/)\n";
+            << " (summary.json, trials/*.csv, plots/" << (s.render.enabled ? ", snapshots/" : "")
+            << ")\n";
+  if (s.render.enabled)
+    std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
+              << " written to " << (out / "snapshots").string() << "\n";
   for (const auto& r : results) print_trial_line(r);
   if (s.campaign.enabled) std::cout << "  campaign: " << io::campaign_json(s, results) << "\n";
   return kExitOk;
@@ -114,6 +132,54 @@ int cmd_probe(const std::string& scene_path, const std::vector<std::string>& set
   return kExitOk;
 }
 
+// Bad command-line arguments: exit 2 with a message (SPEC §5).
+struct ArgError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+int cmd_render(const std::string& scene_path, const std::vector<std::string>& sets,
+               const std::string& trial_name, double t, const std::string& out_file) {
+  Scene s = load_scene(scene_path, sets);
+  const TrialConfig* cfg = nullptr;
+  for (const auto& tr : s.trials)
+    if (tr.name == trial_name) cfg = &tr;
+  if (!cfg) {
+    std::string names;
+    for (const auto& tr : s.trials) names += (names.empty() ? "" : ", ") + tr.name;
+    throw ArgError("--trial: no trial named '" + trial_name + "' in scene '" + s.name +
+                   "' (trials: " + names + ")");
+  }
+  if (!(t >= 0.0 && t <= s.duration)) {
+    char b[128];
+    std::snprintf(b, sizeof b, "--time: must be within [0, %g] s, the scene's time.duration (got %g)",
+                  s.duration, t);
+    throw ArgError(b);
+  }
+  const TrialConfig trial = *cfg;
+  std::unique_ptr<render::Renderer> renderer = io::require_renderer();
+  // the trial up to T only (the run does not depend on its length), captured at T
+  s.render.enabled = true;
+  s.render.times = {t};
+  s.duration = std::max(t, s.dt);
+  const sim::WorldModel m = sim::build_model(s);
+  const sim::TrialResult r = sim::run_trial(m, trial);
+  const auto caps = render::snapshot_captures(s, r);
+  if (caps.empty()) {
+    char b[160];
+    std::snprintf(b, sizeof b, "trial '%s' stopped at %g s (%s) before t = %g s: nothing to render",
+                  r.name.c_str(), r.end_time, r.stop_reason.c_str(), t);
+    throw std::runtime_error(b);
+  }
+  const render::Frame frame = render::build_frame(m, r, *caps.front().second);
+  const std::filesystem::path out(out_file);
+  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  render::render_png(*renderer, frame, render::scene_camera(s, frame), s.render.width,
+                     s.render.height, out_file);
+  std::cout << "keyhole: wrote " << out_file << " (trial '" << r.name << "' at " << t << " s, "
+            << s.render.width << "x" << s.render.height << ")\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -141,6 +207,15 @@ int main(int argc, char** argv) {
   probe->add_option("--trial", trial_name, "measure at the end pose of this trial");
   probe->add_option("--out", probe_out, "write the JSON here instead of stdout");
 
+  std::string render_trial, render_out;
+  double render_time = 0.0;
+  auto* rend = app.add_subcommand("render", "render one frame of a trial to a PNG file");
+  rend->add_option("scene", scene_path, "scene file (YAML)")->required();
+  rend->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  rend->add_option("--trial", render_trial, "the trial to run")->required();
+  rend->add_option("--time", render_time, "trial time of the frame, s (0 to time.duration)")->required();
+  rend->add_option("--out", render_out, "PNG file to write")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -156,8 +231,12 @@ int main(int argc, char** argv) {
     if (*run) return cmd_run(scene_path, sets, out_dir, threads);
     if (*val) return cmd_validate(scene_path, sets);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
+    if (*rend) return cmd_render(scene_path, sets, render_trial, render_time, render_out);
   } catch (const SceneError& e) {
     print_errors(e);
+    return kExitBadInput;
+  } catch (const ArgError& e) {
+    std::cerr << "keyhole: error: " << e.what() << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "keyhole: error: " << e.what() << "\n";

@@ -5,12 +5,16 @@
 #include <algorithm>
 #include <charconv>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <system_error>
 
 #include <nlohmann/json.hpp>
 
 #include "plot/plot.hpp"
+#include "render/renderer.hpp"
+#include "render/scene_frame.hpp"
+#include "sim/model.hpp"
 
 namespace keyhole::io {
 
@@ -193,9 +197,34 @@ void write_text_atomic(const fs::path& path, const std::string& text) {
   }
 }
 
+std::unique_ptr<render::Renderer> require_renderer() {
+  std::string why;
+  auto r = render::make_renderer(&why);
+  if (!r) {
+    const std::string prefix = "renderer: ";
+    if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+    throw std::runtime_error("rendering unavailable: " + (why.empty() ? std::string("no renderer") : why));
+  }
+  return r;
+}
+
 std::vector<std::string> write_outputs(const fs::path& dir, const Scene& scene,
-                                       const std::vector<sim::TrialResult>& results) {
+                                       const std::vector<sim::TrialResult>& results,
+                                       const OutputOptions& options) {
   std::vector<std::string> warnings;
+  if (options.snapshots_written) *options.snapshots_written = 0;
+  // the renderer and the model first: without them nothing is written at all
+  std::unique_ptr<render::Renderer> own_renderer;
+  render::Renderer* renderer = options.renderer;
+  std::optional<sim::WorldModel> own_model;
+  const sim::WorldModel* model = options.model;
+  if (scene.render.enabled) {
+    if (!renderer) {
+      own_renderer = require_renderer();
+      renderer = own_renderer.get();
+    }
+    if (!model) model = &own_model.emplace(sim::build_model(scene));
+  }
   const fs::path target = fs::absolute(dir).lexically_normal();
   const fs::path parent = target.parent_path();
   std::error_code ec;
@@ -209,12 +238,15 @@ std::vector<std::string> write_outputs(const fs::path& dir, const Scene& scene,
     write_file(staging / "summary.json", summary_json(scene, results));
     for (const auto& r : results) write_file(staging / "trials" / (r.name + ".csv"), trial_csv(r));
     warnings = plot::write_plots(staging, scene, results).warnings;
+    std::size_t snapshots = 0;
+    if (scene.render.enabled) snapshots = render::write_snapshots(*renderer, *model, results, staging);
     // swap in: the old output (if any) goes aside first, then is removed
     const fs::path old = parent / (tag + ".old");
     const bool had_old = fs::exists(target);
     if (had_old) fs::rename(target, old);
     fs::rename(staging, target);
     if (had_old) fs::remove_all(old);
+    if (options.snapshots_written) *options.snapshots_written = snapshots;
   } catch (const std::exception& e) {
     fs::remove_all(staging, ec);
     throw std::runtime_error(std::string("cannot write outputs to ") + target.string() + ": " +

@@ -4,10 +4,18 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "sim/trial.hpp"
+
+namespace keyhole::render {
+class Renderer;
+}
+namespace keyhole::sim {
+struct WorldModel;
+}
 
 namespace keyhole::io {
 
@@ -26,10 +34,25 @@ void write_text_atomic(const std::filesystem::path& path, const std::string& tex
 // Campaign statistics (paper Fig. 15) as JSON, or null when the scene has no campaign.
 std::string campaign_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
 
-// Writes everything to `dir` atomically (summary, trial CSVs, plots); throws
-// std::runtime_error on failure and leaves no partial folder behind. Returns
-// warnings that do not fail the run (e.g. no plotting tool).
+// What write_outputs may reuse and what it reports beyond its warnings.
+struct OutputOptions {
+  // for snapshots: a renderer (else one is made when the scene has `render:`) and the
+  // world model of the run (else one is built from the scene)
+  render::Renderer* renderer = nullptr;
+  const sim::WorldModel* model = nullptr;
+  std::size_t* snapshots_written = nullptr;  // set to the number of PNGs in snapshots/
+};
+
+// Throws std::runtime_error("rendering unavailable: <why>") unless a renderer
+// starts; used before a run of a scene with `render:` so nobody waits for nothing.
+std::unique_ptr<render::Renderer> require_renderer();
+
+// Writes everything to `dir` atomically (summary, trial CSVs, plots, and the
+// snapshots when the scene has `render:`); throws std::runtime_error on failure and
+// leaves no partial folder behind (nothing at all when rendering is unavailable).
+// Returns warnings that do not fail the run (e.g. no plotting tool).
 std::vector<std::string> write_outputs(const std::filesystem::path& dir, const Scene& scene,
-                                       const std::vector<sim::TrialResult>& results);
+                                       const std::vector<sim::TrialResult>& results,
+                                       const OutputOptions& options = {});
 
 }  // namespace keyhole::io

@@ -72,13 +72,15 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
       const double th = k * dtheta;
       // tissue between the wall and the middle ring, and around each ring
       add(idx(r, 0, k), idx(r, 1, k), block(sec.modulus, 0.5 * (rw + rm) * dtheta * h, rm - rw));
-      add(idx(r, 0, k), idx(r, 0, k + 1), block(sec.modulus, (rm - rw) * 0.5 * h, rw * dtheta));
+      add(idx(r, 0, k), idx(r, 0, k + 1), block(sec.wall_modulus, sec.wall_thickness * h, rw * dtheta));
       add(idx(r, 1, k), idx(r, 1, k + 1), block(sec.modulus, (ro - rm) * 0.5 * h, rm * dtheta));
       // and along the channel, to the next ring
       if (r + 1 < rings) {
         const NetworkSection& next = section_at(n, s + dy);
         const double e = 0.5 * (sec.modulus + next.modulus);
-        add(idx(r, 0, k), idx(r + 1, 0, k), block(e, rw * dtheta * (rm - rw), dy));
+        const double ew = 0.5 * (sec.wall_modulus + next.wall_modulus);
+        const double tw = 0.5 * (sec.wall_thickness + next.wall_thickness);
+        add(idx(r, 0, k), idx(r + 1, 0, k), block(ew, rw * dtheta * tw, dy));
         add(idx(r, 1, k), idx(r + 1, 1, k), block(e, rm * dtheta * (ro - rm), dy));
       }
       // the anchoring tissue, stiffer or softer by side: lateral, anterior, posterior

@@ -93,19 +93,22 @@ OrificeConfig default_orifice(OrificeType type) {
       n.lateral_damping = 0.5;
       n.friction = 0.2;
       n.axial_damping = 0.5;
-      n.sections = {NetworkSection{0.02, 0.009, 30e3, 30e3, 30e3, 30e3}};
+      // the wall layer: half the foam between the channel and the middle ring
+      n.sections = {NetworkSection{0.02, 0.009, 30e3, 30e3, 0.00775, 30e3, 30e3, 30e3}};
       break;
     }
     case OrificeType::rectal: {
-      // the anal verge 0.13 m from the tip; the channel tilts up and sideways like the
-      // anorectal junction. Sphincter: 30 mm of relaxed muscle (E ~ 30 kPa: shear
+      // the anal verge 0.13 m from the tip, the channel along the probe. Sphincter: 30 mm of relaxed muscle (E ~ 30 kPa: shear
       // modulus ~10 kPa by supersonic shear imaging, Gennisson et al., Ultrasound Med
       // Biol 36:789, 2010, times 3) squeezing the probe 3 mm. Rectum: a wider channel
       // (12 mm) held by perirectal fat (3.25 kPa, Samani et al., Phys Med Biol 52:1565,
       // 2007) laterally and posteriorly, and by the prostate anteriorly (55-63 kPa,
-      // Krouskop et al., Ultrasonic Imaging 20:260, 1998).
+      // Krouskop et al., Ultrasonic Imaging 20:260, 1998). The rectal wall itself is a
+      // 3 mm layer of 5.18 MPa (human rectal and sigmoid tissue in tension, Christensen
+      // et al., SpringerPlus 4, 2015, doi:10.1186/s40064-015-0922-x): a tube that moves
+      // as a whole in the soft fat.
       o.point = Vec3(0.25, 0.17, -0.30);
-      o.axis = Vec3(0.08, 1.0, 0.15).normalized();
+      o.axis = Vec3(0, 1, 0);
       NetworkConfig& n = o.network;
       n.spacing = 0.01;
       n.spokes = 8;
@@ -115,8 +118,8 @@ OrificeConfig default_orifice(OrificeType type) {
       n.lateral_damping = 0.5;
       n.friction = 0.2;
       n.axial_damping = 0.5;
-      n.sections = {NetworkSection{0.03, 0.008, 30e3, 30e3, 30e3, 30e3},
-                    NetworkSection{0.10, 0.012, 10e3, 3.25e3, 60e3, 3.25e3}};
+      n.sections = {NetworkSection{0.03, 0.008, 30e3, 30e3, 0.005, 30e3, 30e3, 30e3},
+                    NetworkSection{0.10, 0.012, 10e3, 5.18e6, 0.003, 3.25e3, 60e3, 3.25e3}};
       break;
     }
   }

@@ -4,6 +4,7 @@
 // collected, so a user fixes a scene in one round instead of one error per run.
 #include <algorithm>
 #include <charconv>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <initializer_list>
@@ -14,6 +15,8 @@
 #include <vector>
 
 #include "control/linalg.hpp"
+#include "render/assets.hpp"
+#include "render/mesh.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 
@@ -271,7 +274,7 @@ class Reader {
     s.trials.clear();
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
-                             "controller", "metrics", "output", "trials", "campaign"}))
+                             "controller", "metrics", "output", "trials", "campaign", "render"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
     if (const SNode* n = root.find("seed")) uint64(*n, "seed", s.seed);
@@ -289,6 +292,7 @@ class Reader {
     if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
     if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
     output(root.find("output"), s);
+    if (const SNode* n = root.find("render")) render(*n, file, s);
     // Last: each trial starts from the scene's controller as written above.
     const SNode* camp = root.find("campaign");
     if (camp) campaign(*camp, s);
@@ -514,7 +518,10 @@ class Reader {
         const SNode& m = ss->items[i];
         const std::string ip = join(sp, i);
         NetworkSection sec = i < c.sections.size() ? c.sections[i] : (c.sections.empty() ? NetworkSection{} : c.sections.back());
-        if (open_map(m, ip, {"length", "wall_radius", "modulus", "anchor_modulus"})) {
+        if (open_map(m, ip, {"length", "wall_radius", "modulus", "wall_modulus", "wall_thickness",
+                             "anchor_modulus"})) {
+          if (const SNode* v = m.find("wall_modulus")) number(*v, join(ip, "wall_modulus"), left_open(0, 1e9), sec.wall_modulus);
+          if (const SNode* v = m.find("wall_thickness")) number(*v, join(ip, "wall_thickness"), left_open(0, 0.05), sec.wall_thickness);
           if (const SNode* v = m.find("length")) number(*v, join(ip, "length"), left_open(0, 1), sec.length);
           if (const SNode* v = m.find("wall_radius")) number(*v, join(ip, "wall_radius"), left_open(0, 0.5), sec.wall_radius);
           if (const SNode* v = m.find("modulus")) number(*v, join(ip, "modulus"), left_open(0, 1e9), sec.modulus);
@@ -701,6 +708,139 @@ class Reader {
       }
       if (const SNode* c = t.find("controller")) controller(*c, join(path, "controller"), trial.controller);
       s.trials.push_back(std::move(trial));
+    }
+  }
+
+  // ---- render (SPEC §8) -------------------------------------------------------------
+
+  bool pixels(const SNode& n, const std::string& path, int& out) {
+    double v = 0;
+    if (!number(n, path, closed(16, 4096), v)) return false;
+    if (v != std::floor(v)) {
+      error(n.loc, path, "must be an integer (got " + n.text + ")");
+      return false;
+    }
+    out = static_cast<int>(v);
+    return true;
+  }
+
+  // A mesh path: relative to the scene file's folder, absolute as is.
+  bool mesh_path(const SNode& n, const std::string& path, const std::filesystem::path& base,
+                 std::string& out) {
+    if (!n.is_scalar() || n.text.empty()) {
+      error(n.loc, path, "expected a mesh file path, got " + describe(n));
+      return false;
+    }
+    const std::filesystem::path p(n.text);
+    out = (p.is_absolute() ? p : base / p).lexically_normal().string();
+    return true;
+  }
+
+  // The mesh must load: checked here so a bad path is a scene error at its line.
+  void check_mesh(const SourceLoc& loc, const std::string& path, const std::string& file,
+                  const std::string& note) {
+    try {
+      (void)render::load_mesh(file);
+    } catch (const std::exception& e) {
+      std::string why = e.what();
+      const std::string prefix = "mesh '" + file + "': ";  // load_mesh names the path
+      if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+      error(loc, path, "cannot load mesh '" + file + "': " + why + note);
+    }
+  }
+
+  void render(const SNode& n, const std::string& file, Scene& s) {
+    const std::string path = "render";
+    RenderConfig& r = s.render;
+    if (!open_map(n, path, {"times", "width", "height", "camera", "meshes"})) return;
+    r.enabled = true;
+    if (const SNode* t = require(n, path, "times")) {
+      const std::string tp = join(path, "times");
+      if (!t->is_sequence() || t->items.empty()) {
+        error(t->loc, tp, "expected a non-empty list of times (s), got " + describe(*t));
+      } else {
+        r.times.clear();
+        std::map<std::string, std::size_t> names;  // snapshot name -> index
+        const double hi = duration_ok_ ? s.duration : kInf;
+        for (std::size_t i = 0; i < t->items.size(); ++i) {
+          const SNode& it = t->items[i];
+          double v = 0;
+          if (!number(it, join(tp, i), closed(0, hi), v)) continue;
+          char buf[32];
+          std::snprintf(buf, sizeof buf, "%.2f", v);
+          const auto [at, fresh] = names.emplace(buf, i);
+          if (!fresh) {
+            error(it.loc, join(tp, i),
+                  "gives the same snapshot name (" + std::string(buf) + " s) as " +
+                      join(tp, at->second) + "; times must differ by at least 0.01 s");
+            continue;
+          }
+          r.times.push_back(v);
+        }
+      }
+    }
+    if (const SNode* v = n.find("width")) pixels(*v, join(path, "width"), r.width);
+    if (const SNode* v = n.find("height")) pixels(*v, join(path, "height"), r.height);
+    if (const SNode* c = n.find("camera")) {
+      const std::string cp = join(path, "camera");
+      if (open_map(*c, cp, {"position", "look_at", "fov"})) {
+        RenderCamera cam;
+        bool ok = true;
+        const SNode* pos = require(*c, cp, "position");
+        const SNode* at = require(*c, cp, "look_at");
+        ok &= pos && vec3(*pos, join(cp, "position"), closed(-100, 100), cam.position);
+        ok &= at && vec3(*at, join(cp, "look_at"), closed(-100, 100), cam.look_at);
+        if (const SNode* f = c->find("fov")) ok &= number(*f, join(cp, "fov"), closed(1, 150), cam.fov_deg);
+        if (ok && (cam.position - cam.look_at).norm() < 1e-6) {
+          error(at->loc, join(cp, "look_at"), "must differ from render.camera.position");
+          ok = false;
+        }
+        if (ok) r.camera = cam;
+      }
+    }
+
+    // meshes: the scene's (checked where written), the built-in ones for the rest
+    const std::filesystem::path base = std::filesystem::path(file).parent_path();
+    std::array<const SNode*, 6> link_nodes{};
+    const SNode* instrument_node = nullptr;
+    const SNode* orifice_node = nullptr;
+    const std::string mp = join(path, "meshes");
+    if (const SNode* m = n.find("meshes")) {
+      if (open_map(*m, mp, {"links", "instrument", "orifice"})) {
+        if (const SNode* l = m->find("links")) {
+          const std::string lp = join(mp, "links");
+          if (list_of(*l, lp, 6, "a list of 6 mesh paths (links 1..6)")) {
+            for (std::size_t i = 0; i < 6; ++i)
+              if (mesh_path(l->items[i], join(lp, i), base, r.link_meshes[i])) link_nodes[i] = &l->items[i];
+          }
+        }
+        if (const SNode* v = m->find("instrument"))
+          if (mesh_path(*v, join(mp, "instrument"), base, r.instrument_mesh)) instrument_node = v;
+        if (const SNode* v = m->find("orifice"))
+          if (mesh_path(*v, join(mp, "orifice"), base, r.orifice_mesh)) orifice_node = v;
+      }
+    }
+    const std::string builtin = " (a built-in mesh: is KEYHOLE_ASSET_DIR right?)";
+    for (std::size_t i = 0; i < 6; ++i) {
+      const std::string lp = join(join(mp, "links"), i);
+      if (link_nodes[i]) {
+        check_mesh(link_nodes[i]->loc, lp, r.link_meshes[i], "");
+      } else if (r.link_meshes[i].empty()) {
+        r.link_meshes[i] = render::builtin_link_mesh(static_cast<int>(i) + 1);
+        check_mesh(n.loc, lp, r.link_meshes[i], builtin);
+      }
+    }
+    if (instrument_node) {
+      check_mesh(instrument_node->loc, join(mp, "instrument"), r.instrument_mesh, "");
+    } else {
+      r.instrument_mesh = render::builtin_instrument_mesh();
+      check_mesh(n.loc, join(mp, "instrument"), r.instrument_mesh, builtin);
+    }
+    if (orifice_node) {
+      check_mesh(orifice_node->loc, join(mp, "orifice"), r.orifice_mesh, "");
+    } else {
+      r.orifice_mesh = render::builtin_orifice_mesh(to_string(s.orifice.type));
+      if (!r.orifice_mesh.empty()) check_mesh(n.loc, join(mp, "orifice"), r.orifice_mesh, builtin);
     }
   }
 

@@ -100,6 +100,10 @@ struct NetworkSection {
   double length = 0.02;          // m
   double wall_radius = 0.009;    // m, channel wall at rest; < probe radius = preload
   double modulus = 30e3;         // Pa, Young's modulus of the tissue between nodes
+  // the channel wall itself (ring and axial springs of the wall nodes), a layer of
+  // this modulus and thickness: foam for the phantom, the rectal wall's muscle layers
+  double wall_modulus = 30e3;    // Pa
+  double wall_thickness = 0.005; // m
   // Pa, modulus of the tissue that anchors the channel, by direction across it:
   // lateral (x), anterior (+z side), posterior (-z side)
   double anchor_lateral = 30e3;

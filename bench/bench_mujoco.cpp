@@ -1,0 +1,232 @@
+// MuJoCo as a peer (SPEC §11): the same arm as keyhole's Bullet multibody, written as
+// MJCF from the modified DH table and the scene's link masses, inertias and COMs,
+// hinge joints with the scene's viscous damping, Euler at 1 ms, contacts off. Built
+// only where CMake finds Debian's libmujoco-dev (KEYHOLE_BENCH_MUJOCO).
+//
+// main() first checks the model: the wrist centre W (a site at frame 4's origin) and
+// the tip (a site at the instrument's tip) at random joint angles, from MuJoCo's
+// kinematics against robot::forward(); they must agree to 1e-9 m.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <mujoco/mujoco.h>
+
+#include "robot/kinematics.hpp"
+#include "scene/scene.hpp"
+
+namespace keyhole::bench {
+
+void fail(benchmark::State& state, const std::string& why);  // bench_control.cpp
+
+namespace {
+
+constexpr double kMjDt = 0.001;
+
+std::string num(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+std::string vec(const Vec3& v) { return num(v.x()) + " " + num(v.y()) + " " + num(v.z()); }
+std::string quat(const Mat3& r) {
+  const Eigen::Quaterniond q(r);
+  return num(q.w()) + " " + num(q.x()) + " " + num(q.y()) + " " + num(q.z());
+}
+
+// The instrument's principal axes in frame 6, z along the shaft (as ApolloSim does).
+Mat3 frame_with_z(const Vec3& axis) {
+  const Vec3 z = axis.normalized();
+  const Vec3 helper = std::abs(z.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  const Vec3 x = helper.cross(z).normalized();
+  Mat3 r;
+  r.col(0) = x;
+  r.col(1) = z.cross(x);
+  r.col(2) = z;
+  return r;
+}
+
+// MJCF of the arm. Body k+1 sits in body k at frame k+1's pose for q = 0: modified DH
+// RotX(alpha) TransX(a) RotZ(theta) TransZ(d), so pos = (a, 0, 0) + RotX(alpha) (0, 0, d)
+// and quat = RotX(alpha) RotZ(theta); the hinge turns about the body's z.
+std::string arm_mjcf(const robot::KinematicModel& kin, const Scene& scene) {
+  const RobotConfig& robot = scene.robot;
+  const InstrumentConfig& inst = scene.instrument;
+  std::ostringstream x;
+  x << "<mujoco model=\"apollo\">\n"
+    << "  <compiler angle=\"radian\" inertiafromgeom=\"false\"/>\n"
+    << "  <option timestep=\"" << num(kMjDt) << "\" integrator=\"Euler\" gravity=\""
+    << vec(robot.gravity) << "\">\n"
+    << "    <flag contact=\"disable\"/>\n"
+    << "  </option>\n"
+    << "  <worldbody>\n";
+  std::string indent = "    ";
+  for (int k = 0; k < 6; ++k) {
+    const robot::DHRow& r = kin.dh[k];
+    const LinkParams& lp = kin.links[k];
+    const Mat3 rx = Eigen::AngleAxisd(r.alpha, Vec3::UnitX()).toRotationMatrix();
+    const Vec3 pos = Vec3(r.a, 0, 0) + rx * Vec3(0, 0, r.d);
+    const Mat3 rot = rx * Eigen::AngleAxisd(r.theta, Vec3::UnitZ()).toRotationMatrix();
+    x << indent << "<body name=\"link" << k + 1 << "\" pos=\"" << vec(pos) << "\" quat=\""
+      << quat(rot) << "\">\n";
+    indent += "  ";
+    x << indent << "<inertial pos=\"" << vec(lp.com) << "\" mass=\"" << num(lp.mass)
+      << "\" diaginertia=\"" << vec(lp.inertia) << "\"/>\n";
+    x << indent << "<joint name=\"q" << k + 1 << "\" type=\"hinge\" axis=\"0 0 1\" damping=\""
+      << num(robot.joint_damping[k]) << "\"/>\n";
+    if (k == 3) x << indent << "<site name=\"W\" pos=\"0 0 0\"/>\n";
+  }
+  x << indent << "<site name=\"T\" pos=\"" << vec(kin.tip_local) << "\"/>\n";
+  if (inst.mass > 0.0) {
+    x << indent << "<body name=\"instrument\" quat=\"" << quat(frame_with_z(inst.axis)) << "\">\n"
+      << indent << "  <inertial pos=\"0 0 " << num(inst.com_distance) << "\" mass=\""
+      << num(inst.mass) << "\" diaginertia=\"" << vec(inst.inertia) << "\"/>\n"
+      << indent << "</body>\n";
+  }
+  for (int k = 5; k >= 0; --k) {
+    indent.resize(indent.size() - 2);
+    x << indent << "</body>\n";
+  }
+  x << "  </worldbody>\n</mujoco>\n";
+  return x.str();
+}
+
+struct MjDeleter {
+  void operator()(mjModel* m) const { mj_deleteModel(m); }
+  void operator()(mjData* d) const { mj_deleteData(d); }
+};
+
+struct MjArm {
+  Scene scene = default_scene();
+  robot::KinematicModel kin;
+  std::unique_ptr<mjModel, MjDeleter> m;
+  std::unique_ptr<mjData, MjDeleter> d;
+  int site_W = -1, site_T = -1;
+  std::string error;
+};
+
+// Loads the MJCF from memory through a VFS; error set (and m null) on failure.
+std::unique_ptr<MjArm> make_arm() {
+  auto arm = std::make_unique<MjArm>();
+  arm->kin = robot::make_kinematic_model(arm->scene.robot, arm->scene.instrument);
+  arm->kin.dh = robot::apollo_dh();
+  const std::string xml = arm_mjcf(arm->kin, arm->scene);
+  auto vfs = std::make_unique<mjVFS>();  // ~2 MB: not on the stack
+  mj_defaultVFS(vfs.get());
+  const char* name = "apollo.xml";
+  if (mj_makeEmptyFileVFS(vfs.get(), name, static_cast<int>(xml.size())) != 0) {
+    arm->error = "mj_makeEmptyFileVFS failed";
+    return arm;
+  }
+  const int i = mj_findFileVFS(vfs.get(), name);
+  std::copy(xml.begin(), xml.end(), static_cast<char*>(vfs->filedata[i]));
+  char err[1000] = "";
+  arm->m.reset(mj_loadXML(name, vfs.get(), err, sizeof err));
+  mj_deleteVFS(vfs.get());
+  if (!arm->m) {
+    arm->error = std::string("mj_loadXML: ") + err;
+    return arm;
+  }
+  arm->d.reset(mj_makeData(arm->m.get()));
+  arm->site_W = mj_name2id(arm->m.get(), mjOBJ_SITE, "W");
+  arm->site_T = mj_name2id(arm->m.get(), mjOBJ_SITE, "T");
+  if (arm->m->nq != 6 || arm->site_W < 0 || arm->site_T < 0) {
+    arm->error = "the MJCF model has the wrong joints or sites";
+    arm->m.reset();
+  }
+  return arm;
+}
+
+Vec3 site(const MjArm& a, int id) {
+  const mjtNum* p = a.d->site_xpos + 3 * id;
+  return Vec3(p[0], p[1], p[2]);
+}
+
+}  // namespace
+
+bool mujoco_agrees() {
+  const auto arm = make_arm();
+  if (!arm->m) {
+    std::fprintf(stderr, "error: MuJoCo model: %s\n", arm->error.c_str());
+    return false;
+  }
+  std::mt19937_64 g(7);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  double worst = 0.0;
+  for (int n = 0; n < 8; ++n) {
+    robot::Joints q;
+    for (int k = 0; k < 6; ++k) q[k] = n == 0 ? arm->scene.robot.q0[k] : angle(g);
+    for (int k = 0; k < 6; ++k) arm->d->qpos[k] = q[k];
+    mj_kinematics(arm->m.get(), arm->d.get());
+    const robot::Frames fr = robot::forward(arm->kin, q);
+    const double eW = (site(*arm, arm->site_W) - fr.wrist()).norm();
+    const double eT = (site(*arm, arm->site_T) - robot::tip(arm->kin, fr)).norm();
+    worst = std::max({worst, eW, eT});
+    if (!(eW <= 1e-9 && eT <= 1e-9)) {
+      std::fprintf(stderr,
+                   "error: MuJoCo and robot::forward disagree at sample %d: W by %.3g m, "
+                   "T by %.3g m\n",
+                   n, eW, eT);
+      return false;
+    }
+  }
+  std::fprintf(stderr, "self check: MuJoCo and robot::forward agree on W and T (largest %.2g m)\n",
+               worst);
+  return true;
+}
+
+namespace {
+
+// mj_step of the free arm from q0 at rest, the gravity torque of q0 held constant
+// (as BM_bullet_step_free_wrist), restarted every 10 s of simulated time.
+void BM_mujoco_step(benchmark::State& state) {
+  static const auto arm = make_arm();
+  if (!arm->m) {
+    fail(state, arm->error);
+    return;
+  }
+  mjModel* m = arm->m.get();
+  mjData* d = arm->d.get();
+  robot::Joints q0;
+  for (int k = 0; k < 6; ++k) q0[k] = arm->scene.robot.q0[k];
+  const robot::Joints hold = robot::gravity_torque_full(arm->kin, robot::forward(arm->kin, q0));
+  const auto restart = [&] {
+    mj_resetData(m, d);
+    for (int k = 0; k < 6; ++k) {
+      d->qpos[k] = q0[k];
+      d->qfrc_applied[k] = hold[k];
+    }
+  };
+  restart();
+  constexpr std::int64_t kRestartEvery = 10000;
+  std::int64_t k = 0;
+  for (auto _ : state) {
+    if (++k == kRestartEvery) {
+      state.PauseTiming();
+      restart();
+      k = 0;
+      state.ResumeTiming();
+    }
+    mj_step(m, d);
+    benchmark::ClobberMemory();
+  }
+  for (int j = 0; j < 6; ++j) {
+    if (!std::isfinite(d->qpos[j])) fail(state, "MuJoCo's state went non-finite");
+  }
+  state.counters["rtf"] = benchmark::Counter(kMjDt * static_cast<double>(state.iterations()),
+                                             benchmark::Counter::kIsRate);
+}
+
+}  // namespace
+
+BENCHMARK(BM_mujoco_step)->UseRealTime();
+
+}  // namespace keyhole::bench

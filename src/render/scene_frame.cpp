@@ -1,0 +1,192 @@
+#include "render/scene_frame.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "render/assets.hpp"
+#include "render/snapshot.hpp"
+#include "robot/kinematics.hpp"
+
+namespace keyhole::render {
+
+namespace {
+// lit colours (linear): a light anodised arm, a darker gimbal, an off-white probe
+constexpr Rgb kArm{0.55f, 0.60f, 0.68f};
+constexpr Rgb kGimbal{0.30f, 0.32f, 0.38f};
+constexpr Rgb kClamp{0.42f, 0.42f, 0.46f};
+constexpr Rgb kProbe{0.85f, 0.84f, 0.78f};
+constexpr Rgb kFoam{0.80f, 0.62f, 0.25f};
+constexpr Rgb kPelvis{0.80f, 0.74f, 0.62f};
+constexpr Rgb kTarget{0.05f, 0.85f, 0.10f};
+constexpr Rgb kWrist{0.10f, 0.30f, 1.00f};
+constexpr Rgb kTip{1.00f, 0.05f, 0.05f};
+constexpr Rgb kFulcrum{1.00f, 0.45f, 0.05f};
+
+// the minimal rotation taking unit a onto unit b
+Eigen::Matrix3d align(const Vec3& a, const Vec3& b) {
+  return Eigen::Quaterniond::FromTwoVectors(a, b).toRotationMatrix();
+}
+}  // namespace
+
+SceneMeshes scene_meshes(const Scene& s) {
+  SceneMeshes m;
+  for (int i = 0; i < 6; ++i) {
+    const std::string& given = s.render.link_meshes[static_cast<std::size_t>(i)];
+    m.links[static_cast<std::size_t>(i)] = given.empty() ? builtin_link_mesh(i + 1) : given;
+  }
+  m.instrument = s.render.instrument_mesh.empty() ? builtin_instrument_mesh() : s.render.instrument_mesh;
+  m.orifice = s.render.orifice_mesh.empty() ? builtin_orifice_mesh(to_string(s.orifice.type))
+                                            : s.render.orifice_mesh;
+  return m;
+}
+
+Rgb strain_colour(double strain) {
+  const double a = std::isfinite(strain) ? std::clamp(strain / 0.2, -1.0, 1.0) : 0.0;
+  const auto f = static_cast<float>(1.0 - std::abs(a));
+  if (a < 0) return Rgb{f, f, 1.0f};
+  return Rgb{1.0f, f, f};
+}
+
+Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
+                  const sim::Capture& c) {
+  const Scene& s = model.scene;
+  const SceneMeshes paths = scene_meshes(s);
+  Frame f;
+  const robot::Frames fr = robot::forward(model.kin, c.q);
+
+  // the arm and the probe
+  for (std::size_t i = 0; i < 6; ++i) {
+    const Rgb colour = i < 3 ? kArm : (i < 5 ? kGimbal : kClamp);
+    f.meshes.push_back(MeshInstance{paths.links[i], fr.f[i + 1], colour});
+  }
+  Iso3 probe = fr.f[6];
+  probe.linear() = probe.linear() * align(Vec3::UnitZ(), s.instrument.axis.normalized());
+  f.meshes.push_back(MeshInstance{paths.instrument, probe, kProbe});
+
+  // the orifice's body: its +y along the channel; the foam jaw is centred on its
+  // band, the pelvis's ring sits at the entry (the anal verge)
+  const orifice::OrificeModel& om = model.orifice;
+  if (!paths.orifice.empty()) {
+    const Vec3 axis = s.orifice.axis.normalized();
+    Iso3 pose = Iso3::Identity();
+    pose.linear() = align(Vec3::UnitY(), axis);
+    Vec3 at = s.orifice.point;
+    if (s.orifice.type == OrificeType::foam) at += 0.5 * om.channel_length * axis;
+    pose.translation() = at;
+    f.meshes.push_back(MeshInstance{paths.orifice, pose,
+                                    s.orifice.type == OrificeType::rectal ? kPelvis : kFoam});
+  }
+
+  // the spring network, coloured by strain (anchors by their stretch from rest)
+  if (!om.springs.empty() && c.nodes.size() == om.rest.size()) {
+    orifice::OrificeState st;
+    st.x = c.nodes;
+    f.lines.reserve(om.springs.size() + om.anchors.size());
+    for (const orifice::Spring& sp : om.springs)
+      f.lines.push_back(Segment{st.x[std::size_t(sp.i)], st.x[std::size_t(sp.j)],
+                                strain_colour(orifice::strain(om, st, sp))});
+    for (const orifice::Anchor& an : om.anchors) {
+      const Vec3& x = st.x[std::size_t(an.i)];
+      const double rest = (an.point - om.rest[std::size_t(an.i)]).norm();
+      const double strain = rest > 0 ? ((an.point - x).norm() - rest) / rest : 0.0;
+      f.lines.push_back(Segment{x, an.point, strain_colour(strain)});
+    }
+  }
+
+  // the fulcrum: a marker at A and a ring around the channel axis there
+  if (s.orifice.type == OrificeType::fulcrum) {
+    const Vec3 axis = s.orifice.axis.normalized();
+    const Vec3 u = axis.unitOrthogonal(), w = axis.cross(u);
+    constexpr int n = 32;
+    constexpr double r = 0.022;
+    for (int k = 0; k < n; ++k) {
+      const double a0 = 2 * std::numbers::pi * k / n, a1 = 2 * std::numbers::pi * (k + 1) / n;
+      f.lines.push_back(Segment{om.A + r * (std::cos(a0) * u + std::sin(a0) * w),
+                                om.A + r * (std::cos(a1) * u + std::sin(a1) * w), kFulcrum});
+    }
+    f.markers.push_back(Marker{om.A, 0.004, kFulcrum});
+  }
+
+  // W (inside the probe clamp: a cross along x6, y6 shows it) and the tip
+  // the target, with a cross along the robot axes: it often lies inside the probe's
+  // head (a jacobian orifice moves T apart from the drawn shaft)
+  f.markers.push_back(Marker{c.T_d, 0.005, kTarget});
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 d = 0.02 * Vec3::Unit(k);
+    f.lines.push_back(Segment{c.T_d - d, c.T_d + d, kTarget});
+  }
+  f.markers.push_back(Marker{c.W, 0.008, kWrist});
+  for (int k = 0; k < 2; ++k) {
+    const Vec3 d = 0.045 * fr.f[6].linear().col(k);
+    f.lines.push_back(Segment{c.W - d, c.W + d, kWrist});
+  }
+  f.markers.push_back(Marker{c.T, 0.006, kTip});
+
+  // the trail: the logged tip positions up to the capture, then the tip itself
+  for (const sim::Sample& smp : result.log) {
+    if (smp.t > c.t + 1e-9) break;
+    f.trail.push_back(smp.T);
+  }
+  if (f.trail.empty() || (f.trail.back() - c.T).norm() > 0) f.trail.push_back(c.T);
+  return f;
+}
+
+Camera scene_camera(const Scene& scene, const Frame& frame) {
+  if (scene.render.camera) {
+    Camera cam;
+    cam.position = scene.render.camera->position;
+    cam.look_at = scene.render.camera->look_at;
+    cam.fov_deg = scene.render.camera->fov_deg;
+    cam.up = Vec3::UnitZ();
+    return cam;
+  }
+  // fit the instrument, the orifice and the markers, not the whole arm
+  Frame fit = frame;
+  fit.meshes.clear();
+  for (std::size_t i = 6; i < frame.meshes.size(); ++i) fit.meshes.push_back(frame.meshes[i]);
+  return default_camera(fit);
+}
+
+std::string snapshot_name(const std::string& trial, double t) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "_%.2fs.png", t);
+  return trial + buf;
+}
+
+std::vector<std::pair<double, const sim::Capture*>> snapshot_captures(
+    const Scene& scene, const sim::TrialResult& result) {
+  std::vector<std::pair<double, const sim::Capture*>> out;
+  if (!scene.render.enabled) return out;
+  for (double t : scene.render.times) {
+    const auto k = std::llround(t / scene.dt);  // the step the trial captured it at
+    for (const sim::Capture& c : result.captures) {
+      if (std::llround(c.t / scene.dt) == k) {
+        out.emplace_back(t, &c);
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+std::size_t write_snapshots(Renderer& renderer, const sim::WorldModel& model,
+                            const std::vector<sim::TrialResult>& results,
+                            const std::filesystem::path& dir) {
+  const Scene& s = model.scene;
+  if (!s.render.enabled) return 0;
+  std::filesystem::create_directories(dir / "snapshots");
+  std::size_t n = 0;
+  for (const sim::TrialResult& r : results) {
+    for (const auto& [t, c] : snapshot_captures(s, r)) {
+      const Frame frame = build_frame(model, r, *c);
+      render_png(renderer, frame, scene_camera(s, frame), s.render.width, s.render.height,
+                 (dir / "snapshots" / snapshot_name(r.name, t)).string());
+      ++n;
+    }
+  }
+  return n;
+}
+
+}  // namespace keyhole::render

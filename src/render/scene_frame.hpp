@@ -1,0 +1,59 @@
+// From a trial's captured state to what the renderer draws (frame.hpp), and the
+// snapshots of a run (SPEC §8). Built into keyhole_core: it needs the robot's
+// kinematics and the orifice model, and no GL.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "render/frame.hpp"
+#include "render/renderer.hpp"
+#include "sim/model.hpp"
+#include "sim/trial.hpp"
+
+namespace keyhole::render {
+
+// The mesh files a scene draws: the scene's render.meshes, else the built-in ones
+// (assets.hpp). orifice is empty when the orifice type has no body to draw.
+struct SceneMeshes {
+  std::array<std::string, 6> links;
+  std::string instrument;
+  std::string orifice;
+};
+SceneMeshes scene_meshes(const Scene& scene);
+
+// Colour of a spring at `strain` ((|d| - rest) / rest): blue compressed, white at
+// rest, red stretched, saturating at +-20 %.
+Rgb strain_colour(double strain);
+
+// One instant of a trial: link i's mesh at DH frame i of capture.q, the probe at
+// frame 6 (its +z along the scene's instrument axis), the orifice's mesh on the
+// channel (its +y along orifice.axis), the spring network's springs and anchors
+// coloured by strain, the fulcrum A, markers at the target T_d (green), W (blue)
+// and the tip T (red), and the tip's trail (the logged T up to capture.t).
+Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
+                  const sim::Capture& capture);
+
+// The scene's render.camera, or default_camera() fitted to the instrument, the
+// orifice and the markers of `frame` (the arm's links left out of the fit).
+Camera scene_camera(const Scene& scene, const Frame& frame);
+
+// "adaptive_2.50s.png": the trial's name and the time with 2 decimals.
+std::string snapshot_name(const std::string& trial, double t);
+
+// The scene's render times (in the scene's order) that the trial reached, each with
+// its capture.
+std::vector<std::pair<double, const sim::Capture*>> snapshot_captures(
+    const Scene& scene, const sim::TrialResult& result);
+
+// Renders every snapshot of every trial into dir/snapshots/ (created); returns how
+// many were written. Throws std::runtime_error from the renderer or the PNG writer.
+std::size_t write_snapshots(Renderer& renderer, const sim::WorldModel& model,
+                            const std::vector<sim::TrialResult>& results,
+                            const std::filesystem::path& dir);
+
+}  // namespace keyhole::render

@@ -1,0 +1,275 @@
+// Frames built from a simulated trial (SPEC §8): the target and the tip land where
+// project() says, the background shows where nothing is drawn, renders repeat
+// exactly; the scene's `render:` keys and their errors; snapshot names.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+#include <string>
+
+#include "render/renderer.hpp"
+#include "render/scene_frame.hpp"
+#include "scene/scene.hpp"
+#include "sim/model.hpp"
+#include "sim/trial.hpp"
+
+namespace {
+
+using namespace keyhole;
+using render::Camera;
+using render::Frame;
+
+std::array<std::uint8_t, 3> px(const std::vector<std::uint8_t>& rgb, int w, int x, int y) {
+  const std::size_t i = (std::size_t(y) * std::size_t(w) + std::size_t(x)) * 3;
+  return {rgb[i], rgb[i + 1], rgb[i + 2]};
+}
+bool reddish(const std::array<std::uint8_t, 3>& p) { return p[0] > 60 && p[0] > 2 * p[1] && p[0] > 2 * p[2]; }
+bool greenish(const std::array<std::uint8_t, 3>& p) { return p[1] > 60 && p[1] > 2 * p[0] && p[1] > 2 * p[2]; }
+
+// centroid of the pixels matching `pred` within `r` px of `at`; count in *n
+Eigen::Vector2d centroid(const std::vector<std::uint8_t>& rgb, int w, int h, const Eigen::Vector2d& at,
+                         int r, bool (*pred)(const std::array<std::uint8_t, 3>&), int* n) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  *n = 0;
+  for (int y = std::max(0, int(at.y()) - r); y <= std::min(h - 1, int(at.y()) + r); ++y)
+    for (int x = std::max(0, int(at.x()) - r); x <= std::min(w - 1, int(at.x()) + r); ++x)
+      if (pred(px(rgb, w, x, y))) {
+        sum += Eigen::Vector2d(x + 0.5, y + 0.5);
+        ++*n;
+      }
+  return *n ? Eigen::Vector2d(sum / *n) : at;
+}
+
+// the default robot and jacobian orifice, one short trial moving the tip 30 mm in x
+Scene small_scene() {
+  Scene s = default_scene();
+  s.name = "frame_test";
+  s.duration = 0.05;
+  s.log_dt = 0.01;
+  s.render.enabled = true;
+  s.render.times = {0.0, 0.03};
+  s.render.width = 320;
+  s.render.height = 240;
+  TrialConfig t;
+  t.name = "move";
+  t.delta_T = Vec3(0.03, 0, 0);
+  t.controller = s.controller;
+  s.trials = {t};
+  return s;
+}
+
+TEST(SceneFrame, BuiltFromATrial) {
+  const Scene s = small_scene();
+  const sim::WorldModel m = sim::build_model(s);
+  const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
+  const auto caps = render::snapshot_captures(s, r);
+  ASSERT_EQ(caps.size(), 2u);
+  EXPECT_EQ(caps[0].first, 0.0);
+  EXPECT_NEAR(caps[1].second->t, 0.03, 1e-9);
+  const Frame f = render::build_frame(m, r, *caps[1].second);
+  ASSERT_EQ(f.meshes.size(), 7u);  // 6 links and the probe; a jacobian orifice has no body
+  for (const auto& mi : f.meshes) EXPECT_TRUE(std::filesystem::exists(mi.mesh)) << mi.mesh;
+  // the probe sits at W, the tip 0.30 m along it at t = 0
+  const Frame f0 = render::build_frame(m, r, *caps[0].second);
+  EXPECT_LT((f0.meshes[6].pose.translation() - m.W0).norm(), 1e-9);
+  EXPECT_LT((f0.meshes[6].pose * Vec3(0, 0, 0.30) - m.T0).norm(), 1e-6);
+  // target, W, tip markers; the trail runs from T0 up to the capture's T
+  ASSERT_GE(f.markers.size(), 3u);
+  EXPECT_LT((f.markers.front().p - (m.T0 + Vec3(0.03, 0, 0))).norm(), 1e-9);
+  EXPECT_LT((f.markers.back().p - caps[1].second->T).norm(), 1e-12);
+  ASSERT_GE(f.trail.size(), 3u);
+  EXPECT_LT((f.trail.front() - r.log.front().T).norm(), 1e-12);
+  EXPECT_LT((f.trail.back() - caps[1].second->T).norm(), 1e-12);
+}
+
+TEST(SceneFrame, SpringsColouredByStrain) {
+  const auto b = render::strain_colour(-0.5), w = render::strain_colour(0.0), rd = render::strain_colour(0.2);
+  EXPECT_EQ(b.b, 1.0f);
+  EXPECT_EQ(b.r, 0.0f);
+  EXPECT_EQ(w.r + w.g + w.b, 3.0f);
+  EXPECT_EQ(rd.r, 1.0f);
+  EXPECT_EQ(rd.g, 0.0f);
+
+  Scene s = small_scene();
+  s.orifice = default_orifice(OrificeType::foam);
+  s.settle = 0.3;  // the probe pushes the channel wall out while it settles
+  s.render.times = {0.0};
+  const sim::WorldModel m = sim::build_model(s);
+  const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
+  ASSERT_EQ(r.captures.size(), 1u);
+  const Frame f = render::build_frame(m, r, r.captures[0]);
+  EXPECT_EQ(f.meshes.size(), 8u);  // and the foam jaw
+  EXPECT_EQ(f.lines.size(), m.orifice.springs.size() + m.orifice.anchors.size() + 5);  // + the target's and W's crosses
+  // the probe (11 mm) in a 9 mm channel: some springs are not white
+  int coloured = 0;
+  for (const auto& l : f.lines) coloured += (l.colour.r < 0.99f || l.colour.b < 0.99f || l.colour.g < 0.99f);
+  EXPECT_GT(coloured, 10);
+}
+
+TEST(SceneFrame, SnapshotNames) {
+  EXPECT_EQ(render::snapshot_name("adaptive", 2.5), "adaptive_2.50s.png");
+  EXPECT_EQ(render::snapshot_name("tip_x", 0.0), "tip_x_0.00s.png");
+  EXPECT_EQ(render::snapshot_name("a", 15.0), "a_15.00s.png");
+}
+
+TEST(SceneFrame, RenderedMarkersLandWhereProjected) {
+  std::string why;
+  auto renderer = render::make_renderer(&why);
+  if (!renderer) GTEST_SKIP() << why;
+  Scene s = small_scene();
+  s.render.times = {0.0};
+  const sim::WorldModel m = sim::build_model(s);
+  const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
+  ASSERT_EQ(r.captures.size(), 1u);
+  const sim::Capture& c = r.captures[0];
+  const Frame f = render::build_frame(m, r, c);
+  // in front of the probe's head, above it: the tip marker pokes out of the head's
+  // end towards the camera, the target is 30 mm to the side in free space
+  Camera cam;
+  cam.position = c.T + Vec3(0.02, 0.30, 0.10);
+  cam.look_at = 0.5 * (c.T + c.T_d);
+  cam.up = Vec3::UnitZ();
+  cam.fov_deg = 30;
+  const int w = s.render.width, h = s.render.height;
+  std::vector<std::uint8_t> a, b;
+  renderer->render(f, cam, w, h, a);
+  ASSERT_EQ(a.size(), std::size_t(w) * h * 3);
+
+  const Eigen::Vector2d pt = render::project(cam, w, h, c.T), pd = render::project(cam, w, h, c.T_d);
+  ASSERT_GT((pt - pd).norm(), 30.0) << "the markers must be apart for this test";
+  int nt = 0, nd = 0;
+  const Eigen::Vector2d ct = centroid(a, w, h, pt, 20, reddish, &nt);
+  const Eigen::Vector2d cd = centroid(a, w, h, pd, 20, greenish, &nd);
+  EXPECT_GT(nt, 10);
+  EXPECT_GT(nd, 10);
+  EXPECT_LT((ct - pt).norm(), 3.0) << "tip at " << ct.transpose() << ", projected " << pt.transpose();
+  EXPECT_LT((cd - pd).norm(), 3.0) << "target at " << cd.transpose() << ", projected " << pd.transpose();
+  EXPECT_TRUE(reddish(px(a, w, int(pt.x()), int(pt.y()))));
+  EXPECT_TRUE(greenish(px(a, w, int(pd.x()), int(pd.y()))));
+
+  // nothing drawn in the top-left corner: the background, exactly
+  const auto bg = render::to_srgb8(f.background);
+  EXPECT_EQ(px(a, w, 0, 0), bg);
+  EXPECT_EQ(px(a, w, 2, 2), bg);
+
+  renderer->render(f, cam, w, h, b);
+  EXPECT_TRUE(a == b) << "two renders of the same state differ";
+}
+
+TEST(SceneFrame, DefaultCameraSeesTheInstrument) {
+  Scene s = small_scene();
+  s.render.times = {0.0};
+  const sim::WorldModel m = sim::build_model(s);
+  const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
+  const Frame f = render::build_frame(m, r, r.captures[0]);
+  const Camera cam = render::scene_camera(s, f);
+  for (const Vec3& p : {m.W0, m.T0, Vec3(m.T0 + Vec3(0.03, 0, 0))}) {
+    const Eigen::Vector2d q = render::project(cam, s.render.width, s.render.height, p);
+    EXPECT_GT(q.x(), 0);
+    EXPECT_LT(q.x(), s.render.width);
+    EXPECT_GT(q.y(), 0);
+    EXPECT_LT(q.y(), s.render.height);
+  }
+  s.render.camera = RenderCamera{Vec3(1, 2, 3), Vec3(0, 0, 0), 55};
+  const Camera given = render::scene_camera(s, f);
+  EXPECT_EQ(given.position, Vec3(1, 2, 3));
+  EXPECT_EQ(given.fov_deg, 55);
+}
+
+// ---- the scene's render: section -------------------------------------------------
+
+const std::string kScene = std::string(KEYHOLE_SOURCE_DIR) + "/scenes/scene_render_test.yaml";
+
+std::string scene_text(const std::string& render) {
+  return "time: {duration: 2.0, dt: 0.001}\n"
+         "trials:\n"
+         "  - {name: a, delta_T: [0.01, 0, 0]}\n" +
+         render;
+}
+
+TEST(SceneRender, KeysRead) {
+  const Scene s = parse_scene(scene_text("render:\n"
+                                         "  times: [0, 0.5, 2]\n"
+                                         "  width: 320\n"
+                                         "  height: 200\n"
+                                         "  camera: {position: [1, -1, 0.5], look_at: [0.25, 0.2, -0.3], fov: 35}\n"),
+                              kScene);
+  EXPECT_TRUE(s.render.enabled);
+  EXPECT_EQ(s.render.times, (std::vector<double>{0, 0.5, 2}));
+  EXPECT_EQ(s.render.width, 320);
+  EXPECT_EQ(s.render.height, 200);
+  ASSERT_TRUE(s.render.camera);
+  EXPECT_EQ(s.render.camera->fov_deg, 35);
+  EXPECT_EQ(s.render.camera->position, Vec3(1, -1, 0.5));
+  // built-in meshes when none are named
+  EXPECT_NE(s.render.instrument_mesh.find("instrument/probe.obj"), std::string::npos);
+  EXPECT_NE(s.render.link_meshes[5].find("apollo/link6.obj"), std::string::npos);
+  EXPECT_TRUE(s.render.orifice_mesh.empty());  // a jacobian orifice has none
+
+  const Scene none = parse_scene(scene_text(""), kScene);
+  EXPECT_FALSE(none.render.enabled);
+}
+
+TEST(SceneRender, RelativeMeshPathsFromTheSceneFolder) {
+  const Scene s = parse_scene(scene_text("render:\n"
+                                         "  times: [0]\n"
+                                         "  meshes: {instrument: ../assets/instrument/probe.obj}\n"),
+                              kScene);
+  EXPECT_EQ(std::filesystem::path(s.render.instrument_mesh),
+            std::filesystem::path(std::string(KEYHOLE_SOURCE_DIR) + "/assets/instrument/probe.obj").lexically_normal());
+}
+
+std::vector<std::string> errors(const std::string& text) {
+  try {
+    parse_scene(text, kScene);
+  } catch (const SceneError& e) {
+    std::vector<std::string> out;
+    for (const auto& d : e.diagnostics()) out.push_back(d.str());
+    return out;
+  }
+  return {};
+}
+
+bool has(const std::vector<std::string>& errs, const std::string& needle) {
+  for (const auto& e : errs)
+    if (e.find(needle) != std::string::npos) return true;
+  return false;
+}
+
+TEST(SceneRender, Errors) {
+  auto e = errors(scene_text("render:\n  times: [0, 3]\n"));
+  EXPECT_TRUE(has(e, ":5:")) << (e.empty() ? "" : e[0]);
+  EXPECT_TRUE(has(e, "error: render.times.1: must be <= 2"));
+  EXPECT_TRUE(has(errors(scene_text("render:\n  times: []\n")), "render.times: expected a non-empty list"));
+  EXPECT_TRUE(has(errors(scene_text("render: {width: 320}\n")), "render.times: missing required key"));
+  EXPECT_TRUE(has(errors(scene_text("render: {times: [0], width: 8}\n")), "render.width: must be >= 16"));
+  EXPECT_TRUE(has(errors(scene_text("render: {times: [0], height: 100.5}\n")), "render.height: must be an integer"));
+  EXPECT_TRUE(has(errors(scene_text("render: {times: [0], camera: {position: [1, 0, 0], look_at: [0, 0, 0], fov: 170}}\n")),
+                  "render.camera.fov: must be <= 150"));
+  EXPECT_TRUE(has(errors(scene_text("render: {times: [0], camera: {look_at: [0, 0, 0]}}\n")),
+                  "render.camera.position: missing required key"));
+  EXPECT_TRUE(has(errors(scene_text("render: {times: [0, 0.001]}\n")), "render.times.1: gives the same snapshot name"));
+  EXPECT_TRUE(has(errors(scene_text("render: {times: [0], zoom: 2}\n")), "render.zoom: unknown key"));
+  EXPECT_TRUE(has(errors(scene_text("render: {times: [0], meshes: {links: [a.obj]}}\n")),
+                  "render.meshes.links: expected a list of 6 mesh paths"));
+  e = errors(scene_text("render:\n  times: [0]\n  meshes:\n    instrument: no_such_probe.obj\n"));
+  EXPECT_TRUE(has(e, "scene_render_test.yaml:7:17: error: render.meshes.instrument: cannot load mesh '"))
+      << (e.empty() ? "" : e[0]);
+}
+
+TEST(SceneRender, CorruptMeshIsASceneError) {
+  const auto dir = std::filesystem::temp_directory_path() / ("keyhole_scene_render_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto bad = dir / "bad.obj";
+  {
+    std::ofstream(bad) << "v 0 0 0\nv 1 0 0\nf 1 2 7\nthis is not an obj file\n";
+  }
+  const auto e = errors(scene_text("render:\n  times: [0]\n  meshes: {orifice: " + bad.string() + "}\n"));
+  std::filesystem::remove_all(dir);
+  EXPECT_TRUE(has(e, "error: render.meshes.orifice: cannot load mesh '" + bad.string() + "'"))
+      << (e.empty() ? "" : e[0]);
+}
+
+}  // namespace
