@@ -5,7 +5,7 @@
 name: foam
 seed: 1
 time:
-  duration: 15.0
+  duration: 25.0
   dt: 0.001
 orifice:
   type: foam

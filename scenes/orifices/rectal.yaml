@@ -6,7 +6,7 @@
 name: rectal
 seed: 1
 time:
-  duration: 30.0
+  duration: 40.0
   dt: 0.001
 orifice:
   type: rectal

@@ -27,7 +27,7 @@ trials:
 # snapshots/adaptive_<t>s.png: the tip (red) leaves the target (green) first, then
 # comes back to it; the trail is yellow
 render:
-  times: [0, 2.5, 5.0, 20.0]
+  times: [0, 1.0, 2.5, 20.0]
   width: 640
   height: 480
-  camera: {position: [0.55, 0.75, 0.15], look_at: [0.24, 0.18, -0.30], fov: 45}
+  camera: {position: [0.50, 0.58, -0.02], look_at: [0.24, 0.17, -0.30], fov: 40}

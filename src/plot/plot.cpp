@@ -5,11 +5,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <stdexcept>
@@ -70,6 +72,123 @@ std::string trial_title(const sim::TrialResult& r) {
   return r.name + " (" + to_string(r.controller) + ")";
 }
 
+// ---- campaign trials ------------------------------------------------------------------
+
+// The campaign index of a trial the generator made (`<controller>_<digits>` with that
+// controller, in a scene whose campaign is on), else nothing.
+std::optional<int> campaign_index(const Scene& scene, const sim::TrialResult& r) {
+  if (!scene.campaign.enabled) return std::nullopt;
+  bool listed = false;
+  for (ControllerType c : scene.campaign.controllers) listed = listed || c == r.controller;
+  if (!listed) return std::nullopt;
+  const std::string prefix = std::string(to_string(r.controller)) + "_";
+  if (r.name.size() <= prefix.size() || r.name.compare(0, prefix.size(), prefix) != 0)
+    return std::nullopt;
+  int index = 0;
+  const char* first = r.name.data() + prefix.size();
+  const char* last = r.name.data() + r.name.size();
+  const auto [ptr, ec] = std::from_chars(first, last, index);
+  if (ec != std::errc() || ptr != last || *first == '-' || *first == '+') return std::nullopt;
+  return index;
+}
+
+// one colour per controller, the same in every plot
+const char* controller_colour(ControllerType c) {
+  switch (c) {
+    case ControllerType::tip: return "#1f77b4";
+    case ControllerType::adaptive: return "#d62728";
+    case ControllerType::wrist: return "#2ca02c";
+  }
+  return "#404040";
+}
+
+std::string controller_caption(ControllerType c) {
+  switch (c) {
+    case ControllerType::tip: return "tip (fixed J_hat)";
+    case ControllerType::adaptive: return "adaptive (Broyden)";
+    case ControllerType::wrist: return "wrist (W impedance)";
+  }
+  return to_string(c);
+}
+
+struct CampaignTrial {
+  int index = 0;
+  const sim::TrialResult* r = nullptr;
+};
+
+struct CampaignGroup {
+  ControllerType controller = ControllerType::tip;
+  std::vector<CampaignTrial> trials;  // by campaign index
+  int converged = 0, diverged = 0;
+  std::optional<double> median;  // s, see campaign_median
+};
+
+bool did_converge(const sim::TrialResult& r) {
+  return r.status == sim::Status::converged && r.metrics.convergence_time.has_value() &&
+         std::isfinite(*r.metrics.convergence_time);
+}
+
+// The median convergence time over all of a group's trials, a trial that did not
+// converge counting as never (+inf): nothing when the median itself is such a trial.
+std::optional<double> campaign_median(const std::vector<CampaignTrial>& trials) {
+  std::vector<double> t;
+  for (const auto& c : trials)
+    t.push_back(did_converge(*c.r) ? *c.r->metrics.convergence_time
+                                   : std::numeric_limits<double>::infinity());
+  if (t.empty()) return std::nullopt;
+  std::sort(t.begin(), t.end());
+  const size_t n = t.size();
+  const double m = n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
+  if (!std::isfinite(m)) return std::nullopt;
+  return m;
+}
+
+// The campaign's trials among the results, one group per campaign controller (in the
+// scene's order, a controller listed twice taken once).
+std::vector<CampaignGroup> campaign_groups(const Scene& scene,
+                                           const std::vector<sim::TrialResult>& results) {
+  std::vector<CampaignGroup> groups;
+  for (ControllerType c : scene.campaign.controllers) {
+    bool seen = false;
+    for (const auto& g : groups) seen = seen || g.controller == c;
+    if (seen) continue;
+    CampaignGroup g;
+    g.controller = c;
+    for (const auto& r : results) {
+      if (r.controller != c) continue;
+      if (const auto i = campaign_index(scene, r)) g.trials.push_back({*i, &r});
+    }
+    std::stable_sort(g.trials.begin(), g.trials.end(),
+                     [](const CampaignTrial& a, const CampaignTrial& b) {
+                       return a.index < b.index;
+                     });
+    for (const auto& t : g.trials) {
+      g.converged += did_converge(*t.r);
+      g.diverged += t.r->status == sim::Status::diverged;
+    }
+    g.median = campaign_median(g.trials);
+    groups.push_back(std::move(g));
+  }
+  return groups;
+}
+
+// "14.2 s" with 3 significant digits
+std::string seconds(double s) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, s, std::chars_format::general, 3);
+  return std::string(buf, r.ptr) + " s";
+}
+
+// A round tic step (1, 2 or 5 x 10^k) giving about `n` intervals over [0, span].
+double nice_step(double span, int n) {
+  if (!(span > 0) || !std::isfinite(span)) return 1.0;
+  const double raw = span / n;
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0})
+    if (m * p >= raw) return m * p;
+  return 10.0 * p;
+}
+
 void write_file(const fs::path& p, const std::string& text) {
   std::ofstream f(p, std::ios::binary);
   f << text;
@@ -111,6 +230,7 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   std::string lines;   // plot clauses, top panel
   std::string elines;  // plot clauses, bottom panel
   std::map<std::string, double> targets;  // the distinct |dT| (label -> mm)
+  std::map<ControllerType, int> campaign_count;  // campaign trials drawn, per controller
   int block = 0;
   for (const auto& r : results) {
     if (r.log.empty()) continue;  // an empty block would shift the indexes
@@ -137,14 +257,30 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
       d += '\n';
     }
     const std::string idx = " index " + std::to_string(block);
+    // a campaign trial: a thin line in its controller's colour, no legend of its own
+    // (one entry per controller below); any other trial keeps its own colour and entry
+    const bool in_campaign = campaign_index(scene, r).has_value();
+    if (in_campaign) ++campaign_count[r.controller];
     const std::string style =
-        " with lines lw 2 lc " + std::to_string(block + 1) + " title " + quote(trial_title(r));
+        in_campaign
+            ? std::string(" with lines lw 1 lc rgb '") + controller_colour(r.controller) +
+                  "' notitle"
+            : " with lines lw 2 lc " + std::to_string(block + 1) + " title " +
+                  quote(trial_title(r));
     lines += std::string(lines.empty() ? "" : ", \\\n     ") + "'tip.dat'" + idx +
              " using 1:2" + style;
     elines += std::string(elines.empty() ? "" : ", \\\n     ") + "'tip.dat'" + idx +
               " using 1:3" + style;
     targets.emplace(short_num(mag * 1e3), mag * 1e3);
     ++block;
+  }
+  for (const auto& [c, n] : campaign_count) {
+    const std::string entry = std::string(", \\\n     NaN with lines lw 1 lc rgb '") +
+                              controller_colour(c) + "' title " +
+                              quote(std::string(to_string(c)) + " (" + std::to_string(n) +
+                                    " trials)");
+    lines += entry;
+    elines += entry;
   }
   for (const auto& [label, mm] : targets) {
     const std::string title =
@@ -254,6 +390,252 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
   } else {
     g += "plot " + lines + "\n";
   }
+  g += "unset output\n";
+  return f;
+}
+
+// ---- campaign (paper Figs. 13-15) -----------------------------------------------------
+
+std::string preamble(int width, int height) {
+  return "set terminal pngcairo size " + std::to_string(width) + "," + std::to_string(height) +
+         " font ',11'\n"
+         "set termoption noenhanced\n"
+         "set encoding utf8\n"
+         "set datafile missing 'NaN'\n";
+}
+
+// Figs. 13 and 14: every campaign trial's |T - T0| versus time, one panel per controller.
+Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>& groups) {
+  Files f;
+  f.stem = "campaign_displacement";
+  const double target = scene.campaign.distance * 1e3;   // mm
+  const double tol = scene.metrics.tolerance * 1e3;      // mm
+
+  std::string& d = f.dat;
+  d += "# keyhole campaign tip displacement, scene " + scene.name + "\n";
+  d += "# columns: t [s], disp [mm] = |T - T0|, e [mm] = |T_d - T|\n";
+  d += "# one block per trial, two blank lines apart, grouped by controller:\n";
+  // which blocks belong to which controller (gnuplot's `index FIRST:LAST`)
+  std::vector<std::pair<int, int>> range(groups.size(), {-1, -1});
+  int block = 0;
+  for (size_t k = 0; k < groups.size(); ++k) {
+    int n = 0;
+    for (const auto& t : groups[k].trials) n += !t.r->log.empty();
+    if (n) range[k] = {block, block + n - 1};
+    block += n;
+    d += std::string("#   ") + to_string(groups[k].controller) + ": " +
+         (n ? "index " + std::to_string(range[k].first) + ":" + std::to_string(range[k].second)
+            : std::string("no samples")) +
+         "\n";
+  }
+  double t_max = 0.0, disp_max = 0.0;
+  block = 0;
+  for (const auto& g : groups) {
+    for (const auto& t : g.trials) {
+      const auto& r = *t.r;
+      if (r.log.empty()) continue;  // an empty block would shift the indexes
+      const Vec3 T0 = r.log.front().T;
+      d += block ? "\n\n" : "\n";
+      d += "# index " + std::to_string(block) + ": " + trial_title(r) + ", " +
+           to_string(r.status) + "\n";
+      d += "# t disp e\n";
+      for (const auto& s : r.log) {
+        const double disp = (s.T - T0).norm() * 1e3;
+        put(d, s.t);
+        d += ' ';
+        put(d, disp);
+        d += ' ';
+        put(d, s.e * 1e3);
+        d += '\n';
+        if (std::isfinite(s.t)) t_max = std::max(t_max, s.t);
+        if (std::isfinite(disp)) disp_max = std::max(disp_max, disp);
+      }
+      ++block;
+    }
+  }
+  // the same axes in every panel; a diverging trial is clipped rather than squashing
+  // the others (the y range stops at twice the target)
+  const double x_max = t_max > 0 ? t_max : std::max(scene.duration, 1.0);
+  double y_max = std::max(disp_max, target + tol);
+  if (target > 0) y_max = std::min(y_max, 2.0 * target);
+  if (!(y_max > 0)) y_max = 1.0;
+  y_max *= 1.06;
+
+  const size_t panels = std::max<size_t>(groups.size(), 1);
+  std::string& g = f.gp;
+  g += "# keyhole: tip displacement |T - T0| of every campaign trial of scene " + scene.name +
+       " (paper Figs. 13-14)\n";
+  g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
+  g += preamble(1000, std::max(700, 330 * static_cast<int>(panels) + 40));
+  g += "set output " + quote(f.stem + ".png") + "\n";
+  g += "set multiplot layout " + std::to_string(panels) + ",1 title " +
+       quote("scene " + scene.name + ": tip displacement of every campaign trial") +
+       " font ',13'\n";
+  g += "set grid\n";
+  g += "set xrange [0:" + num(x_max) + "]\n";
+  g += "set yrange [0:" + num(y_max) + "]\n";
+  g += "set xlabel 'time [s]'\n";
+  g += "set ylabel '|T - T0| [mm]'\n";
+  g += "set key right bottom box opaque\n";
+  g += "set lmargin at screen 0.08\n";
+  g += "set rmargin at screen 0.97\n";
+  const std::string band = "'+' using 1:(" + num(target - tol) + "):(" + num(target + tol) +
+                           ") with filledcurves fc rgb '#b0b0b0' fs solid 0.5 noborder title " +
+                           quote("tolerance \u00b1" + short_num(tol) + " mm");
+  const std::string goal = num(target) + " with lines dt 2 lw 1.5 lc rgb '#404040' title " +
+                           quote("target " + short_num(target) + " mm");
+  if (groups.empty()) {
+    g += "set title 'no campaign trials'\n";
+    g += "plot " + band + ", \\\n     " + goal + "\n";
+  }
+  for (size_t k = 0; k < groups.size(); ++k) {
+    const auto& gr = groups[k];
+    const size_t n = gr.trials.size();
+    g += "set title " +
+         quote(controller_caption(gr.controller) + ", " + std::to_string(n) + " trial" +
+               (n == 1 ? "" : "s") + ", " + std::to_string(gr.converged) + " converged") +
+         "\n";
+    g += "plot " + band;
+    if (range[k].first >= 0) {
+      g += ", \\\n     " + quote(f.stem + ".dat") + " index " + std::to_string(range[k].first) +
+           ":" + std::to_string(range[k].second) + " using 1:2 with lines lw 1 lc rgb '" +
+           controller_colour(gr.controller) + "' notitle";
+    }
+    g += ", \\\n     " + goal + "\n";
+  }
+  g += "unset multiplot\n";
+  g += "unset output\n";
+  return f;
+}
+
+// Fig. 15: each campaign trial's convergence time, one column per controller.
+Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>& groups) {
+  Files f;
+  f.stem = "campaign_convergence";
+  double t_max = 0.0;  // the slowest converged trial
+  int not_converged = 0, per_column = std::max(scene.campaign.trials_per_controller, 1);
+  for (const auto& g : groups) {
+    for (const auto& t : g.trials) {
+      if (did_converge(*t.r)) t_max = std::max(t_max, *t.r->metrics.convergence_time);
+      per_column = std::max(per_column, t.index + 1);
+    }
+    not_converged += static_cast<int>(g.trials.size()) - g.converged;
+  }
+  // round tics up to the slowest converged trial, then one step above: the row of
+  // trials that did not converge, labelled as such on the y axis
+  const double step = nice_step(t_max > 0 ? t_max : std::max(scene.duration, 1.0), 6);
+  const double k_top = std::max(1.0, std::ceil(t_max / step - 1e-9));
+  const double y_nc = (k_top + 1) * step;
+  const double y_top = not_converged ? y_nc + 0.6 * step : k_top * step + 0.5 * step;
+
+  std::string& d = f.dat;
+  d += "# keyhole campaign convergence times, scene " + scene.name + ", tolerance " +
+       short_num(scene.metrics.tolerance * 1e3) + " mm\n";
+  d += "# columns: i (campaign index), x (column k + offset by i), t_conv [s] (NaN: did not\n";
+  d += "#          converge), converged (1/0), y_nc (the plot's not-converged row, else NaN),\n";
+  d += "#          trial, status\n";
+  d += "# one block per controller, two blank lines apart (gnuplot's `index K`):\n";
+  for (size_t k = 0; k < groups.size(); ++k) {
+    const auto& g = groups[k];
+    d += "#   index " + std::to_string(k) + ": " + to_string(g.controller) + ", " +
+         std::to_string(g.trials.size()) + " trials, " + std::to_string(g.converged) +
+         " converged, median " + (g.median ? seconds(*g.median) : std::string("none")) + "\n";
+  }
+  for (size_t k = 0; k < groups.size(); ++k) {
+    d += k ? "\n\n" : "\n";
+    d += "# index " + std::to_string(k) + ": " + to_string(groups[k].controller) + "\n";
+    d += "# i x t_conv converged y_nc trial status\n";
+    for (const auto& t : groups[k].trials) {
+      const bool ok = did_converge(*t.r);
+      // spread across the column by campaign index, deterministically
+      const double x = double(k + 1) + 0.6 * ((t.index + 0.5) / per_column - 0.5);
+      d += std::to_string(t.index) + ' ';
+      put(d, x);
+      d += ' ';
+      put(d, ok ? *t.r->metrics.convergence_time : NAN);
+      d += ok ? " 1 " : " 0 ";
+      put(d, ok ? NAN : y_nc);
+      d += ' ' + t.r->name + ' ' + to_string(t.r->status) + '\n';
+    }
+  }
+
+  // the title: tip/adaptive median ratio when both are there
+  std::string title = "scene " + scene.name + ": convergence time of each campaign trial";
+  const CampaignGroup* tip = nullptr;
+  const CampaignGroup* adaptive = nullptr;
+  for (const auto& g : groups) {
+    if (g.controller == ControllerType::tip) tip = &g;
+    if (g.controller == ControllerType::adaptive) adaptive = &g;
+  }
+  if (tip && adaptive && !tip->trials.empty() && !adaptive->trials.empty()) {
+    if (tip->median && adaptive->median && *adaptive->median > 0)
+      title += ", median tip/adaptive = " +
+               short_num(std::round(*tip->median / *adaptive->median * 100) / 100);
+    else
+      title += ", median tip/adaptive: n/a";
+  }
+
+  std::string& g = f.gp;
+  g += "# keyhole: convergence time of every campaign trial of scene " + scene.name +
+       " (paper Fig. 15)\n";
+  g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
+  g += "# A trial that did not converge is drawn on the top row; medians count it as never.\n";
+  g += kPreamble;
+  g += "set output " + quote(f.stem + ".png") + "\n";
+  g += "set title " + quote(title) + " font ',13'\n";
+  g += "set grid ytics\n";
+  // room right of the last column for its median's label
+  g += "set xrange [0.35:" + num(double(std::max<size_t>(groups.size(), 1)) + 0.72) + "]\n";
+  g += "set yrange [0:" + num(y_top) + "]\n";
+  g += "set ylabel " +
+       quote("convergence time to " + short_num(scene.metrics.tolerance * 1e3) + " mm [s]") +
+       "\n";
+  g += "set xtics scale 0 (";
+  for (size_t k = 0; k < groups.size(); ++k)
+    g += std::string(k ? ", " : "") + quote(controller_caption(groups[k].controller)) + " " +
+         std::to_string(k + 1);
+  g += ")\n";
+  g += "set ytics 0, " + num(step) + ", " + num(k_top * step) + "\n";
+  if (not_converged) {
+    g += "set ytics add (" + quote("not conv.") + " " + num(y_nc) + ")\n";
+    g += "set arrow 100 from graph 0, first " + num(y_nc - 0.5 * step) + " to graph 1, first " +
+         num(y_nc - 0.5 * step) + " nohead dt 3 lc rgb '#808080' back\n";
+  }
+  g += "set key below box\n";
+  std::string lines;
+  for (size_t k = 0; k < groups.size(); ++k) {
+    const auto& gr = groups[k];
+    const std::string c = controller_colour(gr.controller);
+    const int n = static_cast<int>(gr.trials.size());
+    const double x = double(k + 1);
+    if (gr.median) {
+      g += "set arrow " + std::to_string(k + 1) + " from " + num(x - 0.34) + ", " +
+           num(*gr.median) + " to " + num(x + 0.34) + ", " + num(*gr.median) +
+           " nohead lw 3 lc rgb '" + c + "' front\n";
+      g += "set label " + std::to_string(k + 1) + " " + quote("median " + seconds(*gr.median)) +
+           " at " + num(x + 0.36) + ", " + num(*gr.median) + " left front\n";
+    }
+    std::string entry = std::string(to_string(gr.controller)) + ": median " +
+                        (gr.median ? seconds(*gr.median)
+                                   : std::string("none (most did not converge)")) +
+                        ", " + std::to_string(gr.converged) + "/" + std::to_string(n) +
+                        " converged";
+    const std::string data = quote(f.stem + ".dat") + " index " + std::to_string(k);
+    lines += std::string(lines.empty() ? "" : ", \\\n     ") + data +
+             " using 2:3 with points pt 7 ps 1.2 lc rgb '" + c + "' title " + quote(entry);
+    if (gr.converged < n) {
+      std::string nc = std::string(to_string(gr.controller)) + ": " +
+                       std::to_string(n - gr.converged) + " did not converge";
+      if (gr.diverged) nc += " (" + std::to_string(gr.diverged) + " diverged)";
+      lines += ", \\\n     " + data + " using 2:5 with points pt 2 ps 1.6 lw 2 lc rgb '" + c +
+               "' title " + quote(nc);
+    }
+  }
+  if (lines.empty()) {
+    g += "set label 100 'no campaign trials' at graph 0.5, graph 0.5 center\n";
+    lines = "NaN notitle";
+  }
+  g += "plot " + lines + "\n";
   g += "unset output\n";
   return f;
 }
@@ -374,6 +756,15 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
     write_file(staging / "tip.dat", tip.dat);
     write_file(staging / "tip.gp", tip.gp);
     jobs.push_back({"tip"});
+    if (scene.campaign.enabled) {
+      const auto groups = campaign_groups(scene, results);
+      for (const Files& f : {campaign_displacement(scene, groups),
+                             campaign_convergence(scene, groups)}) {
+        write_file(staging / (f.stem + ".dat"), f.dat);
+        write_file(staging / (f.stem + ".gp"), f.gp);
+        jobs.push_back({f.stem});
+      }
+    }
     for (const auto& r : results) {
       if (r.controller != ControllerType::adaptive) continue;
       const Files f = jhat_plot(scene, r);

@@ -23,6 +23,24 @@ struct PlotReport {
 //                                        commanded dT and its error, versus time (mm)
 //   <trial>_J_hat.dat / .gp / .png       the nine entries of J_hat versus time, for
 //                                        each trial with the adaptive controller
+// and, when scene.campaign.enabled (paper §V), for the generated trials (named
+// <controller>_<index>, controller one of campaign.controllers):
+//   campaign_displacement.dat/.gp/.png   Figs. 13-14: |T - T0| (mm) versus time of every
+//                                        campaign trial, one panel per controller (same
+//                                        axes; y clipped at twice campaign.distance),
+//                                        the target distance dashed and the tolerance
+//                                        band shaded
+//   campaign_convergence.dat/.gp/.png    Fig. 15: each trial's convergence time, one
+//                                        column per controller (trials spread across it
+//                                        by index), the median as a bar and in the key;
+//                                        trials that did not converge on a top row
+//                                        (crosses), counted in the key. A median counts
+//                                        those as never converging (none is given when
+//                                        the median falls on one); the title gives the
+//                                        median ratio tip/adaptive when both ran
+// tip.png is still drawn for a campaign, but its campaign trials are thin lines in one
+// colour per controller with one key entry per controller (no per-trial legend);
+// trials of the scene's own `trials:` keep theirs.
 // The folder is staged under DIR and renamed into place once complete. PNGs are
 // rendered with `gnuplot` (a name looked up on PATH, or a path); if it is missing or
 // fails, the .gp and .dat files are still written and a warning says so. Throws

@@ -43,7 +43,9 @@ TEST(Fulcrum, MeasuredJacobianIsTheLeverModel) {
   EXPECT_NEAR(p.J(1, 1), 1.0, 0.05);
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j)
-      if (i != j) EXPECT_LT(std::abs(p.J(i, j)), 0.05) << i << j;
+      if (i != j) {
+        EXPECT_LT(std::abs(p.J(i, j)), 0.05) << i << j;
+      }
   // the instantaneous centre of rotation is A
   EXPECT_LT((p.pivot - s.orifice.point).norm(), 1 * kMm);
 }

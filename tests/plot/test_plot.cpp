@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -41,10 +42,16 @@ std::vector<std::vector<std::vector<double>>> blocks(const std::string& text) {
     }
     blank = 0;
     if (line[0] == '#') continue;
+    // numbers up to the first word that is not one ("NaN" is one: gnuplot's missing)
     std::istringstream ls(line);
     std::vector<double> row;
-    double v;
-    while (ls >> v) row.push_back(v);
+    std::string word;
+    while (ls >> word) {
+      char* end = nullptr;
+      const double v = std::strtod(word.c_str(), &end);
+      if (end != word.c_str() + word.size()) break;
+      row.push_back(v);
+    }
     out.back().push_back(row);
   }
   return out;
@@ -302,6 +309,176 @@ TEST_F(PlotTest, NoTrialsStillRenders) {
   if (plot::gnuplot_available()) {
     EXPECT_TRUE(rep.warnings.empty()) << rep.warnings.front();
     EXPECT_TRUE(fs::is_regular_file(root_ / "out/plots/tip.png"));
+  }
+}
+
+// A campaign as the generator makes it: 2 controllers x 3 trials, 10 mm moves,
+// first-order responses; adaptive_02 never converges (reported, not drawn as a time).
+Scene campaign_scene() {
+  Scene s = default_scene();
+  s.name = "campaign";
+  s.seed = 7;
+  s.duration = 2.0;
+  s.campaign.enabled = true;
+  s.campaign.trials_per_controller = 3;
+  s.campaign.controllers = {ControllerType::tip, ControllerType::adaptive};
+  s.campaign.distance = 0.010;
+  expand_campaign(s);
+  return s;
+}
+
+struct CampaignCase {
+  const char* name;
+  ControllerType c;
+  double tc;  // s
+};
+constexpr CampaignCase kCampaign[] = {
+    {"tip_00", ControllerType::tip, 0.20},      {"tip_01", ControllerType::tip, 0.25},
+    {"tip_02", ControllerType::tip, 0.30},      {"adaptive_00", ControllerType::adaptive, 0.10},
+    {"adaptive_01", ControllerType::adaptive, 0.12}, {"adaptive_02", ControllerType::adaptive, 5.0}};
+
+std::vector<sim::TrialResult> campaign_results(const Scene& s) {
+  std::vector<sim::TrialResult> out;
+  const double tol = s.metrics.tolerance;
+  for (const auto& k : kCampaign) {
+    const TrialConfig* cfg = nullptr;
+    for (const auto& t : s.trials)
+      if (t.name == k.name) cfg = &t;
+    EXPECT_NE(cfg, nullptr) << k.name << ": not a name the generator makes";
+    const Vec3 dT = cfg ? cfg->delta_T : Vec3(0.01, 0, 0);
+    sim::TrialResult r = first_order(k.name, k.c, dT, k.tc);
+    // e = |dT| e^(-t/tc) <= tol from tc ln(|dT|/tol) on
+    const double tconv = k.tc * std::log(dT.norm() / tol);
+    if (tconv <= r.end_time) {
+      r.status = sim::Status::converged;
+      r.metrics.convergence_time = tconv;
+    } else {
+      r.status = sim::Status::not_converged;
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
+TEST_F(PlotTest, CampaignPlots) {
+  const Scene scene = campaign_scene();
+  ASSERT_EQ(scene.trials.size(), 6u);
+  const auto results = campaign_results(scene);
+  const fs::path dir = root_ / "out";
+  const auto rep = plot::write_plots(dir, scene, results, "/nonexistent/gnuplot");
+  for (const char* f : {"plots/campaign_displacement.dat", "plots/campaign_displacement.gp",
+                        "plots/campaign_convergence.dat", "plots/campaign_convergence.gp",
+                        "plots/tip.gp"})
+    EXPECT_TRUE(has(rep.written, f)) << f;
+
+  // displacement: one block per trial, tip's then adaptive's, |T - T0| in mm
+  const auto disp = blocks(slurp(dir / "plots/campaign_displacement.dat"));
+  ASSERT_EQ(disp.size(), 6u);
+  for (size_t b = 0; b < 6; ++b) {
+    ASSERT_EQ(disp[b].size(), size_t(kSamples)) << b;
+    const double tc = kCampaign[b].tc;
+    for (size_t i = 0; i < disp[b].size(); i += 50) {
+      const auto& row = disp[b][i];
+      ASSERT_EQ(row.size(), 3u);
+      EXPECT_NEAR(row[1], 10.0 * (1 - std::exp(-row[0] / tc)), 1e-9) << b << " " << i;
+      EXPECT_NEAR(row[1] + row[2], 10.0, 1e-9);
+    }
+  }
+  const std::string dgp = slurp(dir / "plots/campaign_displacement.gp");
+  EXPECT_NE(dgp.find("set multiplot layout 2,1"), std::string::npos);
+  EXPECT_NE(dgp.find("'tip (fixed J_hat), 3 trials, 3 converged'"), std::string::npos);
+  EXPECT_NE(dgp.find("'adaptive (Broyden), 3 trials, 2 converged'"), std::string::npos);
+  EXPECT_NE(dgp.find("'campaign_displacement.dat' index 0:2 using 1:2"), std::string::npos);
+  EXPECT_NE(dgp.find("'campaign_displacement.dat' index 3:5 using 1:2"), std::string::npos);
+  EXPECT_NE(dgp.find("target 10 mm"), std::string::npos);
+  EXPECT_NE(dgp.find("(9.5):(10.5) with filledcurves"), std::string::npos);  // tolerance band
+  EXPECT_EQ(dgp.find("tip_00"), std::string::npos);  // no per-trial legend
+
+  // convergence: a block per controller, a row per trial with its time
+  const auto conv = blocks(slurp(dir / "plots/campaign_convergence.dat"));
+  ASSERT_EQ(conv.size(), 2u);
+  ASSERT_EQ(conv[0].size(), 3u);
+  ASSERT_EQ(conv[1].size(), 3u);
+  const double ln = std::log(0.010 / 5e-4);
+  for (size_t k = 0; k < 2; ++k) {
+    for (size_t i = 0; i < 3; ++i) {
+      const auto& row = conv[k][i];
+      ASSERT_EQ(row.size(), 5u);
+      EXPECT_EQ(row[0], double(i));
+      EXPECT_GT(row[1], k + 1 - 0.5);  // inside its column
+      EXPECT_LT(row[1], k + 1 + 0.5);
+      if (i > 0) {
+        EXPECT_GT(row[1], conv[k][i - 1][1]);
+      }
+      const bool ok = !(k == 1 && i == 2);
+      EXPECT_EQ(row[3], ok ? 1.0 : 0.0);
+      if (ok) {
+        EXPECT_NEAR(row[2], kCampaign[3 * k + i].tc * ln, 1e-12);
+        EXPECT_TRUE(std::isnan(row[4]));
+      } else {
+        EXPECT_TRUE(std::isnan(row[2]));
+        EXPECT_GT(row[4], 0.30 * ln);  // above every converged time
+      }
+    }
+  }
+  const std::string cdat = slurp(dir / "plots/campaign_convergence.dat");
+  EXPECT_NE(cdat.find("adaptive_02 not_converged"), std::string::npos);
+  // medians: tip 0.25 ln 20 = 0.749 s; adaptive's middle trial 0.12 ln 20 = 0.359 s
+  // (the one that never converged counts as slowest); ratio 2.08
+  const std::string cgp = slurp(dir / "plots/campaign_convergence.gp");
+  EXPECT_NE(cgp.find("'tip: median 0.749 s, 3/3 converged'"), std::string::npos);
+  EXPECT_NE(cgp.find("'adaptive: median 0.359 s, 2/3 converged'"), std::string::npos);
+  EXPECT_NE(cgp.find("'adaptive: 1 did not converge'"), std::string::npos);
+  EXPECT_NE(cgp.find("median tip/adaptive = 2.08"), std::string::npos);
+  EXPECT_NE(cgp.find("set arrow 1 from "), std::string::npos);  // the median bars
+  EXPECT_NE(cgp.find("set arrow 2 from "), std::string::npos);
+  EXPECT_EQ(cgp.find("tip: 0 did not"), std::string::npos);
+
+  // tip.gp: one key entry per controller, none per trial
+  const std::string tgp = slurp(dir / "plots/tip.gp");
+  EXPECT_EQ(tgp.find("tip_00"), std::string::npos);
+  EXPECT_NE(tgp.find("'tip (3 trials)'"), std::string::npos);
+  EXPECT_NE(tgp.find("'adaptive (3 trials)'"), std::string::npos);
+
+  // without a campaign there are no campaign plots
+  Scene off = scene;
+  off.campaign.enabled = false;
+  plot::write_plots(dir, off, results, "/nonexistent/gnuplot");
+  EXPECT_FALSE(fs::exists(dir / "plots/campaign_convergence.dat"));
+  EXPECT_NE(slurp(dir / "plots/tip.gp").find("'tip_00 (tip)'"), std::string::npos);
+}
+
+TEST_F(PlotTest, CampaignPngsRenderAndRepeat) {
+  if (!plot::gnuplot_available()) GTEST_SKIP() << "gnuplot not on PATH";
+  const Scene scene = campaign_scene();
+  const auto results = campaign_results(scene);
+  const auto a = plot::write_plots(root_ / "a", scene, results);
+  const auto b = plot::write_plots(root_ / "b", scene, results);
+  EXPECT_TRUE(a.warnings.empty()) << a.warnings.front();
+  ASSERT_EQ(a.written, b.written);
+  for (const auto& f : a.written) EXPECT_EQ(slurp(root_ / "a" / f), slurp(root_ / "b" / f)) << f;
+
+  const fs::path blank_dir = root_ / "blank";
+  fs::create_directories(blank_dir);
+  spit(blank_dir / "blank.gp",
+       "set terminal pngcairo size 1000,700 font ',11'\n"
+       "set output 'blank.png'\n"
+       "unset border\nunset tics\nunset key\n"
+       "plot [0:1][0:1] NaN notitle\n"
+       "unset output\n");
+  ASSERT_EQ(plot::run_gnuplot("gnuplot", blank_dir, "blank.gp"), "");
+  const auto blank = fs::file_size(blank_dir / "blank.png");
+  for (const char* f : {"plots/campaign_displacement.png", "plots/campaign_convergence.png"}) {
+    EXPECT_TRUE(has(a.written, f)) << f;
+    const std::string png = slurp(root_ / "a" / f);
+    const auto chunks = png_chunks(png);
+    ASSERT_FALSE(chunks.empty()) << f << ": not a PNG";
+    EXPECT_EQ(chunks.front(), "IHDR");
+    EXPECT_EQ(chunks.back(), "IEND");
+    EXPECT_EQ(be32(png, 16), 1000u) << f;
+    EXPECT_EQ(be32(png, 20), 700u) << f;
+    for (const auto& c : chunks) EXPECT_NE(c, "tIME") << f << ": a timestamp";
+    EXPECT_GT(png.size(), 3 * blank) << f << " (blank page: " << blank << " bytes)";
   }
 }
 
