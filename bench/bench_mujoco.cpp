@@ -8,6 +8,7 @@
 // kinematics against robot::forward(); they must agree to 1e-9 m.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>

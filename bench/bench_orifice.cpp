@@ -312,10 +312,12 @@ BENCHMARK(BM_sim_step_foam)->UseRealTime();
 BENCHMARK(BM_sim_step_rectal)->UseRealTime();
 BENCHMARK(BM_bullet_step_free_wrist)->UseRealTime();
 BENCHMARK(BM_network_step)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000)->Arg(10000);
+// process CPU time (all threads): CPU / wall time is how many cores the run kept busy
 BENCHMARK(BM_campaign_foam)
     ->ArgName("threads")
     ->Arg(1)
     ->Arg(2)
+    ->MeasureProcessCPUTime()
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

@@ -3,31 +3,24 @@
 // target exists (KEYHOLE_BENCH_RENDER); skipped with an error where no renderer
 // starts (no EGL, or KEYHOLE_RENDER=null).
 //
-// The frame is put together here from a settled foam trial: the six link meshes and
-// the probe at the DH frames, the foam jaw around the channel, every spring as a
-// segment coloured by strain, markers at W, the tip and the target.
+// The frame is the one `keyhole run` would draw of a foam trial (render::build_frame
+// with the built-in meshes), built once.
 #include <benchmark/benchmark.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
-
-#include "orifice/orifice.hpp"
 #include "render/frame.hpp"
 #include "render/png.hpp"
 #include "render/renderer.hpp"
+#include "render/scene_frame.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"
-
-#ifndef KEYHOLE_ASSETS_DIR
-#error "KEYHOLE_ASSETS_DIR must name the assets folder"
-#endif
 
 namespace keyhole::bench {
 
@@ -35,14 +28,26 @@ void fail(benchmark::State& state, const std::string& why);  // bench_control.cp
 
 namespace {
 
-render::Frame foam_frame() {
+// The foam scene's frame at t = 0.1 s of a tip move, as `keyhole run` draws it
+// (render::build_frame: the link meshes, the probe, the foam jaw, every spring and
+// anchor coloured by strain, the markers and the tip's trail), and its camera.
+struct Snapshot {
+  render::Frame frame;
+  render::Camera camera;
+};
+
+Snapshot foam_snapshot() {
   Scene s = default_scene();
   s.name = "bench_render";
   s.dt = 0.001;
-  s.duration = 1.0;
+  s.duration = 0.2;
   s.settle = 0.5;
   s.orifice = default_orifice(OrificeType::foam);
   s.controller.J_hat0.diagonal() << -1.2, 1.0, -1.2;
+  s.render.enabled = true;
+  s.render.times = {0.1};
+  s.render.width = 640;
+  s.render.height = 480;
   TrialConfig t;
   t.name = "snap";
   t.delta_T = Vec3(0.010, 0.0, 0.0);
@@ -51,32 +56,12 @@ render::Frame foam_frame() {
   s.trials.push_back(t);
   const sim::WorldModel model = sim::build_model(s);
   sim::Trial trial(model, model.scene.trials.front());
-  for (int i = 0; i < 200 && trial.step(); ++i) {
-  }
-
-  const std::string assets = KEYHOLE_ASSETS_DIR;
-  render::Frame f;
-  const robot::Frames& fr = trial.frames();
-  for (int i = 1; i <= 6; ++i) {
-    f.meshes.push_back({assets + "/apollo/link" + std::to_string(i) + ".obj", fr.f[i],
-                        render::Rgb{0.75f, 0.76f, 0.8f}});
-  }
-  f.meshes.push_back({assets + "/instrument/probe.obj", fr.f[6], render::Rgb{0.9f, 0.9f, 0.92f}});
-  const orifice::OrificeModel& om = model.orifice;
-  render::Iso3 jaw = render::Iso3::Identity();
-  jaw.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitY(), om.axis).toRotationMatrix();
-  jaw.translation() = om.entry + 0.5 * om.channel_length * om.axis;
-  f.meshes.push_back({assets + "/orifice/foam_jaw.obj", jaw, render::Rgb{0.85f, 0.7f, 0.45f}});
-  const orifice::OrificeState& tissue = trial.tissue();
-  for (const orifice::Spring& sp : om.springs) {
-    const double e = std::clamp(orifice::strain(om, tissue, sp) * 5.0, -1.0, 1.0);
-    const float r = static_cast<float>(0.5 + 0.5 * e), b = static_cast<float>(0.5 - 0.5 * e);
-    f.lines.push_back({tissue.x[sp.i], tissue.x[sp.j], render::Rgb{r, 0.3f, b}});
-  }
-  f.markers.push_back({trial.wrist(), 0.004, render::Rgb{0.2f, 0.8f, 0.3f}});
-  f.markers.push_back({trial.tip(), 0.004, render::Rgb{0.9f, 0.2f, 0.2f}});
-  f.markers.push_back({model.T0 + t.delta_T, 0.003, render::Rgb{0.95f, 0.75f, 0.1f}});
-  return f;
+  const sim::TrialResult result = trial.finish();
+  if (result.captures.empty()) throw std::runtime_error("the trial captured no frame");
+  Snapshot snap;
+  snap.frame = render::build_frame(model, result, result.captures.front());
+  snap.camera = render::scene_camera(model.scene, snap.frame);
+  return snap;
 }
 
 void BM_snapshot_640x480(benchmark::State& state) {
@@ -86,12 +71,13 @@ void BM_snapshot_640x480(benchmark::State& state) {
     state.SkipWithError(("no renderer: " + why).c_str());  // not a failure: no EGL here
     return;
   }
-  static const render::Frame frame = foam_frame();
-  const render::Camera camera = render::default_camera(frame);
   constexpr int w = 640, h = 480;
   std::vector<std::uint8_t> rgb;
   const std::string path = "/tmp/keyhole_bench_snapshot.png";
   try {
+    static const Snapshot snap = foam_snapshot();
+    const render::Frame& frame = snap.frame;
+    const render::Camera& camera = snap.camera;
     renderer->render(frame, camera, w, h, rgb);  // loads and uploads the meshes once
     using clock = std::chrono::steady_clock;
     clock::duration drawing{}, encoding{};

@@ -93,8 +93,11 @@ def fmt_time(value, unit):
     return fmt_ns(to_ns(value, unit))
 
 def display(base):
-    # BM_campaign/threads:2/real_time -> BM_campaign/threads:2
-    return base[: -len("/real_time")] if base.endswith("/real_time") else base
+    # BM_campaign/threads:2/real_time -> BM_campaign/threads:2 (and /process_time)
+    for suffix in ("/real_time", "/process_time"):
+        if base.endswith(suffix):
+            base = base[: -len(suffix)]
+    return base
 
 by_display = {display(b): b for b in order}
 
@@ -113,7 +116,7 @@ def counter(name, key):
     m = stats.get(base, {}).get("median") if base else None
     return num(m.get(key)) if m else None
 
-def cpu(name):
+def cpu_of(name):
     base = by_display.get(name)
     return median_ns.get(base) if base else None
 
@@ -133,7 +136,7 @@ summary = []      # (target, measured, verdict)
 
 # 1. adaptive control step with an update: <= 50 ns and >= 5x faster than naive
 name = "BM_control_adaptive_update"
-t, sp = cpu(name), speedup(by_display.get(name, ""))
+t, sp = cpu_of(name), speedup(by_display.get(name, ""))
 goal = "adaptive control step with an update ≤ 50 ns, ≥ 5× faster than naive"
 if t is not None and sp is not None:
     ok = t <= 50.0 and sp >= 5.0
@@ -143,25 +146,25 @@ else:
     summary.append((goal, "not measured", "—"))
 
 # 2. the jacobian scene's whole step <= 1.3x Bullet's bare step
-bare = cpu("BM_bullet_step_actuate")
+bare = cpu_of("BM_bullet_step_actuate")
 goal = "`jacobian` scene's whole step ≤ 1.3× Bullet's bare step (`BM_bullet_step_actuate`)"
 jac = [display(b) for b in order if display(b).startswith("BM_sim_step_jacobian")]
 if bare is not None and jac:
     worst = None
     for name in jac:
-        ratio = cpu(name) / bare
+        ratio = cpu_of(name) / bare
         ok = ratio <= 1.3
         row_target[name] = f"≤ 1.3× bare Bullet: {ratio:.2f}× {verdict(ok)}"
         worst = ratio if worst is None else max(worst, ratio)
     parts = ", ".join(f"{n[len('BM_sim_step_jacobian'):].lstrip('_') or 'dt 1 ms'} "
-                      f"{cpu(n) / bare:.2f}×" for n in jac)
+                      f"{cpu_of(n) / bare:.2f}×" for n in jac)
     summary.append((goal, f"{parts} (bare {fmt_ns(bare)} CPU)", verdict(worst <= 1.3)))
 else:
     summary.append((goal, "not measured", "—"))
 
 # 3. the foam scene >= 100x real time on one core (CPU time of the single thread)
 name = "BM_sim_step_foam"
-t = cpu(name)
+t = cpu_of(name)
 goal = "`foam` scene ≥ 100× real time on one core"
 if t is not None:
     rtf_cpu = 1e-3 / (t * 1e-9)
@@ -202,7 +205,15 @@ if one and two:
     ratio = two / one
     ok = ratio >= 1.8
     row_target["BM_campaign_foam/threads:2"] = f"≥ 1.8× 1 thread: {ratio:.2f}× {verdict(ok)}"
-    summary.append((goal, f"{one:.2f} → {two:.2f} trials/s, {ratio:.2f}×", verdict(ok)))
+    b2 = by_display.get("BM_campaign_foam/threads:2")
+    m2 = stats[b2]["median"]
+    busy, v = "", verdict(ok)
+    if "/process_time" in b2 and num(m2["real_time"]):
+        busy_cores = num(m2["cpu_time"]) / num(m2["real_time"])
+        busy = f" ({busy_cores:.2f} cores busy on 2 threads)"
+        if not ok and busy_cores < 1.8:
+            v += " (the machine gave the process fewer than 1.8 cores: rerun on a quiet machine)"
+    summary.append((goal, f"{one:.2f} → {two:.2f} trials/s, {ratio:.2f}×{busy}", v))
 else:
     summary.append((goal, "not measured", "—"))
 
@@ -228,7 +239,8 @@ out.append(f"- date: {now}; load average before the run: {load}, after: {load_af
 out.append(f"- build: Release, {compiler}")
 out.append("- 5 repetitions each; median of the repetitions, CV = their coefficient of variation")
 out.append("- speed-up: median CPU time of the `naive` (dynamic-size Eigen) version / median CPU time of the real one")
-out.append("- median time is wall clock; for the multi-threaded campaigns the CPU column is the main thread's only")
+out.append("- median time is wall clock; CPU time is the benchmark thread's, except for `BM_campaign_foam` "
+           "(the whole process: CPU / wall = cores kept busy); for `BM_campaign` it is the main thread's only")
 out.append("- rtf: simulated seconds per second, per wall-clock second where marked (wall), else per CPU second; "
            "trials/s: wall clock (`UseRealTime`)")
 out.append("- targets: CPU time for single-threaded steps (one core), wall clock for the campaign and the snapshot")
@@ -247,8 +259,13 @@ for base in order:
     if num(m.get("rtf")) is not None:
         clock = "wall" if base.endswith("/real_time") else "CPU"
         rate.append(f"rtf {num(m['rtf']):.1f} ({clock})")
+    free = cpu_of("BM_bullet_step_free_wrist")
+    if free and display(base) in ("BM_sim_step_fulcrum", "BM_sim_step_foam", "BM_sim_step_rectal"):
+        rate.append(f"{median_ns[base] / free:.2f}× bare Bullet, wrist free")
     if num(m.get("trials_per_s")) is not None:
         rate.append(f"{num(m['trials_per_s']):.2f} trials/s")
+        if "/process_time" in base and num(m["real_time"]):
+            rate.append(f"{num(m['cpu_time']) / num(m['real_time']):.2f} cores busy")
     if num(m.get("nodes")) is not None:
         rate.append(f"{num(m['nodes']):.0f} nodes, {num(m['springs']):.0f} springs")
     if num(m.get("ns_per_spring")) is not None:

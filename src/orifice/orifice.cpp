@@ -106,6 +106,21 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   for (std::size_t i = 0; i < kn.size(); ++i) m.damping[i] = m.relaxation_time * kn[i];
 }
 
+// Tension of a spring stretched by dl (negative: compressed), with the compression
+// plateau: linear to -plateau_strain * rest, then `plateau_ratio` as stiff.
+inline double spring_force(const OrificeModel& m, const Spring& sp, double dl) {
+  const double knee = -m.plateau_strain * sp.rest;
+  if (m.plateau_strain <= 0.0 || dl >= knee) return sp.k * dl;
+  return sp.k * (knee + m.plateau_ratio * (dl - knee));
+}
+
+inline double spring_energy(const OrificeModel& m, const Spring& sp, double dl) {
+  const double knee = -m.plateau_strain * sp.rest;
+  if (m.plateau_strain <= 0.0 || dl >= knee) return 0.5 * sp.k * dl * dl;
+  const double past = dl - knee;
+  return 0.5 * sp.k * knee * knee + sp.k * knee * past + 0.5 * m.plateau_ratio * sp.k * past * past;
+}
+
 }  // namespace
 
 OrificeModel build_orifice(const OrificeConfig& cfg) {
@@ -122,6 +137,8 @@ OrificeModel build_orifice(const OrificeConfig& cfg) {
     m.friction = n.friction;
     m.axial_damping = n.axial_damping;
     m.relaxation_time = n.relaxation_time;
+    m.plateau_strain = n.plateau_strain;
+    m.plateau_ratio = n.plateau_ratio;
     build_network(cfg, m);
   }
   return m;
@@ -188,11 +205,13 @@ Load step(const OrificeModel& m, OrificeState& st, const Shaft& sh, double dt) {
     const Vec3 d = st.x[sp.j] - st.x[sp.i];
     const double len = d.norm();
     if (len <= 0.0) continue;
-    const Vec3 fs = (sp.k * (len - sp.rest) / len) * d;
+    const Vec3 fs = (spring_force(m, sp, len - sp.rest) / len) * d;
     f[sp.i] += fs;
     f[sp.j] -= fs;
   }
-  for (const Anchor& a : m.anchors) f[a.i] -= a.k * (st.x[a.i] - a.point);
+  // the tissue between the node and the jaw (pelvis) resists the node's displacement
+  // from rest in every direction; `point` (on the jaw) only places it for drawing
+  for (const Anchor& a : m.anchors) f[a.i] -= a.k * (st.x[a.i] - m.rest[a.i]);
   for (const auto w : m.wall) {
     Vec3 on_node, on_shaft, at;
     if (!contact(m, sh, st.x[w], on_node, on_shaft, at)) continue;
@@ -220,10 +239,9 @@ double energy(const OrificeModel& m, const OrificeState& st, const Shaft& sh) {
     return 0.5 * m.fulcrum.stiffness * lat.squaredNorm();
   }
   for (const Spring& sp : m.springs) {
-    const double dl = (st.x[sp.j] - st.x[sp.i]).norm() - sp.rest;
-    e += 0.5 * sp.k * dl * dl;
+    e += spring_energy(m, sp, (st.x[sp.j] - st.x[sp.i]).norm() - sp.rest);
   }
-  for (const Anchor& a : m.anchors) e += 0.5 * a.k * (st.x[a.i] - a.point).squaredNorm();
+  for (const Anchor& a : m.anchors) e += 0.5 * a.k * (st.x[a.i] - m.rest[a.i]).squaredNorm();
   for (const auto w : m.wall) {
     const Vec3& x = st.x[w];
     const double s = sh.u.dot(x - sh.W);

@@ -41,9 +41,11 @@ struct Spring {
   double rest;        // m
 };
 
+// A node's tie to the fixed frame: F = -k (x - rest), the bulk of tissue between the
+// node and the jaw (pelvis) at `point`, where it is drawn to.
 struct Anchor {
   std::int32_t i;     // node
-  Vec3 point;         // m, fixed (jaw, pelvis)
+  Vec3 point;         // m, on the jaw / pelvis (drawing only)
   double k;           // N/m
 };
 
@@ -64,6 +66,8 @@ struct OrificeModel {
   double friction = 0.0;
   double axial_damping = 0.0;
   double relaxation_time = 0.0;
+  double plateau_strain = 0.0;     // compression beyond which springs soften (0 = never)
+  double plateau_ratio = 1.0;
   Vec3 entry = Vec3::Zero();       // channel entry, m
   Vec3 axis = Vec3::UnitY();
   double channel_length = 0.0;     // m

@@ -81,8 +81,8 @@ OrificeConfig default_orifice(OrificeType type) {
     case OrificeType::foam: {
       // paper §V: a clamping jaw covered with ~2 cm of foam; its near face 0.10 m
       // from the tip. Flexible polyurethane foam: E of order 10-100 kPa (Gibson &
-      // Ashby, Cellular Solids, 2nd ed., 1997); 30 kPa here. The jaw squeezes the
-      // foam 2 mm onto the 11 mm probe (wall at 9 mm).
+      // Ashby, Cellular Solids, 2nd ed., 1997); 30 kPa here. The jaw lightly squeezes
+      // the foam, 0.5 mm onto the 11 mm probe (wall at 10.5 mm).
       o.point = Vec3(0.25, 0.20, -0.30);
       NetworkConfig& n = o.network;
       n.spacing = 0.005;
@@ -91,10 +91,14 @@ OrificeConfig default_orifice(OrificeType type) {
       n.relaxation_time = 0.01;
       n.contact_stiffness = 2000.0;
       n.lateral_damping = 0.5;
-      n.friction = 0.2;
+      n.friction = 0.1;  // a gel-lubricated probe
       n.axial_damping = 0.5;
+      // flexible PU foam is linear to ~5 % compression, then follows a plateau of
+      // roughly a tenth of its initial stiffness (Gibson & Ashby, ch. 5)
+      n.plateau_strain = 0.05;
+      n.plateau_ratio = 0.1;
       // the wall layer: half the foam between the channel and the middle ring
-      n.sections = {NetworkSection{0.02, 0.009, 30e3, 30e3, 0.00775, 30e3, 30e3, 30e3}};
+      n.sections = {NetworkSection{0.02, 0.0105, 30e3, 30e3, 0.00775, 30e3, 30e3, 30e3}};
       break;
     }
     case OrificeType::rectal: {
@@ -116,7 +120,7 @@ OrificeConfig default_orifice(OrificeType type) {
       n.relaxation_time = 0.01;
       n.contact_stiffness = 2000.0;
       n.lateral_damping = 0.5;
-      n.friction = 0.2;
+      n.friction = 0.1;  // a gel-lubricated probe
       n.axial_damping = 0.5;
       n.sections = {NetworkSection{0.03, 0.008, 30e3, 30e3, 0.005, 30e3, 30e3, 30e3},
                     NetworkSection{0.10, 0.012, 10e3, 5.18e6, 0.003, 3.25e3, 60e3, 3.25e3}};

@@ -488,8 +488,11 @@ class Reader {
   void network(const SNode& n, NetworkConfig& c) {
     const std::string path = "orifice.network";
     if (!open_map(n, path, {"spacing", "spokes", "outer_radius", "relaxation_time", "contact_stiffness",
-                            "lateral_damping", "friction", "axial_damping", "sections"}))
+                            "lateral_damping", "friction", "axial_damping", "plateau_strain",
+                            "plateau_ratio", "sections"}))
       return;
+    if (const SNode* v = n.find("plateau_strain")) number(*v, join(path, "plateau_strain"), closed(0, 0.9), c.plateau_strain);
+    if (const SNode* v = n.find("plateau_ratio")) number(*v, join(path, "plateau_ratio"), left_open(0, 1), c.plateau_ratio);
     if (const SNode* v = n.find("spacing")) number(*v, join(path, "spacing"), closed(5e-4, 0.1), c.spacing);
     if (const SNode* v = n.find("spokes")) {
       double k = 0;

@@ -121,8 +121,13 @@ struct NetworkConfig {
   double relaxation_time = 0.01;   // s, node damping = this x the node's stiffness
   double contact_stiffness = 2000; // N/m, probe on one wall node
   double lateral_damping = 0.5;    // N s/m per wall node in contact
-  double friction = 0.2;           // Coulomb coefficient, probe on tissue, along the shaft
+  double friction = 0.1;           // Coulomb coefficient, gel-lubricated probe on tissue, along the shaft
   double axial_damping = 0.5;      // N s/m per wall node in contact, along the shaft
+  // Compression plateau of the tissue springs (0 = linear): beyond this compressive
+  // strain a spring's stiffness drops to `plateau_ratio` of its linear value, as a
+  // flexible foam's cell edges buckle (Gibson & Ashby, Cellular Solids, ch. 5)
+  double plateau_strain = 0.0;
+  double plateau_ratio = 1.0;
   std::vector<NetworkSection> sections;
 };
 
