@@ -103,7 +103,11 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   for (const auto& a : m.anchors) kn[a.i] += a.k;
   for (auto w : m.wall) kn[w] += m.contact_stiffness;
   m.damping.resize(m.rest.size());
-  for (std::size_t i = 0; i < kn.size(); ++i) m.damping[i] = m.relaxation_time * kn[i];
+  m.mobility.resize(m.rest.size());
+  for (std::size_t i = 0; i < kn.size(); ++i) {
+    m.damping[i] = m.relaxation_time * kn[i];
+    m.mobility[i] = 1.0 / m.damping[i];
+  }
 }
 
 // Tension of a spring stretched by dl (negative: compressed), with the compression
@@ -221,7 +225,7 @@ Load step(const OrificeModel& m, OrificeState& st, const Shaft& sh, double dt) {
     ++load.contacts;
   }
   // overdamped nodes: c x' = F
-  for (std::size_t i = 0; i < st.x.size(); ++i) st.x[i] += (dt / m.damping[i]) * f[i];
+  for (std::size_t i = 0; i < st.x.size(); ++i) st.x[i] += (dt * m.mobility[i]) * f[i];
   return load;
 }
 

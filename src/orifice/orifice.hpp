@@ -58,6 +58,7 @@ struct OrificeModel {
   // network
   std::vector<Vec3> rest;          // node rest positions
   std::vector<double> damping;     // N s/m, per node
+  std::vector<double> mobility;    // m/(N s), 1 / damping: the step multiplies
   std::vector<Spring> springs;     // node to node
   std::vector<Anchor> anchors;     // node to the fixed frame
   std::vector<std::int32_t> wall;  // nodes that can touch the shaft
