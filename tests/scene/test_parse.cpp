@@ -807,7 +807,10 @@ TEST(SceneMessages, DiagnosticFormat) {
             "a.yaml:2:1: error: illegal map value");
   EXPECT_EQ((Diagnostic{{"a.yaml", 0, 0}, "", "cannot read scene file"}).str(),
             "a.yaml: error: cannot read scene file");
-  const SceneError e({Diagnostic{{"f", 1, 2}, "x", "m1"}, Diagnostic{{"f", 3, 4}, "", "m2"}});
+  std::vector<Diagnostic> two(2);
+  two[0] = Diagnostic{SourceLoc{"f", 1, 2}, "x", "m1"};
+  two[1] = Diagnostic{SourceLoc{"f", 3, 4}, "", "m2"};
+  const SceneError e(two);
   EXPECT_STREQ(e.what(), "f:1:2: error: x: m1\nf:3:4: error: m2");
   EXPECT_EQ(e.diagnostics().size(), 2u);
 }
