@@ -43,5 +43,5 @@ target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_core PUBLIC Eigen3::Eigen PkgConfig::BULLET keyhole_render
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 
-add_executable(keyhole cli/main.cpp)
+add_executable(keyhole cli/main.cpp cli/interactive.cpp)
 target_link_libraries(keyhole PRIVATE keyhole_core CLI11::CLI11 nlohmann_json::nlohmann_json)

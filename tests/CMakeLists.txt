@@ -28,3 +28,6 @@ add_test(NAME cli.render
 
 keyhole_test(test_orifice orifice/test_orifice.cpp)
 target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_test(NAME cli.interactive
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_interactive.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})

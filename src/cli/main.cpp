@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/interactive.hpp"
 #include "io/outputs.hpp"
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
@@ -180,6 +181,26 @@ int cmd_render(const std::string& scene_path, const std::vector<std::string>& se
   return kExitOk;
 }
 
+int cmd_interactive(const std::string& scene_path, const std::vector<std::string>& sets,
+                    const std::string& trial_name) {
+  const Scene s = load_scene(scene_path, sets);
+  const sim::WorldModel m = sim::build_model(s);
+  TrialConfig start;
+  start.name = "session";
+  start.mode = Mode::locked;
+  start.controller = s.controller;
+  const TrialConfig* cfg = &start;
+  if (!trial_name.empty()) {
+    cfg = nullptr;
+    for (const auto& t : s.trials)
+      if (t.name == trial_name) cfg = &t;
+    if (!cfg)
+      throw SceneError({Diagnostic{SourceLoc{scene_path, 0, 0}, "trials",
+                                   "no trial named '" + trial_name + "'"}});
+  }
+  return cli::interactive(m, *cfg, std::cin, std::cout);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -216,6 +237,13 @@ int main(int argc, char** argv) {
   rend->add_option("--time", render_time, "trial time of the frame, s (0 to time.duration)")->required();
   rend->add_option("--out", render_out, "PNG file to write")->required();
 
+  std::string session_trial;
+  auto* inter = app.add_subcommand("interactive",
+                                   "the adjust-mode console: commands on stdin, one JSON line each on stdout");
+  inter->add_option("scene", scene_path, "scene file (YAML)")->required();
+  inter->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  inter->add_option("--trial", session_trial, "start from this trial's start pose and controller");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -231,6 +259,7 @@ int main(int argc, char** argv) {
     if (*run) return cmd_run(scene_path, sets, out_dir, threads);
     if (*val) return cmd_validate(scene_path, sets);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
+    if (*inter) return cmd_interactive(scene_path, sets, session_trial);
     if (*rend) return cmd_render(scene_path, sets, render_trial, render_time, render_out);
   } catch (const SceneError& e) {
     print_errors(e);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace keyhole::sim {
 
@@ -244,8 +245,46 @@ void Trial::physics() {
       tau[j] += z.dot(load_.M_W + (W_ - o).cross(load_.F));
     }
   }
+  if (hand_.squaredNorm() > 0.0) {
+    // the hand pushes the instrument at its tip: tau_j = z_j . ((T - o_j) x F)
+    const Vec3 tip = robot::tip(model_.kin, frames_);
+    for (int j = 0; j < 6; ++j) {
+      const Vec3 z = frames_.f[j + 1].linear().col(2);
+      tau[j] += z.dot((tip - frames_.f[j + 1].translation()).cross(hand_));
+    }
+  }
   arm_->actuate(tau);
   arm_->step();
+}
+
+void Trial::set_mode(Mode m) {
+  if (m == Mode::locked) ctrl_.W_d = W_;
+  if (m != Mode::adjust) ctrl_.T_d = T_;
+  mode_ = m;
+}
+
+void Trial::command(const Vec3& delta_T) {
+  ctrl_.T_d = T_ + delta_T;
+  divergence_ = std::max(divergence_, 5.0 * delta_T.norm());
+  // eq. 5 from here for the wrist law; the tip laws only need T_d
+  ctrl_.W_d = W_ + control::guarded_solve(ctrl_.est.J_hat, delta_T).x;
+  mode_ = Mode::adjust;
+}
+
+void Trial::push(const Vec3& F) { hand_ = F; }
+
+void Trial::unlimited() { steps_ = std::numeric_limits<std::int64_t>::max(); }
+
+Capture Trial::capture_now() const {
+  Capture c;
+  c.t = time();
+  c.q = q_;
+  c.nodes = tissue_.x;
+  c.W = W_;
+  c.T = T_;
+  c.T_d = ctrl_.T_d;
+  c.F = load_.F;
+  return c;
 }
 
 void Trial::log() {

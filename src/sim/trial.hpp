@@ -97,6 +97,25 @@ class Trial {
   const orifice::OrificeState& tissue() const { return tissue_; }
   const orifice::Shaft& shaft() const { return shaft_; }
   Snapshot snapshot() const;
+
+  // ---- the interactive session (SPEC §12): change what the trial does mid-run ----
+  // Switches mode from the current state: locked holds the current W, free leaves
+  // gravity compensation alone, adjust keeps the current target.
+  void set_mode(Mode m);
+  Mode mode() const { return mode_; }
+  // Adjust mode towards T + delta_T (m) with the trial's law, from the current state;
+  // the PI's integral and J_hat carry over.
+  void command(const Vec3& delta_T);
+  // A hand on the instrument: a constant force (N) at the tip until changed.
+  void push(const Vec3& F);
+  // Lifts the duration limit (an open-ended session).
+  void unlimited();
+  const Vec3& target() const { return ctrl_.T_d; }
+  const Mat3& J_hat() const { return ctrl_.est.J_hat; }
+  const robot::Joints& joints() const { return q_; }
+  // The current state as a capture, and the result so far (for drawing).
+  Capture capture_now() const;
+  const TrialResult& result_so_far() const { return result_; }
   // total mechanical energy: arm kinetic + gravity potential + tissue springs, J
   double energy() const;
 
@@ -139,6 +158,7 @@ class Trial {
   robot::Joints q_, qd_, tau_motor_;
   robot::Frames frames_;
   Vec3 W_, Wdot_, T_;
+  Vec3 hand_ = Vec3::Zero();  // N, external push at the tip (interactive)
   Vec3 tau3_;
 };
 

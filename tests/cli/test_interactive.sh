@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# keyhole interactive (SPEC §12): one JSON line per command, errors keep the session
+# alive, a commanded tip move converges, a hand push moves the free arm.
+set -u
+KEYHOLE="$1"
+SRC="$2"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+fail=0
+check() {
+  local name="$1"; shift
+  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
+}
+line() { sed -n "$1p" "$WORK/out"; }
+
+printf '%s\n' 'state' 'fly away' 'move 0.01 0 x' 'mode sideways' 'move 0.01 0 0' 'step 7500' \
+  'mode free' 'push 0 0 -1' 'step 250' 'push 0 0 0' 'mode locked' 'state' 'quit' 'state' |
+  KEYHOLE_RENDER=null "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" >"$WORK/out" 2>"$WORK/err"
+rc=$?
+check "exit 0 on quit" test "$rc" -eq 0
+# the greeting plus one line per command up to quit; nothing after quit
+check "one line per command" test "$(wc -l <"$WORK/out")" -eq 14
+check "greeting" grep -q '"ready":"fig07"' <(line 1)
+check "state" grep -q '"command":"state".*"mode":"locked"' <(line 2)
+check "unknown command is an error" grep -q '"ok":false,"command":"fly"' <(line 3)
+check "bad number is an error" grep -q '"ok":false,"command":"move","error":"not a finite number' <(line 4)
+check "bad mode is an error" grep -q '"ok":false,"command":"mode"' <(line 5)
+check "move accepted" grep -q '"ok":true,"command":"move".*"mode":"adjust"' <(line 6)
+# 15 s after a 10 mm move with the paper's gains: on target to well under 0.05 mm
+e=$(line 7 | grep -o '"e_mm":[^,]*' | cut -d: -f2)
+check "move converges (e = $e mm)" awk -v e="$e" 'BEGIN { exit !(e < 0.05) }'
+check "push accepted" grep -q '"ok":true,"command":"push"' <(line 9)
+wz_before=$(line 12 | grep -o '"W":\[[^]]*\]' | cut -d, -f3 | tr -d ']')
+wz_locked=$(line 13 | grep -o '"W":\[[^]]*\]' | cut -d, -f3 | tr -d ']')
+wz_start=$(line 8 | grep -o '"W":\[[^]]*\]' | cut -d, -f3 | tr -d ']')
+check "the hand moved the free arm ($wz_start -> $wz_before)" awk -v a="$wz_start" -v b="$wz_before" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d > 1e-3) }'
+check "quit answered" grep -q '"command":"quit"' <(line 14)
+
+# end of input ends the session cleanly too
+printf 'state\n' | "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" >"$WORK/out2" 2>&1
+check "exit 0 at end of input" test $? -eq 0
+# a snapshot without a renderer is an error line, not a crash
+printf 'snapshot %s\nstate\n' "$WORK/x.png" | KEYHOLE_RENDER=null "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" >"$WORK/out3" 2>&1
+check "snapshot error line" grep -q '"ok":false,"command":"snapshot","error":"rendering unavailable' "$WORK/out3"
+check "session goes on" test "$(wc -l <"$WORK/out3")" -eq 3
+# bad scene: exit 2, as everywhere
+printf 'quit\n' | "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" --set controller.kp=x >/dev/null 2>"$WORK/err4"
+check "bad scene exit 2" test $? -eq 2
+exit $fail
