@@ -335,17 +335,7 @@ bool Trial::step() {
 
 void Trial::capture() {
   while (next_capture_ < capture_steps_.size() && capture_steps_[next_capture_] <= k_) {
-    if (capture_steps_[next_capture_] == k_) {
-      Capture c;
-      c.t = time();
-      c.q = q_;
-      c.nodes = tissue_.x;
-      c.W = W_;
-      c.T = T_;
-      c.T_d = ctrl_.T_d;
-      c.F = load_.F;
-      result_.captures.push_back(std::move(c));
-    }
+    if (capture_steps_[next_capture_] == k_) result_.captures.push_back(capture_now());
     ++next_capture_;
   }
 }
