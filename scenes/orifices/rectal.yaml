@@ -6,7 +6,7 @@
 name: rectal
 seed: 1
 time:
-  duration: 40.0
+  duration: 60.0
   dt: 0.001
 orifice:
   type: rectal
