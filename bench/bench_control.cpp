@@ -7,6 +7,8 @@
 // This file also holds keyhole_bench's main().
 #include <benchmark/benchmark.h>
 
+#include "bench_common.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -146,20 +148,14 @@ NaiveCommand naive_pi(const ControllerParams& p, NaiveState& s, const VectorXd& 
 const Vec3 kW0(0.25, 0.0, -0.30);
 const Vec3 kT0(0.25, 0.30, -0.30);
 
-Mat3 plant_J() {
-  Mat3 J;
-  J << -0.5, 0, 0, 0, 1, 0, 0, 0, -0.5;
-  return J;
-}
+// the scene defaults, which are the paper's scenes: J of eq. 8, kp 60, ki 20, kd 30,
+// Broyden alpha 0.5, r_eps 0.1 mm, consecutive; 500 Hz control
+Mat3 plant_J() { return default_scene().orifice.jacobian; }
 
 ControllerParams params(ControllerType type) {
-  ControllerParams p;
-  p.type = type;
-  p.kp = 60.0;
-  p.ki = 20.0;
-  p.kd = 30.0;
-  p.dt = 0.002;
-  return p;  // broyden: alpha 0.5, r_eps 0.1 mm, consecutive
+  ControllerConfig c = default_scene().controller;
+  c.type = type;
+  return control::make_params(c, 0.002);
 }
 
 struct Inputs {

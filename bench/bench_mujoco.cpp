@@ -8,6 +8,8 @@
 // kinematics against robot::forward(); they must agree to 1e-9 m.
 #include <benchmark/benchmark.h>
 
+#include "bench_common.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -26,7 +28,6 @@
 
 namespace keyhole::bench {
 
-void fail(benchmark::State& state, const std::string& why);  // bench_control.cpp
 
 namespace {
 
@@ -41,18 +42,6 @@ std::string vec(const Vec3& v) { return num(v.x()) + " " + num(v.y()) + " " + nu
 std::string quat(const Mat3& r) {
   const Eigen::Quaterniond q(r);
   return num(q.w()) + " " + num(q.x()) + " " + num(q.y()) + " " + num(q.z());
-}
-
-// The instrument's principal axes in frame 6, z along the shaft (as ApolloSim does).
-Mat3 frame_with_z(const Vec3& axis) {
-  const Vec3 z = axis.normalized();
-  const Vec3 helper = std::abs(z.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
-  const Vec3 x = helper.cross(z).normalized();
-  Mat3 r;
-  r.col(0) = x;
-  r.col(1) = z.cross(x);
-  r.col(2) = z;
-  return r;
 }
 
 // MJCF of the arm. Body k+1 sits in body k at frame k+1's pose for q = 0: modified DH
@@ -87,7 +76,7 @@ std::string arm_mjcf(const robot::KinematicModel& kin, const Scene& scene) {
   }
   x << indent << "<site name=\"T\" pos=\"" << vec(kin.tip_local) << "\"/>\n";
   if (inst.mass > 0.0) {
-    x << indent << "<body name=\"instrument\" quat=\"" << quat(frame_with_z(inst.axis)) << "\">\n"
+    x << indent << "<body name=\"instrument\" quat=\"" << quat(robot::instrument_frame(inst.axis)) << "\">\n"
       << indent << "  <inertial pos=\"0 0 " << num(inst.com_distance) << "\" mass=\""
       << num(inst.mass) << "\" diaginertia=\"" << vec(inst.inertia) << "\"/>\n"
       << indent << "</body>\n";

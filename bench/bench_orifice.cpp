@@ -10,6 +10,8 @@
 // every benchmark for one iteration, stays cheap.
 #include <benchmark/benchmark.h>
 
+#include "bench_common.hpp"
+
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -29,7 +31,6 @@
 
 namespace keyhole::bench {
 
-void fail(benchmark::State& state, const std::string& why);  // bench_control.cpp
 
 namespace {
 
@@ -291,17 +292,7 @@ void BM_campaign_foam(benchmark::State& state) {
     fail(state, "the campaign has the wrong number of trials");
     return;
   }
-  const int threads = static_cast<int>(state.range(0));
-  for (auto _ : state) {
-    auto results = sim::run_scene(model, threads);
-    for (const auto& r : results) {
-      if (r.status == sim::Status::diverged) fail(state, "a trial diverged");
-    }
-    benchmark::DoNotOptimize(results.data());
-  }
-  state.counters["trials_per_s"] =
-      benchmark::Counter(kFoamTrials * static_cast<double>(state.iterations()),
-                         benchmark::Counter::kIsRate);
+  campaign_throughput(state, model);
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 // with the built-in meshes), built once.
 #include <benchmark/benchmark.h>
 
+#include "bench_common.hpp"
+
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -24,7 +26,6 @@
 
 namespace keyhole::bench {
 
-void fail(benchmark::State& state, const std::string& why);  // bench_control.cpp
 
 namespace {
 

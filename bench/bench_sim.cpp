@@ -6,6 +6,8 @@
 // depends on the working directory.
 #include <benchmark/benchmark.h>
 
+#include "bench_common.hpp"
+
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -20,7 +22,6 @@
 
 namespace keyhole::bench {
 
-void fail(benchmark::State& state, const std::string& why);  // bench_control.cpp
 
 namespace {
 
@@ -158,7 +159,12 @@ void BM_campaign(benchmark::State& state) {
     s.trials.push_back(trial(s, name, type,
                              0.010 * Vec3(std::cos(th), 0.0, std::sin(th))));
   }
-  const sim::WorldModel model = sim::build_model(s);
+  campaign_throughput(state, sim::build_model(s));
+}
+
+}  // namespace
+
+void campaign_throughput(benchmark::State& state, const sim::WorldModel& model) {
   const int threads = static_cast<int>(state.range(0));
   for (auto _ : state) {
     auto results = sim::run_scene(model, threads);
@@ -167,12 +173,10 @@ void BM_campaign(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(results.data());
   }
-  state.counters["trials_per_s"] =
-      benchmark::Counter(kCampaignTrials * static_cast<double>(state.iterations()),
-                         benchmark::Counter::kIsRate);
+  state.counters["trials_per_s"] = benchmark::Counter(
+      static_cast<double>(model.scene.trials.size()) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
 }
-
-}  // namespace
 
 BENCHMARK(BM_sim_step_jacobian_wrist);
 BENCHMARK(BM_sim_step_jacobian_tip);

@@ -26,7 +26,6 @@ add_library(keyhole_core STATIC
   scene/tree.cpp
   scene/parse.cpp
   scene/campaign.cpp
-  control/linalg.cpp
   control/controller.cpp
   orifice/orifice.cpp
   robot/kinematics.cpp

@@ -98,28 +98,36 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   return kExitOk;
 }
 
+// Bad command-line arguments: exit 2 with a message (SPEC §5).
+struct ArgError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The trial `--trial NAME` names, or an argument error listing the scene's trials.
+const TrialConfig& named_trial(const Scene& s, const std::string& name) {
+  for (const auto& t : s.trials)
+    if (t.name == name) return t;
+  std::string names;
+  for (const auto& t : s.trials) names += (names.empty() ? "" : ", ") + t.name;
+  throw ArgError("--trial: no trial named '" + name + "' in scene '" + s.name + "' (trials: " +
+                 names + ")");
+}
+
+// The scene's start pose as a trial: locked at W0 (settled there for physical orifices).
+TrialConfig start_pose(const Scene& s, const std::string& name) {
+  TrialConfig t;
+  t.name = name;
+  t.mode = Mode::locked;
+  t.controller = s.controller;
+  return t;
+}
+
 int cmd_probe(const std::string& scene_path, const std::vector<std::string>& sets,
               const std::string& trial_name, const std::string& out_file) {
   const Scene s = load_scene(scene_path, sets);
   const sim::WorldModel m = sim::build_model(s);
-  TrialConfig start;
-  const TrialConfig* cfg = &start;
-  if (!trial_name.empty()) {
-    cfg = nullptr;
-    for (const auto& t : s.trials)
-      if (t.name == trial_name) cfg = &t;
-    if (!cfg) {
-      std::string names;
-      for (const auto& t : s.trials) names += (names.empty() ? "" : ", ") + t.name;
-      throw SceneError({Diagnostic{SourceLoc{scene_path, 0, 0}, "trials",
-                                   "no trial named '" + trial_name + "' (trials: " + names + ")"}});
-    }
-  } else {
-    // the scene's start pose: locked at W0, settled
-    start.name = "start";
-    start.mode = Mode::locked;
-    start.controller = s.controller;
-  }
+  const TrialConfig start = start_pose(s, "start");
+  const TrialConfig* cfg = trial_name.empty() ? &start : &named_trial(s, trial_name);
   sim::Trial trial(m, *cfg);
   if (!trial_name.empty()) trial.finish();  // its end pose
   const sim::Probe p = sim::measure_jacobian(m, *cfg, trial.snapshot());
@@ -133,23 +141,10 @@ int cmd_probe(const std::string& scene_path, const std::vector<std::string>& set
   return kExitOk;
 }
 
-// Bad command-line arguments: exit 2 with a message (SPEC §5).
-struct ArgError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
 int cmd_render(const std::string& scene_path, const std::vector<std::string>& sets,
                const std::string& trial_name, double t, const std::string& out_file) {
   Scene s = load_scene(scene_path, sets);
-  const TrialConfig* cfg = nullptr;
-  for (const auto& tr : s.trials)
-    if (tr.name == trial_name) cfg = &tr;
-  if (!cfg) {
-    std::string names;
-    for (const auto& tr : s.trials) names += (names.empty() ? "" : ", ") + tr.name;
-    throw ArgError("--trial: no trial named '" + trial_name + "' in scene '" + s.name +
-                   "' (trials: " + names + ")");
-  }
+  const TrialConfig* cfg = &named_trial(s, trial_name);
   if (!(t >= 0.0 && t <= s.duration)) {
     char b[128];
     std::snprintf(b, sizeof b, "--time: must be within [0, %g] s, the scene's time.duration (got %g)",
@@ -185,19 +180,8 @@ int cmd_interactive(const std::string& scene_path, const std::vector<std::string
                     const std::string& trial_name) {
   const Scene s = load_scene(scene_path, sets);
   const sim::WorldModel m = sim::build_model(s);
-  TrialConfig start;
-  start.name = "session";
-  start.mode = Mode::locked;
-  start.controller = s.controller;
-  const TrialConfig* cfg = &start;
-  if (!trial_name.empty()) {
-    cfg = nullptr;
-    for (const auto& t : s.trials)
-      if (t.name == trial_name) cfg = &t;
-    if (!cfg)
-      throw SceneError({Diagnostic{SourceLoc{scene_path, 0, 0}, "trials",
-                                   "no trial named '" + trial_name + "'"}});
-  }
+  const TrialConfig start = start_pose(s, "session");
+  const TrialConfig* cfg = trial_name.empty() ? &start : &named_trial(s, trial_name);
   return cli::interactive(m, *cfg, std::cin, std::cout);
 }
 

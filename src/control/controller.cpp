@@ -4,6 +4,19 @@
 
 namespace keyhole::control {
 
+ControllerParams make_params(const ControllerConfig& c, double dt) {
+  ControllerParams p;
+  p.type = c.type;
+  p.kp = c.kp;
+  p.ki = c.ki;
+  p.kd = c.kd;
+  p.dt = dt;
+  p.broyden.alpha = c.broyden.alpha;
+  p.broyden.r_eps = c.broyden.r_eps;
+  p.broyden.increment = c.broyden.increment;
+  return p;
+}
+
 Mat3 broyden_update(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha) {
   return J + (alpha / dW.squaredNorm()) * (dT - J * dW) * dW.transpose();
 }

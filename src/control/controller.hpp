@@ -48,6 +48,9 @@ struct ControllerParams {
   BroydenParams broyden;
 };
 
+// The parameters of a scene's controller at control period dt (s).
+ControllerParams make_params(const ControllerConfig& c, double dt);
+
 struct ControllerState {
   Vec3 integral = Vec3::Zero();  // m s, the PI's integral of eps_W
   Vec3 W_d = Vec3::Zero();       // m, wrist target (wrist law, locked mode)

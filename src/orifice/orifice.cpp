@@ -94,7 +94,7 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
       m.wall.push_back(idx(r, 0, k));
     }
   }
-  // node damping from the node's own stiffness (contact included for wall nodes)
+  // each node's own stiffness (contact included for wall nodes)
   std::vector<double> kn(m.rest.size(), 0.0);
   for (const auto& s : m.springs) {
     kn[s.i] += s.k;
@@ -102,12 +102,9 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   }
   for (const auto& a : m.anchors) kn[a.i] += a.k;
   for (auto w : m.wall) kn[w] += m.contact_stiffness;
-  m.damping.resize(m.rest.size());
+  // node damping c = relaxation_time * k_node; the step needs its inverse
   m.mobility.resize(m.rest.size());
-  for (std::size_t i = 0; i < kn.size(); ++i) {
-    m.damping[i] = m.relaxation_time * kn[i];
-    m.mobility[i] = 1.0 / m.damping[i];
-  }
+  for (std::size_t i = 0; i < kn.size(); ++i) m.mobility[i] = 1.0 / (m.relaxation_time * kn[i]);
 }
 
 // Tension of a spring stretched by dl (negative: compressed), with the compression
@@ -229,8 +226,7 @@ Load step(const OrificeModel& m, OrificeState& st, const Shaft& sh, double dt) {
   return load;
 }
 
-double strain(const OrificeModel& m, const OrificeState& s, const Spring& sp) {
-  (void)m;
+double strain(const OrificeState& s, const Spring& sp) {
   return ((s.x[sp.j] - s.x[sp.i]).norm() - sp.rest) / sp.rest;
 }
 

@@ -57,8 +57,7 @@ struct OrificeModel {
   FulcrumConfig fulcrum;
   // network
   std::vector<Vec3> rest;          // node rest positions
-  std::vector<double> damping;     // N s/m, per node
-  std::vector<double> mobility;    // m/(N s), 1 / damping: the step multiplies
+  std::vector<double> mobility;    // m/(N s), 1 / node damping (relaxation_time x node stiffness)
   std::vector<Spring> springs;     // node to node
   std::vector<Anchor> anchors;     // node to the fixed frame
   std::vector<std::int32_t> wall;  // nodes that can touch the shaft
@@ -93,7 +92,7 @@ Load step(const OrificeModel& m, OrificeState& s, const Shaft& shaft, double dt)
 double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft);
 
 // Strain (|d| - rest) / rest of each spring, for drawing.
-double strain(const OrificeModel& m, const OrificeState& s, const Spring& sp);
+double strain(const OrificeState& s, const Spring& sp);
 
 // The largest dt at which the network is stable (explicit Euler on c x' = -K x).
 double stable_dt(const OrificeModel& m);

@@ -86,7 +86,7 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
     f.lines.reserve(om.springs.size() + om.anchors.size());
     for (const orifice::Spring& sp : om.springs)
       f.lines.push_back(Segment{st.x[std::size_t(sp.i)], st.x[std::size_t(sp.j)],
-                                strain_colour(orifice::strain(om, st, sp))});
+                                strain_colour(orifice::strain(st, sp))});
     for (const orifice::Anchor& an : om.anchors) {
       const Vec3& x = st.x[std::size_t(an.i)];
       const double rest = (an.point - om.rest[std::size_t(an.i)]).norm();

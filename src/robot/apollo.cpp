@@ -16,17 +16,6 @@ btQuaternion parent_to_this(const Mat3& child_in_parent) {
   const Eigen::Quaterniond q(Mat3(child_in_parent.transpose()));
   return btQuaternion(q.x(), q.y(), q.z(), q.w());
 }
-// Any orthonormal frame whose z is `axis` (the shaft), for the instrument's inertia.
-Mat3 frame_with_z(const Vec3& axis) {
-  const Vec3 z = axis.normalized();
-  const Vec3 helper = std::abs(z.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
-  const Vec3 x = helper.cross(z).normalized();
-  Mat3 r;
-  r.col(0) = x;
-  r.col(1) = z.cross(x);
-  r.col(2) = z;
-  return r;
-}
 }  // namespace
 
 ApolloSim::ApolloSim(const KinematicModel& kin, const RobotConfig& robot,
@@ -69,7 +58,7 @@ ApolloSim::ApolloSim(const KinematicModel& kin, const RobotConfig& robot,
     parent_com = lp.com;
   }
   if (has_instrument) {
-    const Mat3 shaft = frame_with_z(inst.axis);
+    const Mat3 shaft = instrument_frame(inst.axis);
     mb_->setupFixed(6, inst.mass, bt(inst.inertia), 5, parent_to_this(shaft), bt(-parent_com),
                     btVector3(0, 0, inst.com_distance));
   }

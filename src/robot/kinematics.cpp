@@ -28,6 +28,17 @@ KinematicModel make_kinematic_model(const RobotConfig& robot, const InstrumentCo
   return m;
 }
 
+Mat3 instrument_frame(const Vec3& axis) {
+  const Vec3 z = axis.normalized();
+  const Vec3 helper = std::abs(z.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  const Vec3 x = helper.cross(z).normalized();
+  Mat3 r;
+  r.col(0) = x;
+  r.col(1) = z.cross(x);
+  r.col(2) = z;
+  return r;
+}
+
 namespace {
 Iso3 dh_transform(const DHRow& r, double q) {
   Iso3 t = Iso3::Identity();

@@ -40,6 +40,10 @@ struct KinematicModel {
 
 KinematicModel make_kinematic_model(const RobotConfig& robot, const InstrumentConfig& inst);
 
+// The instrument's principal axes in the link-6 frame: z along the shaft `axis`, x
+// and y any orthonormal pair across it (ApolloSim and the MuJoCo peer share it).
+Mat3 instrument_frame(const Vec3& axis);
+
 // Frames 0..6 in the robot (base) frame for joint angles q.
 struct Frames {
   std::array<Iso3, 7> f;  // f[0] = identity, f[i] = DH frame i

@@ -84,15 +84,9 @@ OrificeConfig default_orifice(OrificeType type) {
       // Ashby, Cellular Solids, 2nd ed., 1997); 30 kPa here. The jaw lightly squeezes
       // the foam, 0.5 mm onto the 11 mm probe (wall at 10.5 mm).
       o.point = Vec3(0.25, 0.20, -0.30);
+      // NetworkConfig's own defaults: rings every 5 mm, 8 spokes, held at 40 mm,
+      // 10 ms relaxation, 2000 N/m contacts, a gel-lubricated probe (friction 0.1)
       NetworkConfig& n = o.network;
-      n.spacing = 0.005;
-      n.spokes = 8;
-      n.outer_radius = 0.04;
-      n.relaxation_time = 0.01;
-      n.contact_stiffness = 2000.0;
-      n.lateral_damping = 0.5;
-      n.friction = 0.1;  // a gel-lubricated probe
-      n.axial_damping = 0.5;
       // flexible PU foam is linear to ~5 % compression, then follows a plateau of
       // roughly a tenth of its initial stiffness (Gibson & Ashby, ch. 5)
       n.plateau_strain = 0.05;
@@ -102,8 +96,8 @@ OrificeConfig default_orifice(OrificeType type) {
       break;
     }
     case OrificeType::rectal: {
-      // the anal verge 0.13 m from the tip, the channel along the probe. Sphincter: 30 mm of relaxed muscle (E ~ 30 kPa: shear
-      // modulus ~10 kPa by supersonic shear imaging, Gennisson et al., Ultrasound Med
+      // the anal verge 0.13 m from the tip, the channel along the probe. Sphincter:
+      // 30 mm of relaxed muscle (E ~ 30 kPa: shear modulus ~10 kPa by supersonic shear imaging, Gennisson et al., Ultrasound Med
       // Biol 36:789, 2010, times 3) squeezing the probe 3 mm. Rectum: a wider channel
       // (12 mm) held by perirectal fat (3.25 kPa, Samani et al., Phys Med Biol 52:1565,
       // 2007) laterally and posteriorly, and by the prostate anteriorly (55-63 kPa,
@@ -112,16 +106,10 @@ OrificeConfig default_orifice(OrificeType type) {
       // et al., SpringerPlus 4, 2015, doi:10.1186/s40064-015-0922-x): a tube that moves
       // as a whole in the soft fat.
       o.point = Vec3(0.25, 0.17, -0.30);
-      o.axis = Vec3(0, 1, 0);
+      // NetworkConfig's defaults but for a coarser, wider channel
       NetworkConfig& n = o.network;
       n.spacing = 0.01;
-      n.spokes = 8;
       n.outer_radius = 0.05;
-      n.relaxation_time = 0.01;
-      n.contact_stiffness = 2000.0;
-      n.lateral_damping = 0.5;
-      n.friction = 0.1;  // a gel-lubricated probe
-      n.axial_damping = 0.5;
       n.sections = {NetworkSection{0.03, 0.008, 30e3, 30e3, 0.005, 30e3, 30e3, 30e3},
                     NetworkSection{0.10, 0.012, 10e3, 5.18e6, 0.003, 3.25e3, 60e3, 3.25e3}};
       break;

@@ -548,7 +548,6 @@ class Reader {
   // The spring network is integrated explicitly: it is stable only for dt below its
   // relaxation time (README, "Orifices"). Reported where the user can fix it.
   void network_stability(const SNode& root, const Scene& s) {
-    (void)root;
     if (s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal) return;
     if (!dt_ok_ || s.dt < s.orifice.network.relaxation_time) return;
     const std::string msg = "the spring network is unstable: time.dt = " + fmt(s.dt) +

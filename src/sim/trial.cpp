@@ -16,18 +16,6 @@ const char* to_string(Status s) {
 }
 
 namespace {
-control::ControllerParams controller_params(const ControllerConfig& c, double dt) {
-  control::ControllerParams p;
-  p.type = c.type;
-  p.kp = c.kp;
-  p.ki = c.ki;
-  p.kd = c.kd;
-  p.dt = dt;
-  p.broyden.alpha = c.broyden.alpha;
-  p.broyden.r_eps = c.broyden.r_eps;
-  p.broyden.increment = c.broyden.increment;
-  return p;
-}
 // free and locked trials hold the start: their target is T0 whatever delta_T says
 Vec3 commanded(const TrialConfig& cfg) {
   return cfg.mode == Mode::adjust ? cfg.delta_T : Vec3::Zero();
@@ -39,21 +27,24 @@ double ramp(double x) {
 }
 }  // namespace
 
+void Trial::build(const robot::Joints& q) {
+  const Scene& sc = model_.scene;
+  robot::ApolloOptions opt;
+  opt.wrist_held = model_.wrist_held;
+  opt.dt = dt_;
+  arm_ = std::make_unique<robot::ApolloSim>(model_.kin, sc.robot, sc.instrument, q, opt);
+  tissue_ = orifice::initial_state(model_.orifice);
+  tau_motor_.setZero();
+  plant_.J = sc.orifice.jacobian;
+  plant_.W0 = model_.W0;
+  plant_.T0 = model_.T0;
+}
+
 Trial::Trial(const WorldModel& model, const TrialConfig& cfg)
     : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
   const Scene& sc = model.scene;
-  robot::ApolloOptions opt;
-  opt.wrist_held = model.wrist_held;
-  opt.dt = dt_;
-  arm_ = std::make_unique<robot::ApolloSim>(model.kin, sc.robot, sc.instrument, model.q0, opt);
-  tissue_ = orifice::initial_state(model.orifice);
-  tau_motor_.setZero();
-
-  plant_.J = sc.orifice.jacobian;
-  plant_.W0 = model.W0;
-  plant_.T0 = model.T0;
-
-  params_ = controller_params(cfg.controller, dt_);
+  build(model.q0);
+  params_ = control::make_params(cfg.controller, dt_);
   // Start from the locked mode's steady state: the integral already balances what
   // gravity compensation misses (the held wrist's moment, a scaled model), so t = 0
   // is an equilibrium and the transient is the adjust move alone. With a physical
@@ -80,18 +71,9 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg)
 Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& from,
              const Vec3& W_hold, const control::ControllerParams& gains)
     : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
-  const Scene& sc = model.scene;
-  robot::ApolloOptions opt;
-  opt.wrist_held = model.wrist_held;
-  opt.dt = dt_;
-  arm_ = std::make_unique<robot::ApolloSim>(model.kin, sc.robot, sc.instrument, from.q, opt);
+  build(from.q);
   arm_->set_state(from.q, from.qd);
-  tissue_ = orifice::initial_state(model.orifice);
   tissue_.x = from.nodes;
-  tau_motor_.setZero();
-  plant_.J = sc.orifice.jacobian;
-  plant_.W0 = model.W0;
-  plant_.T0 = model.T0;
   params_ = gains;
   params_.dt = dt_;
   params_.type = ControllerType::tip;
@@ -137,7 +119,6 @@ void Trial::start_clock() {
   // t = 0 is wherever settling left the arm: the plant and the targets start there
   plant_.W0 = W_;
   plant_.T0 = T_;
-  if (model_.scene.orifice.type == OrificeType::jacobian) T_ = plant_.tip(W_);
   control::ControllerParams p = params_;
   if (cfg_.mode != Mode::adjust) p.type = ControllerType::tip;  // W_d = W0
   const Vec3 integral = ctrl_.integral;
@@ -179,7 +160,8 @@ bool Trial::sense() {
   const Vec3 W = frames_.wrist();
   // the tip as the passive-joint encoders give it; with the jacobian orifice the
   // plant defines it from W
-  const Vec3 T = model_.orifice.physical() ? robot::tip(model_.kin, frames_) : plant_.tip(W);
+  const Vec3 tip_phys = robot::tip(model_.kin, frames_);
+  const Vec3 T = model_.orifice.physical() ? tip_phys : plant_.tip(W);
   if (!W.allFinite() || !T.allFinite()) {
     stop("non-finite wrist or tip position");
     return false;
@@ -187,9 +169,9 @@ bool Trial::sense() {
   W_ = W;
   T_ = T;
   // W depends on q1..q3 only: its rate from the encoders' rates through J_r
-  Wdot_ = robot::wrist_jacobian(frames_) * qd_.head<3>();
+  J_r_ = robot::wrist_jacobian(frames_);
+  Wdot_ = J_r_ * qd_.head<3>();
   shaft_.W = W_;
-  const Vec3 tip_phys = robot::tip(model_.kin, frames_);
   shaft_.length = (tip_phys - W_).norm();
   shaft_.u = (tip_phys - W_) / shaft_.length;
   shaft_.radius = model_.scene.instrument.radius;
@@ -228,8 +210,7 @@ void Trial::control() {
 
 void Trial::actuate() {
   // eq. 3 / eq. 6: tau = tau_grav + J_r^T f on the active joints; the wrist is passive
-  const Mat3 Jr = robot::wrist_jacobian(frames_);
-  tau3_ = robot::gravity_compensation(model_.kin, frames_) + Jr.transpose() * cmd_.f;
+  tau3_ = robot::gravity_compensation(model_.kin, frames_) + J_r_.transpose() * cmd_.f;
   tau_motor_.setZero();
   tau_motor_.head<3>() = tau3_;
 }
@@ -247,7 +228,7 @@ void Trial::physics() {
   }
   if (hand_.squaredNorm() > 0.0) {
     // the hand pushes the instrument at its tip: tau_j = z_j . ((T - o_j) x F)
-    const Vec3 tip = robot::tip(model_.kin, frames_);
+    const Vec3 tip = shaft_.W + shaft_.length * shaft_.u;
     for (int j = 0; j < 6; ++j) {
       const Vec3 z = frames_.f[j + 1].linear().col(2);
       tau[j] += z.dot((tip - frames_.f[j + 1].translation()).cross(hand_));

@@ -127,6 +127,7 @@ class Trial {
   void physics();
   void log();
   void stop(const std::string& reason);
+  void build(const robot::Joints& q);  // arm, tissue and plant at q
   void settle(double duration, const Vec3& offset);
   void start_clock();
   void capture();
@@ -158,6 +159,7 @@ class Trial {
   robot::Joints q_, qd_, tau_motor_;
   robot::Frames frames_;
   Vec3 W_, Wdot_, T_;
+  Mat3 J_r_ = Mat3::Zero();  // eq. 2 at the sensed q, for Wdot and the torques
   Vec3 hand_ = Vec3::Zero();  // N, external push at the tip (interactive)
   Vec3 tau3_;
 };

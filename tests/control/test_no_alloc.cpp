@@ -89,20 +89,14 @@ void keep(const T& v) {
   asm volatile("" : : "r"(&v) : "memory");
 }
 
-Mat3 plant_J() {
-  Mat3 J;
-  J << -0.5, 0, 0, 0, 1, 0, 0, 0, -0.5;
-  return J;
-}
+// the scene defaults, which are the paper's scenes: J of eq. 8, kp 60, ki 20, kd 30,
+// Broyden alpha 0.5, r_eps 0.1 mm, consecutive; 500 Hz control
+Mat3 plant_J() { return default_scene().orifice.jacobian; }
 
 ControllerParams params(ControllerType type) {
-  ControllerParams p;
-  p.type = type;
-  p.kp = 60.0;
-  p.ki = 20.0;
-  p.kd = 30.0;
-  p.dt = 0.002;
-  return p;
+  ControllerConfig c = default_scene().controller;
+  c.type = type;
+  return make_params(c, 0.002);
 }
 
 const Vec3 kW0(0.25, 0.0, -0.30);
@@ -213,13 +207,14 @@ TEST(NoAlloc, EstimatePriming) {
 
 TEST(NoAlloc, GuardedSolveBothBranches) {
   const Vec3 b(0.01, -0.005, 0.002);
-  Mat3 singular = plant_J();
+  const Mat3 J = plant_J();
+  Mat3 singular = J;
   singular.row(2) = 2.0 * singular.row(0);
   SolveResult exact{}, damped{};
   long n = 0;
   {
     CountAllocations c;
-    exact = guarded_solve(plant_J(), b);
+    exact = guarded_solve(J, b);
     damped = guarded_solve(singular, b);
     n = c.count();
   }
@@ -243,11 +238,12 @@ TEST(NoAlloc, BroydenUpdate) {
 }
 
 TEST(NoAlloc, HadamardRatio) {
+  const Mat3 J = plant_J();
   long n = 0;
   double r = 0.0;
   {
     CountAllocations c;
-    r = hadamard_ratio(plant_J());
+    r = hadamard_ratio(J);
     keep(r);
     n = c.count();
   }
