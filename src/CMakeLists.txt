@@ -36,6 +36,7 @@ add_library(keyhole_core STATIC
   plot/plot.cpp
   sim/run.cpp
   io/outputs.cpp
+  io/output_dir.cpp
   render/scene_frame.cpp
 )
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

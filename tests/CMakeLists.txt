@@ -31,3 +31,7 @@ target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_test(NAME cli.interactive
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_interactive.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+
+# --out safety, the crash-safe swap under injected faults, signals, the work caps
+add_test(NAME cli.outputs
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})

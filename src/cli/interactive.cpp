@@ -80,6 +80,9 @@ void reply_error(std::ostream& out, const std::string& cmd, const std::string& w
   out << j.dump() << "\n" << std::flush;
 }
 
+// rows the console keeps: at 100 Hz logging, the last 50 to 100 s
+constexpr std::size_t kRecentRows = 5000;
+
 const char* kHelp =
     "mode free|locked|adjust; move DX DY DZ (m); push FX FY FZ (N, 0 0 0 releases); "
     "step [N]; run SECONDS (real time); state; snapshot FILE.png; help; quit";
@@ -88,7 +91,11 @@ const char* kHelp =
 
 int interactive(const sim::WorldModel& model, const TrialConfig& cfg, std::istream& in,
                 std::ostream& out) {
-  sim::Trial trial(model, cfg);
+  // an open-ended session: only the latest rows stay in memory (the snapshots' trail)
+  sim::LogPolicy log;
+  log.max_kept = kRecentRows;
+  log.recent = true;
+  sim::Trial trial(model, cfg, log);
   trial.unlimited();
   trial.set_mode(Mode::locked);
   std::unique_ptr<render::Renderer> renderer;  // started on the first snapshot

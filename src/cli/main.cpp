@@ -1,5 +1,11 @@
 // keyhole's command line (SPEC §5): run, validate, probe, render.
+#include <pthread.h>
+#include <signal.h>
 #include <unistd.h>
+
+#include <atomic>
+#include <fstream>
+#include <sstream>
 
 #include <algorithm>
 #include <cstdio>
@@ -14,11 +20,13 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/interactive.hpp"
+#include "io/output_dir.hpp"
 #include "io/outputs.hpp"
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
 #include "scene/scene.hpp"
+#include "scene/tree.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"
 
@@ -29,6 +37,8 @@ using namespace keyhole;
 constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
 constexpr int kExitBadInput = 2;
+// rows of each trial kept in memory for plots and snapshot trails (the CSVs get all)
+constexpr std::size_t kKeptRows = 2000;
 
 void print_errors(const SceneError& e) {
   for (const auto& d : e.diagnostics()) std::cerr << d.str() << "\n";
@@ -62,30 +72,141 @@ int cmd_validate(const std::string& scene_path, const std::vector<std::string>& 
   return kExitOk;
 }
 
+// SIGINT and SIGTERM during a run: blocked in every thread (this one starts before
+// any other) and taken by one thread with sigwait(), which sets the flag that the
+// trials poll; the run then removes its staging folder and exits 128 + the signal.
+class SignalWatch {
+ public:
+  SignalWatch() {
+    sigemptyset(&set_);
+    sigaddset(&set_, SIGINT);
+    sigaddset(&set_, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set_, nullptr);
+    thread_ = std::thread([this] {
+      int sig = 0;
+      if (sigwait(&set_, &sig) != 0 || quitting_.load()) return;
+      signal_ = sig;
+      cancel_.store(true);
+    });
+  }
+  // The signals stay blocked: a late one is ignored as the process ends.
+  ~SignalWatch() {
+    quitting_.store(true);
+    if (!cancel_.load()) pthread_kill(thread_.native_handle(), SIGTERM);  // wakes sigwait
+    thread_.join();
+  }
+  SignalWatch(const SignalWatch&) = delete;
+  SignalWatch& operator=(const SignalWatch&) = delete;
+  const std::atomic<bool>& cancel() const { return cancel_; }
+  int exit_code() const { return 128 + signal_; }
+
+ private:
+  sigset_t set_;
+  std::atomic<bool> cancel_{false}, quitting_{false};
+  int signal_ = 0;  // written before cancel_ is set, read after
+  std::thread thread_;
+};
+
+// Bad command-line arguments: exit 2 with a message (SPEC §5).
+struct ArgError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Where time.duration was given: its --set override (the last wins), else its line in
+// the scene file; the caps' errors point there.
+SourceLoc duration_loc(const std::string& scene_path, const std::vector<std::string>& sets) {
+  for (auto it = sets.rbegin(); it != sets.rend(); ++it)
+    if (it->rfind("time.duration=", 0) == 0) return {"--set " + *it, 1, 1};
+  std::ifstream f(scene_path);
+  std::stringstream text;
+  text << f.rdbuf();
+  std::vector<Diagnostic> diags;
+  const scene::SNode root = scene::parse_tree(text.str(), scene_path, diags);
+  const scene::SNode* time = root.find("time");
+  const scene::SNode* d = time ? time->find("duration") : nullptr;
+  return d ? d->loc : SourceLoc{scene_path, 1, 1};
+}
+
+// The caps on a run's total work (see README, "Outputs"): refused before anything runs.
+struct WorkCaps {
+  double max_steps = 1e9;
+  double max_log_bytes = 2.0 * 1024 * 1024 * 1024;  // 2 GiB
+};
+
+void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_path,
+                const std::vector<std::string>& sets) {
+  const sim::WorkEstimate w = sim::estimate_work(s);
+  const double bytes = w.rows * static_cast<double>(io::csv_row_bytes_max());
+  const std::string count = s.campaign.enabled ? "the trial count (trials and campaign.trials_per_controller)"
+                                               : "the trial count (trials)";
+  std::vector<Diagnostic> diags;
+  char b[512];
+  if (w.steps > caps.max_steps) {
+    std::snprintf(b, sizeof b,
+                  "the run needs %.3g physics steps (%zu trials x (time.settle + time.duration)/time.dt, "
+                  "plus the J-measurement holds), above the cap of %.3g: shorten time.duration, "
+                  "raise time.dt, lower %s, or raise the cap with --max-steps",
+                  w.steps, s.trials.size(), caps.max_steps, count.c_str());
+    diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
+  }
+  if (bytes > caps.max_log_bytes) {
+    std::snprintf(b, sizeof b,
+                  "the run's trial CSVs may take %.3g bytes (%.3g rows x %zu columns, time.duration/"
+                  "output.log_dt per trial), above the cap of %.3g: shorten time.duration, raise "
+                  "output.log_dt, lower %s, or raise the cap with --max-log-bytes",
+                  bytes, w.rows, io::csv_columns(), caps.max_log_bytes, count.c_str());
+    diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
+  }
+  if (!diags.empty()) throw SceneError(std::move(diags));
+}
+
 int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
-            const std::string& out_opt, int threads) {
+            const std::string& out_opt, int threads, const WorkCaps& caps) {
+  SignalWatch signals;  // first: every thread started later has the signals blocked
   const Scene s = load_scene(scene_path, sets);
+  check_work(s, caps, scene_path, sets);
+  const std::filesystem::path out = io::output_target(
+      out_opt.empty() ? (std::filesystem::path("out") / s.name).string() : out_opt);
+  io::check_target(out);  // before anything runs or is written
   const sim::WorldModel m = sim::build_model(s);
-  const std::filesystem::path out = out_opt.empty() ? std::filesystem::path("out") / s.name
-                                                    : std::filesystem::path(out_opt);
   // a scene that asks for snapshots needs a renderer: say so before the trials run
   std::unique_ptr<render::Renderer> renderer;
   if (s.render.enabled) renderer = io::require_renderer();
   const bool tty = isatty(STDERR_FILENO) != 0;
-  sim::Progress progress;
+  sim::RunOptions run;
+  run.threads = threads;
+  run.cancel = &signals.cancel();
+  run.max_kept = kKeptRows;
   if (tty) {
-    progress = [](std::size_t done, std::size_t total) {
+    run.progress = [](std::size_t done, std::size_t total) {
       std::fprintf(stderr, "\rkeyhole: %zu/%zu trials", done, total);
       if (done == total) std::fprintf(stderr, "\n");
     };
   }
-  const auto results = sim::run_scene(m, threads, progress);
+  std::vector<sim::TrialResult> results;
   std::size_t snapshots = 0;
-  io::OutputOptions opts;
-  opts.renderer = renderer.get();
-  opts.model = &m;
-  opts.snapshots_written = &snapshots;
-  const auto warnings = io::write_outputs(out, s, results, opts);
+  std::vector<std::string> warnings;
+  try {
+    // the output phase starts here: trial CSVs stream into the staging folder
+    io::Staging staging(out);
+    std::filesystem::create_directories(staging.dir() / "trials");
+    run.sink = [&](std::size_t i) -> std::unique_ptr<sim::SampleSink> {
+      return std::make_unique<io::CsvSink>(staging.dir() / "trials" / (s.trials[i].name + ".csv"),
+                                           staging.faults());
+    };
+    run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
+    results = sim::run_scene(m, run);
+    io::OutputOptions opts;
+    opts.renderer = renderer.get();
+    opts.model = &m;
+    opts.snapshots_written = &snapshots;
+    warnings = io::stage_outputs(staging, s, results, opts, false);
+    if (signals.cancel().load()) throw sim::Cancelled{};
+    staging.commit();
+  } catch (const sim::Cancelled&) {
+    std::cerr << "keyhole: interrupted; " << out.string() << " left as it was\n";
+    return signals.exit_code();
+  }
   for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
   std::cout << "keyhole: scene '" << s.name << "': wrote " << out.string()
             << " (summary.json, trials/*.csv, plots/" << (s.render.enabled ? ", snapshots/" : "")
@@ -97,11 +218,6 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   if (s.campaign.enabled) std::cout << "  campaign: " << io::campaign_json(s, results) << "\n";
   return kExitOk;
 }
-
-// Bad command-line arguments: exit 2 with a message (SPEC §5).
-struct ArgError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 // The trial `--trial NAME` names, or an argument error listing the scene's trials.
 const TrialConfig& named_trial(const Scene& s, const std::string& name) {
@@ -200,6 +316,13 @@ int main(int argc, char** argv) {
   run->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
   run->add_option("--threads", threads, "trials run in parallel (outputs do not depend on it)")
       ->check(CLI::Range(1, 256));
+  WorkCaps caps;
+  run->add_option("--max-steps", caps.max_steps,
+                  "refuse a run of more physics steps than this, all trials together (default 1e9)")
+      ->check(CLI::PositiveNumber);
+  run->add_option("--max-log-bytes", caps.max_log_bytes,
+                  "refuse a run whose trial CSVs could exceed this many bytes (default 2 GiB)")
+      ->check(CLI::PositiveNumber);
 
   auto* val = app.add_subcommand("validate", "check a scene and its overrides, write nothing");
   val->add_option("scene", scene_path, "scene file (YAML)")->required();
@@ -240,7 +363,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(scene_path, sets, out_dir, threads);
+    if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps);
     if (*val) return cmd_validate(scene_path, sets);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
@@ -249,6 +372,9 @@ int main(int argc, char** argv) {
     print_errors(e);
     return kExitBadInput;
   } catch (const ArgError& e) {
+    std::cerr << "keyhole: error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const io::OutputRefused& e) {
     std::cerr << "keyhole: error: " << e.what() << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {

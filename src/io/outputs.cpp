@@ -6,6 +6,7 @@
 #include <charconv>
 #include <fstream>
 #include <optional>
+#include <random>
 #include <stdexcept>
 #include <system_error>
 
@@ -148,47 +149,68 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
   return j.dump(2) + "\n";
 }
 
+std::string csv_header() {
+  return "t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,"
+         "Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z\n";
+}
+
+std::size_t csv_columns() {
+  const std::string h = csv_header();
+  return static_cast<std::size_t>(std::count(h.begin(), h.end(), ',')) + 1;
+}
+
+void append_csv_row(std::string& out, const sim::Sample& s) {
+  put(out, s.t);
+  auto vec = [&](const Vec3& v) {
+    for (int i = 0; i < 3; ++i) {
+      out += ',';
+      put(out, v[i]);
+    }
+  };
+  vec(s.W);
+  vec(s.W_d);
+  vec(s.T);
+  vec(s.T_d);
+  out += ',';
+  put(out, s.e);
+  for (int i = 0; i < 3; ++i) vec(s.J_hat.row(i).transpose());
+  vec(s.tau);
+  vec(s.F);
+  out += '\n';
+}
+
 std::string trial_csv(const sim::TrialResult& r) {
-  std::string out =
-      "t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,"
-      "Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z\n";
+  std::string out = csv_header();
   out.reserve(out.size() + r.log.size() * 400);
-  for (const auto& s : r.log) {
-    put(out, s.t);
-    auto vec = [&](const Vec3& v) {
-      for (int i = 0; i < 3; ++i) {
-        out += ',';
-        put(out, v[i]);
-      }
-    };
-    vec(s.W);
-    vec(s.W_d);
-    vec(s.T);
-    vec(s.T_d);
-    out += ',';
-    put(out, s.e);
-    for (int i = 0; i < 3; ++i) vec(s.J_hat.row(i).transpose());
-    vec(s.tau);
-    vec(s.F);
-    out += '\n';
-  }
+  for (const auto& s : r.log) append_csv_row(out, s);
   return out;
 }
 
-namespace {
-void write_file(const fs::path& p, const std::string& text) {
-  std::ofstream f(p, std::ios::binary);
-  f << text;
-  f.close();
-  if (!f) throw std::runtime_error("cannot write " + p.string());
+CsvSink::CsvSink(const fs::path& path, FaultPoint& faults)
+    : file_(std::make_unique<FileWriter>(path, faults)) {
+  file_->append(csv_header());
 }
-}  // namespace
+CsvSink::~CsvSink() = default;
+
+void CsvSink::write(const sim::Sample& s) {
+  row_.clear();
+  append_csv_row(row_, s);
+  file_->append(row_);
+}
+
+void CsvSink::close() { file_->close(); }
 
 void write_text_atomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp-" + std::to_string(getpid());
+  std::random_device rd;
+  const fs::path tmp = path.string() + ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(rd());
   try {
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
-    write_file(tmp, text);
+    {
+      std::ofstream f(tmp, std::ios::binary);
+      f << text;
+      f.close();
+      if (!f) throw std::runtime_error("cannot write " + tmp.string());
+    }
     fs::rename(tmp, path);
   } catch (const std::exception& e) {
     std::error_code ec;
@@ -208,10 +230,9 @@ std::unique_ptr<render::Renderer> require_renderer() {
   return r;
 }
 
-std::vector<std::string> write_outputs(const fs::path& dir, const Scene& scene,
+std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
                                        const std::vector<sim::TrialResult>& results,
-                                       const OutputOptions& options) {
-  std::vector<std::string> warnings;
+                                       const OutputOptions& options, bool with_csv) {
   if (options.snapshots_written) *options.snapshots_written = 0;
   // the renderer and the model first: without them nothing is written at all
   std::unique_ptr<render::Renderer> own_renderer;
@@ -225,34 +246,32 @@ std::vector<std::string> write_outputs(const fs::path& dir, const Scene& scene,
     }
     if (!model) model = &own_model.emplace(sim::build_model(scene));
   }
-  const fs::path target = fs::absolute(dir).lexically_normal();
-  const fs::path parent = target.parent_path();
-  std::error_code ec;
-  fs::create_directories(parent, ec);
-  if (ec) throw std::runtime_error("cannot create " + parent.string() + ": " + ec.message());
-  const std::string tag = "." + target.filename().string() + ".tmp-" + std::to_string(getpid());
-  const fs::path staging = parent / tag;
-  fs::remove_all(staging, ec);
-  try {
-    fs::create_directories(staging / "trials");
-    write_file(staging / "summary.json", summary_json(scene, results));
-    for (const auto& r : results) write_file(staging / "trials" / (r.name + ".csv"), trial_csv(r));
-    warnings = plot::write_plots(staging, scene, results).warnings;
-    std::size_t snapshots = 0;
-    if (scene.render.enabled) snapshots = render::write_snapshots(*renderer, *model, results, staging);
-    // swap in: the old output (if any) goes aside first, then is removed
-    const fs::path old = parent / (tag + ".old");
-    const bool had_old = fs::exists(target);
-    if (had_old) fs::rename(target, old);
-    fs::rename(staging, target);
-    if (had_old) fs::remove_all(old);
-    if (options.snapshots_written) *options.snapshots_written = snapshots;
-  } catch (const std::exception& e) {
-    fs::remove_all(staging, ec);
-    throw std::runtime_error(std::string("cannot write outputs to ") + target.string() + ": " +
-                             e.what());
-  }
+  const fs::path& dir = staging.dir();
+  fs::create_directories(dir / "trials");
+  if (with_csv)
+    for (const auto& r : results) staging.write_file(fs::path("trials") / (r.name + ".csv"), trial_csv(r));
+  staging.write_file("summary.json", summary_json(scene, results));
+  auto warnings = plot::write_plots(dir, scene, results).warnings;
+  std::size_t snapshots = 0;
+  if (scene.render.enabled) snapshots = render::write_snapshots(*renderer, *model, results, dir);
+  if (options.snapshots_written) *options.snapshots_written = snapshots;
   return warnings;
+}
+
+std::vector<std::string> write_outputs(const fs::path& dir, const Scene& scene,
+                                       const std::vector<sim::TrialResult>& results,
+                                       const OutputOptions& options) {
+  const fs::path target = output_target(dir.string());
+  try {
+    Staging staging(target);
+    auto warnings = stage_outputs(staging, scene, results, options, true);
+    staging.commit();
+    return warnings;
+  } catch (const OutputRefused&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("cannot write outputs to ") + target.string() + ": " + e.what());
+  }
 }
 
 }  // namespace keyhole::io

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "io/output_dir.hpp"
 #include "sim/trial.hpp"
 
 namespace keyhole::render {
@@ -22,13 +23,36 @@ namespace keyhole::io {
 // The summary as JSON text (stable key order, shortest round-trip numbers).
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
 
-// One trial's samples as CSV with the SPEC §6 header.
+// The trial CSV (SPEC §6): its header line and one row per Sample. The one place
+// that defines the columns: the streamed files, trial_csv and the size estimate use it.
+std::string csv_header();
+void append_csv_row(std::string& out, const sim::Sample& s);
+// Columns of a row, and an upper bound on the bytes of one row (shortest round-trip
+// doubles are at most 24 characters, plus the separator).
+std::size_t csv_columns();
+inline std::size_t csv_row_bytes_max() { return csv_columns() * 25; }
+
+// One trial's samples (its whole log) as CSV.
 std::string trial_csv(const sim::TrialResult& r);
+
+class FileWriter;
+// Streams a trial's rows into a CSV file as the trial runs (buffered writes).
+class CsvSink : public sim::SampleSink {
+ public:
+  CsvSink(const std::filesystem::path& path, FaultPoint& faults);
+  ~CsvSink() override;
+  void write(const sim::Sample& s) override;
+  void close();
+
+ private:
+  std::unique_ptr<FileWriter> file_;
+  std::string row_;
+};
 
 // `keyhole probe` output: {"J_measured", "W", "T", "pivot"}.
 std::string probe_json(const sim::Probe& p);
 
-// Writes a file through a temporary beside it and a rename.
+// Writes a file through a temporary beside it (unique to the process) and a rename.
 void write_text_atomic(const std::filesystem::path& path, const std::string& text);
 
 // Campaign statistics (paper Fig. 15) as JSON, or null when the scene has no campaign.
@@ -46,6 +70,13 @@ struct OutputOptions {
 // Throws std::runtime_error("rendering unavailable: <why>") unless a renderer
 // starts; used before a run of a scene with `render:` so nobody waits for nothing.
 std::unique_ptr<render::Renderer> require_renderer();
+
+// Writes what the trials' sinks did not (summary, plots, snapshots) into the staging
+// folder; the caller commits it. With `with_csv`, also trials/<name>.csv from each
+// result's log.
+std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
+                                       const std::vector<sim::TrialResult>& results,
+                                       const OutputOptions& options, bool with_csv);
 
 // Writes everything to `dir` atomically (summary, trial CSVs, plots, and the
 // snapshots when the scene has `render:`); throws std::runtime_error on failure and

@@ -6,10 +6,12 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <random>
 #include <stdexcept>
 #include <system_error>
 
 #include <png.h>
+#include <unistd.h>
 
 namespace keyhole::render {
 
@@ -73,7 +75,8 @@ void write_png(const std::string& path, int w, int h, const std::vector<std::uin
                std::to_string(std::size_t(w) * std::size_t(h) * 3));
   const int level = std::clamp(compression_level, 0, 9);
 
-  const std::string tmp = path + ".tmp";
+  // unique to the process: two writers of one path never share a temporary
+  const std::string tmp = path + ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(std::random_device{}());
   std::FILE* fp = std::fopen(tmp.c_str(), "wb");
   if (!fp) throw fail("cannot open '" + tmp + "' for writing: " + std::strerror(errno));
   PngErr err;

@@ -40,8 +40,8 @@ void Trial::build(const robot::Joints& q) {
   plant_.T0 = model_.T0;
 }
 
-Trial::Trial(const WorldModel& model, const TrialConfig& cfg)
-    : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
+Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log)
+    : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt), log_policy_(log) {
   const Scene& sc = model.scene;
   build(model.q0);
   params_ = control::make_params(cfg.controller, dt_);
@@ -132,7 +132,13 @@ void Trial::start_clock() {
   result_.controller = cfg_.controller.type;
   result_.mode = cfg_.mode;
   result_.orifice = sc.orifice.type;
-  result_.log.reserve(static_cast<std::size_t>(steps_ / log_every_ + 2));
+  const std::int64_t rows = steps_ / log_every_ + 2;
+  if (log_policy_.max_kept > 0 && !log_policy_.recent) {
+    const auto cap = static_cast<std::int64_t>(log_policy_.max_kept);
+    keep_every_ = std::max<std::int64_t>(1, (rows + cap - 1) / cap);
+  }
+  if (log_policy_.max_kept == 0 || !log_policy_.recent)
+    result_.log.reserve(static_cast<std::size_t>(rows / keep_every_ + 2));
   if (sc.render.enabled) {
     for (double t : sc.render.times) capture_steps_.push_back(std::llround(t / dt_));
     std::sort(capture_steps_.begin(), capture_steps_.end());
@@ -288,7 +294,19 @@ void Trial::log() {
   s.J_hat = ctrl_.est.J_hat;
   s.tau = tau3_;
   s.F = load_.F;
-  result_.log.push_back(s);
+  if (log_policy_.sink) log_policy_.sink->write(s);
+  auto& kept = result_.log;
+  if (log_policy_.recent && log_policy_.max_kept > 0) {
+    if (kept.size() >= 2 * log_policy_.max_kept)
+      kept.erase(kept.begin(), kept.begin() + static_cast<std::ptrdiff_t>(log_policy_.max_kept));
+    kept.push_back(s);
+  } else if (rows_ % keep_every_ == 0) {
+    kept.push_back(s);
+    unkept_.reset();
+  } else {
+    unkept_ = s;
+  }
+  ++rows_;
 }
 
 bool Trial::step() {
@@ -341,6 +359,8 @@ double Trial::energy() const {
 TrialResult Trial::finish() {
   while (step()) {
   }
+  if (unkept_) result_.log.push_back(*unkept_);  // the last row is always kept
+  unkept_.reset();
   result_.end_time = result_.log.empty() ? 0.0 : result_.log.back().t;
   result_.metrics = metrics_.result();
   result_.final_J_hat = ctrl_.est.J_hat;
@@ -355,11 +375,16 @@ TrialResult Trial::finish() {
   return std::move(result_);
 }
 
-TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg) {
-  Trial t(model, cfg);
+TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log,
+                      const std::atomic<bool>* cancel) {
+  Trial t(model, cfg, log);
   Probe p;
   const bool measured = !t.done();
   if (measured) p = measure_jacobian(model, cfg, t.snapshot());
+  if (cancel) {
+    while (t.step())
+      if (cancel->load(std::memory_order_relaxed)) throw Cancelled{};
+  }
   TrialResult r = t.finish();
   if (measured) r.probe_start = p;
   return r;
@@ -379,7 +404,7 @@ control::ControllerParams probe_hold_gains() {
 Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at) {
   const control::ControllerParams hold = probe_hold_gains();
   constexpr double h = 1e-3;        // m
-  constexpr double hold_time = 1.0; // s
+  constexpr double hold_time = kProbeHoldTime;  // s, kProbeHolds of them
   robot::Frames fr;
   robot::forward(model.kin, at.q, fr);
   const Vec3 W0 = fr.wrist();

@@ -2,6 +2,7 @@
 // named stages, sense -> estimate -> control -> actuate -> physics -> log.
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -27,6 +28,25 @@ struct Sample {
   Mat3 J_hat;
   Vec3 tau;  // N m, motor torques of joints 1-3 held over the step that ended at t
   Vec3 F;    // N, force of the orifice on the instrument over that step
+};
+
+// Receives a trial's rows as they are logged (e.g. a CSV file being written).
+class SampleSink {
+ public:
+  virtual ~SampleSink() = default;
+  virtual void write(const Sample& s) = 0;
+};
+
+// What a trial does with its rows. TrialResult::log keeps every row by default; a
+// long run thins it to a bounded copy (for plots and snapshot trails) and streams the
+// full rows to a sink instead.
+struct LogPolicy {
+  SampleSink* sink = nullptr;  // every row, as it is logged
+  // 0: result.log keeps every row. Else at most about this many: every n-th row (n
+  // from the trial's length) and the last, or with `recent` the latest rows only
+  // (between max_kept and 2 max_kept of them, for an open-ended trial).
+  std::size_t max_kept = 0;
+  bool recent = false;
 };
 
 // J measured by small settled W displacements (finite differences).
@@ -74,7 +94,7 @@ struct Snapshot {
 class Trial {
  public:
   // Settles in the locked mode at W0 + start_offset for time.settle, then t = 0.
-  Trial(const WorldModel& model, const TrialConfig& cfg);
+  Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log = {});
   // A locked hold of W_hold from a snapshot, with the given gains (probe moves).
   Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& from, const Vec3& W_hold,
         const control::ControllerParams& gains);
@@ -151,6 +171,10 @@ class Trial {
   std::int64_t k_ = 0;        // current sample index, t = k dt
   std::int64_t steps_ = 0;    // samples after the first
   std::int64_t log_every_ = 1;
+  LogPolicy log_policy_;
+  std::int64_t rows_ = 0;        // rows logged so far
+  std::int64_t keep_every_ = 1;  // result_.log keeps rows with rows_ % keep_every_ == 0
+  std::optional<Sample> unkept_; // the latest row not kept (kept at the end: the last row)
   std::vector<std::int64_t> capture_steps_;  // sample indexes to capture, ascending
   std::size_t next_capture_ = 0;
   double divergence_ = 0.0;
@@ -164,7 +188,17 @@ class Trial {
   Vec3 tau3_;
 };
 
-TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg);
+// Thrown by run_trial when its cancel flag is set.
+struct Cancelled {};
+
+// Runs one trial (and its J measurement at t = 0). `cancel`, when given, is polled
+// every step.
+TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log = {},
+                      const std::atomic<bool>* cancel = nullptr);
+
+// The J measurement's holds (measure_jacobian): count and length, s.
+inline constexpr int kProbeHolds = 6;
+inline constexpr double kProbeHoldTime = 1.0;
 
 // The stiff W hold used to settle before a trial and to probe J.
 control::ControllerParams probe_hold_gains();

@@ -26,6 +26,13 @@ using namespace keyhole::render;
 
 namespace {
 
+// whether a temporary of `p` (p.tmp-<pid>-<random>) was left beside it
+bool has_temporary(const fs::path& p) {
+  for (const auto& e : fs::directory_iterator(p.parent_path()))
+    if (e.path().filename().string().rfind(p.filename().string() + ".tmp", 0) == 0) return true;
+  return false;
+}
+
 const std::string kAssets = std::string(KEYHOLE_SOURCE_DIR) + "/assets";
 
 fs::path temp_dir() {
@@ -196,7 +203,7 @@ TEST_F(GlTest, SnapshotWritesAPng) {
   const Frame f = busy_frame();
   render_png(*renderer_, f, default_camera(f), 160, 120, p.string());
   EXPECT_TRUE(fs::exists(p));
-  EXPECT_FALSE(fs::exists(p.string() + ".tmp"));
+  EXPECT_FALSE(has_temporary(p));
   EXPECT_GT(fs::file_size(p), 100u);
 }
 
@@ -315,7 +322,7 @@ TEST(Png, WritesWhatLibpngReadsBack) {
   const fs::path p = temp_dir() / "pattern.png";
   write_png(p.string(), w, h, rgb);
   ASSERT_TRUE(fs::exists(p));
-  EXPECT_FALSE(fs::exists(p.string() + ".tmp"));
+  EXPECT_FALSE(has_temporary(p));
 
   std::ifstream in(p, std::ios::binary);
   char sig[8] = {};

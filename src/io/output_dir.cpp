@@ -1,0 +1,367 @@
+#include "io/output_dir.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <system_error>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace keyhole::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::runtime_error sys_error(const std::string& what, const fs::path& p, int err = errno) {
+  return std::runtime_error(what + " " + p.string() + ": " + std::strerror(err));
+}
+
+// Field 22 of /proc/PID/stat, the start time in clock ticks since boot: with the pid
+// it names one process, even after the pid is reused. Empty when there is none.
+std::string start_time(const std::string& pid) {
+  std::ifstream f("/proc/" + pid + "/stat");
+  std::string text;
+  if (!f || !std::getline(f, text)) return {};
+  const std::size_t close = text.rfind(')');  // the command name may hold spaces
+  if (close == std::string::npos) return {};
+  std::istringstream is(text.substr(close + 1));
+  std::string field;
+  for (int i = 3; i <= 22; ++i)
+    if (!(is >> field)) return {};
+  return field;
+}
+
+bool all_digits(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// A staging or set-aside folder name beside `name`: .<name>.keyhole-<kind>.<pid>.<start>.<hex>
+struct Leftover {
+  std::string kind, pid, start;
+};
+bool parse_leftover(const std::string& entry, const std::string& name, Leftover& out) {
+  const std::string prefix = "." + name + ".keyhole-";
+  if (entry.rfind(prefix, 0) != 0) return false;
+  std::vector<std::string> parts;
+  std::string rest = entry.substr(prefix.size());
+  for (std::size_t start = 0;;) {
+    const std::size_t dot = rest.find('.', start);
+    parts.push_back(rest.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  if (parts.size() != 4 || (parts[0] != "staging" && parts[0] != "old") || !all_digits(parts[1]) ||
+      !all_digits(parts[2]) || parts[3].empty())
+    return false;
+  out = {parts[0], parts[1], parts[2]};
+  return true;
+}
+
+bool is_real_dir(const fs::path& p) {
+  struct stat st;
+  return lstat(p.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+bool is_empty_dir(const fs::path& p) {
+  std::error_code ec;
+  return is_real_dir(p) && fs::is_empty(p, ec) && !ec;
+}
+
+// A staging folder that a crash stopped while its marker was being written: nothing
+// in it but that (partial) file.
+bool only_marker(const fs::path& p) {
+  std::error_code ec;
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(p, ec)) {
+    if (++n > 1 || e.path().filename() != kMarkerName || !e.is_regular_file()) return false;
+  }
+  return n == 1 && !ec;
+}
+
+std::string random_hex() {
+  std::random_device rd;
+  char b[16];
+  std::snprintf(b, sizeof b, "%08x", static_cast<unsigned>(rd()));
+  return b;
+}
+
+void fsync_path(const fs::path& p, bool dir, FaultPoint& faults) {
+  const int fd = open(p.c_str(), O_RDONLY | O_CLOEXEC | (dir ? O_DIRECTORY : 0));
+  if (fd < 0) throw sys_error("cannot open", p);
+  faults.op();
+  const int rc = fsync(fd);
+  const int err = errno;
+  close(fd);
+  if (rc != 0) throw sys_error("cannot fsync", p, err);
+}
+
+void rename_counted(const fs::path& from, const fs::path& to, unsigned flags, FaultPoint& faults) {
+  faults.op();
+  if (renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), flags) != 0)
+    throw std::system_error(errno, std::generic_category(), "cannot rename " + from.string() + " to " + to.string());
+}
+
+}  // namespace
+
+std::string marker_json() {
+  nlohmann::ordered_json j;
+  j["format"] = kMarkerFormat;
+  j["writer"] = "keyhole run";
+  return j.dump(2) + "\n";
+}
+
+bool has_marker(const fs::path& dir) {
+  const fs::path m = dir / kMarkerName;
+  struct stat st;
+  if (lstat(m.c_str(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > 4096) return false;
+  std::ifstream f(m);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const auto j = nlohmann::json::parse(ss.str(), nullptr, false);
+  return j.is_object() && j.contains("format") && j["format"].is_number_integer() &&
+         j.contains("writer") && j["writer"].is_string() &&
+         j["writer"].get<std::string>().rfind("keyhole", 0) == 0;
+}
+
+fs::path output_target(const std::string& out) {
+  if (out.empty()) throw OutputRefused("--out: empty path");
+  fs::path p = fs::absolute(fs::path(out)).lexically_normal();
+  std::string s = p.string();
+  while (s.size() > 1 && s.back() == '/') s.pop_back();
+  p = s;
+  const std::string name = p.filename().string();
+  if (name.empty() || name == "." || name == ".." || p == p.root_path())
+    throw OutputRefused("--out '" + out + "': names no folder that could be replaced");
+  return p;
+}
+
+void check_target(const fs::path& target) {
+  struct stat st;
+  if (lstat(target.c_str(), &st) != 0) {
+    if (errno == ENOENT) return;
+    throw OutputRefused("--out " + target.string() + ": " + std::strerror(errno));
+  }
+  if (S_ISLNK(st.st_mode))
+    throw OutputRefused("--out " + target.string() +
+                        " is a symbolic link; refusing to replace it (give the folder itself)");
+  if (!S_ISDIR(st.st_mode))
+    throw OutputRefused("--out " + target.string() + " exists and is not a folder; refusing to replace it");
+  if (!has_marker(target) && !is_empty_dir(target))
+    throw OutputRefused("--out " + target.string() + " holds files that keyhole did not write (no " +
+                        kMarkerName + "); refusing to replace it: choose another folder or remove it");
+}
+
+FaultPoint FaultPoint::from_env() {
+  FaultPoint f;
+  if (const char* k = std::getenv("KEYHOLE_TEST_FAULT_AT")) f.at_ = std::strtoll(k, nullptr, 10);
+  if (const char* x = std::getenv("KEYHOLE_TEST_NO_EXCHANGE")) f.no_exchange_ = std::string(x) == "1";
+  return f;
+}
+
+void FaultPoint::op() {
+  if (at_ > 0 && n_.fetch_add(1) + 1 == at_) {
+    const char msg[] = "keyhole: test fault: stopped before an output operation\n";
+    [[maybe_unused]] const auto w = write(STDERR_FILENO, msg, sizeof msg - 1);
+    _exit(kFaultExit);
+  }
+}
+
+// ---- FileWriter --------------------------------------------------------------------
+
+FileWriter::FileWriter(const fs::path& path, FaultPoint& faults) : path_(path), faults_(faults) {
+  fd_ = open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw sys_error("cannot create", path);
+  buf_.reserve(1 << 18);
+}
+
+FileWriter::~FileWriter() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void FileWriter::append(std::string_view text) {
+  buf_.append(text);
+  if (buf_.size() >= (1u << 18)) flush();
+}
+
+void FileWriter::flush() {
+  std::size_t done = 0;
+  while (done < buf_.size()) {
+    faults_.op();
+    const ssize_t n = ::write(fd_, buf_.data() + done, buf_.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw sys_error("cannot write", path_);
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  buf_.clear();
+}
+
+void FileWriter::close() {
+  if (fd_ < 0) return;
+  flush();
+  const int rc = ::close(fd_);
+  fd_ = -1;
+  if (rc != 0) throw sys_error("cannot write", path_);
+}
+
+// ---- Staging -----------------------------------------------------------------------
+
+Staging::Staging(const fs::path& target)
+    : target_(target), parent_(target.parent_path()), faults_(FaultPoint::from_env()) {
+  check_target(target_);
+  const std::string name = target_.filename().string();
+  const std::string self = std::to_string(getpid());
+  own_ = self + "." + start_time(self);
+  std::error_code ec;
+  fs::create_directories(parent_, ec);
+  if (ec) throw OutputRefused("--out " + target_.string() + ": cannot create " + parent_.string() + ": " + ec.message());
+
+  // leftovers of dead processes: only folders named as ours and holding the marker
+  // (or empty), never a live process's staging
+  std::vector<fs::path> stale, set_aside;
+  for (const auto& e : fs::directory_iterator(parent_, ec)) {
+    Leftover l;
+    const fs::path p = e.path();
+    if (!parse_leftover(p.filename().string(), name, l) || !is_real_dir(p)) continue;
+    if (start_time(l.pid) == l.start) continue;  // its writer still runs
+    if (!has_marker(p) && !is_empty_dir(p) && !(l.kind == "staging" && only_marker(p))) continue;
+    (l.kind == "old" && has_marker(p) ? set_aside : stale).push_back(p);
+  }
+  std::sort(set_aside.begin(), set_aside.end());
+  struct stat st;
+  if (!set_aside.empty() && lstat(target_.c_str(), &st) != 0 && errno == ENOENT) {
+    // the fallback swap stopped between its renames: the old output comes back
+    fs::rename(set_aside.front(), target_, ec);
+    if (ec) throw std::runtime_error("cannot restore " + target_.string() + " from " + set_aside.front().string() + ": " + ec.message());
+    set_aside.erase(set_aside.begin());
+  }
+  for (const auto& p : set_aside) stale.push_back(p);
+  for (const auto& p : stale) fs::remove_all(p, ec);
+
+  dir_ = parent_ / ("." + name + ".keyhole-staging." + own_ + "." + random_hex());
+  if (mkdir(dir_.c_str(), 0755) != 0) throw sys_error("cannot create", dir_);
+  try {
+    write_file(kMarkerName, marker_json());
+  } catch (...) {
+    discard();
+    throw;
+  }
+}
+
+Staging::~Staging() { discard(); }
+
+void Staging::discard() {
+  if (done_) return;
+  done_ = true;
+  std::error_code ec;
+  fs::remove_all(dir_, ec);
+}
+
+void Staging::write_file(const fs::path& rel, std::string_view text) {
+  FileWriter w(dir_ / rel, faults_);
+  w.append(text);
+  w.close();
+}
+
+void Staging::commit() {
+  if (done_) throw std::runtime_error("staging folder " + dir_.string() + " is gone");
+  // everything on disk before the rename makes it visible
+  std::vector<fs::path> files, dirs;
+  for (const auto& e : fs::recursive_directory_iterator(dir_)) {
+    if (e.is_symlink()) continue;
+    (e.is_directory() ? dirs : files).push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  std::sort(dirs.begin(), dirs.end(), std::greater<>());  // deepest first
+  for (const auto& f : files) fsync_path(f, false, faults_);
+  for (const auto& d : dirs) fsync_path(d, true, faults_);
+  fsync_path(dir_, true, faults_);
+
+  // something may have appeared at the target meanwhile: fail, deleting nothing
+  check_target(target_);
+  struct stat st;
+  const bool exists = lstat(target_.c_str(), &st) == 0;
+  if (!exists) {
+    try {
+      rename_counted(dir_, target_, RENAME_NOREPLACE, faults_);
+    } catch (const std::system_error& e) {
+      if (e.code().value() == EEXIST)
+        throw OutputRefused("--out " + target_.string() + " appeared while the run was writing; nothing replaced");
+      if (e.code().value() != EINVAL && e.code().value() != ENOSYS) throw;
+      swap_fallback(false);
+      return;
+    }
+    fsync_path(parent_, true, faults_);
+    done_ = true;
+    return;
+  }
+  if (faults_.no_exchange()) {
+    swap_fallback(true);
+    return;
+  }
+  swap_exchange();
+}
+
+void Staging::swap_exchange() {
+  try {
+    rename_counted(dir_, target_, RENAME_EXCHANGE, faults_);
+  } catch (const std::system_error& e) {
+    if (e.code().value() != EINVAL && e.code().value() != ENOSYS) throw;
+    swap_fallback(true);
+    return;
+  }
+  // dir_ now holds what the target held: delete it only if keyhole wrote it
+  if (!has_marker(dir_) && !is_empty_dir(dir_)) {
+    std::error_code ec;
+    if (renameat2(AT_FDCWD, dir_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
+      done_ = true;  // keep both: the other files now lie at dir_
+      throw OutputRefused("--out " + target_.string() + " was replaced by other files during the run; they are at " +
+                          dir_.string());
+    }
+    throw OutputRefused("--out " + target_.string() + " was replaced by other files during the run; nothing replaced");
+  }
+  fsync_path(parent_, true, faults_);
+  discard();  // the old output
+  done_ = true;
+}
+
+void Staging::swap_fallback(bool target_exists) {
+  // 1. the old output aside, 2. the new one in, 3. the old one removed. A crash after 1
+  // leaves no target but the set-aside old output, which the next run puts back.
+  const fs::path aside = parent_ / ("." + target_.filename().string() + ".keyhole-old." + own_ + "." + random_hex());
+  if (target_exists) {
+    rename_counted(target_, aside, RENAME_NOREPLACE, faults_);
+    fsync_path(parent_, true, faults_);
+  }
+  try {
+    faults_.op();
+    if (renameat2(AT_FDCWD, dir_.c_str(), AT_FDCWD, target_.c_str(), RENAME_NOREPLACE) != 0) {
+      const int err = errno;
+      // without RENAME_NOREPLACE: the target was checked absent just above
+      if ((err != EINVAL && err != ENOSYS) || std::rename(dir_.c_str(), target_.c_str()) != 0)
+        throw std::system_error(err, std::generic_category(), "cannot rename " + dir_.string() + " to " + target_.string());
+    }
+  } catch (...) {
+    std::error_code ec;
+    if (target_exists) fs::rename(aside, target_, ec);
+    throw;
+  }
+  done_ = true;
+  fsync_path(parent_, true, faults_);
+  std::error_code ec;
+  if (target_exists) fs::remove_all(aside, ec);
+}
+
+}  // namespace keyhole::io
