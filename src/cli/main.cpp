@@ -165,8 +165,9 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   SignalWatch signals;  // first: every thread started later has the signals blocked
   const Scene s = load_scene(scene_path, sets);
   check_work(s, caps, scene_path, sets);
-  const std::filesystem::path out = io::output_target(
-      out_opt.empty() ? (std::filesystem::path("out") / s.name).string() : out_opt);
+  // as the user gave it, for messages
+  const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / s.name).string() : out_opt;
+  const std::filesystem::path out = io::output_target(shown);
   io::check_target(out);  // before anything runs or is written
   const sim::WorldModel m = sim::build_model(s);
   // a scene that asks for snapshots needs a renderer: say so before the trials run
@@ -204,16 +205,16 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     if (signals.cancel().load()) throw sim::Cancelled{};
     staging.commit();
   } catch (const sim::Cancelled&) {
-    std::cerr << "keyhole: interrupted; " << out.string() << " left as it was\n";
+    std::cerr << "keyhole: interrupted; " << shown << " left as it was\n";
     return signals.exit_code();
   }
   for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
-  std::cout << "keyhole: scene '" << s.name << "': wrote " << out.string()
+  std::cout << "keyhole: scene '" << s.name << "': wrote " << shown
             << " (summary.json, trials/*.csv, plots/" << (s.render.enabled ? ", snapshots/" : "")
             << ")\n";
   if (s.render.enabled)
     std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
-              << " written to " << (out / "snapshots").string() << "\n";
+              << " written to " << (std::filesystem::path(shown) / "snapshots").string() << "\n";
   for (const auto& r : results) print_trial_line(r);
   if (s.campaign.enabled) std::cout << "  campaign: " << io::campaign_json(s, results) << "\n";
   return kExitOk;
