@@ -34,4 +34,6 @@ add_test(NAME cli.interactive
 
 # --out safety, the crash-safe swap under injected faults, signals, the work caps
 add_test(NAME cli.outputs
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} rest)
+add_test(NAME cli.output_faults
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} faults)

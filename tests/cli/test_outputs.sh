@@ -5,6 +5,8 @@
 set -u
 KEYHOLE="$1"
 SRC="$2"
+PART="${3:-all}"  # faults: only the fault injection; rest: all but it
+want() { [ "$PART" = all ] || [ "$PART" = "$1" ]; }
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 fail=0
@@ -16,7 +18,9 @@ SCENE="$SRC/scenes/paper/fig07.yaml"
 SHORT=(--set time.duration=0.4)
 # no staging or set-aside folder of keyhole's in folder $1
 no_leftovers() { ! ls -A "$1" | grep -q '\.keyhole-\(staging\|old\)\.'; }
+same() { diff -rq "$1" "$2" >/dev/null 2>&1; }  # the same files, byte for byte
 
+if want rest; then
 # ---- what --out refuses: exit 2 before any trial runs, the path untouched ----------
 mkdir -p "$WORK/d/docs"
 echo keep >"$WORK/d/docs/n.txt"
@@ -73,17 +77,20 @@ echo mine >"$WORK/.prev.keyhole-staging.999999998.1.cd/n.txt"
 check "stale staging: removed" test ! -e "$WORK/.prev.keyhole-staging.999999999.1.ab"
 check "unmarked look-alike: kept" test -f "$WORK/.prev.keyhole-staging.999999998.1.cd/n.txt"
 rm -rf "$WORK/.prev.keyhole-staging.999999998.1.cd"
+fi
+
 
 # ---- a crash at every operation of the output phase -----------------------------
 # DIR holds a complete output; the run crashes before its k-th write, fsync or rename.
-# DIR must then be the old output or the new one, file for file; after a next run that
-# crashes at its first operation (after its recovery) too; and a clean run after that
+# DIR must then be the old output or the new one, file for file (with the fallback
+# swap: after a next run that crashes at its first operation, after its recovery);
+# and a clean run after that
 # leaves the new output and no staging folder. Without gnuplot (fewer, faster files).
+if want faults; then
 NOPLOT=(env PATH=/nonexistent)
 "${NOPLOT[@]}" "$KEYHOLE" run "$SCENE" --set time.duration=0.3 --out "$WORK/ref_old" --threads 1 >/dev/null 2>&1
 "${NOPLOT[@]}" "$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/ref_new" --threads 1 >/dev/null 2>&1
 check "fault refs differ" test -n "$(diff -rq "$WORK/ref_old" "$WORK/ref_new")"
-same() { diff -rq "$1" "$2" >/dev/null 2>&1; }
 mkdir "$WORK/f"
 for mode in exchange fallback; do
   hook=()
@@ -103,10 +110,12 @@ for mode in exchange fallback; do
        ! { [ "$mode" = fallback ] && [ ! -e "$WORK/f/out" ]; }; then
       echo "  $mode: op $k: DIR is neither output"; bad=1
     fi
-    "${NOPLOT[@]}" "${hook[@]}" KEYHOLE_TEST_FAULT_AT=1 "$KEYHOLE" run "$SCENE" "${SHORT[@]}" \
-      --out "$WORK/f/out" --threads 1 >/dev/null 2>&1
-    if ! same "$WORK/f/out" "$WORK/ref_old" && ! same "$WORK/f/out" "$WORK/ref_new"; then
-      echo "  $mode: op $k: not recovered by the next run"; bad=1
+    if [ "$mode" = fallback ]; then  # the exchange's DIR was complete already
+      "${NOPLOT[@]}" "${hook[@]}" KEYHOLE_TEST_FAULT_AT=1 "$KEYHOLE" run "$SCENE" "${SHORT[@]}" \
+        --out "$WORK/f/out" --threads 1 >/dev/null 2>&1
+      if ! same "$WORK/f/out" "$WORK/ref_old" && ! same "$WORK/f/out" "$WORK/ref_new"; then
+        echo "  $mode: op $k: not recovered by the next run"; bad=1
+      fi
     fi
     "${NOPLOT[@]}" "${hook[@]}" "$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/f/out" --threads 1 >/dev/null 2>&1
     if ! same "$WORK/f/out" "$WORK/ref_new" || ! no_leftovers "$WORK/f"; then
@@ -121,6 +130,9 @@ for mode in exchange fallback; do
   check "faults ($mode): completed run is the new output" same "$WORK/f/out" "$WORK/ref_new"
   check "faults ($mode): no staging left" no_leftovers "$WORK/f"
 done
+fi
+
+if want rest; then
 
 # ---- caps on total work --------------------------------------------------------
 sed 's/^  duration: 20.0/  duration: 1e5/' "$SCENE" >"$WORK/long.yaml"
@@ -148,7 +160,7 @@ set -m  # background jobs keep SIGINT (a shell without job control ignores it fo
 for sig in TERM INT; do
   rm -rf "$WORK/s"
   mkdir "$WORK/s"
-  cp -a "$WORK/ref_old" "$WORK/s/out"
+  cp -a "$WORK/prev" "$WORK/s/out"
   "$KEYHOLE" run "$SCENE" --set time.duration=1e5 --max-log-bytes 1e11 --out "$WORK/s/out" \
     --threads 2 >/dev/null 2>"$WORK/stderr" &
   pid=$!
@@ -164,8 +176,9 @@ for sig in TERM INT; do
   want=$([ "$sig" = TERM ] && echo 143 || echo 130)
   check "SIG$sig: exit $want" test "$rc" -eq "$want"
   check "SIG$sig: no staging left" no_leftovers "$WORK/s"
-  check "SIG$sig: DIR untouched" same "$WORK/s/out" "$WORK/ref_old"
+  check "SIG$sig: DIR untouched" same "$WORK/s/out" "$WORK/prev"
 done
 set +m
+fi
 
 exit $fail
