@@ -64,14 +64,6 @@ void print_trial_line(const sim::TrialResult& r) {
   std::cout << "\n";
 }
 
-int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets) {
-  const Scene s = load_scene(scene_path, sets);
-  const sim::WorldModel m = sim::build_model(s);
-  std::cout << scene_path << ": ok (scene '" << s.name << "', " << s.trials.size() << " trial"
-            << (s.trials.size() == 1 ? "" : "s") << ")\n";
-  return kExitOk;
-}
-
 // SIGINT and SIGTERM during a run: blocked in every thread (this one starts before
 // any other) and taken by one thread with sigwait(), which sets the flag that the
 // trials poll; the run then removes its staging folder and exits 128 + the signal.
@@ -158,6 +150,16 @@ void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_p
     diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
   }
   if (!diags.empty()) throw SceneError(std::move(diags));
+}
+
+int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets,
+                 const WorkCaps& caps) {
+  const Scene s = load_scene(scene_path, sets);
+  check_work(s, caps, scene_path, sets);  // what run would refuse, validate refuses
+  const sim::WorldModel m = sim::build_model(s);
+  std::cout << scene_path << ": ok (scene '" << s.name << "', " << s.trials.size() << " trial"
+            << (s.trials.size() == 1 ? "" : "s") << ")\n";
+  return kExitOk;
 }
 
 int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
@@ -328,6 +330,10 @@ int main(int argc, char** argv) {
   auto* val = app.add_subcommand("validate", "check a scene and its overrides, write nothing");
   val->add_option("scene", scene_path, "scene file (YAML)")->required();
   val->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  val->add_option("--max-steps", caps.max_steps, "the cap on physics steps that run applies (default 1e9)")
+      ->check(CLI::PositiveNumber);
+  val->add_option("--max-log-bytes", caps.max_log_bytes, "the cap on trial CSV bytes that run applies (default 2 GiB)")
+      ->check(CLI::PositiveNumber);
 
   std::string trial_name, probe_out;
   auto* probe = app.add_subcommand("probe", "measure J at the start pose (or a trial's end) by small settled W moves");
@@ -365,7 +371,7 @@ int main(int argc, char** argv) {
 
   try {
     if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps);
-    if (*val) return cmd_validate(scene_path, sets);
+    if (*val) return cmd_validate(scene_path, sets, caps);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
     if (*rend) return cmd_render(scene_path, sets, render_trial, render_time, render_out);

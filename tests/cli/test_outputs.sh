@@ -145,6 +145,10 @@ check "cap: located at time.duration" grep -Eq "long.yaml:$line:[0-9]+: error: t
 check "cap: names the keys" grep -q "output.log_dt" "$WORK/stderr"
 check "cap: quick" test $(( $(date +%s) - start )) -le 5
 check "cap: nothing written" test ! -e "$WORK/long"
+"$KEYHOLE" validate "$WORK/long.yaml" >/dev/null 2>"$WORK/stderr"
+check "cap: validate refuses too" grep -Eq "long.yaml:$line:[0-9]+: error: time.duration: " "$WORK/stderr"
+"$KEYHOLE" validate "$WORK/long.yaml" --max-log-bytes 1e11 >/dev/null 2>&1
+check "cap: the flag lets it through validation" test $? -eq 0
 "$KEYHOLE" run "$SCENE" --set time.duration=1e5 --out "$WORK/long" >/dev/null 2>"$WORK/stderr"
 check "cap via --set: located at the override" grep -q "^--set time.duration=1e5:1:1: error: time.duration: " "$WORK/stderr"
 "$KEYHOLE" run "$SCENE" "${SHORT[@]}" --max-steps 1000 --out "$WORK/long" >/dev/null 2>"$WORK/stderr"
