@@ -143,6 +143,10 @@ fs::path output_target(const std::string& out) {
   const std::string name = p.filename().string();
   if (name.empty() || name == "." || name == ".." || p == p.root_path())
     throw OutputRefused("--out '" + out + "': names no folder that could be replaced");
+  // the staging folder beside it adds up to 64 bytes to the name (NAME_MAX is 255)
+  if (name.size() > 191)
+    throw OutputRefused("--out: the folder name is " + std::to_string(name.size()) +
+                        " bytes long, at most 191 are allowed");
   return p;
 }
 

@@ -51,6 +51,11 @@ for l in link dangling; do
 done
 check "dangling symlink: target not made" test ! -e "$WORK/nowhere"
 
+long=$(printf 'n%.0s' $(seq 200))
+"$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/$long" >/dev/null 2>"$WORK/stderr"
+check "long folder name: exit 2" test $? -eq 2
+check "long folder name: message" grep -q "at most 191" "$WORK/stderr"
+
 # ---- what --out accepts --------------------------------------------------------------
 mkdir "$WORK/empty"
 "$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/empty" >/dev/null 2>&1
@@ -68,6 +73,19 @@ check "trailing slash: replaces" grep -q '"duration_s": 0.3' "$WORK/slash/summar
 check "previous output: replaced" grep -q '"duration_s": 0.3' "$WORK/prev/summary.json"
 check "previous output: rows of the new run" test "$(wc -l <"$WORK/prev/trials/tip.csv")" -eq 32
 check "replace: no staging left" no_leftovers "$WORK"
+
+# a folder that appears at DIR during the run is not replaced: checked again at the swap
+mkdir "$WORK/race"
+"$KEYHOLE" run "$SCENE" --set time.duration=200 --out "$WORK/race/out" --threads 2 >/dev/null 2>"$WORK/stderr" &
+pid=$!
+for _ in $(seq 200); do ls -A "$WORK/race" | grep -q keyhole-staging && break; sleep 0.05; done
+mkdir "$WORK/race/out"
+echo mine >"$WORK/race/out/n.txt"
+wait "$pid"
+check "appeared meanwhile: exit 2" test $? -eq 2
+check "appeared meanwhile: message" grep -q "keyhole did not write" "$WORK/stderr"
+check "appeared meanwhile: intact" test "$(cat "$WORK/race/out/n.txt")" = mine -a "$(ls -A "$WORK/race/out")" = n.txt
+check "appeared meanwhile: no staging left" no_leftovers "$WORK/race"
 
 # a stale staging folder of a dead process is removed; other look-alikes are not
 mkdir -p "$WORK/.prev.keyhole-staging.999999999.1.ab" "$WORK/.prev.keyhole-staging.999999998.1.cd"
