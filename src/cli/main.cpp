@@ -3,13 +3,12 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <atomic>
-#include <fstream>
-#include <sstream>
-
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 #include <filesystem>
 #include <iostream>
