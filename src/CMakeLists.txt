@@ -20,12 +20,25 @@ endif()
 # built-in meshes; an installed binary finds them through $KEYHOLE_ASSET_DIR
 target_compile_definitions(keyhole_render PRIVATE KEYHOLE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 
-add_library(keyhole_core STATIC
+# The scene parser alone (yaml-cpp and Eigen, no render/ or Bullet): what the fuzzer
+# links. load_scene's mesh checks live in keyhole_core (scene/render_meshes.cpp).
+add_library(keyhole_scene STATIC
   scene/scene.cpp
   scene/defaults.cpp
   scene/tree.cpp
   scene/parse.cpp
   scene/campaign.cpp
+)
+target_include_directories(keyhole_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(keyhole_scene PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
+
+# The console's command parser alone (UTF-8 checks from the scene library): fuzzed too.
+add_library(keyhole_console STATIC cli/command.cpp)
+target_link_libraries(keyhole_console PUBLIC keyhole_scene)
+target_include_directories(keyhole_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_library(keyhole_core STATIC
+  scene/render_meshes.cpp
   control/controller.cpp
   orifice/orifice.cpp
   robot/kinematics.cpp
@@ -39,8 +52,8 @@ add_library(keyhole_core STATIC
   render/scene_frame.cpp
 )
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(keyhole_core PUBLIC Eigen3::Eigen PkgConfig::BULLET keyhole_render
+target_link_libraries(keyhole_core PUBLIC keyhole_scene Eigen3::Eigen PkgConfig::BULLET keyhole_render
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)
-target_link_libraries(keyhole PRIVATE keyhole_core CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyhole PRIVATE keyhole_core keyhole_console CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -4,13 +4,13 @@
 #include <cmath>
 #include <iostream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "cli/command.hpp"
 #include "io/outputs.hpp"
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
@@ -24,33 +24,6 @@ namespace {
 using nlohmann::ordered_json;
 
 ordered_json vec(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
-
-// Reads exactly `n` finite numbers from the rest of the line.
-bool numbers(std::istringstream& is, int n, double* out, std::string& why) {
-  for (int i = 0; i < n; ++i) {
-    std::string tok;
-    if (!(is >> tok)) {
-      why = "expected " + std::to_string(n) + " numbers";
-      return false;
-    }
-    std::size_t used = 0;
-    try {
-      out[i] = std::stod(tok, &used);
-    } catch (...) {
-      used = 0;
-    }
-    if (used != tok.size() || !std::isfinite(out[i])) {
-      why = "not a finite number: '" + tok + "'";
-      return false;
-    }
-  }
-  std::string extra;
-  if (is >> extra) {
-    why = "unexpected '" + extra + "' after " + std::to_string(n) + " numbers";
-    return false;
-  }
-  return true;
-}
 
 ordered_json state(const sim::Trial& t) {
   ordered_json j;
@@ -80,6 +53,24 @@ void reply_error(std::ostream& out, const std::string& cmd, const std::string& w
   out << j.dump() << "\n" << std::flush;
 }
 
+// std::getline, but a line longer than kMaxLineBytes keeps only its first
+// kMaxLineBytes + 1 bytes (enough to refuse it): endless input cannot grow memory.
+bool read_line(std::istream& in, std::string& line) {
+  line.clear();
+  std::streambuf* buf = in.rdbuf();
+  bool any = false;
+  for (;;) {
+    const int ch = buf->sbumpc();
+    if (ch == std::char_traits<char>::eof()) {
+      if (!any) in.setstate(std::ios::eofbit);
+      return any;
+    }
+    any = true;
+    if (ch == '\n') return true;
+    if (line.size() <= kMaxLineBytes) line += static_cast<char>(ch);
+  }
+}
+
 const char* kHelp =
     "mode free|locked|adjust; move DX DY DZ (m); push FX FY FZ (N, 0 0 0 releases); "
     "step [N]; run SECONDS (real time); state; snapshot FILE.png; help; quit";
@@ -103,105 +94,67 @@ int interactive(const sim::WorldModel& model, const TrialConfig& cfg, std::istre
     out << hello.dump() << "\n" << std::flush;
   }
   std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream is(line);
-    std::string cmd;
-    if (!(is >> cmd) || cmd[0] == '#') continue;  // blank lines and comments
+  while (read_line(in, line)) {
+    const ParsedLine parsed = parse_command(line);
+    const Command& c = parsed.cmd;
+    const std::string& cmd = c.word;
+    if (!parsed.error.empty()) {
+      const bool unknown = parsed.error == "unknown command";
+      reply_error(out, cmd, unknown ? parsed.error + " (" + kHelp + ")" : parsed.error);
+      continue;
+    }
+    if (c.kind == Command::Kind::none) continue;  // blank lines and comments
     ordered_json reply;
     reply["ok"] = true;
     reply["command"] = cmd;
-    std::string why;
-    if (cmd == "quit" || cmd == "exit") {
+    if (c.kind == Command::Kind::quit) {
       out << reply.dump() << "\n" << std::flush;
       return 0;
-    } else if (cmd == "help") {
+    } else if (c.kind == Command::Kind::help) {
       reply["help"] = kHelp;
-    } else if (cmd == "state") {
+    } else if (c.kind == Command::Kind::state) {
       reply["state"] = state(trial);
-    } else if (cmd == "mode") {
-      std::string m, extra;
-      is >> m;
-      if (is >> extra) {
-        reply_error(out, cmd, "unexpected '" + extra + "'");
-        continue;
-      }
-      if (m == "free") trial.set_mode(Mode::free);
-      else if (m == "locked") trial.set_mode(Mode::locked);
-      else if (m == "adjust") trial.set_mode(Mode::adjust);
-      else {
-        reply_error(out, cmd, "expected free, locked or adjust, got '" + m + "'");
-        continue;
-      }
+    } else if (c.kind == Command::Kind::mode) {
+      if (c.mode == "free") trial.set_mode(Mode::free);
+      else if (c.mode == "locked") trial.set_mode(Mode::locked);
+      else trial.set_mode(Mode::adjust);
       reply["state"] = state(trial);
-    } else if (cmd == "move") {
-      double d[3];
-      if (!numbers(is, 3, d, why)) {
-        reply_error(out, cmd, why);
-        continue;
-      }
-      const Vec3 dT(d[0], d[1], d[2]);
-      if (dT.norm() > 0.2) {
+    } else if (c.kind == Command::Kind::move) {
+      const Vec3 dT(c.v[0], c.v[1], c.v[2]);
+      if (!(dT.norm() <= 0.2)) {
         reply_error(out, cmd, "|dT| must be <= 0.2 m");
         continue;
       }
       trial.command(dT);
       reply["state"] = state(trial);
-    } else if (cmd == "push") {
-      double f[3];
-      if (!numbers(is, 3, f, why)) {
-        reply_error(out, cmd, why);
-        continue;
-      }
-      const Vec3 F(f[0], f[1], f[2]);
-      if (F.norm() > 100.0) {
+    } else if (c.kind == Command::Kind::push) {
+      const Vec3 F(c.v[0], c.v[1], c.v[2]);
+      if (!(F.norm() <= 100.0)) {
         reply_error(out, cmd, "|F| must be <= 100 N");
         continue;
       }
       trial.push(F);
       reply["push_N"] = vec(F);
-    } else if (cmd == "step" || cmd == "run") {
-      std::string tok, extra;
-      double amount = cmd == "step" ? 1.0 : 0.0;
-      if (is >> tok) {
-        std::size_t used = 0;
-        try {
-          amount = std::stod(tok, &used);
-        } catch (...) {
-          used = 0;
-        }
-        if (used != tok.size() || !std::isfinite(amount) || amount < 0) {
-          reply_error(out, cmd, "expected a non-negative number, got '" + tok + "'");
-          continue;
-        }
-      } else if (cmd == "run") {
-        reply_error(out, cmd, "expected SECONDS");
+    } else if (c.kind == Command::Kind::step || c.kind == Command::Kind::run) {
+      const bool run = c.kind == Command::Kind::run;
+      const double steps = run ? std::round(c.seconds / dt) : static_cast<double>(c.steps);
+      if (steps > static_cast<double>(kMaxStepsPerCommand)) {
+        reply_error(out, cmd, "too long: at most " + std::to_string(kMaxStepsPerCommand) +
+                                  " steps at a time (time.dt = " + std::to_string(dt) + " s)");
         continue;
       }
-      if (is >> extra) {
-        reply_error(out, cmd, "unexpected '" + extra + "'");
-        continue;
-      }
-      const auto n = static_cast<std::int64_t>(cmd == "step" ? std::llround(amount)
-                                                             : std::llround(amount / dt));
-      if (n > 100000000) {
-        reply_error(out, cmd, "too long: at most 1e8 steps at a time");
-        continue;
-      }
+      const auto n = static_cast<std::int64_t>(steps);
       const auto start = std::chrono::steady_clock::now();
       for (std::int64_t i = 0; i < n && !trial.done(); ++i) {
         trial.step();
         // run paces the simulation to the wall clock, as a real 1 kHz loop would
-        if (cmd == "run" && (i % 10 == 9)) {
+        if (run && (i % 10 == 9)) {
           std::this_thread::sleep_until(start + std::chrono::duration<double>((i + 1) * dt));
         }
       }
       reply["state"] = state(trial);
-    } else if (cmd == "snapshot") {
-      std::string file, extra;
-      if (!(is >> file) || (is >> extra)) {
-        reply_error(out, cmd, "expected one FILE.png");
-        continue;
-      }
+    } else if (c.kind == Command::Kind::snapshot) {
+      const std::string& file = c.file;
       try {
         if (!renderer) renderer = io::require_renderer();
         const sim::Capture c = trial.capture_now();
@@ -214,9 +167,6 @@ int interactive(const sim::WorldModel& model, const TrialConfig& cfg, std::istre
         reply_error(out, cmd, e.what());
         continue;
       }
-    } else {
-      reply_error(out, cmd, std::string("unknown command (") + kHelp + ")");
-      continue;
     }
     out << reply.dump() << "\n" << std::flush;
   }

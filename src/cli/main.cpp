@@ -31,7 +31,7 @@ constexpr int kExitFailure = 1;
 constexpr int kExitBadInput = 2;
 
 void print_errors(const SceneError& e) {
-  for (const auto& d : e.diagnostics()) std::cerr << d.str() << "\n";
+  std::cerr << format_diagnostics(e.diagnostics()) << "\n";
 }
 
 std::string fmt_mm(double m) {
@@ -235,7 +235,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "keyhole: error: " << e.what() << "\n" << "run 'keyhole --help' for usage\n";
+    std::cerr << "keyhole: error: " << escape(e.what()) << "\n" << "run 'keyhole --help' for usage\n";
     return kExitBadInput;
   }
 
@@ -249,10 +249,10 @@ int main(int argc, char** argv) {
     print_errors(e);
     return kExitBadInput;
   } catch (const ArgError& e) {
-    std::cerr << "keyhole: error: " << e.what() << "\n";
+    std::cerr << "keyhole: error: " << escape(e.what()) << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "keyhole: error: " << e.what() << "\n";
+    std::cerr << "keyhole: error: " << escape(e.what()) << "\n";
     return kExitFailure;
   }
   return kExitFailure;

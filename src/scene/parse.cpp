@@ -15,8 +15,6 @@
 #include <vector>
 
 #include "control/linalg.hpp"
-#include "render/assets.hpp"
-#include "render/mesh.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 
@@ -87,7 +85,7 @@ Range any_finite() { return {}; }
 
 class Reader {
  public:
-  explicit Reader(std::vector<Diagnostic>& diags) : diags_(diags) {}
+  Reader(std::vector<Diagnostic>& diags, const MeshCheck* meshes) : diags_(diags), meshes_(meshes) {}
 
   void error(const SourceLoc& loc, const std::string& path, const std::string& msg) {
     diags_.push_back(Diagnostic{loc, path, msg});
@@ -97,6 +95,10 @@ class Reader {
 
   bool number(const SNode& n, const std::string& path, const Range& r, double& out) {
     double v = 0;
+    if (n.is_scalar() && !n.plain) {
+      error(n.loc, path, "expected a number, got the string " + describe(n) + " (quoted or tagged)");
+      return false;
+    }
     if (!n.is_scalar() || !parse_number(n.text, v)) {
       error(n.loc, path, "expected a number, got " + describe(n));
       return false;
@@ -172,7 +174,7 @@ class Reader {
         continue;
       }
       for (std::size_t j = 0; j < 3; ++j)
-        ok &= number(row.items[j], join(rpath, j), any_finite(), m(i, j));
+        ok &= number(row.items[j], join(rpath, j), closed(-kMaxJacobianEntry, kMaxJacobianEntry), m(i, j));
     }
     if (ok) out = m;
     return ok;
@@ -210,8 +212,27 @@ class Reader {
       error(n.loc, path, "must not be '.' or '..'");
       return false;
     }
+    if (n.text.size() > kMaxNameLength) {
+      error(n.loc, path, "must be at most " + std::to_string(kMaxNameLength) + " characters (got " +
+                             std::to_string(n.text.size()) + ")");
+      return false;
+    }
     out = n.text;
     return true;
+  }
+
+  // The scene's name when the file gives it: the same rules as `name:`, said so.
+  void derived_name(const SNode& root, const std::string& stem, Scene& s) {
+    SNode n;
+    n.kind = SNode::Kind::scalar;
+    n.text = stem;
+    n.loc = root.loc;
+    std::vector<Diagnostic> why;
+    Reader(why, nullptr).name(n, "name", true, s.name);
+    for (const Diagnostic& d : why)
+      error(root.loc, "name", "the scene's name '" + stem + "', taken from the file name, " +
+                                  d.message.substr(0, d.message.find(" (got")) +
+                                  ": give the scene a `name:`");
   }
 
   bool uint64(const SNode& n, const std::string& path, std::uint64_t& out) {
@@ -220,7 +241,7 @@ class Reader {
     if (!s.empty() && (s[0] == '+' || s[0] == '-')) s.remove_prefix(1);
     const bool digits =
         !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
-    if (!n.is_scalar() || !digits) {
+    if (!n.is_scalar() || !n.plain || !digits) {
       error(n.loc, path, "expected a non-negative integer, got " + describe(n));
       return false;
     }
@@ -272,11 +293,15 @@ class Reader {
     const std::string stem = std::filesystem::path(file).stem().string();
     if (!stem.empty()) s.name = stem;
     s.trials.clear();
+    // the path ends up in summary.json, which must be UTF-8
+    if (!valid_utf8(file))
+      error(SourceLoc{file, 0, 0}, "", "the scene's path is not valid UTF-8: rename the file");
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
                              "controller", "metrics", "output", "trials", "campaign", "render"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
+    else if (!stem.empty()) derived_name(root, stem, s);
     if (const SNode* n = root.find("seed")) uint64(*n, "seed", s.seed);
     if (const SNode* n = require(root, "", "time")) {
       time(*n, s);
@@ -297,7 +322,17 @@ class Reader {
     const SNode* camp = root.find("campaign");
     if (camp) campaign(*camp, s);
     if (const SNode* n = camp ? root.find("trials") : require(root, "", "trials")) trials(*n, s);
-    if (camp && s.campaign.enabled) expand_campaign(s);
+    if (camp && s.campaign.enabled) {
+      const std::size_t explicit_trials = s.trials.size();
+      expand_campaign(s);
+      // a generated name must not take an explicit trial's outputs
+      for (std::size_t i = explicit_trials; i < s.trials.size(); ++i) {
+        const auto it = trial_names_.find(s.trials[i].name);
+        if (it != trial_names_.end())
+          error(it->second.loc, it->second.path,
+                "trial name '" + it->first + "' is also a name the campaign generates");
+      }
+    }
   }
 
   void time(const SNode& n, Scene& s) {
@@ -604,8 +639,14 @@ class Reader {
       const std::string jpath = join(path, "J_hat0");
       Mat3 m;
       if (mat3(*j, jpath, m)) {
-        // Checked where written: that is the matrix every trial using it inverts.
-        const double ratio = control::hadamard_ratio(m);
+        // Checked where written: that is the matrix every trial using it inverts. The
+        // ratio is invariant to scaling a row; scaled first, huge rows cannot overflow.
+        Mat3 scaled = m;
+        for (int i = 0; i < 3; ++i) {
+          const double big = scaled.row(i).cwiseAbs().maxCoeff();
+          if (big > 0) scaled.row(i) /= big;
+        }
+        const double ratio = control::hadamard_ratio(scaled);
         if (!(ratio >= control::kSingularRatio))
           error(j->loc, jpath,
                 "J_hat0 is singular (or nearly): the controller must invert it (Hadamard ratio " +
@@ -691,6 +732,8 @@ class Reader {
             error(nm->loc, join(path, "name"),
                   "duplicate trial name '" + trial.name + "' (first at line " +
                       std::to_string(it->second) + ")");
+          else
+            trial_names_.emplace(trial.name, NameAt{nm->loc, join(path, "name")});
         }
       }
       if (const SNode* d = require(t, path, "delta_T")) {
@@ -741,8 +784,9 @@ class Reader {
   // The mesh must load: checked here so a bad path is a scene error at its line.
   void check_mesh(const SourceLoc& loc, const std::string& path, const std::string& file,
                   const std::string& note) {
+    if (!meshes_) return;
     try {
-      (void)render::load_mesh(file);
+      meshes_->load(file);
     } catch (const std::exception& e) {
       std::string why = e.what();
       const std::string prefix = "mesh '" + file + "': ";  // load_mesh names the path
@@ -828,26 +872,33 @@ class Reader {
       if (link_nodes[i]) {
         check_mesh(link_nodes[i]->loc, lp, r.link_meshes[i], "");
       } else if (r.link_meshes[i].empty()) {
-        r.link_meshes[i] = render::builtin_link_mesh(static_cast<int>(i) + 1);
+        if (!meshes_) continue;
+        r.link_meshes[i] = meshes_->builtin_link(static_cast<int>(i) + 1);
         check_mesh(n.loc, lp, r.link_meshes[i], builtin);
       }
     }
     if (instrument_node) {
       check_mesh(instrument_node->loc, join(mp, "instrument"), r.instrument_mesh, "");
-    } else {
-      r.instrument_mesh = render::builtin_instrument_mesh();
+    } else if (meshes_) {
+      r.instrument_mesh = meshes_->builtin_instrument();
       check_mesh(n.loc, join(mp, "instrument"), r.instrument_mesh, builtin);
     }
     if (orifice_node) {
       check_mesh(orifice_node->loc, join(mp, "orifice"), r.orifice_mesh, "");
-    } else {
-      r.orifice_mesh = render::builtin_orifice_mesh(to_string(s.orifice.type));
+    } else if (meshes_) {
+      r.orifice_mesh = meshes_->builtin_orifice(s.orifice.type);
       if (!r.orifice_mesh.empty()) check_mesh(n.loc, join(mp, "orifice"), r.orifice_mesh, builtin);
     }
   }
 
  private:
   std::vector<Diagnostic>& diags_;
+  const MeshCheck* meshes_;
+  struct NameAt {
+    SourceLoc loc;
+    std::string path;
+  };
+  std::map<std::string, NameAt> trial_names_;  // explicit trial name -> its `name:`
   const SNode* dt_node_ = nullptr;
   const SNode* relax_node_ = nullptr;
   bool settle_written_ = false;
@@ -860,6 +911,14 @@ class Reader {
 // Splices one `PATH=VALUE` into the tree. Missing map keys are created (then
 // validated like any key); indexes must exist. Errors point at the override itself.
 void apply_override(SNode& root, const std::string& ov, std::vector<Diagnostic>& diags) {
+  // Long overrides are refused before anything copies them (each node made from one
+  // carries its text as the file of its location).
+  if (ov.size() > kMaxOverrideBytes) {
+    const std::string head = escape(ov.substr(0, 40));
+    diags.push_back({SourceLoc{"--set " + head + "...", 1, 1}, "",
+                     "override longer than " + std::to_string(kMaxOverrideBytes) + " bytes"});
+    return;
+  }
   const std::string label = "--set " + ov;
   const SourceLoc at{label, 1, 1};
   const std::size_t eq = ov.find('=');
@@ -884,6 +943,11 @@ void apply_override(SNode& root, const std::string& ov, std::vector<Diagnostic>&
       diags.push_back({at, path, "empty key in the override path"});
       return;
     }
+  }
+  if (parts.size() > kMaxOverrideDepth) {
+    diags.push_back({at, path.substr(0, 60) + "...", "override path deeper than " +
+                                                          std::to_string(kMaxOverrideDepth) + " keys"});
+    return;
   }
 
   std::vector<Diagnostic> value_diags;
@@ -937,7 +1001,7 @@ void apply_override(SNode& root, const std::string& ov, std::vector<Diagnostic>&
 }  // namespace
 
 Scene parse_scene(const std::string& text, const std::string& file,
-                  const std::vector<std::string>& overrides) {
+                  const std::vector<std::string>& overrides, const MeshCheck* meshes) {
   std::vector<Diagnostic> diags;
   SNode root = scene::parse_tree(text, file, diags);
   // A syntax error leaves nothing to validate; more errors would only be noise.
@@ -951,7 +1015,7 @@ Scene parse_scene(const std::string& text, const std::string& file,
   } else if (!root.is_map()) {
     diags.push_back({root.loc, "", "the scene must be a map of keys, got " + describe(root)});
   } else {
-    Reader(diags).read(root, file, s);
+    Reader(diags, meshes).read(root, file, s);
   }
   if (diags.empty()) return s;
 

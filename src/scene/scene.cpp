@@ -2,9 +2,66 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
+#include <algorithm>
+#include <string_view>
 
 namespace keyhole {
+
+namespace {
+// Length of the valid UTF-8 sequence at s[i] (2..4), or 0 (RFC 3629: no overlongs,
+// no surrogates, nothing past U+10FFFF).
+std::size_t utf8_sequence(std::string_view s, std::size_t i) {
+  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+  const unsigned char c = b(i);
+  std::size_t n = 0;
+  unsigned char lo = 0x80, hi = 0xBF;  // allowed range of the second byte
+  if (c >= 0xC2 && c <= 0xDF) n = 2;
+  else if (c >= 0xE0 && c <= 0xEF) { n = 3; if (c == 0xE0) lo = 0xA0; if (c == 0xED) hi = 0x9F; }
+  else if (c >= 0xF0 && c <= 0xF4) { n = 4; if (c == 0xF0) lo = 0x90; if (c == 0xF4) hi = 0x8F; }
+  else return 0;
+  if (i + n > s.size()) return 0;
+  if (b(i + 1) < lo || b(i + 1) > hi) return 0;
+  for (std::size_t k = 2; k < n; ++k)
+    if (b(i + k) < 0x80 || b(i + k) > 0xBF) return 0;
+  return n;
+}
+}  // namespace
+
+bool valid_utf8(std::string_view s) {
+  for (std::size_t i = 0; i < s.size();) {
+    if (static_cast<unsigned char>(s[i]) < 0x80) { ++i; continue; }
+    const std::size_t n = utf8_sequence(s, i);
+    if (n == 0) return false;
+    i += n;
+  }
+  return true;
+}
+
+std::string escape(std::string_view s) {
+  static const char* hex = "0123456789ABCDEF";
+  std::string out;
+  out.reserve(s.size());
+  for (std::size_t i = 0; i < s.size();) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c >= 0x80) {
+      if (const std::size_t n = utf8_sequence(s, i)) {
+        out.append(s.substr(i, n));
+        i += n;
+        continue;
+      }
+    } else if (c >= 0x20 && c != 0x7F) {
+      out += static_cast<char>(c);
+      ++i;
+      continue;
+    }
+    if (c == '\n') out += "\\n";
+    else if (c == '\t') out += "\\t";
+    else if (c == '\r') out += "\\r";
+    else out += std::string("\\x") + hex[c >> 4] + hex[c & 15];
+    ++i;
+  }
+  return out;
+}
 
 std::string Diagnostic::str() const {
   // Line 0 means "the whole file" (e.g. it cannot be read): no position to show.
@@ -12,22 +69,24 @@ std::string Diagnostic::str() const {
   if (loc.line > 0) s += ":" + std::to_string(loc.line) + ":" + std::to_string(loc.col);
   s += ": error: ";
   if (!path.empty()) s += path + ": ";
-  return s + message;
+  // one diagnostic, one line: what the user wrote may hold newlines or raw bytes
+  return escape(s + message);
 }
 
-namespace {
-std::string join_diagnostics(const std::vector<Diagnostic>& diags) {
+std::string format_diagnostics(const std::vector<Diagnostic>& diags) {
   std::string s;
-  for (const Diagnostic& d : diags) {
+  const std::size_t shown = std::min(diags.size(), kMaxShownDiagnostics);
+  for (std::size_t i = 0; i < shown; ++i) {
     if (!s.empty()) s += '\n';
-    s += d.str();
+    s += diags[i].str();
   }
+  if (diags.size() > shown)
+    s += "\n... and " + std::to_string(diags.size() - shown) + " more errors";
   return s;
 }
-}  // namespace
 
 SceneError::SceneError(std::vector<Diagnostic> diags)
-    : std::runtime_error(join_diagnostics(diags)), diags_(std::move(diags)) {}
+    : std::runtime_error(format_diagnostics(diags)), diags_(std::move(diags)) {}
 
 const char* to_string(OrificeType t) {
   switch (t) {
@@ -65,19 +124,23 @@ const char* to_string(Mode m) {
   return "?";
 }
 
-Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
-  const auto fail = [&] {
-    throw SceneError({Diagnostic{SourceLoc{path, 0, 0}, "", "cannot read scene file"}});
+std::string read_scene_file(const std::string& path) {
+  const auto fail = [&](const std::string& why) {
+    throw SceneError({Diagnostic{SourceLoc{path, 0, 0}, "", why}});
   };
   // A directory opens fine as an ifstream on Linux but reads nothing: refuse it here.
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) fail();
+  if (std::filesystem::is_directory(path, ec)) fail("cannot read scene file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) fail();
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) fail();
-  return parse_scene(text.str(), path, overrides);
+  if (!in) fail("cannot read scene file");
+  // At most one byte past the cap, so /dev/zero or a huge file ends at once.
+  std::string text(kMaxSceneBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad()) fail("cannot read scene file");
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxSceneBytes)
+    fail("scene larger than " + std::to_string(kMaxSceneBytes) + " bytes");
+  return text;
 }
 
 }  // namespace keyhole

@@ -8,6 +8,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -25,13 +26,31 @@ struct SourceLoc {
   int col = 0;
 };
 
+// Limits on input, so that hostile input fails fast and in bounded memory (see
+// README, "Reliability"; the tree's own limits are in tree.hpp).
+inline constexpr std::size_t kMaxSceneBytes = 1 << 20;     // a scene file
+inline constexpr std::size_t kMaxOverrideBytes = 4096;     // one `--set PATH=VALUE`
+inline constexpr std::size_t kMaxOverrideDepth = 16;       // keys in an override's PATH
+inline constexpr std::size_t kMaxNameLength = 100;         // scene and trial names
+inline constexpr std::size_t kMaxShownDiagnostics = 20;    // then "... and N more"
+inline constexpr double kMaxJacobianEntry = 1e3;           // |J_ij|, orifice and J_hat0
+
+// True when `s` is well-formed UTF-8.
+bool valid_utf8(std::string_view s);
+// `s` for one line of a message: newlines, control bytes and bytes that are not
+// UTF-8 written as \n, \t, \r, \xNN.
+std::string escape(std::string_view s);
+
 // One problem with the input, printed as `FILE:LINE:COL: error: KEY.PATH: message`.
 struct Diagnostic {
   SourceLoc loc;
   std::string path;  // dotted key path with list indexes, e.g. trials.0.delta_T
   std::string message;
-  std::string str() const;
+  std::string str() const;  // escaped: always one line
 };
+
+// The first kMaxShownDiagnostics lines, then "... and N more errors".
+std::string format_diagnostics(const std::vector<Diagnostic>& diags);
 
 // Thrown for bad input; carries every problem found, in file order.
 class SceneError : public std::runtime_error {
@@ -229,10 +248,30 @@ void expand_campaign(Scene& s);
 
 // Reads, overrides and validates a scene. `overrides` are `PATH=VALUE` strings
 // (SPEC §5) applied before validation. Throws SceneError with every problem found.
+// The render meshes are resolved and loaded (built in keyhole_core, with render/).
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
 
 // Same, from text already in memory (`file` names it in messages).
 Scene parse_scene(const std::string& text, const std::string& file,
                   const std::vector<std::string>& overrides = {});
+
+// How validation finds and checks render meshes; load_scene and parse_scene use the
+// renderer's. Kept abstract so the scene library needs no renderer.
+class MeshCheck {
+ public:
+  virtual ~MeshCheck() = default;
+  virtual std::string builtin_link(int link) const = 0;  // 1..6
+  virtual std::string builtin_instrument() const = 0;
+  virtual std::string builtin_orifice(OrificeType type) const = 0;  // "" for none
+  virtual void load(const std::string& file) const = 0;  // throws std::exception why not
+};
+
+// parse_scene with the mesh checks given; nullptr skips them (the scene's mesh paths
+// stay as written, built-in ones unset): for the fuzzer and parse-only tools.
+Scene parse_scene(const std::string& text, const std::string& file,
+                  const std::vector<std::string>& overrides, const MeshCheck* meshes);
+
+// The file's text, at most kMaxSceneBytes; SceneError when unreadable or larger.
+std::string read_scene_file(const std::string& path);
 
 }  // namespace keyhole

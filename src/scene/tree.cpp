@@ -1,6 +1,12 @@
 #include "scene/tree.hpp"
 
-#include <yaml-cpp/yaml.h>
+#include <sstream>
+#include <unordered_map>
+
+#include <yaml-cpp/eventhandler.h>
+#include <yaml-cpp/exceptions.h>
+#include <yaml-cpp/mark.h>
+#include <yaml-cpp/parser.h>
 
 namespace keyhole::scene {
 
@@ -28,94 +34,177 @@ std::string describe(const SNode& node) {
 
 namespace {
 
-// Scene files are shallow; these limits only stop hostile input: a recursive alias
-// (`&a [*a]`, which yaml-cpp turns into a cycle) or an alias bomb would otherwise
-// recurse forever or expand exponentially.
-constexpr int kMaxDepth = 128;
-constexpr long kMaxNodes = 1'000'000;
+// A limit was hit: the one error to report, then parsing stops.
+struct LimitHit {
+  Diagnostic diag;
+};
 
-struct Builder {
-  std::string file;
-  std::vector<Diagnostic>& diags;
-  long nodes = 0;
-  bool aborted = false;  // limit hit: one error, then stop copying
+// Builds the tree straight from the parser's events. yaml-cpp's own Node API is not
+// used: its LoadAll loops forever on some one-byte inputs (`,`) in the version
+// Debian 12 ships, and an alias there is a shared node we could not count.
+class Builder : public YAML::EventHandler {
+ public:
+  Builder(const std::string& file, std::vector<Diagnostic>& diags, const std::string& prefix)
+      : file_(file), diags_(diags), prefix_(prefix) {}
 
-  SourceLoc loc_of(const YAML::Mark& m, const SourceLoc& fallback) const {
-    if (m.line < 0 || m.column < 0) return fallback;
-    return SourceLoc{file, m.line + 1, m.column + 1};
+  bool done() const { return have_root_; }
+  SNode take_root() { return std::move(root_); }
+  SourceLoc doc_start() const { return doc_start_; }
+
+  SourceLoc loc_of(const YAML::Mark& m) const {
+    if (m.line < 0 || m.column < 0) return SourceLoc{file_, 1, 1};
+    return SourceLoc{file_, m.line + 1, m.column + 1};
   }
 
-  static std::string join(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
+  void OnDocumentStart(const YAML::Mark& mark) override { doc_start_ = loc_of(mark); }
+  void OnDocumentEnd() override {}
+
+  void OnNull(const YAML::Mark& mark, YAML::anchor_t anchor) override {
+    SNode n;
+    n.loc = loc_of(mark);
+    add(std::move(n), anchor, 1);
   }
 
-  SNode convert(const YAML::Node& n, const std::string& path, const SourceLoc& fallback,
-                int depth) {
-    SNode out;
-    out.loc = loc_of(n.Mark(), fallback);
-    if (aborted) return out;
-    if (depth > kMaxDepth || ++nodes > kMaxNodes) {
-      aborted = true;
-      // A cycle makes the path as long as the limit: keep its readable start.
-      const std::string shown = path.size() > 60 ? path.substr(0, 60) + "..." : path;
-      diags.push_back({out.loc, shown,
-                       depth > kMaxDepth ? "nesting too deep (a recursive alias?)"
-                                         : "document too large (an alias bomb?)"});
-      return out;
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t anchor) override {
+    const auto it = anchors_.find(anchor);
+    if (it == anchors_.end())  // its node is still open: `&a [*a]`
+      throw LimitHit{{loc_of(mark), path(), "an alias inside the node it names (a recursive alias)"}};
+    count(it->second.nodes, mark);
+    add(SNode(it->second.node), 0, it->second.nodes);
+  }
+
+  void OnScalar(const YAML::Mark& mark, const std::string& tag, YAML::anchor_t anchor,
+                const std::string& value) override {
+    SNode n;
+    n.kind = SNode::Kind::scalar;
+    n.loc = loc_of(mark);
+    n.text = value;
+    // "?" is a plain scalar; "!" a quoted one; anything else an explicit tag
+    n.plain = tag == "?" || tag == "tag:yaml.org,2002:int" || tag == "tag:yaml.org,2002:float";
+    count(1, mark);
+    add(std::move(n), anchor, 1);
+  }
+
+  void OnSequenceStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor,
+                       YAML::EmitterStyle::value) override {
+    open(SNode::Kind::sequence, mark, anchor);
+  }
+  void OnSequenceEnd() override { close(); }
+
+  void OnMapStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor,
+                  YAML::EmitterStyle::value) override {
+    open(SNode::Kind::map, mark, anchor);
+  }
+  void OnMapEnd() override { close(); }
+
+ private:
+  struct Frame {
+    SNode node;
+    YAML::anchor_t anchor = 0;
+    long first_node = 0;   // nodes_ when it opened: its size when it closes
+    bool have_key = false;  // map: a key is waiting for its value
+    SNode key;
+  };
+  struct Anchored {
+    SNode node;
+    long nodes = 0;
+  };
+
+  void count(long n, const YAML::Mark& mark) {
+    nodes_ += n;
+    if (nodes_ > kMaxTreeNodes)
+      throw LimitHit{{loc_of(mark), path(),
+                      "more than " + std::to_string(kMaxTreeNodes) +
+                          " values in the document (an alias bomb?)"}};
+  }
+
+  void open(SNode::Kind kind, const YAML::Mark& mark, YAML::anchor_t anchor) {
+    if (static_cast<int>(stack_.size()) >= kMaxTreeDepth)
+      throw LimitHit{{loc_of(mark), path(),
+                      "nesting deeper than " + std::to_string(kMaxTreeDepth) + " levels"}};
+    count(1, mark);
+    Frame f;
+    f.node.kind = kind;
+    f.node.loc = loc_of(mark);
+    f.anchor = anchor;
+    f.first_node = nodes_ - 1;
+    stack_.push_back(std::move(f));
+  }
+
+  void close() {
+    Frame f = std::move(stack_.back());
+    stack_.pop_back();
+    add(std::move(f.node), f.anchor, nodes_ - f.first_node);
+  }
+
+  // The dotted path of the node being built, for messages.
+  std::string path() const {
+    std::string p = prefix_;
+    for (const Frame& f : stack_) {
+      std::string seg;
+      if (f.node.is_sequence()) seg = std::to_string(f.node.items.size());
+      else if (f.have_key) seg = f.key.is_scalar() ? f.key.text : "?";
+      else continue;
+      p = p.empty() ? seg : p + "." + seg;
     }
-    switch (n.Type()) {
-      case YAML::NodeType::Scalar:
-        out.kind = SNode::Kind::scalar;
-        out.text = n.Scalar();
-        break;
-      case YAML::NodeType::Sequence: {
-        out.kind = SNode::Kind::sequence;
-        std::size_t i = 0;
-        for (const YAML::Node& item : n) {
-          out.items.push_back(convert(item, join(path, std::to_string(i)), out.loc, depth + 1));
-          ++i;
-        }
-        break;
-      }
-      case YAML::NodeType::Map:
-        out.kind = SNode::Kind::map;
-        // Range-for keeps the iterator's pair alive (it->first would dangle).
-        for (const auto& kv : n) {
-          const YAML::Node& k = kv.first;
-          const SourceLoc key_loc = loc_of(k.Mark(), out.loc);
-          if (!k.IsScalar()) {
-            diags.push_back({key_loc, path,
-                             "map keys must be plain scalars, got " +
-                                 std::string(k.IsMap() ? "a map" : k.IsSequence() ? "a list" : "null")});
-            continue;
-          }
-          const std::string key = k.Scalar();
-          const std::string sub = join(path, key);
-          if (const SEntry* first = find_entry(out, key)) {
-            diags.push_back({key_loc, sub,
-                             "duplicate key '" + key + "' (first at line " +
-                                 std::to_string(first->key_loc.line) + ")"});
-            continue;  // keep the first, so validation still sees one value
-          }
-          SNode value = convert(kv.second, sub, key_loc, depth + 1);
-          // yaml-cpp marks an empty value (`key:` then a newline) at the next token,
-          // often lines below; point at the key instead, which is what the user wrote.
-          if (value.is_null() && value.loc.line != key_loc.line) value.loc = key_loc;
-          out.entries.push_back(SEntry{key, key_loc, std::move(value)});
-        }
-        break;
-      case YAML::NodeType::Null:
-      case YAML::NodeType::Undefined:
-        break;
-    }
-    return out;
+    // a long path is noise past its readable start
+    return p.size() > 200 ? p.substr(0, 200) + "..." : p;
   }
 
-  static const SEntry* find_entry(const SNode& map, const std::string& key) {
-    for (const SEntry& e : map.entries)
-      if (e.key == key) return &e;
-    return nullptr;
+  void add(SNode&& n, YAML::anchor_t anchor, long size) {
+    if (anchor != 0) anchors_[anchor] = Anchored{n, size};
+    if (stack_.empty()) {
+      root_ = std::move(n);
+      have_root_ = true;
+      return;
+    }
+    Frame& top = stack_.back();
+    if (top.node.is_sequence()) {
+      top.node.items.push_back(std::move(n));
+      return;
+    }
+    if (!top.have_key) {
+      top.key = std::move(n);
+      top.have_key = true;
+      return;
+    }
+    const std::string sub = path();
+    top.have_key = false;
+    SNode key = std::move(top.key);
+    if (!key.is_scalar()) {
+      diags_.push_back({key.loc, prefix_path(sub),
+                        "map keys must be plain scalars, got " +
+                            std::string(key.is_map() ? "a map" : key.is_sequence() ? "a list" : "null")});
+      return;
+    }
+    for (const SEntry& e : top.node.entries) {
+      if (e.key != key.text) continue;
+      diags_.push_back({key.loc, sub,
+                        "duplicate key '" + key.text + "' (first at line " +
+                            std::to_string(e.key_loc.line) + ")"});
+      return;  // keep the first, so validation still sees one value
+    }
+    // yaml-cpp marks an empty value (`key:` then a newline) at the next token, often
+    // lines below; point at the key instead, which is what the user wrote.
+    if (n.is_null() && n.loc.line != key.loc.line) n.loc = key.loc;
+    top.node.entries.push_back(SEntry{std::move(key.text), key.loc, std::move(n)});
   }
+
+  // a non-scalar key has no name of its own: the path of its map
+  std::string prefix_path(const std::string& sub) const {
+    const std::size_t dot = sub.rfind('.');
+    return dot == std::string::npos ? prefix_ : sub.substr(0, dot);
+  }
+
+  const std::string& file_;
+  std::vector<Diagnostic>& diags_;
+  const std::string& prefix_;
+  std::vector<Frame> stack_;
+  std::unordered_map<YAML::anchor_t, Anchored> anchors_;
+  long nodes_ = 0;
+  SNode root_;
+  bool have_root_ = false;
+  SourceLoc doc_start_;
 };
 
 }  // namespace
@@ -123,29 +212,44 @@ struct Builder {
 SNode parse_tree(const std::string& text, const std::string& file,
                  std::vector<Diagnostic>& diags, const std::string& path_prefix) {
   const SourceLoc start{file, 1, 1};
-  std::vector<YAML::Node> docs;
+  SNode bad;
+  bad.loc = start;
+  std::istringstream in(text);
+  YAML::Parser parser(in);
+  Builder b(file, diags, path_prefix);
+  const std::size_t before = diags.size();
   try {
-    docs = YAML::LoadAll(text);
+    if (!parser.HandleNextDocument(b)) {
+      SNode empty;
+      empty.loc = start;
+      return empty;
+    }
+    // Only the second document's start is needed to refuse it; a parser that makes no
+    // progress (yaml-cpp 0.7 on a stray `,`) would give documents forever.
+    Builder second(file, diags, path_prefix);
+    if (parser.HandleNextDocument(second)) {
+      const SourceLoc at = second.doc_start();
+      const SNode root = b.take_root();
+      if (at.line == root.loc.line && at.col == root.loc.col && root.is_null())
+        diags.push_back({at, path_prefix, "not valid YAML here"});
+      else
+        diags.push_back({at, path_prefix, "expected one YAML document, found another here"});
+      return bad;
+    }
+  } catch (const LimitHit& hit) {
+    diags.resize(before);  // what was found before the limit is noise beside it
+    diags.push_back(hit.diag);
+    return bad;
   } catch (const YAML::Exception& e) {
-    // ParserException (and DeepRecursion) carry the position of the problem.
-    SNode bad;
-    bad.loc = start;
+    // ParserException carries the position of the problem.
     const SourceLoc at = e.mark.line >= 0 ? SourceLoc{file, e.mark.line + 1, e.mark.column + 1}
                                           : start;
-    diags.push_back({at, "", e.msg});
+    diags.resize(before);
+    diags.push_back({at, path_prefix, e.msg});
     return bad;
   }
-  Builder b{file, diags};
-  if (docs.empty()) {
-    SNode empty;
-    empty.loc = start;
-    return empty;
-  }
-  if (docs.size() > 1) {
-    diags.push_back({b.loc_of(docs[1].Mark(), start), "",
-                     "expected one YAML document, got " + std::to_string(docs.size())});
-  }
-  return b.convert(docs[0], path_prefix, start, 0);
+  if (!b.done()) return bad;
+  return b.take_root();
 }
 
 }  // namespace keyhole::scene

@@ -1,7 +1,7 @@
 // A small YAML document tree that remembers where every node came from, so scene
 // validation can report `FILE:LINE:COL` for any value, and `--set` overrides can
-// splice in nodes that carry their own origin. Built from yaml-cpp, which is used
-// for syntax only.
+// splice in nodes that carry their own origin. Built from yaml-cpp's event parser,
+// which is used for syntax only.
 #pragma once
 
 #include <string>
@@ -19,6 +19,7 @@ struct SNode {
 
   Kind kind = Kind::null;
   std::string text;             // scalar: the text as written (quotes removed)
+  bool plain = true;            // scalar: unquoted and untagged (only these are numbers)
   std::vector<SNode> items;     // sequence
   std::vector<SEntry> entries;  // map, in file order, keys unique
   SourceLoc loc;                // where the node starts
@@ -42,9 +43,14 @@ struct SEntry {
 // For messages: "'abc'" for a scalar, "a list", "a map", "null".
 std::string describe(const SNode& node);
 
+// Scene files are small and shallow (the shipped ones: under 2 KB, 6 levels); these
+// limits stop hostile input (deep nesting, alias bombs) before it costs memory.
+inline constexpr int kMaxTreeDepth = 64;
+inline constexpr long kMaxTreeNodes = 200'000;  // values, aliases counted expanded
+
 // Parses one YAML document. Syntax errors, duplicate keys, non-scalar keys, several
-// documents and runaway nesting (recursive aliases) are appended to `diags`; on a
-// syntax error the result is a null node. An empty text gives a null node at 1:1.
+// documents and the limits above are appended to `diags`; on a syntax error or a
+// limit the result is a null node. An empty text gives a null node at 1:1.
 // `path_prefix` is prepended to the paths of duplicate-key errors (for overrides).
 SNode parse_tree(const std::string& text, const std::string& file,
                  std::vector<Diagnostic>& diags, const std::string& path_prefix = "");

@@ -180,6 +180,12 @@ bool Trial::sense() {
   for (int j = 0; j < 6; ++j) shaft_.omega += frames_.f[j + 1].linear().col(2) * qd_[j];
   if (settling_) return true;
 
+  // Nothing non-finite is measured: an error that overflows (|T_d - T| of a huge but
+  // finite T) ends the trial here, before it reaches the metrics.
+  if (!std::isfinite((ctrl_.T_d - T_).norm())) {
+    stop("the tip error overflowed");
+    return false;
+  }
   metrics_.add(time(), T_, ctrl_.T_d);
   const auto& rb = model_.scene.robot;
   const int checked = model_.wrist_held ? 3 : 6;
@@ -288,6 +294,12 @@ void Trial::log() {
   s.J_hat = ctrl_.est.J_hat;
   s.tau = tau3_;
   s.F = load_.F;
+  // Nothing non-finite is written: the first such sample ends the trial instead.
+  if (!(std::isfinite(s.e) && s.W_d.allFinite() && s.J_hat.allFinite() && s.tau.allFinite() &&
+        s.F.allFinite())) {
+    stop("a logged value is not finite (W_d, J_hat, tau or F overflowed)");
+    return;
+  }
   result_.log.push_back(s);
 }
 

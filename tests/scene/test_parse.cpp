@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "scene/scene.hpp"
+#include "scene/tree.hpp"
 
 namespace keyhole {
 namespace {
@@ -87,6 +88,15 @@ std::vector<Diagnostic> errors_of(const std::string& text,
                                   const std::vector<std::string>& overrides = {}) {
   try {
     parse_scene(text, "s.yaml", overrides);
+  } catch (const SceneError& e) {
+    return e.diagnostics();
+  }
+  return {};
+}
+
+std::vector<Diagnostic> errors_of_file(const std::string& text, const std::string& file) {
+  try {
+    parse_scene(text, file);
   } catch (const SceneError& e) {
     return e.diagnostics();
   }
@@ -246,7 +256,7 @@ trials: [{name: a, delta_T: [0, 0, 0]}]
 TEST(SceneParse, NumbersInYamlSpellings) {
   const Scene s = parse_scene(R"(time: {duration: +1.5e1, dt: 1E-3}
 seed: 18446744073709551615
-trials: [{name: a, delta_T: ["0.01", -0, .5e-2]}]
+trials: [{name: a, delta_T: [!!float 0.01, -0, .5e-2]}]
 )", "s.yaml");
   EXPECT_DOUBLE_EQ(s.duration, 15);
   EXPECT_EQ(s.seed, 18446744073709551615u);
@@ -664,15 +674,11 @@ TEST(SceneErrors, TopLevelMustBeAMap) {
 }
 
 TEST(SceneErrors, HostileYamlIsAnErrorNotACrash) {
-  // yaml-cpp turns a self-referencing alias into a cycle.
-  const auto ds = errors_of("time: &a [*a]\n");
-  const bool found = std::any_of(ds.begin(), ds.end(), [](const Diagnostic& d) {
-    return d.message.find("nesting too deep") != std::string::npos;
-  });
-  EXPECT_TRUE(found) << dump(ds);
+  // A self-referencing alias names a node still open.
+  EXPECT_TRUE(one_error("time: &a [*a]\n", {1, 11, "time.0", "a recursive alias"}));
   EXPECT_TRUE(one_error(std::string(kMinimal) + "robot: {q0: ~}\n", {6, 13, "robot.q0", "got null"}));
   EXPECT_TRUE(one_error(std::string(kMinimal) + "---\nseed: 2\n",
-                        {7, 1, "", "expected one YAML document, got 2"}));
+                        {6, 1, "", "expected one YAML document, found another here"}));
   EXPECT_TRUE(one_error(std::string(kMinimal) + "[1]: 2\n", {6, 1, "", "map keys must be plain scalars"}));
 }
 
@@ -865,6 +871,183 @@ TEST(SceneFiles, UnreadableFile) {
       EXPECT_EQ(e.diagnostics()[0].str(), path + ": error: cannot read scene file");
     }
   }
+}
+
+// ---- hostile input: each fails fast, located, in bounded memory -------------------
+
+TEST(SceneHostile, StrayCommaIsAnErrorNotAnEndlessLoop) {
+  // yaml-cpp 0.7's LoadAll never ends on these (and grows memory until it fails)
+  EXPECT_TRUE(one_error(",", {1, 1, "", "not valid YAML here"}));
+  for (const char* text : {"&a ,", "!x ,", "time: 1\n,"}) {
+    const auto ds = errors_of(text);
+    ASSERT_EQ(ds.size(), 1u) << text << dump(ds);
+    EXPECT_EQ(ds[0].loc.line, text[0] == 't' ? 2 : 1) << dump(ds);
+  }
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "seed", "not valid YAML here", "--set seed=,"}, {"seed=,"}));
+}
+
+TEST(SceneHostile, DeepNestingIsLocated) {
+  const std::string deep = "time: " + std::string(10000, '[') + std::string(10000, ']') + "\n";
+  const auto ds = errors_of(deep);
+  ASSERT_EQ(ds.size(), 1u) << dump(ds);
+  // the 64th bracket opens level 65 (the map is level 1)
+  EXPECT_TRUE(matches(ds[0], {1, 7 + scene::kMaxTreeDepth - 1, ds[0].path, "nesting deeper than 64 levels"}));
+  // block style too
+  std::string block = "time:\n";
+  for (int i = 0; i < 100; ++i) block += std::string(2 * i + 2, ' ') + "k" + std::to_string(i) + ":\n";
+  const auto db = errors_of(block);
+  ASSERT_EQ(db.size(), 1u) << dump(db);
+  EXPECT_NE(db[0].message.find("nesting deeper than 64"), std::string::npos);
+  EXPECT_EQ(db[0].loc.line, 65);
+}
+
+TEST(SceneHostile, AliasBombHitsTheNodeCap) {
+  // 9^8 = 43 million values when expanded; refused at the alias that crosses the cap
+  std::string bomb = "a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]\n";
+  for (int i = 1; i <= 8; ++i) {
+    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int k = 0; k < 9; ++k) bomb += (k ? ", *a" : "*a") + std::to_string(i - 1);
+    bomb += "]\n";
+  }
+  const auto ds = errors_of(bomb);
+  ASSERT_EQ(ds.size(), 1u) << dump(ds);
+  EXPECT_NE(ds[0].message.find("more than 200000 values in the document (an alias bomb?)"),
+            std::string::npos);
+  EXPECT_EQ(ds[0].loc.line, 6);  // a5 holds 9^6 = 531441 values: its aliases cross the cap
+  // the same under a --set value
+  const auto dv = errors_of(kMinimal, {"robot=" + std::string("{a: &a [1,1,1,1,1,1,1,1,1,1], b: &b [*a,*a,*a,*a,*a,*a,*a,*a,*a,*a], "
+                                                            "c: &c [*b,*b,*b,*b,*b,*b,*b,*b,*b,*b], d: &d [*c,*c,*c,*c,*c,*c,*c,*c,*c,*c], "
+                                                            "e: &e [*d,*d,*d,*d,*d,*d,*d,*d,*d,*d], f: [*e,*e,*e,*e,*e,*e,*e,*e,*e,*e]}")});
+  ASSERT_EQ(dv.size(), 1u) << dump(dv);
+  EXPECT_NE(dv[0].message.find("alias bomb"), std::string::npos);
+}
+
+TEST(SceneHostile, LongOverridePathsAreRefusedBeforeAnyCopy) {
+  std::string path = "a";
+  for (int i = 0; i < kMaxOverrideDepth; ++i) path += ".a";  // one key too many
+  const auto ds = errors_of(kMinimal, {path + "=1"});
+  ASSERT_EQ(ds.size(), 1u) << dump(ds);
+  EXPECT_NE(ds[0].message.find("override path deeper than 16 keys"), std::string::npos);
+  std::string huge = "a";
+  for (int i = 0; i < 20000; ++i) huge += ".a";
+  const auto dh = errors_of(kMinimal, {huge + "=1"});
+  ASSERT_EQ(dh.size(), 1u) << dump(dh);
+  EXPECT_NE(dh[0].message.find("override longer than 4096 bytes"), std::string::npos);
+  EXPECT_LT(dh[0].loc.file.size(), 100u);  // the location does not carry the override
+}
+
+TEST(SceneHostile, QuotedOrTaggedStringsAreNotNumbers) {
+  for (const char* v : {"'0.5'", "\"0.5\"", "!!str 0.5"}) {
+    EXPECT_TRUE(one_error(kMinimal, {1, 1, "controller.kp", "expected a number, got the string '0.5'",
+                                     std::string("--set controller.kp=") + v},
+                          {std::string("controller.kp=") + v}));
+  }
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "seed", "expected a non-negative integer, got '5'", "--set seed='5'"},
+                        {"seed='5'"}));
+  // explicit numeric tags are numbers
+  EXPECT_DOUBLE_EQ(parse_scene(kMinimal, "s.yaml", {"controller.kp=!!float 0.5"}).controller.kp, 0.5);
+}
+
+TEST(SceneHostile, HugeJacobiansAreOutOfRangeNotSingular) {
+  const auto ds = errors_of(kMinimal, {"controller.J_hat0=[[1e308,0,0],[0,1e308,0],[0,0,1e308]]"});
+  ASSERT_EQ(ds.size(), 3u) << dump(ds);
+  for (const Diagnostic& d : ds) {
+    EXPECT_NE(d.message.find("must be <= 1000 (got 1e308)"), std::string::npos) << d.str();
+    EXPECT_EQ(d.message.find("singular"), std::string::npos) << d.str();
+  }
+  EXPECT_EQ(errors_of(kMinimal, {"orifice.jacobian=[[1e300,0,0],[0,1e300,0],[0,0,1e300]]"}).size(), 3u);
+  // tiny rows: the plain product of row norms underflows to 0, the scaled ratio is 1
+  const Scene s = parse_scene(kMinimal, "s.yaml", {"controller.J_hat0=[[1e-200,0,0],[0,1e-200,0],[0,0,1e-200]]"});
+  EXPECT_DOUBLE_EQ(s.controller.J_hat0(1, 1), 1e-200);
+  // and a truly singular one still is
+  const auto dsing = errors_of(kMinimal, {"controller.J_hat0=[[1e-200,0,0],[2e-200,0,0],[0,0,1]]"});
+  ASSERT_EQ(dsing.size(), 1u) << dump(dsing);
+  EXPECT_NE(dsing[0].message.find("singular"), std::string::npos);
+}
+
+TEST(SceneHostile, DiagnosticsAreEscapedAndCapped) {
+  const auto ds = errors_of(kMinimal, {"controller.type=\"a\\nb\\x01\xff\""});
+  ASSERT_EQ(ds.size(), 1u) << dump(ds);
+  const std::string line = ds[0].str();
+  EXPECT_EQ(line.find('\n'), std::string::npos);
+  EXPECT_NE(line.find("got 'a\\nb\\x01\\xFF'"), std::string::npos) << line;
+  EXPECT_EQ(escape("\xff\xc3(\xe2\x82\xac\x7f\t"), "\\xFF\\xC3(\xe2\x82\xac\\x7F\\t");
+  EXPECT_TRUE(valid_utf8("\xe2\x82\xac"));
+  EXPECT_FALSE(valid_utf8("\xed\xa0\x80"));  // a surrogate
+  EXPECT_FALSE(valid_utf8("\xc0\xaf"));      // overlong
+
+  std::string many = "time:\n  duration: 1\ntrials:\n";
+  for (int i = 0; i < 1000; ++i) many += "  - {name: t" + std::to_string(i) + ", delta_T: x}\n";
+  try {
+    parse_scene(many, "s.yaml");
+    FAIL() << "accepted";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.diagnostics().size(), 1000u);
+    const std::string what = e.what();
+    EXPECT_EQ(std::count(what.begin(), what.end(), '\n'), 20);  // 20 lines, then the tally
+    EXPECT_NE(what.find("\n... and 980 more errors"), std::string::npos);
+    EXPECT_EQ(format_diagnostics(e.diagnostics()), what);
+  }
+}
+
+TEST(SceneHostile, NamesAreValidatedWhereverTheyComeFrom) {
+  const std::string body = "time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\n";
+  // derived from the file name
+  for (const char* file : {"...yaml", "dir/a b.yaml", "x\ny.yaml"}) {
+    const auto ds = errors_of_file(body, file);
+    ASSERT_EQ(ds.size(), 1u) << file << dump(ds);
+    EXPECT_EQ(ds[0].path, "name");
+    EXPECT_NE(ds[0].message.find("taken from the file name"), std::string::npos) << ds[0].str();
+    EXPECT_NE(ds[0].message.find("give the scene a `name:`"), std::string::npos) << ds[0].str();
+    EXPECT_NO_THROW(parse_scene("name: ok\n" + body, file));  // a name: fixes it
+  }
+  const auto dl = errors_of_file(body, std::string(101, 'n') + ".yaml");
+  ASSERT_EQ(dl.size(), 1u) << dump(dl);
+  EXPECT_NE(dl[0].message.find("at most 100 characters"), std::string::npos);
+  EXPECT_NO_THROW(parse_scene(body, std::string(100, 'n') + ".yaml"));
+  // a path that is not UTF-8 (it is written to summary.json)
+  const auto du = errors_of_file("name: ok\n" + body, "d\xff/s.yaml");
+  ASSERT_EQ(du.size(), 1u) << dump(du);
+  EXPECT_NE(du[0].message.find("not valid UTF-8"), std::string::npos);
+  // given names
+  EXPECT_TRUE(one_error("name: " + std::string(101, 'n') + "\n" + body,
+                        {1, 7, "name", "must be at most 100 characters (got 101)"}));
+  EXPECT_TRUE(one_error("time: {duration: 1}\ntrials: [{name: " + std::string(101, 't') + ", delta_T: [0, 0, 0]}]\n",
+                        {2, 17, "trials.0.name", "must be at most 100 characters"}));
+}
+
+TEST(SceneHostile, TrialNamesMustNotCollideWithCampaignNames) {
+  const std::string text = R"(time: {duration: 1}
+campaign: {trials_per_controller: 2}
+trials:
+  - name: mine
+    delta_T: [0, 0, 0]
+  - name: tip_01
+    delta_T: [0, 0, 0]
+)";
+  EXPECT_TRUE(one_error(text, {6, 11, "trials.1.name", "trial name 'tip_01' is also a name the campaign generates"}));
+  EXPECT_EQ(parse_scene(text, "s.yaml", {"trials.1.name=tip_02"}).trials.size(), 6u);
+}
+
+TEST(SceneHostile, MeshChecksCanBeSkipped) {
+  const std::string text = std::string(kMinimal) + "render: {times: [0.5], meshes: {instrument: nowhere.obj}}\n";
+  EXPECT_TRUE(one_error(text, {6, 45, "render.meshes.instrument", "cannot load mesh"}));
+  const Scene s = parse_scene(text, "s.yaml", {}, nullptr);
+  EXPECT_EQ(s.render.instrument_mesh, "nowhere.obj");
+  EXPECT_TRUE(s.render.link_meshes[0].empty());
+}
+
+TEST(SceneHostile, HugeFilesAreCappedWhenRead) {
+  EXPECT_THROW(
+      {
+        try {
+          load_scene("/dev/zero");
+        } catch (const SceneError& e) {
+          EXPECT_EQ(e.diagnostics()[0].message, "scene larger than 1048576 bytes");
+          throw;
+        }
+      },
+      SceneError);
 }
 
 }  // namespace

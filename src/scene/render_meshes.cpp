@@ -1,0 +1,32 @@
+// Scene loading with the renderer's mesh checks: kept out of the scene library so
+// that it (and the parser fuzzer) links without render/.
+#include "render/assets.hpp"
+#include "render/mesh.hpp"
+#include "scene/scene.hpp"
+
+namespace keyhole {
+namespace {
+
+class RenderMeshes : public MeshCheck {
+ public:
+  std::string builtin_link(int link) const override { return render::builtin_link_mesh(link); }
+  std::string builtin_instrument() const override { return render::builtin_instrument_mesh(); }
+  std::string builtin_orifice(OrificeType type) const override {
+    return render::builtin_orifice_mesh(to_string(type));
+  }
+  void load(const std::string& file) const override { (void)render::load_mesh(file); }
+};
+
+}  // namespace
+
+Scene parse_scene(const std::string& text, const std::string& file,
+                  const std::vector<std::string>& overrides) {
+  const RenderMeshes meshes;
+  return parse_scene(text, file, overrides, &meshes);
+}
+
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
+  return parse_scene(read_scene_file(path), path, overrides);
+}
+
+}  // namespace keyhole
