@@ -11,6 +11,9 @@ endif()
 
 option(KEYHOLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(KEYHOLE_BENCH "Build the benchmarks" ON)
+# libFuzzer harnesses of the scene parser and the console's command parser
+# (tests/fuzz): clang only; build just their targets (fuzz_scene, fuzz_console).
+option(KEYHOLE_FUZZ "Build the libFuzzer harnesses (clang, ASan + UBSan)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -19,6 +22,15 @@ endif()
 
 if(KEYHOLE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(KEYHOLE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "KEYHOLE_FUZZ=ON needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  # every library is instrumented for coverage; the harnesses link libFuzzer's main
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -49,6 +61,9 @@ message(STATUS "keyhole: EGL renderer: ${KEYHOLE_HAVE_EGL}")
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 add_subdirectory(src)
+if(KEYHOLE_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 include(CTest)
 if(BUILD_TESTING)

@@ -31,3 +31,6 @@ target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_test(NAME cli.interactive
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_interactive.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+
+add_test(NAME cli.hostile
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_hostile.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})

@@ -46,7 +46,7 @@ std::string describe(const SNode& node);
 // Scene files are small and shallow (the shipped ones: under 2 KB, 6 levels); these
 // limits stop hostile input (deep nesting, alias bombs) before it costs memory.
 inline constexpr int kMaxTreeDepth = 64;
-inline constexpr long kMaxTreeNodes = 200'000;  // values, aliases counted expanded
+inline constexpr long kMaxTreeNodes = 100'000;  // values, aliases counted expanded
 
 // Parses one YAML document. Syntax errors, duplicate keys, non-scalar keys, several
 // documents and the limits above are appended to `diags`; on a syntax error or a

@@ -46,4 +46,27 @@ check "session goes on" test "$(wc -l <"$WORK/out3")" -eq 3
 # bad scene: exit 2, as everywhere
 printf 'quit\n' | "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" --set controller.kp=x >/dev/null 2>"$WORK/err4"
 check "bad scene exit 2" test $? -eq 2
+
+# hostile lines: each gets one error line and the session goes on (invalid UTF-8
+# anywhere, counts out of range or not whole, endless lines)
+printf 'state\n\xff\nmove \xff 0 0\nmode fr\xffee\nsnapshot \xff.png\nstep 1e19\nstep 1e300\nrun 1e300\nstep -5\nstep 1.5\nstep 3000000\nstep inf\nrun nan\nrun 601\nstep 2\nstate\nquit\n' |
+  KEYHOLE_RENDER=null "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" >"$WORK/out5" 2>"$WORK/err5"
+check "hostile lines: exit 0" test $? -eq 0
+check "hostile lines: one reply each" test "$(wc -l <"$WORK/out5")" -eq 18
+check "hostile lines: 13 errors" test "$(grep -c '"ok":false' "$WORK/out5")" -eq 13
+check "hostile lines: replies are UTF-8" iconv -f UTF-8 -t UTF-8 "$WORK/out5" -o /dev/null
+check "invalid UTF-8 named" grep -q '"error":"not valid UTF-8: \\\\xFF"' <(sed -n 3p "$WORK/out5")
+check "step 1e19 refused" grep -q '"command":"step","error":"at most 1000000 steps at a time' <(sed -n 7p "$WORK/out5")
+check "run 1e300 refused" grep -q '"command":"run","error":"at most 600 s at a time' <(sed -n 9p "$WORK/out5")
+check "step -5 refused" grep -q '"error":"expected a non-negative number of steps' <(sed -n 10p "$WORK/out5")
+check "step 1.5 refused" grep -q '"error":"expected a whole number of steps' <(sed -n 11p "$WORK/out5")
+t0=$(sed -n 2p "$WORK/out5" | grep -o '"t":[^,]*' | cut -d: -f2)
+t1=$(sed -n 17p "$WORK/out5" | grep -o '"t":[^,]*' | cut -d: -f2)
+check "the session went on, only step 2 stepped ($t0 -> $t1 s)" awk -v a="$t0" -v b="$t1" 'BEGIN { exit !(b - a > 0 && b - a < 0.05) }'
+# a 64 MB line without a newline is refused without being held
+# (no address-space limit under AddressSanitizer, which reserves terabytes)
+lim='ulimit -v 1000000'
+if ldd "$KEYHOLE" 2>/dev/null | grep -q libasan; then lim=':'; fi
+head -c 64000000 /dev/zero | tr '\0' 'x' | ($lim; "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml") >"$WORK/out6" 2>&1
+check "endless line refused" grep -q '"error":"line longer than 4096 bytes"' "$WORK/out6"
 exit $fail

@@ -911,7 +911,7 @@ TEST(SceneHostile, AliasBombHitsTheNodeCap) {
   }
   const auto ds = errors_of(bomb);
   ASSERT_EQ(ds.size(), 1u) << dump(ds);
-  EXPECT_NE(ds[0].message.find("more than 200000 values in the document (an alias bomb?)"),
+  EXPECT_NE(ds[0].message.find("more than 100000 values in the document (an alias bomb?)"),
             std::string::npos);
   EXPECT_EQ(ds[0].loc.line, 6);  // a5 holds 9^6 = 531441 values: its aliases cross the cap
   // the same under a --set value

@@ -95,5 +95,25 @@ TEST(Metrics, DefinitionsOfSpecSection7) {
   EXPECT_FALSE(m.result().convergence_time.has_value());
 }
 
+// The scene refuses |J_ij| > 1e3; built in code, a plant of J = 1e300 I drives the
+// tip error past what a double holds within a few steps. The trial must stop as
+// diverged before any non-finite value reaches the log or the metrics.
+TEST(Stopping, OverflowingPlantStopsAsDivergedWithNothingNonFinite) {
+  Scene s = base_scene(Mode::adjust);
+  s.orifice.jacobian = 1e300 * Mat3::Identity();
+  const auto r = sim::run_trial(sim::build_model(s), s.trials[0]);
+  EXPECT_EQ(r.status, sim::Status::diverged);
+  EXPECT_FALSE(r.stop_reason.empty());
+  ASSERT_FALSE(r.log.empty());
+  for (const auto& x : r.log) {
+    ASSERT_TRUE(std::isfinite(x.e) && x.W.allFinite() && x.W_d.allFinite() && x.T.allFinite() &&
+                x.J_hat.allFinite() && x.tau.allFinite() && x.F.allFinite())
+        << "t = " << x.t;
+  }
+  EXPECT_TRUE(std::isfinite(r.metrics.final_error));
+  EXPECT_TRUE(std::isfinite(r.metrics.peak_error) && std::isfinite(r.metrics.overshoot));
+  EXPECT_LT(r.end_time, 0.1);  // it stopped at once, not at the end
+}
+
 }  // namespace
 }  // namespace keyhole::testing

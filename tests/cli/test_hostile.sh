@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Hostile input ends fast: every reproducer of tests/fuzz/regressions (and a few too
+# big to keep there) exits 2 with a located message within 2 s, under a 1 GB
+# address-space limit, and writes nothing.
+set -u
+KEYHOLE="$1"
+SRC="$2"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+REG="$SRC/tests/fuzz/regressions/scene"
+SCENE="$SRC/scenes/paper/fig07.yaml"
+fail=0
+check() {
+  local name="$1"; shift
+  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
+}
+# AddressSanitizer reserves terabytes of address space: no ulimit -v there
+limit="ulimit -v 1000000;"
+if ldd "$KEYHOLE" 2>/dev/null | grep -q libasan; then limit=""; fi
+# hostile NAME PATTERN ARGS...: exit 2 within 2 s, first error line matches PATTERN
+hostile() {
+  local name="$1" pattern="$2"; shift 2
+  local start end rc
+  start=$(date +%s%N)
+  (eval "$limit"; cd "$WORK/out" && timeout 2 "$KEYHOLE" "$@" >"$WORK/stdout" 2>"$WORK/stderr")
+  rc=$?
+  end=$(date +%s%N)
+  check "$name: exit 2 (got $rc, $(( (end - start) / 1000000 )) ms)" test "$rc" -eq 2
+  check "$name: located message" grep -qE -- "$pattern" <(head -1 "$WORK/stderr")
+  check "$name: nothing written" test -z "$(ls -A "$WORK/out")"
+}
+mkdir -p "$WORK/out"
+loc=':[0-9]+:[0-9]+: error: '
+for f in "$REG"/*.yaml; do
+  hostile "$(basename "$f")" "^$(printf '%s' "$f" | sed 's/[.[\*^$]/\\&/g')$loc" validate "$f"
+done
+for f in "$REG"/*.set; do
+  hostile "$(basename "$f")" "^--set .*$loc" validate "$SCENE" --set "$(tr -d '\0' <"$f")"
+done
+# too big to keep in the tree
+python3 -c "
+import sys
+sys.stdout.write('time: {duration: 1}\ntrials:\n' + ''.join('  - {name: t%d, delta_T: [0, 0, 0]}\n' % i for i in range(160000)))
+" >"$WORK/huge.yaml"
+hostile "6 MB scene" "^$WORK/huge.yaml: error: scene larger than 1048576 bytes" validate "$WORK/huge.yaml"
+hostile "/dev/zero" "^/dev/zero: error: scene larger than 1048576 bytes" validate /dev/zero
+hostile "run /dev/zero" "^/dev/zero: error: scene larger" run /dev/zero --out "$WORK/out/x"
+hostile "1e300 plant, run" "must be <= 1000 \(got 1e300\)" run "$SCENE" --out "$WORK/out/x" \
+  --set 'orifice.jacobian=[[1e300,0,0],[0,1e300,0],[0,0,1e300]]'
+
+# diagnostics: at most 20, then a tally; one line each
+"$KEYHOLE" validate "$REG/many-errors.yaml" 2>"$WORK/many" >/dev/null
+check "20 diagnostics then a tally" test "$(wc -l <"$WORK/many")" -eq 21
+check "tally" grep -q '^\.\.\. and 1980 more errors$' "$WORK/many"
+"$KEYHOLE" validate "$REG/control-bytes.yaml" 2>"$WORK/ctl" >/dev/null
+check "control bytes escaped" grep -q "got 'a\\\\nb\\\\x01'" "$WORK/ctl"
+check "non-UTF-8 escaped" grep -q "got 'x\\\\xFF'" "$WORK/ctl"
+
+# names derived from the file name
+body='time: {duration: 0.1}
+trials: [{name: a, delta_T: [0.01, 0, 0]}]'
+for n in '..' 'a b' "$(printf 'new\nline')"; do
+  printf '%s\n' "$body" >"$WORK/$n.yaml"
+  hostile "derived name '$n'" "error: name: the scene's name .* taken from the file name.*give the scene a \`name:\`" \
+    validate "$WORK/$n.yaml"
+done
+mkdir -p "$WORK/$(printf 'd\xff')"
+printf 'name: ok\n%s\n' "$body" >"$WORK/$(printf 'd\xff')/s.yaml"
+hostile "non-UTF-8 path" "error: the scene's path is not valid UTF-8" validate "$WORK/$(printf 'd\xff')/s.yaml"
+exit $fail

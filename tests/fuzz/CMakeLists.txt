@@ -1,0 +1,8 @@
+# libFuzzer harnesses: each links only the library it fuzzes.
+add_executable(fuzz_scene fuzz_scene.cpp)
+target_link_libraries(fuzz_scene PRIVATE keyhole_scene)
+target_link_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
+
+add_executable(fuzz_console fuzz_console.cpp)
+target_link_libraries(fuzz_console PRIVATE keyhole_console)
+target_link_options(fuzz_console PRIVATE -fsanitize=fuzzer)
