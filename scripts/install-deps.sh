@@ -1,6 +1,7 @@
 #!/bin/sh
 # Installs every build and test dependency of keyhole from Debian 12 packages.
-# Used by the README's commands and by .ci/run; safe to run again.
+# Used by the README's commands and by .ci/run; safe to run again. clang and
+# libclang-rt-14-dev (which holds libclang_rt.fuzzer) build the fuzzers.
 set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -8,7 +9,8 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   libbullet-dev libbullet-extras-dev libeigen3-dev libyaml-cpp-dev \
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox \
   libassimp-dev libpng-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri \
-  libmujoco-dev libqhull-dev"
+  libmujoco-dev libqhull-dev \
+  clang libclang-rt-14-dev"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -1,6 +1,7 @@
 #!/bin/sh
 # The whole test suite: installs what keyhole needs, builds it, runs ctest, then
-# builds again with AddressSanitizer + UndefinedBehaviorSanitizer and runs ctest there.
+# builds again with AddressSanitizer + UndefinedBehaviorSanitizer and runs ctest there,
+# then builds the libFuzzer harnesses with clang and runs each deterministically.
 set -eu
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
@@ -13,3 +14,9 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DKEYHOLE_SANITIZE=ON
 cmake --build build-asan -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j "$jobs"
+# Fuzzers (tests/fuzz): a fixed seed and run count (about 30 s each on a 2-core
+# machine), then every seed and regression input once.
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DKEYHOLE_FUZZ=ON -DBUILD_TESTING=OFF -DKEYHOLE_BENCH=OFF
+cmake --build build-fuzz -j "$jobs" --target fuzz_scene fuzz_console
+FUZZ_MODE=runs ./scripts/fuzz.sh
