@@ -14,15 +14,17 @@ check() {
   local name="$1"; shift
   if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
 }
-# AddressSanitizer reserves terabytes of address space: no ulimit -v there
+# AddressSanitizer reserves terabytes of address space and runs several times
+# slower: no ulimit -v there, and a looser clock (the limits are the Release build's)
 limit="ulimit -v 1000000;"
-if ldd "$KEYHOLE" 2>/dev/null | grep -q libasan; then limit=""; fi
-# hostile NAME PATTERN ARGS...: exit 2 within 2 s, first error line matches PATTERN
+seconds=2
+if ldd "$KEYHOLE" 2>/dev/null | grep -q libasan; then limit=""; seconds=20; fi
+# hostile NAME PATTERN ARGS...: exit 2 in time, first error line matches PATTERN
 hostile() {
   local name="$1" pattern="$2"; shift 2
   local start end rc
   start=$(date +%s%N)
-  (eval "$limit"; cd "$WORK/out" && timeout 2 "$KEYHOLE" "$@" >"$WORK/stdout" 2>"$WORK/stderr")
+  (eval "$limit"; cd "$WORK/out" && timeout "$seconds" "$KEYHOLE" "$@" >"$WORK/stdout" 2>"$WORK/stderr")
   rc=$?
   end=$(date +%s%N)
   check "$name: exit 2 (got $rc, $(( (end - start) / 1000000 )) ms)" test "$rc" -eq 2
