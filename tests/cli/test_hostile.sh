@@ -63,7 +63,7 @@ body='time: {duration: 0.1}
 trials: [{name: a, delta_T: [0.01, 0, 0]}]'
 for n in '..' 'a b' "$(printf 'new\nline')"; do
   printf '%s\n' "$body" >"$WORK/$n.yaml"
-  hostile "derived name '$n'" "error: name: the scene's name .* taken from the file name.*give the scene a \`name:\`" \
+  hostile "derived name '${n//$'\n'/\\n}'" "error: name: the scene's name .* taken from the file name.*give the scene a \`name:\`" \
     validate "$WORK/$n.yaml"
 done
 mkdir -p "$WORK/$(printf 'd\xff')"
