@@ -37,3 +37,5 @@ add_test(NAME cli.outputs
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} rest)
 add_test(NAME cli.output_faults
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} faults)
+add_test(NAME cli.hostile
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_hostile.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})

@@ -40,7 +40,7 @@ constexpr int kExitBadInput = 2;
 constexpr std::size_t kKeptRows = 2000;
 
 void print_errors(const SceneError& e) {
-  for (const auto& d : e.diagnostics()) std::cerr << d.str() << "\n";
+  std::cerr << format_diagnostics(e.diagnostics()) << "\n";
 }
 
 std::string fmt_mm(double m) {
@@ -364,7 +364,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "keyhole: error: " << e.what() << "\n" << "run 'keyhole --help' for usage\n";
+    std::cerr << "keyhole: error: " << escape(e.what()) << "\n" << "run 'keyhole --help' for usage\n";
     return kExitBadInput;
   }
 
@@ -378,13 +378,13 @@ int main(int argc, char** argv) {
     print_errors(e);
     return kExitBadInput;
   } catch (const ArgError& e) {
-    std::cerr << "keyhole: error: " << e.what() << "\n";
+    std::cerr << "keyhole: error: " << escape(e.what()) << "\n";
     return kExitBadInput;
   } catch (const io::OutputRefused& e) {
     std::cerr << "keyhole: error: " << e.what() << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "keyhole: error: " << e.what() << "\n";
+    std::cerr << "keyhole: error: " << escape(e.what()) << "\n";
     return kExitFailure;
   }
   return kExitFailure;
