@@ -33,6 +33,7 @@ add_library(keyhole_core STATIC
   sim/model.cpp
   sim/trial.cpp
   sim/metrics.cpp
+  sim/stats.cpp
   plot/plot.cpp
   sim/run.cpp
   io/outputs.cpp

@@ -21,6 +21,7 @@
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"
+#include "sim/stats.hpp"
 
 namespace {
 
@@ -52,6 +53,54 @@ void print_trial_line(const sim::TrialResult& r) {
   if (r.J_hat_updates > 0) std::cout << "  J_hat updates " << r.J_hat_updates;
   if (!r.stop_reason.empty()) std::cout << "  (stopped at " << r.end_time << " s: " << r.stop_reason << ")";
   std::cout << "\n";
+}
+
+std::string fmt_s(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g s", s);
+  return b;
+}
+
+// The campaign's statistics, one line per convergence threshold (the summary's numbers):
+//   campaign at 0.5 mm: tip 18.9 s (20/20), adaptive 15.8 s (20/20), tip/adaptive 1.19 [1.02, 1.41]
+void print_campaign(const Scene& s, const std::vector<sim::TrialResult>& results) {
+  const sim::CampaignStats cs = sim::campaign_stats(s, results);
+  for (std::size_t h = 0; h < cs.thresholds.size(); ++h) {
+    const auto& ts = cs.thresholds[h];
+    std::cout << "  campaign at " << ts.threshold * 1e3 << " mm" << (h == 0 ? " (tolerance)" : "")
+              << ":";
+    for (std::size_t k = 0; k < cs.groups.size(); ++k) {
+      const auto& m = ts.medians[k];
+      std::cout << (k ? ", " : " ") << to_string(cs.groups[k].controller) << " "
+                << (m.value ? fmt_s(*m.value) : m.lower_bound ? "> " + fmt_s(*m.lower_bound) + " (censored)" : "-")
+                << " (" << ts.converged[k] << "/" << m.n << ")";
+    }
+    if (const auto& r = ts.tip_over_adaptive) {
+      char b[96];
+      std::cout << ", tip/adaptive ";
+      if (r->value) {
+        std::snprintf(b, sizeof b, "%.3g", *r->value);
+        std::cout << b;
+      } else if (r->lower_bound) {
+        std::snprintf(b, sizeof b, "> %.3g", *r->lower_bound);
+        std::cout << b;
+      } else {
+        std::cout << "-";
+      }
+      if (r->lo) {
+        std::snprintf(b, sizeof b, " [%.3g, ", *r->lo);
+        std::cout << b;
+        if (r->hi) {
+          std::snprintf(b, sizeof b, "%.3g]", *r->hi);
+          std::cout << b;
+        } else {
+          std::cout << "unbounded]";
+        }
+        std::cout << " (" << r->level * 100 << "% bootstrap)";
+      }
+    }
+    std::cout << "\n";
+  }
 }
 
 int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets) {
@@ -94,7 +143,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
               << " written to " << (out / "snapshots").string() << "\n";
   for (const auto& r : results) print_trial_line(r);
-  if (s.campaign.enabled) std::cout << "  campaign: " << io::campaign_json(s, results) << "\n";
+  if (s.campaign.enabled) print_campaign(s, results);
   return kExitOk;
 }
 

@@ -15,6 +15,7 @@
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
 #include "sim/model.hpp"
+#include "sim/stats.hpp"
 
 namespace keyhole::io {
 
@@ -38,54 +39,70 @@ void put(std::string& out, double v) {
 }  // namespace
 
 namespace {
-ordered_json campaign_stats(const Scene& scene, const std::vector<sim::TrialResult>& results) {
-  if (!scene.campaign.enabled) return nullptr;
-  ordered_json ctrls = ordered_json::object();
-  std::vector<double> medians;
-  for (ControllerType type : scene.campaign.controllers) {
-    int n = 0, ok = 0;
-    std::vector<double> t;
-    const std::string prefix = std::string(to_string(type)) + "_";
-    for (const auto& r : results) {
-      if (r.name.rfind(prefix, 0) != 0 || r.controller != type) continue;
-      ++n;
-      if (r.status == sim::Status::converged && r.metrics.convergence_time) {
-        ++ok;
-        t.push_back(*r.metrics.convergence_time);
-      }
-    }
-    ordered_json c;
-    c["trials"] = n;
-    c["converged"] = ok;
-    if (t.empty()) {
-      for (const char* k : {"median_convergence_time_s", "mean_convergence_time_s",
-                            "min_convergence_time_s", "max_convergence_time_s"})
-        c[k] = nullptr;
-      medians.push_back(-1.0);
-    } else {
-      std::sort(t.begin(), t.end());
-      const std::size_t m = t.size();
-      const double median = m % 2 ? t[m / 2] : 0.5 * (t[m / 2 - 1] + t[m / 2]);
-      double sum = 0.0;
-      for (double v : t) sum += v;
-      c["median_convergence_time_s"] = median;
-      c["mean_convergence_time_s"] = sum / static_cast<double>(m);
-      c["min_convergence_time_s"] = t.front();
-      c["max_convergence_time_s"] = t.back();
-      medians.push_back(median);
-    }
-    ctrls[to_string(type)] = std::move(c);
-  }
-  ordered_json j;
-  j["controllers"] = std::move(ctrls);
-  // the paper's comparison: the fixed-estimate tip law against the adaptive one
-  const auto& cs = scene.campaign.controllers;
-  const auto it = std::find(cs.begin(), cs.end(), ControllerType::tip);
-  const auto ia = std::find(cs.begin(), cs.end(), ControllerType::adaptive);
-  if (it != cs.end() && ia != cs.end() && medians[it - cs.begin()] > 0 && medians[ia - cs.begin()] > 0)
-    j["median_ratio"] = medians[it - cs.begin()] / medians[ia - cs.begin()];
-  else
+ordered_json opt_json(const std::optional<double>& v) { return v ? ordered_json(*v) : ordered_json(nullptr); }
+
+// a censored median: {"median_s": x, "median_censored": false} or
+// {"median_s": null, "median_censored": true, "median_lower_bound_s": bound}
+void put_median(ordered_json& j, const char* key, const sim::CensoredMedian& m) {
+  j[key] = opt_json(m.value);
+  j["median_censored"] = !m.value && m.n > 0;
+  if (m.lower_bound) j["median_lower_bound_s"] = *m.lower_bound;
+}
+
+void put_ratio(ordered_json& j, const std::optional<sim::MedianRatio>& r) {
+  if (!r) {
     j["median_ratio"] = nullptr;
+    j["median_ratio_ci"] = nullptr;
+    return;
+  }
+  j["median_ratio"] = opt_json(r->value);
+  if (r->lower_bound) j["median_ratio_lower_bound"] = *r->lower_bound;
+  // [lo, hi]; hi null = unbounded above
+  j["median_ratio_ci"] = r->lo ? ordered_json{*r->lo, opt_json(r->hi)} : ordered_json(nullptr);
+}
+
+ordered_json campaign_block(const Scene& scene, const std::vector<sim::TrialResult>& results) {
+  if (!scene.campaign.enabled) return nullptr;
+  const sim::CampaignStats cs = sim::campaign_stats(scene, results);
+  ordered_json j;
+  j["censor_bound_s"] = cs.censor_bound;
+  j["ratio_ci"] = {{"method", "percentile bootstrap"},
+                   {"level", sim::kConfidenceLevel},
+                   {"resamples", sim::kBootstrapResamples}};
+  ordered_json ctrls = ordered_json::object();
+  const sim::ThresholdStats& status = cs.thresholds.front();
+  for (std::size_t k = 0; k < cs.groups.size(); ++k) {
+    const auto& g = cs.groups[k];
+    ordered_json c;
+    c["trials"] = g.trials.size();
+    c["converged"] = g.converged;
+    c["censored"] = status.medians[k].censored;
+    c["diverged"] = g.diverged;
+    put_median(c, "median_convergence_time_s", status.medians[k]);
+    c["min_convergence_time_s"] = opt_json(g.min_time);
+    c["max_convergence_time_s"] = opt_json(g.max_time);
+    ctrls[to_string(g.controller)] = std::move(c);
+  }
+  j["controllers"] = std::move(ctrls);
+  put_ratio(j, status.tip_over_adaptive);
+  ordered_json th = ordered_json::array();
+  for (std::size_t h = 1; h < cs.thresholds.size(); ++h) {
+    const auto& ts = cs.thresholds[h];
+    ordered_json t;
+    t["threshold_mm"] = ts.threshold * 1e3;
+    ordered_json per = ordered_json::object();
+    for (std::size_t k = 0; k < cs.groups.size(); ++k) {
+      ordered_json c;
+      c["converged"] = ts.converged[k];
+      c["censored"] = ts.medians[k].censored;
+      put_median(c, "median_s", ts.medians[k]);
+      per[to_string(cs.groups[k].controller)] = std::move(c);
+    }
+    t["controllers"] = std::move(per);
+    put_ratio(t, ts.tip_over_adaptive);
+    th.push_back(std::move(t));
+  }
+  j["thresholds"] = std::move(th);
   return j;
 }
 }  // namespace
@@ -97,10 +114,6 @@ std::string probe_json(const sim::Probe& p) {
   j["T"] = vec_json(p.T);
   j["pivot"] = vec_json(p.pivot);
   return j.dump(2) + "\n";
-}
-
-std::string campaign_json(const Scene& scene, const std::vector<sim::TrialResult>& results) {
-  return campaign_stats(scene, results).dump(2);
 }
 
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results) {
@@ -144,7 +157,7 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
     trials.push_back(std::move(t));
   }
   j["trials"] = std::move(trials);
-  if (scene.campaign.enabled) j["campaign"] = campaign_stats(scene, results);
+  if (scene.campaign.enabled) j["campaign"] = campaign_block(scene, results);
   return j.dump(2) + "\n";
 }
 

@@ -31,9 +31,6 @@ std::string probe_json(const sim::Probe& p);
 // Writes a file through a temporary beside it and a rename.
 void write_text_atomic(const std::filesystem::path& path, const std::string& text);
 
-// Campaign statistics (paper Fig. 15) as JSON, or null when the scene has no campaign.
-std::string campaign_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
-
 // What write_outputs may reuse and what it reports beyond its warnings.
 struct OutputOptions {
   // for snapshots: a renderer (else one is made when the scene has `render:`) and the

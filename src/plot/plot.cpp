@@ -17,6 +17,8 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "sim/stats.hpp"
+
 extern char** environ;
 
 namespace keyhole::plot {
@@ -74,22 +76,11 @@ std::string trial_title(const sim::TrialResult& r) {
 
 // ---- campaign trials ------------------------------------------------------------------
 
-// The campaign index of a trial the generator made (`<controller>_<digits>` with that
-// controller, in a scene whose campaign is on), else nothing.
+// The campaign index of a trial the generator made (its campaign slot, in a scene
+// whose campaign is on), else nothing.
 std::optional<int> campaign_index(const Scene& scene, const sim::TrialResult& r) {
-  if (!scene.campaign.enabled) return std::nullopt;
-  bool listed = false;
-  for (ControllerType c : scene.campaign.controllers) listed = listed || c == r.controller;
-  if (!listed) return std::nullopt;
-  const std::string prefix = std::string(to_string(r.controller)) + "_";
-  if (r.name.size() <= prefix.size() || r.name.compare(0, prefix.size(), prefix) != 0)
-    return std::nullopt;
-  int index = 0;
-  const char* first = r.name.data() + prefix.size();
-  const char* last = r.name.data() + r.name.size();
-  const auto [ptr, ec] = std::from_chars(first, last, index);
-  if (ec != std::errc() || ptr != last || *first == '-' || *first == '+') return std::nullopt;
-  return index;
+  if (!scene.campaign.enabled || !r.campaign) return std::nullopt;
+  return r.campaign->index;
 }
 
 // one colour per controller, the same in every plot
@@ -111,6 +102,13 @@ std::string controller_caption(ControllerType c) {
   return to_string(c);
 }
 
+// "14.2 s" with 3 significant digits
+std::string seconds(double s) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, s, std::chars_format::general, 3);
+  return std::string(buf, r.ptr) + " s";
+}
+
 struct CampaignTrial {
   int index = 0;
   const sim::TrialResult* r = nullptr;
@@ -120,7 +118,7 @@ struct CampaignGroup {
   ControllerType controller = ControllerType::tip;
   std::vector<CampaignTrial> trials;  // by campaign index
   int converged = 0, diverged = 0;
-  std::optional<double> median;  // s, see campaign_median
+  sim::CensoredMedian median;  // at the trial tolerance, as in the summary
 };
 
 bool did_converge(const sim::TrialResult& r) {
@@ -128,55 +126,28 @@ bool did_converge(const sim::TrialResult& r) {
          std::isfinite(*r.metrics.convergence_time);
 }
 
-// The median convergence time over all of a group's trials, a trial that did not
-// converge counting as never (+inf): nothing when the median itself is such a trial.
-std::optional<double> campaign_median(const std::vector<CampaignTrial>& trials) {
-  std::vector<double> t;
-  for (const auto& c : trials)
-    t.push_back(did_converge(*c.r) ? *c.r->metrics.convergence_time
-                                   : std::numeric_limits<double>::infinity());
-  if (t.empty()) return std::nullopt;
-  std::sort(t.begin(), t.end());
-  const size_t n = t.size();
-  const double m = n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
-  if (!std::isfinite(m)) return std::nullopt;
-  return m;
-}
-
-// The campaign's trials among the results, one group per campaign controller (in the
-// scene's order, a controller listed twice taken once).
-std::vector<CampaignGroup> campaign_groups(const Scene& scene,
-                                           const std::vector<sim::TrialResult>& results) {
+// The campaign's trials among the results, one group per campaign controller, with
+// the statistics of the summary (one module computes both).
+std::vector<CampaignGroup> campaign_groups(const sim::CampaignStats& cs) {
   std::vector<CampaignGroup> groups;
-  for (ControllerType c : scene.campaign.controllers) {
-    bool seen = false;
-    for (const auto& g : groups) seen = seen || g.controller == c;
-    if (seen) continue;
+  for (std::size_t k = 0; k < cs.groups.size(); ++k) {
+    const auto& sg = cs.groups[k];
     CampaignGroup g;
-    g.controller = c;
-    for (const auto& r : results) {
-      if (r.controller != c) continue;
-      if (const auto i = campaign_index(scene, r)) g.trials.push_back({*i, &r});
-    }
-    std::stable_sort(g.trials.begin(), g.trials.end(),
-                     [](const CampaignTrial& a, const CampaignTrial& b) {
-                       return a.index < b.index;
-                     });
-    for (const auto& t : g.trials) {
-      g.converged += did_converge(*t.r);
-      g.diverged += t.r->status == sim::Status::diverged;
-    }
-    g.median = campaign_median(g.trials);
+    g.controller = sg.controller;
+    for (const sim::TrialResult* r : sg.trials) g.trials.push_back({r->campaign->index, r});
+    g.converged = sg.converged;
+    g.diverged = sg.diverged;
+    g.median = cs.thresholds.front().medians[k];
     groups.push_back(std::move(g));
   }
   return groups;
 }
 
-// "14.2 s" with 3 significant digits
-std::string seconds(double s) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, s, std::chars_format::general, 3);
-  return std::string(buf, r.ptr) + " s";
+// "median 0.749 s", or "median > 40 s (censored)" when most trials did not converge
+std::string median_text(const sim::CensoredMedian& m) {
+  if (m.value) return "median " + seconds(*m.value);
+  if (m.lower_bound) return "median > " + seconds(*m.lower_bound) + " (censored)";
+  return "median none";
 }
 
 // A round tic step (1, 2 or 5 x 10^k) giving about `n` intervals over [0, span].
@@ -509,7 +480,8 @@ Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>
 }
 
 // Fig. 15: each campaign trial's convergence time, one column per controller.
-Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>& groups) {
+Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>& groups,
+                           const sim::CampaignStats& cs) {
   Files f;
   f.stem = "campaign_convergence";
   double t_max = 0.0;  // the slowest converged trial
@@ -539,7 +511,7 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
     const auto& g = groups[k];
     d += "#   index " + std::to_string(k) + ": " + to_string(g.controller) + ", " +
          std::to_string(g.trials.size()) + " trials, " + std::to_string(g.converged) +
-         " converged, median " + (g.median ? seconds(*g.median) : std::string("none")) + "\n";
+         " converged, " + median_text(g.median) + "\n";
   }
   for (size_t k = 0; k < groups.size(); ++k) {
     d += k ? "\n\n" : "\n";
@@ -559,27 +531,27 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
     }
   }
 
-  // the title: tip/adaptive median ratio when both are there
+  // the title: tip/adaptive median ratio and its interval, as in the summary
   std::string title = "scene " + scene.name + ": convergence time of each campaign trial";
-  const CampaignGroup* tip = nullptr;
-  const CampaignGroup* adaptive = nullptr;
-  for (const auto& g : groups) {
-    if (g.controller == ControllerType::tip) tip = &g;
-    if (g.controller == ControllerType::adaptive) adaptive = &g;
-  }
-  if (tip && adaptive && !tip->trials.empty() && !adaptive->trials.empty()) {
-    if (tip->median && adaptive->median && *adaptive->median > 0)
-      title += ", median tip/adaptive = " +
-               short_num(std::round(*tip->median / *adaptive->median * 100) / 100);
+  if (const auto& ratio = cs.thresholds.front().tip_over_adaptive) {
+    auto two = [](double v) { return short_num(std::round(v * 100) / 100); };
+    if (ratio->value)
+      title += ", median tip/adaptive = " + two(*ratio->value);
+    else if (ratio->lower_bound)
+      title += ", median tip/adaptive > " + two(*ratio->lower_bound);
     else
       title += ", median tip/adaptive: n/a";
+    if (ratio->lo)
+      title += " (" + short_num(ratio->level * 100) + "% CI " + two(*ratio->lo) + " - " +
+               (ratio->hi ? two(*ratio->hi) : std::string("unbounded")) + ")";
   }
 
   std::string& g = f.gp;
   g += "# keyhole: convergence time of every campaign trial of scene " + scene.name +
        " (paper Fig. 15)\n";
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
-  g += "# A trial that did not converge is drawn on the top row; medians count it as never.\n";
+  g += "# A trial that did not converge is drawn on the top row; medians count it as censored\n";
+  g += "# (converging after the trial's duration), as the summary's campaign block does.\n";
   g += kPreamble;
   g += "set output " + quote(f.stem + ".png") + "\n";
   g += "set title " + quote(title) + " font ',13'\n";
@@ -608,17 +580,15 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
     const std::string c = controller_colour(gr.controller);
     const int n = static_cast<int>(gr.trials.size());
     const double x = double(k + 1);
-    if (gr.median) {
-      g += "set arrow " + std::to_string(k + 1) + " from " + num(x - 0.34) + ", " +
-           num(*gr.median) + " to " + num(x + 0.34) + ", " + num(*gr.median) +
-           " nohead lw 3 lc rgb '" + c + "' front\n";
-      g += "set label " + std::to_string(k + 1) + " " + quote("median " + seconds(*gr.median)) +
-           " at " + num(x + 0.36) + ", " + num(*gr.median) + " left front\n";
+    if (gr.median.value) {
+      const double m = *gr.median.value;
+      g += "set arrow " + std::to_string(k + 1) + " from " + num(x - 0.34) + ", " + num(m) +
+           " to " + num(x + 0.34) + ", " + num(m) + " nohead lw 3 lc rgb '" + c + "' front\n";
+      g += "set label " + std::to_string(k + 1) + " " + quote(median_text(gr.median)) + " at " +
+           num(x + 0.36) + ", " + num(m) + " left front\n";
     }
-    std::string entry = std::string(to_string(gr.controller)) + ": median " +
-                        (gr.median ? seconds(*gr.median)
-                                   : std::string("none (most did not converge)")) +
-                        ", " + std::to_string(gr.converged) + "/" + std::to_string(n) +
+    std::string entry = std::string(to_string(gr.controller)) + ": " +
+                        median_text(gr.median) + ", " + std::to_string(gr.converged) + "/" + std::to_string(n) +
                         " converged";
     const std::string data = quote(f.stem + ".dat") + " index " + std::to_string(k);
     lines += std::string(lines.empty() ? "" : ", \\\n     ") + data +
@@ -757,9 +727,10 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
     write_file(staging / "tip.gp", tip.gp);
     jobs.push_back({"tip"});
     if (scene.campaign.enabled) {
-      const auto groups = campaign_groups(scene, results);
+      const sim::CampaignStats cs = sim::campaign_stats(scene, results);
+      const auto groups = campaign_groups(cs);
       for (const Files& f : {campaign_displacement(scene, groups),
-                             campaign_convergence(scene, groups)}) {
+                             campaign_convergence(scene, groups, cs)}) {
         write_file(staging / (f.stem + ".dat"), f.dat);
         write_file(staging / (f.stem + ".gp"), f.gp);
         jobs.push_back({f.stem});

@@ -23,8 +23,8 @@ struct PlotReport {
 //                                        commanded dT and its error, versus time (mm)
 //   <trial>_J_hat.dat / .gp / .png       the nine entries of J_hat versus time, for
 //                                        each trial with the adaptive controller
-// and, when scene.campaign.enabled (paper §V), for the generated trials (named
-// <controller>_<index>, controller one of campaign.controllers):
+// and, when scene.campaign.enabled (paper §V), for the generated trials (those with a
+// campaign slot, grouped by it):
 //   campaign_displacement.dat/.gp/.png   Figs. 13-14: |T - T0| (mm) versus time of every
 //                                        campaign trial, one panel per controller (same
 //                                        axes; y clipped at twice campaign.distance),
@@ -34,10 +34,11 @@ struct PlotReport {
 //                                        column per controller (trials spread across it
 //                                        by index), the median as a bar and in the key;
 //                                        trials that did not converge on a top row
-//                                        (crosses), counted in the key. A median counts
-//                                        those as never converging (none is given when
-//                                        the median falls on one); the title gives the
-//                                        median ratio tip/adaptive when both ran
+//                                        (crosses), counted in the key. Medians and the
+//                                        title's tip/adaptive ratio with its bootstrap
+//                                        interval come from sim::campaign_stats, as the
+//                                        summary's: censored trials count, a censored
+//                                        median is shown as a "> bound"
 // tip.png is still drawn for a campaign, but its campaign trials are thin lines in one
 // colour per controller with one key entry per controller (no per-trial legend);
 // trials of the scene's own `trials:` keep theirs.

@@ -34,7 +34,8 @@ void expand_campaign(Scene& s) {
     offsets.push_back(o);
     moves.push_back(c.distance * (std::cos(phi) * e1 + std::sin(phi) * e2));
   }
-  for (ControllerType type : c.controllers) {
+  for (std::size_t k = 0; k < c.controllers.size(); ++k) {
+    const ControllerType type = c.controllers[k];
     for (int i = 0; i < c.trials_per_controller; ++i) {
       TrialConfig t;
       char name[64];
@@ -44,6 +45,7 @@ void expand_campaign(Scene& s) {
       t.start_offset = offsets[i];
       t.controller = s.controller;
       t.controller.type = type;
+      t.campaign = CampaignSlot{static_cast<int>(k), i};
       s.trials.push_back(t);
     }
   }

@@ -158,6 +158,13 @@ struct ControllerConfig {
   BroydenConfig broyden;
 };
 
+// Where a generated trial sits in its campaign: group = the position of its controller
+// in campaign.controllers, index = its start and move (the same across groups).
+struct CampaignSlot {
+  int group = 0;
+  int index = 0;
+};
+
 struct TrialConfig {
   std::string name;
   Vec3 delta_T = Vec3::Zero();  // m, commanded tip displacement
@@ -165,6 +172,7 @@ struct TrialConfig {
   ControllerConfig controller;  // the scene's controller with the trial's overrides
   Vec3 start_offset = Vec3::Zero();  // m, W start relative to the scene's W0 (settled there)
   SourceLoc loc;                // where the trial is defined (for late errors)
+  std::optional<CampaignSlot> campaign;  // set by expand_campaign, else a `trials:` entry
 };
 
 // A campaign generates trials from the seed (paper §V): for each controller, the same

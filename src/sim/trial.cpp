@@ -129,6 +129,7 @@ void Trial::start_clock() {
   divergence_ = sc.metrics.divergence.value_or(std::max(0.05, 5.0 * commanded(cfg_).norm()));
 
   result_.name = cfg_.name;
+  result_.campaign = cfg_.campaign;
   result_.controller = cfg_.controller.type;
   result_.mode = cfg_.mode;
   result_.orifice = sc.orifice.type;
@@ -351,6 +352,7 @@ TrialResult Trial::finish() {
     result_.status = ok ? Status::converged : Status::not_converged;
   } else {
     result_.metrics.convergence_time.reset();
+    for (auto& c : result_.metrics.convergence_at) c.reset();
   }
   return std::move(result_);
 }

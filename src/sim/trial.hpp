@@ -48,6 +48,7 @@ struct Capture {
 
 struct TrialResult {
   std::string name;
+  std::optional<CampaignSlot> campaign;  // the trial's (group, index) in a campaign
   ControllerType controller = ControllerType::tip;
   Mode mode = Mode::adjust;
   OrificeType orifice = OrificeType::jacobian;

@@ -347,6 +347,7 @@ std::vector<sim::TrialResult> campaign_results(const Scene& s) {
     EXPECT_NE(cfg, nullptr) << k.name << ": not a name the generator makes";
     const Vec3 dT = cfg ? cfg->delta_T : Vec3(0.01, 0, 0);
     sim::TrialResult r = first_order(k.name, k.c, dT, k.tc);
+    if (cfg) r.campaign = cfg->campaign;
     // e = |dT| e^(-t/tc) <= tol from tc ln(|dT|/tol) on
     const double tconv = k.tc * std::log(dT.norm() / tol);
     if (tconv <= r.end_time) {
@@ -429,7 +430,7 @@ TEST_F(PlotTest, CampaignPlots) {
   EXPECT_NE(cgp.find("'tip: median 0.749 s, 3/3 converged'"), std::string::npos);
   EXPECT_NE(cgp.find("'adaptive: median 0.359 s, 2/3 converged'"), std::string::npos);
   EXPECT_NE(cgp.find("'adaptive: 1 did not converge'"), std::string::npos);
-  EXPECT_NE(cgp.find("median tip/adaptive = 2.08"), std::string::npos);
+  EXPECT_NE(cgp.find("median tip/adaptive = 2.08 (95% CI "), std::string::npos);
   EXPECT_NE(cgp.find("set arrow 1 from "), std::string::npos);  // the median bars
   EXPECT_NE(cgp.find("set arrow 2 from "), std::string::npos);
   EXPECT_EQ(cgp.find("tip: 0 did not"), std::string::npos);
