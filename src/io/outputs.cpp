@@ -150,6 +150,12 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
       t["J_measured_start"] = mat_json(r.probe_start->J);
       t["pivot_start"] = vec_json(r.probe_start->pivot);
     }
+    if (r.probe_final) {
+      // the estimate against the orifice's J probed at the last sample
+      t["J_probed_final"] = mat_json(r.probe_final->J);
+      t["J_probed_final_t_s"] = r.probe_final_t;
+      t["J_hat_error_final_F"] = (r.final_J_hat - r.probe_final->J).norm();
+    }
     if (!r.log.empty()) {
       t["T0"] = vec_json(r.log.front().T);
       t["T_final"] = vec_json(r.log.back().T);
@@ -161,30 +167,47 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
   return j.dump(2) + "\n";
 }
 
-std::string trial_csv(const sim::TrialResult& r) {
-  std::string out =
+std::string trial_csv_header(bool probed) {
+  std::string h =
       "t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,"
-      "Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z\n";
-  out.reserve(out.size() + r.log.size() * 400);
-  for (const auto& s : r.log) {
-    put(out, s.t);
-    auto vec = [&](const Vec3& v) {
-      for (int i = 0; i < 3; ++i) {
-        out += ',';
-        put(out, v[i]);
-      }
-    };
-    vec(s.W);
-    vec(s.W_d);
-    vec(s.T);
-    vec(s.T_d);
+      "Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z,"
+      "q_1,q_2,q_3,q_4,q_5,q_6,e_axial,e_lateral";
+  if (probed) h += ",Jp_00,Jp_01,Jp_02,Jp_10,Jp_11,Jp_12,Jp_20,Jp_21,Jp_22";
+  return h + "\n";
+}
+
+void trial_csv_row(std::string& out, const sim::Sample& s, bool probed) {
+  auto vec = [&](const Vec3& v) {
+    for (int i = 0; i < 3; ++i) {
+      out += ',';
+      put(out, v[i]);
+    }
+  };
+  auto one = [&](double v) {
     out += ',';
-    put(out, s.e);
-    for (int i = 0; i < 3; ++i) vec(s.J_hat.row(i).transpose());
-    vec(s.tau);
-    vec(s.F);
-    out += '\n';
-  }
+    put(out, v);
+  };
+  put(out, s.t);
+  vec(s.W);
+  vec(s.W_d);
+  vec(s.T);
+  vec(s.T_d);
+  one(s.e);
+  for (int i = 0; i < 3; ++i) vec(s.J_hat.row(i).transpose());
+  vec(s.tau);
+  vec(s.F);
+  for (int i = 0; i < 6; ++i) one(s.q[i]);
+  one(s.e_axial);
+  one(s.e_lateral);
+  if (probed)
+    for (int i = 0; i < 3; ++i) vec(s.J_p.row(i).transpose());
+  out += '\n';
+}
+
+std::string trial_csv(const sim::TrialResult& r) {
+  std::string out = trial_csv_header(r.probed);
+  out.reserve(out.size() + r.log.size() * (r.probed ? 700 : 520));
+  for (const auto& s : r.log) trial_csv_row(out, s, r.probed);
   return out;
 }
 

@@ -22,8 +22,12 @@ namespace keyhole::io {
 // The summary as JSON text (stable key order, shortest round-trip numbers).
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
 
-// One trial's samples as CSV with the SPEC §6 header.
+// One trial's samples as CSV: the SPEC §6 columns, then q_1..q_6 (rad), e_axial and
+// e_lateral (m), then Jp_00..Jp_22 when the trial probed J (output.probe_dt).
 std::string trial_csv(const sim::TrialResult& r);
+// Its header line and one row (each ending in a newline), for writing row by row.
+std::string trial_csv_header(bool probed);
+void trial_csv_row(std::string& out, const sim::Sample& s, bool probed);
 
 // `keyhole probe` output: {"J_measured", "W", "T", "pivot"}.
 std::string probe_json(const sim::Probe& p);

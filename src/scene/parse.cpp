@@ -648,7 +648,10 @@ class Reader {
 
   void output(const SNode* n, Scene& s) {
     const SNode* log = nullptr;
-    if (n && open_map(*n, "output", {"log_dt"})) log = n->find("log_dt");
+    if (n && open_map(*n, "output", {"log_dt", "probe_dt", "probe_hold"})) {
+      log = n->find("log_dt");
+      probe(*n, s);
+    }
     if (!log) {
       // Unwritten: keep the default period but fit it to this run's step and length,
       // so a short or coarse scene needs no output section.
@@ -664,6 +667,33 @@ class Reader {
             "must be <= time.duration = " + fmt(s.duration) + " (got " + log->text + ")");
     } else {
       s.log_dt = v;
+    }
+  }
+
+  // J probed during a trial: every probe_dt (rounded to whole steps, as log_dt),
+  // six settled holds of probe_hold each on a copy of the state
+  void probe(const SNode& n, Scene& s) {
+    if (const SNode* v = n.find("probe_dt")) {
+      double x = 0;
+      if (number(*v, "output.probe_dt", {0, kInf, true, false}, x)) {
+        if (dt_ok_ && x < s.dt)
+          error(v->loc, "output.probe_dt", "must be >= time.dt = " + fmt(s.dt) + " (got " + v->text + ")");
+        else if (duration_ok_ && x > s.duration)
+          error(v->loc, "output.probe_dt",
+                "must be <= time.duration = " + fmt(s.duration) + " (got " + v->text + ")");
+        else
+          s.probe_dt = x;
+      }
+    }
+    if (const SNode* v = n.find("probe_hold")) {
+      double x = 0;
+      if (number(*v, "output.probe_hold", closed(0.01, 10), x)) {
+        if (dt_ok_ && x < 10 * s.dt)
+          error(v->loc, "output.probe_hold",
+                "must be >= 10 time.dt = " + fmt(10 * s.dt) + " to settle (got " + v->text + ")");
+        else
+          s.probe_hold = x;
+      }
     }
   }
 

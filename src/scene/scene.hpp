@@ -218,6 +218,10 @@ struct Scene {
   double dt = 1e-3;        // s, physics and control step
   double log_dt = 0.01;    // s, CSV sample period
   double settle = 0.0;     // s, locked settling before t = 0 (physical orifices)
+  // s, measure the orifice's J every probe_dt of trial time on a copy of the state
+  // (0 = off), each of its six holds lasting probe_hold (also the start probe's)
+  double probe_dt = 0.0;
+  double probe_hold = 1.0;
   RobotConfig robot;
   InstrumentConfig instrument;
   OrificeConfig orifice;

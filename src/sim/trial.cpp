@@ -126,6 +126,8 @@ void Trial::start_clock() {
   metrics_ = MetricsAccumulator(sc.metrics.tolerance, T_, commanded(cfg_));
   steps_ = std::llround(sc.duration / dt_);
   log_every_ = std::max<std::int64_t>(1, std::llround(sc.log_dt / dt_));
+  if (sc.probe_dt > 0.0) probe_every_ = std::max<std::int64_t>(1, std::llround(sc.probe_dt / dt_));
+  result_.probed = probe_every_ > 0;
   divergence_ = sc.metrics.divergence.value_or(std::max(0.05, 5.0 * commanded(cfg_).norm()));
 
   result_.name = cfg_.name;
@@ -140,6 +142,7 @@ void Trial::start_clock() {
   }
   if (!done_) {
     metrics_.add(0.0, T_, ctrl_.T_d);
+    if (probe_every_) probe_now();
     log();
     capture();
   }
@@ -289,6 +292,12 @@ void Trial::log() {
   s.J_hat = ctrl_.est.J_hat;
   s.tau = tau3_;
   s.F = load_.F;
+  s.q = q_;
+  const Vec3 a = model_.scene.orifice.axis.normalized();
+  const Vec3 err = ctrl_.T_d - T_;
+  s.e_axial = err.dot(a);
+  s.e_lateral = (err - s.e_axial * a).norm();
+  if (probe_) s.J_p = probe_->J;
   result_.log.push_back(s);
 }
 
@@ -307,6 +316,8 @@ bool Trial::step() {
   if (!settling_) {
     result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
     if (valid) {
+      // the last sample is probed too, so the final J_hat has a J to compare with
+      if (probe_every_ && (k_ % probe_every_ == 0 || k_ >= steps_ || done_)) probe_now();
       log();
       capture();
     }
@@ -320,6 +331,12 @@ void Trial::capture() {
     if (capture_steps_[next_capture_] == k_) result_.captures.push_back(capture_now());
     ++next_capture_;
   }
+}
+
+void Trial::probe_now() {
+  // the holds run on their own Trials built from a snapshot: nothing of this one moves
+  probe_ = measure_jacobian(model_, cfg_, snapshot());
+  probe_t_ = time();
 }
 
 Snapshot Trial::snapshot() const {
@@ -346,6 +363,10 @@ TrialResult Trial::finish() {
   result_.metrics = metrics_.result();
   result_.final_J_hat = ctrl_.est.J_hat;
   result_.J_hat_updates = ctrl_.est.updates;
+  if (probe_every_ && probe_) {
+    result_.probe_final = probe_;
+    result_.probe_final_t = probe_t_;
+  }
   if (result_.status != Status::diverged) {
     const bool ok = result_.metrics.convergence_time.has_value() &&
                     result_.metrics.final_error <= model_.scene.metrics.tolerance;
@@ -361,7 +382,8 @@ TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg) {
   Trial t(model, cfg);
   Probe p;
   const bool measured = !t.done();
-  if (measured) p = measure_jacobian(model, cfg, t.snapshot());
+  // with output.probe_dt the trial probed t = 0 already, from the same state
+  if (measured) p = t.last_probe() ? *t.last_probe() : measure_jacobian(model, cfg, t.snapshot());
   TrialResult r = t.finish();
   if (measured) r.probe_start = p;
   return r;
@@ -381,7 +403,7 @@ control::ControllerParams probe_hold_gains() {
 Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at) {
   const control::ControllerParams hold = probe_hold_gains();
   constexpr double h = 1e-3;        // m
-  constexpr double hold_time = 1.0; // s
+  const double hold_time = model.scene.probe_hold;  // s
   robot::Frames fr;
   robot::forward(model.kin, at.q, fr);
   const Vec3 W0 = fr.wrist();

@@ -27,6 +27,11 @@ struct Sample {
   Mat3 J_hat;
   Vec3 tau;  // N m, motor torques of joints 1-3 held over the step that ended at t
   Vec3 F;    // N, force of the orifice on the instrument over that step
+  robot::Joints q;  // rad, joints 1-6
+  // m, T_d - T along the channel axis (orifice.axis, the insertion axis) and the norm
+  // of the rest, across it
+  double e_axial = 0.0, e_lateral = 0.0;
+  Mat3 J_p = Mat3::Zero();  // the last probed J (only with output.probe_dt)
 };
 
 // J measured by small settled W displacements (finite differences).
@@ -61,6 +66,9 @@ struct TrialResult {
   std::int64_t J_hat_updates = 0;
   std::int64_t damped_solves = 0;  // control steps where J_hat was too near singular
   std::optional<Probe> probe_start;  // J measured at t = 0
+  bool probed = false;               // output.probe_dt is on: samples carry J_p
+  std::optional<Probe> probe_final;  // the last J probed (at the last sample)
+  double probe_final_t = 0.0;        // s, when it was probed
   std::vector<Sample> log;
   std::vector<Capture> captures;     // at the scene's render times that the trial reached
 };
@@ -117,6 +125,8 @@ class Trial {
   // The current state as a capture, and the result so far (for drawing).
   Capture capture_now() const;
   const TrialResult& result_so_far() const { return result_; }
+  // the last J probed during the trial (output.probe_dt), if any
+  const std::optional<Probe>& last_probe() const { return probe_; }
   // total mechanical energy: arm kinetic + gravity potential + tissue springs, J
   double energy() const;
 
@@ -132,6 +142,7 @@ class Trial {
   void settle(double duration, const Vec3& offset);
   void start_clock();
   void capture();
+  void probe_now();  // J measured on a copy of the current state (output.probe_dt)
 
   const WorldModel& model_;
   const TrialConfig& cfg_;
@@ -154,6 +165,9 @@ class Trial {
   std::int64_t log_every_ = 1;
   std::vector<std::int64_t> capture_steps_;  // sample indexes to capture, ascending
   std::size_t next_capture_ = 0;
+  std::int64_t probe_every_ = 0;  // samples between probes, 0 = off
+  std::optional<Probe> probe_;
+  double probe_t_ = 0.0;
   double divergence_ = 0.0;
   bool done_ = false;
 
@@ -170,7 +184,8 @@ TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg);
 // The stiff W hold used to settle before a trial and to probe J.
 control::ControllerParams probe_hold_gains();
 
-// Measures J at the snapshot: W moved by +-h along each axis, each hold settled.
+// Measures J at the snapshot: W moved by +-h along each axis, each hold settled for
+// the scene's output.probe_hold.
 Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at);
 
 }  // namespace keyhole::sim

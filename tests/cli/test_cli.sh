@@ -72,7 +72,7 @@ check "run says where" grep -q "wrote $WORK/run1" "$WORK/stdout"
 check "run trial lines" test "$(grep -cE '^  (wrist|tip) ' "$WORK/stdout")" -eq 2
 check "summary written" test -s "$WORK/run1/summary.json"
 check "csv written" test -s "$WORK/run1/trials/wrist.csv" -a -s "$WORK/run1/trials/tip.csv"
-check "csv header" grep -q '^t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z$' "$WORK/run1/trials/tip.csv"
+check "csv header" grep -q '^t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z,q_1,q_2,q_3,q_4,q_5,q_6,e_axial,e_lateral$' "$WORK/run1/trials/tip.csv"
 check "no staging left" test -z "$(ls -A "$WORK" | grep tmp-)"
 
 # determinism: byte-identical outputs, whatever the thread count

@@ -502,6 +502,59 @@ trials:
 )", {4, 9, "instrument.axis", "must be a non-zero direction"}));
 }
 
+TEST(SceneErrors, ProbeKeys) {
+  // probe_dt: off unless written, > 0, whole steps from dt up to the duration
+  const Scene d = parse_scene("time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\n", "d.yaml");
+  EXPECT_EQ(d.probe_dt, 0.0);
+  EXPECT_EQ(d.probe_hold, 1.0);
+  const Scene p = parse_scene(
+      "time: {duration: 1}\noutput: {probe_dt: 0.25, probe_hold: 0.5}\n"
+      "trials: [{name: a, delta_T: [0, 0, 0]}]\n", "p.yaml");
+  EXPECT_EQ(p.probe_dt, 0.25);
+  EXPECT_EQ(p.probe_hold, 0.5);
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_dt: 0
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 13, "output.probe_dt", "must be > 0 (got 0)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_dt: 0.0001
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 13, "output.probe_dt", "must be >= time.dt = 0.001"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_dt: 2
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 13, "output.probe_dt", "must be <= time.duration = 1"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_hold: 20
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 15, "output.probe_hold", "must be <= 10 (got 20)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+  dt: 0.01
+output:
+  probe_hold: 0.05
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 15, "output.probe_hold", "must be >= 10 time.dt = 0.1"}));
+}
+
 TEST(SceneErrors, BadEnums) {
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
