@@ -8,7 +8,7 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   libbullet-dev libbullet-extras-dev libeigen3-dev libyaml-cpp-dev \
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox \
   libassimp-dev libpng-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri \
-  libmujoco-dev libqhull-dev"
+  libmujoco-dev libqhull-dev python3"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -304,9 +304,14 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
 
   std::string& d = f.dat;
   d += "# keyhole J_hat estimate, scene " + scene.name + ", trial " + trial_title(r) + "\n";
-  d += "# columns: t [s], then the entries of J_hat (row-major, dimensionless):\n";
+  // a physical orifice probed during the trial: its J (the last probe) beside J_hat
+  const bool probed = r.probed && r.orifice != OrificeType::jacobian;
+  d += "# columns: t [s], then the entries of J_hat (row-major, dimensionless)";
+  d += probed ? ",\n#          then those of the last probed J (output.probe_dt):\n" : ":\n";
   d += "# t";
   for (const auto& l : label) d += ' ' + l;
+  if (probed)
+    for (const auto& l : label) d += ' ' + l + "_probed";
   d += '\n';
   for (const auto& s : r.log) {
     put(d, s.t);
@@ -315,6 +320,12 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
         d += ' ';
         put(d, s.J_hat(i, j));
       }
+    if (probed)
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          d += ' ';
+          put(d, s.J_p(i, j));
+        }
     d += '\n';
   }
 
@@ -341,6 +352,12 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
     }
     lines += ", \\\n     NaN with lines dt 2 lw 1 lc rgb '#404040' title 'true J (dashed)'";
   }
+  if (probed) {
+    for (int k = 0; k < 9; ++k)
+      lines += ", \\\n     " + data + " using 1:" + std::to_string(k + 11) +
+               " with steps dt 2 lw 1 lc rgb '" + colours[k] + "' notitle";
+    lines += ", \\\n     NaN with lines dt 2 lw 1 lc rgb '#404040' title 'probed J (dashed)'";
+  }
 
   std::string& g = f.gp;
   g += "# keyhole: J_hat entries of trial " + r.name + " of scene " + scene.name + "\n";
@@ -361,6 +378,106 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
   } else {
     g += "plot " + lines + "\n";
   }
+  g += "unset output\n";
+  return f;
+}
+
+// ---- orifice force ------------------------------------------------------------------
+
+// The scene's force limit on the orifice (N) when the scene has one: read through a
+// requires-expression so this compiles with or without the key.
+double limit_value(double v) { return v; }
+double limit_value(const std::optional<double>& v) { return v.value_or(0.0); }
+template <class S>
+std::optional<double> force_limit(const S& scene) {
+  if constexpr (requires { scene.metrics.force_limit; }) {
+    const double v = limit_value(scene.metrics.force_limit);
+    if (v > 0.0 && std::isfinite(v)) return v;
+  }
+  return std::nullopt;
+}
+
+// The force of a physical orifice on the instrument against time: |F| of every trial
+// on top, its components below.
+Files force_plot(const Scene& scene, const std::vector<sim::TrialResult>& results) {
+  Files f;
+  f.stem = "force";
+  std::string& d = f.dat;
+  d += "# keyhole orifice force on the instrument, scene " + scene.name + "\n";
+  d += "# columns: t [s], |F| [N], F_x F_y F_z [N] (robot frame)\n";
+  d += "# one block per trial, two blank lines apart: gnuplot's `index N` selects trial N\n";
+  std::string top, bottom;
+  std::map<ControllerType, int> campaign_count;
+  static const char* comp_colour[3] = {"#d62728", "#2ca02c", "#1f77b4"};
+  int block = 0;
+  for (const auto& r : results) {
+    if (r.log.empty()) continue;
+    d += block ? "\n\n" : "";
+    d += "# index " + std::to_string(block) + ": " + trial_title(r) + "\n# t F Fx Fy Fz\n";
+    for (const auto& s : r.log) {
+      put(d, s.t);
+      d += ' ';
+      put(d, s.F.norm());
+      for (int i = 0; i < 3; ++i) {
+        d += ' ';
+        put(d, s.F[i]);
+      }
+      d += '\n';
+    }
+    const std::string src = "'force.dat' index " + std::to_string(block);
+    const bool in_campaign = campaign_index(scene, r).has_value();
+    if (in_campaign) ++campaign_count[r.controller];
+    top += std::string(top.empty() ? "" : ", \\\n     ") + src + " using 1:2" +
+           (in_campaign ? std::string(" with lines lw 1 lc rgb '") +
+                              controller_colour(r.controller) + "' notitle"
+                        : " with lines lw 2 lc " + std::to_string(block + 1) + " title " +
+                              quote(trial_title(r)));
+    // components: one colour per axis, one dash pattern per trial
+    for (int i = 0; i < 3; ++i)
+      bottom += std::string(bottom.empty() ? "" : ", \\\n     ") + src + " using 1:" +
+                std::to_string(i + 3) + " with lines lw 1 dt " + std::to_string(block % 5 + 1) +
+                " lc rgb '" + comp_colour[i] + "' notitle";
+    ++block;
+  }
+  for (const auto& [c, n] : campaign_count)
+    top += std::string(", \\\n     NaN with lines lw 1 lc rgb '") + controller_colour(c) +
+           "' title " + quote(std::string(to_string(c)) + " (" + std::to_string(n) + " trials)");
+  for (int i = 0; i < 3; ++i)
+    bottom += std::string(", \\\n     NaN with lines lw 1 lc rgb '") + comp_colour[i] +
+              "' title " + quote(std::string("F_") + "xyz"[i]);
+  const std::optional<double> limit = force_limit(scene);
+  if (limit) {
+    const std::string line = ", \\\n     " + num(*limit) +
+                             " with lines dt 2 lw 1.5 lc rgb '#000000' title " +
+                             quote("force limit " + short_num(*limit) + " N");
+    top += line;
+  }
+
+  std::string& g = f.gp;
+  g += "# keyhole: orifice force on the instrument, every trial of scene " + scene.name + "\n";
+  g += "# Re-render with: cd plots && gnuplot force.gp  (data: force.dat, see its header)\n";
+  g += kPreamble;
+  g += "set output 'force.png'\n";
+  g += "set multiplot layout 2,1 title " + quote("scene " + scene.name + ": orifice force") +
+       " font ',13'\n";
+  g += "set grid\n";
+  g += "set autoscale xfix\n";
+  g += "set xlabel 'time [s]'\n";
+  g += "set key outside right top box\n";
+  g += "set lmargin at screen 0.08\n";
+  g += "set rmargin at screen 0.75\n";
+  if (block == 0) g += "set label 1 'no samples' at graph 0.5, graph 0.5 center\n";
+  g += "set title 'magnitude'\n";
+  g += "set ylabel '|F| [N]'\n";
+  g += "set yrange [0:*]\n";
+  g += "set offsets 0, 0, graph 0.05, 0\n";
+  g += block ? "plot " + top + "\n" : "plot [0:1][0:1] NaN notitle\n";
+  g += "set title 'components (robot frame)'\n";
+  g += "set ylabel 'F [N]'\n";
+  g += "set autoscale y\n";
+  g += "set offsets 0, 0, graph 0.05, graph 0.05\n";
+  g += block ? "plot " + bottom + "\n" : "plot [0:1][0:1] NaN notitle\n";
+  g += "unset multiplot\n";
   g += "unset output\n";
   return f;
 }
@@ -726,6 +843,12 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
     write_file(staging / "tip.dat", tip.dat);
     write_file(staging / "tip.gp", tip.gp);
     jobs.push_back({"tip"});
+    if (scene.orifice.type != OrificeType::jacobian) {
+      const Files f = force_plot(scene, results);
+      write_file(staging / (f.stem + ".dat"), f.dat);
+      write_file(staging / (f.stem + ".gp"), f.gp);
+      jobs.push_back({f.stem});
+    }
     if (scene.campaign.enabled) {
       const sim::CampaignStats cs = sim::campaign_stats(scene, results);
       const auto groups = campaign_groups(cs);

@@ -22,7 +22,13 @@ struct PlotReport {
 //   tip.dat / tip.gp / tip.png           every trial's tip displacement along its
 //                                        commanded dT and its error, versus time (mm)
 //   <trial>_J_hat.dat / .gp / .png       the nine entries of J_hat versus time, for
-//                                        each trial with the adaptive controller
+//                                        each trial with the adaptive controller; dashed,
+//                                        the true J (jacobian plant) or, for a physical
+//                                        orifice with output.probe_dt, the probed J
+//   force.dat / .gp / .png               physical orifices: |F| of the orifice on the
+//                                        instrument versus time for every trial (with
+//                                        the scene's force limit, when it has one) and
+//                                        its components below
 // and, when scene.campaign.enabled (paper §V), for the generated trials (those with a
 // campaign slot, grouped by it):
 //   campaign_displacement.dat/.gp/.png   Figs. 13-14: |T - T0| (mm) versus time of every

@@ -312,6 +312,59 @@ TEST_F(PlotTest, NoTrialsStillRenders) {
   }
 }
 
+// A physical orifice: the force plot, and the probed J dashed in the J_hat plot.
+TEST_F(PlotTest, ForceAndProbedJForAPhysicalOrifice) {
+  Scene scene = test_scene();
+  scene.orifice.type = OrificeType::foam;
+  auto results = test_results();
+  const Mat3 Jp = Vec3(-0.43, 1.0, -0.43).asDiagonal();
+  for (auto& r : results) {
+    r.orifice = OrificeType::foam;
+    r.probed = true;
+    for (auto& smp : r.log) {
+      smp.F = (1.0 - std::exp(-smp.t)) * Vec3(1.0, 2.0, -2.0);  // |F| = 3 (1 - e^-t)
+      smp.J_p = Jp;
+    }
+  }
+  const fs::path dir = root_ / "out";
+  const auto rep = plot::write_plots(dir, scene, results, "/nonexistent/gnuplot");
+  for (const char* f : {"plots/force.dat", "plots/force.gp"}) EXPECT_TRUE(has(rep.written, f)) << f;
+  const auto fb = blocks(slurp(dir / "plots/force.dat"));
+  ASSERT_EQ(fb.size(), 2u);
+  for (const auto& b : fb) {
+    ASSERT_EQ(b.size(), size_t(kSamples));
+    for (const auto& row : b) {
+      ASSERT_EQ(row.size(), 5u);
+      const double a = 1.0 - std::exp(-row[0]);
+      EXPECT_NEAR(row[1], 3.0 * a, 1e-12);
+      EXPECT_NEAR(row[2], a, 1e-12);
+      EXPECT_NEAR(row[4], -2.0 * a, 1e-12);
+    }
+  }
+  const std::string fgp = slurp(dir / "plots/force.gp");
+  EXPECT_NE(fgp.find("set multiplot layout 2,1"), std::string::npos);
+  EXPECT_NE(fgp.find("'force.dat' index 1 using 1:2"), std::string::npos);
+  EXPECT_NE(fgp.find("'force.dat' index 0 using 1:5"), std::string::npos);
+  EXPECT_NE(fgp.find("title 'F_z'"), std::string::npos);
+
+  // the adaptive trial's J_hat plot: nine more columns, the probed J, drawn dashed
+  const auto jb = blocks(slurp(dir / "plots/fast_J_hat.dat"));
+  ASSERT_EQ(jb.size(), 1u);
+  ASSERT_EQ(jb[0].front().size(), 19u);
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(jb[0].back()[10 + k], Jp(k / 3, k % 3)) << k;
+  const std::string jgp = slurp(dir / "plots/fast_J_hat.gp");
+  EXPECT_NE(jgp.find("using 1:19 with steps dt 2"), std::string::npos);
+  EXPECT_NE(jgp.find("'probed J (dashed)'"), std::string::npos);
+  EXPECT_EQ(jgp.find("true J"), std::string::npos);  // no plant J for a physical orifice
+
+  // the jacobian plant has no force plot; unprobed trials no probed columns
+  scene.orifice.type = OrificeType::jacobian;
+  for (auto& r : results) r.probed = false;
+  plot::write_plots(dir, scene, results, "/nonexistent/gnuplot");
+  EXPECT_FALSE(fs::exists(dir / "plots/force.dat"));
+  EXPECT_EQ(blocks(slurp(dir / "plots/fast_J_hat.dat"))[0].front().size(), 10u);
+}
+
 // A campaign as the generator makes it: 2 controllers x 3 trials, 10 mm moves,
 // first-order responses; adaptive_02 never converges (reported, not drawn as a time).
 Scene campaign_scene() {
