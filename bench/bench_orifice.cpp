@@ -120,6 +120,25 @@ void sim_step(benchmark::State& state, OrificeType type) {
   state.counters["restarts"] = static_cast<double>(restarts);
 }
 
+// One probe of J during a foam trial (output.probe_dt): six holds of the scene's
+// output.probe_hold (1 s by default) from a snapshot of the settled trial. Reported
+// per probe, with its cost in simulated seconds.
+void BM_probe_foam(benchmark::State& state) {
+  const sim::WorldModel& model = orifice_model(OrificeType::foam);
+  const TrialConfig& cfg = model.scene.trials.front();
+  sim::Trial t(model, cfg);
+  if (t.done()) {
+    fail(state, "the trial ended while settling");
+    return;
+  }
+  const sim::Snapshot at = t.snapshot();
+  for (auto _ : state) {
+    const sim::Probe p = sim::measure_jacobian(model, cfg, at);
+    benchmark::DoNotOptimize(p.J.data());
+  }
+  state.counters["simulated_s"] = 6.0 * model.scene.probe_hold;
+}
+
 void BM_sim_step_jacobian(benchmark::State& st) { sim_step(st, OrificeType::jacobian); }
 void BM_sim_step_fulcrum(benchmark::State& st) { sim_step(st, OrificeType::fulcrum); }
 void BM_sim_step_foam(benchmark::State& st) { sim_step(st, OrificeType::foam); }
@@ -297,6 +316,7 @@ void BM_campaign_foam(benchmark::State& state) {
 
 }  // namespace
 
+BENCHMARK(BM_probe_foam)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_sim_step_jacobian)->UseRealTime();
 BENCHMARK(BM_sim_step_fulcrum)->UseRealTime();
 BENCHMARK(BM_sim_step_foam)->UseRealTime();

@@ -67,6 +67,10 @@ void print_campaign(const Scene& s, const std::vector<sim::TrialResult>& results
   const sim::CampaignStats cs = sim::campaign_stats(s, results);
   for (std::size_t h = 0; h < cs.thresholds.size(); ++h) {
     const auto& ts = cs.thresholds[h];
+    // the tolerance's line only when it is not one of the thresholds
+    if (h == 0 && std::find(sim::kConvergenceThresholds.begin(), sim::kConvergenceThresholds.end(),
+                            ts.threshold) != sim::kConvergenceThresholds.end())
+      continue;
     std::cout << "  campaign at " << ts.threshold * 1e3 << " mm" << (h == 0 ? " (tolerance)" : "")
               << ":";
     for (std::size_t k = 0; k < cs.groups.size(); ++k) {
