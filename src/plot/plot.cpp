@@ -649,18 +649,21 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
   }
 
   // the title: tip/adaptive median ratio and its interval, as in the summary
-  std::string title = "scene " + scene.name + ": convergence time of each campaign trial";
+  // the title, and below it the tip/adaptive median ratio with its interval (as in
+  // the summary)
+  const std::string title = "scene " + scene.name + ": convergence time of each campaign trial";
+  std::string ratio_text;
   if (const auto& ratio = cs.thresholds.front().tip_over_adaptive) {
     auto two = [](double v) { return short_num(std::round(v * 100) / 100); };
     if (ratio->value)
-      title += ", median tip/adaptive = " + two(*ratio->value);
+      ratio_text = "median tip/adaptive = " + two(*ratio->value);
     else if (ratio->lower_bound)
-      title += ", median tip/adaptive > " + two(*ratio->lower_bound);
+      ratio_text = "median tip/adaptive > " + two(*ratio->lower_bound);
     else
-      title += ", median tip/adaptive: n/a";
+      ratio_text = "median tip/adaptive: n/a";
     if (ratio->lo)
-      title += " (" + short_num(ratio->level * 100) + "% CI " + two(*ratio->lo) + " - " +
-               (ratio->hi ? two(*ratio->hi) : std::string("unbounded")) + ")";
+      ratio_text += " (" + short_num(ratio->level * 100) + "% CI " + two(*ratio->lo) + " - " +
+                    (ratio->hi ? two(*ratio->hi) : std::string("unbounded")) + ")";
   }
 
   std::string& g = f.gp;
@@ -672,6 +675,8 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
   g += kPreamble;
   g += "set output " + quote(f.stem + ".png") + "\n";
   g += "set title " + quote(title) + " font ',13'\n";
+  if (!ratio_text.empty())
+    g += "set label 101 " + quote(ratio_text) + " at graph 0.5, graph 0.97 center front\n";
   g += "set grid ytics\n";
   // room right of the last column for its median's label
   g += "set xrange [0.35:" + num(double(std::max<size_t>(groups.size(), 1)) + 0.72) + "]\n";

@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -10,6 +11,9 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
+#include "io/outputs.hpp"
 #include "plot/plot.hpp"
 
 namespace keyhole {
@@ -484,6 +488,21 @@ TEST_F(PlotTest, CampaignPlots) {
   EXPECT_NE(cgp.find("'adaptive: median 0.359 s, 2/3 converged'"), std::string::npos);
   EXPECT_NE(cgp.find("'adaptive: 1 did not converge'"), std::string::npos);
   EXPECT_NE(cgp.find("median tip/adaptive = 2.08 (95% CI "), std::string::npos);
+  // the same numbers as the summary's campaign block (one statistics module)
+  const auto sj = nlohmann::json::parse(io::summary_json(scene, results)).at("campaign");
+  EXPECT_NEAR(sj.at("controllers").at("tip").at("median_convergence_time_s").get<double>(), 0.25 * ln, 1e-12);
+  EXPECT_NEAR(sj.at("controllers").at("adaptive").at("median_convergence_time_s").get<double>(), 0.12 * ln, 1e-12);
+  EXPECT_EQ(sj.at("controllers").at("adaptive").at("censored"), 1);
+  const double ratio = sj.at("median_ratio").get<double>();
+  EXPECT_NEAR(ratio, 0.25 / 0.12, 1e-12);
+  const auto& ci = sj.at("median_ratio_ci");
+  auto two = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", std::round(v * 100) / 100);
+    return std::string(b);
+  };
+  const std::string hi = ci[1].is_null() ? std::string("unbounded") : two(ci[1].get<double>());
+  EXPECT_NE(cgp.find("(95% CI " + two(ci[0].get<double>()) + " - " + hi + ")"), std::string::npos) << cgp;
   EXPECT_NE(cgp.find("set arrow 1 from "), std::string::npos);  // the median bars
   EXPECT_NE(cgp.find("set arrow 2 from "), std::string::npos);
   EXPECT_EQ(cgp.find("tip: 0 did not"), std::string::npos);
