@@ -60,6 +60,8 @@ metrics:               # optional
   divergence: 0.08     # m, (tolerance, 100]; default max(50 mm, 5 |dT|) per trial
 output:                # optional
   log_dt: 0.02         # s, CSV sample period, [dt, duration]
+  probe_dt: 0.5        # s, probe J every probe_dt (default off), [dt, duration], rounded to steps
+  probe_hold: 0.8      # s, each probe hold (default 1), [0.01, 10], >= 10 dt
 trials:                # required, at least one
   - name: wrist        # required, [A-Za-z0-9_-]+, unique in the scene
     delta_T: [0.01, 0, 0]    # m, required, commanded tip displacement, |dT| <= 0.2
@@ -135,6 +137,8 @@ TEST(SceneParse, FullSceneReadsEveryField) {
   EXPECT_DOUBLE_EQ(s.duration, 12.5);
   EXPECT_DOUBLE_EQ(s.dt, 0.002);
   EXPECT_DOUBLE_EQ(s.log_dt, 0.02);
+  EXPECT_DOUBLE_EQ(s.probe_dt, 0.5);
+  EXPECT_DOUBLE_EQ(s.probe_hold, 0.8);
 
   EXPECT_DOUBLE_EQ(s.robot.q0[5], -0.6);
   EXPECT_DOUBLE_EQ(s.robot.joint_damping[2], 0.5);
@@ -190,7 +194,7 @@ TEST(SceneParse, FullSceneReadsEveryField) {
   EXPECT_DOUBLE_EQ(w.controller.broyden.r_eps, 2e-4);
   EXPECT_EQ(w.controller.broyden.increment, Increment::accumulated);
   EXPECT_EQ(w.loc.file, "scenes/other.yaml");
-  EXPECT_EQ(w.loc.line, 45);
+  EXPECT_EQ(w.loc.line, 47);
   EXPECT_EQ(w.loc.col, 5);
 
   const TrialConfig& t = s.trials[1];
