@@ -384,19 +384,6 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
 
 // ---- orifice force ------------------------------------------------------------------
 
-// The scene's force limit on the orifice (N) when the scene has one: read through a
-// requires-expression so this compiles with or without the key.
-double limit_value(double v) { return v; }
-double limit_value(const std::optional<double>& v) { return v.value_or(0.0); }
-template <class S>
-std::optional<double> force_limit(const S& scene) {
-  if constexpr (requires { scene.metrics.force_limit; }) {
-    const double v = limit_value(scene.metrics.force_limit);
-    if (v > 0.0 && std::isfinite(v)) return v;
-  }
-  return std::nullopt;
-}
-
 // The force of a physical orifice on the instrument against time: |F| of every trial
 // on top, its components below.
 Files force_plot(const Scene& scene, const std::vector<sim::TrialResult>& results) {

@@ -4,7 +4,9 @@
 // restyles) a plot.
 #pragma once
 
+#include <cmath>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +54,20 @@ struct PlotReport {
 // rendered with `gnuplot` (a name looked up on PATH, or a path); if it is missing or
 // fails, the .gp and .dat files are still written and a warning says so. Throws
 // std::runtime_error only when the files cannot be written.
+// The scene's force limit on the orifice (N) for force.png, when the scene type has a
+// `metrics.force_limit` (a double or an optional) set > 0: read through a
+// requires-expression, so the plot draws the line as soon as the key exists.
+inline double force_limit_value(double v) { return v; }
+inline double force_limit_value(const std::optional<double>& v) { return v.value_or(0.0); }
+template <class S>
+std::optional<double> force_limit(const S& scene) {
+  if constexpr (requires { scene.metrics.force_limit; }) {
+    const double v = force_limit_value(scene.metrics.force_limit);
+    if (v > 0.0 && std::isfinite(v)) return v;
+  }
+  return std::nullopt;
+}
+
 PlotReport write_plots(const std::filesystem::path& dir, const Scene& scene,
                        const std::vector<sim::TrialResult>& results,
                        const std::string& gnuplot = "gnuplot");

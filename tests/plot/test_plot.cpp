@@ -369,6 +369,33 @@ TEST_F(PlotTest, ForceAndProbedJForAPhysicalOrifice) {
   EXPECT_EQ(blocks(slurp(dir / "plots/fast_J_hat.dat"))[0].front().size(), 10u);
 }
 
+// The force-limit hook: a scene type with metrics.force_limit gets the line.
+struct WithLimit {
+  struct {
+    double force_limit = 5.0;
+  } metrics;
+};
+struct WithOptionalLimit {
+  struct {
+    std::optional<double> force_limit;
+  } metrics;
+};
+template <class S>
+constexpr bool kHasForceLimit = requires(const S& s) { s.metrics.force_limit; };
+
+TEST(ForceLimit, ReadWhenTheSceneHasTheKey) {
+  EXPECT_EQ(plot::force_limit(WithLimit{}), 5.0);
+  WithOptionalLimit o;
+  EXPECT_FALSE(plot::force_limit(o));
+  o.metrics.force_limit = 3.5;
+  EXPECT_EQ(plot::force_limit(o), 3.5);
+  WithLimit off;
+  off.metrics.force_limit = 0.0;  // 0: no limit
+  EXPECT_FALSE(plot::force_limit(off));
+  // today's Scene has no such key unless the tissue-safety key is merged
+  EXPECT_EQ(plot::force_limit(default_scene()).has_value(), kHasForceLimit<Scene>);
+}
+
 // A campaign as the generator makes it: 2 controllers x 3 trials, 10 mm moves,
 // first-order responses; adaptive_02 never converges (reported, not drawn as a time).
 Scene campaign_scene() {
