@@ -85,6 +85,18 @@ check "diverged exit 0" test $? -eq 0
 check "diverged status" grep -q '"status": "diverged"' "$WORK/f9/summary.json"
 check "no nan" test -z "$(grep -il 'nan\|inf' "$WORK/f9/summary.json" "$WORK/f9/trials/tip.csv")"
 
+# a short campaign: one console line per convergence threshold, from the summary's
+# statistics; a bad probe key is a located error
+"$KEYHOLE" run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/camp" --threads 2 \
+  --set campaign.trials_per_controller=2 --set time.duration=3 >"$WORK/stdout" 2>&1
+check "campaign exit 0" test $? -eq 0
+for mm in 0.5 1 2; do
+  check "campaign line $mm mm" grep -Eq "^  campaign at $mm mm: tip .* \(./2\), adaptive .* \(./2\), tip/adaptive " "$WORK/stdout"
+done
+check "campaign thresholds in summary" test "$(grep -c '"threshold_mm"' "$WORK/camp/summary.json")" -eq 3
+expect_bad "probe_dt" "^--set output.probe_dt=-1:1:[0-9]+: error: output.probe_dt: must be > 0" \
+  run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/out" --set output.probe_dt=-1
+
 # default output folder: out/<scene name>, relative to the working directory
 (cd "$WORK" && "$KEYHOLE" run "$WORK/good.yaml" >/dev/null 2>&1)
 check "default out dir" test -s "$WORK/out/fig07/summary.json"
