@@ -28,6 +28,7 @@
 #include "scene/tree.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"
+#include "sim/stats.hpp"
 
 namespace {
 
@@ -61,6 +62,58 @@ void print_trial_line(const sim::TrialResult& r) {
   if (r.J_hat_updates > 0) std::cout << "  J_hat updates " << r.J_hat_updates;
   if (!r.stop_reason.empty()) std::cout << "  (stopped at " << r.end_time << " s: " << r.stop_reason << ")";
   std::cout << "\n";
+}
+
+std::string fmt_s(double s) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g s", s);
+  return b;
+}
+
+// The campaign's statistics, one line per convergence threshold (the summary's numbers):
+//   campaign at 0.5 mm: tip 18.9 s (20/20), adaptive 15.8 s (20/20), tip/adaptive 1.19 [1.02, 1.41]
+void print_campaign(const Scene& s, const std::vector<sim::TrialResult>& results) {
+  const sim::CampaignStats cs = sim::campaign_stats(s, results);
+  for (std::size_t h = 0; h < cs.thresholds.size(); ++h) {
+    const auto& ts = cs.thresholds[h];
+    // the tolerance's line only when it is not one of the thresholds
+    if (h == 0 && std::find(sim::kConvergenceThresholds.begin(), sim::kConvergenceThresholds.end(),
+                            ts.threshold) != sim::kConvergenceThresholds.end())
+      continue;
+    std::cout << "  campaign at " << ts.threshold * 1e3 << " mm" << (h == 0 ? " (tolerance)" : "")
+              << ":";
+    for (std::size_t k = 0; k < cs.groups.size(); ++k) {
+      const auto& m = ts.medians[k];
+      std::cout << (k ? ", " : " ") << to_string(cs.groups[k].controller) << " "
+                << (m.value ? fmt_s(*m.value) : m.lower_bound ? "> " + fmt_s(*m.lower_bound) + " (censored)" : "-")
+                << " (" << ts.converged[k] << "/" << m.n << ")";
+    }
+    if (const auto& r = ts.tip_over_adaptive) {
+      char b[96];
+      std::cout << ", tip/adaptive ";
+      if (r->value) {
+        std::snprintf(b, sizeof b, "%.3g", *r->value);
+        std::cout << b;
+      } else if (r->lower_bound) {
+        std::snprintf(b, sizeof b, "> %.3g", *r->lower_bound);
+        std::cout << b;
+      } else {
+        std::cout << "-";
+      }
+      if (r->lo) {
+        std::snprintf(b, sizeof b, " [%.3g, ", *r->lo);
+        std::cout << b;
+        if (r->hi) {
+          std::snprintf(b, sizeof b, "%.3g]", *r->hi);
+          std::cout << b;
+        } else {
+          std::cout << "unbounded]";
+        }
+        std::cout << " (" << r->level * 100 << "% bootstrap)";
+      }
+    }
+    std::cout << "\n";
+  }
 }
 
 // SIGINT and SIGTERM during a run: blocked in every thread (this one starts before
@@ -127,7 +180,7 @@ struct WorkCaps {
 void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_path,
                 const std::vector<std::string>& sets) {
   const sim::WorkEstimate w = sim::estimate_work(s);
-  const double bytes = w.rows * static_cast<double>(io::csv_row_bytes_max());
+  const double bytes = w.rows * static_cast<double>(io::csv_row_bytes_max(s.probe_dt > 0.0));
   const std::string count = s.campaign.enabled ? "the trial count (trials and campaign.trials_per_controller)"
                                                : "the trial count (trials)";
   std::vector<Diagnostic> diags;
@@ -145,7 +198,7 @@ void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_p
                   "the run's trial CSVs may take %.3g bytes (%.3g rows x %zu columns, time.duration/"
                   "output.log_dt per trial), above the cap of %.3g: shorten time.duration, raise "
                   "output.log_dt, lower %s, or raise the cap with --max-log-bytes",
-                  bytes, w.rows, io::csv_columns(), caps.max_log_bytes, count.c_str());
+                  bytes, w.rows, io::csv_columns(s.probe_dt > 0.0), caps.max_log_bytes, count.c_str());
     diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
   }
   if (!diags.empty()) throw SceneError(std::move(diags));
@@ -194,7 +247,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     std::filesystem::create_directories(staging.dir() / "trials");
     run.sink = [&](std::size_t i) -> std::unique_ptr<sim::SampleSink> {
       return std::make_unique<io::CsvSink>(staging.dir() / "trials" / (s.trials[i].name + ".csv"),
-                                           staging.faults());
+                                           staging.faults(), s.probe_dt > 0.0);
     };
     run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
     results = sim::run_scene(m, run);
@@ -217,7 +270,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
               << " written to " << (std::filesystem::path(shown) / "snapshots").string() << "\n";
   for (const auto& r : results) print_trial_line(r);
-  if (s.campaign.enabled) std::cout << "  campaign: " << io::campaign_json(s, results) << "\n";
+  if (s.campaign.enabled) print_campaign(s, results);
   return kExitOk;
 }
 

@@ -23,23 +23,26 @@ namespace keyhole::io {
 // The summary as JSON text (stable key order, shortest round-trip numbers).
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
 
-// The trial CSV (SPEC §6): its header line and one row per Sample. The one place
-// that defines the columns: the streamed files, trial_csv and the size estimate use it.
-std::string csv_header();
-void append_csv_row(std::string& out, const sim::Sample& s);
+// The trial CSV (SPEC §6): its header line and one row per Sample, the one place
+// that defines the columns (the streamed files, trial_csv and the size estimate use
+// it): the SPEC columns, then q_1..q_6 (rad), e_axial and e_lateral (m), then
+// Jp_00..Jp_22 when the trial probes J (output.probe_dt).
+std::string csv_header(bool probed);
+void append_csv_row(std::string& out, const sim::Sample& s, bool probed);
 // Columns of a row, and an upper bound on the bytes of one row (shortest round-trip
 // doubles are at most 24 characters, plus the separator).
-std::size_t csv_columns();
-inline std::size_t csv_row_bytes_max() { return csv_columns() * 25; }
+std::size_t csv_columns(bool probed);
+inline std::size_t csv_row_bytes_max(bool probed) { return csv_columns(probed) * 25; }
 
 // One trial's samples (its whole log) as CSV.
 std::string trial_csv(const sim::TrialResult& r);
+// Its header line and one row (each ending in a newline), for writing row by row.
 
 class FileWriter;
 // Streams a trial's rows into a CSV file as the trial runs (buffered writes).
 class CsvSink : public sim::SampleSink {
  public:
-  CsvSink(const std::filesystem::path& path, FaultPoint& faults);
+  CsvSink(const std::filesystem::path& path, FaultPoint& faults, bool probed);
   ~CsvSink() override;
   void write(const sim::Sample& s) override;
   void close();
@@ -47,6 +50,7 @@ class CsvSink : public sim::SampleSink {
  private:
   std::unique_ptr<FileWriter> file_;
   std::string row_;
+  bool probed_ = false;
 };
 
 // `keyhole probe` output: {"J_measured", "W", "T", "pivot"}.
@@ -54,9 +58,6 @@ std::string probe_json(const sim::Probe& p);
 
 // Writes a file through a temporary beside it (unique to the process) and a rename.
 void write_text_atomic(const std::filesystem::path& path, const std::string& text);
-
-// Campaign statistics (paper Fig. 15) as JSON, or null when the scene has no campaign.
-std::string campaign_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
 
 // What write_outputs may reuse and what it reports beyond its warnings.
 struct OutputOptions {

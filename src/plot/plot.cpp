@@ -17,6 +17,8 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "sim/stats.hpp"
+
 extern char** environ;
 
 namespace keyhole::plot {
@@ -74,22 +76,11 @@ std::string trial_title(const sim::TrialResult& r) {
 
 // ---- campaign trials ------------------------------------------------------------------
 
-// The campaign index of a trial the generator made (`<controller>_<digits>` with that
-// controller, in a scene whose campaign is on), else nothing.
+// The campaign index of a trial the generator made (its campaign slot, in a scene
+// whose campaign is on), else nothing.
 std::optional<int> campaign_index(const Scene& scene, const sim::TrialResult& r) {
-  if (!scene.campaign.enabled) return std::nullopt;
-  bool listed = false;
-  for (ControllerType c : scene.campaign.controllers) listed = listed || c == r.controller;
-  if (!listed) return std::nullopt;
-  const std::string prefix = std::string(to_string(r.controller)) + "_";
-  if (r.name.size() <= prefix.size() || r.name.compare(0, prefix.size(), prefix) != 0)
-    return std::nullopt;
-  int index = 0;
-  const char* first = r.name.data() + prefix.size();
-  const char* last = r.name.data() + r.name.size();
-  const auto [ptr, ec] = std::from_chars(first, last, index);
-  if (ec != std::errc() || ptr != last || *first == '-' || *first == '+') return std::nullopt;
-  return index;
+  if (!scene.campaign.enabled || !r.campaign) return std::nullopt;
+  return r.campaign->index;
 }
 
 // one colour per controller, the same in every plot
@@ -111,6 +102,13 @@ std::string controller_caption(ControllerType c) {
   return to_string(c);
 }
 
+// "14.2 s" with 3 significant digits
+std::string seconds(double s) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, s, std::chars_format::general, 3);
+  return std::string(buf, r.ptr) + " s";
+}
+
 struct CampaignTrial {
   int index = 0;
   const sim::TrialResult* r = nullptr;
@@ -120,7 +118,7 @@ struct CampaignGroup {
   ControllerType controller = ControllerType::tip;
   std::vector<CampaignTrial> trials;  // by campaign index
   int converged = 0, diverged = 0;
-  std::optional<double> median;  // s, see campaign_median
+  sim::CensoredMedian median;  // at the trial tolerance, as in the summary
 };
 
 bool did_converge(const sim::TrialResult& r) {
@@ -128,55 +126,28 @@ bool did_converge(const sim::TrialResult& r) {
          std::isfinite(*r.metrics.convergence_time);
 }
 
-// The median convergence time over all of a group's trials, a trial that did not
-// converge counting as never (+inf): nothing when the median itself is such a trial.
-std::optional<double> campaign_median(const std::vector<CampaignTrial>& trials) {
-  std::vector<double> t;
-  for (const auto& c : trials)
-    t.push_back(did_converge(*c.r) ? *c.r->metrics.convergence_time
-                                   : std::numeric_limits<double>::infinity());
-  if (t.empty()) return std::nullopt;
-  std::sort(t.begin(), t.end());
-  const size_t n = t.size();
-  const double m = n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
-  if (!std::isfinite(m)) return std::nullopt;
-  return m;
-}
-
-// The campaign's trials among the results, one group per campaign controller (in the
-// scene's order, a controller listed twice taken once).
-std::vector<CampaignGroup> campaign_groups(const Scene& scene,
-                                           const std::vector<sim::TrialResult>& results) {
+// The campaign's trials among the results, one group per campaign controller, with
+// the statistics of the summary (one module computes both).
+std::vector<CampaignGroup> campaign_groups(const sim::CampaignStats& cs) {
   std::vector<CampaignGroup> groups;
-  for (ControllerType c : scene.campaign.controllers) {
-    bool seen = false;
-    for (const auto& g : groups) seen = seen || g.controller == c;
-    if (seen) continue;
+  for (std::size_t k = 0; k < cs.groups.size(); ++k) {
+    const auto& sg = cs.groups[k];
     CampaignGroup g;
-    g.controller = c;
-    for (const auto& r : results) {
-      if (r.controller != c) continue;
-      if (const auto i = campaign_index(scene, r)) g.trials.push_back({*i, &r});
-    }
-    std::stable_sort(g.trials.begin(), g.trials.end(),
-                     [](const CampaignTrial& a, const CampaignTrial& b) {
-                       return a.index < b.index;
-                     });
-    for (const auto& t : g.trials) {
-      g.converged += did_converge(*t.r);
-      g.diverged += t.r->status == sim::Status::diverged;
-    }
-    g.median = campaign_median(g.trials);
+    g.controller = sg.controller;
+    for (const sim::TrialResult* r : sg.trials) g.trials.push_back({r->campaign->index, r});
+    g.converged = sg.converged;
+    g.diverged = sg.diverged;
+    g.median = cs.thresholds.front().medians[k];
     groups.push_back(std::move(g));
   }
   return groups;
 }
 
-// "14.2 s" with 3 significant digits
-std::string seconds(double s) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, s, std::chars_format::general, 3);
-  return std::string(buf, r.ptr) + " s";
+// "median 0.749 s", or "median > 40 s (censored)" when most trials did not converge
+std::string median_text(const sim::CensoredMedian& m) {
+  if (m.value) return "median " + seconds(*m.value);
+  if (m.lower_bound) return "median > " + seconds(*m.lower_bound) + " (censored)";
+  return "median none";
 }
 
 // A round tic step (1, 2 or 5 x 10^k) giving about `n` intervals over [0, span].
@@ -333,9 +304,14 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
 
   std::string& d = f.dat;
   d += "# keyhole J_hat estimate, scene " + scene.name + ", trial " + trial_title(r) + "\n";
-  d += "# columns: t [s], then the entries of J_hat (row-major, dimensionless):\n";
+  // a physical orifice probed during the trial: its J (the last probe) beside J_hat
+  const bool probed = r.probed && r.orifice != OrificeType::jacobian;
+  d += "# columns: t [s], then the entries of J_hat (row-major, dimensionless)";
+  d += probed ? ",\n#          then those of the last probed J (output.probe_dt):\n" : ":\n";
   d += "# t";
   for (const auto& l : label) d += ' ' + l;
+  if (probed)
+    for (const auto& l : label) d += ' ' + l + "_probed";
   d += '\n';
   for (const auto& s : r.log) {
     put(d, s.t);
@@ -344,6 +320,12 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
         d += ' ';
         put(d, s.J_hat(i, j));
       }
+    if (probed)
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          d += ' ';
+          put(d, s.J_p(i, j));
+        }
     d += '\n';
   }
 
@@ -370,6 +352,12 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
     }
     lines += ", \\\n     NaN with lines dt 2 lw 1 lc rgb '#404040' title 'true J (dashed)'";
   }
+  if (probed) {
+    for (int k = 0; k < 9; ++k)
+      lines += ", \\\n     " + data + " using 1:" + std::to_string(k + 11) +
+               " with steps dt 2 lw 1 lc rgb '" + colours[k] + "' notitle";
+    lines += ", \\\n     NaN with lines dt 2 lw 1 lc rgb '#404040' title 'probed J (dashed)'";
+  }
 
   std::string& g = f.gp;
   g += "# keyhole: J_hat entries of trial " + r.name + " of scene " + scene.name + "\n";
@@ -390,6 +378,93 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
   } else {
     g += "plot " + lines + "\n";
   }
+  g += "unset output\n";
+  return f;
+}
+
+// ---- orifice force ------------------------------------------------------------------
+
+// The force of a physical orifice on the instrument against time: |F| of every trial
+// on top, its components below.
+Files force_plot(const Scene& scene, const std::vector<sim::TrialResult>& results) {
+  Files f;
+  f.stem = "force";
+  std::string& d = f.dat;
+  d += "# keyhole orifice force on the instrument, scene " + scene.name + "\n";
+  d += "# columns: t [s], |F| [N], F_x F_y F_z [N] (robot frame)\n";
+  d += "# one block per trial, two blank lines apart: gnuplot's `index N` selects trial N\n";
+  std::string top, bottom;
+  std::map<ControllerType, int> campaign_count;
+  static const char* comp_colour[3] = {"#d62728", "#2ca02c", "#1f77b4"};
+  int block = 0;
+  for (const auto& r : results) {
+    if (r.log.empty()) continue;
+    d += block ? "\n\n" : "";
+    d += "# index " + std::to_string(block) + ": " + trial_title(r) + "\n# t F Fx Fy Fz\n";
+    for (const auto& s : r.log) {
+      put(d, s.t);
+      d += ' ';
+      put(d, s.F.norm());
+      for (int i = 0; i < 3; ++i) {
+        d += ' ';
+        put(d, s.F[i]);
+      }
+      d += '\n';
+    }
+    const std::string src = "'force.dat' index " + std::to_string(block);
+    const bool in_campaign = campaign_index(scene, r).has_value();
+    if (in_campaign) ++campaign_count[r.controller];
+    top += std::string(top.empty() ? "" : ", \\\n     ") + src + " using 1:2" +
+           (in_campaign ? std::string(" with lines lw 1 lc rgb '") +
+                              controller_colour(r.controller) + "' notitle"
+                        : " with lines lw 2 lc " + std::to_string(block + 1) + " title " +
+                              quote(trial_title(r)));
+    // components: one colour per axis, one dash pattern per trial
+    for (int i = 0; i < 3; ++i)
+      bottom += std::string(bottom.empty() ? "" : ", \\\n     ") + src + " using 1:" +
+                std::to_string(i + 3) + " with lines lw 1 dt " + std::to_string(block % 5 + 1) +
+                " lc rgb '" + comp_colour[i] + "' notitle";
+    ++block;
+  }
+  for (const auto& [c, n] : campaign_count)
+    top += std::string(", \\\n     NaN with lines lw 1 lc rgb '") + controller_colour(c) +
+           "' title " + quote(std::string(to_string(c)) + " (" + std::to_string(n) + " trials)");
+  for (int i = 0; i < 3; ++i)
+    bottom += std::string(", \\\n     NaN with lines lw 1 lc rgb '") + comp_colour[i] +
+              "' title " + quote(std::string("F_") + "xyz"[i]);
+  const std::optional<double> limit = force_limit(scene);
+  if (limit) {
+    const std::string line = ", \\\n     " + num(*limit) +
+                             " with lines dt 2 lw 1.5 lc rgb '#000000' title " +
+                             quote("force limit " + short_num(*limit) + " N");
+    top += line;
+  }
+
+  std::string& g = f.gp;
+  g += "# keyhole: orifice force on the instrument, every trial of scene " + scene.name + "\n";
+  g += "# Re-render with: cd plots && gnuplot force.gp  (data: force.dat, see its header)\n";
+  g += kPreamble;
+  g += "set output 'force.png'\n";
+  g += "set multiplot layout 2,1 title " + quote("scene " + scene.name + ": orifice force") +
+       " font ',13'\n";
+  g += "set grid\n";
+  g += "set autoscale xfix\n";
+  g += "set xlabel 'time [s]'\n";
+  g += "set key outside right top box\n";
+  g += "set lmargin at screen 0.08\n";
+  g += "set rmargin at screen 0.75\n";
+  if (block == 0) g += "set label 1 'no samples' at graph 0.5, graph 0.5 center\n";
+  g += "set title 'magnitude'\n";
+  g += "set ylabel '|F| [N]'\n";
+  g += "set yrange [0:*]\n";
+  g += "set offsets 0, 0, graph 0.05, 0\n";
+  g += block ? "plot " + top + "\n" : "plot [0:1][0:1] NaN notitle\n";
+  g += "set title 'components (robot frame)'\n";
+  g += "set ylabel 'F [N]'\n";
+  g += "set autoscale y\n";
+  g += "set offsets 0, 0, graph 0.05, graph 0.05\n";
+  g += block ? "plot " + bottom + "\n" : "plot [0:1][0:1] NaN notitle\n";
+  g += "unset multiplot\n";
   g += "unset output\n";
   return f;
 }
@@ -509,7 +584,8 @@ Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>
 }
 
 // Fig. 15: each campaign trial's convergence time, one column per controller.
-Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>& groups) {
+Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>& groups,
+                           const sim::CampaignStats& cs) {
   Files f;
   f.stem = "campaign_convergence";
   double t_max = 0.0;  // the slowest converged trial
@@ -539,7 +615,7 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
     const auto& g = groups[k];
     d += "#   index " + std::to_string(k) + ": " + to_string(g.controller) + ", " +
          std::to_string(g.trials.size()) + " trials, " + std::to_string(g.converged) +
-         " converged, median " + (g.median ? seconds(*g.median) : std::string("none")) + "\n";
+         " converged, " + median_text(g.median) + "\n";
   }
   for (size_t k = 0; k < groups.size(); ++k) {
     d += k ? "\n\n" : "\n";
@@ -559,30 +635,35 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
     }
   }
 
-  // the title: tip/adaptive median ratio when both are there
-  std::string title = "scene " + scene.name + ": convergence time of each campaign trial";
-  const CampaignGroup* tip = nullptr;
-  const CampaignGroup* adaptive = nullptr;
-  for (const auto& g : groups) {
-    if (g.controller == ControllerType::tip) tip = &g;
-    if (g.controller == ControllerType::adaptive) adaptive = &g;
-  }
-  if (tip && adaptive && !tip->trials.empty() && !adaptive->trials.empty()) {
-    if (tip->median && adaptive->median && *adaptive->median > 0)
-      title += ", median tip/adaptive = " +
-               short_num(std::round(*tip->median / *adaptive->median * 100) / 100);
+  // the title: tip/adaptive median ratio and its interval, as in the summary
+  // the title, and below it the tip/adaptive median ratio with its interval (as in
+  // the summary)
+  const std::string title = "scene " + scene.name + ": convergence time of each campaign trial";
+  std::string ratio_text;
+  if (const auto& ratio = cs.thresholds.front().tip_over_adaptive) {
+    auto two = [](double v) { return short_num(std::round(v * 100) / 100); };
+    if (ratio->value)
+      ratio_text = "median tip/adaptive = " + two(*ratio->value);
+    else if (ratio->lower_bound)
+      ratio_text = "median tip/adaptive > " + two(*ratio->lower_bound);
     else
-      title += ", median tip/adaptive: n/a";
+      ratio_text = "median tip/adaptive: n/a";
+    if (ratio->lo)
+      ratio_text += " (" + short_num(ratio->level * 100) + "% CI " + two(*ratio->lo) + " - " +
+                    (ratio->hi ? two(*ratio->hi) : std::string("unbounded")) + ")";
   }
 
   std::string& g = f.gp;
   g += "# keyhole: convergence time of every campaign trial of scene " + scene.name +
        " (paper Fig. 15)\n";
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
-  g += "# A trial that did not converge is drawn on the top row; medians count it as never.\n";
+  g += "# A trial that did not converge is drawn on the top row; medians count it as censored\n";
+  g += "# (converging after the trial's duration), as the summary's campaign block does.\n";
   g += kPreamble;
   g += "set output " + quote(f.stem + ".png") + "\n";
   g += "set title " + quote(title) + " font ',13'\n";
+  if (!ratio_text.empty())
+    g += "set label 101 " + quote(ratio_text) + " at graph 0.5, graph 0.97 center front\n";
   g += "set grid ytics\n";
   // room right of the last column for its median's label
   g += "set xrange [0.35:" + num(double(std::max<size_t>(groups.size(), 1)) + 0.72) + "]\n";
@@ -608,17 +689,15 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
     const std::string c = controller_colour(gr.controller);
     const int n = static_cast<int>(gr.trials.size());
     const double x = double(k + 1);
-    if (gr.median) {
-      g += "set arrow " + std::to_string(k + 1) + " from " + num(x - 0.34) + ", " +
-           num(*gr.median) + " to " + num(x + 0.34) + ", " + num(*gr.median) +
-           " nohead lw 3 lc rgb '" + c + "' front\n";
-      g += "set label " + std::to_string(k + 1) + " " + quote("median " + seconds(*gr.median)) +
-           " at " + num(x + 0.36) + ", " + num(*gr.median) + " left front\n";
+    if (gr.median.value) {
+      const double m = *gr.median.value;
+      g += "set arrow " + std::to_string(k + 1) + " from " + num(x - 0.34) + ", " + num(m) +
+           " to " + num(x + 0.34) + ", " + num(m) + " nohead lw 3 lc rgb '" + c + "' front\n";
+      g += "set label " + std::to_string(k + 1) + " " + quote(median_text(gr.median)) + " at " +
+           num(x + 0.36) + ", " + num(m) + " left front\n";
     }
-    std::string entry = std::string(to_string(gr.controller)) + ": median " +
-                        (gr.median ? seconds(*gr.median)
-                                   : std::string("none (most did not converge)")) +
-                        ", " + std::to_string(gr.converged) + "/" + std::to_string(n) +
+    std::string entry = std::string(to_string(gr.controller)) + ": " +
+                        median_text(gr.median) + ", " + std::to_string(gr.converged) + "/" + std::to_string(n) +
                         " converged";
     const std::string data = quote(f.stem + ".dat") + " index " + std::to_string(k);
     lines += std::string(lines.empty() ? "" : ", \\\n     ") + data +
@@ -756,10 +835,17 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
     write_file(staging / "tip.dat", tip.dat);
     write_file(staging / "tip.gp", tip.gp);
     jobs.push_back({"tip"});
+    if (scene.orifice.type != OrificeType::jacobian) {
+      const Files f = force_plot(scene, results);
+      write_file(staging / (f.stem + ".dat"), f.dat);
+      write_file(staging / (f.stem + ".gp"), f.gp);
+      jobs.push_back({f.stem});
+    }
     if (scene.campaign.enabled) {
-      const auto groups = campaign_groups(scene, results);
+      const sim::CampaignStats cs = sim::campaign_stats(scene, results);
+      const auto groups = campaign_groups(cs);
       for (const Files& f : {campaign_displacement(scene, groups),
-                             campaign_convergence(scene, groups)}) {
+                             campaign_convergence(scene, groups, cs)}) {
         write_file(staging / (f.stem + ".dat"), f.dat);
         write_file(staging / (f.stem + ".gp"), f.gp);
         jobs.push_back({f.stem});

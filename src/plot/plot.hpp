@@ -4,7 +4,9 @@
 // restyles) a plot.
 #pragma once
 
+#include <cmath>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,9 +24,15 @@ struct PlotReport {
 //   tip.dat / tip.gp / tip.png           every trial's tip displacement along its
 //                                        commanded dT and its error, versus time (mm)
 //   <trial>_J_hat.dat / .gp / .png       the nine entries of J_hat versus time, for
-//                                        each trial with the adaptive controller
-// and, when scene.campaign.enabled (paper §V), for the generated trials (named
-// <controller>_<index>, controller one of campaign.controllers):
+//                                        each trial with the adaptive controller; dashed,
+//                                        the true J (jacobian plant) or, for a physical
+//                                        orifice with output.probe_dt, the probed J
+//   force.dat / .gp / .png               physical orifices: |F| of the orifice on the
+//                                        instrument versus time for every trial (with
+//                                        the scene's force limit, when it has one) and
+//                                        its components below
+// and, when scene.campaign.enabled (paper §V), for the generated trials (those with a
+// campaign slot, grouped by it):
 //   campaign_displacement.dat/.gp/.png   Figs. 13-14: |T - T0| (mm) versus time of every
 //                                        campaign trial, one panel per controller (same
 //                                        axes; y clipped at twice campaign.distance),
@@ -34,10 +42,11 @@ struct PlotReport {
 //                                        column per controller (trials spread across it
 //                                        by index), the median as a bar and in the key;
 //                                        trials that did not converge on a top row
-//                                        (crosses), counted in the key. A median counts
-//                                        those as never converging (none is given when
-//                                        the median falls on one); the title gives the
-//                                        median ratio tip/adaptive when both ran
+//                                        (crosses), counted in the key. Medians and the
+//                                        title's tip/adaptive ratio with its bootstrap
+//                                        interval come from sim::campaign_stats, as the
+//                                        summary's: censored trials count, a censored
+//                                        median is shown as a "> bound"
 // tip.png is still drawn for a campaign, but its campaign trials are thin lines in one
 // colour per controller with one key entry per controller (no per-trial legend);
 // trials of the scene's own `trials:` keep theirs.
@@ -45,6 +54,20 @@ struct PlotReport {
 // rendered with `gnuplot` (a name looked up on PATH, or a path); if it is missing or
 // fails, the .gp and .dat files are still written and a warning says so. Throws
 // std::runtime_error only when the files cannot be written.
+// The scene's force limit on the orifice (N) for force.png, when the scene type has a
+// `metrics.force_limit` (a double or an optional) set > 0: read through a
+// requires-expression, so the plot draws the line as soon as the key exists.
+inline double force_limit_value(double v) { return v; }
+inline double force_limit_value(const std::optional<double>& v) { return v.value_or(0.0); }
+template <class S>
+std::optional<double> force_limit(const S& scene) {
+  if constexpr (requires { scene.metrics.force_limit; }) {
+    const double v = force_limit_value(scene.metrics.force_limit);
+    if (v > 0.0 && std::isfinite(v)) return v;
+  }
+  return std::nullopt;
+}
+
 PlotReport write_plots(const std::filesystem::path& dir, const Scene& scene,
                        const std::vector<sim::TrialResult>& results,
                        const std::string& gnuplot = "gnuplot");

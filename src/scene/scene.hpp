@@ -177,6 +177,13 @@ struct ControllerConfig {
   BroydenConfig broyden;
 };
 
+// Where a generated trial sits in its campaign: group = the position of its controller
+// in campaign.controllers, index = its start and move (the same across groups).
+struct CampaignSlot {
+  int group = 0;
+  int index = 0;
+};
+
 struct TrialConfig {
   std::string name;
   Vec3 delta_T = Vec3::Zero();  // m, commanded tip displacement
@@ -184,6 +191,7 @@ struct TrialConfig {
   ControllerConfig controller;  // the scene's controller with the trial's overrides
   Vec3 start_offset = Vec3::Zero();  // m, W start relative to the scene's W0 (settled there)
   SourceLoc loc;                // where the trial is defined (for late errors)
+  std::optional<CampaignSlot> campaign;  // set by expand_campaign, else a `trials:` entry
 };
 
 // A campaign generates trials from the seed (paper §V): for each controller, the same
@@ -229,6 +237,10 @@ struct Scene {
   double dt = 1e-3;        // s, physics and control step
   double log_dt = 0.01;    // s, CSV sample period
   double settle = 0.0;     // s, locked settling before t = 0 (physical orifices)
+  // s, measure the orifice's J every probe_dt of trial time on a copy of the state
+  // (0 = off), each of its six holds lasting probe_hold (also the start probe's)
+  double probe_dt = 0.0;
+  double probe_hold = 1.0;
   RobotConfig robot;
   InstrumentConfig instrument;
   OrificeConfig orifice;

@@ -72,7 +72,9 @@ WorkEstimate estimate_work(const Scene& s) {
   const double n = static_cast<double>(s.trials.size());
   const double settle = s.settle > 0.0 ? std::max(1.0, std::round(s.settle / s.dt)) : 0.0;
   const double run = std::round(s.duration / s.dt);
-  const double probe = kProbeHolds * std::round(kProbeHoldTime / s.dt);
+  // the J measurement at t = 0, and one every output.probe_dt when probing
+  const double probes = 1.0 + (s.probe_dt > 0.0 ? std::floor(s.duration / s.probe_dt) + 1.0 : 0.0);
+  const double probe = probes * kProbeHolds * std::round(s.probe_hold / s.dt);
   const double log_every = std::max(1.0, std::round(s.log_dt / s.dt));
   WorkEstimate w;
   w.steps = n * (settle + probe + run);

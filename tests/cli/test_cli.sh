@@ -72,7 +72,7 @@ check "run says where" grep -q "wrote $WORK/run1" "$WORK/stdout"
 check "run trial lines" test "$(grep -cE '^  (wrist|tip) ' "$WORK/stdout")" -eq 2
 check "summary written" test -s "$WORK/run1/summary.json"
 check "csv written" test -s "$WORK/run1/trials/wrist.csv" -a -s "$WORK/run1/trials/tip.csv"
-check "csv header" grep -q '^t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z$' "$WORK/run1/trials/tip.csv"
+check "csv header" grep -q '^t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z,q_1,q_2,q_3,q_4,q_5,q_6,e_axial,e_lateral$' "$WORK/run1/trials/tip.csv"
 check "no staging left" test -z "$(ls -A "$WORK" | grep tmp-)"
 
 # determinism: byte-identical outputs, whatever the thread count
@@ -84,6 +84,18 @@ check "identical outputs" diff -r "$WORK/run1" "$WORK/run2"
 check "diverged exit 0" test $? -eq 0
 check "diverged status" grep -q '"status": "diverged"' "$WORK/f9/summary.json"
 check "no nan" test -z "$(grep -il 'nan\|inf' "$WORK/f9/summary.json" "$WORK/f9/trials/tip.csv")"
+
+# a short campaign: one console line per convergence threshold, from the summary's
+# statistics; a bad probe key is a located error
+"$KEYHOLE" run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/camp" --threads 2 \
+  --set campaign.trials_per_controller=2 --set time.duration=3 >"$WORK/stdout" 2>&1
+check "campaign exit 0" test $? -eq 0
+for mm in 0.5 1 2; do
+  check "campaign line $mm mm" grep -Eq "^  campaign at $mm mm: tip .* \(./2\), adaptive .* \(./2\), tip/adaptive " "$WORK/stdout"
+done
+check "campaign thresholds in summary" test "$(grep -c '"threshold_mm"' "$WORK/camp/summary.json")" -eq 3
+expect_bad "probe_dt" "^--set output.probe_dt=-1:1:[0-9]+: error: output.probe_dt: must be > 0" \
+  run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/out" --set output.probe_dt=-1
 
 # default output folder: out/<scene name>, relative to the working directory
 (cd "$WORK" && "$KEYHOLE" run "$WORK/good.yaml" >/dev/null 2>&1)

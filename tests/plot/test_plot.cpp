@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -10,6 +11,9 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
+#include "io/outputs.hpp"
 #include "plot/plot.hpp"
 
 namespace keyhole {
@@ -312,6 +316,86 @@ TEST_F(PlotTest, NoTrialsStillRenders) {
   }
 }
 
+// A physical orifice: the force plot, and the probed J dashed in the J_hat plot.
+TEST_F(PlotTest, ForceAndProbedJForAPhysicalOrifice) {
+  Scene scene = test_scene();
+  scene.orifice.type = OrificeType::foam;
+  auto results = test_results();
+  const Mat3 Jp = Vec3(-0.43, 1.0, -0.43).asDiagonal();
+  for (auto& r : results) {
+    r.orifice = OrificeType::foam;
+    r.probed = true;
+    for (auto& smp : r.log) {
+      smp.F = (1.0 - std::exp(-smp.t)) * Vec3(1.0, 2.0, -2.0);  // |F| = 3 (1 - e^-t)
+      smp.J_p = Jp;
+    }
+  }
+  const fs::path dir = root_ / "out";
+  const auto rep = plot::write_plots(dir, scene, results, "/nonexistent/gnuplot");
+  for (const char* f : {"plots/force.dat", "plots/force.gp"}) EXPECT_TRUE(has(rep.written, f)) << f;
+  const auto fb = blocks(slurp(dir / "plots/force.dat"));
+  ASSERT_EQ(fb.size(), 2u);
+  for (const auto& b : fb) {
+    ASSERT_EQ(b.size(), size_t(kSamples));
+    for (const auto& row : b) {
+      ASSERT_EQ(row.size(), 5u);
+      const double a = 1.0 - std::exp(-row[0]);
+      EXPECT_NEAR(row[1], 3.0 * a, 1e-12);
+      EXPECT_NEAR(row[2], a, 1e-12);
+      EXPECT_NEAR(row[4], -2.0 * a, 1e-12);
+    }
+  }
+  const std::string fgp = slurp(dir / "plots/force.gp");
+  EXPECT_NE(fgp.find("set multiplot layout 2,1"), std::string::npos);
+  EXPECT_NE(fgp.find("'force.dat' index 1 using 1:2"), std::string::npos);
+  EXPECT_NE(fgp.find("'force.dat' index 0 using 1:5"), std::string::npos);
+  EXPECT_NE(fgp.find("title 'F_z'"), std::string::npos);
+
+  // the adaptive trial's J_hat plot: nine more columns, the probed J, drawn dashed
+  const auto jb = blocks(slurp(dir / "plots/fast_J_hat.dat"));
+  ASSERT_EQ(jb.size(), 1u);
+  ASSERT_EQ(jb[0].front().size(), 19u);
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(jb[0].back()[10 + k], Jp(k / 3, k % 3)) << k;
+  const std::string jgp = slurp(dir / "plots/fast_J_hat.gp");
+  EXPECT_NE(jgp.find("using 1:19 with steps dt 2"), std::string::npos);
+  EXPECT_NE(jgp.find("'probed J (dashed)'"), std::string::npos);
+  EXPECT_EQ(jgp.find("true J"), std::string::npos);  // no plant J for a physical orifice
+
+  // the jacobian plant has no force plot; unprobed trials no probed columns
+  scene.orifice.type = OrificeType::jacobian;
+  for (auto& r : results) r.probed = false;
+  plot::write_plots(dir, scene, results, "/nonexistent/gnuplot");
+  EXPECT_FALSE(fs::exists(dir / "plots/force.dat"));
+  EXPECT_EQ(blocks(slurp(dir / "plots/fast_J_hat.dat"))[0].front().size(), 10u);
+}
+
+// The force-limit hook: a scene type with metrics.force_limit gets the line.
+struct WithLimit {
+  struct {
+    double force_limit = 5.0;
+  } metrics;
+};
+struct WithOptionalLimit {
+  struct {
+    std::optional<double> force_limit;
+  } metrics;
+};
+template <class S>
+constexpr bool kHasForceLimit = requires(const S& s) { s.metrics.force_limit; };
+
+TEST(ForceLimit, ReadWhenTheSceneHasTheKey) {
+  EXPECT_EQ(plot::force_limit(WithLimit{}), 5.0);
+  WithOptionalLimit o;
+  EXPECT_FALSE(plot::force_limit(o));
+  o.metrics.force_limit = 3.5;
+  EXPECT_EQ(plot::force_limit(o), 3.5);
+  WithLimit off;
+  off.metrics.force_limit = 0.0;  // 0: no limit
+  EXPECT_FALSE(plot::force_limit(off));
+  // today's Scene has no such key unless the tissue-safety key is merged
+  EXPECT_EQ(plot::force_limit(default_scene()).has_value(), kHasForceLimit<Scene>);
+}
+
 // A campaign as the generator makes it: 2 controllers x 3 trials, 10 mm moves,
 // first-order responses; adaptive_02 never converges (reported, not drawn as a time).
 Scene campaign_scene() {
@@ -347,6 +431,7 @@ std::vector<sim::TrialResult> campaign_results(const Scene& s) {
     EXPECT_NE(cfg, nullptr) << k.name << ": not a name the generator makes";
     const Vec3 dT = cfg ? cfg->delta_T : Vec3(0.01, 0, 0);
     sim::TrialResult r = first_order(k.name, k.c, dT, k.tc);
+    if (cfg) r.campaign = cfg->campaign;
     // e = |dT| e^(-t/tc) <= tol from tc ln(|dT|/tol) on
     const double tconv = k.tc * std::log(dT.norm() / tol);
     if (tconv <= r.end_time) {
@@ -429,7 +514,22 @@ TEST_F(PlotTest, CampaignPlots) {
   EXPECT_NE(cgp.find("'tip: median 0.749 s, 3/3 converged'"), std::string::npos);
   EXPECT_NE(cgp.find("'adaptive: median 0.359 s, 2/3 converged'"), std::string::npos);
   EXPECT_NE(cgp.find("'adaptive: 1 did not converge'"), std::string::npos);
-  EXPECT_NE(cgp.find("median tip/adaptive = 2.08"), std::string::npos);
+  EXPECT_NE(cgp.find("median tip/adaptive = 2.08 (95% CI "), std::string::npos);
+  // the same numbers as the summary's campaign block (one statistics module)
+  const auto sj = nlohmann::json::parse(io::summary_json(scene, results)).at("campaign");
+  EXPECT_NEAR(sj.at("controllers").at("tip").at("median_convergence_time_s").get<double>(), 0.25 * ln, 1e-12);
+  EXPECT_NEAR(sj.at("controllers").at("adaptive").at("median_convergence_time_s").get<double>(), 0.12 * ln, 1e-12);
+  EXPECT_EQ(sj.at("controllers").at("adaptive").at("censored"), 1);
+  const double ratio = sj.at("median_ratio").get<double>();
+  EXPECT_NEAR(ratio, 0.25 / 0.12, 1e-12);
+  const auto& ci = sj.at("median_ratio_ci");
+  auto two = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", std::round(v * 100) / 100);
+    return std::string(b);
+  };
+  const std::string hi = ci[1].is_null() ? std::string("unbounded") : two(ci[1].get<double>());
+  EXPECT_NE(cgp.find("(95% CI " + two(ci[0].get<double>()) + " - " + hi + ")"), std::string::npos) << cgp;
   EXPECT_NE(cgp.find("set arrow 1 from "), std::string::npos);  // the median bars
   EXPECT_NE(cgp.find("set arrow 2 from "), std::string::npos);
   EXPECT_EQ(cgp.find("tip: 0 did not"), std::string::npos);

@@ -61,6 +61,8 @@ metrics:               # optional
   divergence: 0.08     # m, (tolerance, 100]; default max(50 mm, 5 |dT|) per trial
 output:                # optional
   log_dt: 0.02         # s, CSV sample period, [dt, duration]
+  probe_dt: 0.5        # s, probe J every probe_dt (default off), [dt, duration], rounded to steps
+  probe_hold: 0.8      # s, each probe hold (default 1), [0.01, 10], >= 10 dt
 trials:                # required, at least one
   - name: wrist        # required, [A-Za-z0-9_-]+, unique in the scene
     delta_T: [0.01, 0, 0]    # m, required, commanded tip displacement, |dT| <= 0.2
@@ -145,6 +147,8 @@ TEST(SceneParse, FullSceneReadsEveryField) {
   EXPECT_DOUBLE_EQ(s.duration, 12.5);
   EXPECT_DOUBLE_EQ(s.dt, 0.002);
   EXPECT_DOUBLE_EQ(s.log_dt, 0.02);
+  EXPECT_DOUBLE_EQ(s.probe_dt, 0.5);
+  EXPECT_DOUBLE_EQ(s.probe_hold, 0.8);
 
   EXPECT_DOUBLE_EQ(s.robot.q0[5], -0.6);
   EXPECT_DOUBLE_EQ(s.robot.joint_damping[2], 0.5);
@@ -200,7 +204,7 @@ TEST(SceneParse, FullSceneReadsEveryField) {
   EXPECT_DOUBLE_EQ(w.controller.broyden.r_eps, 2e-4);
   EXPECT_EQ(w.controller.broyden.increment, Increment::accumulated);
   EXPECT_EQ(w.loc.file, "scenes/other.yaml");
-  EXPECT_EQ(w.loc.line, 45);
+  EXPECT_EQ(w.loc.line, 47);
   EXPECT_EQ(w.loc.col, 5);
 
   const TrialConfig& t = s.trials[1];
@@ -510,6 +514,59 @@ trials:
   - name: a
     delta_T: [0, 0, 0]
 )", {4, 9, "instrument.axis", "must be a non-zero direction"}));
+}
+
+TEST(SceneErrors, ProbeKeys) {
+  // probe_dt: off unless written, > 0, whole steps from dt up to the duration
+  const Scene d = parse_scene("time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\n", "d.yaml");
+  EXPECT_EQ(d.probe_dt, 0.0);
+  EXPECT_EQ(d.probe_hold, 1.0);
+  const Scene p = parse_scene(
+      "time: {duration: 1}\noutput: {probe_dt: 0.25, probe_hold: 0.5}\n"
+      "trials: [{name: a, delta_T: [0, 0, 0]}]\n", "p.yaml");
+  EXPECT_EQ(p.probe_dt, 0.25);
+  EXPECT_EQ(p.probe_hold, 0.5);
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_dt: 0
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 13, "output.probe_dt", "must be > 0 (got 0)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_dt: 0.0001
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 13, "output.probe_dt", "must be >= time.dt = 0.001"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_dt: 2
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 13, "output.probe_dt", "must be <= time.duration = 1"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+output:
+  probe_hold: 20
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {4, 15, "output.probe_hold", "must be <= 10 (got 20)"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+  dt: 0.01
+output:
+  probe_hold: 0.05
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 15, "output.probe_hold", "must be >= 10 time.dt = 0.1"}));
 }
 
 TEST(SceneErrors, BadEnums) {

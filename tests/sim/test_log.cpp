@@ -32,7 +32,7 @@ Scene log_scene() {
 
 std::string row(const sim::Sample& s) {
   std::string out;
-  io::append_csv_row(out, s);
+  io::append_csv_row(out, s, false);
   return out;
 }
 
@@ -46,7 +46,7 @@ TEST(Log, StreamedCsvIsTheFullLogAndTheCopyIsThinned) {
   io::FaultPoint faults;
   sim::TrialResult thin;
   {
-    io::CsvSink sink(file, faults);
+    io::CsvSink sink(file, faults, false);
     sim::LogPolicy log;
     log.sink = &sink;
     log.max_kept = 50;
@@ -118,7 +118,7 @@ TEST(Work, EstimateCountsSettlingProbeAndTrialSteps) {
   EXPECT_EQ(w.rows, 604.0);
   // the byte bound holds for the rows written
   const sim::TrialResult r = sim::run_trial(sim::build_model(log_scene()), log_scene().trials[0]);
-  EXPECT_LE(io::trial_csv(r).size(), r.log.size() * io::csv_row_bytes_max() + io::csv_header().size());
+  EXPECT_LE(io::trial_csv(r).size(), r.log.size() * io::csv_row_bytes_max(false) + io::csv_header(false).size());
 }
 
 }  // namespace
