@@ -28,6 +28,8 @@ add_library(keyhole_core STATIC
   scene/campaign.cpp
   control/controller.cpp
   orifice/orifice.cpp
+  orifice/fulcrum.cpp
+  orifice/network.cpp
   robot/kinematics.cpp
   robot/apollo.cpp
   sim/model.cpp

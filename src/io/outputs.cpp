@@ -128,6 +128,10 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
     t["peak_error_mm"] = r.metrics.peak_error * 1e3;
     t["overshoot_mm"] = r.metrics.overshoot * 1e3;
     t["max_orifice_force_N"] = r.max_orifice_force;
+    t["peak_contact_pressure_kPa"] = r.peak_contact_pressure * 1e-3;
+    t["peak_strain"] = r.peak_strain;
+    t["time_over_force_limit_s"] = r.time_over_force_limit;
+    t["settle_time_s"] = r.settle_time;
     t["final_J_hat"] = mat_json(r.final_J_hat);
     t["J_hat_updates"] = r.J_hat_updates;
     t["damped_solves"] = r.damped_solves;

@@ -2,12 +2,15 @@
 // Pure Eigen, no Bullet: the simulator passes the shaft's pose and velocity in and
 // applies the returned load to the multibody.
 //
-//  - fulcrum: a stiff soft constraint pulls the shaft's closest point to A.
-//  - foam, rectal: a spring network around a channel, integrated beside the Bullet
-//    step. Nodes are overdamped (c x' = F): tissue inertia (milligrams a node) is
-//    negligible at the seconds-long time scale of the task and would force a
-//    0.1 ms step; with c = relaxation_time x (node stiffness) explicit Euler is
-//    stable for dt < relaxation_time and never adds energy.
+//  - fulcrum: a stiff soft constraint pulls the shaft's closest point to A
+//    (fulcrum.cpp).
+//  - foam, rectal: a spring network around a channel (network.cpp). Nodes are
+//    overdamped with stiffness-proportional damping C = relaxation_time x K (K the
+//    tangent stiffness of the springs, anchors and active contacts), so every mode
+//    relaxes with relaxation_time; each step is one linearised implicit solve.
+//    Springs and anchors are standard linear solids (creep), and the shaft holds
+//    each wall node in contact by a stick-slip friction spring (Coulomb with
+//    stiction). See README, "Orifices".
 #pragma once
 
 #include <cstdint>
@@ -25,20 +28,28 @@ struct Shaft {
   double radius = 0.011;      // m
   Vec3 v_W = Vec3::Zero();    // m/s
   Vec3 omega = Vec3::Zero();  // rad/s, angular velocity of the instrument
+  Mat3 R = Mat3::Identity();  // the instrument's orientation (friction stick points ride on it)
   Vec3 velocity(const Vec3& p) const { return v_W + omega.cross(p - W); }
 };
 
-// What the orifice does to the shaft this step: total force and its moment about W.
+// What the orifice does to the shaft this step: total force and its moment about W,
+// and the tissue-safety figures of the step.
 struct Load {
   Vec3 F = Vec3::Zero();    // N
   Vec3 M_W = Vec3::Zero();  // N m about W
   int contacts = 0;         // wall nodes touching the shaft
+  double peak_pressure = 0.0;  // Pa, largest normal contact force / wall patch area
+  double peak_strain = 0.0;    // largest |spring strain|
+  double node_rate = 0.0;      // m/s, fastest node of the network this step
 };
 
 struct Spring {
   std::int32_t i, j;  // nodes
-  double k;           // N/m
+  double k;           // N/m, instantaneous (E0)
   double rest;        // m
+  // N/m, shear of the block across the spring (G A / l), on the relative displacement
+  // normal to it; 0 for a plain spring
+  double shear = 0.0;
 };
 
 // A node's tie to the fixed frame: F = -k (x - rest), the bulk of tissue between the
@@ -46,7 +57,7 @@ struct Spring {
 struct Anchor {
   std::int32_t i;     // node
   Vec3 point;         // m, on the jaw / pelvis (drawing only)
-  double k;           // N/m
+  double k;           // N/m, instantaneous (E0)
 };
 
 // The immutable description, built once from the scene.
@@ -57,44 +68,75 @@ struct OrificeModel {
   FulcrumConfig fulcrum;
   // network
   std::vector<Vec3> rest;          // node rest positions
-  std::vector<double> mobility;    // m/(N s), 1 / node damping (relaxation_time x node stiffness)
   std::vector<Spring> springs;     // node to node
   std::vector<Anchor> anchors;     // node to the fixed frame
   std::vector<std::int32_t> wall;  // nodes that can touch the shaft
+  std::vector<double> wall_area;   // m^2, each wall node's patch of the channel wall
   double contact_stiffness = 0.0;
   double lateral_damping = 0.0;
-  double friction = 0.0;
+  double friction = 0.0;           // mu_k
+  double static_friction = 0.0;    // mu_s >= mu_k
+  double friction_stiffness = 0.0; // N/m, tangential stick spring per contact node
   double axial_damping = 0.0;
   double relaxation_time = 0.0;
+  double long_term_ratio = 1.0;    // E_inf / E0 of every spring and anchor (1 = no creep)
+  double creep_time = 0.0;         // s, SLS relaxation time tau_s (its Maxwell arm)
   double plateau_strain = 0.0;     // compression beyond which springs soften (0 = never)
   double plateau_ratio = 1.0;
   Vec3 entry = Vec3::Zero();       // channel entry, m
   Vec3 axis = Vec3::UnitY();
   double channel_length = 0.0;     // m
+  int band = 0;                    // half-bandwidth of K in scalar unknowns
   bool physical() const { return type != OrificeType::jacobian; }
+  bool network() const { return !rest.empty(); }
 };
 
-// Per-trial state: node positions and the forces of the last step (for drawing and
-// energy). Built from the model.
+// Per-trial state: everything needed to restart the tissue exactly (positions, the
+// creep arms, the friction anchors), plus scratch sized once.
 struct OrificeState {
-  std::vector<Vec3> x;
-  std::vector<Vec3> force;  // scratch, sized once
+  std::vector<Vec3> x;               // node positions, m
+  std::vector<double> q_spring;      // N, Maxwell-arm tension of each spring
+  std::vector<Vec3> q_shear;         // N, Maxwell-arm shear force of each spring (on j)
+  std::vector<Vec3> q_anchor;        // N, Maxwell-arm force of each anchor (on the node: -q)
+  // friction per wall node: the stick point on the shaft, in the instrument's frame
+  // about W (it moves with the shaft)
+  std::vector<std::uint8_t> touching, stuck;
+  std::vector<Vec3> stick;
+  // the factorised tangent (reused while the contact set, stick states and plateau
+  // states do not change and contact normals turn less than a degree)
+  std::vector<std::uint8_t> k_touch, k_stuck, k_plateau;
+  std::vector<Vec3> k_normal;
+  bool factored = false;
+  std::int64_t factorizations = 0;
+  // scratch
+  std::vector<Vec3> force;
+  std::vector<double> band, rhs;
+  std::vector<double> cg_r, cg_z, cg_p, cg_q, cg_y;
+  std::int64_t iterations = 0;  // conjugate-gradient iterations, all steps
 };
 
 OrificeModel build_orifice(const OrificeConfig& cfg);
+// Derived data of a network model (its bandwidth); build_orifice calls it, tests that
+// assemble a model by hand call it too.
+void finish_network(OrificeModel& m);
 OrificeState initial_state(const OrificeModel& m);
 
-// Forces of the orifice on the shaft for the current node positions, then one
-// explicit step of the nodes. Allocation-free.
+// Forces of the orifice on the shaft for the current state, then one step of the
+// network. Allocation-free.
 Load step(const OrificeModel& m, OrificeState& s, const Shaft& shaft, double dt);
 
-// Potential energy stored in the springs, anchors and contacts, J.
+// The network's relaxed rest for a shaft held where it is: creep arms relaxed,
+// friction springs unloaded, nodes at the long-term equilibrium (Newton).
+void relax(const OrificeModel& m, OrificeState& s, const Shaft& shaft);
+
+// Potential energy stored in the springs (their creep arms too), anchors, contacts
+// and friction springs, J.
 double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft);
 
 // Strain (|d| - rest) / rest of each spring, for drawing.
 double strain(const OrificeState& s, const Spring& sp);
 
-// The largest dt at which the network is stable (explicit Euler on c x' = -K x).
-double stable_dt(const OrificeModel& m);
+// Whether the orifice leaves the wrist free (a physical orifice holds the shaft).
+inline bool holds_wrist(const OrificeModel& m) { return !m.physical(); }
 
 }  // namespace keyhole::orifice

@@ -91,6 +91,11 @@ OrificeConfig default_orifice(OrificeType type) {
       // roughly a tenth of its initial stiffness (Gibson & Ashby, ch. 5)
       n.plateau_strain = 0.05;
       n.plateau_ratio = 0.1;
+      // creep and stiction: see README, "Orifices" (values not checked against a
+      // measurement of this foam)
+      n.long_term_ratio = 0.8;
+      n.creep_time = 2.0;
+      n.static_friction = 0.15;
       // the wall layer: half the foam between the channel and the middle ring
       n.sections = {NetworkSection{0.02, 0.0105, 30e3, 30e3, 0.00775, 30e3, 30e3, 30e3}};
       break;
@@ -110,6 +115,11 @@ OrificeConfig default_orifice(OrificeType type) {
       NetworkConfig& n = o.network;
       n.spacing = 0.01;
       n.outer_radius = 0.05;
+      // quasi-linear viscoelastic wall (see README, "Orifices"): relaxes to half its
+      // instantaneous stiffness in ~5 s; lubricated stiction above sliding
+      n.long_term_ratio = 0.5;
+      n.creep_time = 5.0;
+      n.static_friction = 0.15;
       n.sections = {NetworkSection{0.03, 0.008, 30e3, 30e3, 0.005, 30e3, 30e3, 30e3},
                     NetworkSection{0.10, 0.012, 10e3, 5.18e6, 0.003, 3.25e3, 60e3, 3.25e3}};
       break;

@@ -312,7 +312,20 @@ class Reader {
     dt_node_ = dt;
     if (const SNode* st = n.find("settle")) {
       settle_written_ = true;
-      number(*st, "time.settle", closed(0, 600), s.settle);
+      if (st->is_map()) {
+        // {max, tip_speed, network_rate, hold}: settle until rest, capped at max
+        if (open_map(*st, "time.settle", {"max", "tip_speed", "network_rate", "hold"})) {
+          if (const SNode* v = st->find("max")) number(*v, "time.settle.max", closed(0, 600), s.settle);
+          else s.settle = 2.0;
+          if (const SNode* v = st->find("tip_speed"))
+            number(*v, "time.settle.tip_speed", left_open(0, 1), s.settle_rest.tip_speed);
+          if (const SNode* v = st->find("network_rate"))
+            number(*v, "time.settle.network_rate", left_open(0, 1), s.settle_rest.network_rate);
+          if (const SNode* v = st->find("hold")) number(*v, "time.settle.hold", closed(0, 60), s.settle_rest.hold);
+        }
+      } else {
+        number(*st, "time.settle", closed(0, 600), s.settle);
+      }
     }
     if (duration_ok_ && dt_ok_ && s.duration < s.dt) {  // not even one step
       error(dur->loc, "time.duration",
@@ -488,9 +501,26 @@ class Reader {
   void network(const SNode& n, NetworkConfig& c) {
     const std::string path = "orifice.network";
     if (!open_map(n, path, {"spacing", "spokes", "outer_radius", "relaxation_time", "contact_stiffness",
-                            "lateral_damping", "friction", "axial_damping", "plateau_strain",
-                            "plateau_ratio", "sections"}))
+                            "lateral_damping", "friction", "static_friction", "friction_stiffness",
+                            "axial_damping", "plateau_strain", "plateau_ratio", "long_term_ratio",
+                            "creep_time", "sections"}))
       return;
+    if (const SNode* v = n.find("long_term_ratio")) {
+      double r = 0;
+      if (number(*v, join(path, "long_term_ratio"), left_open(0, 1e9), r)) {
+        if (r > 1.0)
+          error(v->loc, join(path, "long_term_ratio"),
+                "the long-term modulus E_inf may not exceed the instantaneous E0: E_inf / E0 must be <= 1 (got " +
+                    v->text + ")");
+        else
+          c.long_term_ratio = r;
+      }
+    }
+    if (const SNode* v = n.find("creep_time")) number(*v, join(path, "creep_time"), left_open(0, 1e4), c.creep_time);
+    if (const SNode* v = n.find("friction_stiffness")) {
+      fric_k_node_ = v;
+      number(*v, join(path, "friction_stiffness"), closed(0, 1e6), c.friction_stiffness);
+    }
     if (const SNode* v = n.find("plateau_strain")) number(*v, join(path, "plateau_strain"), closed(0, 0.9), c.plateau_strain);
     if (const SNode* v = n.find("plateau_ratio")) number(*v, join(path, "plateau_ratio"), left_open(0, 1), c.plateau_ratio);
     if (const SNode* v = n.find("spacing")) number(*v, join(path, "spacing"), closed(5e-4, 0.1), c.spacing);
@@ -508,7 +538,19 @@ class Reader {
     }
     if (const SNode* v = n.find("contact_stiffness")) number(*v, join(path, "contact_stiffness"), left_open(0, 1e6), c.contact_stiffness);
     if (const SNode* v = n.find("lateral_damping")) number(*v, join(path, "lateral_damping"), closed(0, 1e4), c.lateral_damping);
-    if (const SNode* v = n.find("friction")) number(*v, join(path, "friction"), closed(0, 5), c.friction);
+    const SNode* mu_k = n.find("friction");
+    const SNode* mu_s = n.find("static_friction");
+    bool mu_ok = true;
+    if (mu_k) mu_ok = number(*mu_k, join(path, "friction"), closed(0, 5), c.friction);
+    if (mu_s) mu_ok = number(*mu_s, join(path, "static_friction"), closed(0, 5), c.static_friction) && mu_ok;
+    // only mu_k written: static as kinetic unless the default's stiction is above it
+    if (mu_k && !mu_s && mu_ok) c.static_friction = std::max(c.static_friction, c.friction);
+    if (mu_ok && c.static_friction < c.friction) {
+      const SNode& at = mu_s ? *mu_s : *mu_k;
+      error(at.loc, join(path, mu_s ? "static_friction" : "friction"),
+            "static friction mu_s = " + fmt(c.static_friction) + " must be >= kinetic friction mu_k = " +
+                fmt(c.friction));
+    }
     if (const SNode* v = n.find("axial_damping")) number(*v, join(path, "axial_damping"), closed(0, 1e4), c.axial_damping);
     if (const SNode* ss = n.find("sections")) {
       const std::string sp = join(path, "sections");
@@ -545,15 +587,24 @@ class Reader {
     }
   }
 
-  // The spring network is integrated explicitly: it is stable only for dt below its
-  // relaxation time (README, "Orifices"). Reported where the user can fix it.
+  // The network itself is integrated implicitly, but its friction springs pull the
+  // instrument explicitly (Bullet's step): with every wall node stuck the shaft is a
+  // mass on n_wall k_t, and symplectic Euler is stable while dt sqrt(n_wall k_t / m) < 2
+  // (README, "Orifices"). Reported where the user can fix it.
   void network_stability(const SNode& root, const Scene& s) {
     if (s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal) return;
-    if (!dt_ok_ || s.dt < s.orifice.network.relaxation_time) return;
-    const std::string msg = "the spring network is unstable: time.dt = " + fmt(s.dt) +
-                            " must be < orifice.network.relaxation_time = " +
-                            fmt(s.orifice.network.relaxation_time);
-    if (relax_node_) error(relax_node_->loc, "orifice.network.relaxation_time", msg);
+    const NetworkConfig& n = s.orifice.network;
+    if (!dt_ok_ || n.sections.empty() || n.static_friction <= 0.0) return;
+    double total = 0.0;
+    for (const auto& sec : n.sections) total += sec.length;
+    const double rings = std::max(2.0, std::round(total / n.spacing) + 1.0);
+    const double k = rings * n.spokes * n.friction_stiffness;
+    const double limit = 2.0 * std::sqrt(s.instrument.mass / k);
+    if (s.dt < limit) return;
+    const std::string msg = "the friction springs are unstable at this step: time.dt = " + fmt(s.dt) +
+                            " must be < 2 sqrt(instrument.mass / (wall nodes x friction_stiffness)) = " +
+                            fmt(limit) + " s";
+    if (fric_k_node_) error(fric_k_node_->loc, "orifice.network.friction_stiffness", msg);
     else if (dt_node_) error(dt_node_->loc, "time.dt", msg);
     else error(root.loc, "time.dt", msg);
   }
@@ -630,7 +681,8 @@ class Reader {
   }
 
   void metrics(const SNode& n, MetricsConfig& m) {
-    if (!open_map(n, "metrics", {"tolerance", "divergence"})) return;
+    if (!open_map(n, "metrics", {"tolerance", "divergence", "force_limit"})) return;
+    if (const SNode* f = n.find("force_limit")) number(*f, "metrics.force_limit", left_open(0, 1e4), m.force_limit);
     bool tol_ok = true;
     if (const SNode* t = n.find("tolerance"))
       tol_ok = number(*t, "metrics.tolerance", left_open(0, 1), m.tolerance);
@@ -850,6 +902,7 @@ class Reader {
   std::vector<Diagnostic>& diags_;
   const SNode* dt_node_ = nullptr;
   const SNode* relax_node_ = nullptr;
+  const SNode* fric_k_node_ = nullptr;
   bool settle_written_ = false;
   bool duration_ok_ = true;  // false once a written value failed: skip cross-checks on it
   bool dt_ok_ = true;

@@ -113,15 +113,22 @@ struct NetworkSection {
 
 // Spring network around a channel: rings of nodes (a wall ring touching the probe and
 // a middle ring) every `spacing` along the axis, springs to neighbours and to fixed
-// anchors at `outer_radius`. Nodes are overdamped (see README, "Orifices").
+// anchors at `outer_radius`. Nodes are overdamped with C = relaxation_time x K; springs
+// and anchors are standard linear solids; friction sticks (see README, "Orifices").
 struct NetworkConfig {
   double spacing = 0.005;          // m between rings along the channel
   int spokes = 8;                  // nodes per ring
   double outer_radius = 0.04;      // m, where the tissue is held (jaw, pelvis)
-  double relaxation_time = 0.01;   // s, node damping = this x the node's stiffness
+  double relaxation_time = 0.01;   // s, damping C = this x the tangent stiffness K
   double contact_stiffness = 2000; // N/m, probe on one wall node
   double lateral_damping = 0.5;    // N s/m per wall node in contact
-  double friction = 0.1;           // Coulomb coefficient, gel-lubricated probe on tissue, along the shaft
+  double friction = 0.1;           // mu_k, kinetic Coulomb coefficient, gel-lubricated probe on tissue
+  double static_friction = 0.1;    // mu_s >= mu_k: breakaway
+  double friction_stiffness = 2000;// N/m, tangential stick spring per wall node in contact
+  // standard linear solid of every spring and anchor: E_inf / E0 (1 = no creep) and the
+  // Maxwell arm's relaxation time tau_s; under a constant load it creeps with tau_s / ratio
+  double long_term_ratio = 1.0;
+  double creep_time = 1.0;         // s
   double axial_damping = 0.5;      // N s/m per wall node in contact, along the shaft
   // Compression plateau of the tissue springs (0 = linear): beyond this compressive
   // strain a spring's stiffness drops to `plateau_ratio` of its linear value, as a
@@ -178,8 +185,17 @@ struct CampaignConfig {
   Vec3 start_box = Vec3(0.01, 0.01, 0.01);  // m, half-widths
 };
 
+// Settle-until-rest (physical orifices): the stiff hold before t = 0 ends once the tip
+// speed and the network's fastest node stay below these for `hold`, or at the cap.
+struct SettleConfig {
+  double tip_speed = 1e-5;     // m/s
+  double network_rate = 1e-5;  // m/s
+  double hold = 0.2;           // s
+};
+
 struct MetricsConfig {
   double tolerance = 5e-4;            // m
+  double force_limit = 5.0;           // N, orifice force above which time is counted
   std::optional<double> divergence;   // m; default max(50 mm, 5 |dT|) per trial
 };
 
@@ -209,7 +225,8 @@ struct Scene {
   double duration = 10.0;  // s
   double dt = 1e-3;        // s, physics and control step
   double log_dt = 0.01;    // s, CSV sample period
-  double settle = 0.0;     // s, locked settling before t = 0 (physical orifices)
+  double settle = 0.0;     // s, locked settling before t = 0: its cap (physical orifices)
+  SettleConfig settle_rest;  // when a physical orifice's settle may end early
   RobotConfig robot;
   InstrumentConfig instrument;
   OrificeConfig orifice;

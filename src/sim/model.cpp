@@ -19,11 +19,6 @@ WorldModel build_model(const Scene& scene) {
   }
   m.wrist_held = scene.orifice.type == OrificeType::jacobian || scene.robot.wrist == WristKind::rigid;
   m.orifice = orifice::build_orifice(scene.orifice);
-  if (!(scene.dt < orifice::stable_dt(m.orifice))) {
-    throw SceneError({Diagnostic{SourceLoc{scene.file, 0, 0}, "time.dt",
-                                 "the orifice's spring network is unstable at this step: dt must be < "
-                                 "orifice.network.relaxation_time"}});
-  }
   return m;
 }
 

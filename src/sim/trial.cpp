@@ -63,7 +63,10 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg)
 
   settling_ = true;
   sense();
-  if (!done_ && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) settle(sc.settle, cfg.start_offset);
+  if (!done_ && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) {
+    if (model.orifice.network()) settle_to_rest(sc.settle, cfg.start_offset);
+    else settle(sc.settle, cfg.start_offset);
+  }
   settling_ = false;
   start_clock();
 }
@@ -73,7 +76,7 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& fr
     : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
   build(from.q);
   arm_->set_state(from.q, from.qd);
-  tissue_.x = from.nodes;
+  tissue_ = from.tissue;
   params_ = gains;
   params_.dt = dt_;
   params_.type = ControllerType::tip;
@@ -107,6 +110,48 @@ void Trial::settle(double duration, const Vec3& offset) {
     physics();
     sense();
   }
+  ctrl_.W_d = W_start + offset;
+  ctrl_.integral *= trial_params.ki > 0.0 ? params_.ki / trial_params.ki : 0.0;
+  params_ = trial_params;
+  result_.settle_time = static_cast<double>(n) * dt_;
+}
+
+void Trial::settle_to_rest(double cap, const Vec3& offset) {
+  // The stiff hold of settle(), moved to W0 + offset over min(1 s, cap / 2), then held
+  // until the tip and the network are at rest. The tissue is put at its relaxed rest
+  // for the probe where it is (a quasi-static solve: creep arms relaxed, friction
+  // springs unloaded) after the move and every 0.1 s of the hold, so a creep of tens
+  // of seconds costs no tens of seconds of settling.
+  const control::ControllerParams trial_params = params_;
+  params_ = probe_hold_gains();
+  params_.dt = dt_;
+  params_.type = ControllerType::tip;
+  ctrl_.integral *= trial_params.ki > 0.0 ? trial_params.ki / params_.ki : 0.0;
+  const SettleConfig& rest = model_.scene.settle_rest;
+  const Vec3 W_start = model_.W0;
+  const std::int64_t cap_n = std::max<std::int64_t>(1, std::llround(cap / dt_));
+  const std::int64_t ramp_n = std::max<std::int64_t>(1, std::llround(std::min(1.0, 0.5 * cap) / dt_));
+  const std::int64_t relax_every = std::max<std::int64_t>(1, std::llround(0.1 / dt_));
+  const std::int64_t hold_n = std::llround(rest.hold / dt_);
+  std::int64_t i = 0, quiet = 0;
+  Vec3 T_prev = T_;
+  while (i < cap_n && !done_) {
+    ++i;
+    ctrl_.W_d = W_start + ramp(static_cast<double>(i) / static_cast<double>(ramp_n)) * offset;
+    if (i >= ramp_n && (i - ramp_n) % relax_every == 0) {
+      orifice::relax(model_.orifice, tissue_, shaft_);
+      quiet = 0;
+    }
+    control();
+    actuate();
+    physics();
+    sense();
+    const bool still = (T_ - T_prev).norm() / dt_ < rest.tip_speed && load_.node_rate < rest.network_rate;
+    T_prev = T_;
+    quiet = still ? quiet + 1 : 0;
+    if (i >= ramp_n && quiet >= hold_n) break;
+  }
+  result_.settle_time = static_cast<double>(i) * dt_;
   ctrl_.W_d = W_start + offset;
   ctrl_.integral *= trial_params.ki > 0.0 ? params_.ki / trial_params.ki : 0.0;
   params_ = trial_params;
@@ -176,6 +221,7 @@ bool Trial::sense() {
   shaft_.u = (tip_phys - W_) / shaft_.length;
   shaft_.radius = model_.scene.instrument.radius;
   shaft_.v_W = Wdot_;
+  shaft_.R = frames_.f[6].linear();
   shaft_.omega.setZero();
   for (int j = 0; j < 6; ++j) shaft_.omega += frames_.f[j + 1].linear().col(2) * qd_[j];
   if (settling_) return true;
@@ -305,6 +351,9 @@ bool Trial::step() {
   const bool valid = sense();
   if (!settling_) {
     result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
+    result_.peak_contact_pressure = std::max(result_.peak_contact_pressure, load_.peak_pressure);
+    result_.peak_strain = std::max(result_.peak_strain, load_.peak_strain);
+    if (load_.F.norm() > model_.scene.metrics.force_limit) result_.time_over_force_limit += dt_;
     if (valid) {
       log();
       capture();
@@ -325,7 +374,7 @@ Snapshot Trial::snapshot() const {
   Snapshot s;
   s.q = q_;
   s.qd = qd_;
-  s.nodes = tissue_.x;
+  s.tissue = tissue_;
   s.f_integral = params_.ki * ctrl_.integral;
   return s;
 }

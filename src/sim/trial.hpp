@@ -56,6 +56,12 @@ struct TrialResult {
   double end_time = 0.0;    // s, time of the last sample
   MetricsResult metrics;
   double max_orifice_force = 0.0;  // N
+  // tissue safety: peak normal contact force over the wall patch it loads (Pa), peak
+  // |spring strain|, time the orifice force spent above metrics.force_limit (s)
+  double peak_contact_pressure = 0.0;
+  double peak_strain = 0.0;
+  double time_over_force_limit = 0.0;
+  double settle_time = 0.0;  // s spent settling before t = 0
   Mat3 final_J_hat = Mat3::Identity();
   std::int64_t J_hat_updates = 0;
   std::int64_t damped_solves = 0;  // control steps where J_hat was too near singular
@@ -64,10 +70,11 @@ struct TrialResult {
   std::vector<Capture> captures;     // at the scene's render times that the trial reached
 };
 
-// Everything needed to restart the physics from an instant.
+// Everything needed to restart the physics from an instant (the full tissue state:
+// nodes, creep arms, friction stick points).
 struct Snapshot {
   robot::Joints q, qd;
-  std::vector<Vec3> nodes;
+  orifice::OrificeState tissue;
   Vec3 f_integral = Vec3::Zero();  // N, the PI's integral force ki * int(eps)
 };
 
@@ -129,6 +136,7 @@ class Trial {
   void stop(const std::string& reason);
   void build(const robot::Joints& q);  // arm, tissue and plant at q
   void settle(double duration, const Vec3& offset);
+  void settle_to_rest(double cap, const Vec3& offset);
   void start_clock();
   void capture();
 

@@ -160,10 +160,10 @@ TEST(Energy, FulcrumNeverGainsEnergy) { expect_no_energy_gain(OrificeType::fulcr
 TEST(Energy, FoamNeverGainsEnergy) { expect_no_energy_gain(OrificeType::foam); }
 TEST(Energy, RectalNeverGainsEnergy) { expect_no_energy_gain(OrificeType::rectal); }
 
-TEST(Energy, NetworkStepIsStableBelowTheRelaxationTime) {
+TEST(Energy, NetworkRelaxesMonotonicallyEvenBeyondTheRelaxationTime) {
+  // the implicit step has no stability limit: at 5 relaxation times a step, a shaft
+  // pressed off-centre and held, the network relaxes monotonically to rest
   const orifice::OrificeModel m = orifice::build_orifice(default_orifice(OrificeType::foam));
-  EXPECT_NEAR(orifice::stable_dt(m), m.relaxation_time, 1e-15);
-  // a shaft pressed off-centre and held: the network relaxes monotonically to rest
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh;
   sh.W = m.entry - 0.2 * m.axis + Vec3(0.003, 0, 0);
@@ -171,7 +171,7 @@ TEST(Energy, NetworkStepIsStableBelowTheRelaxationTime) {
   sh.length = 0.3;
   double prev = orifice::energy(m, st, sh);
   for (int k = 0; k < 2000; ++k) {
-    orifice::step(m, st, sh, 0.9 * m.relaxation_time);
+    orifice::step(m, st, sh, 5.0 * m.relaxation_time);
     const double e = orifice::energy(m, st, sh);
     EXPECT_LE(e, prev + 1e-12) << "step " << k;
     prev = e;

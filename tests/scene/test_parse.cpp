@@ -538,18 +538,46 @@ trials:
   - name: a
     delta_T: [0, 0, 0]
 )", {5, 12, "orifice.network", "only allowed with orifice types 'foam' and 'rectal'"}));
-  // the explicit spring network must be stable at the scene's step
+  // the network is implicit (any relaxation time is stable), but its friction springs
+  // pull the instrument explicitly: too stiff for the scene's step is an error
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
   dt: 0.002
 orifice:
   type: foam
   network:
-    relaxation_time: 0.001
+    friction_stiffness: 20000
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {7, 22, "orifice.network.relaxation_time", "the spring network is unstable"}));
+)", {7, 25, "orifice.network.friction_stiffness", "the friction springs are unstable at this step"}));
+  // a long-term modulus above the instantaneous one, and mu_s < mu_k
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+orifice:
+  type: rectal
+  network:
+    long_term_ratio: 1.5
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {6, 22, "orifice.network.long_term_ratio", "may not exceed the instantaneous E0"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+orifice:
+  type: foam
+  network: {friction: 0.3, static_friction: 0.2}
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {5, 45, "orifice.network.static_friction", "must be >= kinetic friction mu_k = 0.3"}));
+  EXPECT_TRUE(one_error(R"(time:
+  duration: 1
+  settle: {max: 5, tip_speed: -1}
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+)", {3, 31, "time.settle.tip_speed", "must be > 0"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 orifice:

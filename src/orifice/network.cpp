@@ -1,0 +1,636 @@
+// The spring network around a channel (foam phantom, rectal tissue).
+//
+// Nodes are overdamped with stiffness-proportional damping: tau K x' = F(x), K the
+// tangent stiffness (springs with the plateau's softening, anchors, the contacts that
+// are active and the stuck friction springs). For a linear network every mode then
+// relaxes with the same time constant tau. Each step is one linearised implicit
+// solve, K dx = beta F with beta = 1 - exp(-dt / tau): exact exponential decay of a
+// linear network at any dt. K is a band matrix (rings of nodes along the channel);
+// its band Cholesky factor is reused while the contact set, the stick states and the
+// plateau states do not change and contact normals turn less than a degree, as the
+// preconditioner of a conjugate-gradient solve with the current tangent.
+//
+// Springs and anchors are standard linear solids: a long-term spring r k in parallel
+// with a Maxwell arm ((1 - r) k, relaxation time tau_s), integrated by backward Euler.
+// Friction: each wall node in contact is held by a tangential spring to a stick
+// point on the shaft's surface; it slips when its force passes mu_s N and slides at
+// mu_k N until it sticks again.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Geometry>
+
+#include "orifice/kinds.hpp"
+
+namespace keyhole::orifice {
+
+namespace {
+
+// Lateral directions of the channel: e1 across (x for a channel along y), e2 the
+// anterior side (+z).
+void channel_frame(const Vec3& axis, Vec3& e1, Vec3& e2) {
+  Vec3 up = Vec3::UnitZ();
+  if (std::abs(axis.dot(up)) > 0.95) up = Vec3::UnitX();
+  e2 = (up - up.dot(axis) * axis).normalized();
+  e1 = e2.cross(axis);
+}
+
+const NetworkSection& section_at(const NetworkConfig& n, double s) {
+  double end = 0.0;
+  for (const auto& sec : n.sections) {
+    end += sec.length;
+    if (s <= end + 1e-12) return sec;
+  }
+  return n.sections.back();
+}
+
+// Lumped spring of a block of tissue: k = E A / l.
+double block(double modulus, double area, double length) { return modulus * area / length; }
+
+// Tension of a spring stretched by dl (negative: compressed), with the compression
+// plateau: linear to -plateau_strain * rest, then `plateau_ratio` as stiff.
+inline bool on_plateau(const OrificeModel& m, const Spring& sp, double dl) {
+  return m.plateau_strain > 0.0 && dl < -m.plateau_strain * sp.rest;
+}
+inline double spring_force(const OrificeModel& m, const Spring& sp, double dl) {
+  if (!on_plateau(m, sp, dl)) return sp.k * dl;
+  const double knee = -m.plateau_strain * sp.rest;
+  return sp.k * (knee + m.plateau_ratio * (dl - knee));
+}
+inline double spring_energy(const OrificeModel& m, const Spring& sp, double dl) {
+  if (!on_plateau(m, sp, dl)) return 0.5 * sp.k * dl * dl;
+  const double knee = -m.plateau_strain * sp.rest;
+  const double past = dl - knee;
+  return 0.5 * sp.k * knee * knee + sp.k * knee * past + 0.5 * m.plateau_ratio * sp.k * past * past;
+}
+
+// Shear of a block spring on node j: the relative displacement normal to the block's
+// rest direction (small strain: linear and conservative), long-term part and
+// Maxwell arm.
+inline Vec3 rest_normal_part(const OrificeModel& m, const Spring& sp, const Vec3& v) {
+  const Vec3 u0 = (m.rest[sp.j] - m.rest[sp.i]) / sp.rest;
+  return v - u0.dot(v) * u0;
+}
+inline Vec3 shear_force(const OrificeModel& m, const OrificeState& st, std::size_t k, const Vec3& d,
+                        double /*len*/, double a) {
+  const Spring& sp = m.springs[k];
+  const Vec3 et = rest_normal_part(m, sp, d - (m.rest[sp.j] - m.rest[sp.i]));
+  return -(m.long_term_ratio * sp.shear) * et - a * st.q_shear[k];
+}
+
+// ---- band Cholesky of K (n unknowns, half-bandwidth b), in place -------------------
+// row i holds L(i, j) for j in [i - b, i] at band[i (b + 1) + b - i + j]
+inline double* row(std::vector<double>& band, int b, int i) {
+  return band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
+}
+
+bool band_cholesky(std::vector<double>& band, int n, int b) {
+  for (int i = 0; i < n; ++i) {
+    double* Li = row(band, b, i);
+    const int j0 = std::max(0, i - b);
+    for (int j = j0; j <= i; ++j) {
+      const double* Lj = row(band, b, j);
+      double s = Li[j];
+      for (int k = j0; k < j; ++k) s -= Li[k] * Lj[k];
+      if (j < i) {
+        Li[j] = s / Lj[j];
+      } else {
+        if (!(s > 0.0)) return false;
+        Li[i] = std::sqrt(s);
+      }
+    }
+  }
+  return true;
+}
+
+void band_solve(std::vector<double>& band, int n, int b, std::vector<double>& x) {
+  for (int i = 0; i < n; ++i) {
+    const double* Li = row(band, b, i);
+    double s = x[i];
+    for (int k = std::max(0, i - b); k < i; ++k) s -= Li[k] * x[k];
+    x[i] = s / Li[i];
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    const double* Li = row(band, b, i);
+    const double xi = x[i] / Li[i];
+    x[i] = xi;
+    for (int k = std::max(0, i - b); k < i; ++k) x[k] -= Li[k] * xi;
+  }
+}
+
+// adds the 3x3 block B between nodes i and j (K_ii += B, K_jj += B, K_ij -= B)
+void add_pair(std::vector<double>& band, int b, int i, int j, const Mat3& B) {
+  if (i < j) std::swap(i, j);
+  for (int r = 0; r < 3; ++r) {
+    double* Ri = row(band, b, 3 * i + r);
+    double* Rj = row(band, b, 3 * j + r);
+    for (int c = 0; c < 3; ++c) {
+      if (c <= r) {
+        Ri[3 * i + c] += B(r, c);
+        Rj[3 * j + c] += B(r, c);
+      }
+      Ri[3 * j + c] -= B(r, c);
+    }
+  }
+}
+
+void add_node(std::vector<double>& band, int b, int i, const Mat3& B) {
+  for (int r = 0; r < 3; ++r) {
+    double* Ri = row(band, b, 3 * i + r);
+    for (int c = 0; c <= r; ++c) Ri[3 * i + c] += B(r, c);
+  }
+}
+
+// Contact of a wall node with the shaft: false when not touching; else the outward
+// normal n, the penetration and the point `at` of the axis.
+// The shaft ends in a hemisphere about T: tissue that the tip slides past is pushed
+// aside gradually, not swallowed by a flat end.
+inline bool touch(const Shaft& sh, const Vec3& x, Vec3& n, double& pen, Vec3& at, double& s) {
+  s = sh.u.dot(x - sh.W);
+  if (s < 0.0) return false;
+  at = sh.W + std::min(s, sh.length) * sh.u;
+  const Vec3 r = x - at;
+  const double d = r.norm();
+  pen = sh.radius - d;
+  if (pen <= 0.0 || d <= 0.0) return false;
+  n = r / d;
+  return true;
+}
+
+inline Vec3 stick_point(const OrificeState& st, std::size_t wi, const Shaft& sh) {
+  return sh.W + sh.R * st.stick[wi];
+}
+
+bool has_friction(const OrificeModel& m) { return m.friction_stiffness > 0.0 && m.static_friction > 0.0; }
+
+// Maxwell-arm factor of the backward-Euler SLS step: q' = a (q + (1 - r) k d(dl))
+double arm_factor(const OrificeModel& m, double dt) {
+  return m.long_term_ratio < 1.0 ? 1.0 / (1.0 + dt / m.creep_time) : 0.0;
+}
+
+// The tangent block of spring k at the current positions (false: degenerate). `a` is
+// the Maxwell-arm factor (0: long-term stiffness alone, the quasi-static solve).
+inline bool spring_block(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, Mat3& B,
+                         bool& plat) {
+  const Spring& sp = m.springs[k];
+  const Vec3 d = st.x[sp.j] - st.x[sp.i];
+  const double len = d.norm();
+  if (len <= 0.0) return false;
+  const Vec3 u = d / len;
+  const double dl = len - sp.rest;
+  const double r = m.long_term_ratio, scale = r + (1.0 - r) * a;
+  plat = on_plateau(m, sp, dl);
+  const double kt = (plat ? m.plateau_ratio : 1.0) * sp.k * scale;
+  // geometric stiffness of a tensed spring (a compressed one's is left out: K stays
+  // positive definite; it only changes the approach to rest, not where rest is)
+  const double tension = r * spring_force(m, sp, dl) + a * st.q_spring[k];
+  const double g = std::max(0.0, tension / len);
+  B = (kt - g) * (u * u.transpose()) + g * Mat3::Identity();
+  if (sp.shear > 0.0) {
+    const Vec3 u0 = (m.rest[sp.j] - m.rest[sp.i]) / sp.rest;
+    B += sp.shear * scale * (Mat3::Identity() - u0 * u0.transpose());
+  }
+  return true;
+}
+
+inline bool contact_block(const OrificeModel& m, const OrificeState& st, const Shaft& sh, std::size_t wi,
+                          bool with_friction, Mat3& B, Vec3& nrm) {
+  if (!st.touching[wi]) return false;
+  Vec3 at = Vec3::Zero();
+  double pen = 0.0, s = 0.0;
+  if (!touch(sh, st.x[m.wall[wi]], nrm, pen, at, s)) return false;
+  B = m.contact_stiffness * (nrm * nrm.transpose());
+  // the stick spring, stuck or sliding: slip is a return mapping of its stick point
+  // after the step, so a sliding node can never overtake the shaft within a step
+  if (with_friction) B += m.friction_stiffness * (Mat3::Identity() - nrm * nrm.transpose());
+  return true;
+}
+
+// Assembles and factors K at the current state.
+void factor(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
+  const int n = static_cast<int>(3 * m.rest.size()), b = m.band;
+  std::fill(st.band.begin(), st.band.end(), 0.0);
+  const double r = m.long_term_ratio, scale = r + (1.0 - r) * a;
+  Mat3 B;
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    bool plat = false;
+    const bool ok = spring_block(m, st, k, a, B, plat);
+    st.k_plateau[k] = plat;
+    if (ok) add_pair(st.band, b, m.springs[k].i, m.springs[k].j, B);
+  }
+  for (const Anchor& an : m.anchors) add_node(st.band, b, an.i, an.k * scale * Mat3::Identity());
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    st.k_touch[wi] = st.touching[wi];
+    st.k_stuck[wi] = st.stuck[wi];
+    Vec3 nrm = Vec3::Zero();
+    if (contact_block(m, st, sh, wi, with_friction, B, nrm)) {
+      st.k_normal[wi] = nrm;
+      add_node(st.band, b, m.wall[wi], B);
+    }
+  }
+  if (!band_cholesky(st.band, n, b)) {
+    // not reachable with positive stiffnesses; keep the step defined: anchors alone
+    std::fill(st.band.begin(), st.band.end(), 0.0);
+    for (const Anchor& an : m.anchors) add_node(st.band, b, an.i, an.k * Mat3::Identity());
+    for (int i = 0; i < n; ++i) row(st.band, b, i)[i] += 1e-6;
+    band_cholesky(st.band, n, b);
+  }
+  st.factored = true;
+  ++st.factorizations;
+}
+
+inline Vec3 at3(const std::vector<double>& v, int i) { return Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]); }
+inline void add3(std::vector<double>& v, int i, const Vec3& x) {
+  v[3 * i] += x.x();
+  v[3 * i + 1] += x.y();
+  v[3 * i + 2] += x.z();
+}
+
+// out = K p with the current tangent
+void tangent_times(const OrificeModel& m, const OrificeState& st, const Shaft& sh, double a, bool with_friction,
+                   const std::vector<double>& p, std::vector<double>& out) {
+  std::fill(out.begin(), out.end(), 0.0);
+  const double r = m.long_term_ratio, scale = r + (1.0 - r) * a;
+  Mat3 B;
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    bool plat = false;
+    if (!spring_block(m, st, k, a, B, plat)) continue;
+    const Spring& sp = m.springs[k];
+    const Vec3 y = B * (at3(p, sp.i) - at3(p, sp.j));
+    add3(out, sp.i, y);
+    add3(out, sp.j, -y);
+  }
+  for (const Anchor& an : m.anchors) add3(out, an.i, an.k * scale * at3(p, an.i));
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    Vec3 nrm = Vec3::Zero();
+    if (contact_block(m, st, sh, wi, with_friction, B, nrm)) add3(out, m.wall[wi], B * at3(p, m.wall[wi]));
+  }
+}
+
+// Solves K y = rhs (in st.rhs on entry, y on return) with the current tangent:
+// conjugate gradients preconditioned by the factor of the last assembled K. The
+// factor is refreshed when it no longer converges in a few iterations.
+constexpr double kSolveTolerance = 1e-6;  // relative residual |F - K y| / |F|
+constexpr int kMaxIterations = 6;
+
+void solve(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
+  const int n = static_cast<int>(3 * m.rest.size()), b = m.band;
+  auto& res = st.cg_r;
+  auto& z = st.cg_z;
+  auto& p = st.cg_p;
+  auto& Ap = st.cg_q;
+  auto& y = st.cg_y;
+  double fnorm = 0.0;
+  for (int i = 0; i < n; ++i) fnorm += st.rhs[i] * st.rhs[i];
+  fnorm = std::sqrt(fnorm);
+  std::fill(y.begin(), y.end(), 0.0);
+  if (fnorm == 0.0) {
+    std::copy(y.begin(), y.end(), st.rhs.begin());
+    return;
+  }
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    std::copy(st.rhs.begin(), st.rhs.end(), res.begin());
+    std::fill(y.begin(), y.end(), 0.0);
+    std::copy(res.begin(), res.end(), z.begin());
+    band_solve(st.band, n, b, z);
+    std::copy(z.begin(), z.end(), p.begin());
+    double rz = 0.0;
+    for (int i = 0; i < n; ++i) rz += res[i] * z[i];
+    for (int it = 0; it < kMaxIterations; ++it) {
+      tangent_times(m, st, sh, a, with_friction, p, Ap);
+      double pAp = 0.0;
+      for (int i = 0; i < n; ++i) pAp += p[i] * Ap[i];
+      if (!(pAp > 0.0)) break;
+      const double alpha = rz / pAp;
+      double rr = 0.0;
+      for (int i = 0; i < n; ++i) {
+        y[i] += alpha * p[i];
+        res[i] -= alpha * Ap[i];
+        rr += res[i] * res[i];
+      }
+      ++st.iterations;
+      if (std::sqrt(rr) <= kSolveTolerance * fnorm) {
+        if (it >= kMaxIterations / 2) st.factored = false;  // drifting: refresh next step
+        std::copy(y.begin(), y.end(), st.rhs.begin());
+        return;
+      }
+      std::copy(res.begin(), res.end(), z.begin());
+      band_solve(st.band, n, b, z);
+      double rz1 = 0.0;
+      for (int i = 0; i < n; ++i) rz1 += res[i] * z[i];
+      const double beta = rz1 / rz;
+      rz = rz1;
+      for (int i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+    }
+    // the factor is stale: assemble the current tangent, then solve again
+    factor(m, st, sh, a, with_friction);
+  }
+  std::copy(y.begin(), y.end(), st.rhs.begin());
+}
+
+}  // namespace
+
+namespace detail {
+
+void build_network(const OrificeConfig& cfg, OrificeModel& m) {
+  const NetworkConfig& n = cfg.network;
+  m.contact_stiffness = n.contact_stiffness;
+  m.lateral_damping = n.lateral_damping;
+  m.friction = n.friction;
+  m.static_friction = n.static_friction;
+  m.friction_stiffness = n.friction_stiffness;
+  m.axial_damping = n.axial_damping;
+  m.relaxation_time = n.relaxation_time;
+  m.long_term_ratio = n.long_term_ratio;
+  m.creep_time = n.creep_time;
+  m.plateau_strain = n.plateau_strain;
+  m.plateau_ratio = n.plateau_ratio;
+  Vec3 e1, e2;
+  channel_frame(m.axis, e1, e2);
+  double total = 0.0;
+  for (const auto& sec : n.sections) total += sec.length;
+  m.channel_length = total;
+  const int rings = std::max(2, static_cast<int>(std::lround(total / n.spacing)) + 1);
+  const double dy = total / (rings - 1);
+  const int sp = n.spokes;
+  const double dtheta = 2.0 * std::numbers::pi / sp;
+  // node index: ring r, layer l (0 wall, 1 middle), spoke k
+  auto idx = [&](int r, int l, int k) { return (r * 2 + l) * sp + ((k % sp) + sp) % sp; };
+  m.rest.resize(static_cast<std::size_t>(rings * 2 * sp));
+  for (int r = 0; r < rings; ++r) {
+    const double s = r * dy;
+    const NetworkSection& sec = section_at(n, s);
+    const double rw = sec.wall_radius;
+    const double rm = 0.5 * (sec.wall_radius + n.outer_radius);
+    for (int k = 0; k < sp; ++k) {
+      const double th = k * dtheta;
+      const Vec3 dir = std::cos(th) * e1 + std::sin(th) * e2;
+      const Vec3 c = m.entry + s * m.axis;
+      m.rest[idx(r, 0, k)] = c + rw * dir;
+      m.rest[idx(r, 1, k)] = c + rm * dir;
+    }
+  }
+  const auto add = [&](int a, int b, double k, double shear = 0.0) {
+    m.springs.push_back(Spring{a, b, k, (m.rest[b] - m.rest[a]).norm(), shear});
+  };
+  for (int r = 0; r < rings; ++r) {
+    const double s = r * dy;
+    const NetworkSection& sec = section_at(n, s);
+    // the ring's share of the channel's length (half at both ends)
+    const double h = (r == 0 || r == rings - 1) ? 0.5 * dy : dy;
+    const double rw = sec.wall_radius, ro = n.outer_radius;
+    const double rm = 0.5 * (rw + ro);
+    for (int k = 0; k < sp; ++k) {
+      const double th = k * dtheta;
+      // tissue between the wall and the middle ring, and around each ring
+      // (the block between wall and middle shears too, G = E / 3 for an incompressible
+      // tissue: it holds the wall when friction drags it along or around the shaft)
+      const double kr = block(sec.modulus, 0.5 * (rw + rm) * dtheta * h, rm - rw);
+      add(idx(r, 0, k), idx(r, 1, k), kr, kr / 3.0);
+      add(idx(r, 0, k), idx(r, 0, k + 1), block(sec.wall_modulus, sec.wall_thickness * h, rw * dtheta));
+      add(idx(r, 1, k), idx(r, 1, k + 1), block(sec.modulus, (ro - rm) * 0.5 * h, rm * dtheta));
+      // and along the channel, to the next ring
+      if (r + 1 < rings) {
+        const NetworkSection& next = section_at(n, s + dy);
+        const double e = 0.5 * (sec.modulus + next.modulus);
+        const double ew = 0.5 * (sec.wall_modulus + next.wall_modulus);
+        const double tw = 0.5 * (sec.wall_thickness + next.wall_thickness);
+        add(idx(r, 0, k), idx(r + 1, 0, k), block(ew, rw * dtheta * tw, dy));
+        add(idx(r, 1, k), idx(r + 1, 1, k), block(e, rm * dtheta * (ro - rm), dy));
+      }
+      // the anchoring tissue, stiffer or softer by side: lateral, anterior, posterior
+      const double c2 = std::cos(th) * std::cos(th), s1 = std::sin(th);
+      const double side = s1 >= 0 ? sec.anchor_anterior : sec.anchor_posterior;
+      const double ea = c2 * sec.anchor_lateral + (1.0 - c2) * side;
+      const Vec3 dir = std::cos(th) * e1 + std::sin(th) * e2;
+      const Vec3 at = m.entry + s * m.axis + ro * dir;
+      const int i = idx(r, 1, k);
+      m.anchors.push_back(Anchor{i, at, block(ea, 0.5 * (rm + ro) * dtheta * h, ro - rm)});
+      m.wall.push_back(idx(r, 0, k));
+      m.wall_area.push_back(rw * dtheta * h);  // the node's patch of the channel wall
+    }
+  }
+  finish_network(m);
+}
+
+Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, double dt) {
+  Load load;
+  const double r = m.long_term_ratio;
+  const double a = arm_factor(m, dt);
+  const bool fric = has_friction(m);
+  bool refactor = !st.factored;
+  auto& f = st.force;
+  std::fill(f.begin(), f.end(), Vec3::Zero());
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    const Spring& sp = m.springs[k];
+    const Vec3 d = st.x[sp.j] - st.x[sp.i];
+    const double len = d.norm();
+    if (len <= 0.0) continue;
+    const double dl = len - sp.rest;
+    if (on_plateau(m, sp, dl) != static_cast<bool>(st.k_plateau[k])) refactor = true;
+    load.peak_strain = std::max(load.peak_strain, std::abs(dl) / sp.rest);
+    Vec3 fs = ((r * spring_force(m, sp, dl) + a * st.q_spring[k]) / len) * d;
+    if (sp.shear > 0.0) fs -= shear_force(m, st, k, d, len, a);
+    f[sp.i] += fs;
+    f[sp.j] -= fs;
+  }
+  // the tissue between the node and the jaw (pelvis) resists the node's displacement
+  // from rest in every direction; `point` (on the jaw) only places it for drawing
+  for (std::size_t k = 0; k < m.anchors.size(); ++k) {
+    const Anchor& an = m.anchors[k];
+    f[an.i] -= r * an.k * (st.x[an.i] - m.rest[an.i]) + a * st.q_anchor[k];
+  }
+  const double cos_turn = std::cos(std::numbers::pi / 180.0);
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    const int w = m.wall[wi];
+    Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
+    double pen = 0.0, s = 0.0;
+    if (!touch(sh, st.x[w], nrm, pen, at, s)) {
+      st.touching[wi] = 0;
+      st.stuck[wi] = 0;
+      if (st.k_touch[wi]) refactor = true;
+      continue;
+    }
+    const double fn = m.contact_stiffness * pen;
+    f[w] += fn * nrm;
+    Vec3 on_shaft = -fn * nrm;
+    load.peak_pressure = std::max(load.peak_pressure, fn / m.wall_area[wi]);
+    // the film between probe and tissue: viscous, lateral and along the shaft
+    const Vec3 v = sh.velocity(at);
+    const double va = sh.u.dot(v);
+    on_shaft -= m.lateral_damping * (v - va * sh.u) + m.axial_damping * va * sh.u;
+    load.M_W += (at - sh.W).cross(on_shaft);
+    if (fric) {
+      const Vec3 foot = at + sh.radius * nrm;  // the contact point on the shaft's surface
+      if (!st.touching[wi]) {
+        // first touch: stuck where it landed
+        st.stick[wi] = sh.R.transpose() * (foot - sh.W);
+        st.stuck[wi] = 1;
+      }
+      const Vec3 P = stick_point(st, wi, sh);
+      Vec3 delta = (foot - P) - nrm.dot(foot - P) * nrm;  // tangential stretch
+      const double stretch = delta.norm();
+      const double limit = (st.stuck[wi] ? m.static_friction : m.friction) * fn;
+      if (m.friction_stiffness * stretch > limit) {
+        // slip: the stick point is dragged until the spring holds mu_k N
+        st.stuck[wi] = 0;
+        const Vec3 kept = (m.friction * fn / m.friction_stiffness / stretch) * delta;
+        st.stick[wi] = sh.R.transpose() * (foot - kept - sh.W);
+        delta = kept;
+      } else if (!st.stuck[wi]) {
+        st.stuck[wi] = 1;  // slowed below mu_k N: sticks again
+      }
+      const Vec3 ft = -m.friction_stiffness * delta;  // on the node
+      f[w] += ft;
+      load.F -= ft;
+      load.M_W += (foot - sh.W).cross(-ft);  // at the contact point: a moment about W
+    }
+    st.touching[wi] = 1;
+    load.F += on_shaft;
+    ++load.contacts;
+    if (!st.k_touch[wi] || st.k_normal[wi].dot(nrm) < cos_turn)
+      refactor = true;
+  }
+  if (refactor) factor(m, st, sh, a, fric);
+  const int n = static_cast<int>(3 * m.rest.size());
+  for (std::size_t i = 0; i < m.rest.size(); ++i) {
+    st.rhs[3 * i] = f[i].x();
+    st.rhs[3 * i + 1] = f[i].y();
+    st.rhs[3 * i + 2] = f[i].z();
+  }
+  solve(m, st, sh, a, fric);
+  const double beta = -std::expm1(-dt / m.relaxation_time);
+  // creep arms: backward Euler on the change of length the step makes
+  const bool creep = r < 1.0;
+  if (creep) {
+    for (std::size_t k = 0; k < m.springs.size(); ++k) {
+      const Spring& sp = m.springs[k];
+      const Vec3 d = st.x[sp.j] - st.x[sp.i];
+      const double len = d.norm();
+      if (len <= 0.0) continue;
+      const Vec3 dxj(st.rhs[3 * sp.j], st.rhs[3 * sp.j + 1], st.rhs[3 * sp.j + 2]);
+      const Vec3 dxi(st.rhs[3 * sp.i], st.rhs[3 * sp.i + 1], st.rhs[3 * sp.i + 2]);
+      const double ddl = beta * (d / len).dot(dxj - dxi);
+      const double kp = (st.k_plateau[k] ? m.plateau_ratio : 1.0) * sp.k;
+      st.q_spring[k] = a * (st.q_spring[k] + (1.0 - r) * kp * ddl);
+      if (sp.shear > 0.0)
+        st.q_shear[k] = a * (st.q_shear[k] + (1.0 - r) * sp.shear * rest_normal_part(m, sp, beta * (dxj - dxi)));
+    }
+    for (std::size_t k = 0; k < m.anchors.size(); ++k) {
+      const Anchor& an = m.anchors[k];
+      const Vec3 dx(st.rhs[3 * an.i], st.rhs[3 * an.i + 1], st.rhs[3 * an.i + 2]);
+      st.q_anchor[k] = a * (st.q_anchor[k] + (1.0 - r) * an.k * beta * dx);
+    }
+  }
+  double fastest = 0.0;
+  for (std::size_t i = 0; i < m.rest.size(); ++i) {
+    const Vec3 dx = beta * Vec3(st.rhs[3 * i], st.rhs[3 * i + 1], st.rhs[3 * i + 2]);
+    st.x[i] += dx;
+    fastest = std::max(fastest, dx.squaredNorm());
+  }
+  load.node_rate = std::sqrt(fastest) / dt;
+  return load;
+}
+
+void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
+  // Newton on the long-term equilibrium: creep arms relaxed (q = 0), no friction load
+  std::fill(st.q_spring.begin(), st.q_spring.end(), 0.0);
+  std::fill(st.q_shear.begin(), st.q_shear.end(), Vec3::Zero());
+  std::fill(st.q_anchor.begin(), st.q_anchor.end(), Vec3::Zero());
+  const int n = static_cast<int>(3 * m.rest.size());
+  const double r = m.long_term_ratio;
+  for (int it = 0; it < 50; ++it) {
+    auto& f = st.force;
+    std::fill(f.begin(), f.end(), Vec3::Zero());
+    for (std::size_t k = 0; k < m.springs.size(); ++k) {
+      const Spring& sp = m.springs[k];
+      const Vec3 d = st.x[sp.j] - st.x[sp.i];
+      const double len = d.norm();
+      if (len <= 0.0) continue;
+      Vec3 fs = (r * spring_force(m, sp, len - sp.rest) / len) * d;
+      if (sp.shear > 0.0) fs -= shear_force(m, st, k, d, len, 0.0);
+      f[sp.i] += fs;
+      f[sp.j] -= fs;
+    }
+    for (const Anchor& an : m.anchors) f[an.i] -= r * an.k * (st.x[an.i] - m.rest[an.i]);
+    for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+      Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
+      double pen = 0.0, s = 0.0;
+      st.touching[wi] = touch(sh, st.x[m.wall[wi]], nrm, pen, at, s);
+      st.stuck[wi] = 0;
+      if (st.touching[wi]) f[m.wall[wi]] += m.contact_stiffness * pen * nrm;
+    }
+    factor(m, st, sh, 0.0, false);
+    for (std::size_t i = 0; i < m.rest.size(); ++i) {
+      st.rhs[3 * i] = f[i].x();
+      st.rhs[3 * i + 1] = f[i].y();
+      st.rhs[3 * i + 2] = f[i].z();
+    }
+    band_solve(st.band, n, m.band, st.rhs);
+    double largest = 0.0;
+    for (std::size_t i = 0; i < m.rest.size(); ++i) {
+      const Vec3 dx(st.rhs[3 * i], st.rhs[3 * i + 1], st.rhs[3 * i + 2]);
+      st.x[i] += dx;
+      largest = std::max(largest, dx.norm());
+    }
+    if (largest < 1e-10) break;  // m: far below anything the tip or the plots resolve
+  }
+  // the friction springs start unloaded where each wall node now touches
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
+    double pen = 0.0, s = 0.0;
+    st.touching[wi] = touch(sh, st.x[m.wall[wi]], nrm, pen, at, s);
+    st.stuck[wi] = st.touching[wi] && has_friction(m);
+    if (st.touching[wi]) st.stick[wi] = sh.R.transpose() * (at + sh.radius * nrm - sh.W);
+  }
+  st.factored = false;  // the step's tangent has the creep arms and friction springs
+}
+
+double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft& sh) {
+  double e = 0.0;
+  const double r = m.long_term_ratio;
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    const Spring& sp = m.springs[k];
+    e += r * spring_energy(m, sp, (st.x[sp.j] - st.x[sp.i]).norm() - sp.rest);
+    if (r < 1.0) e += st.q_spring[k] * st.q_spring[k] / (2.0 * (1.0 - r) * sp.k);
+    if (sp.shear > 0.0) {
+      const Vec3 d = st.x[sp.j] - st.x[sp.i];
+      e += 0.5 * r * sp.shear * rest_normal_part(m, sp, d - (m.rest[sp.j] - m.rest[sp.i])).squaredNorm();
+      if (r < 1.0) e += st.q_shear[k].squaredNorm() / (2.0 * (1.0 - r) * sp.shear);
+    }
+  }
+  for (std::size_t k = 0; k < m.anchors.size(); ++k) {
+    const Anchor& an = m.anchors[k];
+    e += 0.5 * r * an.k * (st.x[an.i] - m.rest[an.i]).squaredNorm();
+    if (r < 1.0) e += st.q_anchor[k].squaredNorm() / (2.0 * (1.0 - r) * an.k);
+  }
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
+    double pen = 0.0, s = 0.0;
+    if (!touch(sh, st.x[m.wall[wi]], nrm, pen, at, s)) continue;
+    e += 0.5 * m.contact_stiffness * pen * pen;
+    if (has_friction(m) && st.touching[wi]) {
+      const Vec3 foot = at + sh.radius * nrm;
+      const Vec3 P = stick_point(st, wi, sh);
+      const Vec3 delta = (foot - P) - nrm.dot(foot - P) * nrm;
+      // an elastic-plastic spring: stretch beyond its slip limit is slip, not energy
+      const double cap = (st.stuck[wi] ? m.static_friction : m.friction) * m.contact_stiffness * pen /
+                         m.friction_stiffness;
+      const double held = std::min(delta.norm(), cap);
+      e += 0.5 * m.friction_stiffness * held * held;
+    }
+  }
+  return e;
+}
+
+}  // namespace detail
+
+void finish_network(OrificeModel& m) {
+  int reach = 0;
+  for (const Spring& sp : m.springs) reach = std::max(reach, std::abs(sp.i - sp.j));
+  m.band = 3 * reach + 2;
+  if (m.wall_area.size() != m.wall.size()) m.wall_area.resize(m.wall.size(), 1.0);
+}
+
+}  // namespace keyhole::orifice
