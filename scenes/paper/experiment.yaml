@@ -9,7 +9,7 @@ seed: 2024
 time:
   duration: 40.0
   dt: 0.001
-  settle: 2.0
+  settle: {max: 5.0}   # until rest (see README, "Orifices"), at most 5 s
 orifice:
   type: foam
   point: [0.25, 0.20, -0.30]

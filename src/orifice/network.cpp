@@ -534,12 +534,15 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
 }
 
 void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
-  // Newton on the long-term equilibrium: creep arms relaxed (q = 0), no friction load
+  // Newton on the long-term equilibrium: creep arms relaxed (q = 0); the friction
+  // springs keep their stick points (a new contact sticks where it lands), so what
+  // friction holds stays held
   std::fill(st.q_spring.begin(), st.q_spring.end(), 0.0);
   std::fill(st.q_shear.begin(), st.q_shear.end(), Vec3::Zero());
   std::fill(st.q_anchor.begin(), st.q_anchor.end(), Vec3::Zero());
   const int n = static_cast<int>(3 * m.rest.size());
   const double r = m.long_term_ratio;
+  const bool fric = has_friction(m);
   for (int it = 0; it < 50; ++it) {
     auto& f = st.force;
     std::fill(f.begin(), f.end(), Vec3::Zero());
@@ -557,11 +560,24 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
     for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
       Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
       double pen = 0.0, s = 0.0;
+      const bool was = st.touching[wi];
       st.touching[wi] = touch(sh, st.x[m.wall[wi]], nrm, pen, at, s);
-      st.stuck[wi] = 0;
-      if (st.touching[wi]) f[m.wall[wi]] += m.contact_stiffness * pen * nrm;
+      if (!st.touching[wi]) {
+        st.stuck[wi] = 0;
+        continue;
+      }
+      const int w = m.wall[wi];
+      f[w] += m.contact_stiffness * pen * nrm;
+      if (!fric) continue;
+      const Vec3 foot = at + sh.radius * nrm;
+      if (!was) {
+        st.stick[wi] = sh.R.transpose() * (foot - sh.W);
+        st.stuck[wi] = 1;
+      }
+      const Vec3 P = stick_point(st, wi, sh);
+      f[w] -= m.friction_stiffness * ((foot - P) - nrm.dot(foot - P) * nrm);
     }
-    factor(m, st, sh, 0.0, false);
+    factor(m, st, sh, 0.0, fric);
     for (std::size_t i = 0; i < m.rest.size(); ++i) {
       st.rhs[3 * i] = f[i].x();
       st.rhs[3 * i + 1] = f[i].y();
@@ -576,15 +592,7 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
     }
     if (largest < 1e-10) break;  // m: far below anything the tip or the plots resolve
   }
-  // the friction springs start unloaded where each wall node now touches
-  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
-    Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
-    double pen = 0.0, s = 0.0;
-    st.touching[wi] = touch(sh, st.x[m.wall[wi]], nrm, pen, at, s);
-    st.stuck[wi] = st.touching[wi] && has_friction(m);
-    if (st.touching[wi]) st.stick[wi] = sh.R.transpose() * (at + sh.radius * nrm - sh.W);
-  }
-  st.factored = false;  // the step's tangent has the creep arms and friction springs
+  st.factored = false;  // the step's tangent has the creep arms
 }
 
 double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft& sh) {

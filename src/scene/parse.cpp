@@ -287,7 +287,7 @@ class Reader {
     if (const SNode* n = root.find("instrument")) instrument(*n, s.instrument);
     if (const SNode* n = root.find("orifice")) orifice(*n, s.orifice);
     // physical orifices settle the probe in the tissue before t = 0 unless told
-    if (!settle_written_ && s.orifice.type != OrificeType::jacobian) s.settle = 2.0;
+    if (!settle_written_ && s.orifice.type != OrificeType::jacobian) s.settle = 5.0;
     network_stability(root, s);
     if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
     if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
@@ -316,7 +316,7 @@ class Reader {
         // {max, tip_speed, network_rate, hold}: settle until rest, capped at max
         if (open_map(*st, "time.settle", {"max", "tip_speed", "network_rate", "hold"})) {
           if (const SNode* v = st->find("max")) number(*v, "time.settle.max", closed(0, 600), s.settle);
-          else s.settle = 2.0;
+          else s.settle = 5.0;
           if (const SNode* v = st->find("tip_speed"))
             number(*v, "time.settle.tip_speed", left_open(0, 1), s.settle_rest.tip_speed);
           if (const SNode* v = st->find("network_rate"))

@@ -118,10 +118,13 @@ void Trial::settle(double duration, const Vec3& offset) {
 
 void Trial::settle_to_rest(double cap, const Vec3& offset) {
   // The stiff hold of settle(), moved to W0 + offset over min(1 s, cap / 2), then held
-  // until the tip and the network are at rest. The tissue is put at its relaxed rest
-  // for the probe where it is (a quasi-static solve: creep arms relaxed, friction
-  // springs unloaded) after the move and every 0.1 s of the hold, so a creep of tens
-  // of seconds costs no tens of seconds of settling.
+  // until at rest. The tissue is put at its relaxed rest for the probe where it is (a
+  // quasi-static solve: creep arms relaxed, friction springs unloaded) at the start
+  // and every 0.1 s after the move: the arm then finds its balance on the long-term
+  // stiffness in a few cycles (the mismatch shrinks by 1 - E_inf / E0 a cycle), so a
+  // creep of seconds costs no seconds of settling. At rest: over `hold`, the tip's
+  // mean speed across each cycle and the network's rate at its end stay below the
+  // thresholds.
   const control::ControllerParams trial_params = params_;
   params_ = probe_hold_gains();
   params_.dt = dt_;
@@ -131,29 +134,34 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
   const Vec3 W_start = model_.W0;
   const std::int64_t cap_n = std::max<std::int64_t>(1, std::llround(cap / dt_));
   const std::int64_t ramp_n = std::max<std::int64_t>(1, std::llround(std::min(1.0, 0.5 * cap) / dt_));
-  const std::int64_t relax_every = std::max<std::int64_t>(1, std::llround(0.1 / dt_));
-  const std::int64_t hold_n = std::llround(rest.hold / dt_);
-  std::int64_t i = 0, quiet = 0;
-  Vec3 T_prev = T_;
+  const std::int64_t cycle_n = std::max<std::int64_t>(1, std::llround(0.1 / dt_));
+  const int quiet_needed = std::max(1, static_cast<int>(std::ceil(rest.hold / (cycle_n * dt_) - 1e-9)));
+  orifice::relax(model_.orifice, tissue_, shaft_);
+  std::int64_t i = 0;
+  int quiet = 0;
+  Vec3 T_cycle = T_;
   while (i < cap_n && !done_) {
     ++i;
     ctrl_.W_d = W_start + ramp(static_cast<double>(i) / static_cast<double>(ramp_n)) * offset;
-    if (i >= ramp_n && (i - ramp_n) % relax_every == 0) {
-      orifice::relax(model_.orifice, tissue_, shaft_);
-      quiet = 0;
-    }
     control();
     actuate();
     physics();
     sense();
-    const bool still = (T_ - T_prev).norm() / dt_ < rest.tip_speed && load_.node_rate < rest.network_rate;
-    T_prev = T_;
-    quiet = still ? quiet + 1 : 0;
-    if (i >= ramp_n && quiet >= hold_n) break;
+    if (i >= ramp_n && (i - ramp_n) % cycle_n == 0) {
+      const double speed = (T_ - T_cycle).norm() / (static_cast<double>(cycle_n) * dt_);
+      const bool still = i > ramp_n && speed < rest.tip_speed && load_.node_rate < rest.network_rate;
+      quiet = still ? quiet + 1 : 0;
+      T_cycle = T_;
+      if (quiet >= quiet_needed) break;
+      orifice::relax(model_.orifice, tissue_, shaft_);
+    }
   }
   result_.settle_time = static_cast<double>(i) * dt_;
-  ctrl_.W_d = W_start + offset;
-  ctrl_.integral *= trial_params.ki > 0.0 ? params_.ki / trial_params.ki : 0.0;
+  // hand the whole held force to the trial's PI (its integral), so t = 0 starts from
+  // the force balance the hold reached
+  const Vec3 held = params_.ki * ctrl_.integral + params_.kp * (ctrl_.W_d - W_);
+  ctrl_.integral = trial_params.ki > 0.0 ? Vec3(held / trial_params.ki) : Vec3::Zero();
+  ctrl_.W_d = W_;
   params_ = trial_params;
 }
 

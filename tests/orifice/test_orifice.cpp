@@ -237,3 +237,227 @@ TEST(Scenes, EveryShippedSceneValidates) {
 
 }  // namespace
 }  // namespace keyhole::testing
+
+namespace keyhole::testing {
+namespace {
+
+// A shaft along the network's channel, displaced sideways by `side` (m, along x).
+orifice::Shaft channel_shaft(const orifice::OrificeModel& m, double side) {
+  orifice::Shaft sh;
+  sh.W = m.entry - 0.2 * m.axis + Vec3(side, 0, 0);
+  sh.u = m.axis;
+  sh.length = 0.3;
+  sh.radius = 0.011;
+  return sh;
+}
+
+// least-squares time constant of y(t) = A exp(-t / tau) over the samples
+double fit_time_constant(const std::vector<double>& t, const std::vector<double>& y) {
+  double n = 0, st = 0, sl = 0, stt = 0, stl = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (!(y[i] > 0.0)) continue;
+    const double l = std::log(y[i]);
+    n += 1;
+    st += t[i];
+    sl += l;
+    stt += t[i] * t[i];
+    stl += t[i] * l;
+  }
+  const double slope = (n * stl - st * sl) / (n * stt - st * st);
+  return -1.0 / slope;
+}
+
+TEST(Relaxation, ProbeReactionDecaysWithTheRelaxationTime) {
+  // creep off: the probe steps 0.3 mm sideways in the foam and is held; the reaction
+  // relaxes from the contacts' instantaneous push to the network's equilibrium
+  OrificeConfig cfg = default_orifice(OrificeType::foam);
+  cfg.network.long_term_ratio = 1.0;
+  const orifice::OrificeModel m = orifice::build_orifice(cfg);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::relax(m, st, channel_shaft(m, 0.0));
+  const orifice::Shaft sh = channel_shaft(m, 3e-4);
+  const double dt = 1e-3;
+  std::vector<double> fx;
+  for (int k = 0; k < 400; ++k) fx.push_back(orifice::step(m, st, sh, dt).F.x());
+  const double f_inf = fx.back();
+  std::vector<double> t, y;
+  // the load of step k is that of the state after k steps
+  for (int k = 1; k <= static_cast<int>(3 * m.relaxation_time / dt); ++k) {
+    t.push_back(k * dt);
+    y.push_back(std::abs(fx[k] - f_inf));
+  }
+  const double tau = fit_time_constant(t, y);
+  std::printf("relaxation: fitted %.3f ms against relaxation_time %.3f ms (reaction %.3f -> %.3f N)\n",
+              tau * 1e3, m.relaxation_time * 1e3, fx[0], f_inf);
+  EXPECT_NEAR(tau, m.relaxation_time, 0.10 * m.relaxation_time);
+  EXPECT_GT(std::abs(fx[0] - f_inf), 0.1 * std::abs(f_inf));  // a real transient
+}
+
+// One node on a standard-linear-solid anchor, pushed by a soft contact: a nearly
+// constant load. Analytic: an SLS (k, r k, tau_s) in series with the contact k_c
+// creeps with a single time constant tau_s (k_c + k) / (k_c + r k), from
+// x0 = k_c p / (k_c + k) to x_inf = k_c p / (k_c + r k) (tau_s / r as k_c -> 0).
+TEST(Creep, OneElementFollowsTheAnalyticSlsCurve) {
+  orifice::OrificeModel m;
+  m.type = OrificeType::foam;
+  const double radius = 0.011, p = 0.01, k = 1000.0, kc = 20.0;
+  m.rest = {Vec3(radius - p, 0.1, 0.0)};
+  m.anchors = {orifice::Anchor{0, m.rest[0], k}};
+  m.wall = {0};
+  m.wall_area = {1e-4};
+  m.contact_stiffness = kc;
+  m.relaxation_time = 0.01;
+  m.long_term_ratio = 0.4;
+  m.creep_time = 1.0;
+  orifice::finish_network(m);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::Shaft sh;
+  sh.W = Vec3(0, 0, 0);
+  sh.u = Vec3::UnitY();
+  sh.radius = radius;
+  const double r = m.long_term_ratio;
+  const double x0 = kc * p / (kc + k), x_inf = kc * p / (kc + r * k);
+  const double tau_c = m.creep_time * (kc + k) / (kc + r * k);
+  const double dt = 1e-3;
+  double worst = 0.0;
+  for (int i = 1; i <= 8000; ++i) {
+    orifice::step(m, st, sh, dt);
+    const double t = i * dt;
+    const double x = st.x[0].x() - m.rest[0].x();
+    if (t < 10 * m.relaxation_time) continue;  // the node's own fast relaxation
+    const double analytic = x_inf - (x_inf - x0) * std::exp(-t / tau_c);
+    worst = std::max(worst, std::abs(x - analytic) / (x_inf - x0));
+  }
+  std::printf("SLS element: creep time %.3f s (tau_s / r = %.3f s), worst deviation %.2f %% of the creep\n",
+              tau_c, m.creep_time / r, 100 * worst);
+  EXPECT_LT(worst, 0.05);
+  EXPECT_NEAR(tau_c, m.creep_time / r, 0.05 * m.creep_time / r);  // nearly a constant load
+}
+
+TEST(Creep, NetworkReactionFollowsTheAnalyticSlsCurve) {
+  // the foam with stiff contacts (the probe imposes the wall's displacement): every
+  // spring and anchor shares E_inf / E0 and tau_s, so the reaction to a held 0.3 mm
+  // step relaxes as one SLS: R(t) = R_inf + (R0 - R_inf) exp(-t / tau_s), R_inf = r R0
+  OrificeConfig cfg = default_orifice(OrificeType::foam);
+  cfg.network.contact_stiffness = 1e5;
+  cfg.network.plateau_strain = 0.0;
+  cfg.network.static_friction = cfg.network.friction = 0.0;
+  cfg.network.long_term_ratio = 0.5;
+  cfg.network.creep_time = 1.0;
+  const orifice::OrificeModel m = orifice::build_orifice(cfg);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::relax(m, st, channel_shaft(m, 0.0));
+  const double base = orifice::step(m, st, channel_shaft(m, 0.0), 1e-3).F.x();
+  orifice::relax(m, st, channel_shaft(m, 0.0));
+  // the network's instantaneous (E0) reaction to the step: a creep-free twin
+  OrificeConfig elastic = cfg;
+  elastic.network.long_term_ratio = 1.0;
+  const orifice::OrificeModel m0 = orifice::build_orifice(elastic);
+  orifice::OrificeState s0 = orifice::initial_state(m0);
+  const orifice::Shaft sh = channel_shaft(m, 3e-4);
+  orifice::relax(m0, s0, channel_shaft(m, 0.0));
+  double R0 = 0.0;
+  for (int i = 0; i < 300; ++i) R0 = orifice::step(m0, s0, sh, 1e-3).F.x() - base;  // 30 relaxation times
+  const double r = m.long_term_ratio, tau_s = m.creep_time;
+  const double dt = 1e-3;
+  double worst = 0.0, R_end = 0.0;
+  for (int i = 1; i <= 4000; ++i) {
+    const double R = orifice::step(m, st, sh, dt).F.x() - base;
+    const double t = (i - 1) * dt;
+    R_end = R;
+    if (t < 0.1) continue;  // ten relaxation times: the nodes' own transient
+    const double analytic = r * R0 + (1 - r) * R0 * std::exp(-t / tau_s);
+    worst = std::max(worst, std::abs(R - analytic) / std::abs(analytic));
+  }
+  std::printf("SLS network: R0 %.4f N, R(4 s) %.4f N (analytic %.4f N), worst deviation %.2f %%\n", R0, R_end,
+              r * R0 + (1 - r) * R0 * std::exp(-3.999 / tau_s), 100 * worst);
+  EXPECT_LT(worst, 0.05);
+}
+
+TEST(Friction, PulledBlockBreaksAwayAtStaticFriction) {
+  // one wall node on an anchor, pressed by the shaft, the shaft pulled slowly along
+  // its axis: the friction force grows (stick) to mu_s N, then drops to mu_k N (slip)
+  orifice::OrificeModel m;
+  m.type = OrificeType::foam;
+  const double radius = 0.011;
+  m.rest = {Vec3(radius - 1e-3, 0.1, 0.0)};
+  m.anchors = {orifice::Anchor{0, m.rest[0], 200.0}};
+  m.wall = {0};
+  m.wall_area = {1e-4};
+  m.contact_stiffness = 2000.0;
+  m.static_friction = 0.3;
+  m.friction = 0.2;
+  m.friction_stiffness = 2000.0;
+  m.relaxation_time = 0.01;
+  orifice::finish_network(m);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::Shaft sh;
+  sh.u = Vec3::UnitY();
+  sh.radius = radius;
+  const double v = 1e-3, dt = 1e-3;  // 1 mm/s
+  double peak = 0.0, N_at_peak = 0.0, last_ratio = 0.0;
+  for (int i = 0; i < 5000; ++i) {
+    sh.W = Vec3(0, v * i * dt, 0);
+    sh.v_W = Vec3(0, v, 0);
+    const orifice::Load l = orifice::step(m, st, sh, dt);
+    const double axial = std::abs(l.F.y()), N = std::abs(l.F.x());
+    if (axial > peak) {
+      peak = axial;
+      N_at_peak = N;
+    }
+    last_ratio = axial / N;
+  }
+  std::printf("pulled block: peak friction %.4f N at N = %.4f N (mu_s N = %.4f N), sliding mu %.4f\n", peak,
+              N_at_peak, m.static_friction * N_at_peak, last_ratio);
+  EXPECT_NEAR(peak, m.static_friction * N_at_peak, 0.02 * m.static_friction * N_at_peak);
+  EXPECT_NEAR(last_ratio, m.friction, 0.02 * m.friction);
+}
+
+TEST(Friction, WallIsDraggedAlongBySlowInsertionThenHeld) {
+  // the probe slides 4 mm into the foam at 2 mm/s, then stops: the wall nodes it
+  // touches are dragged along (the tissue shears), as far as mu_s allows, and stay
+  OrificeConfig cfg = default_orifice(OrificeType::foam);
+  const orifice::OrificeModel m = orifice::build_orifice(cfg);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::Shaft sh = channel_shaft(m, 0.0);
+  const Vec3 W0 = sh.W;
+  orifice::relax(m, st, sh);
+  auto mean_axial = [&] {
+    double s = 0;
+    for (auto w : m.wall) s += (st.x[w] - m.rest[w]).dot(m.axis);
+    return s / static_cast<double>(m.wall.size());
+  };
+  const double v = 2e-3, dt = 1e-3;
+  std::vector<double> along;
+  for (int i = 1; i <= 4000; ++i) {
+    const bool moving = i <= 2000;
+    sh.W = W0 + (moving ? v * i * dt : v * 2.0) * m.axis;
+    sh.v_W = moving ? Vec3(v * m.axis) : Vec3::Zero();
+    orifice::step(m, st, sh, dt);
+    along.push_back(mean_axial());
+  }
+  std::printf("wall dragged: %.4f mm at 0.5 s, %.4f mm at 2 s (stop), %.4f mm at 4 s\n", along[499] * 1e3,
+              along[1999] * 1e3, along.back() * 1e3);
+  EXPECT_GT(along[499], 0.0);
+  EXPECT_GT(along[1999], 1e-5);          // dragged into the channel by > 10 um
+  EXPECT_LT(along[1999], 2e-3);          // but slipping: far less than the 4 mm insertion
+  EXPECT_LT(std::abs(along.back() - along[2999]), 0.05 * along[1999]);  // held at rest
+}
+
+TEST(Settle, EveryPhysicalSceneIsAtRestAfterSettling) {
+  for (const char* f : {"scenes/orifices/fulcrum.yaml", "scenes/orifices/foam.yaml", "scenes/orifices/rectal.yaml"}) {
+    const Scene s = load_scene(scene_path(f), {"time.duration=10", "render.times=[0]",
+                                               "trials=[{name: hold, delta_T: [0, 0, 0], mode: locked}]"});
+    const sim::WorldModel m = sim::build_model(s);
+    sim::Trial trial(m, s.trials[0]);
+    const Vec3 T0 = trial.tip();
+    const sim::TrialResult r = trial.finish();
+    const double drift = (r.log.back().T - T0).norm();
+    std::printf("%s: settled in %.3f s, tip drift %.4f mm in 10 s\n", f, r.settle_time, drift * 1e3);
+    EXPECT_LT(drift, 0.05 * kMm) << f;
+    EXPECT_LE(r.settle_time, s.settle + 1e-9) << f;
+  }
+}
+
+}  // namespace
+}  // namespace keyhole::testing
