@@ -250,6 +250,8 @@ void BM_network_step(benchmark::State& state) {
   }
   const double springs = static_cast<double>(m.springs.size());
   state.counters["nodes"] = static_cast<double>(m.rest.size());
+  state.counters["factorizations"] = static_cast<double>(s.factorizations);
+  state.counters["cg_iterations"] = static_cast<double>(s.iterations);
   state.counters["springs"] = springs;
   // kIsRate | kInvert: time / value; the 1e-9 makes it nanoseconds per spring and step
   state.counters["ns_per_spring"] =

@@ -6,9 +6,9 @@
 // relaxes with the same time constant tau. Each step is one linearised implicit
 // solve, K dx = beta F with beta = 1 - exp(-dt / tau): exact exponential decay of a
 // linear network at any dt. K is a band matrix (rings of nodes along the channel);
-// its band Cholesky factor is reused while the contact set, the stick states and the
-// plateau states do not change and contact normals turn less than a degree, as the
-// preconditioner of a conjugate-gradient solve with the current tangent.
+// its band Cholesky factor is reused as the preconditioner of a conjugate-gradient
+// solve with the current tangent (to a relative residual of 1e-4), refreshed when a
+// contact is made or lost or when the solve needs more than a few iterations.
 //
 // Springs and anchors are standard linear solids: a long-term spring r k in parallel
 // with a Maxwell arm ((1 - r) k, relaxation time tau_s), integrated by backward Euler.
@@ -271,8 +271,8 @@ void tangent_times(const OrificeModel& m, const OrificeState& st, const Shaft& s
 // Solves K y = rhs (in st.rhs on entry, y on return) with the current tangent:
 // conjugate gradients preconditioned by the factor of the last assembled K. The
 // factor is refreshed when it no longer converges in a few iterations.
-constexpr double kSolveTolerance = 1e-6;  // relative residual |F - K y| / |F|
-constexpr int kMaxIterations = 6;
+constexpr double kSolveTolerance = 1e-4;  // relative residual |F - K y| / |F|
+constexpr int kMaxIterations = 8;
 
 void solve(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
   const int n = static_cast<int>(3 * m.rest.size()), b = m.band;
@@ -311,7 +311,6 @@ void solve(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, b
       }
       ++st.iterations;
       if (std::sqrt(rr) <= kSolveTolerance * fnorm) {
-        if (it >= kMaxIterations / 2) st.factored = false;  // drifting: refresh next step
         std::copy(y.begin(), y.end(), st.rhs.begin());
         return;
       }
@@ -428,7 +427,6 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     const double len = d.norm();
     if (len <= 0.0) continue;
     const double dl = len - sp.rest;
-    if (on_plateau(m, sp, dl) != static_cast<bool>(st.k_plateau[k])) refactor = true;
     load.peak_strain = std::max(load.peak_strain, std::abs(dl) / sp.rest);
     Vec3 fs = ((r * spring_force(m, sp, dl) + a * st.q_spring[k]) / len) * d;
     if (sp.shear > 0.0) fs -= shear_force(m, st, k, d, len, a);
@@ -441,15 +439,14 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     const Anchor& an = m.anchors[k];
     f[an.i] -= r * an.k * (st.x[an.i] - m.rest[an.i]) + a * st.q_anchor[k];
   }
-  const double cos_turn = std::cos(std::numbers::pi / 180.0);
   for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
     const int w = m.wall[wi];
     Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
     double pen = 0.0, s = 0.0;
     if (!touch(sh, st.x[w], nrm, pen, at, s)) {
+      if (st.touching[wi]) refactor = true;  // a lost contact
       st.touching[wi] = 0;
       st.stuck[wi] = 0;
-      if (st.k_touch[wi]) refactor = true;
       continue;
     }
     const double fn = m.contact_stiffness * pen;
@@ -486,14 +483,12 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
       load.F -= ft;
       load.M_W += (foot - sh.W).cross(-ft);  // at the contact point: a moment about W
     }
+    if (!st.touching[wi]) refactor = true;  // a new contact: K gains k_c there
     st.touching[wi] = 1;
     load.F += on_shaft;
     ++load.contacts;
-    if (!st.k_touch[wi] || st.k_normal[wi].dot(nrm) < cos_turn)
-      refactor = true;
   }
   if (refactor) factor(m, st, sh, a, fric);
-  const int n = static_cast<int>(3 * m.rest.size());
   for (std::size_t i = 0; i < m.rest.size(); ++i) {
     st.rhs[3 * i] = f[i].x();
     st.rhs[3 * i + 1] = f[i].y();
