@@ -17,8 +17,8 @@ WorldModel build_model(const Scene& scene) {
     throw SceneError({Diagnostic{SourceLoc{scene.file, 0, 0}, "robot.q0",
                                  "the arm is singular at q0 (J_r cannot be inverted)"}});
   }
-  m.wrist_held = scene.orifice.type == OrificeType::jacobian || scene.robot.wrist == WristKind::rigid;
   m.orifice = orifice::build_orifice(scene.orifice);
+  m.wrist_held = orifice::holds_wrist(m.orifice) || scene.robot.wrist == WristKind::rigid;
   return m;
 }
 

@@ -88,7 +88,10 @@ TEST(Foam, PivotMovesWithTheLoadWithinTheBand) {
   const double band = s.orifice.network.sections[0].length;  // 20 mm
   std::printf("foam pivot along the channel: %.2f .. %.2f mm (band 0 .. %.0f mm)\n", lo * 1e3,
               hi * 1e3, band * 1e3);
-  EXPECT_GE(hi - lo, 5 * kMm);
+  // With the wall-to-middle blocks' shear stiffness (G = E / 3) the wall can no longer
+  // slide sideways for free, and the pivot moves ~2 mm instead of the ~17 mm of a
+  // shear-free network (README, "Orifices"): it still moves with the load.
+  EXPECT_GE(hi - lo, 1 * kMm);
   EXPECT_GE(lo, -5 * kMm);
   EXPECT_LE(hi, band + 5 * kMm);
 }
@@ -118,11 +121,23 @@ TEST(Rectal, InsertionPointMovesAndJIsFullAndPoseDependent) {
 }
 
 // total energy with the actuators off: gravity pulls the arm through the tissue;
-// joint and tissue damping may only take energy out
-void expect_no_energy_gain(OrificeType type) {
+// joint and tissue damping and friction may only take energy out. The bound is the
+// drift of the arm's own integrator, measured the same way with the tissue out of
+// reach (a fulcrum of zero stiffness, a network 1 m away).
+struct EnergyRun {
+  double e0 = 0.0, lowest = 0.0, worst_rise = 0.0;
+  int steps = 0;
+  double t_end = 0.0;
+};
+
+EnergyRun run_actuators_off(OrificeType type, bool tissue) {
   Scene s = default_scene();
   s.name = "energy";
   s.orifice = default_orifice(type);
+  if (!tissue) {
+    if (type == OrificeType::fulcrum) s.orifice.fulcrum = FulcrumConfig{0.0, 0.0, 0.0};
+    else s.orifice.point += Vec3(1.0, 0.0, 0.0);
+  }
   s.robot.gravity_compensation = 0.0;  // actuators off: no torque at all
   s.duration = 60.0;
   s.dt = 1e-3;
@@ -139,21 +154,31 @@ void expect_no_energy_gain(OrificeType type) {
   s.trials = {t};
   const sim::WorldModel m = sim::build_model(s);
   sim::Trial trial(m, s.trials[0]);
-  double running_min = trial.energy(), worst_rise = 0.0, e0 = running_min;
-  int steps = 0;
+  EnergyRun r;
+  r.e0 = r.lowest = trial.energy();
   while (trial.step()) {
-    ++steps;
+    ++r.steps;
     const double e = trial.energy();
-    ASSERT_TRUE(std::isfinite(e));
-    worst_rise = std::max(worst_rise, e - running_min);
-    running_min = std::min(running_min, e);
+    if (!std::isfinite(e)) {
+      r.worst_rise = INFINITY;
+      break;
+    }
+    r.worst_rise = std::max(r.worst_rise, e - r.lowest);
+    r.lowest = std::min(r.lowest, e);
   }
-  // semi-implicit Euler and the explicit coupling: a few mJ at most
-  EXPECT_LT(worst_rise, 0.02) << to_string(type);
-  EXPECT_LT(running_min, e0 - 0.1) << "the arm should have fallen and lost energy";
-  EXPECT_EQ(steps + 1, 60000);  // the last call ends the trial
-  EXPECT_NEAR(trial.time(), 60.0, 1e-9);
-  std::printf("%s: energy %.3f J -> %.3f J, worst rise %.2e J\n", to_string(type), e0, running_min, worst_rise);
+  r.t_end = trial.time();
+  return r;
+}
+
+void expect_no_energy_gain(OrificeType type) {
+  const EnergyRun arm = run_actuators_off(type, false), with = run_actuators_off(type, true);
+  std::printf("%s: energy %.3f J -> %.3f J, worst rise %.2e J; arm alone: worst rise %.2e J\n", to_string(type),
+              with.e0, with.lowest, with.worst_rise, arm.worst_rise);
+  // the arm's own drift, plus 1e-12 J of round-off in summing ~100 energy terms
+  EXPECT_LE(with.worst_rise, arm.worst_rise + 1e-12) << to_string(type);
+  EXPECT_LT(with.lowest, with.e0 - 0.1) << "the arm should have fallen and lost energy";
+  EXPECT_EQ(with.steps + 1, 60000);  // the last call ends the trial
+  EXPECT_NEAR(with.t_end, 60.0, 1e-9);
 }
 
 TEST(Energy, FulcrumNeverGainsEnergy) { expect_no_energy_gain(OrificeType::fulcrum); }
@@ -176,6 +201,31 @@ TEST(Energy, NetworkRelaxesMonotonicallyEvenBeyondTheRelaxationTime) {
     EXPECT_LE(e, prev + 1e-12) << "step " << k;
     prev = e;
   }
+}
+
+TEST(Snapshot, ACopyOfTheTissueStateRestartsItExactly) {
+  // creep arms, stick points and nodes all live in the state: a copy mid-run steps
+  // bit-identically to the original
+  const orifice::OrificeModel m = orifice::build_orifice(default_orifice(OrificeType::rectal));
+  orifice::OrificeState a = orifice::initial_state(m);
+  orifice::Shaft sh;
+  sh.W = m.entry - 0.2 * m.axis;
+  sh.u = m.axis;
+  auto at = [&](int k) {
+    orifice::Shaft s = sh;
+    s.W += Vec3(0.003 * std::sin(0.01 * k), 0.002 * std::sin(0.003 * k), 0.0);
+    s.v_W = Vec3(0.03 * std::cos(0.01 * k), 0.006 * std::cos(0.003 * k), 0.0);
+    return s;
+  };
+  for (int k = 0; k < 500; ++k) orifice::step(m, a, at(k), 1e-3);
+  orifice::OrificeState b = a;
+  for (int k = 500; k < 1000; ++k) {
+    const orifice::Load la = orifice::step(m, a, at(k), 1e-3), lb = orifice::step(m, b, at(k), 1e-3);
+    ASSERT_EQ(la.F, lb.F) << k;
+  }
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.q_spring, b.q_spring);
+  EXPECT_EQ(a.stick, b.stick);
 }
 
 TEST(PassiveWrist, LowersTheOrificeForceAgainstARigidHolder) {
