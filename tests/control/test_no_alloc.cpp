@@ -4,6 +4,7 @@
 // thread that opened it.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstddef>
 #include <cstdlib>
 #include <new>
@@ -11,6 +12,7 @@
 
 #include "control/controller.hpp"
 #include "control/linalg.hpp"
+#include "orifice/orifice.hpp"
 
 namespace {
 
@@ -123,6 +125,30 @@ TEST(NoAlloc, ControlLocked) {
   const Command cmd = control_locked(p, s, W, Wdot);
   keep(cmd);
   EXPECT_EQ(c.count(), 0);
+}
+
+TEST(NoAlloc, TissueNetworkStep) {
+  // the rectal network (creep, friction) with the probe moving: contacts made and
+  // lost, factor refreshes, slips; the first step sizes nothing either
+  const orifice::OrificeModel m = orifice::build_orifice(default_orifice(OrificeType::rectal));
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::Shaft sh;
+  sh.u = m.axis;
+  long n = 0;
+  std::int64_t refreshed = 0;
+  {
+    CountAllocations c;
+    for (int k = 0; k < 300; ++k) {
+      sh.W = m.entry - 0.2 * m.axis + Vec3(0.004 * std::sin(0.02 * k), 0.003 * std::sin(0.01 * k), 0.0);
+      sh.v_W = Vec3(0.08 * std::cos(0.02 * k), 0.03 * std::cos(0.01 * k), 0.0);
+      const orifice::Load l = orifice::step(m, st, sh, 1e-3);
+      keep(l);
+    }
+    n = c.count();
+    refreshed = st.factorizations;
+  }
+  EXPECT_EQ(n, 0);
+  EXPECT_GT(refreshed, 1);  // the factor was really refreshed inside the counted steps
 }
 
 class NoAllocAdjust : public ::testing::TestWithParam<ControllerType> {};
