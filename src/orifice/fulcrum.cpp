@@ -1,5 +1,8 @@
 // The fulcrum: a stiff soft constraint pulls the shaft's closest point to A, with
 // lateral and axial damping.
+#include <cmath>
+#include <numbers>
+
 #include <Eigen/Geometry>
 
 #include "orifice/kinds.hpp"
@@ -28,6 +31,19 @@ double fulcrum_energy(const OrificeModel& m, const Shaft& sh) {
   const Vec3 d = p - m.A;
   const Vec3 lat = d - sh.u.dot(d) * sh.u;
   return 0.5 * m.fulcrum.stiffness * lat.squaredNorm();
+}
+
+// a marker at A and a ring around the channel axis there
+void fulcrum_drawing(const OrificeModel& m, Drawing& d) {
+  const Vec3 u = m.axis.unitOrthogonal(), w = m.axis.cross(u);
+  constexpr int n = 32;
+  constexpr double r = 0.022;
+  for (int k = 0; k < n; ++k) {
+    const double a0 = 2 * std::numbers::pi * k / n, a1 = 2 * std::numbers::pi * (k + 1) / n;
+    d.segments.push_back(DrawSegment{m.A + r * (std::cos(a0) * u + std::sin(a0) * w),
+                                     m.A + r * (std::cos(a1) * u + std::sin(a1) * w), 0.0, false});
+  }
+  d.points.push_back(DrawPoint{m.A, 0.004});
 }
 
 }  // namespace keyhole::orifice::detail

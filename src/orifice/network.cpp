@@ -627,6 +627,23 @@ double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft
   return e;
 }
 
+// the springs coloured by strain, the anchors by their stretch from rest
+void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) {
+  if (m.springs.empty() || x.size() != m.rest.size()) return;
+  d.segments.reserve(m.springs.size() + m.anchors.size());
+  for (const Spring& sp : m.springs) {
+    const Vec3& a = x[std::size_t(sp.i)];
+    const Vec3& b = x[std::size_t(sp.j)];
+    d.segments.push_back(DrawSegment{a, b, ((b - a).norm() - sp.rest) / sp.rest, true});
+  }
+  for (const Anchor& an : m.anchors) {
+    const Vec3& p = x[std::size_t(an.i)];
+    const double rest = (an.point - m.rest[std::size_t(an.i)]).norm();
+    const double strain = rest > 0 ? ((an.point - p).norm() - rest) / rest : 0.0;
+    d.segments.push_back(DrawSegment{p, an.point, strain, true});
+  }
+}
+
 }  // namespace detail
 
 void finish_network(OrificeModel& m) {

@@ -53,6 +53,13 @@ double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft) 
   return detail::network_energy(m, s, shaft);
 }
 
+Drawing drawing(const OrificeModel& m, const std::vector<Vec3>& nodes) {
+  Drawing d;
+  if (m.type == OrificeType::fulcrum) detail::fulcrum_drawing(m, d);
+  else if (m.network()) detail::network_drawing(m, nodes, d);
+  return d;
+}
+
 double strain(const OrificeState& s, const Spring& sp) {
   return ((s.x[sp.j] - s.x[sp.i]).norm() - sp.rest) / sp.rest;
 }

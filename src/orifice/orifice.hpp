@@ -136,6 +136,25 @@ double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft);
 // Strain (|d| - rest) / rest of each spring, for drawing.
 double strain(const OrificeState& s, const Spring& sp);
 
+// What the renderer draws of an orifice, in the robot frame: segments coloured by
+// their strain (the network's springs and anchors) or in the orifice's own colour
+// (the fulcrum's ring), and marker points.
+struct DrawSegment {
+  Vec3 a, b;
+  double strain = 0.0;
+  bool strained = true;  // false: drawn in the orifice's colour
+};
+struct DrawPoint {
+  Vec3 p;
+  double radius;  // m
+};
+struct Drawing {
+  std::vector<DrawSegment> segments;
+  std::vector<DrawPoint> points;
+};
+// `nodes`: the network's node positions (ignored by the other kinds)
+Drawing drawing(const OrificeModel& m, const std::vector<Vec3>& nodes);
+
 // Whether the orifice leaves the wrist free (a physical orifice holds the shaft).
 inline bool holds_wrist(const OrificeModel& m) { return !m.physical(); }
 

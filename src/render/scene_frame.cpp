@@ -79,35 +79,13 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
                                     s.orifice.type == OrificeType::rectal ? kPelvis : kFoam});
   }
 
-  // the spring network, coloured by strain (anchors by their stretch from rest)
-  if (!om.springs.empty() && c.nodes.size() == om.rest.size()) {
-    orifice::OrificeState st;
-    st.x = c.nodes;
-    f.lines.reserve(om.springs.size() + om.anchors.size());
-    for (const orifice::Spring& sp : om.springs)
-      f.lines.push_back(Segment{st.x[std::size_t(sp.i)], st.x[std::size_t(sp.j)],
-                                strain_colour(orifice::strain(st, sp))});
-    for (const orifice::Anchor& an : om.anchors) {
-      const Vec3& x = st.x[std::size_t(an.i)];
-      const double rest = (an.point - om.rest[std::size_t(an.i)]).norm();
-      const double strain = rest > 0 ? ((an.point - x).norm() - rest) / rest : 0.0;
-      f.lines.push_back(Segment{x, an.point, strain_colour(strain)});
-    }
-  }
-
-  // the fulcrum: a marker at A and a ring around the channel axis there
-  if (s.orifice.type == OrificeType::fulcrum) {
-    const Vec3 axis = s.orifice.axis.normalized();
-    const Vec3 u = axis.unitOrthogonal(), w = axis.cross(u);
-    constexpr int n = 32;
-    constexpr double r = 0.022;
-    for (int k = 0; k < n; ++k) {
-      const double a0 = 2 * std::numbers::pi * k / n, a1 = 2 * std::numbers::pi * (k + 1) / n;
-      f.lines.push_back(Segment{om.A + r * (std::cos(a0) * u + std::sin(a0) * w),
-                                om.A + r * (std::cos(a1) * u + std::sin(a1) * w), kFulcrum});
-    }
-    f.markers.push_back(Marker{om.A, 0.004, kFulcrum});
-  }
+  // what the orifice draws of itself: the network's springs coloured by strain, the
+  // fulcrum's ring and marker
+  const orifice::Drawing d = orifice::drawing(om, c.nodes);
+  f.lines.reserve(f.lines.size() + d.segments.size());
+  for (const orifice::DrawSegment& sg : d.segments)
+    f.lines.push_back(Segment{sg.a, sg.b, sg.strained ? strain_colour(sg.strain) : kFulcrum});
+  for (const orifice::DrawPoint& p : d.points) f.markers.push_back(Marker{p.p, p.radius, kFulcrum});
 
   // W (inside the probe clamp: a cross along x6, y6 shows it) and the tip
   // the target, with a cross along the robot axes: it often lies inside the probe's
