@@ -249,10 +249,6 @@ void BM_network_step(benchmark::State& state) {
     return;
   }
   const orifice::OrificeModel& m = net->model;
-  if (!(kStepDt < orifice::stable_dt(m))) {
-    fail(state, "dt is beyond the network's stable step");
-    return;
-  }
   orifice::OrificeState s = orifice::initial_state(m);
   // the probe is through the channel: at rest it presses on every wall node
   if (orifice::step(m, s, net->shafts[0], kStepDt).contacts != static_cast<int>(m.wall.size())) {
@@ -273,6 +269,8 @@ void BM_network_step(benchmark::State& state) {
   }
   const double springs = static_cast<double>(m.springs.size());
   state.counters["nodes"] = static_cast<double>(m.rest.size());
+  state.counters["factorizations"] = static_cast<double>(s.factorizations);
+  state.counters["cg_iterations"] = static_cast<double>(s.iterations);
   state.counters["springs"] = springs;
   // kIsRate | kInvert: time / value; the 1e-9 makes it nanoseconds per spring and step
   state.counters["ns_per_spring"] =

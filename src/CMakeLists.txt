@@ -41,6 +41,8 @@ add_library(keyhole_core STATIC
   scene/render_meshes.cpp
   control/controller.cpp
   orifice/orifice.cpp
+  orifice/fulcrum.cpp
+  orifice/network.cpp
   robot/kinematics.cpp
   robot/apollo.cpp
   sim/model.cpp

@@ -63,7 +63,10 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& l
 
   settling_ = true;
   sense();
-  if (!done_ && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) settle(sc.settle, cfg.start_offset);
+  if (!done_ && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) {
+    if (model.orifice.network()) settle_to_rest(sc.settle, cfg.start_offset);
+    else settle(sc.settle, cfg.start_offset);
+  }
   settling_ = false;
   start_clock();
 }
@@ -73,7 +76,7 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& fr
     : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
   build(from.q);
   arm_->set_state(from.q, from.qd);
-  tissue_.x = from.nodes;
+  tissue_ = from.tissue;
   params_ = gains;
   params_.dt = dt_;
   params_.type = ControllerType::tip;
@@ -109,6 +112,56 @@ void Trial::settle(double duration, const Vec3& offset) {
   }
   ctrl_.W_d = W_start + offset;
   ctrl_.integral *= trial_params.ki > 0.0 ? params_.ki / trial_params.ki : 0.0;
+  params_ = trial_params;
+  result_.settle_time = static_cast<double>(n) * dt_;
+}
+
+void Trial::settle_to_rest(double cap, const Vec3& offset) {
+  // The stiff hold of settle(), moved to W0 + offset over min(1 s, cap / 2), then held
+  // until at rest. The tissue is put at its relaxed rest for the probe where it is (a
+  // quasi-static solve: creep arms relaxed, friction springs unloaded) at the start
+  // and every 0.1 s after the move: the arm then finds its balance on the long-term
+  // stiffness in a few cycles (the mismatch shrinks by 1 - E_inf / E0 a cycle), so a
+  // creep of seconds costs no seconds of settling. At rest: over `hold`, the tip's
+  // mean speed across each cycle and the network's rate at its end stay below the
+  // thresholds.
+  const control::ControllerParams trial_params = params_;
+  params_ = probe_hold_gains();
+  params_.dt = dt_;
+  params_.type = ControllerType::tip;
+  ctrl_.integral *= trial_params.ki > 0.0 ? trial_params.ki / params_.ki : 0.0;
+  const SettleConfig& rest = model_.scene.settle_rest;
+  const Vec3 W_start = model_.W0;
+  const std::int64_t cap_n = std::max<std::int64_t>(1, std::llround(cap / dt_));
+  const std::int64_t ramp_n = std::max<std::int64_t>(1, std::llround(std::min(1.0, 0.5 * cap) / dt_));
+  const std::int64_t cycle_n = std::max<std::int64_t>(1, std::llround(0.1 / dt_));
+  const int quiet_needed = std::max(1, static_cast<int>(std::ceil(rest.hold / (cycle_n * dt_) - 1e-9)));
+  orifice::relax(model_.orifice, tissue_, shaft_);
+  std::int64_t i = 0;
+  int quiet = 0;
+  Vec3 T_cycle = T_;
+  while (i < cap_n && !done_) {
+    ++i;
+    ctrl_.W_d = W_start + ramp(static_cast<double>(i) / static_cast<double>(ramp_n)) * offset;
+    control();
+    actuate();
+    physics();
+    sense();
+    if (i >= ramp_n && (i - ramp_n) % cycle_n == 0) {
+      const double speed = (T_ - T_cycle).norm() / (static_cast<double>(cycle_n) * dt_);
+      const bool still = i > ramp_n && speed < rest.tip_speed && load_.node_rate < rest.network_rate;
+      quiet = still ? quiet + 1 : 0;
+      T_cycle = T_;
+      if (quiet >= quiet_needed) break;
+      orifice::relax(model_.orifice, tissue_, shaft_);
+    }
+  }
+  result_.settle_time = static_cast<double>(i) * dt_;
+  // hand the whole held force to the trial's PI (its integral), so t = 0 starts from
+  // the force balance the hold reached
+  const Vec3 held = params_.ki * ctrl_.integral + params_.kp * (ctrl_.W_d - W_);
+  ctrl_.integral = trial_params.ki > 0.0 ? Vec3(held / trial_params.ki) : Vec3::Zero();
+  ctrl_.W_d = W_;
   params_ = trial_params;
 }
 
@@ -186,6 +239,7 @@ bool Trial::sense() {
   shaft_.u = (tip_phys - W_) / shaft_.length;
   shaft_.radius = model_.scene.instrument.radius;
   shaft_.v_W = Wdot_;
+  shaft_.R = frames_.f[6].linear();
   shaft_.omega.setZero();
   for (int j = 0; j < 6; ++j) shaft_.omega += frames_.f[j + 1].linear().col(2) * qd_[j];
   if (settling_) return true;
@@ -345,6 +399,9 @@ bool Trial::step() {
   const bool valid = sense();
   if (!settling_) {
     result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
+    result_.peak_contact_pressure = std::max(result_.peak_contact_pressure, load_.peak_pressure);
+    result_.peak_strain = std::max(result_.peak_strain, load_.peak_strain);
+    if (load_.F.norm() > model_.scene.metrics.force_limit) result_.time_over_force_limit += dt_;
     if (valid) {
       // the last sample is probed too, so the final J_hat has a J to compare with
       if (probe_every_ && (k_ % probe_every_ == 0 || k_ >= steps_ || done_)) probe_now();
@@ -373,7 +430,7 @@ Snapshot Trial::snapshot() const {
   Snapshot s;
   s.q = q_;
   s.qd = qd_;
-  s.nodes = tissue_.x;
+  s.tissue = tissue_;
   s.f_integral = params_.ki * ctrl_.integral;
   return s;
 }
