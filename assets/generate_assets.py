@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Generates keyhole's stylised meshes as OBJ files (metres, with per-vertex normals).
 
-Each mesh lies in the modified-DH frame of its link (SPEC §8, assets/README.md):
+Each mesh lies in the modified-DH frame of its link:
 the renderer places it with that frame's pose and nothing else. Standard library
 only, deterministic output: run `/usr/bin/python3 assets/generate_assets.py` from
 anywhere and it rewrites the files beside this script.

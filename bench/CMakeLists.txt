@@ -1,4 +1,4 @@
-# keyhole_bench: Google Benchmark programs of SPEC §11 (own main in bench_control.cpp).
+# keyhole_bench: Google Benchmark programs (own main in bench_control.cpp).
 # bench_mujoco.cpp and bench_render.cpp are optional: built where their dependency is.
 file(GLOB KEYHOLE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM KEYHOLE_BENCH_SOURCES
@@ -32,7 +32,7 @@ else()
   message(STATUS "MuJoCo not found (libmujoco-dev libqhull-dev): BM_mujoco_step is not built")
 endif()
 
-# The off-screen renderer (SPEC §8), where its library target exists.
+# The off-screen renderer, where its library target exists.
 if(TARGET keyhole_render)
   message(STATUS "keyhole_render: BM_snapshot_640x480 is built")
   target_sources(keyhole_bench PRIVATE bench_render.cpp)

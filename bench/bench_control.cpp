@@ -1,5 +1,5 @@
 // Control step of each controller, the Broyden update and the guarded 3x3 solve
-// (SPEC §11), each beside a naive version of the same arithmetic in dynamic-size
+//, each beside a naive version of the same arithmetic in dynamic-size
 // Eigen, the way a straightforward first implementation would write it.
 //
 // The naive versions must compute the same numbers: main() checks that before any

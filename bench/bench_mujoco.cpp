@@ -1,4 +1,4 @@
-// MuJoCo as a peer (SPEC §11): the same arm as keyhole's Bullet multibody, written as
+// MuJoCo as a peer: the same arm as keyhole's Bullet multibody, written as
 // MJCF from the modified DH table and the scene's link masses, inertias and COMs,
 // hinge joints with the scene's viscous damping, Euler at 1 ms, contacts off. Built
 // only where CMake finds Debian's libmujoco-dev (KEYHOLE_BENCH_MUJOCO).

@@ -1,4 +1,4 @@
-// Simulation cost per orifice model (SPEC §11): one 1 kHz step of a trial with each
+// Simulation cost per orifice model: one 1 kHz step of a trial with each
 // orifice (jacobian, fulcrum, foam, rectal) and its real-time factor, beside
 // Bullet's bare step of the same arm with the wrist free (what the orifice and
 // keyhole's stages add); the spring network alone against its node count; and the

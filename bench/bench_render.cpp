@@ -1,4 +1,4 @@
-// Rendering cost (SPEC §11): one 640x480 snapshot of the foam scene, drawn with the
+// Rendering cost: one 640x480 snapshot of the foam scene, drawn with the
 // off-screen renderer and encoded as PNG. Built only where the keyhole_render
 // target exists (KEYHOLE_BENCH_RENDER); skipped with an error where no renderer
 // starts (no EGL, or KEYHOLE_RENDER=null).

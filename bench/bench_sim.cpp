@@ -1,4 +1,4 @@
-// Simulation cost (SPEC §11): one step of a jacobian-orifice trial (µs per step and
+// Simulation cost: one step of a jacobian-orifice trial (µs per step and
 // real-time factor), Bullet's bare step of the same arm (what keyhole's own stages
 // add on top), and campaign throughput of run_scene with 1 and 2 threads.
 //

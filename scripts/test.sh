@@ -12,8 +12,12 @@ ctest --test-dir build --output-on-failure -j "$jobs"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DKEYHOLE_SANITIZE=ON -DKEYHOLE_BENCH=OFF \
   -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
 cmake --build build-asan -j "$jobs"
+# The 40-trial experiment campaigns (Experiment.*) run in the Release pass only: under
+# the sanitizers they alone would take tens of minutes, and the single foam trials of
+# the orifice tests run the same code there.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan --output-on-failure -j "$jobs"
+  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^Experiment\.'
+
 # Fuzzers (tests/fuzz): a fixed seed and run count (about 30 s each on a 2-core
 # machine), then every seed and regression input once.
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++ \

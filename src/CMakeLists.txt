@@ -1,4 +1,4 @@
-# The off-screen renderer (SPEC §8): GL, assimp and libpng stay in this library.
+# The off-screen renderer: GL, assimp and libpng stay in this library.
 if(KEYHOLE_HAVE_EGL)
   set(KEYHOLE_RENDER_BACKEND render/egl_backend.cpp)
 else()

@@ -21,7 +21,7 @@ add_executable(test_no_alloc control/test_no_alloc.cpp)
 target_link_libraries(test_no_alloc PRIVATE keyhole_core GTest::gtest_main)
 gtest_discover_tests(test_no_alloc)
 
-# off-screen rendering (SPEC §8): the renderer, frames built from trials, the CLI
+# off-screen rendering: the renderer, frames built from trials, the CLI
 keyhole_test(test_render render/test_render.cpp render/test_scene_frame.cpp)
 target_link_libraries(test_render PRIVATE keyhole_render PNG::PNG)
 add_test(NAME cli.render

@@ -1,4 +1,4 @@
-// `keyhole interactive` (SPEC §12): the urologist's interface of the paper's adjust
+// `keyhole interactive`: the urologist's interface of the paper's adjust
 // mode, one command per line on stdin, one JSON line per command on stdout.
 #pragma once
 

@@ -1,4 +1,4 @@
-// keyhole's command line (SPEC §5): run, validate, probe, render.
+// keyhole's command line: run, validate, probe, render.
 #include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
@@ -151,7 +151,7 @@ class SignalWatch {
   std::thread thread_;
 };
 
-// Bad command-line arguments: exit 2 with a message (SPEC §5).
+// Bad command-line arguments: exit 2 with a message.
 struct ArgError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };

@@ -1,4 +1,4 @@
-// Writing a run's outputs (SPEC §6): summary.json and trials/<name>.csv, written
+// Writing a run's outputs: summary.json and trials/<name>.csv, written
 // into a staging folder beside DIR and renamed into place, so DIR is either the
 // complete new output or untouched.
 #pragma once
@@ -23,9 +23,9 @@ namespace keyhole::io {
 // The summary as JSON text (stable key order, shortest round-trip numbers).
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results);
 
-// The trial CSV (SPEC §6): its header line and one row per Sample, the one place
+// The trial CSV: its header line and one row per Sample, the one place
 // that defines the columns (the streamed files, trial_csv and the size estimate use
-// it): the SPEC columns, then q_1..q_6 (rad), e_axial and e_lateral (m), then
+// it): the original columns, then q_1..q_6 (rad), e_axial and e_lateral (m), then
 // Jp_00..Jp_22 when the trial probes J (output.probe_dt).
 std::string csv_header(bool probed);
 void append_csv_row(std::string& out, const sim::Sample& s, bool probed);

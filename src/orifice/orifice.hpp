@@ -1,4 +1,4 @@
-// The physical orifices (SPEC §2): what the tissue does to the instrument shaft.
+// The physical orifices: what the tissue does to the instrument shaft.
 // Pure Eigen, no Bullet: the simulator passes the shaft's pose and velocity in and
 // applies the returned load to the multibody.
 //

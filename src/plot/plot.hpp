@@ -1,4 +1,4 @@
-// Result plots (SPEC §9): gnuplot data files and scripts for a run, rendered to PNG by
+// Result plots: gnuplot data files and scripts for a run, rendered to PNG by
 // running gnuplot as a child process. The scripts are kept beside the PNGs and name
 // their data by relative path, so `cd DIR/plots && gnuplot tip.gp` re-renders (or
 // restyles) a plot.

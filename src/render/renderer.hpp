@@ -1,4 +1,4 @@
-// Off-screen rendering (SPEC §8): a backend turns a Frame into RGB8 pixels. The EGL
+// Off-screen rendering: a backend turns a Frame into RGB8 pixels. The EGL
 // backend (OpenGL 3.3 core, no display) works on Mesa llvmpipe and on NVIDIA; where
 // it cannot start, make_renderer says why and callers run without images.
 #pragma once

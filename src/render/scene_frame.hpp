@@ -1,5 +1,5 @@
 // From a trial's captured state to what the renderer draws (frame.hpp), and the
-// snapshots of a run (SPEC §8). Built into keyhole_core: it needs the robot's
+// snapshots of a run. Built into keyhole_core: it needs the robot's
 // kinematics and the orifice model, and no GL.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Scene validation (SPEC §4) and `--set` overrides (SPEC §5). The YAML text becomes a
+// Scene validation and `--set` overrides. The YAML text becomes a
 // source-tracked tree (tree.hpp), overrides are spliced into that tree, and then one
 // pass reads it into a Scene that starts from default_scene(). Every problem is
 // collected, so a user fixes a scene in one round instead of one error per run.
@@ -838,7 +838,7 @@ class Reader {
     }
   }
 
-  // ---- render (SPEC §8) -------------------------------------------------------------
+  // ---- render -------------------------------------------------------------
 
   bool pixels(const SNode& n, const std::string& path, int& out) {
     double v = 0;

@@ -1,4 +1,4 @@
-// The validated scene: plain data read from a YAML scene file (SPEC §4), SI units.
+// The validated scene: plain data read from a YAML scene file, SI units.
 // Everything downstream (world model, trials, outputs) is built from this and never
 // looks at YAML again.
 #pragma once
@@ -226,7 +226,7 @@ struct MetricsConfig {
   std::optional<double> divergence;   // m; default max(50 mm, 5 |dT|) per trial
 };
 
-// Off-screen snapshots (SPEC §8): each trial is captured at `times` and drawn as
+// Off-screen snapshots: each trial is captured at `times` and drawn as
 // snapshots/<trial>_<time>s.png after the run.
 struct RenderCamera {
   Vec3 position = Vec3(0.9, -0.6, 0.3);   // m, robot frame
@@ -276,7 +276,7 @@ Scene default_scene();
 void expand_campaign(Scene& s);
 
 // Reads, overrides and validates a scene. `overrides` are `PATH=VALUE` strings
-// (SPEC §5) applied before validation. Throws SceneError with every problem found.
+// applied before validation. Throws SceneError with every problem found.
 // The render meshes are resolved and loaded (built in keyhole_core, with render/).
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
 

@@ -1,4 +1,4 @@
-// The trial metrics of SPEC §7, accumulated over every control sample.
+// The trial metrics, accumulated over every control sample.
 #pragma once
 
 #include <array>

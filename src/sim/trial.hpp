@@ -20,7 +20,7 @@ namespace keyhole::sim {
 enum class Status { converged, not_converged, diverged };
 const char* to_string(Status s);
 
-// One logged row (SPEC §6), SI units.
+// One logged row, SI units.
 struct Sample {
   double t = 0.0;
   Vec3 W, W_d, T, T_d;
@@ -134,7 +134,7 @@ class Trial {
   const orifice::Shaft& shaft() const { return shaft_; }
   Snapshot snapshot() const;
 
-  // ---- the interactive session (SPEC §12): change what the trial does mid-run ----
+  // ---- the interactive session: change what the trial does mid-run ----
   // Switches mode from the current state: locked holds the current W, free leaves
   // gravity compensation alone, adjust keeps the current target.
   void set_mode(Mode m);

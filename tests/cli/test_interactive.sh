@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# keyhole interactive (SPEC §12): one JSON line per command, errors keep the session
+# keyhole interactive: one JSON line per command, errors keep the session
 # alive, a commanded tip move converges, a hand push moves the free arm.
 set -u
 KEYHOLE="$1"

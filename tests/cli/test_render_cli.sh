@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End-to-end checks of snapshots (SPEC §8): `render:` scenes with and without a
+# End-to-end checks of snapshots: `render:` scenes with and without a
 # renderer, mesh errors located at their key, `keyhole render`. The checks that
 # need pixels are skipped where no EGL renderer starts.
 set -u

@@ -1,4 +1,4 @@
-// SPEC §11: a control step makes no heap allocation. Global operator new/delete are
+// A control step makes no heap allocation. Global operator new/delete are
 // replaced by counting versions (malloc/free underneath, so sanitizers still see
 // every block); the count is taken only inside a CountAllocations scope, on the
 // thread that opened it.

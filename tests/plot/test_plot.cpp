@@ -1,4 +1,4 @@
-// Result plots (SPEC §9): data, scripts and PNGs from synthetic trials, no simulation.
+// Result plots: data, scripts and PNGs from synthetic trials, no simulation.
 #include <unistd.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// The off-screen renderer (SPEC §8): pixels land where project() says, renders are
+// The off-screen renderer: pixels land where project() says, renders are
 // deterministic, the asset meshes load and lie along their links, bad mesh files and
 // a forced null backend fail cleanly, and PNGs read back bit-exact. The GL tests skip
 // where no EGL renderer starts; on Mesa llvmpipe they run.

@@ -1,4 +1,4 @@
-// Frames built from a simulated trial (SPEC §8): the target and the tip land where
+// Frames built from a simulated trial: the target and the tip land where
 // project() says, the background shows where nothing is drawn, renders repeat
 // exactly; the scene's `render:` keys and their errors; snapshot names.
 #include <gtest/gtest.h>

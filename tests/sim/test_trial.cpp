@@ -202,7 +202,7 @@ TEST(Csv, JointsAndTheErrorSplitAlongTheChannelAxis) {
 
   const std::string csv = io::trial_csv(r);
   const std::string header = csv.substr(0, csv.find('\n'));
-  // SPEC's columns first, in order, then the new ones; no Jp_ without probing
+  // the original columns first, in order, then the new ones; no Jp_ without probing
   EXPECT_EQ(header.rfind("t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,Jh_00,", 0), 0u);
   EXPECT_NE(header.find(",F_x,F_y,F_z,q_1,q_2,q_3,q_4,q_5,q_6,e_axial,e_lateral"), std::string::npos);
   EXPECT_EQ(header.find("Jp_"), std::string::npos);
