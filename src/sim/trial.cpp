@@ -91,16 +91,23 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& fr
 
 Trial::~Trial() = default;
 
-void Trial::settle(double duration, const Vec3& offset) {
-  // Positioning before the trial, as the urologist does before locking: W is held
-  // stiffly (the probe measurement's gains) and moved smoothly to W0 + offset over
-  // the first half, so the arm, the wrist and the tissue come to rest there. The
-  // trial's PI then takes over with the same integral force.
+// Switches to the stiff hold of settling (the probe measurement's gains), keeping the
+// integral force ki * int(eps) across the change of ki; returns the trial's gains.
+control::ControllerParams Trial::enter_hold() {
   const control::ControllerParams trial_params = params_;
   params_ = probe_hold_gains();
   params_.dt = dt_;
   params_.type = ControllerType::tip;
   ctrl_.integral *= trial_params.ki > 0.0 ? trial_params.ki / params_.ki : 0.0;
+  return trial_params;
+}
+
+void Trial::settle(double duration, const Vec3& offset) {
+  // Positioning before the trial, as the urologist does before locking: W is held
+  // stiffly (the probe measurement's gains) and moved smoothly to W0 + offset over
+  // the first half, so the arm, the wrist and the tissue come to rest there. The
+  // trial's PI then takes over with the same integral force.
+  const control::ControllerParams trial_params = enter_hold();
   const Vec3 W_start = model_.W0;
   const std::int64_t n = std::max<std::int64_t>(1, std::llround(duration / dt_));
   for (std::int64_t i = 1; i <= n && !done_; ++i) {
@@ -125,11 +132,7 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
   // creep of seconds costs no seconds of settling. At rest: over `hold`, the tip's
   // mean speed across each cycle and the network's rate at its end stay below the
   // thresholds.
-  const control::ControllerParams trial_params = params_;
-  params_ = probe_hold_gains();
-  params_.dt = dt_;
-  params_.type = ControllerType::tip;
-  ctrl_.integral *= trial_params.ki > 0.0 ? trial_params.ki / params_.ki : 0.0;
+  const control::ControllerParams trial_params = enter_hold();
   const SettleConfig& rest = model_.scene.settle_rest;
   const Vec3 W_start = model_.W0;
   const std::int64_t cap_n = std::max<std::int64_t>(1, std::llround(cap / dt_));

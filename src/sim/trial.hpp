@@ -166,6 +166,7 @@ class Trial {
   void log();
   void stop(const std::string& reason);
   void build(const robot::Joints& q);  // arm, tissue and plant at q
+  control::ControllerParams enter_hold();
   void settle(double duration, const Vec3& offset);
   void settle_to_rest(double cap, const Vec3& offset);
   void start_clock();
