@@ -7,8 +7,9 @@
 // solve, K dx = beta F with beta = 1 - exp(-dt / tau): exact exponential decay of a
 // linear network at any dt. K is a band matrix (rings of nodes along the channel);
 // its band Cholesky factor is reused as the preconditioner of a conjugate-gradient
-// solve with the current tangent (to a relative residual of 1e-4), refreshed when a
-// contact is made or lost or when the solve needs more than a few iterations.
+// solve with the current tangent (to a relative residual of 1e-3); a contact made or
+// lost updates the factor by rank one per direction, and a solve that needs more
+// than a few iterations refactors it.
 //
 // Springs and anchors are standard linear solids: a long-term spring r k in parallel
 // with a Maxwell arm ((1 - r) k, relaxation time tau_s), integrated by backward Euler.
@@ -85,14 +86,28 @@ inline double* row(std::vector<double>& band, int b, int i) {
   return band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
 }
 
+// four partial sums: the additions pipeline (and pair into SIMD lanes) instead of
+// waiting on one another; the order is fixed, so results stay bit-identical
+inline double dot(const double* a, const double* b, int n) {
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    s0 += a[k] * b[k];
+    s1 += a[k + 1] * b[k + 1];
+    s2 += a[k + 2] * b[k + 2];
+    s3 += a[k + 3] * b[k + 3];
+  }
+  for (; k < n; ++k) s0 += a[k] * b[k];
+  return (s0 + s1) + (s2 + s3);
+}
+
 bool band_cholesky(std::vector<double>& band, int n, int b) {
   for (int i = 0; i < n; ++i) {
     double* Li = row(band, b, i);
     const int j0 = std::max(0, i - b);
     for (int j = j0; j <= i; ++j) {
       const double* Lj = row(band, b, j);
-      double s = Li[j];
-      for (int k = j0; k < j; ++k) s -= Li[k] * Lj[k];
+      const double s = Li[j] - dot(Li + j0, Lj + j0, j - j0);
       if (j < i) {
         Li[j] = s / Lj[j];
       } else {
@@ -104,15 +119,14 @@ bool band_cholesky(std::vector<double>& band, int n, int b) {
   return true;
 }
 
-void band_solve(std::vector<double>& band, int n, int b, std::vector<double>& x) {
+void band_solve(const std::vector<double>& band, int n, int b, std::vector<double>& x) {
   for (int i = 0; i < n; ++i) {
-    const double* Li = row(band, b, i);
-    double s = x[i];
-    for (int k = std::max(0, i - b); k < i; ++k) s -= Li[k] * x[k];
-    x[i] = s / Li[i];
+    const double* Li = band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
+    const int k0 = std::max(0, i - b);
+    x[i] = (x[i] - dot(Li + k0, x.data() + k0, i - k0)) / Li[i];
   }
   for (int i = n - 1; i >= 0; --i) {
-    const double* Li = row(band, b, i);
+    const double* Li = band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
     const double xi = x[i] / Li[i];
     x[i] = xi;
     for (int k = std::max(0, i - b); k < i; ++k) x[k] -= Li[k] * xi;
@@ -207,27 +221,33 @@ inline bool contact_block(const OrificeModel& m, const OrificeState& st, const S
   return true;
 }
 
-// Assembles and factors K at the current state.
-void factor(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
-  const int n = static_cast<int>(3 * m.rest.size()), b = m.band;
-  std::fill(st.band.begin(), st.band.end(), 0.0);
-  const double r = m.long_term_ratio, scale = r + (1.0 - r) * a;
-  Mat3 B;
+// The tangent K at the current state, block by block (springs, wall contacts), once
+// per step: the solve's products and a refreshed factor both read these blocks.
+void tangent(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
     bool plat = false;
-    const bool ok = spring_block(m, st, k, a, B, plat);
-    st.k_plateau[k] = plat;
-    if (ok) add_pair(st.band, b, m.springs[k].i, m.springs[k].j, B);
+    if (!spring_block(m, st, k, a, st.t_spring[k], plat)) st.t_spring[k].setZero();
+    st.t_plateau[k] = plat;
   }
-  for (const Anchor& an : m.anchors) add_node(st.band, b, an.i, an.k * scale * Mat3::Identity());
   for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
-    st.k_touch[wi] = st.touching[wi];
-    st.k_stuck[wi] = st.stuck[wi];
     Vec3 nrm = Vec3::Zero();
-    if (contact_block(m, st, sh, wi, with_friction, B, nrm)) {
-      st.k_normal[wi] = nrm;
-      add_node(st.band, b, m.wall[wi], B);
-    }
+    if (!contact_block(m, st, sh, wi, with_friction, st.t_contact[wi], nrm)) st.t_contact[wi].setZero();
+    st.t_normal[wi] = nrm;
+  }
+  st.t_anchor = m.long_term_ratio + (1.0 - m.long_term_ratio) * a;
+}
+
+// Assembles and factors the current tangent (tangent() has run).
+void factor(const OrificeModel& m, OrificeState& st) {
+  const int n = static_cast<int>(3 * m.rest.size()), b = m.band;
+  std::fill(st.band.begin(), st.band.end(), 0.0);
+  for (std::size_t k = 0; k < m.springs.size(); ++k)
+    add_pair(st.band, b, m.springs[k].i, m.springs[k].j, st.t_spring[k]);
+  for (const Anchor& an : m.anchors) add_node(st.band, b, an.i, an.k * st.t_anchor * Mat3::Identity());
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    if (st.touching[wi]) add_node(st.band, b, m.wall[wi], st.t_contact[wi]);
+    st.m_touch[wi] = st.touching[wi];
+    st.m_normal[wi] = st.t_normal[wi];
   }
   if (!band_cholesky(st.band, n, b)) {
     // not reachable with positive stiffnesses; keep the step defined: anchors alone
@@ -240,6 +260,95 @@ void factor(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, 
   ++st.factorizations;
 }
 
+// L L^T + sign v v^T in place (sign +1 an update, -1 a downdate), v nonzero from
+// index p on; v is scratch and left zero. Only the band changes: the product keeps
+// K's band because v v^T is one node's block. False: the downdate would lose
+// positive definiteness (the caller refactors).
+bool band_rank1(std::vector<double>& band, int n, int b, std::vector<double>& v, int p, double sign) {
+  bool ok = true;
+  for (int k = p; k < n; ++k) {
+    const double vk = v[k];
+    if (vk == 0.0) continue;
+    v[k] = 0.0;
+    if (!ok) continue;  // finish zeroing the scratch
+    double* Lk = row(band, b, k);
+    const double lkk = Lk[k];
+    const double r2 = lkk * lkk + sign * vk * vk;
+    if (!(r2 > 1e-10 * lkk * lkk)) {
+      ok = false;
+      continue;
+    }
+    const double r = std::sqrt(r2), c = r / lkk, s = vk / lkk, ic = 1.0 / c;
+    Lk[k] = r;
+    const int last = std::min(n - 1, k + b);
+    double* lik = band.data() + static_cast<std::ptrdiff_t>(k + 1) * b + b + k;  // L(k + 1, k)
+    for (int i = k + 1; i <= last; ++i, lik += b) {
+      *lik = (*lik + sign * s * v[i]) * ic;
+      v[i] = c * v[i] - s * *lik;
+    }
+  }
+  return ok;
+}
+
+// Adds (sign +1) or removes (-1) wall node wi's contact block, about `normal`, from
+// the factor: rank one along the normal, two across it with friction.
+bool contact_rank(const OrificeModel& m, OrificeState& st, std::size_t wi, const Vec3& normal, double sign,
+                  bool with_friction) {
+  const int n = static_cast<int>(3 * m.rest.size()), p = 3 * m.wall[wi];
+  Vec3 dirs[3];
+  double k[3];
+  int count = 1;
+  dirs[0] = normal;
+  k[0] = m.contact_stiffness;
+  if (with_friction) {
+    Vec3 t1 = normal.unitOrthogonal();
+    dirs[1] = t1;
+    dirs[2] = normal.cross(t1);
+    k[1] = k[2] = m.friction_stiffness;
+    count = 3;
+  }
+  bool ok = true;
+  for (int r = 0; r < count; ++r) {
+    const Vec3 v = std::sqrt(k[r]) * dirs[r];
+    st.cg_z[p] = v.x();
+    st.cg_z[p + 1] = v.y();
+    st.cg_z[p + 2] = v.z();
+    ok = band_rank1(st.band, n, m.band, st.cg_z, p, sign) && ok;
+  }
+  return ok;
+}
+
+// Brings the factor's contact set to this step's: a contact made or lost is a
+// rank-3 change of K (a full refactor costs a band's width times more).
+void sync_contacts(const OrificeModel& m, OrificeState& st, bool with_friction) {
+  // the updates' cost, 3 (n - p) b each (its strided column walk measured about 4x
+  // slower per term than the factor's), against a refactor's n b^2 / 2
+  const double n = 3.0 * static_cast<double>(m.rest.size());
+  double cost = 0.0;
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    if (st.m_touch[wi] != st.touching[wi])
+      cost += 12.0 * (n - 3.0 * m.wall[wi]) * m.band;
+  }
+  if (cost == 0.0) return;
+  if (cost > 0.5 * n * m.band * m.band) {
+    factor(m, st);
+    return;
+  }
+  for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
+    if (st.m_touch[wi] == st.touching[wi]) continue;
+    bool ok = true;
+    if (st.m_touch[wi]) ok = contact_rank(m, st, wi, st.m_normal[wi], -1.0, with_friction);
+    if (ok && st.touching[wi]) ok = contact_rank(m, st, wi, st.t_normal[wi], 1.0, with_friction);
+    if (!ok) {
+      factor(m, st);
+      return;
+    }
+    st.m_touch[wi] = st.touching[wi];
+    st.m_normal[wi] = st.t_normal[wi];
+    ++st.updates;
+  }
+}
+
 inline Vec3 at3(const std::vector<double>& v, int i) { return Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]); }
 inline void add3(std::vector<double>& v, int i, const Vec3& x) {
   v[3 * i] += x.x();
@@ -247,60 +356,77 @@ inline void add3(std::vector<double>& v, int i, const Vec3& x) {
   v[3 * i + 2] += x.z();
 }
 
-// out = K p with the current tangent
-void tangent_times(const OrificeModel& m, const OrificeState& st, const Shaft& sh, double a, bool with_friction,
-                   const std::vector<double>& p, std::vector<double>& out) {
+// out = K p with the tangent blocks of this step
+void tangent_times(const OrificeModel& m, const OrificeState& st, const std::vector<double>& p,
+                   std::vector<double>& out) {
   std::fill(out.begin(), out.end(), 0.0);
-  const double r = m.long_term_ratio, scale = r + (1.0 - r) * a;
-  Mat3 B;
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
-    bool plat = false;
-    if (!spring_block(m, st, k, a, B, plat)) continue;
     const Spring& sp = m.springs[k];
-    const Vec3 y = B * (at3(p, sp.i) - at3(p, sp.j));
+    const Vec3 y = st.t_spring[k] * (at3(p, sp.i) - at3(p, sp.j));
     add3(out, sp.i, y);
     add3(out, sp.j, -y);
   }
-  for (const Anchor& an : m.anchors) add3(out, an.i, an.k * scale * at3(p, an.i));
+  for (const Anchor& an : m.anchors) add3(out, an.i, an.k * st.t_anchor * at3(p, an.i));
   for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
-    Vec3 nrm = Vec3::Zero();
-    if (contact_block(m, st, sh, wi, with_friction, B, nrm)) add3(out, m.wall[wi], B * at3(p, m.wall[wi]));
+    if (st.touching[wi]) add3(out, m.wall[wi], st.t_contact[wi] * at3(p, m.wall[wi]));
   }
 }
 
-// Solves K y = rhs (in st.rhs on entry, y on return) with the current tangent:
-// conjugate gradients preconditioned by the factor of the last assembled K. The
-// factor is refreshed when it no longer converges in a few iterations.
-constexpr double kSolveTolerance = 1e-4;  // relative residual |F - K y| / |F|
-constexpr int kMaxIterations = 8;
+inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
+  return dot(a.data(), b.data(), static_cast<int>(a.size()));
+}
 
-void solve(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
-  const int n = static_cast<int>(3 * m.rest.size()), b = m.band;
+// Solves K y = rhs (in st.rhs on entry, y on return) with this step's tangent:
+// conjugate gradients preconditioned by the factor of an earlier tangent (kept in
+// step with the contact set by rank updates), started from the last step's solution
+// at its best scale: a freely relaxing network needs nothing more, so about half
+// the foam's steps take no iteration. A solve that does not converge in a few
+// iterations refreshes the factor and goes on from where it stands.
+//
+// The tolerance only shapes the approach to rest, never the rest itself: the forces
+// are evaluated exactly every step, so the network stops exactly where they
+// balance. A relative residual of 1e-3 changes each step's decay, and so the
+// relaxation time, by about 0.1 %.
+constexpr double kSolveTolerance = 1e-3;  // relative residual |F - K y| / |F|
+constexpr int kMaxIterations = 6;
+
+void solve(const OrificeModel& m, OrificeState& st) {
   auto& res = st.cg_r;
   auto& z = st.cg_z;
   auto& p = st.cg_p;
   auto& Ap = st.cg_q;
   auto& y = st.cg_y;
-  double fnorm = 0.0;
-  for (int i = 0; i < n; ++i) fnorm += st.rhs[i] * st.rhs[i];
-  fnorm = std::sqrt(fnorm);
-  std::fill(y.begin(), y.end(), 0.0);
+  const int n = static_cast<int>(res.size()), b = m.band;
+  const double fnorm = std::sqrt(dot(st.rhs, st.rhs));
   if (fnorm == 0.0) {
-    std::copy(y.begin(), y.end(), st.rhs.begin());
+    std::fill(y.begin(), y.end(), 0.0);
+    std::fill(st.rhs.begin(), st.rhs.end(), 0.0);
     return;
   }
+  const double goal = kSolveTolerance * fnorm;
+  // the start: the last solution, scaled to its best multiple in K's energy norm
+  // (exp(-dt / tau) while the network relaxes freely; less after a slip's jump)
+  tangent_times(m, st, y, Ap);
+  const double yKy = dot(y, Ap);
+  const double c = yKy > 0.0 ? std::clamp(dot(y, st.rhs) / yKy, 0.0, 1.0) : 0.0;
+  for (int i = 0; i < n; ++i) {
+    y[i] *= c;
+    res[i] = st.rhs[i] - c * Ap[i];
+  }
   for (int attempt = 0; attempt < 2; ++attempt) {
-    std::copy(st.rhs.begin(), st.rhs.end(), res.begin());
-    std::fill(y.begin(), y.end(), 0.0);
+    if (attempt > 0) {
+      tangent_times(m, st, y, Ap);
+      for (int i = 0; i < n; ++i) res[i] = st.rhs[i] - Ap[i];
+    }
+    if (std::sqrt(dot(res, res)) <= goal) break;
     std::copy(res.begin(), res.end(), z.begin());
     band_solve(st.band, n, b, z);
     std::copy(z.begin(), z.end(), p.begin());
-    double rz = 0.0;
-    for (int i = 0; i < n; ++i) rz += res[i] * z[i];
-    for (int it = 0; it < kMaxIterations; ++it) {
-      tangent_times(m, st, sh, a, with_friction, p, Ap);
-      double pAp = 0.0;
-      for (int i = 0; i < n; ++i) pAp += p[i] * Ap[i];
+    double rz = dot(res, z);
+    bool done = false;
+    for (int it = 0; it < kMaxIterations && !done; ++it) {
+      tangent_times(m, st, p, Ap);
+      const double pAp = dot(p, Ap);
       if (!(pAp > 0.0)) break;
       const double alpha = rz / pAp;
       double rr = 0.0;
@@ -310,20 +436,19 @@ void solve(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, b
         rr += res[i] * res[i];
       }
       ++st.iterations;
-      if (std::sqrt(rr) <= kSolveTolerance * fnorm) {
-        std::copy(y.begin(), y.end(), st.rhs.begin());
-        return;
+      if (std::sqrt(rr) <= goal) {
+        done = true;
+        break;
       }
       std::copy(res.begin(), res.end(), z.begin());
       band_solve(st.band, n, b, z);
-      double rz1 = 0.0;
-      for (int i = 0; i < n; ++i) rz1 += res[i] * z[i];
+      const double rz1 = dot(res, z);
       const double beta = rz1 / rz;
       rz = rz1;
       for (int i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
     }
-    // the factor is stale: assemble the current tangent, then solve again
-    factor(m, st, sh, a, with_friction);
+    if (done) break;
+    factor(m, st);  // the factor is stale: refresh it, go on from y
   }
   std::copy(y.begin(), y.end(), st.rhs.begin());
 }
@@ -444,7 +569,6 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
     double pen = 0.0, s = 0.0;
     if (!touch(sh, st.x[w], nrm, pen, at, s)) {
-      if (st.touching[wi]) refactor = true;  // a lost contact
       st.touching[wi] = 0;
       st.stuck[wi] = 0;
       continue;
@@ -483,19 +607,20 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
       load.F -= ft;
       load.M_W += (foot - sh.W).cross(-ft);  // at the contact point: a moment about W
     }
-    if (!st.touching[wi]) refactor = true;  // a new contact: K gains k_c there
     st.touching[wi] = 1;
     load.F += on_shaft;
     ++load.contacts;
   }
-  if (refactor) factor(m, st, sh, a, fric);
+  tangent(m, st, sh, a, fric);
+  if (refactor) factor(m, st);
+  else sync_contacts(m, st, fric);
   for (std::size_t i = 0; i < m.rest.size(); ++i) {
     st.rhs[3 * i] = f[i].x();
     st.rhs[3 * i + 1] = f[i].y();
     st.rhs[3 * i + 2] = f[i].z();
   }
-  solve(m, st, sh, a, fric);
   const double beta = -std::expm1(-dt / m.relaxation_time);
+  solve(m, st);
   // creep arms: backward Euler on the change of length the step makes
   const bool creep = r < 1.0;
   if (creep) {
@@ -507,7 +632,7 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
       const Vec3 dxj(st.rhs[3 * sp.j], st.rhs[3 * sp.j + 1], st.rhs[3 * sp.j + 2]);
       const Vec3 dxi(st.rhs[3 * sp.i], st.rhs[3 * sp.i + 1], st.rhs[3 * sp.i + 2]);
       const double ddl = beta * (d / len).dot(dxj - dxi);
-      const double kp = (st.k_plateau[k] ? m.plateau_ratio : 1.0) * sp.k;
+      const double kp = (st.t_plateau[k] ? m.plateau_ratio : 1.0) * sp.k;
       st.q_spring[k] = a * (st.q_spring[k] + (1.0 - r) * kp * ddl);
       if (sp.shear > 0.0)
         st.q_shear[k] = a * (st.q_shear[k] + (1.0 - r) * sp.shear * rest_normal_part(m, sp, beta * (dxj - dxi)));
@@ -572,7 +697,8 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
       const Vec3 P = stick_point(st, wi, sh);
       f[w] -= m.friction_stiffness * ((foot - P) - nrm.dot(foot - P) * nrm);
     }
-    factor(m, st, sh, 0.0, fric);
+    tangent(m, st, sh, 0.0, fric);
+    factor(m, st);
     for (std::size_t i = 0; i < m.rest.size(); ++i) {
       st.rhs[3 * i] = f[i].x();
       st.rhs[3 * i + 1] = f[i].y();
@@ -588,6 +714,7 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
     if (largest < 1e-10) break;  // m: far below anything the tip or the plots resolve
   }
   st.factored = false;  // the step's tangent has the creep arms
+  std::fill(st.cg_y.begin(), st.cg_y.end(), 0.0);  // nothing left to relax
 }
 
 double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft& sh) {

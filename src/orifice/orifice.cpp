@@ -26,10 +26,12 @@ OrificeState initial_state(const OrificeModel& m) {
   s.touching.assign(walls, 0);
   s.stuck.assign(walls, 0);
   s.stick.assign(walls, Vec3::Zero());
-  s.k_touch.assign(walls, 0);
-  s.k_stuck.assign(walls, 0);
-  s.k_plateau.assign(m.springs.size(), 0);
-  s.k_normal.assign(walls, Vec3::Zero());
+  s.t_spring.assign(m.springs.size(), Mat3::Zero());
+  s.t_contact.assign(walls, Mat3::Zero());
+  s.t_plateau.assign(m.springs.size(), 0);
+  s.t_normal.assign(walls, Vec3::Zero());
+  s.m_touch.assign(walls, 0);
+  s.m_normal.assign(walls, Vec3::Zero());
   s.force.assign(nodes, Vec3::Zero());
   s.band.assign(3 * nodes * static_cast<std::size_t>(m.band + 1), 0.0);
   s.rhs.assign(3 * nodes, 0.0);

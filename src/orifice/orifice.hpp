@@ -102,16 +102,24 @@ struct OrificeState {
   // about W (it moves with the shaft)
   std::vector<std::uint8_t> touching, stuck;
   std::vector<Vec3> stick;
-  // the factorised tangent (reused while the contact set, stick states and plateau
-  // states do not change and contact normals turn less than a degree)
-  std::vector<std::uint8_t> k_touch, k_stuck, k_plateau;
-  std::vector<Vec3> k_normal;
+  // this step's tangent stiffness, block by block, and the factor of an earlier one
+  // (the solve's preconditioner, refreshed when a contact is made or lost or when
+  // the solve stops converging quickly)
+  std::vector<Mat3> t_spring, t_contact;
+  std::vector<Vec3> t_normal;
+  std::vector<std::uint8_t> t_plateau;
+  double t_anchor = 1.0;
+  // the contacts in the factor, with the normals they entered with
+  std::vector<std::uint8_t> m_touch;
+  std::vector<Vec3> m_normal;
   bool factored = false;
+  std::int64_t updates = 0;  // contacts made or lost, folded into the factor
   std::int64_t factorizations = 0;
   // scratch
   std::vector<Vec3> force;
   std::vector<double> band, rhs;
-  std::vector<double> cg_r, cg_z, cg_p, cg_q, cg_y;
+  std::vector<double> cg_r, cg_z, cg_p, cg_q;
+  std::vector<double> cg_y;     // the last step's solve, the next one's start
   std::int64_t iterations = 0;  // conjugate-gradient iterations, all steps
 };
 
