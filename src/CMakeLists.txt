@@ -41,6 +41,7 @@ add_library(keyhole_core STATIC
   scene/render_meshes.cpp
   control/controller.cpp
   orifice/orifice.cpp
+  orifice/jacobian.cpp
   orifice/fulcrum.cpp
   orifice/network.cpp
   robot/kinematics.cpp

@@ -5,12 +5,9 @@
 
 #include <cmath>
 
-#include <Eigen/Core>
+#include "core/types.hpp"
 
 namespace keyhole::control {
-
-using Vec3 = Eigen::Vector3d;
-using Mat3 = Eigen::Matrix3d;
 
 // Below this Hadamard ratio a matrix is treated as singular: the solve switches to
 // damped least squares and scene validation refuses it as a J_hat0.

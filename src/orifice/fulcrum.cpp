@@ -9,6 +9,8 @@
 
 namespace keyhole::orifice::detail {
 
+namespace {
+
 Load fulcrum_step(const OrificeModel& m, const Shaft& sh) {
   Load load;
   // closest point of the shaft's line to A
@@ -44,6 +46,32 @@ void fulcrum_drawing(const OrificeModel& m, Drawing& d) {
                                      m.A + r * (std::cos(a1) * u + std::sin(a1) * w), 0.0, false});
   }
   d.points.push_back(DrawPoint{m.A, 0.004});
+}
+
+class FulcrumKind final : public Kind {
+ public:
+  void build(const OrificeConfig& cfg, OrificeModel& m) const override {
+    m.A = cfg.point;
+    m.fulcrum = cfg.fulcrum;
+  }
+  Load step(const OrificeModel& m, OrificeState&, const Shaft& sh, double) const override {
+    return fulcrum_step(m, sh);
+  }
+  void relax(const OrificeModel&, OrificeState&, const Shaft&) const override {}  // no state
+  double energy(const OrificeModel& m, const OrificeState&, const Shaft& sh) const override {
+    return fulcrum_energy(m, sh);
+  }
+  void drawing(const OrificeModel& m, const std::vector<Vec3>&, Drawing& d) const override {
+    fulcrum_drawing(m, d);
+  }
+  bool holds_wrist() const override { return false; }
+};
+
+}  // namespace
+
+const Kind& fulcrum_kind() {
+  static const FulcrumKind kind;
+  return kind;
 }
 
 }  // namespace keyhole::orifice::detail

@@ -456,6 +456,7 @@ void solve(const OrificeModel& m, OrificeState& st) {
 }  // namespace
 
 namespace detail {
+namespace {
 
 void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   const NetworkConfig& n = cfg.network;
@@ -756,6 +757,13 @@ double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft
 
 // the springs coloured by strain, the anchors by their stretch from rest
 void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) {
+  // the body the channel runs through: the foam jaw centred on its band, the
+  // pelvis's ring at the entry (the anal verge)
+  const Vec3 y = Vec3::UnitY();
+  d.body.mesh = m.type == OrificeType::rectal ? "pelvis" : "foam";
+  d.body.pose = Iso3::Identity();
+  d.body.pose.linear() = Eigen::Quaterniond::FromTwoVectors(y, m.axis).toRotationMatrix();
+  d.body.pose.translation() = m.type == OrificeType::rectal ? m.entry : Vec3(m.entry + 0.5 * m.channel_length * m.axis);
   if (m.springs.empty() || x.size() != m.rest.size()) return;
   d.segments.reserve(m.springs.size() + m.anchors.size());
   for (const Spring& sp : m.springs) {
@@ -771,9 +779,33 @@ void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing&
   }
 }
 
+class NetworkKind final : public Kind {
+ public:
+  void build(const OrificeConfig& cfg, OrificeModel& m) const override { build_network(cfg, m); }
+  Load step(const OrificeModel& m, OrificeState& s, const Shaft& sh, double dt) const override {
+    return network_step(m, s, sh, dt);
+  }
+  void relax(const OrificeModel& m, OrificeState& s, const Shaft& sh) const override { network_relax(m, s, sh); }
+  double energy(const OrificeModel& m, const OrificeState& s, const Shaft& sh) const override {
+    return network_energy(m, s, sh);
+  }
+  void drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) const override {
+    network_drawing(m, x, d);
+  }
+  bool holds_wrist() const override { return false; }
+};
+
+}  // namespace
+
+const Kind& network_kind() {
+  static const NetworkKind kind;
+  return kind;
+}
+
 }  // namespace detail
 
 void finish_network(OrificeModel& m) {
+  m.kind = &detail::network_kind();
   int reach = 0;
   for (const Spring& sp : m.springs) reach = std::max(reach, std::abs(sp.i - sp.j));
   m.band = 3 * reach + 2;

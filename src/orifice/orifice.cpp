@@ -1,18 +1,27 @@
-// The orifice stage: builds the model and dispatches to the kind's file.
+// The orifice stage: picks the kind, builds the model, and forwards to the kind.
 #include "orifice/orifice.hpp"
 
 #include "orifice/kinds.hpp"
 
 namespace keyhole::orifice {
 
+const Kind& kind_of(OrificeType type) {
+  switch (type) {
+    case OrificeType::jacobian: return detail::jacobian_kind();
+    case OrificeType::fulcrum: return detail::fulcrum_kind();
+    case OrificeType::foam:
+    case OrificeType::rectal: return detail::network_kind();
+  }
+  return detail::jacobian_kind();
+}
+
 OrificeModel build_orifice(const OrificeConfig& cfg) {
   OrificeModel m;
   m.type = cfg.type;
-  m.A = cfg.point;
-  m.fulcrum = cfg.fulcrum;
+  m.kind = &kind_of(cfg.type);
   m.entry = cfg.point;
   m.axis = cfg.axis.normalized();
-  if (cfg.type == OrificeType::foam || cfg.type == OrificeType::rectal) detail::build_network(cfg, m);
+  m.kind->build(cfg, m);
   return m;
 }
 
@@ -40,25 +49,18 @@ OrificeState initial_state(const OrificeModel& m) {
 }
 
 Load step(const OrificeModel& m, OrificeState& s, const Shaft& shaft, double dt) {
-  if (m.type == OrificeType::fulcrum) return detail::fulcrum_step(m, shaft);
-  if (!m.network()) return Load{};
-  return detail::network_step(m, s, shaft, dt);
+  return m.kind->step(m, s, shaft, dt);
 }
 
-void relax(const OrificeModel& m, OrificeState& s, const Shaft& shaft) {
-  if (m.network()) detail::network_relax(m, s, shaft);
-}
+void relax(const OrificeModel& m, OrificeState& s, const Shaft& shaft) { m.kind->relax(m, s, shaft); }
 
 double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft) {
-  if (m.type == OrificeType::fulcrum) return detail::fulcrum_energy(m, shaft);
-  if (!m.network()) return 0.0;
-  return detail::network_energy(m, s, shaft);
+  return m.kind->energy(m, s, shaft);
 }
 
 Drawing drawing(const OrificeModel& m, const std::vector<Vec3>& nodes) {
   Drawing d;
-  if (m.type == OrificeType::fulcrum) detail::fulcrum_drawing(m, d);
-  else if (m.network()) detail::network_drawing(m, nodes, d);
+  m.kind->drawing(m, nodes, d);
   return d;
 }
 

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "scene/scene.hpp"
@@ -60,9 +61,58 @@ struct Anchor {
   double k;           // N/m, instantaneous (E0)
 };
 
+// What the renderer draws of an orifice, in the robot frame: segments coloured by
+// their strain (the network's springs and anchors) or in the orifice's own colour
+// (the fulcrum's ring), and marker points.
+struct DrawSegment {
+  Vec3 a, b;
+  double strain = 0.0;
+  bool strained = true;  // false: drawn in the orifice's colour
+};
+struct DrawPoint {
+  Vec3 p;
+  double radius;  // m
+};
+// The orifice's body (the foam jaw, the pelvis): which mesh of the scene's
+// render.meshes it is, and where, its +y along the channel.
+struct DrawBody {
+  std::string mesh;  // "foam", "pelvis"; empty: none
+  Iso3 pose = Iso3::Identity();
+};
+struct Drawing {
+  std::vector<DrawSegment> segments;
+  std::vector<DrawPoint> points;
+  DrawBody body;
+};
+struct OrificeModel;
+struct OrificeState;
+
+// What each orifice kind provides, one file each: jacobian.cpp (the paper's
+// kinematic plant), fulcrum.cpp, network.cpp (foam, rectal). kinds.cpp maps a
+// scene's orifice type to its kind; a new orifice is a new file, a line there, and
+// its scene keys.
+class Kind {
+ public:
+  virtual ~Kind() = default;
+  // fills the kind's part of the model
+  virtual void build(const OrificeConfig& cfg, OrificeModel& m) const = 0;
+  // the load on the shaft for the current state, then one step of the tissue
+  virtual Load step(const OrificeModel& m, OrificeState& s, const Shaft& shaft, double dt) const = 0;
+  // the tissue's relaxed rest for a shaft held where it is
+  virtual void relax(const OrificeModel& m, OrificeState& s, const Shaft& shaft) const = 0;
+  virtual double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft) const = 0;
+  virtual void drawing(const OrificeModel& m, const std::vector<Vec3>& nodes, Drawing& d) const = 0;
+  // a kinematic plant holds the wrist (it exerts no force to turn it); a physical
+  // orifice leaves the wrist free and pushes on the shaft
+  virtual bool holds_wrist() const = 0;
+};
+
+const Kind& kind_of(OrificeType type);
+
 // The immutable description, built once from the scene.
 struct OrificeModel {
   OrificeType type = OrificeType::jacobian;
+  const Kind* kind = &kind_of(OrificeType::jacobian);
   // fulcrum
   Vec3 A = Vec3::Zero();
   FulcrumConfig fulcrum;
@@ -87,7 +137,7 @@ struct OrificeModel {
   Vec3 axis = Vec3::UnitY();
   double channel_length = 0.0;     // m
   int band = 0;                    // half-bandwidth of K in scalar unknowns
-  bool physical() const { return type != OrificeType::jacobian; }
+  bool physical() const { return !kind->holds_wrist(); }
   bool network() const { return !rest.empty(); }
 };
 
@@ -144,26 +194,10 @@ double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft);
 // Strain (|d| - rest) / rest of each spring, for drawing.
 double strain(const OrificeState& s, const Spring& sp);
 
-// What the renderer draws of an orifice, in the robot frame: segments coloured by
-// their strain (the network's springs and anchors) or in the orifice's own colour
-// (the fulcrum's ring), and marker points.
-struct DrawSegment {
-  Vec3 a, b;
-  double strain = 0.0;
-  bool strained = true;  // false: drawn in the orifice's colour
-};
-struct DrawPoint {
-  Vec3 p;
-  double radius;  // m
-};
-struct Drawing {
-  std::vector<DrawSegment> segments;
-  std::vector<DrawPoint> points;
-};
 // `nodes`: the network's node positions (ignored by the other kinds)
 Drawing drawing(const OrificeModel& m, const std::vector<Vec3>& nodes);
 
-// Whether the orifice leaves the wrist free (a physical orifice holds the shaft).
-inline bool holds_wrist(const OrificeModel& m) { return !m.physical(); }
+// Whether the orifice holds the wrist (the kinematic plant) or leaves it free.
+inline bool holds_wrist(const OrificeModel& m) { return m.kind->holds_wrist(); }
 
 }  // namespace keyhole::orifice

@@ -5,13 +5,9 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-#include <Eigen/Geometry>
+#include "core/types.hpp"
 
 namespace keyhole::render {
-
-using Vec3 = Eigen::Vector3d;
-using Iso3 = Eigen::Isometry3d;
 
 struct Rgb {
   float r = 0.f, g = 0.f, b = 0.f;  // linear 0..1

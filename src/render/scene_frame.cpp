@@ -65,23 +65,11 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
   probe.linear() = probe.linear() * align(Vec3::UnitZ(), s.instrument.axis.normalized());
   f.meshes.push_back(MeshInstance{paths.instrument, probe, kProbe});
 
-  // the orifice's body: its +y along the channel; the foam jaw is centred on its
-  // band, the pelvis's ring sits at the entry (the anal verge)
-  const orifice::OrificeModel& om = model.orifice;
-  if (!paths.orifice.empty()) {
-    const Vec3 axis = s.orifice.axis.normalized();
-    Iso3 pose = Iso3::Identity();
-    pose.linear() = align(Vec3::UnitY(), axis);
-    Vec3 at = s.orifice.point;
-    if (s.orifice.type == OrificeType::foam) at += 0.5 * om.channel_length * axis;
-    pose.translation() = at;
-    f.meshes.push_back(MeshInstance{paths.orifice, pose,
-                                    s.orifice.type == OrificeType::rectal ? kPelvis : kFoam});
-  }
-
-  // what the orifice draws of itself: the network's springs coloured by strain, the
-  // fulcrum's ring and marker
-  const orifice::Drawing d = orifice::drawing(om, c.nodes);
+  // what the orifice draws of itself: its body (placed by the orifice), the
+  // network's springs coloured by strain, the fulcrum's ring and marker
+  const orifice::Drawing d = orifice::drawing(model.orifice, c.nodes);
+  if (!paths.orifice.empty() && !d.body.mesh.empty())
+    f.meshes.push_back(MeshInstance{paths.orifice, d.body.pose, d.body.mesh == "pelvis" ? kPelvis : kFoam});
   f.lines.reserve(f.lines.size() + d.segments.size());
   for (const orifice::DrawSegment& sg : d.segments)
     f.lines.push_back(Segment{sg.a, sg.b, sg.strained ? strain_colour(sg.strain) : kFulcrum});

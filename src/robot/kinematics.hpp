@@ -13,7 +13,6 @@
 namespace keyhole::robot {
 
 using Joints = Eigen::Matrix<double, 6, 1>;  // rad (or rad/s, N m)
-using Iso3 = Eigen::Isometry3d;
 
 // One row i of a modified DH table: frame i+1 from frame i is
 // RotX(alpha) TransX(a) RotZ(theta + q) TransZ(d).

@@ -11,12 +11,9 @@
 #include <string_view>
 #include <vector>
 
-#include <Eigen/Core>
+#include "core/types.hpp"
 
 namespace keyhole {
-
-using Vec3 = Eigen::Vector3d;
-using Mat3 = Eigen::Matrix3d;
 
 // Where a value came from: a scene file, or one `--set` override. Lines and columns
 // are 1-based, as editors show them.

@@ -35,6 +35,7 @@ void Trial::build(const robot::Joints& q) {
   arm_ = std::make_unique<robot::ApolloSim>(model_.kin, sc.robot, sc.instrument, q, opt);
   tissue_ = orifice::initial_state(model_.orifice);
   tau_motor_.setZero();
+  tau_orifice_.setZero();
   plant_.J = sc.orifice.jacobian;
   plant_.W0 = model_.W0;
   plant_.T0 = model_.T0;
@@ -114,7 +115,8 @@ void Trial::settle(double duration, const Vec3& offset) {
     ctrl_.W_d = W_start + ramp(2.0 * static_cast<double>(i) / static_cast<double>(n)) * offset;
     control();
     actuate();
-    physics();
+    orifice();
+    integrate();
     sense();
   }
   ctrl_.W_d = W_start + offset;
@@ -148,7 +150,8 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
     ctrl_.W_d = W_start + ramp(static_cast<double>(i) / static_cast<double>(ramp_n)) * offset;
     control();
     actuate();
-    physics();
+    orifice();
+    integrate();
     sense();
     if (i >= ramp_n && (i - ramp_n) % cycle_n == 0) {
       const double speed = (T_ - T_cycle).norm() / (static_cast<double>(cycle_n) * dt_);
@@ -288,17 +291,21 @@ void Trial::actuate() {
   tau_motor_.head<3>() = tau3_;
 }
 
-void Trial::physics() {
-  robot::Joints tau = tau_motor_;
-  if (model_.orifice.physical()) {
-    // the tissue's push on the shaft, as joint torques: tau_j = z_j . (M_W + (W - o_j) x F)
-    load_ = orifice::step(model_.orifice, tissue_, shaft_, dt_);
-    for (int j = 0; j < 6; ++j) {
-      const Vec3 z = frames_.f[j + 1].linear().col(2);
-      const Vec3 o = frames_.f[j + 1].translation();
-      tau[j] += z.dot(load_.M_W + (W_ - o).cross(load_.F));
-    }
+void Trial::orifice() {
+  // the tissue's step and its push on the shaft, as joint torques:
+  // tau_j = z_j . (M_W + (W - o_j) x F); the kinematic plant pushes nothing
+  load_ = orifice::step(model_.orifice, tissue_, shaft_, dt_);
+  tau_orifice_.setZero();
+  if (load_.F.squaredNorm() == 0.0 && load_.M_W.squaredNorm() == 0.0) return;
+  for (int j = 0; j < 6; ++j) {
+    const Vec3 z = frames_.f[j + 1].linear().col(2);
+    const Vec3 o = frames_.f[j + 1].translation();
+    tau_orifice_[j] = z.dot(load_.M_W + (W_ - o).cross(load_.F));
   }
+}
+
+void Trial::integrate() {
+  robot::Joints tau = tau_motor_ + tau_orifice_;
   if (hand_.squaredNorm() > 0.0) {
     // the hand pushes the instrument at its tip: tau_j = z_j . ((T - o_j) x F)
     const Vec3 tip = shaft_.W + shaft_.length * shaft_.u;
@@ -397,7 +404,8 @@ bool Trial::step() {
   estimate();
   control();
   actuate();
-  physics();
+  orifice();
+  integrate();
   ++k_;
   const bool valid = sense();
   if (!settling_) {

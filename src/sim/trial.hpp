@@ -1,5 +1,5 @@
 // One trial: per-trial state built from the world model, advanced by a step made of
-// named stages, sense -> estimate -> control -> actuate -> physics -> log.
+// named stages, estimate -> control -> actuate -> orifice -> integrate -> sense (and log).
 #pragma once
 
 #include <atomic>
@@ -162,7 +162,8 @@ class Trial {
   void estimate();
   void control();
   void actuate();
-  void physics();
+  void orifice();    // the tissue's step and its load on the shaft
+  void integrate();  // the arm under motor, tissue and hand torques, one Bullet step
   void log();
   void stop(const std::string& reason);
   void build(const robot::Joints& q);  // arm, tissue and plant at q
@@ -204,7 +205,7 @@ class Trial {
   double divergence_ = 0.0;
   bool done_ = false;
 
-  robot::Joints q_, qd_, tau_motor_;
+  robot::Joints q_, qd_, tau_motor_, tau_orifice_;
   robot::Frames frames_;
   Vec3 W_, Wdot_, T_;
   Mat3 J_r_ = Mat3::Zero();  // eq. 2 at the sensed q, for Wdot and the torques

@@ -23,6 +23,8 @@
 
 namespace fs = std::filesystem;
 using namespace keyhole::render;
+using keyhole::Iso3;
+using keyhole::Vec3;
 
 namespace {
 
