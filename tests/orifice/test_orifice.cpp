@@ -494,6 +494,71 @@ TEST(Friction, WallIsDraggedAlongBySlowInsertionThenHeld) {
   EXPECT_LT(std::abs(along.back() - along[2999]), 0.05 * along[1999]);  // held at rest
 }
 
+TEST(Friction, DraggedWallFollowsTheInsertionThenItsShearRelaxes) {
+  // the foam with creep (E_inf / E0 = r, tau_s): the probe slides 1 mm in at 1 mm/s
+  // and stops. While it moves, the wall nodes follow it along the shaft; once it
+  // stops, stiction holds them and the tissue's shear relaxes: the axial force on the
+  // shaft decays to a long-term value. An SLS held through elastic springs (the stick
+  // springs) relaxes with a time between tau_s (stiff springs) and tau_s / r (soft
+  // ones), to a fraction of its force between r and 1 (above r by the part the
+  // springs' compliance and the wall's pre-stress hold elastically), whatever the
+  // stiffnesses: the test checks both bounds. Nothing slides back.
+  OrificeConfig cfg = default_orifice(OrificeType::foam);
+  cfg.network.long_term_ratio = 0.5;
+  cfg.network.creep_time = 1.0;
+  const orifice::OrificeModel m = orifice::build_orifice(cfg);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::Shaft sh = channel_shaft(m, 0.0);
+  const Vec3 W0 = sh.W;
+  orifice::relax(m, st, sh);
+  const double base = orifice::step(m, st, sh, 1e-3).F.dot(m.axis);
+  orifice::relax(m, st, sh);
+  auto mean_axial = [&] {
+    double s = 0;
+    for (auto w : m.wall) s += (st.x[w] - m.rest[w]).dot(m.axis);
+    return s / static_cast<double>(m.wall.size());
+  };
+  const double v = 1e-3, dt = 1e-3, travel = 1e-3;
+  const int moving_steps = static_cast<int>(travel / v / dt), hold_steps = 10000;
+  std::vector<double> along, t, F;
+  for (int i = 1; i <= moving_steps + hold_steps; ++i) {
+    const bool moving = i <= moving_steps;
+    sh.W = W0 + (moving ? v * i * dt : travel) * m.axis;
+    sh.v_W = moving ? Vec3(v * m.axis) : Vec3::Zero();
+    const double Fa = orifice::step(m, st, sh, dt).F.dot(m.axis) - base;
+    along.push_back(mean_axial());
+    if (!moving) {
+      t.push_back((i - moving_steps) * dt);
+      F.push_back(Fa);
+    }
+  }
+  // followed: the wall moved along with the probe, monotonically, while it moved
+  for (int i = 1; i < moving_steps; ++i) EXPECT_GE(along[i], along[i - 1] - 1e-9) << "step " << i;
+  const double F_inf = F.back();
+  std::vector<double> tt, yy;
+  constexpr double kSkip = 0.05;  // five relaxation times: the nodes' own transient
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < kSkip || t[i] > 4.0) continue;
+    tt.push_back(t[i]);
+    yy.push_back(std::abs(F[i] - F_inf));
+  }
+  const double tau = fit_time_constant(tt, yy);
+  // the creep's own start: its curve from kSkip on, extrapolated back to the stop
+  const std::size_t at = static_cast<std::size_t>(std::lround(kSkip / dt)) - 1;
+  const double F0 = F_inf + (F[at] - F_inf) * std::exp(t[at] / tau);
+  const double r = m.long_term_ratio, tau_s = m.creep_time;
+  std::printf("dragged wall: %.4f mm along at the stop (probe 1 mm), %.4f mm after 10 s; axial force %.4f -> "
+              "%.4f N (%.3f), decay %.3f s (tau_s %.2f s, tau_s / r %.2f s), r tau / tau_s = %.3f\n",
+              along[moving_steps - 1] * 1e3, along.back() * 1e3, F0, F_inf, F_inf / F0, tau, tau_s, tau_s / r,
+              r * tau / tau_s);
+  EXPECT_GT(along[moving_steps - 1], 1e-5);           // dragged in by more than 10 um
+  EXPECT_GT(tau, 0.9 * tau_s);
+  EXPECT_LT(tau, 1.1 * tau_s / r);
+  EXPECT_GT(F_inf / F0, 0.95 * r);  // no more relaxation than the material has
+  EXPECT_LT(F_inf / F0, 0.9);       // a real relaxation
+  EXPECT_NEAR(along.back(), along[moving_steps - 1], 0.05 * along[moving_steps - 1]);  // held
+}
+
 TEST(Settle, EveryPhysicalSceneIsAtRestAfterSettling) {
   for (const char* f : {"scenes/orifices/fulcrum.yaml", "scenes/orifices/foam.yaml", "scenes/orifices/rectal.yaml"}) {
     const Scene s = load_scene(scene_path(f), {"time.duration=10", "render.times=[0]",
