@@ -115,6 +115,14 @@ TEST(Rectal, InsertionPointMovesAndJIsFullAndPoseDependent) {
         if (i != j) off_diag = std::max(off_diag, std::abs(p.J(i, j)));
     change = std::max(change, (p.J - ps[0].J).cwiseAbs().maxCoeff());
   }
+  double jxx_lo = 1e9, jxx_hi = -1e9;
+  for (const auto& p : ps) {
+    jxx_lo = std::min(jxx_lo, p.J(0, 0));
+    jxx_hi = std::max(jxx_hi, p.J(0, 0));
+  }
+  std::printf("rectal: insertion point moves %.1f mm (%.3f .. %.3f m along the channel), J_xx %.3f .. %.3f, "
+              "largest off-diagonal %.3f, largest change from the centre %.3f\n",
+              (hi - lo) * 1e3, lo, hi, jxx_lo, jxx_hi, off_diag, change);
   EXPECT_GT(hi - lo, 20 * kMm) << "insertion point range " << lo << " .. " << hi;
   EXPECT_GE(off_diag, 0.05);
   EXPECT_GE(change, 0.05);
