@@ -102,10 +102,20 @@ void sim_step(benchmark::State& state, OrificeType type) {
     return;
   }
   std::int64_t restarts = 0;
+  // the tissue solver's work, summed over the trials the benchmark ran (the settle's
+  // steps left out)
+  double factorizations = 0, iterations = 0, updates = 0;
+  const orifice::OrificeState at_start = t->snapshot().tissue;
+  const auto add_work = [&](const orifice::OrificeState& s) {
+    factorizations += static_cast<double>(s.factorizations - at_start.factorizations);
+    iterations += static_cast<double>(s.iterations - at_start.iterations);
+    updates += static_cast<double>(s.updates - at_start.updates);
+  };
   for (auto _ : state) {
     if (!t->step()) {  // the last step of a trial is a real step too
       state.PauseTiming();
       if (diverged(*t)) break;
+      add_work(t->snapshot().tissue);
       t = std::make_unique<sim::Trial>(model, cfg);
       ++restarts;
       state.ResumeTiming();
@@ -118,6 +128,13 @@ void sim_step(benchmark::State& state, OrificeType type) {
   state.counters["rtf"] = benchmark::Counter(kStepDt * static_cast<double>(state.iterations()),
                                              benchmark::Counter::kIsRate);
   state.counters["restarts"] = static_cast<double>(restarts);
+  if (model.orifice.network()) {
+    add_work(t->snapshot().tissue);
+    const double steps = static_cast<double>(state.iterations());
+    state.counters["factor_per_step"] = factorizations / steps;
+    state.counters["cg_per_step"] = iterations / steps;
+    state.counters["updates_per_step"] = updates / steps;
+  }
 }
 
 // One probe of J during a foam trial (output.probe_dt): six holds of the scene's
