@@ -185,12 +185,10 @@ double arm_factor(const OrificeModel& m, double dt) {
 
 // The tangent block of spring k at the current positions (false: degenerate). `a` is
 // the Maxwell-arm factor (0: long-term stiffness alone, the quasi-static solve).
-inline bool spring_block(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, Mat3& B,
-                         bool& plat) {
+// (d = x_j - x_i, len = |d| > 0: the caller has them)
+inline void spring_tangent(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, const Vec3& d,
+                           double len, Mat3& B, bool& plat) {
   const Spring& sp = m.springs[k];
-  const Vec3 d = st.x[sp.j] - st.x[sp.i];
-  const double len = d.norm();
-  if (len <= 0.0) return false;
   const Vec3 u = d / len;
   const double dl = len - sp.rest;
   const double r = m.long_term_ratio, scale = r + (1.0 - r) * a;
@@ -205,6 +203,15 @@ inline bool spring_block(const OrificeModel& m, const OrificeState& st, std::siz
     const Vec3 u0 = (m.rest[sp.j] - m.rest[sp.i]) / sp.rest;
     B += sp.shear * scale * (Mat3::Identity() - u0 * u0.transpose());
   }
+}
+
+inline bool spring_block(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, Mat3& B,
+                         bool& plat) {
+  const Spring& sp = m.springs[k];
+  const Vec3 d = st.x[sp.j] - st.x[sp.i];
+  const double len = d.norm();
+  if (len <= 0.0) return false;
+  spring_tangent(m, st, k, a, d, len, B, plat);
   return true;
 }
 
@@ -223,8 +230,9 @@ inline bool contact_block(const OrificeModel& m, const OrificeState& st, const S
 
 // The tangent K at the current state, block by block (springs, wall contacts), once
 // per step: the solve's products and a refreshed factor both read these blocks.
-void tangent(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
-  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+void tangent(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction,
+             bool springs = true) {
+  for (std::size_t k = 0; springs && k < m.springs.size(); ++k) {
     bool plat = false;
     if (!spring_block(m, st, k, a, st.t_spring[k], plat)) st.t_spring[k].setZero();
     st.t_plateau[k] = plat;
@@ -547,11 +555,22 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
   bool refactor = !st.factored;
   auto& f = st.force;
   std::fill(f.begin(), f.end(), Vec3::Zero());
+  // each spring's force and, from the same d and |d|, its tangent block and its
+  // direction for the creep arms below (the positions do not change until the end)
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
     const Spring& sp = m.springs[k];
     const Vec3 d = st.x[sp.j] - st.x[sp.i];
     const double len = d.norm();
-    if (len <= 0.0) continue;
+    st.t_len[k] = len;
+    if (len <= 0.0) {
+      st.t_spring[k].setZero();
+      st.t_plateau[k] = 0;
+      continue;
+    }
+    st.t_dir[k] = d / len;
+    bool plat = false;
+    spring_tangent(m, st, k, a, d, len, st.t_spring[k], plat);
+    st.t_plateau[k] = plat;
     const double dl = len - sp.rest;
     load.peak_strain = std::max(load.peak_strain, std::abs(dl) / sp.rest);
     Vec3 fs = ((r * spring_force(m, sp, dl) + a * st.q_spring[k]) / len) * d;
@@ -612,7 +631,7 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     load.F += on_shaft;
     ++load.contacts;
   }
-  tangent(m, st, sh, a, fric);
+  tangent(m, st, sh, a, fric, false);  // the contacts' blocks (the springs' are done)
   if (refactor) factor(m, st);
   else sync_contacts(m, st, fric);
   for (std::size_t i = 0; i < m.rest.size(); ++i) {
@@ -627,12 +646,10 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
   if (creep) {
     for (std::size_t k = 0; k < m.springs.size(); ++k) {
       const Spring& sp = m.springs[k];
-      const Vec3 d = st.x[sp.j] - st.x[sp.i];
-      const double len = d.norm();
-      if (len <= 0.0) continue;
+      if (st.t_len[k] <= 0.0) continue;
       const Vec3 dxj(st.rhs[3 * sp.j], st.rhs[3 * sp.j + 1], st.rhs[3 * sp.j + 2]);
       const Vec3 dxi(st.rhs[3 * sp.i], st.rhs[3 * sp.i + 1], st.rhs[3 * sp.i + 2]);
-      const double ddl = beta * (d / len).dot(dxj - dxi);
+      const double ddl = beta * st.t_dir[k].dot(dxj - dxi);
       const double kp = (st.t_plateau[k] ? m.plateau_ratio : 1.0) * sp.k;
       st.q_spring[k] = a * (st.q_spring[k] + (1.0 - r) * kp * ddl);
       if (sp.shear > 0.0)

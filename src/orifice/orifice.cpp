@@ -39,6 +39,8 @@ OrificeState initial_state(const OrificeModel& m) {
   s.t_contact.assign(walls, Mat3::Zero());
   s.t_plateau.assign(m.springs.size(), 0);
   s.t_normal.assign(walls, Vec3::Zero());
+  s.t_dir.assign(m.springs.size(), Vec3::Zero());
+  s.t_len.assign(m.springs.size(), 0.0);
   s.m_touch.assign(walls, 0);
   s.m_normal.assign(walls, Vec3::Zero());
   s.force.assign(nodes, Vec3::Zero());

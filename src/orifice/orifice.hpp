@@ -157,6 +157,8 @@ struct OrificeState {
   // the solve stops converging quickly)
   std::vector<Mat3> t_spring, t_contact;
   std::vector<Vec3> t_normal;
+  std::vector<Vec3> t_dir;     // each spring's unit direction at the step's start
+  std::vector<double> t_len;   // and its length
   std::vector<std::uint8_t> t_plateau;
   double t_anchor = 1.0;
   // the contacts in the factor, with the normals they entered with
