@@ -60,7 +60,8 @@ def ratio(t):
         r = "n/a"
     ci = t.get("median_ratio_ci")
     if ci:
-        r += " [%.2f, %s]" % (ci[0], "∞" if ci[1] is None else "%.2f" % ci[1])
+        # an end is null where the bootstrap's resamples leave it unbounded
+        r += " [%s, %s]" % ("–" if ci[0] is None else "%.2f" % ci[0], "∞" if ci[1] is None else "%.2f" % ci[1])
     return r
 
 args = sys.argv[1:]
