@@ -28,6 +28,7 @@ add_library(keyhole_scene STATIC
   scene/tree.cpp
   scene/parse.cpp
   scene/campaign.cpp
+  scene/resolved.cpp
 )
 target_include_directories(keyhole_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_scene PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
@@ -36,6 +37,16 @@ target_link_libraries(keyhole_scene PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
 add_library(keyhole_console STATIC cli/command.cpp)
 target_link_libraries(keyhole_console PUBLIC keyhole_scene)
 target_include_directories(keyhole_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# version, git commit and build type, compiled in; regenerated at every build (the
+# file changes only when they do)
+set(KEYHOLE_VERSION_INFO ${CMAKE_BINARY_DIR}/generated/version_info.cpp)
+add_custom_target(keyhole_version_info
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${KEYHOLE_VERSION_INFO}
+          -DVERSION=${PROJECT_VERSION} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+          -P ${PROJECT_SOURCE_DIR}/cmake/version_info.cmake
+  BYPRODUCTS ${KEYHOLE_VERSION_INFO}
+  COMMENT "keyhole: version info")
 
 add_library(keyhole_core STATIC
   scene/render_meshes.cpp
@@ -53,11 +64,19 @@ add_library(keyhole_core STATIC
   sim/run.cpp
   io/outputs.cpp
   io/output_dir.cpp
+  io/build_info.cpp
+  io/sha256.cpp
+  io/record.cpp
+  io/results_file.cpp
+  io/merge.cpp
+  sim/units.cpp
+  ${KEYHOLE_VERSION_INFO}
   render/scene_frame.cpp
 )
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_core PUBLIC keyhole_scene Eigen3::Eigen PkgConfig::BULLET keyhole_render
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CRYPTO)
+add_dependencies(keyhole_core keyhole_version_info)
 
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)
 target_link_libraries(keyhole PRIVATE keyhole_core keyhole_console CLI11::CLI11 nlohmann_json::nlohmann_json)

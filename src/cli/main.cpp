@@ -19,8 +19,11 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/interactive.hpp"
+#include "io/build_info.hpp"
+#include "io/merge.hpp"
 #include "io/output_dir.hpp"
 #include "io/outputs.hpp"
+#include "io/record.hpp"
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
@@ -214,10 +217,22 @@ int cmd_validate(const std::string& scene_path, const std::vector<std::string>& 
   return kExitOk;
 }
 
+// What `run` was asked beyond the scene: --trial, --shard.
+struct RunChoice {
+  std::vector<std::string> trials;
+  std::string shard;  // "K/N"; empty: the whole run
+};
+
 int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
-            const std::string& out_opt, int threads, const WorkCaps& caps) {
+            const std::string& out_opt, int threads, const WorkCaps& caps, const RunChoice& choice) {
   SignalWatch signals;  // first: every thread started later has the signals blocked
-  const Scene s = load_scene(scene_path, sets);
+  const Scene full = load_scene(scene_path, sets);
+  Scene s = full;
+  std::string why;
+  if (!sim::select_trials(s, choice.trials, why)) throw ArgError("--trial: " + why);
+  sim::ShardSpec shard;
+  if (!choice.shard.empty() && !sim::parse_shard(choice.shard, shard, why)) throw ArgError("--shard: " + why);
+  const bool sharded = !choice.shard.empty();
   check_work(s, caps, scene_path, sets);
   // as the user gave it, for messages
   const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / s.name).string() : out_opt;
@@ -238,6 +253,11 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
       if (done == total) std::fprintf(stderr, "\n");
     };
   }
+  // the one list of work units; a shard takes its share of it
+  const std::vector<sim::WorkUnit> all_units = sim::work_units({&s});
+  std::vector<sim::WorkUnit> units;
+  for (std::size_t i = 0; i < all_units.size(); ++i)
+    if (!sharded || sim::in_shard(i, shard)) units.push_back(all_units[i]);
   std::vector<sim::TrialResult> results;
   std::size_t snapshots = 0;
   std::vector<std::string> warnings;
@@ -246,16 +266,30 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     io::Staging staging(out);
     std::filesystem::create_directories(staging.dir() / "trials");
     run.sink = [&](std::size_t i) -> std::unique_ptr<sim::SampleSink> {
-      return std::make_unique<io::CsvSink>(staging.dir() / "trials" / (s.trials[i].name + ".csv"),
+      return std::make_unique<io::CsvSink>(staging.dir() / "trials" / (s.trials[units[i].trial].name + ".csv"),
                                            staging.faults(), s.probe_dt > 0.0);
     };
     run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
-    results = sim::run_scene(m, run);
-    io::OutputOptions opts;
-    opts.renderer = renderer.get();
-    opts.model = &m;
-    opts.snapshots_written = &snapshots;
-    warnings = io::stage_outputs(staging, s, results, opts, false);
+    results = sim::run_units({&m}, units, run);
+    if (sharded) {
+      io::stage_shard_results(staging, results);
+    } else {
+      io::OutputOptions opts;
+      opts.renderer = renderer.get();
+      opts.model = &m;
+      opts.snapshots_written = &snapshots;
+      warnings = io::stage_outputs(staging, s, results, opts, false);
+    }
+    staging.write_file(io::kResolvedName, resolved_yaml_render(full));
+    io::RunInfo info;
+    info.scene_file = scene_path;
+    info.overrides = sets;
+    info.trials = choice.trials;
+    info.threads = threads;
+    if (sharded) info.shard = shard;
+    info.units = units.size();
+    info.total_units = all_units.size();
+    io::stage_run_record(staging, info);
     if (signals.cancel().load()) throw sim::Cancelled{};
     staging.commit();
   } catch (const sim::Cancelled&) {
@@ -263,14 +297,30 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     return signals.exit_code();
   }
   for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
+  if (sharded) {
+    std::cout << "keyhole: scene '" << s.name << "': shard " << shard.k << "/" << shard.n << ": wrote " << shown
+              << " (" << units.size() << " of " << all_units.size()
+              << " trials; put the shards together with keyhole merge)\n";
+    for (const auto& r : results) print_trial_line(r);
+    return kExitOk;
+  }
   std::cout << "keyhole: scene '" << s.name << "': wrote " << shown
             << " (summary.json, trials/*.csv, plots/" << (s.render.enabled ? ", snapshots/" : "")
-            << ")\n";
+            << ", scene.resolved.yaml, run.json)\n";
   if (s.render.enabled)
     std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
               << " written to " << (std::filesystem::path(shown) / "snapshots").string() << "\n";
   for (const auto& r : results) print_trial_line(r);
   if (s.campaign.enabled) print_campaign(s, results);
+  return kExitOk;
+}
+
+int cmd_merge(const std::string& out_opt, const std::vector<std::string>& shards) {
+  const std::filesystem::path out = io::output_target(out_opt);
+  const io::MergeReport rep = io::merge_shards(out, shards);
+  for (const auto& w : rep.warnings) std::cerr << "keyhole: warning: " << w << "\n";
+  std::cout << "keyhole: scene '" << rep.scene_name << "': merged " << rep.shards << " shard"
+            << (rep.shards == 1 ? "" : "s") << " (" << rep.trials << " trials) into " << out_opt << "\n";
   return kExitOk;
 }
 
@@ -361,6 +411,7 @@ int cmd_interactive(const std::string& scene_path, const std::vector<std::string
 int main(int argc, char** argv) {
   CLI::App app{"keyhole: a simulator for robotic keyhole surgery through an orifice of unknown behaviour"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", io::version_line(), "print the version and git commit, then exit");
   std::string scene_path, out_dir;
   std::vector<std::string> sets;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -378,6 +429,17 @@ int main(int argc, char** argv) {
   run->add_option("--max-log-bytes", caps.max_log_bytes,
                   "refuse a run whose trial CSVs could exceed this many bytes (default 2 GiB)")
       ->check(CLI::PositiveNumber);
+  RunChoice choice;
+  run->add_option("--trial", choice.trials, "run only this trial (repeatable)");
+  run->add_option("--shard", choice.shard,
+                  "run shard K of N (K/N, 1 <= K <= N) of the trials into a shard folder, for keyhole merge");
+
+  std::string merge_out;
+  std::vector<std::string> merge_shards;
+  auto* merge = app.add_subcommand("merge", "put the shard folders of one run together into its outputs");
+  merge->add_option("out", merge_out, "output folder")->required();
+  merge->add_option("shards", merge_shards, "the shard folders (keyhole run --shard K/N), all N of them")
+      ->required();
 
   auto* val = app.add_subcommand("validate", "check a scene and its overrides, write nothing");
   val->add_option("scene", scene_path, "scene file (YAML)")->required();
@@ -416,13 +478,16 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "keyhole: error: " << escape(e.what()) << "\n" << "run 'keyhole --help' for usage\n";
     return kExitBadInput;
   }
 
   try {
-    if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps);
+    if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps, choice);
+    if (*merge) return cmd_merge(merge_out, merge_shards);
     if (*val) return cmd_validate(scene_path, sets, caps);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
@@ -435,6 +500,9 @@ int main(int argc, char** argv) {
     return kExitBadInput;
   } catch (const io::OutputRefused& e) {
     std::cerr << "keyhole: error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const io::MergeRefused& e) {
+    for (const auto& p : e.problems) std::cerr << "keyhole: error: merge: " << escape(p) << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "keyhole: error: " << escape(e.what()) << "\n";

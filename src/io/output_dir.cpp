@@ -134,6 +134,20 @@ bool has_marker(const fs::path& dir) {
          j["writer"].get<std::string>().rfind("keyhole", 0) == 0;
 }
 
+bool has_run_record(const fs::path& dir) {
+  const fs::path m = dir / kRunRecordName;
+  struct stat st;
+  if (lstat(m.c_str(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > kMaxRunRecordBytes) return false;
+  std::ifstream f(m);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const auto j = nlohmann::json::parse(ss.str(), nullptr, false);
+  return j.is_object() && j.contains("format") && j["format"].is_number_integer() &&
+         j.contains("keyhole") && j["keyhole"].is_object() && j["keyhole"].contains("version");
+}
+
+bool is_keyhole_output(const fs::path& dir) { return has_run_record(dir) || has_marker(dir); }
+
 fs::path output_target(const std::string& out) {
   if (out.empty()) throw OutputRefused("--out: empty path");
   fs::path p = fs::absolute(fs::path(out)).lexically_normal();
@@ -161,9 +175,9 @@ void check_target(const fs::path& target) {
                         " is a symbolic link; refusing to replace it (give the folder itself)");
   if (!S_ISDIR(st.st_mode))
     throw OutputRefused("--out " + target.string() + " exists and is not a folder; refusing to replace it");
-  if (!has_marker(target) && !is_empty_dir(target))
+  if (!is_keyhole_output(target) && !is_empty_dir(target))
     throw OutputRefused("--out " + target.string() + " holds files that keyhole did not write (no " +
-                        kMarkerName + "); refusing to replace it: choose another folder or remove it");
+                        kRunRecordName + "); refusing to replace it: choose another folder or remove it");
 }
 
 FaultPoint FaultPoint::from_env() {
@@ -327,7 +341,7 @@ void Staging::swap_exchange() {
     return;
   }
   // dir_ now holds what the target held: delete it only if keyhole wrote it
-  if (!has_marker(dir_) && !is_empty_dir(dir_)) {
+  if (!is_keyhole_output(dir_) && !is_empty_dir(dir_)) {
     std::error_code ec;
     if (renameat2(AT_FDCWD, dir_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
       done_ = true;  // keep both: the other files now lie at dir_

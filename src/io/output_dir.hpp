@@ -1,9 +1,11 @@
 // The output folder of `keyhole run` (see README, "Outputs"): which folders --out may
 // replace, the staging folder beside it, and the crash-safe swap.
 //
-// Every keyhole output folder holds a marker file (kMarkerName). --out may replace a
-// folder with that marker or an empty one; anything else (a folder of other files, a
-// regular file, a symlink) is refused. Outputs are written into a staging folder
+// Every keyhole output folder holds its record, run.json (kRunRecordName), and a
+// marker file (kMarkerName) that the staging folder gets first. --out may replace a
+// folder with a keyhole run.json, or with the marker alone (an output of an older
+// keyhole, or a staging folder), or an empty one; anything else (a folder of other
+// files, a regular file, a symlink) is refused. Outputs are written into a staging folder
 // beside the target, named .<name>.keyhole-staging.<pid>.<start>.<random> (pid and
 // start time of the writing process), fsynced, and exchanged with the target in one
 // rename; the old output, now under the staging name, is then removed. A later run
@@ -31,6 +33,14 @@ std::string marker_json();
 // Whether `dir` holds a marker that keyhole wrote.
 bool has_marker(const std::filesystem::path& dir);
 
+inline constexpr const char* kRunRecordName = "run.json";
+inline constexpr long kMaxRunRecordBytes = 64L << 20;
+// Whether `dir` holds a run.json that keyhole wrote (a JSON object with its format
+// and the keyhole block).
+bool has_run_record(const std::filesystem::path& dir);
+// has_run_record or has_marker: a folder --out may replace.
+bool is_keyhole_output(const std::filesystem::path& dir);
+
 // An --out that must be refused (exit 2, nothing touched).
 struct OutputRefused : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -40,8 +50,8 @@ struct OutputRefused : std::runtime_error {
 // meaning the folder itself. Throws OutputRefused when it names no folder (e.g. "/").
 std::filesystem::path output_target(const std::string& out);
 
-// Throws OutputRefused unless `target` is absent, an empty folder, or a folder with
-// the marker (and not a symlink, whatever it points to).
+// Throws OutputRefused unless `target` is absent, an empty folder, or a keyhole output
+// (is_keyhole_output; and not a symlink, whatever it points to).
 void check_target(const std::filesystem::path& target);
 
 // Test hook (documented in the README, "Outputs"): KEYHOLE_TEST_FAULT_AT=k ends the

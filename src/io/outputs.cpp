@@ -120,7 +120,6 @@ std::string probe_json(const sim::Probe& p) {
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results) {
   ordered_json j;
   j["scene"] = scene.name;
-  j["file"] = scene.file;
   j["seed"] = scene.seed;
   j["dt_s"] = scene.dt;
   j["duration_s"] = scene.duration;

@@ -19,6 +19,11 @@ class RenderMeshes : public MeshCheck {
 
 }  // namespace
 
+std::string resolved_yaml_render(const Scene& scene) {
+  const RenderMeshes meshes;
+  return resolved_yaml(scene, &meshes);
+}
+
 Scene parse_scene(const std::string& text, const std::string& file,
                   const std::vector<std::string>& overrides) {
   const RenderMeshes meshes;

@@ -303,4 +303,12 @@ Scene parse_scene(const std::string& text, const std::string& file,
 // The file's text, at most kMaxSceneBytes; SceneError when unreadable or larger.
 std::string read_scene_file(const std::string& path);
 
+// The whole scene as YAML (scene.resolved.yaml): every key, defaults included, the
+// name explicit, the scene's own mesh paths absolute (those equal to `builtins`' are
+// left out, so they stay built-in). Reading it back gives the same Scene: the same
+// values, the same trials (a campaign's generated again from the seed).
+std::string resolved_yaml(const Scene& scene, const MeshCheck* builtins = nullptr);
+// resolved_yaml with the renderer's built-in meshes (in keyhole_core, with render/).
+std::string resolved_yaml_render(const Scene& scene);
+
 }  // namespace keyhole

@@ -9,9 +9,9 @@
 
 namespace keyhole::sim {
 
-std::vector<TrialResult> run_scene(const WorldModel& model, const RunOptions& opt) {
-  const auto& trials = model.scene.trials;
-  std::vector<TrialResult> results(trials.size());
+std::vector<TrialResult> run_units(const std::vector<const WorldModel*>& models,
+                                   const std::vector<WorkUnit>& units, const RunOptions& opt) {
+  std::vector<TrialResult> results(units.size());
   std::atomic<std::size_t> next{0};
   std::atomic<bool> stop{false};  // a trial failed or was cancelled: start no more
   std::size_t finished = 0;
@@ -22,7 +22,8 @@ std::vector<TrialResult> run_scene(const WorldModel& model, const RunOptions& op
     for (;;) {
       if (stop.load() || (opt.cancel && opt.cancel->load())) return;
       const std::size_t i = next.fetch_add(1);
-      if (i >= trials.size()) return;
+      if (i >= units.size()) return;
+      const WorldModel& model = *models[units[i].variant];
       try {
         std::unique_ptr<SampleSink> sink;
         if (opt.sink) {
@@ -32,7 +33,7 @@ std::vector<TrialResult> run_scene(const WorldModel& model, const RunOptions& op
         LogPolicy log;
         log.sink = sink.get();
         log.max_kept = opt.max_kept;
-        results[i] = run_trial(model, trials[i], log, opt.cancel);
+        results[i] = run_trial(model, model.scene.trials[units[i].trial], log, opt.cancel);
         if (sink && opt.close_sink) opt.close_sink(i, *sink);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mu);
@@ -42,11 +43,11 @@ std::vector<TrialResult> run_scene(const WorldModel& model, const RunOptions& op
       }
       std::lock_guard<std::mutex> lock(mu);
       ++finished;
-      if (opt.progress) opt.progress(finished, trials.size());
+      if (opt.progress) opt.progress(finished, units.size());
     }
   };
 
-  const int n = std::clamp<int>(opt.threads, 1, static_cast<int>(std::max<std::size_t>(1, trials.size())));
+  const int n = std::clamp<int>(opt.threads, 1, static_cast<int>(std::max<std::size_t>(1, units.size())));
   if (n == 1) {
     worker();
   } else {
@@ -57,6 +58,10 @@ std::vector<TrialResult> run_scene(const WorldModel& model, const RunOptions& op
   if (opt.cancel && opt.cancel->load()) throw Cancelled{};
   if (failure) std::rethrow_exception(failure);
   return results;
+}
+
+std::vector<TrialResult> run_scene(const WorldModel& model, const RunOptions& opt) {
+  return run_units({&model}, work_units({&model.scene}), opt);
 }
 
 std::vector<TrialResult> run_scene(const WorldModel& model, int threads, const Progress& progress) {

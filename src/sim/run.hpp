@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "sim/trial.hpp"
+#include "sim/units.hpp"
 
 namespace keyhole::sim {
 
@@ -21,7 +22,7 @@ struct RunOptions {
   Progress progress;
   // polled every step; once set, run_scene throws Cancelled (after its threads stop)
   const std::atomic<bool>* cancel = nullptr;
-  // the sink of trial i's rows, made on the worker thread just before the trial runs
+  // the sink of unit (or trial) i's rows, made on the worker thread just before the trial runs
   // (none: rows stay in memory only); called serialised
   std::function<std::unique_ptr<SampleSink>(std::size_t i)> sink;
   // finishes trial i's sink after its trial ended (e.g. closes its file)
@@ -31,6 +32,9 @@ struct RunOptions {
 };
 
 std::vector<TrialResult> run_scene(const WorldModel& model, const RunOptions& options);
+// The units given (of models[unit.variant]); result i is units[i]'s.
+std::vector<TrialResult> run_units(const std::vector<const WorldModel*>& models,
+                                   const std::vector<WorkUnit>& units, const RunOptions& options);
 std::vector<TrialResult> run_scene(const WorldModel& model, int threads = 1,
                                    const Progress& progress = {});
 

@@ -1,0 +1,188 @@
+#include "io/merge.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "io/record.hpp"
+#include "io/results_file.hpp"
+#include "io/sha256.hpp"
+#include "sim/units.hpp"
+
+namespace keyhole::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string join_lines(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& p : v) s += (s.empty() ? "" : "\n") + p;
+  return s;
+}
+
+std::string read_file(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot read " + p.string());
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::string result_rel(const std::string& trial) { return "results/" + trial + ".bin"; }
+std::string csv_rel(const std::string& trial) { return "trials/" + trial + ".csv"; }
+
+}  // namespace
+
+MergeRefused::MergeRefused(std::vector<std::string> p) : std::runtime_error(join_lines(p)), problems(std::move(p)) {}
+
+void stage_shard_results(Staging& staging, const std::vector<sim::TrialResult>& results) {
+  fs::create_directories(staging.dir() / "results");
+  for (const auto& r : results) staging.write_file(result_rel(r.name), encode_result(r));
+}
+
+MergeReport merge_shards(const fs::path& target, const std::vector<std::string>& shard_dirs,
+                         const OutputOptions& options) {
+  std::vector<std::string> problems;
+  std::vector<RunRecord> recs;
+  for (const std::string& d : shard_dirs) {
+    fs::path dir;
+    try {
+      dir = output_target(d);
+    } catch (const OutputRefused&) {
+      dir = fs::absolute(d);
+    }
+    if (dir == target) {
+      problems.push_back(d + ": is the merge's own output folder");
+      continue;
+    }
+    try {
+      RunRecord r = read_run_record(dir);
+      r.dir = d;  // as given, for messages
+      if (!r.shard) {
+        problems.push_back(d + ": a complete output, not a shard (its run.json has no shard)");
+        continue;
+      }
+      recs.push_back(std::move(r));
+    } catch (const std::exception& e) {
+      problems.push_back(d + ": not a keyhole shard folder: " + e.what());
+    }
+  }
+  if (recs.empty()) {
+    if (problems.empty()) problems.push_back("no shard folders given");
+    throw MergeRefused(problems);
+  }
+
+  // one run: the same build, resolved scene, trial choice and shard count
+  const RunRecord& ref = recs.front();
+  const std::string refd = ref.dir.string();
+  for (std::size_t i = 1; i < recs.size(); ++i) {
+    const RunRecord& r = recs[i];
+    const std::string d = r.dir.string();
+    if (r.version != ref.version || r.commit != ref.commit)
+      problems.push_back(d + ": made by keyhole " + r.version + " (commit " + r.commit + "), " + refd +
+                         " by keyhole " + ref.version + " (commit " + ref.commit + ")");
+    if (r.resolved_sha256 != ref.resolved_sha256)
+      problems.push_back(d + ": from another scene than " + refd + " (their " + kResolvedName + " differ)");
+    if (r.trials != ref.trials) problems.push_back(d + ": ran other trials (--trial) than " + refd);
+    if (r.shard->n != ref.shard->n)
+      problems.push_back(d + ": shard " + std::to_string(r.shard->k) + "/" + std::to_string(r.shard->n) + " of " +
+                         std::to_string(r.shard->n) + " shards, " + refd + " is one of " +
+                         std::to_string(ref.shard->n));
+  }
+  const int n = ref.shard->n;
+  std::map<int, std::vector<const RunRecord*>> by_k;
+  for (const RunRecord& r : recs)
+    if (r.shard->n == n) by_k[r.shard->k].push_back(&r);
+  for (const auto& [k, rs] : by_k) {
+    if (rs.size() < 2) continue;
+    std::string dirs;
+    for (const RunRecord* r : rs) dirs += (dirs.empty() ? "" : ", ") + r->dir.string();
+    problems.push_back("shard " + std::to_string(k) + "/" + std::to_string(n) + " given " +
+                       std::to_string(rs.size()) + " times: " + dirs);
+  }
+  std::string missing;
+  int n_missing = 0;
+  for (int k = 1; k <= n; ++k) {
+    if (by_k.count(k)) continue;
+    if (++n_missing <= 20) missing += (missing.empty() ? "" : ", ") + std::to_string(k);
+  }
+  if (n_missing > 20) missing += ", ... (" + std::to_string(n_missing) + " in all)";
+  if (n_missing) problems.push_back("missing shard" + std::string(n_missing > 1 ? "s " : " ") + missing + " of " + std::to_string(n));
+  if (!problems.empty()) throw MergeRefused(problems);
+
+  // every file each shard lists, as it was written
+  for (const RunRecord& r : recs) {
+    for (const auto& [rel, sum] : r.files) {
+      const fs::path p = r.dir / rel;
+      std::string got;
+      try {
+        got = sha256_file(p);
+      } catch (const std::exception&) {
+        problems.push_back(r.dir.string() + ": " + rel + " is missing or unreadable");
+        continue;
+      }
+      if (got != sum) problems.push_back(r.dir.string() + ": " + rel + " does not match its SHA-256 in run.json");
+    }
+  }
+  if (!problems.empty()) throw MergeRefused(problems);
+
+  // the run's units, from the resolved scene; unit i lies in shard i % n + 1
+  const fs::path resolved = ref.dir / kResolvedName;
+  const std::string resolved_text = read_file(resolved);
+  Scene scene = parse_scene(resolved_text, resolved.string());
+  std::string why;
+  if (!sim::select_trials(scene, ref.trials, why)) throw MergeRefused({refd + ": " + why});
+  const std::vector<sim::WorkUnit> units = sim::work_units({&scene});
+  std::vector<const RunRecord*> shard_of(static_cast<std::size_t>(n) + 1);
+  for (const auto& [k, rs] : by_k) shard_of[static_cast<std::size_t>(k)] = rs.front();
+  std::vector<std::set<std::string>> listed(shard_of.size());
+  for (const RunRecord& r : recs)
+    for (const auto& f : r.files) listed[static_cast<std::size_t>(r.shard->k)].insert(f.first);
+
+  std::vector<sim::TrialResult> results(units.size());
+  for (std::size_t i = 0; i < units.size(); ++i) {
+    const RunRecord& r = *shard_of[i % static_cast<std::size_t>(n) + 1];
+    const std::string& name = scene.trials[units[i].trial].name;
+    const auto& files = listed[static_cast<std::size_t>(r.shard->k)];
+    if (!files.count(result_rel(name)) || !files.count(csv_rel(name))) {
+      problems.push_back(r.dir.string() + ": lacks trial '" + name + "' (" + result_rel(name) + ")");
+      continue;
+    }
+    results[i] = decode_result(read_file(r.dir / result_rel(name)), (r.dir / result_rel(name)).string());
+    if (results[i].name != name)
+      problems.push_back(r.dir.string() + ": " + result_rel(name) + " holds trial '" + results[i].name + "'");
+  }
+  if (!problems.empty()) throw MergeRefused(problems);
+
+  MergeReport rep;
+  rep.scene_name = scene.name;
+  rep.shards = recs.size();
+  rep.trials = results.size();
+  Staging staging(target);
+  fs::create_directories(staging.dir() / "trials");
+  for (std::size_t i = 0; i < units.size(); ++i) {
+    const std::string& name = scene.trials[units[i].trial].name;
+    const RunRecord& r = *shard_of[i % static_cast<std::size_t>(n) + 1];
+    staging.faults().op();
+    fs::copy_file(r.dir / csv_rel(name), staging.dir() / csv_rel(name));
+  }
+  OutputOptions opts = options;
+  opts.snapshots_written = &rep.snapshots;
+  rep.warnings = stage_outputs(staging, scene, results, opts, false);
+  staging.write_file(kResolvedName, resolved_text);
+  RunInfo info;
+  info.writer = "keyhole merge";
+  info.scene_file = ref.scene_file;
+  info.overrides = ref.overrides;
+  info.trials = ref.trials;
+  info.units = info.total_units = units.size();
+  for (const RunRecord& r : recs) info.merged_from.push_back(fs::absolute(r.dir).lexically_normal().string());
+  stage_run_record(staging, info);
+  staging.commit();
+  return rep;
+}
+
+}  // namespace keyhole::io
