@@ -40,3 +40,8 @@ add_test(NAME cli.output_faults
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} faults)
 add_test(NAME cli.hostile
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_hostile.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+
+# run.json, scene.resolved.yaml, --version, --trial, --shard and keyhole merge
+add_test(NAME cli.records
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_records.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+keyhole_test(test_records io/test_records.cpp)

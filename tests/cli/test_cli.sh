@@ -75,9 +75,10 @@ check "csv written" test -s "$WORK/run1/trials/wrist.csv" -a -s "$WORK/run1/tria
 check "csv header" grep -q '^t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z,q_1,q_2,q_3,q_4,q_5,q_6,e_axial,e_lateral$' "$WORK/run1/trials/tip.csv"
 check "no staging left" test -z "$(ls -A "$WORK" | grep tmp-)"
 
-# determinism: byte-identical outputs, whatever the thread count
+# determinism: byte-identical outputs, whatever the thread count (run.json aside: it
+# records the thread count, the date and the host)
 "$KEYHOLE" run "$WORK/good.yaml" --out "$WORK/run2" --threads 1 >/dev/null 2>&1
-check "identical outputs" diff -r "$WORK/run1" "$WORK/run2"
+check "identical outputs" diff -r -x run.json "$WORK/run1" "$WORK/run2"
 
 # a diverged trial is a result: exit 0, status diverged, no NaN
 "$KEYHOLE" run "$SRC/scenes/paper/fig09.yaml" --out "$WORK/f9" >/dev/null 2>&1

@@ -18,7 +18,12 @@ SCENE="$SRC/scenes/paper/fig07.yaml"
 SHORT=(--set time.duration=0.4)
 # no staging or set-aside folder of keyhole's in folder $1
 no_leftovers() { ! ls -A "$1" | grep -q '\.keyhole-\(staging\|old\)\.'; }
-same() { diff -rq "$1" "$2" >/dev/null 2>&1; }  # the same files, byte for byte
+# the same files, byte for byte, but run.json (the date and host), which both have or lack
+same() {
+  diff -rq -x run.json "$1" "$2" >/dev/null 2>&1 || return 1
+  [ -f "$1/run.json" ] && [ -f "$2/run.json" ] && return 0
+  [ ! -e "$1/run.json" ] && [ ! -e "$2/run.json" ]
+}
 
 if want rest; then
 # ---- what --out refuses: exit 2 before any trial runs, the path untouched ----------
@@ -65,7 +70,7 @@ check "empty folder: output" test -s "$WORK/empty/summary.json" -a -f "$WORK/emp
 "$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/slash/" >/dev/null 2>&1
 check "trailing slash: accepted" test $? -eq 0
 check "trailing slash: the folder itself" test -s "$WORK/slash/summary.json"
-check "trailing slash: same output" diff -r "$WORK/slash" "$WORK/prev"
+check "trailing slash: same output" same "$WORK/slash" "$WORK/prev"
 "$KEYHOLE" run "$SCENE" --set time.duration=0.3 --out "$WORK/slash/" >/dev/null 2>&1
 check "trailing slash: replaces" grep -q '"duration_s": 0.3' "$WORK/slash/summary.json"
 
