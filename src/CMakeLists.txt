@@ -69,6 +69,8 @@ add_library(keyhole_core STATIC
   io/record.cpp
   io/results_file.cpp
   io/merge.cpp
+  io/sweep.cpp
+  plot/sweep_plot.cpp
   sim/units.cpp
   ${KEYHOLE_VERSION_INFO}
   render/scene_frame.cpp

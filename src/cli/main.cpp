@@ -24,6 +24,7 @@
 #include "io/output_dir.hpp"
 #include "io/outputs.hpp"
 #include "io/record.hpp"
+#include "io/sweep.hpp"
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
@@ -119,6 +120,24 @@ void print_campaign(const Scene& s, const std::vector<sim::TrialResult>& results
   }
 }
 
+// One line per variant of a sweep: its folder and, per controller group, the
+// censored median convergence time and the converged count (the sweep.csv numbers).
+void print_sweep(const Scene& s, const std::vector<std::vector<sim::TrialResult>>& results) {
+  const io::SweepTable t = io::sweep_table(s, results);
+  for (const io::SweepRow& r : t.rows) {
+    std::cout << "  " << r.dir;
+    for (std::size_t k = 0; k < t.groups.size(); ++k) {
+      const io::SweepCell& c = r.groups[k];
+      if (c.trials == 0) continue;
+      std::cout << (k ? ", " : ": ") << to_string(t.groups[k]) << " "
+                << (c.convergence.value ? fmt_s(*c.convergence.value)
+                    : c.convergence.lower_bound ? "> " + fmt_s(*c.convergence.lower_bound) : "-")
+                << " (" << c.converged << "/" << c.trials << ")";
+    }
+    std::cout << "\n";
+  }
+}
+
 // SIGINT and SIGTERM during a run: blocked in every thread (this one starts before
 // any other) and taken by one thread with sigwait(), which sets the flag that the
 // trials poll; the run then removes its staging folder and exits 128 + the signal.
@@ -180,10 +199,20 @@ struct WorkCaps {
   double max_log_bytes = 2.0 * 1024 * 1024 * 1024;  // 2 GiB
 };
 
-void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_path,
+void check_work(const std::vector<Scene>& variants, const WorkCaps& caps, const std::string& scene_path,
                 const std::vector<std::string>& sets) {
-  const sim::WorkEstimate w = sim::estimate_work(s);
-  const double bytes = w.rows * static_cast<double>(io::csv_row_bytes_max(s.probe_dt > 0.0));
+  // every variant of a sweep together
+  const Scene& s = variants.front();
+  sim::WorkEstimate w;
+  double bytes = 0.0;
+  std::size_t trials = 0;
+  for (const Scene& v : variants) {
+    const sim::WorkEstimate e = sim::estimate_work(v);
+    w.steps += e.steps;
+    w.rows += e.rows;
+    bytes += e.rows * static_cast<double>(io::csv_row_bytes_max(v.probe_dt > 0.0));
+    trials += v.trials.size();
+  }
   const std::string count = s.campaign.enabled ? "the trial count (trials and campaign.trials_per_controller)"
                                                : "the trial count (trials)";
   std::vector<Diagnostic> diags;
@@ -193,7 +222,7 @@ void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_p
                   "the run needs %.3g physics steps (%zu trials x (time.settle + time.duration)/time.dt, "
                   "plus the J-measurement holds), above the cap of %.3g: shorten time.duration, "
                   "raise time.dt, lower %s, or raise the cap with --max-steps",
-                  w.steps, s.trials.size(), caps.max_steps, count.c_str());
+                  w.steps, trials, caps.max_steps, count.c_str());
     diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
   }
   if (bytes > caps.max_log_bytes) {
@@ -210,10 +239,15 @@ void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_p
 int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets,
                  const WorkCaps& caps) {
   const Scene s = load_scene(scene_path, sets);
-  check_work(s, caps, scene_path, sets);  // what run would refuse, validate refuses
-  const sim::WorldModel m = sim::build_model(s);
-  std::cout << scene_path << ": ok (scene '" << s.name << "', " << s.trials.size() << " trial"
-            << (s.trials.size() == 1 ? "" : "s") << ")\n";
+  sim::RunPlan plan;
+  std::string why;
+  if (!sim::plan_run(s, {}, plan, why)) throw ArgError(why);
+  check_work(plan.variants, caps, scene_path, sets);  // what run would refuse, validate refuses
+  for (const Scene& v : plan.variants) (void)sim::build_model(v);
+  const std::size_t n = plan.variants.front().trials.size();
+  std::cout << scene_path << ": ok (scene '" << s.name << "', ";
+  if (s.sweep.enabled) std::cout << plan.variants.size() << " sweep variants of ";
+  std::cout << n << " trial" << (n == 1 ? "" : "s") << ")\n";
   return kExitOk;
 }
 
@@ -227,21 +261,29 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
             const std::string& out_opt, int threads, const WorkCaps& caps, const RunChoice& choice) {
   SignalWatch signals;  // first: every thread started later has the signals blocked
   const Scene full = load_scene(scene_path, sets);
-  Scene s = full;
   std::string why;
-  if (!sim::select_trials(s, choice.trials, why)) throw ArgError("--trial: " + why);
+  sim::RunPlan plan;
+  if (!sim::plan_run(full, choice.trials, plan, why)) throw ArgError("--trial: " + why);
   sim::ShardSpec shard;
   if (!choice.shard.empty() && !sim::parse_shard(choice.shard, shard, why)) throw ArgError("--shard: " + why);
   const bool sharded = !choice.shard.empty();
-  check_work(s, caps, scene_path, sets);
+  const bool sweep = full.sweep.enabled;
+  check_work(plan.variants, caps, scene_path, sets);
   // as the user gave it, for messages
-  const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / s.name).string() : out_opt;
+  const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / full.name).string() : out_opt;
   const std::filesystem::path out = io::output_target(shown);
   io::check_target(out);  // before anything runs or is written
-  const sim::WorldModel m = sim::build_model(s);
+  std::vector<std::unique_ptr<const sim::WorldModel>> models;
+  std::vector<const sim::WorldModel*> model_ptrs;
+  bool any_render = false;
+  for (const Scene& v : plan.variants) {
+    models.push_back(std::make_unique<const sim::WorldModel>(sim::build_model(v)));
+    model_ptrs.push_back(models.back().get());
+    any_render = any_render || v.render.enabled;
+  }
   // a scene that asks for snapshots needs a renderer: say so before the trials run
   std::unique_ptr<render::Renderer> renderer;
-  if (s.render.enabled) renderer = io::require_renderer();
+  if (any_render && !sharded) renderer = io::require_renderer();
   const bool tty = isatty(STDERR_FILENO) != 0;
   sim::RunOptions run;
   run.threads = threads;
@@ -254,31 +296,47 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     };
   }
   // the one list of work units; a shard takes its share of it
-  const std::vector<sim::WorkUnit> all_units = sim::work_units({&s});
   std::vector<sim::WorkUnit> units;
-  for (std::size_t i = 0; i < all_units.size(); ++i)
-    if (!sharded || sim::in_shard(i, shard)) units.push_back(all_units[i]);
-  std::vector<sim::TrialResult> results;
+  for (std::size_t i = 0; i < plan.units.size(); ++i)
+    if (!sharded || sim::in_shard(i, shard)) units.push_back(plan.units[i]);
+  std::vector<std::vector<sim::TrialResult>> results(plan.variants.size());
   std::size_t snapshots = 0;
   std::vector<std::string> warnings;
   try {
     // the output phase starts here: trial CSVs stream into the staging folder
     io::Staging staging(out);
-    std::filesystem::create_directories(staging.dir() / "trials");
+    for (const std::string& d : plan.dirs) std::filesystem::create_directories(staging.dir() / d / "trials");
     run.sink = [&](std::size_t i) -> std::unique_ptr<sim::SampleSink> {
-      return std::make_unique<io::CsvSink>(staging.dir() / "trials" / (s.trials[units[i].trial].name + ".csv"),
-                                           staging.faults(), s.probe_dt > 0.0);
+      const sim::WorkUnit& u = units[i];
+      const Scene& v = plan.variants[u.variant];
+      return std::make_unique<io::CsvSink>(staging.dir() / plan.dirs[u.variant] / "trials" / (v.trials[u.trial].name + ".csv"),
+                                           staging.faults(), v.probe_dt > 0.0);
     };
     run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
-    results = sim::run_units({&m}, units, run);
-    if (sharded) {
-      io::stage_shard_results(staging, results);
-    } else {
+    std::vector<sim::TrialResult> flat = sim::run_units(model_ptrs, units, run);
+    for (std::size_t i = 0; i < units.size(); ++i) results[units[i].variant].push_back(std::move(flat[i]));
+    for (std::size_t v = 0; v < plan.variants.size(); ++v) {
+      if (sharded) {
+        io::stage_shard_results(staging, results[v], plan.dirs[v]);
+        continue;
+      }
       io::OutputOptions opts;
       opts.renderer = renderer.get();
-      opts.model = &m;
-      opts.snapshots_written = &snapshots;
-      warnings = io::stage_outputs(staging, s, results, opts, false);
+      opts.model = model_ptrs[v];
+      std::size_t n = 0;
+      opts.snapshots_written = &n;
+      for (auto& w : io::stage_outputs(staging, plan.variants[v], results[v], opts, false, plan.dirs[v]))
+        if (std::find(warnings.begin(), warnings.end(), w) == warnings.end()) warnings.push_back(w);
+      snapshots += n;
+    }
+    if (sweep) {
+      for (std::size_t v = 0; v < plan.variants.size(); ++v)
+        staging.write_file(std::filesystem::path(plan.dirs[v]) / io::kResolvedName,
+                           resolved_yaml_render(*full.sweep.variants[v].scene));
+      if (!sharded) {
+        const std::vector<std::string> w = io::stage_sweep_table(staging, full, results);
+        warnings.insert(warnings.end(), w.begin(), w.end());
+      }
     }
     staging.write_file(io::kResolvedName, resolved_yaml_render(full));
     io::RunInfo info;
@@ -288,7 +346,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     info.threads = threads;
     if (sharded) info.shard = shard;
     info.units = units.size();
-    info.total_units = all_units.size();
+    info.total_units = plan.units.size();
     io::stage_run_record(staging, info);
     if (signals.cancel().load()) throw sim::Cancelled{};
     staging.commit();
@@ -298,20 +356,28 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   }
   for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
   if (sharded) {
-    std::cout << "keyhole: scene '" << s.name << "': shard " << shard.k << "/" << shard.n << ": wrote " << shown
-              << " (" << units.size() << " of " << all_units.size()
+    std::cout << "keyhole: scene '" << full.name << "': shard " << shard.k << "/" << shard.n << ": wrote " << shown
+              << " (" << units.size() << " of " << plan.units.size()
               << " trials; put the shards together with keyhole merge)\n";
-    for (const auto& r : results) print_trial_line(r);
+    if (!sweep)
+      for (const auto& r : results.front()) print_trial_line(r);
     return kExitOk;
   }
+  if (sweep) {
+    std::cout << "keyhole: scene '" << full.name << "': sweep of " << plan.variants.size() << " variants: wrote "
+              << shown << " (sweep.csv, sweep.json, plots/, variants/*/, scene.resolved.yaml, run.json)\n";
+    print_sweep(full, results);
+    return kExitOk;
+  }
+  const Scene& s = plan.variants.front();
   std::cout << "keyhole: scene '" << s.name << "': wrote " << shown
             << " (summary.json, trials/*.csv, plots/" << (s.render.enabled ? ", snapshots/" : "")
             << ", scene.resolved.yaml, run.json)\n";
   if (s.render.enabled)
     std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
               << " written to " << (std::filesystem::path(shown) / "snapshots").string() << "\n";
-  for (const auto& r : results) print_trial_line(r);
-  if (s.campaign.enabled) print_campaign(s, results);
+  for (const auto& r : results.front()) print_trial_line(r);
+  if (s.campaign.enabled) print_campaign(s, results.front());
   return kExitOk;
 }
 

@@ -7,8 +7,11 @@
 #include <sstream>
 
 #include "io/record.hpp"
+#include "render/renderer.hpp"
 #include "io/results_file.hpp"
 #include "io/sha256.hpp"
+#include "io/sweep.hpp"
+#include "plot/sweep_plot.hpp"
 #include "sim/units.hpp"
 
 namespace keyhole::io {
@@ -38,9 +41,17 @@ std::string csv_rel(const std::string& trial) { return "trials/" + trial + ".csv
 
 MergeRefused::MergeRefused(std::vector<std::string> p) : std::runtime_error(join_lines(p)), problems(std::move(p)) {}
 
-void stage_shard_results(Staging& staging, const std::vector<sim::TrialResult>& results) {
-  fs::create_directories(staging.dir() / "results");
-  for (const auto& r : results) staging.write_file(result_rel(r.name), encode_result(r));
+void stage_shard_results(Staging& staging, const std::vector<sim::TrialResult>& results, const std::string& rel) {
+  fs::create_directories(staging.dir() / rel / "results");
+  for (const auto& r : results) staging.write_file(fs::path(rel) / result_rel(r.name), encode_result(r));
+}
+
+std::vector<std::string> stage_sweep_table(Staging& staging, const Scene& scene,
+                                           const std::vector<std::vector<sim::TrialResult>>& results) {
+  const SweepTable t = sweep_table(scene, results);
+  staging.write_file("sweep.csv", sweep_csv(t));
+  staging.write_file("sweep.json", sweep_json(t));
+  return plot::write_sweep_plots(staging.dir(), t).warnings;
 }
 
 MergeReport merge_shards(const fs::path& target, const std::vector<std::string>& shard_dirs,
@@ -132,10 +143,14 @@ MergeReport merge_shards(const fs::path& target, const std::vector<std::string>&
   // the run's units, from the resolved scene; unit i lies in shard i % n + 1
   const fs::path resolved = ref.dir / kResolvedName;
   const std::string resolved_text = read_file(resolved);
-  Scene scene = parse_scene(resolved_text, resolved.string());
+  const Scene full = parse_scene(resolved_text, resolved.string());
   std::string why;
-  if (!sim::select_trials(scene, ref.trials, why)) throw MergeRefused({refd + ": " + why});
-  const std::vector<sim::WorkUnit> units = sim::work_units({&scene});
+  sim::RunPlan plan;
+  if (!sim::plan_run(full, ref.trials, plan, why)) throw MergeRefused({refd + ": " + why});
+  const std::vector<sim::WorkUnit>& units = plan.units;
+  const auto unit_rel = [&](const sim::WorkUnit& u, const std::string& rel) {
+    return (fs::path(plan.dirs[u.variant]) / rel).generic_string();
+  };
   std::vector<const RunRecord*> shard_of(static_cast<std::size_t>(n) + 1);
   for (const auto& [k, rs] : by_k) shard_of[static_cast<std::size_t>(k)] = rs.front();
   std::vector<std::set<std::string>> listed(shard_of.size());
@@ -145,33 +160,53 @@ MergeReport merge_shards(const fs::path& target, const std::vector<std::string>&
   std::vector<sim::TrialResult> results(units.size());
   for (std::size_t i = 0; i < units.size(); ++i) {
     const RunRecord& r = *shard_of[i % static_cast<std::size_t>(n) + 1];
-    const std::string& name = scene.trials[units[i].trial].name;
+    const std::string& name = plan.variants[units[i].variant].trials[units[i].trial].name;
+    const std::string res = unit_rel(units[i], result_rel(name));
     const auto& files = listed[static_cast<std::size_t>(r.shard->k)];
-    if (!files.count(result_rel(name)) || !files.count(csv_rel(name))) {
-      problems.push_back(r.dir.string() + ": lacks trial '" + name + "' (" + result_rel(name) + ")");
+    if (!files.count(res) || !files.count(unit_rel(units[i], csv_rel(name)))) {
+      problems.push_back(r.dir.string() + ": lacks trial '" + name + "' (" + res + ")");
       continue;
     }
-    results[i] = decode_result(read_file(r.dir / result_rel(name)), (r.dir / result_rel(name)).string());
+    results[i] = decode_result(read_file(r.dir / res), (r.dir / res).string());
     if (results[i].name != name)
-      problems.push_back(r.dir.string() + ": " + result_rel(name) + " holds trial '" + results[i].name + "'");
+      problems.push_back(r.dir.string() + ": " + res + " holds trial '" + results[i].name + "'");
   }
   if (!problems.empty()) throw MergeRefused(problems);
 
   MergeReport rep;
-  rep.scene_name = scene.name;
+  rep.scene_name = full.name;
   rep.shards = recs.size();
   rep.trials = results.size();
   Staging staging(target);
-  fs::create_directories(staging.dir() / "trials");
+  for (const std::string& d : plan.dirs) fs::create_directories(staging.dir() / d / "trials");
+  std::vector<std::vector<sim::TrialResult>> by_variant(plan.variants.size());
   for (std::size_t i = 0; i < units.size(); ++i) {
-    const std::string& name = scene.trials[units[i].trial].name;
+    const std::string& name = plan.variants[units[i].variant].trials[units[i].trial].name;
     const RunRecord& r = *shard_of[i % static_cast<std::size_t>(n) + 1];
     staging.faults().op();
-    fs::copy_file(r.dir / csv_rel(name), staging.dir() / csv_rel(name));
+    fs::copy_file(r.dir / unit_rel(units[i], csv_rel(name)), staging.dir() / unit_rel(units[i], csv_rel(name)));
+    by_variant[units[i].variant].push_back(std::move(results[i]));
   }
+  std::unique_ptr<render::Renderer> own_renderer;
   OutputOptions opts = options;
-  opts.snapshots_written = &rep.snapshots;
-  rep.warnings = stage_outputs(staging, scene, results, opts, false);
+  if (!opts.renderer && std::any_of(plan.variants.begin(), plan.variants.end(), [](const Scene& v) { return v.render.enabled; })) {
+    own_renderer = require_renderer();
+    opts.renderer = own_renderer.get();
+  }
+  for (std::size_t v = 0; v < plan.variants.size(); ++v) {
+    std::size_t shots = 0;
+    opts.snapshots_written = &shots;
+    opts.model = nullptr;
+    for (auto& w : stage_outputs(staging, plan.variants[v], by_variant[v], opts, false, plan.dirs[v]))
+      if (std::find(rep.warnings.begin(), rep.warnings.end(), w) == rep.warnings.end()) rep.warnings.push_back(w);
+    rep.snapshots += shots;
+  }
+  if (full.sweep.enabled) {
+    for (std::size_t v = 0; v < plan.variants.size(); ++v)
+      staging.write_file(fs::path(plan.dirs[v]) / kResolvedName, resolved_yaml_render(*full.sweep.variants[v].scene));
+    const std::vector<std::string> w = stage_sweep_table(staging, full, by_variant);
+    rep.warnings.insert(rep.warnings.end(), w.begin(), w.end());
+  }
   staging.write_file(kResolvedName, resolved_text);
   RunInfo info;
   info.writer = "keyhole merge";

@@ -21,8 +21,13 @@ struct MergeRefused : std::runtime_error {
   std::vector<std::string> problems;
 };
 
-// A shard's own files beside its streamed CSVs: results/<trial>.bin per trial.
-void stage_shard_results(Staging& staging, const std::vector<sim::TrialResult>& results);
+// A shard's own files beside its streamed CSVs: <rel>/results/<trial>.bin per trial.
+void stage_shard_results(Staging& staging, const std::vector<sim::TrialResult>& results,
+                         const std::string& rel = "");
+
+// A sweep's sweep.csv, sweep.json and plots/sweep_*; returns warnings (no gnuplot).
+std::vector<std::string> stage_sweep_table(Staging& staging, const Scene& scene,
+                                           const std::vector<std::vector<sim::TrialResult>>& results);
 
 struct MergeReport {
   std::string scene_name;

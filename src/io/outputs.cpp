@@ -266,7 +266,8 @@ std::unique_ptr<render::Renderer> require_renderer() {
 
 std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
                                        const std::vector<sim::TrialResult>& results,
-                                       const OutputOptions& options, bool with_csv) {
+                                       const OutputOptions& options, bool with_csv,
+                                       const fs::path& rel) {
   if (options.snapshots_written) *options.snapshots_written = 0;
   // the renderer and the model first: without them nothing is written at all
   std::unique_ptr<render::Renderer> own_renderer;
@@ -280,11 +281,11 @@ std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
     }
     if (!model) model = &own_model.emplace(sim::build_model(scene));
   }
-  const fs::path& dir = staging.dir();
+  const fs::path dir = staging.dir() / rel;
   fs::create_directories(dir / "trials");
   if (with_csv)
-    for (const auto& r : results) staging.write_file(fs::path("trials") / (r.name + ".csv"), trial_csv(r));
-  staging.write_file("summary.json", summary_json(scene, results));
+    for (const auto& r : results) staging.write_file(rel / "trials" / (r.name + ".csv"), trial_csv(r));
+  staging.write_file(rel / "summary.json", summary_json(scene, results));
   auto warnings = plot::write_plots(dir, scene, results).warnings;
   std::size_t snapshots = 0;
   if (scene.render.enabled) snapshots = render::write_snapshots(*renderer, *model, results, dir);

@@ -75,9 +75,11 @@ std::unique_ptr<render::Renderer> require_renderer();
 // Writes what the trials' sinks did not (summary, plots, snapshots) into the staging
 // folder; the caller commits it. With `with_csv`, also trials/<name>.csv from each
 // result's log.
+// `rel`: the subfolder of the staging folder to write into (a sweep's variant).
 std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
                                        const std::vector<sim::TrialResult>& results,
-                                       const OutputOptions& options, bool with_csv);
+                                       const OutputOptions& options, bool with_csv,
+                                       const std::filesystem::path& rel = {});
 
 // Writes everything to `dir` atomically (summary, trial CSVs, plots, and the
 // snapshots when the scene has `render:`); throws std::runtime_error on failure and

@@ -82,6 +82,24 @@ std::string mesh(const std::string& path, const std::string& builtin) {
 
 std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   Out o;
+  if (s.sweep.enabled) {
+    // the base as written (each variant's folder holds its scene with every default)
+    // and the grid written out as its variants, in order: the same variants, the
+    // same folders
+    o.text() = "# The scene after overrides, its sweep written out as variants: `keyhole run`\n"
+               "# of this file gives the same outputs. Each variants/*/scene.resolved.yaml is\n"
+               "# that variant's whole scene, every default written out.\n" + s.sweep.base_yaml;
+    o.key(0, "sweep");
+    o.key(1, "metric", s.sweep.metric);
+    o.key(1, "variants");
+    for (const SweepVariant& v : s.sweep.variants) {
+      std::string m = "{";
+      for (std::size_t i = 0; i < v.values.size(); ++i)
+        m += (i ? ", " : "") + v.values[i].first + ": " + v.values[i].second;
+      o.text() += "    - " + m + "}\n";
+    }
+    return o.text();
+  }
   o.text() = "# The whole scene after defaults and overrides: `keyhole run` of this file\n"
              "# gives the same outputs.\n";
   o.key(0, "name", str(s.name));

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -245,6 +246,34 @@ struct RenderConfig {
   std::string orifice_mesh;
 };
 
+struct Scene;
+
+// One variant of a sweep: the scene with `values` spliced in (each a scene path and
+// its value as YAML flow text), validated like the scene itself.
+struct SweepVariant {
+  std::string dir;  // <index>_<short name>: its folder under variants/
+  std::vector<std::pair<std::string, std::string>> values;
+  std::shared_ptr<const Scene> scene;
+};
+
+// `sweep:` (see README, "Sweeps"): a grid (cartesian product, the first key varying
+// slowest) over scene paths, then explicit variants.
+struct SweepConfig {
+  bool enabled = false;
+  std::vector<std::string> paths;  // every swept path, grid ones first
+  std::string metric = "median_convergence_time";  // drawn against each swept path
+  std::vector<SweepVariant> variants;
+  // the scene as written, after overrides, without `sweep:` (block YAML, `name`
+  // explicit, mesh paths absolute): the base the variants' values are spliced into,
+  // so that scene.resolved.yaml gives each variant the same scene again (every
+  // variant's own folder has its scene with every default written out)
+  std::string base_yaml;
+};
+// The metrics a sweep can plot.
+inline constexpr std::array<const char*, 3> kSweepMetrics{"median_convergence_time", "converged",
+                                                          "median_final_error"};
+inline constexpr std::size_t kMaxSweepVariants = 10000;
+
 struct Scene {
   std::string name;       // `name:` or the file's stem
   std::string file;       // path as given
@@ -266,6 +295,7 @@ struct Scene {
   CampaignConfig campaign;
   RenderConfig render;
   std::vector<TrialConfig> trials;
+  SweepConfig sweep;  // the variants carry their own scenes (without sweep:)
 };
 
 // The documented default of every key (Apollo from Table III, a tip controller, a

@@ -67,3 +67,29 @@ bool select_trials(Scene& s, const std::vector<std::string>& names, std::string&
 }
 
 }  // namespace keyhole::sim
+
+namespace keyhole::sim {
+
+bool plan_run(const Scene& scene, const std::vector<std::string>& trials, RunPlan& out, std::string& why) {
+  out = {};
+  if (scene.sweep.enabled) {
+    for (const SweepVariant& v : scene.sweep.variants) {
+      out.variants.push_back(*v.scene);
+      out.dirs.push_back("variants/" + v.dir);
+    }
+  } else {
+    out.variants.push_back(scene);
+    out.dirs.emplace_back();
+  }
+  for (std::size_t i = 0; i < out.variants.size(); ++i) {
+    if (select_trials(out.variants[i], trials, why)) continue;
+    if (scene.sweep.enabled) why += " (sweep variant " + scene.sweep.variants[i].dir + ")";
+    return false;
+  }
+  std::vector<const Scene*> ptrs;
+  for (const Scene& v : out.variants) ptrs.push_back(&v);
+  out.units = work_units(ptrs);
+  return true;
+}
+
+}  // namespace keyhole::sim

@@ -39,3 +39,18 @@ namespace keyhole::sim {
 bool select_trials(Scene& scene, const std::vector<std::string>& names, std::string& why);
 
 }  // namespace keyhole::sim
+
+namespace keyhole::sim {
+
+// What a run does: its variants (the scene, or each variant of its sweep) with the
+// trial choice applied, the folder of each inside the output ("" without a sweep,
+// else variants/<dir>), and the work units over them.
+struct RunPlan {
+  std::vector<Scene> variants;
+  std::vector<std::string> dirs;
+  std::vector<WorkUnit> units;
+};
+// false (and `why`) when a chosen trial is not in some variant.
+bool plan_run(const Scene& scene, const std::vector<std::string>& trials, RunPlan& out, std::string& why);
+
+}  // namespace keyhole::sim

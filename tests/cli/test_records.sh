@@ -158,4 +158,73 @@ expect_bad "--shard 5/4" "error: --shard: K must be within \[1, N\] = \[1, 4\], 
   run "$EXP" "${CAMP[@]}" --shard 5/4 --out "$WORK/sx"
 expect_bad "--shard abc" "error: --shard: expected K/N" "$WORK/sx" run "$EXP" "${CAMP[@]}" --shard abc --out "$WORK/sx"
 
+# ---- sweeps ----------------------------------------------------------------------------------
+cat >"$WORK/sweep.yaml" <<'YAML'
+name: sw
+seed: 3
+time: {duration: 0.4, dt: 0.002}
+orifice:
+  type: jacobian
+  jacobian: [[-0.5, 0, 0], [0, 1, 0], [0, 0, -0.5]]
+controller:
+  J_hat0: [[-0.5, 0, 0], [0, 1, 0], [0, 0, -0.5]]
+trials:
+  - {name: tip, delta_T: [0.002, 0, 0], controller: {type: tip}}
+  - {name: adaptive, delta_T: [0.002, 0, 0], controller: {type: adaptive, kd: 20}}
+sweep:
+  grid:
+    controller.kp: [60, 120]
+    controller.broyden.alpha: [0.1, 0.5]
+  variants:
+    - {controller.kp: 200}
+YAML
+"$KEYHOLE" run "$WORK/sweep.yaml" --out "$WORK/sw" >"$WORK/stdout"
+check "sweep: exit 0" test $? -eq 0
+check "sweep: the variants' folders, grid first (first key slowest)" test "$(ls "$WORK/sw/variants" | tr '\n' ' ')" = \
+  "0_kp-60_alpha-0.1 1_kp-60_alpha-0.5 2_kp-120_alpha-0.1 3_kp-120_alpha-0.5 4_kp-200 "
+check "sweep: one line per variant" test "$(grep -c '^  [0-4]_kp' "$WORK/stdout")" -eq 5
+check "sweep.csv: header and one row per variant" test "$(wc -l <"$WORK/sw/sweep.csv")" -eq 6
+check "sweep.csv: columns" grep -q '^variant,controller.kp,controller.broyden.alpha,tip_trials,tip_converged,tip_median_convergence_time_s,' "$WORK/sw/sweep.csv"
+check "sweep.csv: an unset value is empty" grep -q '^4_kp-200,200,,' "$WORK/sw/sweep.csv"
+check "sweep.json: variants" test "$(json "$WORK/sw/sweep.json" "len(d['variants'])")" = 5
+check "sweep: plots against each swept key" test -f "$WORK/sw/plots/sweep_0.gp" -a -f "$WORK/sw/plots/sweep_1.gp"
+# a variant is the scene with its values set: the same as a run with those overrides
+sed '/^sweep:/,$d' "$WORK/sweep.yaml" >"$WORK/nosweep.yaml"
+"$KEYHOLE" run "$WORK/nosweep.yaml" --set controller.kp=120 --set controller.broyden.alpha=0.1 --out "$WORK/v2" >/dev/null
+check "sweep variant = the scene with its overrides" \
+  diff -r -x run.json -x scene.resolved.yaml -x .keyhole-output "$WORK/v2" "$WORK/sw/variants/2_kp-120_alpha-0.1"
+"$KEYHOLE" run "$WORK/sw/variants/2_kp-120_alpha-0.1/scene.resolved.yaml" --out "$WORK/v2r" >/dev/null
+check "sweep variant's resolved scene reproduces it" diff -r -x run.json -x .keyhole-output "$WORK/v2r" "$WORK/sw/variants/2_kp-120_alpha-0.1"
+# the table's numbers are the variants' summaries' (one trial per group: the median is its time)
+check "sweep.csv = the variants' summaries" python3 - "$WORK/sw" <<'PY'
+import csv, json, sys, os
+root = sys.argv[1]
+for row in csv.DictReader(open(os.path.join(root, "sweep.csv"))):
+    s = json.load(open(os.path.join(root, "variants", row["variant"], "summary.json")))
+    for t in s["trials"]:
+        g = t["controller"]
+        want = t["convergence_time_s"] if t["status"] == "converged" else None
+        got = row[g + "_median_convergence_time_s"]
+        assert (float(got) if got else None) == want, (row["variant"], g, got, want)
+        assert float(row[g + "_median_final_error_mm"]) == t["final_error_mm"]
+        assert int(row[g + "_converged"]) == (t["status"] == "converged")
+PY
+"$KEYHOLE" run "$WORK/sw/scene.resolved.yaml" --out "$WORK/swr" >/dev/null
+check "sweep: resolved scene reproduces the sweep" same_outputs "$WORK/sw" "$WORK/swr"
+for k in 1 2 3; do "$KEYHOLE" run "$WORK/sweep.yaml" --shard $k/3 --out "$WORK/sws$k" >/dev/null; done
+"$KEYHOLE" merge "$WORK/swm" "$WORK/sws1" "$WORK/sws2" "$WORK/sws3" >/dev/null
+check "sweep: merged shards byte-identical" same_outputs "$WORK/sw" "$WORK/swm"
+# a variant that fails validation fails the sweep before anything runs, at the sweep's line
+sed 's/controller.kp: \[60, 120\]/controller.kp: [60, -5]/' "$WORK/sweep.yaml" >"$WORK/badsweep.yaml"
+line=$(grep -n 'controller.kp: \[60, -5\]' "$WORK/badsweep.yaml" | cut -d: -f1)
+expect_bad "sweep: bad value" "badsweep.yaml:$line:[0-9]+: error: controller.kp: must be >= 0 \(got -5\) \(in sweep variant 2: controller.kp = -5, controller.broyden.alpha = 0.1\)" \
+  "$WORK/swx" run "$WORK/badsweep.yaml" --out "$WORK/swx"
+check "sweep: bad value reported once" test "$(grep -c 'must be >= 0' "$WORK/stderr")" -eq 1
+sed 's/controller.broyden.alpha:/controller.broyden.alfa:/' "$WORK/sweep.yaml" >"$WORK/badkey.yaml"
+line=$(grep -n 'controller.broyden.alfa' "$WORK/badkey.yaml" | cut -d: -f1)
+expect_bad "sweep: bad path" "badkey.yaml:$line:[0-9]+: error: controller.broyden.alfa: unknown key 'alfa'" \
+  "$WORK/swx" run "$WORK/badkey.yaml" --out "$WORK/swx"
+"$KEYHOLE" validate "$WORK/sweep.yaml" >"$WORK/stdout"
+check "sweep: validate counts the variants" grep -q "5 sweep variants of 2 trials" "$WORK/stdout"
+
 exit $fail

@@ -1,0 +1,18 @@
+// A sweep's plots: sweep.metric against each swept path whose values are numbers,
+// one line per controller group (plots/sweep_<k>.dat/.gp/.png, k the path's index in
+// sweep.csv). A censored median has no value and is left out of its line.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "io/sweep.hpp"
+#include "plot/plot.hpp"
+
+namespace keyhole::plot {
+
+PlotReport write_sweep_plots(const std::filesystem::path& dir, const io::SweepTable& table,
+                             const std::string& gnuplot = "gnuplot");
+
+}  // namespace keyhole::plot
