@@ -47,11 +47,12 @@ void stage_shard_results(Staging& staging, const std::vector<sim::TrialResult>& 
 }
 
 std::vector<std::string> stage_sweep_table(Staging& staging, const Scene& scene,
-                                           const std::vector<std::vector<sim::TrialResult>>& results) {
+                                           const std::vector<std::vector<sim::TrialResult>>& results,
+                                           const std::string& gnuplot) {
   const SweepTable t = sweep_table(scene, results);
   staging.write_file("sweep.csv", sweep_csv(t));
   staging.write_file("sweep.json", sweep_json(t));
-  return plot::write_sweep_plots(staging.dir(), t).warnings;
+  return plot::write_sweep_plots(staging.dir(), t, gnuplot).warnings;
 }
 
 MergeReport merge_shards(const fs::path& target, const std::vector<std::string>& shard_dirs,
@@ -204,7 +205,7 @@ MergeReport merge_shards(const fs::path& target, const std::vector<std::string>&
   if (full.sweep.enabled) {
     for (std::size_t v = 0; v < plan.variants.size(); ++v)
       staging.write_file(fs::path(plan.dirs[v]) / kResolvedName, resolved_yaml_render(*full.sweep.variants[v].scene));
-    const std::vector<std::string> w = stage_sweep_table(staging, full, by_variant);
+    const std::vector<std::string> w = stage_sweep_table(staging, full, by_variant, options.gnuplot);
     rep.warnings.insert(rep.warnings.end(), w.begin(), w.end());
   }
   staging.write_file(kResolvedName, resolved_text);

@@ -27,7 +27,8 @@ void stage_shard_results(Staging& staging, const std::vector<sim::TrialResult>& 
 
 // A sweep's sweep.csv, sweep.json and plots/sweep_*; returns warnings (no gnuplot).
 std::vector<std::string> stage_sweep_table(Staging& staging, const Scene& scene,
-                                           const std::vector<std::vector<sim::TrialResult>>& results);
+                                           const std::vector<std::vector<sim::TrialResult>>& results,
+                                           const std::string& gnuplot = "gnuplot");
 
 struct MergeReport {
   std::string scene_name;

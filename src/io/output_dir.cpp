@@ -296,14 +296,22 @@ void Staging::write_file(const fs::path& rel, std::string_view text) {
 void Staging::commit() {
   if (done_) throw std::runtime_error("staging folder " + dir_.string() + " is gone");
   // everything on disk before the rename makes it visible
-  std::vector<fs::path> files, dirs;
+  std::vector<fs::path> dirs;
   for (const auto& e : fs::recursive_directory_iterator(dir_)) {
-    if (e.is_symlink()) continue;
-    (e.is_directory() ? dirs : files).push_back(e.path());
+    if (!e.is_symlink() && e.is_directory()) dirs.push_back(e.path());
   }
-  std::sort(files.begin(), files.end());
   std::sort(dirs.begin(), dirs.end(), std::greater<>());  // deepest first
-  for (const auto& f : files) fsync_path(f, false, faults_);
+  // every file at once: one syncfs (a merge writes thousands of files, and an fsync
+  // each costs a disk flush each); then the folders, deepest first
+  {
+    const int fd = open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd < 0) throw sys_error("cannot open", dir_);
+    faults_.op();
+    const int rc = syncfs(fd);
+    const int err = errno;
+    close(fd);
+    if (rc != 0) throw sys_error("cannot sync the file system of", dir_, err);
+  }
   for (const auto& d : dirs) fsync_path(d, true, faults_);
   fsync_path(dir_, true, faults_);
 

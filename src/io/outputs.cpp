@@ -286,7 +286,7 @@ std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
   if (with_csv)
     for (const auto& r : results) staging.write_file(rel / "trials" / (r.name + ".csv"), trial_csv(r));
   staging.write_file(rel / "summary.json", summary_json(scene, results));
-  auto warnings = plot::write_plots(dir, scene, results).warnings;
+  auto warnings = plot::write_plots(dir, scene, results, options.gnuplot).warnings;
   std::size_t snapshots = 0;
   if (scene.render.enabled) snapshots = render::write_snapshots(*renderer, *model, results, dir);
   if (options.snapshots_written) *options.snapshots_written = snapshots;

@@ -66,6 +66,7 @@ struct OutputOptions {
   render::Renderer* renderer = nullptr;
   const sim::WorldModel* model = nullptr;
   std::size_t* snapshots_written = nullptr;  // set to the number of PNGs in snapshots/
+  std::string gnuplot = "gnuplot";  // the plotter (empty: write the .gp and .dat only)
 };
 
 // Throws std::runtime_error("rendering unavailable: <why>") unless a renderer
