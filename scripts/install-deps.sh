@@ -1,7 +1,8 @@
 #!/bin/sh
 # Installs every build and test dependency of keyhole from Debian 12 packages.
 # Used by the README's commands and by .ci/run; safe to run again. clang and
-# libclang-rt-14-dev (which holds libclang_rt.fuzzer) build the fuzzers.
+# libclang-rt-14-dev (which holds libclang_rt.fuzzer) build the fuzzers; libssl-dev
+# gives run.json its SHA-256; slurm-wlm and munge run the single-node Slurm test.
 set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -10,7 +11,7 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox \
   libassimp-dev libpng-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri \
   libmujoco-dev libqhull-dev python3 \
-  clang libclang-rt-14-dev"
+  clang libclang-rt-14-dev libssl-dev slurm-wlm munge"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

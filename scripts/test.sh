@@ -14,9 +14,10 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DKEYHOLE_SANITIZE=ON
 cmake --build build-asan -j "$jobs"
 # The 40-trial experiment campaigns (Experiment.*) run in the Release pass only: under
 # the sanitizers they alone would take tens of minutes, and the single foam trials of
-# the orifice tests run the same code there.
+# the orifice tests run the same code there. So does the real Slurm test (slurm.*,
+# label slurm): its daemons are Debian's, and the keyhole it drives is the Release one.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^Experiment\.'
+  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Experiment|slurm)\.' -LE slurm
 
 # Fuzzers (tests/fuzz): a fixed seed and run count (about 30 s each on a 2-core
 # machine), then every seed and regression input once.

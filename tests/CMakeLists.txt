@@ -45,3 +45,11 @@ add_test(NAME cli.hostile
 add_test(NAME cli.records
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_records.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 keyhole_test(test_records io/test_records.cpp)
+
+# A real single-node Slurm (slurm-wlm, munge): the job array of scripts/slurm, its
+# merge job, and the merged outputs against a local run. Release pass only
+# (scripts/test.sh leaves slurm.* out of the sanitizer pass); skipped (77) where
+# Slurm is not installed.
+add_test(NAME slurm.array
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_slurm.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+set_tests_properties(slurm.array PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <stdexcept>
 
@@ -76,6 +77,14 @@ PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const
         dat += num(x) + " " + (y ? num(*y) : std::string("NaN")) + "\n";
       }
     }
+    // the axes set, so that a plot with no value yet (every median censored) still draws
+    bool any_y = false;
+    for (std::size_t g = 0; g < t.groups.size(); ++g)
+      for (const auto& [x, r] : xs) any_y = any_y || io::sweep_metric(t, t.rows[r].groups[g]).has_value();
+    const double lo = xs.front().first, hi = xs.back().first;
+    const double pad = hi > lo ? 0.05 * (hi - lo) : (lo != 0.0 ? 0.05 * std::abs(lo) : 1.0);
+    std::string ranges = "set xrange [" + num(lo - pad) + ":" + num(hi + pad) + "]\n";
+    if (!any_y) ranges += "set yrange [0:1]\nset label 1 'no value: every median censored' at graph 0.5, 0.5 center\n";
     // several swept paths: the other paths vary along the line too, so points only
     const std::string style = t.paths.size() == 1 ? "linespoints" : "points";
     std::string gp =
@@ -87,7 +96,7 @@ PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const
         "set title " + quote(std::string(metric_label(t.metric)) + " against " + t.paths[k] +
                              (t.paths.size() > 1 ? " (the other swept keys vary too)" : "")) + "\n" +
         "set xlabel " + quote(t.paths[k]) + "\n" + "set ylabel " + quote(metric_label(t.metric)) + "\n" +
-        "set grid\nset key outside right top\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n" + "plot ";
+        "set grid\nset key outside right top\n" + ranges + "plot ";
     for (std::size_t g = 0; g < t.groups.size(); ++g)
       gp += (g ? ", \\\n     " : "") + quote(stem + ".dat") + " index " + std::to_string(g) + " using 1:2 with " +
             style + " pt 7 lw 2 title " + quote(to_string(t.groups[g]));
