@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -254,7 +255,8 @@ int cmd_validate(const std::string& scene_path, const std::vector<std::string>& 
 // What `run` was asked beyond the scene: --trial, --shard.
 struct RunChoice {
   std::vector<std::string> trials;
-  std::string shard;  // "K/N"; empty: the whole run
+  std::string shard;      // "K/N"; empty: the whole run
+  int progress_every = 0;  // --progress N: a line every N trials when stderr is no terminal
 };
 
 int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
@@ -289,10 +291,26 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   run.threads = threads;
   run.cancel = &signals.cancel();
   run.max_kept = kKeptRows;
-  if (tty) {
-    run.progress = [](std::size_t done, std::size_t total) {
-      std::fprintf(stderr, "\rkeyhole: %zu/%zu trials", done, total);
-      if (done == total) std::fprintf(stderr, "\n");
+  const auto started = std::chrono::steady_clock::now();
+  if (tty || choice.progress_every > 0) {
+    // a bar redrawn in place on a terminal; elsewhere (with --progress N) one line
+    // every N trials
+    run.progress = [tty, every = choice.progress_every, started](std::size_t done, std::size_t total) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      const double rate = s > 0.0 ? static_cast<double>(done) / s : 0.0;
+      const double eta = rate > 0.0 ? static_cast<double>(total - done) / rate : 0.0;
+      char line[160];
+      if (tty) {
+        constexpr int kWidth = 30;
+        const int fill = total ? static_cast<int>(kWidth * done / total) : kWidth;
+        std::fprintf(stderr, "\rkeyhole: [%.*s%*s] %zu/%zu trials, %.3g trials/s, ETA %.0f s  ", fill,
+                     "##############################", kWidth - fill, "", done, total, rate, eta);
+        if (done == total) std::fprintf(stderr, "\n");
+      } else if (done % static_cast<std::size_t>(every) == 0 || done == total) {
+        std::snprintf(line, sizeof line, "keyhole: %zu/%zu trials, %.3g trials/s, ETA %.0f s\n", done, total,
+                      rate, eta);
+        std::fputs(line, stderr);
+      }
     };
   }
   // the one list of work units; a shard takes its share of it
@@ -497,6 +515,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   RunChoice choice;
   run->add_option("--trial", choice.trials, "run only this trial (repeatable)");
+  run->add_option("--progress", choice.progress_every,
+                  "when stderr is not a terminal, print progress every N trials (a terminal gets a bar)")
+      ->check(CLI::Range(1, 1000000000));
   run->add_option("--shard", choice.shard,
                   "run shard K of N (K/N, 1 <= K <= N) of the trials into a shard folder, for keyhole merge");
 

@@ -92,6 +92,14 @@ check "--trial twice: both" test "$(ls "$WORK/t2/trials" | tr '\n' ' ')" = "tip.
 expect_bad "--trial unknown" "error: --trial: no trial named 'nope' in scene 'fig07' \(trials: wrist, tip\)" \
   "$WORK/tbad" run "$FIG7" --trial nope --out "$WORK/tbad"
 
+# ---- progress: nothing on a non-terminal, unless --progress N ---------------------------------
+"$KEYHOLE" run "$FIG7" "${SHORT[@]}" --out "$WORK/p" >/dev/null 2>"$WORK/stderr"
+check "progress: silent on a non-terminal" test ! -s "$WORK/stderr"
+"$KEYHOLE" run "$FIG7" "${SHORT[@]}" --progress 1 --out "$WORK/p" >/dev/null 2>"$WORK/stderr"
+check "--progress 1: a line per trial" test "$(grep -cE '^keyhole: [12]/2 trials, [0-9.e+]+ trials/s, ETA [0-9]+ s$' "$WORK/stderr")" -eq 2
+"$KEYHOLE" run "$FIG7" "${SHORT[@]}" --progress 5 --out "$WORK/p" >/dev/null 2>"$WORK/stderr"
+check "--progress 5: the last line only" test "$(grep -c 'trials/s' "$WORK/stderr")" -eq 1
+
 # ---- which folders a run replaces ---------------------------------------------------------
 "$KEYHOLE" run "$FIG7" "${SHORT[@]}" --out "$WORK/a" >/dev/null
 check "replaces its own output" test "$(json "$WORK/a/run.json" "d['overrides']")" = "['time.duration=0.4']"
