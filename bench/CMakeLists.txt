@@ -49,5 +49,6 @@ if(BUILD_TESTING)
   # on any disagreement.
   add_test(NAME bench.smoke
     COMMAND keyhole_bench --benchmark_min_time=0.000000001 --benchmark_repetitions=1)
-  set_tests_properties(bench.smoke PROPERTIES TIMEOUT 60)
+  # (BM_merge_1000 writes and removes about 4000 files: slow on a shared disk)
+  set_tests_properties(bench.smoke PROPERTIES TIMEOUT 180)
 endif()

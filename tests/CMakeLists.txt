@@ -43,7 +43,9 @@ add_test(NAME cli.hostile
 
 # run.json, scene.resolved.yaml, --version, --trial, --shard and keyhole merge
 add_test(NAME cli.records
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_records.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_records.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} records)
+add_test(NAME cli.shards
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_records.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} shards)
 keyhole_test(test_records io/test_records.cpp)
 
 # A real single-node Slurm (slurm-wlm, munge): the job array of scripts/slurm, its

@@ -4,6 +4,8 @@
 set -u
 KEYHOLE="$1"
 SRC="$2"
+PART="${3:-all}"  # records: run.json, resolved scenes, --trial, --out; shards: shards, merge, sweeps
+want() { [ "$PART" = all ] || [ "$PART" = "$1" ]; }
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 fail=0
@@ -27,6 +29,7 @@ expect_bad() {
 FIG7="$SRC/scenes/paper/fig07.yaml"
 SHORT=(--set time.duration=0.4)
 
+if want records; then
 # ---- --version ----------------------------------------------------------------------
 "$KEYHOLE" --version >"$WORK/version"
 check "--version: exit 0" test $? -eq 0
@@ -118,7 +121,11 @@ check "foreign run.json: exit 2" test $? -eq 2
 check "foreign run.json: message" grep -q "keyhole did not write (no run.json)" "$WORK/stderr"
 check "foreign run.json: untouched" test "$(ls -A "$WORK/foreign")" = run.json
 
+fi
+
+if want shards; then
 # ---- shards and merge ------------------------------------------------------------------------
+mkdir -p "$WORK/foreign" && echo '{"format": 1}' >"$WORK/foreign/run.json"
 EXP="$SRC/scenes/paper/experiment.yaml"
 CAMP=(--set time.duration=0.3 --set campaign.trials_per_controller=3 --set orifice.type=jacobian
       --set time.settle=0 --set output.log_dt=0.01)
@@ -234,5 +241,7 @@ expect_bad "sweep: bad path" "badkey.yaml:$line:[0-9]+: error: controller.broyde
   "$WORK/swx" run "$WORK/badkey.yaml" --out "$WORK/swx"
 "$KEYHOLE" validate "$WORK/sweep.yaml" >"$WORK/stdout"
 check "sweep: validate counts the variants" grep -q "5 sweep variants of 2 trials" "$WORK/stdout"
+
+fi
 
 exit $fail
