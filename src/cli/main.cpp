@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -19,8 +20,12 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/interactive.hpp"
+#include "io/build_info.hpp"
+#include "io/merge.hpp"
 #include "io/output_dir.hpp"
 #include "io/outputs.hpp"
+#include "io/record.hpp"
+#include "io/sweep.hpp"
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
@@ -116,6 +121,24 @@ void print_campaign(const Scene& s, const std::vector<sim::TrialResult>& results
   }
 }
 
+// One line per variant of a sweep: its folder and, per controller group, the
+// censored median convergence time and the converged count (the sweep.csv numbers).
+void print_sweep(const Scene& s, const std::vector<std::vector<sim::TrialResult>>& results) {
+  const io::SweepTable t = io::sweep_table(s, results);
+  for (const io::SweepRow& r : t.rows) {
+    std::cout << "  " << r.dir;
+    for (std::size_t k = 0; k < t.groups.size(); ++k) {
+      const io::SweepCell& c = r.groups[k];
+      if (c.trials == 0) continue;
+      std::cout << (k ? ", " : ": ") << to_string(t.groups[k]) << " "
+                << (c.convergence.value ? fmt_s(*c.convergence.value)
+                    : c.convergence.lower_bound ? "> " + fmt_s(*c.convergence.lower_bound) : "-")
+                << " (" << c.converged << "/" << c.trials << ")";
+    }
+    std::cout << "\n";
+  }
+}
+
 // SIGINT and SIGTERM during a run: blocked in every thread (this one starts before
 // any other) and taken by one thread with sigwait(), which sets the flag that the
 // trials poll; the run then removes its staging folder and exits 128 + the signal.
@@ -177,10 +200,20 @@ struct WorkCaps {
   double max_log_bytes = 2.0 * 1024 * 1024 * 1024;  // 2 GiB
 };
 
-void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_path,
+void check_work(const std::vector<Scene>& variants, const WorkCaps& caps, const std::string& scene_path,
                 const std::vector<std::string>& sets) {
-  const sim::WorkEstimate w = sim::estimate_work(s);
-  const double bytes = w.rows * static_cast<double>(io::csv_row_bytes_max(s.probe_dt > 0.0));
+  // every variant of a sweep together
+  const Scene& s = variants.front();
+  sim::WorkEstimate w;
+  double bytes = 0.0;
+  std::size_t trials = 0;
+  for (const Scene& v : variants) {
+    const sim::WorkEstimate e = sim::estimate_work(v);
+    w.steps += e.steps;
+    w.rows += e.rows;
+    bytes += e.rows * static_cast<double>(io::csv_row_bytes_max(v.probe_dt > 0.0));
+    trials += v.trials.size();
+  }
   const std::string count = s.campaign.enabled ? "the trial count (trials and campaign.trials_per_controller)"
                                                : "the trial count (trials)";
   std::vector<Diagnostic> diags;
@@ -190,7 +223,7 @@ void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_p
                   "the run needs %.3g physics steps (%zu trials x (time.settle + time.duration)/time.dt, "
                   "plus the J-measurement holds), above the cap of %.3g: shorten time.duration, "
                   "raise time.dt, lower %s, or raise the cap with --max-steps",
-                  w.steps, s.trials.size(), caps.max_steps, count.c_str());
+                  w.steps, trials, caps.max_steps, count.c_str());
     diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
   }
   if (bytes > caps.max_log_bytes) {
@@ -207,55 +240,132 @@ void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_p
 int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets,
                  const WorkCaps& caps) {
   const Scene s = load_scene(scene_path, sets);
-  check_work(s, caps, scene_path, sets);  // what run would refuse, validate refuses
-  const sim::WorldModel m = sim::build_model(s);
-  std::cout << scene_path << ": ok (scene '" << s.name << "', " << s.trials.size() << " trial"
-            << (s.trials.size() == 1 ? "" : "s") << ")\n";
+  sim::RunPlan plan;
+  std::string why;
+  if (!sim::plan_run(s, {}, plan, why)) throw ArgError(why);
+  check_work(plan.variants, caps, scene_path, sets);  // what run would refuse, validate refuses
+  for (const Scene& v : plan.variants) (void)sim::build_model(v);
+  const std::size_t n = plan.variants.front().trials.size();
+  std::cout << scene_path << ": ok (scene '" << s.name << "', ";
+  if (s.sweep.enabled) std::cout << plan.variants.size() << " sweep variants of ";
+  std::cout << n << " trial" << (n == 1 ? "" : "s") << ")\n";
   return kExitOk;
 }
 
+// What `run` was asked beyond the scene: --trial, --shard.
+struct RunChoice {
+  std::vector<std::string> trials;
+  std::string shard;      // "K/N"; empty: the whole run
+  int progress_every = 0;  // --progress N: a line every N trials when stderr is no terminal
+};
+
 int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
-            const std::string& out_opt, int threads, const WorkCaps& caps) {
+            const std::string& out_opt, int threads, const WorkCaps& caps, const RunChoice& choice) {
   SignalWatch signals;  // first: every thread started later has the signals blocked
-  const Scene s = load_scene(scene_path, sets);
-  check_work(s, caps, scene_path, sets);
+  const Scene full = load_scene(scene_path, sets);
+  std::string why;
+  sim::RunPlan plan;
+  if (!sim::plan_run(full, choice.trials, plan, why)) throw ArgError("--trial: " + why);
+  sim::ShardSpec shard;
+  if (!choice.shard.empty() && !sim::parse_shard(choice.shard, shard, why)) throw ArgError("--shard: " + why);
+  const bool sharded = !choice.shard.empty();
+  const bool sweep = full.sweep.enabled;
+  check_work(plan.variants, caps, scene_path, sets);
   // as the user gave it, for messages
-  const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / s.name).string() : out_opt;
+  const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / full.name).string() : out_opt;
   const std::filesystem::path out = io::output_target(shown);
   io::check_target(out);  // before anything runs or is written
-  const sim::WorldModel m = sim::build_model(s);
+  std::vector<std::unique_ptr<const sim::WorldModel>> models;
+  std::vector<const sim::WorldModel*> model_ptrs;
+  bool any_render = false;
+  for (const Scene& v : plan.variants) {
+    models.push_back(std::make_unique<const sim::WorldModel>(sim::build_model(v)));
+    model_ptrs.push_back(models.back().get());
+    any_render = any_render || v.render.enabled;
+  }
   // a scene that asks for snapshots needs a renderer: say so before the trials run
   std::unique_ptr<render::Renderer> renderer;
-  if (s.render.enabled) renderer = io::require_renderer();
+  if (any_render && !sharded) renderer = io::require_renderer();
   const bool tty = isatty(STDERR_FILENO) != 0;
   sim::RunOptions run;
   run.threads = threads;
   run.cancel = &signals.cancel();
   run.max_kept = kKeptRows;
-  if (tty) {
-    run.progress = [](std::size_t done, std::size_t total) {
-      std::fprintf(stderr, "\rkeyhole: %zu/%zu trials", done, total);
-      if (done == total) std::fprintf(stderr, "\n");
+  const auto started = std::chrono::steady_clock::now();
+  if (tty || choice.progress_every > 0) {
+    // a bar redrawn in place on a terminal; elsewhere (with --progress N) one line
+    // every N trials
+    run.progress = [tty, every = choice.progress_every, started](std::size_t done, std::size_t total) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      const double rate = s > 0.0 ? static_cast<double>(done) / s : 0.0;
+      const double eta = rate > 0.0 ? static_cast<double>(total - done) / rate : 0.0;
+      char line[160];
+      if (tty) {
+        constexpr int kWidth = 30;
+        const int fill = total ? static_cast<int>(kWidth * done / total) : kWidth;
+        std::fprintf(stderr, "\rkeyhole: [%.*s%*s] %zu/%zu trials, %.3g trials/s, ETA %.0f s  ", fill,
+                     "##############################", kWidth - fill, "", done, total, rate, eta);
+        if (done == total) std::fprintf(stderr, "\n");
+      } else if (done % static_cast<std::size_t>(every) == 0 || done == total) {
+        std::snprintf(line, sizeof line, "keyhole: %zu/%zu trials, %.3g trials/s, ETA %.0f s\n", done, total,
+                      rate, eta);
+        std::fputs(line, stderr);
+      }
     };
   }
-  std::vector<sim::TrialResult> results;
+  // the one list of work units; a shard takes its share of it
+  std::vector<sim::WorkUnit> units;
+  for (std::size_t i = 0; i < plan.units.size(); ++i)
+    if (!sharded || sim::in_shard(i, shard)) units.push_back(plan.units[i]);
+  std::vector<std::vector<sim::TrialResult>> results(plan.variants.size());
   std::size_t snapshots = 0;
   std::vector<std::string> warnings;
   try {
     // the output phase starts here: trial CSVs stream into the staging folder
     io::Staging staging(out);
-    std::filesystem::create_directories(staging.dir() / "trials");
+    for (const std::string& d : plan.dirs) std::filesystem::create_directories(staging.dir() / d / "trials");
     run.sink = [&](std::size_t i) -> std::unique_ptr<sim::SampleSink> {
-      return std::make_unique<io::CsvSink>(staging.dir() / "trials" / (s.trials[i].name + ".csv"),
-                                           staging.faults(), s.probe_dt > 0.0);
+      const sim::WorkUnit& u = units[i];
+      const Scene& v = plan.variants[u.variant];
+      return std::make_unique<io::CsvSink>(staging.dir() / plan.dirs[u.variant] / "trials" / (v.trials[u.trial].name + ".csv"),
+                                           staging.faults(), v.probe_dt > 0.0);
     };
     run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
-    results = sim::run_scene(m, run);
-    io::OutputOptions opts;
-    opts.renderer = renderer.get();
-    opts.model = &m;
-    opts.snapshots_written = &snapshots;
-    warnings = io::stage_outputs(staging, s, results, opts, false);
+    std::vector<sim::TrialResult> flat = sim::run_units(model_ptrs, units, run);
+    for (std::size_t i = 0; i < units.size(); ++i) results[units[i].variant].push_back(std::move(flat[i]));
+    for (std::size_t v = 0; v < plan.variants.size(); ++v) {
+      if (sharded) {
+        io::stage_shard_results(staging, results[v], plan.dirs[v]);
+        continue;
+      }
+      io::OutputOptions opts;
+      opts.renderer = renderer.get();
+      opts.model = model_ptrs[v];
+      std::size_t n = 0;
+      opts.snapshots_written = &n;
+      for (auto& w : io::stage_outputs(staging, plan.variants[v], results[v], opts, false, plan.dirs[v]))
+        if (std::find(warnings.begin(), warnings.end(), w) == warnings.end()) warnings.push_back(w);
+      snapshots += n;
+    }
+    if (sweep) {
+      for (std::size_t v = 0; v < plan.variants.size(); ++v)
+        staging.write_file(std::filesystem::path(plan.dirs[v]) / io::kResolvedName,
+                           resolved_yaml_render(*full.sweep.variants[v].scene));
+      if (!sharded) {
+        const std::vector<std::string> w = io::stage_sweep_table(staging, full, results);
+        warnings.insert(warnings.end(), w.begin(), w.end());
+      }
+    }
+    staging.write_file(io::kResolvedName, resolved_yaml_render(full));
+    io::RunInfo info;
+    info.scene_file = scene_path;
+    info.overrides = sets;
+    info.trials = choice.trials;
+    info.threads = threads;
+    if (sharded) info.shard = shard;
+    info.units = units.size();
+    info.total_units = plan.units.size();
+    io::stage_run_record(staging, info);
     if (signals.cancel().load()) throw sim::Cancelled{};
     staging.commit();
   } catch (const sim::Cancelled&) {
@@ -263,14 +373,38 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     return signals.exit_code();
   }
   for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
+  if (sharded) {
+    std::cout << "keyhole: scene '" << full.name << "': shard " << shard.k << "/" << shard.n << ": wrote " << shown
+              << " (" << units.size() << " of " << plan.units.size()
+              << " trials; put the shards together with keyhole merge)\n";
+    if (!sweep)
+      for (const auto& r : results.front()) print_trial_line(r);
+    return kExitOk;
+  }
+  if (sweep) {
+    std::cout << "keyhole: scene '" << full.name << "': sweep of " << plan.variants.size() << " variants: wrote "
+              << shown << " (sweep.csv, sweep.json, plots/, variants/*/, scene.resolved.yaml, run.json)\n";
+    print_sweep(full, results);
+    return kExitOk;
+  }
+  const Scene& s = plan.variants.front();
   std::cout << "keyhole: scene '" << s.name << "': wrote " << shown
             << " (summary.json, trials/*.csv, plots/" << (s.render.enabled ? ", snapshots/" : "")
-            << ")\n";
+            << ", scene.resolved.yaml, run.json)\n";
   if (s.render.enabled)
     std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
               << " written to " << (std::filesystem::path(shown) / "snapshots").string() << "\n";
-  for (const auto& r : results) print_trial_line(r);
-  if (s.campaign.enabled) print_campaign(s, results);
+  for (const auto& r : results.front()) print_trial_line(r);
+  if (s.campaign.enabled) print_campaign(s, results.front());
+  return kExitOk;
+}
+
+int cmd_merge(const std::string& out_opt, const std::vector<std::string>& shards) {
+  const std::filesystem::path out = io::output_target(out_opt);
+  const io::MergeReport rep = io::merge_shards(out, shards);
+  for (const auto& w : rep.warnings) std::cerr << "keyhole: warning: " << w << "\n";
+  std::cout << "keyhole: scene '" << rep.scene_name << "': merged " << rep.shards << " shard"
+            << (rep.shards == 1 ? "" : "s") << " (" << rep.trials << " trials) into " << out_opt << "\n";
   return kExitOk;
 }
 
@@ -361,6 +495,7 @@ int cmd_interactive(const std::string& scene_path, const std::vector<std::string
 int main(int argc, char** argv) {
   CLI::App app{"keyhole: a simulator for robotic keyhole surgery through an orifice of unknown behaviour"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", io::version_line(), "print the version and git commit, then exit");
   std::string scene_path, out_dir;
   std::vector<std::string> sets;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -378,6 +513,20 @@ int main(int argc, char** argv) {
   run->add_option("--max-log-bytes", caps.max_log_bytes,
                   "refuse a run whose trial CSVs could exceed this many bytes (default 2 GiB)")
       ->check(CLI::PositiveNumber);
+  RunChoice choice;
+  run->add_option("--trial", choice.trials, "run only this trial (repeatable)");
+  run->add_option("--progress", choice.progress_every,
+                  "when stderr is not a terminal, print progress every N trials (a terminal gets a bar)")
+      ->check(CLI::Range(1, 1000000000));
+  run->add_option("--shard", choice.shard,
+                  "run shard K of N (K/N, 1 <= K <= N) of the trials into a shard folder, for keyhole merge");
+
+  std::string merge_out;
+  std::vector<std::string> merge_shards;
+  auto* merge = app.add_subcommand("merge", "put the shard folders of one run together into its outputs");
+  merge->add_option("out", merge_out, "output folder")->required();
+  merge->add_option("shards", merge_shards, "the shard folders (keyhole run --shard K/N), all N of them")
+      ->required();
 
   auto* val = app.add_subcommand("validate", "check a scene and its overrides, write nothing");
   val->add_option("scene", scene_path, "scene file (YAML)")->required();
@@ -416,13 +565,16 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "keyhole: error: " << escape(e.what()) << "\n" << "run 'keyhole --help' for usage\n";
     return kExitBadInput;
   }
 
   try {
-    if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps);
+    if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps, choice);
+    if (*merge) return cmd_merge(merge_out, merge_shards);
     if (*val) return cmd_validate(scene_path, sets, caps);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
@@ -435,6 +587,9 @@ int main(int argc, char** argv) {
     return kExitBadInput;
   } catch (const io::OutputRefused& e) {
     std::cerr << "keyhole: error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const io::MergeRefused& e) {
+    for (const auto& p : e.problems) std::cerr << "keyhole: error: merge: " << escape(p) << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "keyhole: error: " << escape(e.what()) << "\n";

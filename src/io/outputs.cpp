@@ -120,7 +120,6 @@ std::string probe_json(const sim::Probe& p) {
 std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>& results) {
   ordered_json j;
   j["scene"] = scene.name;
-  j["file"] = scene.file;
   j["seed"] = scene.seed;
   j["dt_s"] = scene.dt;
   j["duration_s"] = scene.duration;
@@ -267,7 +266,8 @@ std::unique_ptr<render::Renderer> require_renderer() {
 
 std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
                                        const std::vector<sim::TrialResult>& results,
-                                       const OutputOptions& options, bool with_csv) {
+                                       const OutputOptions& options, bool with_csv,
+                                       const fs::path& rel) {
   if (options.snapshots_written) *options.snapshots_written = 0;
   // the renderer and the model first: without them nothing is written at all
   std::unique_ptr<render::Renderer> own_renderer;
@@ -281,12 +281,12 @@ std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
     }
     if (!model) model = &own_model.emplace(sim::build_model(scene));
   }
-  const fs::path& dir = staging.dir();
+  const fs::path dir = staging.dir() / rel;
   fs::create_directories(dir / "trials");
   if (with_csv)
-    for (const auto& r : results) staging.write_file(fs::path("trials") / (r.name + ".csv"), trial_csv(r));
-  staging.write_file("summary.json", summary_json(scene, results));
-  auto warnings = plot::write_plots(dir, scene, results).warnings;
+    for (const auto& r : results) staging.write_file(rel / "trials" / (r.name + ".csv"), trial_csv(r));
+  staging.write_file(rel / "summary.json", summary_json(scene, results));
+  auto warnings = plot::write_plots(dir, scene, results, options.gnuplot).warnings;
   std::size_t snapshots = 0;
   if (scene.render.enabled) snapshots = render::write_snapshots(*renderer, *model, results, dir);
   if (options.snapshots_written) *options.snapshots_written = snapshots;
