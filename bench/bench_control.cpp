@@ -290,8 +290,8 @@ bool check_controller(const char* name, ControllerType type, bool adaptive, cons
   for (std::size_t i = 0; i < 2000; ++i) {
     const std::size_t k = i & in.mask;
     if (adaptive) {
-      const EstimateResult r = control::estimate(p.broyden, s.est, in.W[k], in.T[k]);
-      const EstimateResult nr = naive_estimate(p.broyden, ns, in.nW[k], in.nT[k]);
+      const EstimateResult r = control::estimate(p.estimator, s.est, in.W[k], in.T[k]);
+      const EstimateResult nr = naive_estimate(p.estimator.broyden, ns, in.nW[k], in.nT[k]);
       if (r != nr || (i > 0 && r != expected)) {
         std::fprintf(stderr, "self check %s: estimate branch differs at step %zu\n", name, i);
         ok = false;
@@ -376,12 +376,12 @@ void run_real(benchmark::State& state, ControllerType type, bool adaptive, const
               bool expect_updates) {
   const ControllerParams p = params(type);
   ControllerState s = real_state(p);
-  if (adaptive) control::estimate(p.broyden, s.est, in.W[in.mask], in.T[in.mask]);  // prime
+  if (adaptive) control::estimate(p.estimator, s.est, in.W[in.mask], in.T[in.mask]);  // prime
   std::size_t i = 0;
   for (auto _ : state) {
     const std::size_t k = i++ & in.mask;
     if (adaptive) {
-      EstimateResult r = control::estimate(p.broyden, s.est, in.W[k], in.T[k]);
+      EstimateResult r = control::estimate(p.estimator, s.est, in.W[k], in.T[k]);
       benchmark::DoNotOptimize(r);
     }
     Command c = control::control_adjust(p, s, in.W[k], in.Wdot[k], in.T[k]);
@@ -396,12 +396,12 @@ void run_naive(benchmark::State& state, ControllerType type, bool adaptive, cons
                bool expect_updates) {
   const ControllerParams p = params(type);
   NaiveState s = naive_state(p);
-  if (adaptive) naive_estimate(p.broyden, s, in.nW[in.mask], in.nT[in.mask]);
+  if (adaptive) naive_estimate(p.estimator.broyden, s, in.nW[in.mask], in.nT[in.mask]);
   std::size_t i = 0;
   for (auto _ : state) {
     const std::size_t k = i++ & in.mask;
     if (adaptive) {
-      EstimateResult r = naive_estimate(p.broyden, s, in.nW[k], in.nT[k]);
+      EstimateResult r = naive_estimate(p.estimator.broyden, s, in.nW[k], in.nT[k]);
       benchmark::DoNotOptimize(r);
     }
     NaiveCommand c = naive_control_adjust(p, s, in.nW[k], in.nWdot[k], in.nT[k]);

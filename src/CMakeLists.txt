@@ -40,6 +40,11 @@ target_include_directories(keyhole_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(keyhole_core STATIC
   scene/render_meshes.cpp
   control/controller.cpp
+  control/estimator.cpp
+  control/broyden.cpp
+  control/rls.cpp
+  control/kalman.cpp
+  control/dynamic_broyden.cpp
   orifice/orifice.cpp
   orifice/fulcrum.cpp
   orifice/network.cpp

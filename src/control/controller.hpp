@@ -1,4 +1,4 @@
-// The paper's three tip controllers and the Broyden estimator (eqs. 3, 5, 6, 12-14)
+// The paper's three tip controllers (eqs. 3, 5, 6; the estimators are in estimator.hpp)
 // as plain functions of measurements and explicit state: fixed-size Eigen, no heap,
 // no Bullet. The same code runs in the simulator, the tests and the benchmarks.
 //
@@ -9,35 +9,11 @@
 
 #include <cstdint>
 
+#include "control/estimator.hpp"
 #include "control/linalg.hpp"
 #include "scene/scene.hpp"
 
 namespace keyhole::control {
-
-struct BroydenParams {
-  double alpha = 0.5;     // eq. 12 gain
-  double r_eps = 1e-4;    // m, eq. 14 threshold on |dW|
-  Increment increment = Increment::consecutive;
-};
-
-// Explicit estimator state. `W_ref`, `T_ref` are the previous control iteration
-// (consecutive) or the point of the last accepted update (accumulated).
-struct BroydenState {
-  Mat3 J_hat = Mat3::Identity();
-  Vec3 W_ref = Vec3::Zero();
-  Vec3 T_ref = Vec3::Zero();
-  bool primed = false;
-  std::int64_t updates = 0;
-};
-
-enum class EstimateResult { primed, updated, below_threshold, rejected };
-
-// eq. 12: J + alpha (dT - J dW) dW^T / |dW|^2. Caller guarantees |dW| > 0.
-Mat3 broyden_update(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha);
-
-// One estimator iteration with the measurements W, T (m): applies eq. 12 when
-// |dW| > r_eps (eq. 14) and the result is finite; otherwise keeps J_hat.
-EstimateResult estimate(const BroydenParams& p, BroydenState& s, const Vec3& W, const Vec3& T);
 
 struct ControllerParams {
   ControllerType type = ControllerType::tip;
@@ -45,7 +21,7 @@ struct ControllerParams {
   double ki = 0.0;  // N/(m s)
   double kd = 0.0;  // N s/m, damping of the impedance at W (see pi_at_wrist)
   double dt = 1e-3; // s, control period
-  BroydenParams broyden;
+  EstimatorParams estimator;  // the adaptive law's (eq. 14's gate and eq. 12's alpha included)
 };
 
 // The parameters of a scene's controller at control period dt (s).
@@ -55,7 +31,7 @@ struct ControllerState {
   Vec3 integral = Vec3::Zero();  // m s, the PI's integral of eps_W
   Vec3 W_d = Vec3::Zero();       // m, wrist target (wrist law, locked mode)
   Vec3 T_d = Vec3::Zero();       // m, tip target
-  BroydenState est;              // J_hat lives here for every law
+  EstimatorState est;            // J_hat lives here for every law
 };
 
 struct Command {

@@ -14,6 +14,8 @@
 #include <string_view>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
+
 #include "control/linalg.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
@@ -678,7 +680,7 @@ class Reader {
 
   // Sets only the keys present, so a trial's map overrides the scene's key by key.
   void controller(const SNode& n, const std::string& path, ControllerConfig& c) {
-    if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden"})) return;
+    if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden", "estimator"})) return;
     if (const SNode* t = n.find("type")) {
       const int k = choice(*t, join(path, "type"), {"wrist", "tip", "adaptive"});
       if (k >= 0) c.type = static_cast<ControllerType>(k);
@@ -719,6 +721,56 @@ class Reader {
         }
       }
     }
+    if (const SNode* e = n.find("estimator")) estimator(*e, join(path, "estimator"), c);
+  }
+
+  // A symmetric 3x3 matrix, positive definite (`definite`) or semidefinite.
+  bool covariance(const SNode& n, const std::string& path, bool definite, Mat3& out) {
+    Mat3 m;
+    if (!mat3(n, path, m)) return false;
+    if (!(m - m.transpose()).isZero(1e-12 * std::max(1.0, m.cwiseAbs().maxCoeff()))) {
+      error(n.loc, path, "must be symmetric");
+      return false;
+    }
+    const Vec3 ev = Eigen::SelfAdjointEigenSolver<Mat3>(m, Eigen::EigenvaluesOnly).eigenvalues();
+    const double tol = 1e-12 * std::max(1.0, m.cwiseAbs().maxCoeff());
+    if (definite ? !(ev.minCoeff() > 0.0) : !(ev.minCoeff() >= -tol)) {
+      error(n.loc, path, std::string("must be positive ") + (definite ? "definite" : "semidefinite") +
+                             " (smallest eigenvalue " + fmt(ev.minCoeff()) + ")");
+      return false;
+    }
+    out = m;
+    return true;
+  }
+
+  // The adaptive law's estimator; each key belongs to the types that read it.
+  void estimator(const SNode& n, const std::string& path, ControllerConfig& c) {
+    if (!open_map(n, path, {"type", "lambda", "p0", "sigma0", "Q", "R"})) return;
+    if (c.type == ControllerType::wrist) {
+      error(n.loc, path, "the wrist law is open loop at the tip and estimates nothing: give the estimator to type: adaptive");
+      return;
+    }
+    EstimatorConfig& e = c.estimator;
+    if (const SNode* t = n.find("type")) {
+      const int k = choice(*t, join(path, "type"), {"fixed", "broyden", "rls", "kalman", "dynamic_broyden"});
+      if (k >= 0) e.type = static_cast<EstimatorType>(k);
+    }
+    const auto only = [&](const char* key, std::initializer_list<EstimatorType> types) -> const SNode* {
+      const SNode* v = n.find(key);
+      if (!v) return nullptr;
+      for (EstimatorType t : types)
+        if (t == e.type) return v;
+      error(v->loc, join(path, key), std::string("not used by the ") + to_string(e.type) + " estimator");
+      return nullptr;
+    };
+    using E = EstimatorType;
+    if (const SNode* v = only("lambda", {E::rls, E::dynamic_broyden}))
+      number(*v, join(path, "lambda"), left_open(0, 1), e.lambda);
+    if (const SNode* v = only("p0", {E::rls, E::dynamic_broyden}))
+      number(*v, join(path, "p0"), left_open(0, 1e20), e.p0);
+    if (const SNode* v = only("sigma0", {E::kalman})) number(*v, join(path, "sigma0"), left_open(0, 1e3), e.sigma0);
+    if (const SNode* v = only("Q", {E::kalman})) covariance(*v, join(path, "Q"), false, e.Q);
+    if (const SNode* v = only("R", {E::kalman})) covariance(*v, join(path, "R"), true, e.R);
   }
 
   void metrics(const SNode& n, MetricsConfig& m) {

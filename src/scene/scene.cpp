@@ -115,6 +115,17 @@ const char* to_string(Increment i) {
   return "?";
 }
 
+const char* to_string(EstimatorType e) {
+  switch (e) {
+    case EstimatorType::fixed: return "fixed";
+    case EstimatorType::broyden: return "broyden";
+    case EstimatorType::rls: return "rls";
+    case EstimatorType::kalman: return "kalman";
+    case EstimatorType::dynamic_broyden: return "dynamic_broyden";
+  }
+  return "?";
+}
+
 const char* to_string(Mode m) {
   switch (m) {
     case Mode::free: return "free";

@@ -65,6 +65,8 @@ class SceneError : public std::runtime_error {
 enum class OrificeType { jacobian, fulcrum, foam, rectal };
 enum class ControllerType { wrist, tip, adaptive };
 enum class Increment { consecutive, accumulated };
+// How the adaptive law estimates J (see README, "Estimators")
+enum class EstimatorType { fixed, broyden, rls, kalman, dynamic_broyden };
 // Paper §II-B: free = gravity compensation only, locked = PI at W holding W0,
 // adjust = move the tip by delta_T with the trial's controller.
 enum class Mode { free, locked, adjust };
@@ -72,6 +74,7 @@ enum class Mode { free, locked, adjust };
 const char* to_string(OrificeType t);
 const char* to_string(ControllerType t);
 const char* to_string(Increment i);
+const char* to_string(EstimatorType e);
 const char* to_string(Mode m);
 
 enum class WristKind { passive, rigid };
@@ -175,6 +178,17 @@ struct BroydenConfig {
   Increment increment = Increment::consecutive;
 };
 
+// The adaptive law's estimator. Every estimator but `fixed` updates only when the
+// increment passes broyden.r_eps (eq. 14), with broyden.increment's rule.
+struct EstimatorConfig {
+  EstimatorType type = EstimatorType::broyden;
+  double lambda = 1.0;   // rls, dynamic_broyden: forgetting factor, (0, 1]
+  double p0 = 1e10;      // m^-2, rls, dynamic_broyden: initial weighting P = p0 I
+  double sigma0 = 1.0;   // kalman: initial standard deviation of each entry of J
+  Mat3 Q = Mat3::Zero(); // kalman: covariance of each row of J's random walk, per update (PSD)
+  Mat3 R = 1e-10 * Mat3::Identity();  // m^2, kalman: covariance of the increment's noise (PD)
+};
+
 struct ControllerConfig {
   ControllerType type = ControllerType::tip;
   double kp = 60.0;    // N/m, proportional gain at W (eq. 3)
@@ -182,6 +196,7 @@ struct ControllerConfig {
   double kd = 30.0;    // N s/m, damping of the impedance at W (not in eq. 3; see README)
   Mat3 J_hat0 = Mat3::Identity();
   BroydenConfig broyden;
+  EstimatorConfig estimator;
 };
 
 // Where a generated trial sits in its campaign: group = the position of its controller

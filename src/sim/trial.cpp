@@ -268,7 +268,7 @@ bool Trial::sense() {
 
 void Trial::estimate() {
   if (mode_ == Mode::adjust && params_.type == ControllerType::adaptive) {
-    control::estimate(params_.broyden, ctrl_.est, W_, T_);
+    control::estimate(params_.estimator, ctrl_.est, W_, T_);
   }
 }
 

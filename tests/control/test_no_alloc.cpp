@@ -231,6 +231,37 @@ TEST(NoAlloc, EstimatePriming) {
   EXPECT_EQ(n, 0);
 }
 
+class NoAllocEstimator : public ::testing::TestWithParam<EstimatorType> {};
+
+TEST_P(NoAllocEstimator, UpdatesWithoutTheHeap) {
+  EstimatorParams p;
+  p.type = GetParam();
+  p.lambda = 0.98;
+  p.Q = 1e-8 * Mat3::Identity();
+  EstimatorState s = init_estimator(p, plant_J());
+  // fixed has nothing to prime: its gate never opens
+  ASSERT_EQ(estimate(p, s, kW0, kT0),
+            GetParam() == EstimatorType::fixed ? EstimateResult::below_threshold : EstimateResult::primed);
+  long n = 0;
+  {
+    CountAllocations c;
+    for (int k = 1; k <= 20; ++k) {
+      const Vec3 W = kW0 + 1e-3 * Vec3(std::sin(k), std::cos(2.0 * k), std::sin(3.0 * k));
+      const EstimateResult r = estimate(p, s, W, kT0 + 0.9 * (W - kW0), Vec3(1e-5, 0, 0));
+      keep(r);
+    }
+    n = c.count();
+  }
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(s.updates, GetParam() == EstimatorType::fixed ? 0 : 20);
+}
+
+INSTANTIATE_TEST_SUITE_P(Family, NoAllocEstimator,
+                         ::testing::Values(EstimatorType::fixed, EstimatorType::broyden,
+                                           EstimatorType::rls, EstimatorType::kalman,
+                                           EstimatorType::dynamic_broyden),
+                         [](const auto& info) { return std::string(to_string(info.param)); });
+
 TEST(NoAlloc, GuardedSolveBothBranches) {
   const Vec3 b(0.01, -0.005, 0.002);
   const Mat3 J = plant_J();

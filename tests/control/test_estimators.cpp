@@ -1,0 +1,191 @@
+// The estimator family against estimation theory on the linear plant dT = J dW: the
+// least-squares estimators (rls, kalman) find J from exciting motion, Broyden only
+// learns the directions it moved in, and only dynamic Broyden is unbiased when the
+// measured increment carries the target's own motion.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+#include <Eigen/LU>
+
+#include "control/estimator.hpp"
+#include "scene/scene.hpp"
+
+namespace keyhole::control {
+namespace {
+
+// The paper's J (eq. 8) as the plant; estimates start from the identity.
+Mat3 plant_J() { return default_scene().orifice.jacobian; }
+
+const Vec3 kW0(0.25, 0.0, -0.30);
+
+// A random walk of W with steps of `step` (m) in directions drawn uniformly on the
+// sphere (or the xy plane), and T = J W + noise of sd `noise` per axis; returns the
+// estimate after n increments.
+struct Walk {
+  double step = 5e-4;
+  double noise = 0.0;
+  bool planar = false;
+  int n = 200;
+  unsigned seed = 7;
+};
+
+EstimatorState run_walk(const EstimatorParams& p, const Walk& w, const Mat3& J,
+                        Mat3* sum_dW_dWt = nullptr) {
+  std::mt19937 rng(w.seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  EstimatorState s = init_estimator(p, Mat3::Identity());
+  Vec3 W = kW0;
+  const auto measure = [&] { return Vec3(J * W + w.noise * Vec3(g(rng), g(rng), g(rng))); };
+  estimate(p, s, W, measure());
+  for (int k = 0; k < w.n; ++k) {
+    Vec3 d(g(rng), g(rng), w.planar ? 0.0 : g(rng));
+    W += w.step * d.normalized();
+    if (sum_dW_dWt) *sum_dW_dWt += (w.step * d.normalized()) * (w.step * d.normalized()).transpose();
+    estimate(p, s, W, measure());
+  }
+  return s;
+}
+
+TEST(Rls, ConvergesToJOnExcitingMotion) {
+  for (double lambda : {1.0, 0.95}) {
+    EstimatorParams p;
+    p.type = EstimatorType::rls;
+    p.lambda = lambda;
+    const EstimatorState s = run_walk(p, Walk{}, plant_J());
+    EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3) << "lambda " << lambda;
+    EXPECT_EQ(s.updates, 200);
+  }
+}
+
+TEST(Rls, AveragesNoiseAwayWithoutForgetting) {
+  // 2 um of noise on T against 0.5 mm steps: each increment alone is 0.6 % off, the
+  // least-squares fit of 2000 is within 1e-3
+  EstimatorParams p;
+  p.type = EstimatorType::rls;
+  Walk w;
+  w.noise = 2e-6;
+  w.n = 2000;
+  const EstimatorState s = run_walk(p, w, plant_J());
+  EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
+}
+
+TEST(Kalman, ConvergesToJOnExcitingMotion) {
+  EstimatorParams p;
+  p.type = EstimatorType::kalman;
+  Mat3 info = Mat3::Zero();
+  const EstimatorState s = run_walk(p, Walk{}, plant_J(), &info);
+  EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
+  // with Q = 0 and R = r I each row's posterior covariance is the Bayesian
+  // least-squares one, (I / sigma0^2 + sum dW dW^T / r)^-1, and the rows are
+  // uncorrelated
+  const double r = p.R(0, 0);
+  const Mat3 row_cov = (Mat3::Identity() / (p.sigma0 * p.sigma0) + info / r).inverse();
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      const Mat3 block = s.Pk.block<3, 3>(3 * a, 3 * b);
+      if (a == b) EXPECT_LT((block - row_cov).norm(), 1e-6 * row_cov.norm());
+      else EXPECT_LT(block.norm(), 1e-6 * row_cov.norm());
+    }
+  }
+}
+
+TEST(Kalman, WithNoiseAndProcessNoiseStillConverges) {
+  EstimatorParams p;
+  p.type = EstimatorType::kalman;
+  Walk w;
+  w.noise = 2e-6;
+  w.n = 2000;
+  p.R = 2.0 * w.noise * w.noise * Mat3::Identity();  // an increment differences two samples
+  p.Q = 1e-12 * Mat3::Identity();
+  const EstimatorState s = run_walk(p, w, plant_J());
+  EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
+}
+
+TEST(Broyden, CorrectsOnlyTheDirectionsItHasSeen) {
+  // W moves in the xy plane only: J_hat's third column (what a z move would do) is
+  // never corrected, bit for bit, while the first two converge to J's
+  EstimatorParams p;
+  p.type = EstimatorType::broyden;
+  Walk w;
+  w.planar = true;
+  w.n = 400;
+  const EstimatorState s = run_walk(p, w, plant_J());
+  EXPECT_EQ(s.J_hat.col(2), Mat3::Identity().col(2));
+  EXPECT_LT((s.J_hat.leftCols<2>() - plant_J().leftCols<2>()).norm(), 1e-3);
+  // the plant's third column differs from the identity's, so the full error stays
+  EXPECT_GT((s.J_hat - plant_J()).norm(), 0.1);
+}
+
+TEST(Fixed, KeepsJHat0) {
+  EstimatorParams p;
+  p.type = EstimatorType::fixed;
+  const EstimatorState s = run_walk(p, Walk{}, plant_J());
+  EXPECT_EQ(s.J_hat, Mat3::Identity());
+  EXPECT_EQ(s.updates, 0);
+}
+
+TEST(Family, BroydenThroughTheFamilyIsThePapersBroyden) {
+  // the same increments through estimate(EstimatorParams) and estimate(BroydenParams)
+  EstimatorParams p;
+  p.type = EstimatorType::broyden;
+  p.broyden.increment = Increment::accumulated;
+  EstimatorState a = init_estimator(p, Mat3::Identity()), b = a;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 1e-4);
+  Vec3 W = kW0;
+  for (int k = 0; k < 300; ++k) {
+    W += Vec3(g(rng), g(rng), g(rng));
+    const Vec3 T = plant_J() * W;
+    EXPECT_EQ(estimate(p, a, W, T), estimate(p.broyden, b, W, T));
+  }
+  EXPECT_EQ(a.J_hat, b.J_hat);
+  EXPECT_GT(a.updates, 50);
+}
+
+// An image error y = J W - x(t) (the tip against a target x moving at v), with W
+// servoed after the target: dW = J^-1 v dt plus a small exciting motion. The target's
+// motion enters dy, so an estimator that fits dy to dW alone sees no change of y
+// along the servo direction and learns J^-1-ward nonsense there.
+EstimatorState run_moving_target(const EstimatorParams& p) {
+  const Mat3 J = plant_J();
+  const Vec3 v_dt(4e-4, -2e-4, 1e-4);  // m, the target's motion per control step
+  const Vec3 dW_servo = J.inverse() * v_dt;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g(0.0, 1e-4);
+  EstimatorState s = init_estimator(p, Mat3::Identity());
+  Vec3 W = kW0, x = J * kW0 + Vec3(0.0, 0.01, 0.0);
+  estimate(p, s, W, Vec3(J * W - x));
+  for (int k = 0; k < 1000; ++k) {
+    W += dW_servo + Vec3(g(rng), g(rng), g(rng));
+    x += v_dt;
+    // the motion term of the increment: dy/dt dt = -v dt
+    estimate(p, s, W, Vec3(J * W - x), -v_dt);
+  }
+  return s;
+}
+
+TEST(DynamicBroyden, UnbiasedOnAMovingTargetWhereStaticEstimatorsAreNot) {
+  EstimatorParams p;
+  p.lambda = 0.99;
+  p.type = EstimatorType::dynamic_broyden;
+  const double dynamic = (run_moving_target(p).J_hat - plant_J()).norm();
+  p.type = EstimatorType::rls;
+  const double rls = (run_moving_target(p).J_hat - plant_J()).norm();
+  p.type = EstimatorType::broyden;
+  const double broyden = (run_moving_target(p).J_hat - plant_J()).norm();
+  EXPECT_LT(dynamic, 1e-3);
+  // the servo direction dominates dW, and along it dy is zero: the static fit takes
+  // J's gain there to nearly nothing, an error of about |J J^-1 v| / |v| = 1
+  EXPECT_GT(rls, 0.5);
+  EXPECT_GT(broyden, 0.5);
+  RecordProperty("J_hat_error_dynamic_broyden", std::to_string(dynamic));
+  RecordProperty("J_hat_error_rls", std::to_string(rls));
+  RecordProperty("J_hat_error_broyden", std::to_string(broyden));
+  std::printf("|J_hat - J|_F on a moving target: dynamic_broyden %.3g, rls %.3g, broyden %.3g\n",
+              dynamic, rls, broyden);
+}
+
+}  // namespace
+}  // namespace keyhole::control
