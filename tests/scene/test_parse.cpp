@@ -282,7 +282,7 @@ controller:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {4, 3, "controller.kpp", "unknown key 'kpp' (valid keys: type, kp, ki, kd, J_hat0, broyden)"}));
+)", {4, 3, "controller.kpp", "unknown key 'kpp' (valid keys: type, kp, ki, kd, J_hat0, broyden, estimator)"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 trials:
@@ -1133,6 +1133,56 @@ TEST(SceneHostile, HugeFilesAreCappedWhenRead) {
         }
       },
       SceneError);
+}
+
+
+// ---- the estimator family ----------------------------------------------------------
+
+TEST(SceneEstimator, DefaultIsBroydenAndKeysAreRead) {
+  EXPECT_EQ(parse_scene(kMinimal, "s.yaml").controller.estimator.type, EstimatorType::broyden);
+  const Scene s = parse_scene(R"(time: {duration: 1}
+controller:
+  type: adaptive
+  estimator: {type: kalman, sigma0: 0.5, Q: [[1e-9, 0, 0], [0, 1e-9, 0], [0, 0, 0]], R: [[1e-8, 1e-9, 0], [1e-9, 1e-8, 0], [0, 0, 1e-8]]}
+trials:
+  - {name: a, delta_T: [0, 0, 0]}
+  - {name: b, delta_T: [0, 0, 0], controller: {estimator: {type: rls, lambda: 0.9}}}
+)", "s.yaml");
+  const EstimatorConfig& k = s.trials[0].controller.estimator;
+  EXPECT_EQ(k.type, EstimatorType::kalman);
+  EXPECT_DOUBLE_EQ(k.sigma0, 0.5);
+  EXPECT_DOUBLE_EQ(k.Q(2, 2), 0.0);  // Q = 0 along a direction is legitimate
+  EXPECT_DOUBLE_EQ(k.R(0, 1), 1e-9);
+  EXPECT_EQ(s.trials[1].controller.estimator.type, EstimatorType::rls);
+  EXPECT_DOUBLE_EQ(s.trials[1].controller.estimator.lambda, 0.9);
+}
+
+TEST(SceneEstimator, BadValuesAreLocated) {
+  const std::string head = "time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\ncontroller:\n  type: adaptive\n";
+  EXPECT_TRUE(one_error(head + "  estimator: {type: rls, lambda: 0}\n",
+                        {5, 34, "controller.estimator.lambda", "must be > 0 (got 0)"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: rls, lambda: 1.5}\n",
+                        {5, 34, "controller.estimator.lambda", "must be <= 1 (got 1.5)"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: kalman, R: [[1, 0, 0], [0, 0, 0], [0, 0, 1]]}\n",
+                        {5, 32, "controller.estimator.R", "must be positive definite"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: kalman, Q: [[1, 0, 0], [0, -1, 0], [0, 0, 1]]}\n",
+                        {5, 32, "controller.estimator.Q", "must be positive semidefinite"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: kalman, R: [[1, 2, 0], [0, 1, 0], [0, 0, 1]]}\n",
+                        {5, 32, "controller.estimator.R", "must be symmetric"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: broyden, lambda: 0.9}\n",
+                        {5, 38, "controller.estimator.lambda", "not used by the broyden estimator"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: newton}\n",
+                        {5, 21, "controller.estimator.type", "expected one of fixed, broyden, rls, kalman, dynamic_broyden"}));
+  // an estimator for the wrist law, in the same map as its type
+  EXPECT_TRUE(one_error(R"(time: {duration: 1}
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+    controller: {type: wrist, estimator: {type: rls}}
+)", {5, 42, "trials.0.controller.estimator", "the wrist law is open loop at the tip"}));
+  EXPECT_TRUE(one_error(head, {1, 1, "controller.estimator.lambda", "must be <= 1 (got 2)",
+                              "--set controller.estimator.lambda=2"},
+                        {"controller.estimator.type=rls", "controller.estimator.lambda=2"}));
 }
 
 }  // namespace
