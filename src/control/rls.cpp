@@ -11,10 +11,16 @@ bool rls_on_residual(const EstimatorParams& p, EstimatorState& s, const Vec3& dW
   if (!(den > 0.0)) return false;
   const Vec3 k = Pd / den;
   const Mat3 J = s.J_hat + r * k.transpose();
-  Mat3 P = s.P - k * Pd.transpose();
+  // (Pd Pd^T) / den is symmetric to the bit, so P stays symmetric: with lambda < 1 an
+  // asymmetric rounding error would grow as lambda^-n
+  Mat3 P = s.P - (Pd * Pd.transpose()) / den;
   // forgetting inflates P in the directions not excited; bounded by the starting
   // trace it cannot wind up while the arm holds still
-  if (p.lambda < 1.0 && P.trace() <= 3.0 * p.p0 * p.lambda) P /= p.lambda;
+  if (p.lambda < 1.0) {
+    P /= p.lambda;
+    const double trace = P.trace(), cap = 3.0 * p.p0;
+    if (trace > cap) P *= cap / trace;
+  }
   if (!J.allFinite() || !P.allFinite()) return false;
   s.J_hat = J;
   s.P = P;
