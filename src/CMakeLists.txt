@@ -52,6 +52,7 @@ add_library(keyhole_core STATIC
   robot/apollo.cpp
   sim/model.cpp
   sim/trial.cpp
+  sim/sensor.cpp
   sim/metrics.cpp
   sim/stats.cpp
   plot/plot.cpp

@@ -172,21 +172,23 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
   return j.dump(2) + "\n";
 }
 
-std::string csv_header(bool probed) {
+std::string csv_header(bool probed, bool measured) {
   std::string h =
       "t,W_x,W_y,W_z,Wd_x,Wd_y,Wd_z,T_x,T_y,T_z,Td_x,Td_y,Td_z,e,"
       "Jh_00,Jh_01,Jh_02,Jh_10,Jh_11,Jh_12,Jh_20,Jh_21,Jh_22,tau_1,tau_2,tau_3,F_x,F_y,F_z,"
       "q_1,q_2,q_3,q_4,q_5,q_6,e_axial,e_lateral";
   if (probed) h += ",Jp_00,Jp_01,Jp_02,Jp_10,Jp_11,Jp_12,Jp_20,Jp_21,Jp_22";
+  // with sensors, what the controller measured beside the truth W, T
+  if (measured) h += ",Wm_x,Wm_y,Wm_z,Tm_x,Tm_y,Tm_z";
   return h + "\n";
 }
 
-std::size_t csv_columns(bool probed) {
-  const std::string h = csv_header(probed);
+std::size_t csv_columns(bool probed, bool measured) {
+  const std::string h = csv_header(probed, measured);
   return static_cast<std::size_t>(std::count(h.begin(), h.end(), ',')) + 1;
 }
 
-void append_csv_row(std::string& out, const sim::Sample& s, bool probed) {
+void append_csv_row(std::string& out, const sim::Sample& s, bool probed, bool measured) {
   auto vec = [&](const Vec3& v) {
     for (int i = 0; i < 3; ++i) {
       out += ',';
@@ -211,25 +213,29 @@ void append_csv_row(std::string& out, const sim::Sample& s, bool probed) {
   one(s.e_lateral);
   if (probed)
     for (int i = 0; i < 3; ++i) vec(s.J_p.row(i).transpose());
+  if (measured) {
+    vec(s.W_m);
+    vec(s.T_m);
+  }
   out += '\n';
 }
 
 std::string trial_csv(const sim::TrialResult& r) {
-  std::string out = csv_header(r.probed);
+  std::string out = csv_header(r.probed, r.measured);
   out.reserve(out.size() + r.log.size() * (r.probed ? 700 : 520));
-  for (const auto& s : r.log) append_csv_row(out, s, r.probed);
+  for (const auto& s : r.log) append_csv_row(out, s, r.probed, r.measured);
   return out;
 }
 
-CsvSink::CsvSink(const fs::path& path, FaultPoint& faults, bool probed)
-    : file_(std::make_unique<FileWriter>(path, faults)), probed_(probed) {
-  file_->append(csv_header(probed));
+CsvSink::CsvSink(const fs::path& path, FaultPoint& faults, bool probed, bool measured)
+    : file_(std::make_unique<FileWriter>(path, faults)), probed_(probed), measured_(measured) {
+  file_->append(csv_header(probed, measured));
 }
 CsvSink::~CsvSink() = default;
 
 void CsvSink::write(const sim::Sample& s) {
   row_.clear();
-  append_csv_row(row_, s, probed_);
+  append_csv_row(row_, s, probed_, measured_);
   file_->append(row_);
 }
 

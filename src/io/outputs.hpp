@@ -26,13 +26,16 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
 // The trial CSV: its header line and one row per Sample, the one place
 // that defines the columns (the streamed files, trial_csv and the size estimate use
 // it): the original columns, then q_1..q_6 (rad), e_axial and e_lateral (m), then
-// Jp_00..Jp_22 when the trial probes J (output.probe_dt).
-std::string csv_header(bool probed);
-void append_csv_row(std::string& out, const sim::Sample& s, bool probed);
+// Jp_00..Jp_22 when the trial probes J (output.probe_dt), then the measured Wm_*,
+// Tm_* when the scene has sensors.
+std::string csv_header(bool probed, bool measured = false);
+void append_csv_row(std::string& out, const sim::Sample& s, bool probed, bool measured = false);
 // Columns of a row, and an upper bound on the bytes of one row (shortest round-trip
 // doubles are at most 24 characters, plus the separator).
-std::size_t csv_columns(bool probed);
-inline std::size_t csv_row_bytes_max(bool probed) { return csv_columns(probed) * 25; }
+std::size_t csv_columns(bool probed, bool measured = false);
+inline std::size_t csv_row_bytes_max(bool probed, bool measured = false) {
+  return csv_columns(probed, measured) * 25;
+}
 
 // One trial's samples (its whole log) as CSV.
 std::string trial_csv(const sim::TrialResult& r);
@@ -42,7 +45,7 @@ class FileWriter;
 // Streams a trial's rows into a CSV file as the trial runs (buffered writes).
 class CsvSink : public sim::SampleSink {
  public:
-  CsvSink(const std::filesystem::path& path, FaultPoint& faults, bool probed);
+  CsvSink(const std::filesystem::path& path, FaultPoint& faults, bool probed, bool measured = false);
   ~CsvSink() override;
   void write(const sim::Sample& s) override;
   void close();
@@ -51,6 +54,7 @@ class CsvSink : public sim::SampleSink {
   std::unique_ptr<FileWriter> file_;
   std::string row_;
   bool probed_ = false;
+  bool measured_ = false;
 };
 
 // `keyhole probe` output: {"J_measured", "W", "T", "pivot"}.

@@ -300,7 +300,8 @@ class Reader {
       error(SourceLoc{file, 0, 0}, "", "the scene's path is not valid UTF-8: rename the file");
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
-                             "controller", "metrics", "output", "trials", "campaign", "render"}))
+                             "controller", "metrics", "output", "trials", "campaign", "render",
+                             "sensors"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
     else if (!stem.empty()) derived_name(root, stem, s);
@@ -318,6 +319,7 @@ class Reader {
     network_stability(root, s);
     if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
     if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
+    if (const SNode* n = root.find("sensors")) sensors(*n, s);
     output(root.find("output"), s);
     if (const SNode* n = root.find("render")) render(*n, file, s);
     // Last: each trial starts from the scene's controller as written above.
@@ -771,6 +773,51 @@ class Reader {
     if (const SNode* v = only("sigma0", {E::kalman})) number(*v, join(path, "sigma0"), left_open(0, 1e3), e.sigma0);
     if (const SNode* v = only("Q", {E::kalman})) covariance(*v, join(path, "Q"), false, e.Q);
     if (const SNode* v = only("R", {E::kalman})) covariance(*v, join(path, "R"), true, e.R);
+  }
+
+  // A time that must be a whole number of time.dt: refused otherwise, not rounded, so
+  // the run does what the scene says.
+  bool whole_steps(const SNode& n, const std::string& path, double v, const Scene& s, const char* what) {
+    if (!dt_ok_) return true;
+    const double steps = v / s.dt;
+    if (std::abs(steps - std::round(steps)) > 1e-9 * std::max(1.0, steps)) {
+      error(n.loc, path, std::string(what) + " must be a whole number of time.dt = " + fmt(s.dt) +
+                             " (got " + n.text + ", " + fmt(steps) + " steps)");
+      return false;
+    }
+    return true;
+  }
+
+  void sensor(const SNode& n, const std::string& path, const Scene& s, SensorConfig& c) {
+    if (!open_map(n, path, {"rate_hz", "latency_s", "noise_sd", "dropout"})) return;
+    c.enabled = true;
+    if (const SNode* v = n.find("rate_hz")) {
+      double r = 0;
+      const std::string rp = join(path, "rate_hz");
+      if (number(*v, rp, left_open(0, 1e6), r)) {
+        if (dt_ok_ && r * s.dt > 1.0 + 1e-12)
+          error(v->loc, rp, "must be <= the control rate 1 / time.dt = " + fmt(1.0 / s.dt) + " Hz (got " + v->text + ")");
+        else if (whole_steps(*v, rp, 1.0 / r, s, "the sample period 1 / rate_hz"))
+          c.rate_hz = r;
+      }
+    }
+    if (const SNode* v = n.find("latency_s")) {
+      double l = 0;
+      const std::string lp = join(path, "latency_s");
+      if (number(*v, lp, closed(0, 5), l) && whole_steps(*v, lp, l, s, "the latency")) c.latency_s = l;
+    }
+    if (const SNode* v = n.find("noise_sd")) number(*v, join(path, "noise_sd"), closed(0, 0.1), c.noise_sd);
+    if (const SNode* v = n.find("dropout")) number(*v, join(path, "dropout"), {0, 1, false, true}, c.dropout);
+  }
+
+  void sensors(const SNode& n, Scene& s) {
+    if (!open_map(n, "sensors", {"tip", "encoders"})) return;
+    if (const SNode* t = n.find("tip")) sensor(*t, "sensors.tip", s, s.sensors.tip);
+    if (const SNode* e = n.find("encoders")) {
+      if (open_map(*e, "sensors.encoders", {"resolution_rad"}))
+        if (const SNode* v = e->find("resolution_rad"))
+          number(*v, "sensors.encoders.resolution_rad", left_open(0, 0.1), s.sensors.encoder_resolution);
+    }
   }
 
   void metrics(const SNode& n, MetricsConfig& m) {

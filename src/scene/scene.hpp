@@ -235,6 +235,23 @@ struct SettleConfig {
   double hold = 0.2;           // s
 };
 
+// A sampled position sensor: the controller sees the truth `latency_s` old, every
+// 1 / rate_hz, with Gaussian noise, some samples lost, held in between. The defaults
+// are a perfect sensor read every control step.
+struct SensorConfig {
+  bool enabled = false;
+  double rate_hz = 0.0;    // Hz; 0 = every control step; 1 / (rate_hz time.dt) a whole number
+  double latency_s = 0.0;  // s, a whole number of time.dt
+  double noise_sd = 0.0;   // m, per axis
+  double dropout = 0.0;    // probability that a sample is lost, [0, 1)
+};
+
+struct SensorsConfig {
+  SensorConfig tip;                 // a tracker on the tip, in the robot frame
+  double encoder_resolution = 0.0;  // rad, quantum of every joint encoder (0 = exact)
+  bool any() const { return tip.enabled || encoder_resolution > 0.0; }
+};
+
 struct MetricsConfig {
   double tolerance = 5e-4;            // m
   double force_limit = 5.0;           // N, orifice force above which time is counted
@@ -278,6 +295,7 @@ struct Scene {
   OrificeConfig orifice;
   ControllerConfig controller;  // scene default
   MetricsConfig metrics;
+  SensorsConfig sensors;
   CampaignConfig campaign;
   RenderConfig render;
   std::vector<TrialConfig> trials;

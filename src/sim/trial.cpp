@@ -63,6 +63,7 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& l
 
   settling_ = true;
   sense();
+  measure();
   if (!done_ && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) {
     if (model.orifice.network()) settle_to_rest(sc.settle, cfg.start_offset);
     else settle(sc.settle, cfg.start_offset);
@@ -86,6 +87,7 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& fr
   tau3_.setZero();
   settling_ = true;  // no metrics, no divergence: this is a measurement hold
   sense();
+  measure();
   steps_ = std::numeric_limits<std::int64_t>::max();
 }
 
@@ -116,6 +118,7 @@ void Trial::settle(double duration, const Vec3& offset) {
     actuate();
     physics();
     sense();
+    measure();
   }
   ctrl_.W_d = W_start + offset;
   ctrl_.integral *= trial_params.ki > 0.0 ? params_.ki / trial_params.ki : 0.0;
@@ -150,6 +153,7 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
     actuate();
     physics();
     sense();
+    measure();
     if (i >= ramp_n && (i - ramp_n) % cycle_n == 0) {
       const double speed = (T_ - T_cycle).norm() / (static_cast<double>(cycle_n) * dt_);
       const bool still = i > ramp_n && speed < rest.tip_speed && load_.node_rate < rest.network_rate;
@@ -162,9 +166,9 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
   result_.settle_time = static_cast<double>(i) * dt_;
   // hand the whole held force to the trial's PI (its integral), so t = 0 starts from
   // the force balance the hold reached
-  const Vec3 held = params_.ki * ctrl_.integral + params_.kp * (ctrl_.W_d - W_);
+  const Vec3 held = params_.ki * ctrl_.integral + params_.kp * (ctrl_.W_d - Wm_);
   ctrl_.integral = trial_params.ki > 0.0 ? Vec3(held / trial_params.ki) : Vec3::Zero();
-  ctrl_.W_d = W_;
+  ctrl_.W_d = Wm_;
   params_ = trial_params;
 }
 
@@ -179,6 +183,12 @@ void Trial::start_clock() {
   if (cfg_.mode != Mode::adjust) p.type = ControllerType::tip;  // W_d = W0
   const Vec3 integral = ctrl_.integral;
   ctrl_ = control::init_controller(p, cfg_.controller.J_hat0, W_, T_, commanded(cfg_), integral);
+  result_.measured = sc.sensors.any();
+  if (sc.sensors.tip.enabled) {
+    tip_sensor_ = PositionSensor(sc.sensors.tip, dt_, {sc.seed, noise_trial_id(cfg_), kStreamTip});
+    tip_sensor_.start(0, T_);
+  }
+  measure();
   metrics_ = MetricsAccumulator(sc.metrics.tolerance, T_, commanded(cfg_));
   steps_ = std::llround(sc.duration / dt_);
   log_every_ = std::max<std::int64_t>(1, std::llround(sc.log_dt / dt_));
@@ -266,17 +276,35 @@ bool Trial::sense() {
   return true;
 }
 
+void Trial::measure() {
+  // what the controller sees: the encoders (quantized, when they have a resolution)
+  // and the tip's tracker (sampled, delayed, noisy, held); the truth is W_, T_
+  const SensorsConfig& sn = model_.scene.sensors;
+  Wm_ = W_;
+  Tm_ = T_;
+  if (sn.encoder_resolution > 0.0) {
+    const double r = sn.encoder_resolution;
+    robot::Joints qm;
+    for (int j = 0; j < 6; ++j) qm[j] = r * std::round(q_[j] / r);
+    robot::Frames fm;
+    robot::forward(model_.kin, qm, fm);
+    Wm_ = fm.wrist();
+    Tm_ = model_.orifice.physical() ? robot::tip(model_.kin, fm) : plant_.tip(Wm_);
+  }
+  if (sn.tip.enabled && !settling_) Tm_ = tip_sensor_.read(k_, T_);
+}
+
 void Trial::estimate() {
   if (mode_ == Mode::adjust && params_.type == ControllerType::adaptive) {
-    control::estimate(params_.estimator, ctrl_.est, W_, T_);
+    control::estimate(params_.estimator, ctrl_.est, Wm_, Tm_);
   }
 }
 
 void Trial::control() {
   switch (mode_) {
     case Mode::free: cmd_ = control::Command{}; break;
-    case Mode::locked: cmd_ = control::control_locked(params_, ctrl_, W_, Wdot_); break;
-    case Mode::adjust: cmd_ = control::control_adjust(params_, ctrl_, W_, Wdot_, T_); break;
+    case Mode::locked: cmd_ = control::control_locked(params_, ctrl_, Wm_, Wdot_); break;
+    case Mode::adjust: cmd_ = control::control_adjust(params_, ctrl_, Wm_, Wdot_, Tm_); break;
   }
   if (cmd_.solve == control::SolveKind::damped) ++result_.damped_solves;
 }
@@ -353,8 +381,10 @@ void Trial::log() {
   } else if (mode_ == Mode::locked || params_.type == ControllerType::wrist) {
     s.W_d = ctrl_.W_d;
   } else {
-    s.W_d = W_ + control::guarded_solve(ctrl_.est.J_hat, ctrl_.T_d - T_).x;
+    s.W_d = Wm_ + control::guarded_solve(ctrl_.est.J_hat, ctrl_.T_d - Tm_).x;
   }
+  s.W_m = Wm_;
+  s.T_m = Tm_;
   s.T = T_;
   s.T_d = ctrl_.T_d;
   s.e = (ctrl_.T_d - T_).norm();
@@ -400,6 +430,7 @@ bool Trial::step() {
   physics();
   ++k_;
   const bool valid = sense();
+  if (valid) measure();
   if (!settling_) {
     result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
     result_.peak_contact_pressure = std::max(result_.peak_contact_pressure, load_.peak_pressure);

@@ -1,5 +1,6 @@
 // One trial: per-trial state built from the world model, advanced by a step made of
-// named stages, sense -> estimate -> control -> actuate -> physics -> log.
+// named stages, sense (truth) -> measure (sensors) -> estimate -> control -> actuate ->
+// physics -> log.
 #pragma once
 
 #include <atomic>
@@ -14,6 +15,7 @@
 #include "robot/apollo.hpp"
 #include "sim/metrics.hpp"
 #include "sim/model.hpp"
+#include "sim/sensor.hpp"
 
 namespace keyhole::sim {
 
@@ -33,6 +35,7 @@ struct Sample {
   // of the rest, across it
   double e_axial = 0.0, e_lateral = 0.0;
   Mat3 J_p = Mat3::Zero();  // the last probed J (only with output.probe_dt)
+  Vec3 W_m = Vec3::Zero(), T_m = Vec3::Zero();  // m, what the controller measured (sensors)
 };
 
 // Receives a trial's rows as they are logged (e.g. a CSV file being written).
@@ -93,6 +96,7 @@ struct TrialResult {
   std::int64_t damped_solves = 0;  // control steps where J_hat was too near singular
   std::optional<Probe> probe_start;  // J measured at t = 0
   bool probed = false;               // output.probe_dt is on: samples carry J_p
+  bool measured = false;             // sensors are on: the CSV logs W_m, T_m
   std::optional<Probe> probe_final;  // the last J probed (at the last sample)
   double probe_final_t = 0.0;        // s, when it was probed
   std::vector<Sample> log;
@@ -159,6 +163,7 @@ class Trial {
 
  private:
   bool sense();  // false when the state is unusable (non-finite, joint limit, diverged)
+  void measure();  // the sensors: Wm_, Tm_ from the truth W_, T_
   void estimate();
   void control();
   void actuate();
@@ -206,7 +211,9 @@ class Trial {
 
   robot::Joints q_, qd_, tau_motor_;
   robot::Frames frames_;
-  Vec3 W_, Wdot_, T_;
+  Vec3 W_, Wdot_, T_;         // the truth
+  Vec3 Wm_ = Vec3::Zero(), Tm_ = Vec3::Zero();  // as measured (= the truth without sensors)
+  PositionSensor tip_sensor_;
   Mat3 J_r_ = Mat3::Zero();  // eq. 2 at the sensed q, for Wdot and the torques
   Vec3 hand_ = Vec3::Zero();  // N, external push at the tip (interactive)
   Vec3 tau3_;

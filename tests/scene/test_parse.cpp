@@ -1185,5 +1185,40 @@ trials:
                         {"controller.estimator.type=rls", "controller.estimator.lambda=2"}));
 }
 
+
+// ---- sensors -----------------------------------------------------------------------
+
+TEST(SceneSensors, KeysAreReadAndDefaultsArePerfect) {
+  EXPECT_FALSE(parse_scene(kMinimal, "s.yaml").sensors.any());
+  const Scene s = parse_scene(std::string(kMinimal) +
+                                  "sensors: {tip: {rate_hz: 20, latency_s: 0.05, noise_sd: 3e-4, dropout: 0.1},"
+                                  " encoders: {resolution_rad: 1e-4}}\n",
+                              "s.yaml");
+  EXPECT_TRUE(s.sensors.tip.enabled);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.rate_hz, 20);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.latency_s, 0.05);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.noise_sd, 3e-4);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.dropout, 0.1);
+  EXPECT_DOUBLE_EQ(s.sensors.encoder_resolution, 1e-4);
+}
+
+TEST(SceneSensors, BadValuesAreLocated) {
+  const std::string head = std::string(kMinimal) + "sensors:\n  tip:\n";
+  EXPECT_TRUE(one_error(head + "    rate_hz: 2000\n",
+                        {8, 14, "sensors.tip.rate_hz", "must be <= the control rate 1 / time.dt = 1000 Hz (got 2000)"}));
+  EXPECT_TRUE(one_error(head + "    rate_hz: 300\n",
+                        {8, 14, "sensors.tip.rate_hz", "the sample period 1 / rate_hz must be a whole number of time.dt"}));
+  EXPECT_TRUE(one_error(head + "    latency_s: 0.0505\n",
+                        {8, 16, "sensors.tip.latency_s", "the latency must be a whole number of time.dt = 0.001 (got 0.0505, 50.5 steps)"}));
+  EXPECT_TRUE(one_error(head + "    noise_sd: -1e-4\n", {8, 15, "sensors.tip.noise_sd", "must be >= 0 (got -1e-4)"}));
+  EXPECT_TRUE(one_error(head + "    dropout: 1\n", {8, 14, "sensors.tip.dropout", "must be < 1 (got 1)"}));
+  EXPECT_TRUE(one_error(head + "    fps: 30\n", {8, 5, "sensors.tip.fps", "unknown key 'fps'"}));
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors: {encoders: {resolution_rad: 0}}\n",
+                        {6, 38, "sensors.encoders.resolution_rad", "must be > 0 (got 0)"}));
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "sensors.tip.noise_sd", "must be >= 0 (got -0.001)",
+                                   "--set sensors.tip.noise_sd=-0.001"},
+                        {"sensors.tip.noise_sd=-0.001"}));
+}
+
 }  // namespace
 }  // namespace keyhole
