@@ -53,6 +53,7 @@ add_library(keyhole_core STATIC
   sim/model.cpp
   sim/trial.cpp
   sim/sensor.cpp
+  sim/target.cpp
   sim/metrics.cpp
   sim/stats.cpp
   plot/plot.cpp

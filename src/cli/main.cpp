@@ -180,7 +180,7 @@ struct WorkCaps {
 void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_path,
                 const std::vector<std::string>& sets) {
   const sim::WorkEstimate w = sim::estimate_work(s);
-  const double bytes = w.rows * static_cast<double>(io::csv_row_bytes_max(s.probe_dt > 0.0, s.sensors.any()));
+  const double bytes = w.rows * static_cast<double>(io::csv_row_bytes_max(s.probe_dt > 0.0, logs_measurements(s)));
   const std::string count = s.campaign.enabled ? "the trial count (trials and campaign.trials_per_controller)"
                                                : "the trial count (trials)";
   std::vector<Diagnostic> diags;
@@ -198,7 +198,7 @@ void check_work(const Scene& s, const WorkCaps& caps, const std::string& scene_p
                   "the run's trial CSVs may take %.3g bytes (%.3g rows x %zu columns, time.duration/"
                   "output.log_dt per trial), above the cap of %.3g: shorten time.duration, raise "
                   "output.log_dt, lower %s, or raise the cap with --max-log-bytes",
-                  bytes, w.rows, io::csv_columns(s.probe_dt > 0.0, s.sensors.any()), caps.max_log_bytes, count.c_str());
+                  bytes, w.rows, io::csv_columns(s.probe_dt > 0.0, logs_measurements(s)), caps.max_log_bytes, count.c_str());
     diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
   }
   if (!diags.empty()) throw SceneError(std::move(diags));
@@ -247,7 +247,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
     std::filesystem::create_directories(staging.dir() / "trials");
     run.sink = [&](std::size_t i) -> std::unique_ptr<sim::SampleSink> {
       return std::make_unique<io::CsvSink>(staging.dir() / "trials" / (s.trials[i].name + ".csv"),
-                                           staging.faults(), s.probe_dt > 0.0, s.sensors.any());
+                                           staging.faults(), s.probe_dt > 0.0, logs_measurements(s));
     };
     run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
     results = sim::run_scene(m, run);

@@ -45,7 +45,10 @@ Command control_adjust(const ControllerParams& p, ControllerState& s, const Vec3
   if (p.type == ControllerType::wrist) return pi_at_wrist(p, s, s.W_d - W, Wdot);
   // eq. 6: the tip error brought back to W through the estimate J_hat
   const SolveResult r = guarded_solve(s.est.J_hat, s.T_d - T);
-  Command c = pi_at_wrist(p, s, r.x, Wdot);
+  // feed-forward: the damping acts on W's velocity less the one that follows the
+  // target, J_hat^-1 T_d_dot (zero for a static target: the paper's law)
+  const bool ff = s.T_d_dot.squaredNorm() > 0.0;
+  Command c = pi_at_wrist(p, s, r.x, ff ? Vec3(Wdot - guarded_solve(s.est.J_hat, s.T_d_dot).x) : Wdot);
   c.solve = r.kind;
   return c;
 }

@@ -31,6 +31,7 @@ struct ControllerState {
   Vec3 integral = Vec3::Zero();  // m s, the PI's integral of eps_W
   Vec3 W_d = Vec3::Zero();       // m, wrist target (wrist law, locked mode)
   Vec3 T_d = Vec3::Zero();       // m, tip target
+  Vec3 T_d_dot = Vec3::Zero();   // m/s, the target's velocity, fed forward (tip laws)
   EstimatorState est;            // J_hat lives here for every law
 };
 

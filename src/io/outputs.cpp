@@ -161,6 +161,16 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
       t["J_probed_final_t_s"] = r.probe_final_t;
       t["J_hat_error_final_F"] = (r.final_J_hat - r.probe_final->J).norm();
     }
+    if (r.tracking) {
+      // against the true target, from the first time the tip was within tolerance
+      ordered_json k;
+      k["from_s"] = opt_json(r.tracking->from);
+      k["rms_error_mm"] = r.tracking->rms_error * 1e3;
+      k["max_error_mm"] = r.tracking->max_error * 1e3;
+      k["within_tolerance"] = r.tracking->within_tolerance;
+      k["mean_lag_s"] = opt_json(r.tracking->mean_lag);
+      t["tracking"] = std::move(k);
+    }
     if (!r.log.empty()) {
       t["T0"] = vec_json(r.log.front().T);
       t["T_final"] = vec_json(r.log.back().T);
@@ -179,7 +189,7 @@ std::string csv_header(bool probed, bool measured) {
       "q_1,q_2,q_3,q_4,q_5,q_6,e_axial,e_lateral";
   if (probed) h += ",Jp_00,Jp_01,Jp_02,Jp_10,Jp_11,Jp_12,Jp_20,Jp_21,Jp_22";
   // with sensors, what the controller measured beside the truth W, T
-  if (measured) h += ",Wm_x,Wm_y,Wm_z,Tm_x,Tm_y,Tm_z";
+  if (measured) h += ",Wm_x,Wm_y,Wm_z,Tm_x,Tm_y,Tm_z,X_x,X_y,X_z";
   return h + "\n";
 }
 
@@ -216,6 +226,7 @@ void append_csv_row(std::string& out, const sim::Sample& s, bool probed, bool me
   if (measured) {
     vec(s.W_m);
     vec(s.T_m);
+    vec(s.X);
   }
   out += '\n';
 }

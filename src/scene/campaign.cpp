@@ -45,6 +45,7 @@ void expand_campaign(Scene& s) {
       t.start_offset = offsets[i];
       t.controller = s.controller;
       t.controller.type = type;
+      t.target = s.target;
       t.campaign = CampaignSlot{static_cast<int>(k), i};
       s.trials.push_back(t);
     }

@@ -301,7 +301,7 @@ class Reader {
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
                              "controller", "metrics", "output", "trials", "campaign", "render",
-                             "sensors"}))
+                             "sensors", "target"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
     else if (!stem.empty()) derived_name(root, stem, s);
@@ -320,6 +320,7 @@ class Reader {
     if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
     if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
     if (const SNode* n = root.find("sensors")) sensors(*n, s);
+    if (const SNode* n = root.find("target")) target(*n, "target", s, s.target);
     output(root.find("output"), s);
     if (const SNode* n = root.find("render")) render(*n, file, s);
     // Last: each trial starts from the scene's controller as written above.
@@ -811,12 +812,90 @@ class Reader {
   }
 
   void sensors(const SNode& n, Scene& s) {
-    if (!open_map(n, "sensors", {"tip", "encoders"})) return;
+    if (!open_map(n, "sensors", {"tip", "target", "encoders"})) return;
     if (const SNode* t = n.find("tip")) sensor(*t, "sensors.tip", s, s.sensors.tip);
+    if (const SNode* t = n.find("target")) sensor(*t, "sensors.target", s, s.sensors.target);
     if (const SNode* e = n.find("encoders")) {
       if (open_map(*e, "sensors.encoders", {"resolution_rad"}))
         if (const SNode* v = e->find("resolution_rad"))
           number(*v, "sensors.encoders.resolution_rad", left_open(0, 0.1), s.sensors.encoder_resolution);
+    }
+  }
+
+  bool boolean(const SNode& n, const std::string& path, bool& out) {
+    if (n.is_scalar() && n.plain && (n.text == "true" || n.text == "false")) {
+      out = n.text == "true";
+      return true;
+    }
+    error(n.loc, path, "expected true or false, got " + describe(n));
+    return false;
+  }
+
+  // Key by key over the target it starts from (the scene's, for a trial).
+  void target(const SNode& n, const std::string& path, const Scene& s, TargetConfig& g) {
+    if (!open_map(n, path, {"type", "times", "points", "interpolation", "amplitude", "frequency_hz",
+                            "phase_rad", "feed_forward"}))
+      return;
+    if (const SNode* t = n.find("type")) {
+      const int k = choice(*t, join(path, "type"), {"static", "path", "sine"});
+      if (k >= 0) g.type = static_cast<TargetType>(k);
+    }
+    const auto only = [&](const char* key, TargetType type) -> const SNode* {
+      const SNode* v = n.find(key);
+      if (v && g.type != type) {
+        error(v->loc, join(path, key), std::string("only a ") + to_string(type) + " target has '" + key + "'");
+        return nullptr;
+      }
+      return v;
+    };
+    if (const SNode* v = n.find("feed_forward")) boolean(*v, join(path, "feed_forward"), g.feed_forward);
+    if (const SNode* v = only("amplitude", TargetType::sine)) vec3(*v, join(path, "amplitude"), closed(-0.05, 0.05), g.amplitude);
+    if (const SNode* v = only("phase_rad", TargetType::sine)) number(*v, join(path, "phase_rad"), closed(-100, 100), g.phase_rad);
+    if (const SNode* v = only("frequency_hz", TargetType::sine)) {
+      const double nyquist = dt_ok_ ? 0.5 / s.dt : kInf;
+      number(*v, join(path, "frequency_hz"), {0, nyquist, true, true}, g.frequency_hz);
+    } else if (g.type == TargetType::sine && !(g.frequency_hz > 0.0)) {
+      error(n.loc, join(path, "frequency_hz"), "missing required key 'frequency_hz' (a sine target)");
+    }
+    if (const SNode* v = only("interpolation", TargetType::path)) {
+      const int k = choice(*v, join(path, "interpolation"), {"linear", "cubic"});
+      if (k >= 0) g.cubic = k == 1;
+    }
+    const SNode* times = only("times", TargetType::path);
+    const SNode* points = only("points", TargetType::path);
+    if (times) {
+      const std::string tp = join(path, "times");
+      if (!times->is_sequence() || times->items.empty() || times->items.size() > 10000) {
+        error(times->loc, tp, "expected a list of 1 to 10000 times (s), got " + describe(*times));
+      } else {
+        g.times.clear();
+        for (std::size_t i = 0; i < times->items.size(); ++i) {
+          double v = 0;
+          if (!number(times->items[i], join(tp, i), closed(0, 1e6), v)) continue;
+          if (!g.times.empty() && !(v > g.times.back()))
+            error(times->items[i].loc, join(tp, i), "times must increase (got " + times->items[i].text + " after " + fmt(g.times.back()) + ")");
+          g.times.push_back(v);
+        }
+      }
+    }
+    if (points) {
+      const std::string pp = join(path, "points");
+      if (!points->is_sequence() || points->items.empty() || points->items.size() > 10000) {
+        error(points->loc, pp, "expected a list of 1 to 10000 points [x, y, z] (m), got " + describe(*points));
+      } else {
+        g.points.clear();
+        for (std::size_t i = 0; i < points->items.size(); ++i) {
+          Vec3 p;
+          if (vec3(points->items[i], join(pp, i), closed(-0.2, 0.2), p)) g.points.push_back(p);
+        }
+      }
+    }
+    if (g.type == TargetType::path) {
+      if (g.times.empty() || g.points.empty())
+        error(n.loc, path, "a path target needs 'times' and 'points'");
+      else if (g.times.size() != g.points.size() && (!times || !points || (g.times.size() == times->items.size() && g.points.size() == points->items.size())))
+        error((points ? points : &n)->loc, join(path, "points"),
+              "expected one point per time: " + items(g.times.size()) + " in times, " + items(g.points.size()) + " in points");
     }
   }
 
@@ -902,10 +981,12 @@ class Reader {
     for (std::size_t i = 0; i < n.items.size(); ++i) {
       const SNode& t = n.items[i];
       const std::string path = join("trials", i);
-      if (!open_map(t, path, {"name", "delta_T", "mode", "controller", "start_offset"})) continue;
+      if (!open_map(t, path, {"name", "delta_T", "mode", "controller", "start_offset", "target"})) continue;
       TrialConfig trial;
       trial.loc = t.loc;
       trial.controller = s.controller;
+      trial.target = s.target;
+      if (const SNode* g = t.find("target")) target(*g, join(path, "target"), s, trial.target);
       if (const SNode* nm = require(t, path, "name")) {
         if (name(*nm, join(path, "name"), false, trial.name)) {
           const auto [it, fresh] = first_line.emplace(trial.name, nm->loc.line);

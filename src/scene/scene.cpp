@@ -126,6 +126,22 @@ const char* to_string(EstimatorType e) {
   return "?";
 }
 
+bool logs_measurements(const Scene& s) {
+  if (s.sensors.any() || s.target.type != TargetType::static_target) return true;
+  for (const TrialConfig& t : s.trials)
+    if (t.target.type != TargetType::static_target) return true;
+  return false;
+}
+
+const char* to_string(TargetType t) {
+  switch (t) {
+    case TargetType::static_target: return "static";
+    case TargetType::path: return "path";
+    case TargetType::sine: return "sine";
+  }
+  return "?";
+}
+
 const char* to_string(Mode m) {
   switch (m) {
     case Mode::free: return "free";

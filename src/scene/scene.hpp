@@ -206,12 +206,31 @@ struct CampaignSlot {
   int index = 0;
 };
 
+// The target's motion about T0 + delta_T (m, robot frame): static (today's target),
+// a path through waypoints (offsets at times, held before the first and after the
+// last), or a sine A sin(2 pi f t + phase) per axis.
+enum class TargetType { static_target, path, sine };
+const char* to_string(TargetType t);
+struct TargetConfig {
+  TargetType type = TargetType::static_target;
+  std::vector<double> times;   // s, ascending (path)
+  std::vector<Vec3> points;    // m, offsets at those times (path)
+  bool cubic = false;          // path: Catmull-Rom through the points, else linear
+  Vec3 amplitude = Vec3::Zero();  // m (sine)
+  double frequency_hz = 0.0;      // Hz (sine)
+  double phase_rad = 0.0;         // rad (sine)
+  // the tip law adds the target's velocity brought to W through J_hat, times kd, to
+  // the PI's force: the damping then acts on the error of W's velocity, not on W's
+  bool feed_forward = false;
+};
+
 struct TrialConfig {
   std::string name;
   Vec3 delta_T = Vec3::Zero();  // m, commanded tip displacement
   Mode mode = Mode::adjust;
   ControllerConfig controller;  // the scene's controller with the trial's overrides
   Vec3 start_offset = Vec3::Zero();  // m, W start relative to the scene's W0 (settled there)
+  TargetConfig target;          // the scene's target unless the trial gives its own
   SourceLoc loc;                // where the trial is defined (for late errors)
   std::optional<CampaignSlot> campaign;  // set by expand_campaign, else a `trials:` entry
 };
@@ -248,8 +267,9 @@ struct SensorConfig {
 
 struct SensorsConfig {
   SensorConfig tip;                 // a tracker on the tip, in the robot frame
+  SensorConfig target;              // the image of the target, in the robot frame
   double encoder_resolution = 0.0;  // rad, quantum of every joint encoder (0 = exact)
-  bool any() const { return tip.enabled || encoder_resolution > 0.0; }
+  bool any() const { return tip.enabled || target.enabled || encoder_resolution > 0.0; }
 };
 
 struct MetricsConfig {
@@ -296,10 +316,15 @@ struct Scene {
   ControllerConfig controller;  // scene default
   MetricsConfig metrics;
   SensorsConfig sensors;
+  TargetConfig target;  // every trial's, unless it gives its own
   CampaignConfig campaign;
   RenderConfig render;
   std::vector<TrialConfig> trials;
 };
+
+// The CSV carries the measured W, T and the true target: with sensors or a moving
+// target in any trial.
+bool logs_measurements(const Scene& s);
 
 // The documented default of every key (Apollo from Table III, a tip controller, a
 // jacobian orifice with the paper's J). The parser starts from this.

@@ -43,7 +43,7 @@ std::uint64_t noise_trial_id(const TrialConfig& t) {
 }
 
 PositionSensor::PositionSensor(const SensorConfig& c, double dt, const NoiseKey& key)
-    : sd_(c.noise_sd), dropout_(c.dropout), key_(key) {
+    : dt_(dt), sd_(c.noise_sd), dropout_(c.dropout), key_(key) {
   // validation made both whole numbers of steps
   period_ = c.rate_hz > 0.0 ? std::max<std::int64_t>(1, std::llround(1.0 / (c.rate_hz * dt))) : 1;
   latency_ = std::llround(c.latency_s / dt);

@@ -28,7 +28,7 @@ double noise_normal(const NoiseKey& k, std::uint64_t sample, std::uint64_t axis)
 // controller on the same start, common random numbers) or a hash of its name.
 std::uint64_t noise_trial_id(const TrialConfig& t);
 
-enum NoiseStream : std::uint64_t { kStreamTip = 1 };
+enum NoiseStream : std::uint64_t { kStreamTip = 1, kStreamTarget = 2 };
 
 // A position sensor read every control step k (dt): it takes a sample every `period`
 // steps of the truth `latency` steps old, adds noise, may drop it, and holds the last
@@ -43,9 +43,11 @@ class PositionSensor {
   const Eigen::Vector3d& read(std::int64_t k, const Eigen::Vector3d& x);
   const Eigen::Vector3d& held() const { return held_; }
   std::int64_t dropped() const { return dropped_; }
+  double period_s() const { return static_cast<double>(period_) * dt_; }
 
  private:
   std::int64_t period_ = 1, latency_ = 0;
+  double dt_ = 1e-3;
   double sd_ = 0.0, dropout_ = 0.0;
   NoiseKey key_;
   std::vector<Eigen::Vector3d> history_;  // ring of the last latency + 1 truths

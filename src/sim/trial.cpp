@@ -183,12 +183,25 @@ void Trial::start_clock() {
   if (cfg_.mode != Mode::adjust) p.type = ControllerType::tip;  // W_d = W0
   const Vec3 integral = ctrl_.integral;
   ctrl_ = control::init_controller(p, cfg_.controller.J_hat0, W_, T_, commanded(cfg_), integral);
-  result_.measured = sc.sensors.any();
+  result_.measured = logs_measurements(sc);
+  target_ = TargetMotion(cfg_.target);
+  target_center_ = ctrl_.T_d;
+  tracked_ = cfg_.mode == Mode::adjust && (target_.moves() || sc.sensors.target.enabled);
+  target_true_ = target_center_ + target_.offset(0.0);
+  if (tracked_) {
+    tracking_ = TrackingAccumulator(sc.metrics.tolerance, sc.duration);
+    if (sc.sensors.target.enabled) {
+      target_sensor_ = PositionSensor(sc.sensors.target, dt_, {sc.seed, noise_trial_id(cfg_), kStreamTarget});
+      target_sensor_.start(0, target_true_);
+    }
+    target_held_ = sc.sensors.target.enabled ? target_sensor_.held() : target_true_;
+  }
   if (sc.sensors.tip.enabled) {
     tip_sensor_ = PositionSensor(sc.sensors.tip, dt_, {sc.seed, noise_trial_id(cfg_), kStreamTip});
     tip_sensor_.start(0, T_);
   }
   measure();
+  target();
   metrics_ = MetricsAccumulator(sc.metrics.tolerance, T_, commanded(cfg_));
   steps_ = std::llround(sc.duration / dt_);
   log_every_ = std::max<std::int64_t>(1, std::llround(sc.log_dt / dt_));
@@ -213,7 +226,8 @@ void Trial::start_clock() {
     std::sort(capture_steps_.begin(), capture_steps_.end());
   }
   if (!done_) {
-    metrics_.add(0.0, T_, ctrl_.T_d);
+    metrics_.add(0.0, T_, tracked_ ? target_true_ : ctrl_.T_d);
+    if (tracked_) tracking_.add(0.0, target_true_ - T_, target_.velocity(0.0));
     if (probe_every_) probe_now();
     log();
     capture();
@@ -263,7 +277,12 @@ bool Trial::sense() {
     stop("the tip error overflowed");
     return false;
   }
-  metrics_.add(time(), T_, ctrl_.T_d);
+  if (tracked_) {
+    // the target's truth at this instant: what the metrics judge the tip against
+    target_true_ = target_center_ + target_.offset(time());
+    tracking_.add(time(), target_true_ - T_, target_.velocity(time()));
+  }
+  metrics_.add(time(), T_, tracked_ ? target_true_ : ctrl_.T_d);
   const auto& rb = model_.scene.robot;
   const int checked = model_.wrist_held ? 3 : 6;
   for (int i = 0; i < checked; ++i) {
@@ -292,6 +311,23 @@ void Trial::measure() {
     Tm_ = model_.orifice.physical() ? robot::tip(model_.kin, fm) : plant_.tip(Wm_);
   }
   if (sn.tip.enabled && !settling_) Tm_ = tip_sensor_.read(k_, T_);
+}
+
+void Trial::target() {
+  // T_d follows the target as measured: its image (sampled, delayed, noisy, held) or,
+  // without one, the truth; the feed-forward velocity is the image's last difference
+  if (!tracked_) return;
+  const SensorConfig& img = model_.scene.sensors.target;
+  if (!img.enabled) {
+    ctrl_.T_d = target_true_;
+    if (cfg_.target.feed_forward) ctrl_.T_d_dot = target_.velocity(time());
+    return;
+  }
+  const Vec3 seen = target_sensor_.read(k_, target_true_);
+  if (cfg_.target.feed_forward && seen != target_held_)
+    ctrl_.T_d_dot = (seen - target_held_) / target_sensor_.period_s();
+  target_held_ = seen;
+  ctrl_.T_d = seen;
 }
 
 void Trial::estimate() {
@@ -347,6 +383,7 @@ void Trial::set_mode(Mode m) {
 
 void Trial::command(const Vec3& delta_T) {
   ctrl_.T_d = T_ + delta_T;
+  target_center_ = ctrl_.T_d;
   divergence_ = std::max(divergence_, 5.0 * delta_T.norm());
   // eq. 5 from here for the wrist law; the tip laws only need T_d
   ctrl_.W_d = W_ + control::guarded_solve(ctrl_.est.J_hat, delta_T).x;
@@ -385,6 +422,7 @@ void Trial::log() {
   }
   s.W_m = Wm_;
   s.T_m = Tm_;
+  s.X = tracked_ ? target_true_ : ctrl_.T_d;
   s.T = T_;
   s.T_d = ctrl_.T_d;
   s.e = (ctrl_.T_d - T_).norm();
@@ -430,7 +468,10 @@ bool Trial::step() {
   physics();
   ++k_;
   const bool valid = sense();
-  if (valid) measure();
+  if (valid) {
+    measure();
+    target();
+  }
   if (!settling_) {
     result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
     result_.peak_contact_pressure = std::max(result_.peak_contact_pressure, load_.peak_pressure);
@@ -480,6 +521,7 @@ double Trial::energy() const {
 TrialResult Trial::finish() {
   while (step()) {
   }
+  if (tracked_) result_.tracking = tracking_.result();
   if (unkept_) result_.log.push_back(*unkept_);  // the last row is always kept
   unkept_.reset();
   result_.end_time = result_.log.empty() ? 0.0 : result_.log.back().t;

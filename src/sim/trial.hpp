@@ -1,6 +1,6 @@
 // One trial: per-trial state built from the world model, advanced by a step made of
-// named stages, sense (truth) -> measure (sensors) -> estimate -> control -> actuate ->
-// physics -> log.
+// named stages, sense (truth) -> measure (sensors) -> target -> estimate -> control ->
+// actuate -> physics -> log.
 #pragma once
 
 #include <atomic>
@@ -16,6 +16,7 @@
 #include "sim/metrics.hpp"
 #include "sim/model.hpp"
 #include "sim/sensor.hpp"
+#include "sim/target.hpp"
 
 namespace keyhole::sim {
 
@@ -36,6 +37,7 @@ struct Sample {
   double e_axial = 0.0, e_lateral = 0.0;
   Mat3 J_p = Mat3::Zero();  // the last probed J (only with output.probe_dt)
   Vec3 W_m = Vec3::Zero(), T_m = Vec3::Zero();  // m, what the controller measured (sensors)
+  Vec3 X = Vec3::Zero();  // m, the true target (T_d follows its measurement)
 };
 
 // Receives a trial's rows as they are logged (e.g. a CSV file being written).
@@ -97,6 +99,7 @@ struct TrialResult {
   std::optional<Probe> probe_start;  // J measured at t = 0
   bool probed = false;               // output.probe_dt is on: samples carry J_p
   bool measured = false;             // sensors are on: the CSV logs W_m, T_m
+  std::optional<TrackingResult> tracking;  // a moving or measured target
   std::optional<Probe> probe_final;  // the last J probed (at the last sample)
   double probe_final_t = 0.0;        // s, when it was probed
   std::vector<Sample> log;
@@ -164,6 +167,7 @@ class Trial {
  private:
   bool sense();  // false when the state is unusable (non-finite, joint limit, diverged)
   void measure();  // the sensors: Wm_, Tm_ from the truth W_, T_
+  void target();   // T_d from the (measured) target
   void estimate();
   void control();
   void actuate();
@@ -214,6 +218,13 @@ class Trial {
   Vec3 W_, Wdot_, T_;         // the truth
   Vec3 Wm_ = Vec3::Zero(), Tm_ = Vec3::Zero();  // as measured (= the truth without sensors)
   PositionSensor tip_sensor_;
+  PositionSensor target_sensor_;
+  TargetMotion target_;
+  bool tracked_ = false;       // the target moves or is measured
+  Vec3 target_center_ = Vec3::Zero();  // m, T0 + delta_T
+  Vec3 target_true_ = Vec3::Zero();    // m, at time()
+  Vec3 target_held_ = Vec3::Zero();    // m, the last measured target (for its velocity)
+  TrackingAccumulator tracking_;
   Mat3 J_r_ = Mat3::Zero();  // eq. 2 at the sensed q, for Wdot and the torques
   Vec3 hand_ = Vec3::Zero();  // N, external push at the tip (interactive)
   Vec3 tau3_;

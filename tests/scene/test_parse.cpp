@@ -1220,5 +1220,40 @@ TEST(SceneSensors, BadValuesAreLocated) {
                         {"sensors.tip.noise_sd=-0.001"}));
 }
 
+
+// ---- moving targets ----------------------------------------------------------------
+
+TEST(SceneTarget, SceneAndTrialTargets) {
+  const Scene s = parse_scene(R"(time: {duration: 1}
+target: {type: sine, amplitude: [0.0002, 0, 0], frequency_hz: 0.25, phase_rad: 1, feed_forward: true}
+trials:
+  - {name: a, delta_T: [0, 0, 0]}
+  - name: b
+    delta_T: [0, 0, 0]
+    target: {type: path, times: [0, 1], points: [[0, 0, 0], [0.001, 0, 0]], interpolation: cubic}
+)", "s.yaml");
+  EXPECT_EQ(s.trials[0].target.type, TargetType::sine);
+  EXPECT_DOUBLE_EQ(s.trials[0].target.frequency_hz, 0.25);
+  EXPECT_TRUE(s.trials[0].target.feed_forward);
+  EXPECT_EQ(s.trials[1].target.type, TargetType::path);
+  EXPECT_TRUE(s.trials[1].target.cubic);
+  EXPECT_EQ(s.trials[1].target.points.size(), 2u);
+}
+
+TEST(SceneTarget, BadValuesAreLocated) {
+  const std::string head = std::string(kMinimal) + "target:\n";
+  EXPECT_TRUE(one_error(head + "  type: sine\n  amplitude: [0.001, 0, 0]\n",
+                        {7, 3, "target.frequency_hz", "missing required key 'frequency_hz'"}));
+  EXPECT_TRUE(one_error(head + "  type: sine\n  frequency_hz: 600\n",
+                        {8, 17, "target.frequency_hz", "must be < 500 (got 600)"}));
+  EXPECT_TRUE(one_error(head + "  type: path\n  times: [0, 2, 1]\n  points: [[0, 0, 0], [0, 0, 0], [0, 0, 0]]\n",
+                        {8, 17, "target.times.2", "times must increase"}));
+  EXPECT_TRUE(one_error(head + "  type: path\n  times: [0, 1]\n  points: [[0, 0, 0]]\n",
+                        {9, 11, "target.points", "expected one point per time"}));
+  EXPECT_TRUE(one_error(head + "  frequency_hz: 1\n", {7, 17, "target.frequency_hz", "only a sine target has"}));
+  EXPECT_TRUE(one_error(head + "  type: sine\n  frequency_hz: 1\n  feed_forward: yes\n",
+                        {9, 17, "target.feed_forward", "expected true or false"}));
+}
+
 }  // namespace
 }  // namespace keyhole
