@@ -154,6 +154,29 @@ TEST(Tracking, MeanLagOfASineIsTheLoopsPhaseDelay) {
   EXPECT_NEAR(a.r.tracking->rms_error, rms, 0.15 * rms);
 }
 
+TEST(Tracking, TheTargetsImageIsSampledDelayedAndNoisy) {
+  // sensors.target at 20 Hz, 50 ms late: T_d is the true target of 50 ms before the
+  // last image, held for 50 ms; with noise, T_d strays from it by about sigma
+  Scene s = loop_scene(0.0, 2.0);
+  s.log_dt = 0.001;
+  s.sensors.target.enabled = true;
+  s.sensors.target.rate_hz = 20.0;
+  s.sensors.target.latency_s = 0.05;
+  s.trials[0].target = ramp();
+  sim::TrialResult r = run(s, ramp()).r;
+  for (std::size_t i = 100; i < r.log.size(); ++i) {
+    const std::size_t image = i / 50 * 50;  // rows are 1 ms apart: the last image
+    EXPECT_LT((r.log[i].T_d - r.log[image - 50].X).norm(), 1e-12) << "row " << i;
+  }
+  s.sensors.target.noise_sd = 3e-4;
+  r = run(s, ramp()).r;
+  double sq = 0.0;
+  int n = 0;
+  for (std::size_t i = 100; i < r.log.size(); i += 50, ++n) sq += (r.log[i].T_d - r.log[i - 50].X).squaredNorm();
+  const double sd = std::sqrt(sq / (3.0 * n));
+  EXPECT_NEAR(sd, 3e-4, 0.3 * 3e-4);  // 36 images x 3 axes
+}
+
 TEST(TargetMotion, PathsInterpolateAndHold) {
   TargetConfig g;
   g.type = TargetType::path;
