@@ -59,9 +59,20 @@ TrialConfig trial(const Scene& s, const std::string& name, ControllerType type,
 // One simulation step: sense -> estimate -> control -> actuate -> physics -> log.
 // The trial is rebuilt (timer paused) when it ends, so every iteration is a step.
 
-void sim_step(benchmark::State& state, ControllerType type) {
+void sim_step(benchmark::State& state, ControllerType type, bool tracking = false) {
   Scene s = fig07_like(20.0);
   s.trials.push_back(trial(s, "step", type, Vec3(0.010, 0.0, 0.0)));
+  if (tracking) {
+    // the measure and target stages at work: a noisy, late tip tracker, a noisy,
+    // late 20 Hz image of a breathing-like target, fed forward
+    s.sensors.tip = {true, 100.0, 0.02, 1e-4, 0.0};
+    s.sensors.target = {true, 20.0, 0.05, 3e-4, 0.0};
+    TargetConfig& g = s.trials.back().target;
+    g.type = TargetType::sine;
+    g.amplitude = Vec3(3e-4, 2e-4, 0.0);
+    g.frequency_hz = 0.25;
+    g.feed_forward = true;
+  }
   const sim::WorldModel model = sim::build_model(s);
   const TrialConfig& cfg = model.scene.trials.front();
   auto t = std::make_unique<sim::Trial>(model, cfg);
@@ -84,6 +95,9 @@ void sim_step(benchmark::State& state, ControllerType type) {
 void BM_sim_step_jacobian_wrist(benchmark::State& st) { sim_step(st, ControllerType::wrist); }
 void BM_sim_step_jacobian_tip(benchmark::State& st) { sim_step(st, ControllerType::tip); }
 void BM_sim_step_jacobian_adaptive(benchmark::State& st) { sim_step(st, ControllerType::adaptive); }
+void BM_sim_step_jacobian_adaptive_tracking(benchmark::State& st) {
+  sim_step(st, ControllerType::adaptive, true);
+}
 
 // ---------------------------------------------------------------------------------
 // Bullet alone: the same arm (wrist held, as with the jacobian orifice), zero torques.
@@ -181,6 +195,7 @@ void campaign_throughput(benchmark::State& state, const sim::WorldModel& model) 
 BENCHMARK(BM_sim_step_jacobian_wrist);
 BENCHMARK(BM_sim_step_jacobian_tip);
 BENCHMARK(BM_sim_step_jacobian_adaptive);
+BENCHMARK(BM_sim_step_jacobian_adaptive_tracking);
 BENCHMARK(BM_bullet_step_actuate);
 BENCHMARK(BM_bullet_step_only);
 BENCHMARK(BM_kinematics_sense_actuate);

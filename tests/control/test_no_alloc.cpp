@@ -13,6 +13,8 @@
 #include "control/controller.hpp"
 #include "control/linalg.hpp"
 #include "orifice/orifice.hpp"
+#include "sim/sensor.hpp"
+#include "sim/target.hpp"
 
 namespace {
 
@@ -261,6 +263,36 @@ INSTANTIATE_TEST_SUITE_P(Family, NoAllocEstimator,
                                            EstimatorType::rls, EstimatorType::kalman,
                                            EstimatorType::dynamic_broyden),
                          [](const auto& info) { return std::string(to_string(info.param)); });
+
+TEST(NoAlloc, SensorReadAndTargetMotion) {
+  // the measure and target stages: a delayed, noisy, dropping sensor and a cubic path
+  SensorConfig c;
+  c.enabled = true;
+  c.rate_hz = 100.0;
+  c.latency_s = 0.05;
+  c.noise_sd = 1e-4;
+  c.dropout = 0.1;
+  sim::PositionSensor sensor(c, 1e-3, {1, 2, 3});
+  sensor.start(0, kT0);
+  TargetConfig g;
+  g.type = TargetType::path;
+  g.cubic = true;
+  g.times = {0.0, 0.1, 0.3};
+  g.points = {Vec3::Zero(), Vec3(1e-3, 0, 0), Vec3(1e-3, 1e-3, 0)};
+  const sim::TargetMotion target(g);
+  long n = 0;
+  {
+    CountAllocations count;
+    for (int k = 1; k <= 400; ++k) {
+      const double t = 1e-3 * k;
+      const Vec3 x = kT0 + target.offset(t);
+      keep(target.velocity(t));
+      keep(sensor.read(k, x));
+    }
+    n = count.count();
+  }
+  EXPECT_EQ(n, 0);
+}
 
 TEST(NoAlloc, GuardedSolveBothBranches) {
   const Vec3 b(0.01, -0.005, 0.002);

@@ -175,7 +175,7 @@ TEST(SensorCsv, LogsTheMeasurementBesideTheTruth) {
   const sim::TrialResult r = sim::run_trial(sim::build_model(s), s.trials[0]);
   ASSERT_TRUE(r.measured);
   const std::string csv = io::trial_csv(r);
-  EXPECT_NE(csv.find(",Wm_x,Wm_y,Wm_z,Tm_x,Tm_y,Tm_z\n"), std::string::npos);
+  EXPECT_NE(csv.find(",Wm_x,Wm_y,Wm_z,Tm_x,Tm_y,Tm_z,X_x,X_y,X_z\n"), std::string::npos);
   // the measured tip is the truth 50 ms (5 rows) before
   for (std::size_t i = 5; i < r.log.size(); ++i)
     EXPECT_EQ(r.log[i].T_m, r.log[i - 5].T) << "row " << i;
