@@ -51,6 +51,11 @@ add_custom_target(keyhole_version_info
 add_library(keyhole_core STATIC
   scene/render_meshes.cpp
   control/controller.cpp
+  control/estimator.cpp
+  control/broyden.cpp
+  control/rls.cpp
+  control/kalman.cpp
+  control/dynamic_broyden.cpp
   orifice/orifice.cpp
   orifice/jacobian.cpp
   orifice/fulcrum.cpp
@@ -59,6 +64,8 @@ add_library(keyhole_core STATIC
   robot/apollo.cpp
   sim/model.cpp
   sim/trial.cpp
+  sim/sensor.cpp
+  sim/target.cpp
   sim/metrics.cpp
   sim/stats.cpp
   plot/plot.cpp

@@ -211,7 +211,7 @@ void check_work(const std::vector<Scene>& variants, const WorkCaps& caps, const 
     const sim::WorkEstimate e = sim::estimate_work(v);
     w.steps += e.steps;
     w.rows += e.rows;
-    bytes += e.rows * static_cast<double>(io::csv_row_bytes_max(v.probe_dt > 0.0));
+    bytes += e.rows * static_cast<double>(io::csv_row_bytes_max(v.probe_dt > 0.0, logs_measurements(v)));
     trials += v.trials.size();
   }
   const std::string count = s.campaign.enabled ? "the trial count (trials and campaign.trials_per_controller)"
@@ -231,7 +231,7 @@ void check_work(const std::vector<Scene>& variants, const WorkCaps& caps, const 
                   "the run's trial CSVs may take %.3g bytes (%.3g rows x %zu columns, time.duration/"
                   "output.log_dt per trial), above the cap of %.3g: shorten time.duration, raise "
                   "output.log_dt, lower %s, or raise the cap with --max-log-bytes",
-                  bytes, w.rows, io::csv_columns(s.probe_dt > 0.0), caps.max_log_bytes, count.c_str());
+                  bytes, w.rows, io::csv_columns(s.probe_dt > 0.0, logs_measurements(s)), caps.max_log_bytes, count.c_str());
     diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
   }
   if (!diags.empty()) throw SceneError(std::move(diags));
@@ -328,7 +328,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
       const sim::WorkUnit& u = units[i];
       const Scene& v = plan.variants[u.variant];
       return std::make_unique<io::CsvSink>(staging.dir() / plan.dirs[u.variant] / "trials" / (v.trials[u.trial].name + ".csv"),
-                                           staging.faults(), v.probe_dt > 0.0);
+                                           staging.faults(), v.probe_dt > 0.0, logs_measurements(v));
     };
     run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
     std::vector<sim::TrialResult> flat = sim::run_units(model_ptrs, units, run);

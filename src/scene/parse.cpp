@@ -14,6 +14,8 @@
 #include <string_view>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
+
 #include "control/linalg.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
@@ -298,7 +300,8 @@ class Reader {
       error(SourceLoc{file, 0, 0}, "", "the scene's path is not valid UTF-8: rename the file");
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
-                             "controller", "metrics", "output", "trials", "campaign", "render", "sweep"}))
+                             "controller", "metrics", "output", "trials", "campaign", "render",
+                             "sensors", "target", "sweep"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
     else if (!stem.empty()) derived_name(root, stem, s);
@@ -316,6 +319,8 @@ class Reader {
     network_stability(root, s);
     if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
     if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
+    if (const SNode* n = root.find("sensors")) sensors(*n, s);
+    if (const SNode* n = root.find("target")) target(*n, "target", s, s.target);
     output(root.find("output"), s);
     if (const SNode* n = root.find("render")) render(*n, file, s);
     // Last: each trial starts from the scene's controller as written above.
@@ -678,7 +683,7 @@ class Reader {
 
   // Sets only the keys present, so a trial's map overrides the scene's key by key.
   void controller(const SNode& n, const std::string& path, ControllerConfig& c) {
-    if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden"})) return;
+    if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden", "estimator"})) return;
     if (const SNode* t = n.find("type")) {
       const int k = choice(*t, join(path, "type"), {"wrist", "tip", "adaptive"});
       if (k >= 0) c.type = static_cast<ControllerType>(k);
@@ -718,6 +723,179 @@ class Reader {
           if (k >= 0) c.broyden.increment = static_cast<Increment>(k);
         }
       }
+    }
+    if (const SNode* e = n.find("estimator")) estimator(*e, join(path, "estimator"), c);
+  }
+
+  // A symmetric 3x3 matrix, positive definite (`definite`) or semidefinite.
+  bool covariance(const SNode& n, const std::string& path, bool definite, Mat3& out) {
+    Mat3 m;
+    if (!mat3(n, path, m)) return false;
+    if (!(m - m.transpose()).isZero(1e-12 * std::max(1.0, m.cwiseAbs().maxCoeff()))) {
+      error(n.loc, path, "must be symmetric");
+      return false;
+    }
+    const Vec3 ev = Eigen::SelfAdjointEigenSolver<Mat3>(m, Eigen::EigenvaluesOnly).eigenvalues();
+    const double tol = 1e-12 * std::max(1.0, m.cwiseAbs().maxCoeff());
+    if (definite ? !(ev.minCoeff() > 0.0) : !(ev.minCoeff() >= -tol)) {
+      error(n.loc, path, std::string("must be positive ") + (definite ? "definite" : "semidefinite") +
+                             " (smallest eigenvalue " + fmt(ev.minCoeff()) + ")");
+      return false;
+    }
+    out = m;
+    return true;
+  }
+
+  // The adaptive law's estimator; each key belongs to the types that read it.
+  void estimator(const SNode& n, const std::string& path, ControllerConfig& c) {
+    if (!open_map(n, path, {"type", "lambda", "p0", "sigma0", "Q", "R"})) return;
+    if (c.type == ControllerType::wrist) {
+      error(n.loc, path, "the wrist law is open loop at the tip and estimates nothing: give the estimator to type: adaptive");
+      return;
+    }
+    EstimatorConfig& e = c.estimator;
+    if (const SNode* t = n.find("type")) {
+      const int k = choice(*t, join(path, "type"), {"fixed", "broyden", "rls", "kalman", "dynamic_broyden"});
+      if (k >= 0) e.type = static_cast<EstimatorType>(k);
+    }
+    const auto only = [&](const char* key, std::initializer_list<EstimatorType> types) -> const SNode* {
+      const SNode* v = n.find(key);
+      if (!v) return nullptr;
+      for (EstimatorType t : types)
+        if (t == e.type) return v;
+      error(v->loc, join(path, key), std::string("not used by the ") + to_string(e.type) + " estimator");
+      return nullptr;
+    };
+    using E = EstimatorType;
+    if (const SNode* v = only("lambda", {E::rls, E::dynamic_broyden}))
+      number(*v, join(path, "lambda"), left_open(0, 1), e.lambda);
+    if (const SNode* v = only("p0", {E::rls, E::dynamic_broyden}))
+      number(*v, join(path, "p0"), left_open(0, 1e20), e.p0);
+    if (const SNode* v = only("sigma0", {E::kalman})) number(*v, join(path, "sigma0"), left_open(0, 1e3), e.sigma0);
+    if (const SNode* v = only("Q", {E::kalman})) covariance(*v, join(path, "Q"), false, e.Q);
+    if (const SNode* v = only("R", {E::kalman})) covariance(*v, join(path, "R"), true, e.R);
+  }
+
+  // A time that must be a whole number of time.dt: refused otherwise, not rounded, so
+  // the run does what the scene says.
+  bool whole_steps(const SNode& n, const std::string& path, double v, const Scene& s, const char* what) {
+    if (!dt_ok_) return true;
+    const double steps = v / s.dt;
+    if (std::abs(steps - std::round(steps)) > 1e-9 * std::max(1.0, steps)) {
+      error(n.loc, path, std::string(what) + " must be a whole number of time.dt = " + fmt(s.dt) +
+                             " (got " + n.text + ", " + fmt(steps) + " steps)");
+      return false;
+    }
+    return true;
+  }
+
+  void sensor(const SNode& n, const std::string& path, const Scene& s, SensorConfig& c) {
+    if (!open_map(n, path, {"rate_hz", "latency_s", "noise_sd", "dropout"})) return;
+    c.enabled = true;
+    if (const SNode* v = n.find("rate_hz")) {
+      double r = 0;
+      const std::string rp = join(path, "rate_hz");
+      if (number(*v, rp, left_open(0, 1e6), r)) {
+        if (dt_ok_ && r * s.dt > 1.0 + 1e-12)
+          error(v->loc, rp, "must be <= the control rate 1 / time.dt = " + fmt(1.0 / s.dt) + " Hz (got " + v->text + ")");
+        else if (whole_steps(*v, rp, 1.0 / r, s, "the sample period 1 / rate_hz"))
+          c.rate_hz = r;
+      }
+    }
+    if (const SNode* v = n.find("latency_s")) {
+      double l = 0;
+      const std::string lp = join(path, "latency_s");
+      if (number(*v, lp, closed(0, 5), l) && whole_steps(*v, lp, l, s, "the latency")) c.latency_s = l;
+    }
+    if (const SNode* v = n.find("noise_sd")) number(*v, join(path, "noise_sd"), closed(0, 0.1), c.noise_sd);
+    if (const SNode* v = n.find("dropout")) number(*v, join(path, "dropout"), {0, 1, false, true}, c.dropout);
+  }
+
+  void sensors(const SNode& n, Scene& s) {
+    if (!open_map(n, "sensors", {"tip", "target", "encoders"})) return;
+    if (const SNode* t = n.find("tip")) sensor(*t, "sensors.tip", s, s.sensors.tip);
+    if (const SNode* t = n.find("target")) sensor(*t, "sensors.target", s, s.sensors.target);
+    if (const SNode* e = n.find("encoders")) {
+      if (open_map(*e, "sensors.encoders", {"resolution_rad"}))
+        if (const SNode* v = e->find("resolution_rad"))
+          number(*v, "sensors.encoders.resolution_rad", left_open(0, 0.1), s.sensors.encoder_resolution);
+    }
+  }
+
+  bool boolean(const SNode& n, const std::string& path, bool& out) {
+    if (n.is_scalar() && n.plain && (n.text == "true" || n.text == "false")) {
+      out = n.text == "true";
+      return true;
+    }
+    error(n.loc, path, "expected true or false, got " + describe(n));
+    return false;
+  }
+
+  // Key by key over the target it starts from (the scene's, for a trial).
+  void target(const SNode& n, const std::string& path, const Scene& s, TargetConfig& g) {
+    if (!open_map(n, path, {"type", "times", "points", "interpolation", "amplitude", "frequency_hz",
+                            "phase_rad", "feed_forward"}))
+      return;
+    if (const SNode* t = n.find("type")) {
+      const int k = choice(*t, join(path, "type"), {"static", "path", "sine"});
+      if (k >= 0) g.type = static_cast<TargetType>(k);
+    }
+    const auto only = [&](const char* key, TargetType type) -> const SNode* {
+      const SNode* v = n.find(key);
+      if (v && g.type != type) {
+        error(v->loc, join(path, key), std::string("only a ") + to_string(type) + " target has '" + key + "'");
+        return nullptr;
+      }
+      return v;
+    };
+    if (const SNode* v = n.find("feed_forward")) boolean(*v, join(path, "feed_forward"), g.feed_forward);
+    if (const SNode* v = only("amplitude", TargetType::sine)) vec3(*v, join(path, "amplitude"), closed(-0.05, 0.05), g.amplitude);
+    if (const SNode* v = only("phase_rad", TargetType::sine)) number(*v, join(path, "phase_rad"), closed(-100, 100), g.phase_rad);
+    if (const SNode* v = only("frequency_hz", TargetType::sine)) {
+      const double nyquist = dt_ok_ ? 0.5 / s.dt : kInf;
+      number(*v, join(path, "frequency_hz"), {0, nyquist, true, true}, g.frequency_hz);
+    } else if (g.type == TargetType::sine && !(g.frequency_hz > 0.0)) {
+      error(n.loc, join(path, "frequency_hz"), "missing required key 'frequency_hz' (a sine target)");
+    }
+    if (const SNode* v = only("interpolation", TargetType::path)) {
+      const int k = choice(*v, join(path, "interpolation"), {"linear", "cubic"});
+      if (k >= 0) g.cubic = k == 1;
+    }
+    const SNode* times = only("times", TargetType::path);
+    const SNode* points = only("points", TargetType::path);
+    if (times) {
+      const std::string tp = join(path, "times");
+      if (!times->is_sequence() || times->items.empty() || times->items.size() > 10000) {
+        error(times->loc, tp, "expected a list of 1 to 10000 times (s), got " + describe(*times));
+      } else {
+        g.times.clear();
+        for (std::size_t i = 0; i < times->items.size(); ++i) {
+          double v = 0;
+          if (!number(times->items[i], join(tp, i), closed(0, 1e6), v)) continue;
+          if (!g.times.empty() && !(v > g.times.back()))
+            error(times->items[i].loc, join(tp, i), "times must increase (got " + times->items[i].text + " after " + fmt(g.times.back()) + ")");
+          g.times.push_back(v);
+        }
+      }
+    }
+    if (points) {
+      const std::string pp = join(path, "points");
+      if (!points->is_sequence() || points->items.empty() || points->items.size() > 10000) {
+        error(points->loc, pp, "expected a list of 1 to 10000 points [x, y, z] (m), got " + describe(*points));
+      } else {
+        g.points.clear();
+        for (std::size_t i = 0; i < points->items.size(); ++i) {
+          Vec3 p;
+          if (vec3(points->items[i], join(pp, i), closed(-0.2, 0.2), p)) g.points.push_back(p);
+        }
+      }
+    }
+    if (g.type == TargetType::path) {
+      if (g.times.empty() || g.points.empty())
+        error(n.loc, path, "a path target needs 'times' and 'points'");
+      else if (g.times.size() != g.points.size() && (!times || !points || (g.times.size() == times->items.size() && g.points.size() == points->items.size())))
+        error((points ? points : &n)->loc, join(path, "points"),
+              "expected one point per time: " + items(g.times.size()) + " in times, " + items(g.points.size()) + " in points");
     }
   }
 
@@ -803,10 +981,12 @@ class Reader {
     for (std::size_t i = 0; i < n.items.size(); ++i) {
       const SNode& t = n.items[i];
       const std::string path = join("trials", i);
-      if (!open_map(t, path, {"name", "delta_T", "mode", "controller", "start_offset"})) continue;
+      if (!open_map(t, path, {"name", "delta_T", "mode", "controller", "start_offset", "target"})) continue;
       TrialConfig trial;
       trial.loc = t.loc;
       trial.controller = s.controller;
+      trial.target = s.target;
+      if (const SNode* g = t.find("target")) target(*g, join(path, "target"), s, trial.target);
       if (const SNode* nm = require(t, path, "name")) {
         if (name(*nm, join(path, "name"), false, trial.name)) {
           const auto [it, fresh] = first_line.emplace(trial.name, nm->loc.line);

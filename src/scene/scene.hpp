@@ -63,6 +63,8 @@ class SceneError : public std::runtime_error {
 enum class OrificeType { jacobian, fulcrum, foam, rectal };
 enum class ControllerType { wrist, tip, adaptive };
 enum class Increment { consecutive, accumulated };
+// How the adaptive law estimates J (see README, "Estimators")
+enum class EstimatorType { fixed, broyden, rls, kalman, dynamic_broyden };
 // Paper §II-B: free = gravity compensation only, locked = PI at W holding W0,
 // adjust = move the tip by delta_T with the trial's controller.
 enum class Mode { free, locked, adjust };
@@ -70,6 +72,7 @@ enum class Mode { free, locked, adjust };
 const char* to_string(OrificeType t);
 const char* to_string(ControllerType t);
 const char* to_string(Increment i);
+const char* to_string(EstimatorType e);
 const char* to_string(Mode m);
 
 enum class WristKind { passive, rigid };
@@ -173,6 +176,17 @@ struct BroydenConfig {
   Increment increment = Increment::consecutive;
 };
 
+// The adaptive law's estimator. Every estimator but `fixed` updates only when the
+// increment passes broyden.r_eps (eq. 14), with broyden.increment's rule.
+struct EstimatorConfig {
+  EstimatorType type = EstimatorType::broyden;
+  double lambda = 1.0;   // rls, dynamic_broyden: forgetting factor, (0, 1]
+  double p0 = 1e10;      // m^-2, rls, dynamic_broyden: initial weighting P = p0 I
+  double sigma0 = 1.0;   // kalman: initial standard deviation of each entry of J
+  Mat3 Q = Mat3::Zero(); // kalman: covariance of each row of J's random walk, per update (PSD)
+  Mat3 R = 1e-10 * Mat3::Identity();  // m^2, kalman: covariance of the increment's noise (PD)
+};
+
 struct ControllerConfig {
   ControllerType type = ControllerType::tip;
   double kp = 60.0;    // N/m, proportional gain at W (eq. 3)
@@ -180,6 +194,7 @@ struct ControllerConfig {
   double kd = 30.0;    // N s/m, damping of the impedance at W (not in eq. 3; see README)
   Mat3 J_hat0 = Mat3::Identity();
   BroydenConfig broyden;
+  EstimatorConfig estimator;
 };
 
 // Where a generated trial sits in its campaign: group = the position of its controller
@@ -189,12 +204,31 @@ struct CampaignSlot {
   int index = 0;
 };
 
+// The target's motion about T0 + delta_T (m, robot frame): static (today's target),
+// a path through waypoints (offsets at times, held before the first and after the
+// last), or a sine A sin(2 pi f t + phase) per axis.
+enum class TargetType { static_target, path, sine };
+const char* to_string(TargetType t);
+struct TargetConfig {
+  TargetType type = TargetType::static_target;
+  std::vector<double> times;   // s, ascending (path)
+  std::vector<Vec3> points;    // m, offsets at those times (path)
+  bool cubic = false;          // path: Catmull-Rom through the points, else linear
+  Vec3 amplitude = Vec3::Zero();  // m (sine)
+  double frequency_hz = 0.0;      // Hz (sine)
+  double phase_rad = 0.0;         // rad (sine)
+  // the tip law adds the target's velocity brought to W through J_hat, times kd, to
+  // the PI's force: the damping then acts on the error of W's velocity, not on W's
+  bool feed_forward = false;
+};
+
 struct TrialConfig {
   std::string name;
   Vec3 delta_T = Vec3::Zero();  // m, commanded tip displacement
   Mode mode = Mode::adjust;
   ControllerConfig controller;  // the scene's controller with the trial's overrides
   Vec3 start_offset = Vec3::Zero();  // m, W start relative to the scene's W0 (settled there)
+  TargetConfig target;          // the scene's target unless the trial gives its own
   SourceLoc loc;                // where the trial is defined (for late errors)
   std::optional<CampaignSlot> campaign;  // set by expand_campaign, else a `trials:` entry
 };
@@ -216,6 +250,24 @@ struct SettleConfig {
   double tip_speed = 1e-5;     // m/s
   double network_rate = 1e-5;  // m/s
   double hold = 0.2;           // s
+};
+
+// A sampled position sensor: the controller sees the truth `latency_s` old, every
+// 1 / rate_hz, with Gaussian noise, some samples lost, held in between. The defaults
+// are a perfect sensor read every control step.
+struct SensorConfig {
+  bool enabled = false;
+  double rate_hz = 0.0;    // Hz; 0 = every control step; 1 / (rate_hz time.dt) a whole number
+  double latency_s = 0.0;  // s, a whole number of time.dt
+  double noise_sd = 0.0;   // m, per axis
+  double dropout = 0.0;    // probability that a sample is lost, [0, 1)
+};
+
+struct SensorsConfig {
+  SensorConfig tip;                 // a tracker on the tip, in the robot frame
+  SensorConfig target;              // the image of the target, in the robot frame
+  double encoder_resolution = 0.0;  // rad, quantum of every joint encoder (0 = exact)
+  bool any() const { return tip.enabled || target.enabled || encoder_resolution > 0.0; }
 };
 
 struct MetricsConfig {
@@ -289,11 +341,17 @@ struct Scene {
   OrificeConfig orifice;
   ControllerConfig controller;  // scene default
   MetricsConfig metrics;
+  SensorsConfig sensors;
+  TargetConfig target;  // every trial's, unless it gives its own
   CampaignConfig campaign;
   RenderConfig render;
   std::vector<TrialConfig> trials;
   SweepConfig sweep;  // the variants carry their own scenes (without sweep:)
 };
+
+// The CSV carries the measured W, T and the true target: with sensors or a moving
+// target in any trial.
+bool logs_measurements(const Scene& s);
 
 // The documented default of every key (Apollo from Table III, a tip controller, a
 // jacobian orifice with the paper's J). The parser starts from this.

@@ -64,6 +64,7 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& l
 
   settling_ = true;
   sense();
+  measure();
   if (!done_ && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) {
     if (model.orifice.network()) settle_to_rest(sc.settle, cfg.start_offset);
     else settle(sc.settle, cfg.start_offset);
@@ -87,6 +88,7 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& fr
   tau3_.setZero();
   settling_ = true;  // no metrics, no divergence: this is a measurement hold
   sense();
+  measure();
   steps_ = std::numeric_limits<std::int64_t>::max();
 }
 
@@ -118,6 +120,7 @@ void Trial::settle(double duration, const Vec3& offset) {
     orifice();
     integrate();
     sense();
+    measure();
   }
   ctrl_.W_d = W_start + offset;
   ctrl_.integral *= trial_params.ki > 0.0 ? params_.ki / trial_params.ki : 0.0;
@@ -153,6 +156,7 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
     orifice();
     integrate();
     sense();
+    measure();
     if (i >= ramp_n && (i - ramp_n) % cycle_n == 0) {
       const double speed = (T_ - T_cycle).norm() / (static_cast<double>(cycle_n) * dt_);
       const bool still = i > ramp_n && speed < rest.tip_speed && load_.node_rate < rest.network_rate;
@@ -165,9 +169,9 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
   result_.settle_time = static_cast<double>(i) * dt_;
   // hand the whole held force to the trial's PI (its integral), so t = 0 starts from
   // the force balance the hold reached
-  const Vec3 held = params_.ki * ctrl_.integral + params_.kp * (ctrl_.W_d - W_);
+  const Vec3 held = params_.ki * ctrl_.integral + params_.kp * (ctrl_.W_d - Wm_);
   ctrl_.integral = trial_params.ki > 0.0 ? Vec3(held / trial_params.ki) : Vec3::Zero();
-  ctrl_.W_d = W_;
+  ctrl_.W_d = Wm_;
   params_ = trial_params;
 }
 
@@ -182,6 +186,25 @@ void Trial::start_clock() {
   if (cfg_.mode != Mode::adjust) p.type = ControllerType::tip;  // W_d = W0
   const Vec3 integral = ctrl_.integral;
   ctrl_ = control::init_controller(p, cfg_.controller.J_hat0, W_, T_, commanded(cfg_), integral);
+  result_.measured = logs_measurements(sc);
+  target_ = TargetMotion(cfg_.target);
+  target_center_ = ctrl_.T_d;
+  tracked_ = cfg_.mode == Mode::adjust && (target_.moves() || sc.sensors.target.enabled);
+  target_true_ = target_center_ + target_.offset(0.0);
+  if (tracked_) {
+    tracking_ = TrackingAccumulator(sc.metrics.tolerance, sc.duration);
+    if (sc.sensors.target.enabled) {
+      target_sensor_ = PositionSensor(sc.sensors.target, dt_, {sc.seed, noise_trial_id(cfg_), kStreamTarget});
+      target_sensor_.start(0, target_true_);
+    }
+    target_held_ = sc.sensors.target.enabled ? target_sensor_.held() : target_true_;
+  }
+  if (sc.sensors.tip.enabled) {
+    tip_sensor_ = PositionSensor(sc.sensors.tip, dt_, {sc.seed, noise_trial_id(cfg_), kStreamTip});
+    tip_sensor_.start(0, T_);
+  }
+  measure();
+  target();
   metrics_ = MetricsAccumulator(sc.metrics.tolerance, T_, commanded(cfg_));
   steps_ = std::llround(sc.duration / dt_);
   log_every_ = std::max<std::int64_t>(1, std::llround(sc.log_dt / dt_));
@@ -206,7 +229,8 @@ void Trial::start_clock() {
     std::sort(capture_steps_.begin(), capture_steps_.end());
   }
   if (!done_) {
-    metrics_.add(0.0, T_, ctrl_.T_d);
+    metrics_.add(0.0, T_, tracked_ ? target_true_ : ctrl_.T_d);
+    if (tracked_) tracking_.add(0.0, target_true_ - T_, target_.velocity(0.0));
     if (probe_every_) probe_now();
     log();
     capture();
@@ -256,7 +280,12 @@ bool Trial::sense() {
     stop("the tip error overflowed");
     return false;
   }
-  metrics_.add(time(), T_, ctrl_.T_d);
+  if (tracked_) {
+    // the target's truth at this instant: what the metrics judge the tip against
+    target_true_ = target_center_ + target_.offset(time());
+    tracking_.add(time(), target_true_ - T_, target_.velocity(time()));
+  }
+  metrics_.add(time(), T_, tracked_ ? target_true_ : ctrl_.T_d);
   const auto& rb = model_.scene.robot;
   const int checked = model_.wrist_held ? 3 : 6;
   for (int i = 0; i < checked; ++i) {
@@ -269,17 +298,52 @@ bool Trial::sense() {
   return true;
 }
 
+void Trial::measure() {
+  // what the controller sees: the encoders (quantized, when they have a resolution)
+  // and the tip's tracker (sampled, delayed, noisy, held); the truth is W_, T_
+  const SensorsConfig& sn = model_.scene.sensors;
+  Wm_ = W_;
+  Tm_ = T_;
+  if (sn.encoder_resolution > 0.0) {
+    const double r = sn.encoder_resolution;
+    robot::Joints qm;
+    for (int j = 0; j < 6; ++j) qm[j] = r * std::round(q_[j] / r);
+    robot::Frames fm;
+    robot::forward(model_.kin, qm, fm);
+    Wm_ = fm.wrist();
+    Tm_ = model_.orifice.physical() ? robot::tip(model_.kin, fm) : plant_.tip(Wm_);
+  }
+  if (sn.tip.enabled && !settling_) Tm_ = tip_sensor_.read(k_, T_);
+}
+
+void Trial::target() {
+  // T_d follows the target as measured: its image (sampled, delayed, noisy, held) or,
+  // without one, the truth; the feed-forward velocity is the image's last difference
+  if (!tracked_) return;
+  const SensorConfig& img = model_.scene.sensors.target;
+  if (!img.enabled) {
+    ctrl_.T_d = target_true_;
+    if (cfg_.target.feed_forward) ctrl_.T_d_dot = target_.velocity(time());
+    return;
+  }
+  const Vec3 seen = target_sensor_.read(k_, target_true_);
+  if (cfg_.target.feed_forward && seen != target_held_)
+    ctrl_.T_d_dot = (seen - target_held_) / target_sensor_.period_s();
+  target_held_ = seen;
+  ctrl_.T_d = seen;
+}
+
 void Trial::estimate() {
   if (mode_ == Mode::adjust && params_.type == ControllerType::adaptive) {
-    control::estimate(params_.broyden, ctrl_.est, W_, T_);
+    control::estimate(params_.estimator, ctrl_.est, Wm_, Tm_);
   }
 }
 
 void Trial::control() {
   switch (mode_) {
     case Mode::free: cmd_ = control::Command{}; break;
-    case Mode::locked: cmd_ = control::control_locked(params_, ctrl_, W_, Wdot_); break;
-    case Mode::adjust: cmd_ = control::control_adjust(params_, ctrl_, W_, Wdot_, T_); break;
+    case Mode::locked: cmd_ = control::control_locked(params_, ctrl_, Wm_, Wdot_); break;
+    case Mode::adjust: cmd_ = control::control_adjust(params_, ctrl_, Wm_, Wdot_, Tm_); break;
   }
   if (cmd_.solve == control::SolveKind::damped) ++result_.damped_solves;
 }
@@ -326,6 +390,7 @@ void Trial::set_mode(Mode m) {
 
 void Trial::command(const Vec3& delta_T) {
   ctrl_.T_d = T_ + delta_T;
+  target_center_ = ctrl_.T_d;
   divergence_ = std::max(divergence_, 5.0 * delta_T.norm());
   // eq. 5 from here for the wrist law; the tip laws only need T_d
   ctrl_.W_d = W_ + control::guarded_solve(ctrl_.est.J_hat, delta_T).x;
@@ -360,8 +425,11 @@ void Trial::log() {
   } else if (mode_ == Mode::locked || params_.type == ControllerType::wrist) {
     s.W_d = ctrl_.W_d;
   } else {
-    s.W_d = W_ + control::guarded_solve(ctrl_.est.J_hat, ctrl_.T_d - T_).x;
+    s.W_d = Wm_ + control::guarded_solve(ctrl_.est.J_hat, ctrl_.T_d - Tm_).x;
   }
+  s.W_m = Wm_;
+  s.T_m = Tm_;
+  s.X = tracked_ ? target_true_ : ctrl_.T_d;
   s.T = T_;
   s.T_d = ctrl_.T_d;
   s.e = (ctrl_.T_d - T_).norm();
@@ -408,6 +476,10 @@ bool Trial::step() {
   integrate();
   ++k_;
   const bool valid = sense();
+  if (valid) {
+    measure();
+    target();
+  }
   if (!settling_) {
     result_.max_orifice_force = std::max(result_.max_orifice_force, load_.F.norm());
     result_.peak_contact_pressure = std::max(result_.peak_contact_pressure, load_.peak_pressure);
@@ -457,6 +529,7 @@ double Trial::energy() const {
 TrialResult Trial::finish() {
   while (step()) {
   }
+  if (tracked_) result_.tracking = tracking_.result();
   if (unkept_) result_.log.push_back(*unkept_);  // the last row is always kept
   unkept_.reset();
   result_.end_time = result_.log.empty() ? 0.0 : result_.log.back().t;

@@ -13,6 +13,8 @@
 #include "control/controller.hpp"
 #include "control/linalg.hpp"
 #include "orifice/orifice.hpp"
+#include "sim/sensor.hpp"
+#include "sim/target.hpp"
 
 namespace {
 
@@ -227,6 +229,67 @@ TEST(NoAlloc, EstimatePriming) {
     const EstimateResult r = estimate(p, s, kW0, kT0);
     keep(r);
     n = c.count();
+  }
+  EXPECT_EQ(n, 0);
+}
+
+class NoAllocEstimator : public ::testing::TestWithParam<EstimatorType> {};
+
+TEST_P(NoAllocEstimator, UpdatesWithoutTheHeap) {
+  EstimatorParams p;
+  p.type = GetParam();
+  p.lambda = 0.98;
+  p.Q = 1e-8 * Mat3::Identity();
+  EstimatorState s = init_estimator(p, plant_J());
+  // fixed has nothing to prime: its gate never opens
+  ASSERT_EQ(estimate(p, s, kW0, kT0),
+            GetParam() == EstimatorType::fixed ? EstimateResult::below_threshold : EstimateResult::primed);
+  long n = 0;
+  {
+    CountAllocations c;
+    for (int k = 1; k <= 20; ++k) {
+      const Vec3 W = kW0 + 1e-3 * Vec3(std::sin(k), std::cos(2.0 * k), std::sin(3.0 * k));
+      const EstimateResult r = estimate(p, s, W, kT0 + 0.9 * (W - kW0), Vec3(1e-5, 0, 0));
+      keep(r);
+    }
+    n = c.count();
+  }
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(s.updates, GetParam() == EstimatorType::fixed ? 0 : 20);
+}
+
+INSTANTIATE_TEST_SUITE_P(Family, NoAllocEstimator,
+                         ::testing::Values(EstimatorType::fixed, EstimatorType::broyden,
+                                           EstimatorType::rls, EstimatorType::kalman,
+                                           EstimatorType::dynamic_broyden),
+                         [](const auto& info) { return std::string(to_string(info.param)); });
+
+TEST(NoAlloc, SensorReadAndTargetMotion) {
+  // the measure and target stages: a delayed, noisy, dropping sensor and a cubic path
+  SensorConfig c;
+  c.enabled = true;
+  c.rate_hz = 100.0;
+  c.latency_s = 0.05;
+  c.noise_sd = 1e-4;
+  c.dropout = 0.1;
+  sim::PositionSensor sensor(c, 1e-3, {1, 2, 3});
+  sensor.start(0, kT0);
+  TargetConfig g;
+  g.type = TargetType::path;
+  g.cubic = true;
+  g.times = {0.0, 0.1, 0.3};
+  g.points = {Vec3::Zero(), Vec3(1e-3, 0, 0), Vec3(1e-3, 1e-3, 0)};
+  const sim::TargetMotion target(g);
+  long n = 0;
+  {
+    CountAllocations count;
+    for (int k = 1; k <= 400; ++k) {
+      const double t = 1e-3 * k;
+      const Vec3 x = kT0 + target.offset(t);
+      keep(target.velocity(t));
+      keep(sensor.read(k, x));
+    }
+    n = count.count();
   }
   EXPECT_EQ(n, 0);
 }

@@ -282,7 +282,7 @@ controller:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {4, 3, "controller.kpp", "unknown key 'kpp' (valid keys: type, kp, ki, kd, J_hat0, broyden)"}));
+)", {4, 3, "controller.kpp", "unknown key 'kpp' (valid keys: type, kp, ki, kd, J_hat0, broyden, estimator)"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 trials:
@@ -1133,6 +1133,126 @@ TEST(SceneHostile, HugeFilesAreCappedWhenRead) {
         }
       },
       SceneError);
+}
+
+
+// ---- the estimator family ----------------------------------------------------------
+
+TEST(SceneEstimator, DefaultIsBroydenAndKeysAreRead) {
+  EXPECT_EQ(parse_scene(kMinimal, "s.yaml").controller.estimator.type, EstimatorType::broyden);
+  const Scene s = parse_scene(R"(time: {duration: 1}
+controller:
+  type: adaptive
+  estimator: {type: kalman, sigma0: 0.5, Q: [[1e-9, 0, 0], [0, 1e-9, 0], [0, 0, 0]], R: [[1e-8, 1e-9, 0], [1e-9, 1e-8, 0], [0, 0, 1e-8]]}
+trials:
+  - {name: a, delta_T: [0, 0, 0]}
+  - {name: b, delta_T: [0, 0, 0], controller: {estimator: {type: rls, lambda: 0.9}}}
+)", "s.yaml");
+  const EstimatorConfig& k = s.trials[0].controller.estimator;
+  EXPECT_EQ(k.type, EstimatorType::kalman);
+  EXPECT_DOUBLE_EQ(k.sigma0, 0.5);
+  EXPECT_DOUBLE_EQ(k.Q(2, 2), 0.0);  // Q = 0 along a direction is legitimate
+  EXPECT_DOUBLE_EQ(k.R(0, 1), 1e-9);
+  EXPECT_EQ(s.trials[1].controller.estimator.type, EstimatorType::rls);
+  EXPECT_DOUBLE_EQ(s.trials[1].controller.estimator.lambda, 0.9);
+}
+
+TEST(SceneEstimator, BadValuesAreLocated) {
+  const std::string head = "time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\ncontroller:\n  type: adaptive\n";
+  EXPECT_TRUE(one_error(head + "  estimator: {type: rls, lambda: 0}\n",
+                        {5, 34, "controller.estimator.lambda", "must be > 0 (got 0)"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: rls, lambda: 1.5}\n",
+                        {5, 34, "controller.estimator.lambda", "must be <= 1 (got 1.5)"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: kalman, R: [[1, 0, 0], [0, 0, 0], [0, 0, 1]]}\n",
+                        {5, 32, "controller.estimator.R", "must be positive definite"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: kalman, Q: [[1, 0, 0], [0, -1, 0], [0, 0, 1]]}\n",
+                        {5, 32, "controller.estimator.Q", "must be positive semidefinite"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: kalman, R: [[1, 2, 0], [0, 1, 0], [0, 0, 1]]}\n",
+                        {5, 32, "controller.estimator.R", "must be symmetric"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: broyden, lambda: 0.9}\n",
+                        {5, 38, "controller.estimator.lambda", "not used by the broyden estimator"}));
+  EXPECT_TRUE(one_error(head + "  estimator: {type: newton}\n",
+                        {5, 21, "controller.estimator.type", "expected one of fixed, broyden, rls, kalman, dynamic_broyden"}));
+  // an estimator for the wrist law, in the same map as its type
+  EXPECT_TRUE(one_error(R"(time: {duration: 1}
+trials:
+  - name: a
+    delta_T: [0, 0, 0]
+    controller: {type: wrist, estimator: {type: rls}}
+)", {5, 42, "trials.0.controller.estimator", "the wrist law is open loop at the tip"}));
+  EXPECT_TRUE(one_error(head, {1, 1, "controller.estimator.lambda", "must be <= 1 (got 2)",
+                              "--set controller.estimator.lambda=2"},
+                        {"controller.estimator.type=rls", "controller.estimator.lambda=2"}));
+}
+
+
+// ---- sensors -----------------------------------------------------------------------
+
+TEST(SceneSensors, KeysAreReadAndDefaultsArePerfect) {
+  EXPECT_FALSE(parse_scene(kMinimal, "s.yaml").sensors.any());
+  const Scene s = parse_scene(std::string(kMinimal) +
+                                  "sensors: {tip: {rate_hz: 20, latency_s: 0.05, noise_sd: 3e-4, dropout: 0.1},"
+                                  " encoders: {resolution_rad: 1e-4}}\n",
+                              "s.yaml");
+  EXPECT_TRUE(s.sensors.tip.enabled);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.rate_hz, 20);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.latency_s, 0.05);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.noise_sd, 3e-4);
+  EXPECT_DOUBLE_EQ(s.sensors.tip.dropout, 0.1);
+  EXPECT_DOUBLE_EQ(s.sensors.encoder_resolution, 1e-4);
+}
+
+TEST(SceneSensors, BadValuesAreLocated) {
+  const std::string head = std::string(kMinimal) + "sensors:\n  tip:\n";
+  EXPECT_TRUE(one_error(head + "    rate_hz: 2000\n",
+                        {8, 14, "sensors.tip.rate_hz", "must be <= the control rate 1 / time.dt = 1000 Hz (got 2000)"}));
+  EXPECT_TRUE(one_error(head + "    rate_hz: 300\n",
+                        {8, 14, "sensors.tip.rate_hz", "the sample period 1 / rate_hz must be a whole number of time.dt"}));
+  EXPECT_TRUE(one_error(head + "    latency_s: 0.0505\n",
+                        {8, 16, "sensors.tip.latency_s", "the latency must be a whole number of time.dt = 0.001 (got 0.0505, 50.5 steps)"}));
+  EXPECT_TRUE(one_error(head + "    noise_sd: -1e-4\n", {8, 15, "sensors.tip.noise_sd", "must be >= 0 (got -1e-4)"}));
+  EXPECT_TRUE(one_error(head + "    dropout: 1\n", {8, 14, "sensors.tip.dropout", "must be < 1 (got 1)"}));
+  EXPECT_TRUE(one_error(head + "    fps: 30\n", {8, 5, "sensors.tip.fps", "unknown key 'fps'"}));
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors: {encoders: {resolution_rad: 0}}\n",
+                        {6, 38, "sensors.encoders.resolution_rad", "must be > 0 (got 0)"}));
+  EXPECT_TRUE(one_error(kMinimal, {1, 1, "sensors.tip.noise_sd", "must be >= 0 (got -0.001)",
+                                   "--set sensors.tip.noise_sd=-0.001"},
+                        {"sensors.tip.noise_sd=-0.001"}));
+}
+
+
+// ---- moving targets ----------------------------------------------------------------
+
+TEST(SceneTarget, SceneAndTrialTargets) {
+  const Scene s = parse_scene(R"(time: {duration: 1}
+target: {type: sine, amplitude: [0.0002, 0, 0], frequency_hz: 0.25, phase_rad: 1, feed_forward: true}
+trials:
+  - {name: a, delta_T: [0, 0, 0]}
+  - name: b
+    delta_T: [0, 0, 0]
+    target: {type: path, times: [0, 1], points: [[0, 0, 0], [0.001, 0, 0]], interpolation: cubic}
+)", "s.yaml");
+  EXPECT_EQ(s.trials[0].target.type, TargetType::sine);
+  EXPECT_DOUBLE_EQ(s.trials[0].target.frequency_hz, 0.25);
+  EXPECT_TRUE(s.trials[0].target.feed_forward);
+  EXPECT_EQ(s.trials[1].target.type, TargetType::path);
+  EXPECT_TRUE(s.trials[1].target.cubic);
+  EXPECT_EQ(s.trials[1].target.points.size(), 2u);
+}
+
+TEST(SceneTarget, BadValuesAreLocated) {
+  const std::string head = std::string(kMinimal) + "target:\n";
+  EXPECT_TRUE(one_error(head + "  type: sine\n  amplitude: [0.001, 0, 0]\n",
+                        {7, 3, "target.frequency_hz", "missing required key 'frequency_hz'"}));
+  EXPECT_TRUE(one_error(head + "  type: sine\n  frequency_hz: 600\n",
+                        {8, 17, "target.frequency_hz", "must be < 500 (got 600)"}));
+  EXPECT_TRUE(one_error(head + "  type: path\n  times: [0, 2, 1]\n  points: [[0, 0, 0], [0, 0, 0], [0, 0, 0]]\n",
+                        {8, 17, "target.times.2", "times must increase"}));
+  EXPECT_TRUE(one_error(head + "  type: path\n  times: [0, 1]\n  points: [[0, 0, 0]]\n",
+                        {9, 11, "target.points", "expected one point per time"}));
+  EXPECT_TRUE(one_error(head + "  frequency_hz: 1\n", {7, 17, "target.frequency_hz", "only a sine target has"}));
+  EXPECT_TRUE(one_error(head + "  type: sine\n  frequency_hz: 1\n  feed_forward: yes\n",
+                        {9, 17, "target.feed_forward", "expected true or false"}));
 }
 
 }  // namespace
