@@ -13,8 +13,8 @@ constexpr char kMagic[8] = {'K', 'H', 'R', 'E', 'S', 'U', 'L', 'T'};
 
 // A new field in these types must be added to the file format below (and
 // kResultsFormat raised): the sizes catch a field added without it.
-// (x86-64: 46 doubles and the alignment padding of Joints; 19 doubles, a vector, padding)
-static_assert(sizeof(sim::Sample) == 384, "sim::Sample changed: update results_file.cpp");
+// (x86-64: 55 doubles and the alignment padding of Joints; 19 doubles, a vector, padding)
+static_assert(sizeof(sim::Sample) == 448, "sim::Sample changed: update results_file.cpp");
 static_assert(sizeof(sim::Capture) == 192, "sim::Capture changed: update results_file.cpp");
 
 class Writer {
@@ -163,6 +163,15 @@ std::string encode_result(const sim::TrialResult& t) {
   w.b(t.probed);
   put_probe(w, t.probe_final);
   w.f(t.probe_final_t);
+  w.b(t.measured);
+  w.b(t.tracking.has_value());
+  if (t.tracking) {
+    w.opt(t.tracking->from);
+    w.f(t.tracking->rms_error);
+    w.f(t.tracking->max_error);
+    w.f(t.tracking->within_tolerance);
+    w.opt(t.tracking->mean_lag);
+  }
   w.i(static_cast<std::int64_t>(t.log.size()));
   for (const sim::Sample& s : t.log) {
     w.f(s.t);
@@ -178,6 +187,9 @@ std::string encode_result(const sim::TrialResult& t) {
     w.f(s.e_axial);
     w.f(s.e_lateral);
     w.m3(s.J_p);
+    w.v3(s.W_m);
+    w.v3(s.T_m);
+    w.v3(s.X);
   }
   w.i(static_cast<std::int64_t>(t.captures.size()));
   for (const sim::Capture& c : t.captures) {
@@ -228,7 +240,17 @@ sim::TrialResult decode_result(const std::string& bytes, const std::string& what
   t.probed = r.b();
   t.probe_final = get_probe(r);
   t.probe_final_t = r.f();
-  t.log.resize(r.count(46 * sizeof(double)));  // the doubles written per row
+  t.measured = r.b();
+  if (r.b()) {
+    sim::TrackingResult k;
+    k.from = r.opt();
+    k.rms_error = r.f();
+    k.max_error = r.f();
+    k.within_tolerance = r.f();
+    k.mean_lag = r.opt();
+    t.tracking = k;
+  }
+  t.log.resize(r.count(55 * sizeof(double)));  // the doubles written per row
   for (sim::Sample& s : t.log) {
     s.t = r.f();
     s.W = r.v3();
@@ -243,6 +265,9 @@ sim::TrialResult decode_result(const std::string& bytes, const std::string& what
     s.e_axial = r.f();
     s.e_lateral = r.f();
     s.J_p = r.m3();
+    s.W_m = r.v3();
+    s.T_m = r.v3();
+    s.X = r.v3();
   }
   t.captures.resize(r.count(16 * sizeof(double)));
   for (sim::Capture& c : t.captures) {
