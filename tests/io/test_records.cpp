@@ -109,6 +109,31 @@ TEST(ResultsFile, RoundTripIsExactAndGivesTheSameSummary) {
   EXPECT_EQ(io::trial_csv(back), io::trial_csv(r));
 }
 
+TEST(ResultsFile, RoundTripKeepsTheMeasurementsAndTheTrackingMetrics) {
+  // a trial with sensors and a moving target: its samples carry W_m, T_m and the true
+  // target X, its result the tracking block, and a shard's results file all of them
+  const Scene s = load_scene(scene_path("scenes/tracking/breathing.yaml"), {"time.duration=2"});
+  const sim::WorldModel m = sim::build_model(s);
+  const sim::TrialResult r = sim::run_trial(m, m.scene.trials.front());
+  ASSERT_TRUE(r.measured);
+  ASSERT_TRUE(r.tracking.has_value());
+  ASSERT_FALSE(r.log.empty());
+  double moved = 0.0;  // the target moves
+  for (const sim::Sample& k : r.log) moved = std::max(moved, (k.X - r.log.front().X).norm());
+  ASSERT_GT(moved, 0.0);
+  const std::string bytes = io::encode_result(r);
+  const sim::TrialResult back = io::decode_result(bytes, "t");
+  EXPECT_EQ(io::encode_result(back), bytes);
+  EXPECT_EQ(back.log.back().W_m, r.log.back().W_m);
+  EXPECT_EQ(back.log.back().T_m, r.log.back().T_m);
+  EXPECT_EQ(back.log.back().X, r.log.back().X);
+  ASSERT_TRUE(back.tracking.has_value());
+  EXPECT_EQ(back.tracking->rms_error, r.tracking->rms_error);
+  EXPECT_EQ(back.tracking->mean_lag, r.tracking->mean_lag);
+  EXPECT_EQ(io::summary_json(m.scene, {back}), io::summary_json(m.scene, {r}));
+  EXPECT_EQ(io::trial_csv(back), io::trial_csv(r));
+}
+
 TEST(ResultsFile, RefusesShortForeignAndLaterFiles) {
   const std::string bytes = io::encode_result(probed_trial());
   const auto why = [](const std::string& b) {
