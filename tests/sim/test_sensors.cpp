@@ -13,6 +13,7 @@
 #include "robot/kinematics.hpp"
 #include "sim/sensor.hpp"
 #include "sim/trial.hpp"
+#include "loop_theory.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -62,32 +63,11 @@ TEST(PositionSensor, DelaysHoldsAndDrops) {
   EXPECT_LT(std::abs(f - 0.3), 4.0 * std::sqrt(0.3 * 0.7 / samples));
 }
 
-// The loop of these tests: the tip law with J_hat = J on the jacobian plant is, in W,
-// m W'' + c W' = kp (W_d - W_measured), c = kd + the joints' friction seen at W
-// (J_r^-T D J_r^-1, near isotropic at q0 and small beside kd). ki = 0.
-constexpr double kKp = 600.0, kKd = 300.0;
-
+// The loop of these tests (loop_theory.hpp), ki = 0.
 Scene loop_scene() {
-  Scene s = default_scene();
-  s.name = "loop";
-  s.dt = 1e-3;
-  s.controller.kp = kKp;
-  s.controller.ki = 0.0;
-  s.controller.kd = kKd;
+  Scene s = loop_scene_base(0.0);
   s.metrics.tolerance = 5e-4;
-  TrialConfig t;
-  t.name = "t";
-  t.controller = s.controller;
-  s.trials = {t};
   return s;
-}
-
-// c: kd plus the mean friction the joints add at W
-double w_damping(const sim::WorldModel& m) {
-  const Mat3 Jr_inv = m.J_r0.inverse();
-  Mat3 D = Mat3::Zero();
-  for (int j = 0; j < 3; ++j) D(j, j) = m.scene.robot.joint_damping[j];
-  return kKd + (Jr_inv.transpose() * D * Jr_inv).trace() / 3.0;
 }
 
 // Chi-square quantile (Wilson & Hilferty 1931), good to a fraction of a percent at

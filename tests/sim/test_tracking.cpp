@@ -14,38 +14,21 @@
 #include "paper_util.hpp"
 #include "sim/target.hpp"
 #include "sim/trial.hpp"
+#include "loop_theory.hpp"
 
 namespace keyhole::testing {
 namespace {
 
-constexpr double kKp = 600.0, kKd = 300.0;
 constexpr double kV = 2e-3;  // m/s, the ramp's speed
 
+// the loop of loop_theory.hpp
 Scene loop_scene(double ki, double duration) {
-  Scene s = default_scene();
+  Scene s = loop_scene_base(ki);
   s.name = "track";
-  s.dt = 1e-3;
   s.duration = duration;
   s.log_dt = 0.01;
-  s.controller.kp = kKp;
-  s.controller.ki = ki;
-  s.controller.kd = kKd;
-  TrialConfig t;
-  t.name = "t";
-  t.controller = s.controller;
-  s.trials = {t};
   return s;
 }
-
-// the joints' viscous friction seen at W: tau = D qdot = D J_r^-1 W', f = J_r^-T tau
-Mat3 friction_at_w(const sim::WorldModel& m) {
-  const Mat3 Jr_inv = m.J_r0.inverse();
-  Mat3 D = Mat3::Zero();
-  for (int j = 0; j < 3; ++j) D(j, j) = m.scene.robot.joint_damping[j];
-  return Jr_inv.transpose() * D * Jr_inv;
-}
-
-double w_damping(const sim::WorldModel& m) { return kKd + friction_at_w(m).trace() / 3.0; }
 
 // the steady tip error of a ramp at v through damping C at W: J C J^-1 v / kp
 Vec3 ramp_lag(const sim::WorldModel& m, const Mat3& C) {
