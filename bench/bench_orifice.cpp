@@ -75,20 +75,20 @@ TrialConfig adjust_trial(const Scene& s, const std::string& name, ControllerType
 // 10 s, settled 0.5 s in the locked mode before t = 0 (physical orifices). The trial
 // is rebuilt (timer paused) when it ends, so every timed iteration is one step.
 
-const sim::WorldModel& orifice_model(OrificeType type) {
-  static std::map<OrificeType, std::unique_ptr<sim::WorldModel>> models;
+const std::shared_ptr<const sim::WorldModel>& orifice_model(OrificeType type) {
+  static std::map<OrificeType, std::shared_ptr<const sim::WorldModel>> models;
   auto& m = models[type];
   if (!m) {
     Scene s = orifice_scene(type, 10.0, 0.5);
     s.trials.push_back(adjust_trial(s, "step", ControllerType::adaptive, Vec3(0.010, 0.0, 0.0)));
-    m = std::make_unique<sim::WorldModel>(sim::build_model(s));
+    m = sim::make_model(s);
   }
-  return *m;
+  return m;
 }
 
 void sim_step(benchmark::State& state, OrificeType type) {
-  const sim::WorldModel& model = orifice_model(type);
-  const TrialConfig& cfg = model.scene.trials.front();
+  const auto& model = orifice_model(type);
+  const TrialConfig& cfg = model->scene.trials.front();
   const auto diverged = [&](sim::Trial& trial) {
     const sim::TrialResult r = trial.finish();
     if (r.status != sim::Status::diverged) return false;
@@ -128,7 +128,7 @@ void sim_step(benchmark::State& state, OrificeType type) {
   state.counters["rtf"] = benchmark::Counter(kStepDt * static_cast<double>(state.iterations()),
                                              benchmark::Counter::kIsRate);
   state.counters["restarts"] = static_cast<double>(restarts);
-  if (model.orifice.network()) {
+  if (model->orifice.network()) {
     add_work(t->snapshot().tissue);
     const double steps = static_cast<double>(state.iterations());
     state.counters["factor_per_step"] = factorizations / steps;
@@ -141,8 +141,8 @@ void sim_step(benchmark::State& state, OrificeType type) {
 // output.probe_hold (1 s by default) from a snapshot of the settled trial. Reported
 // per probe, with its cost in simulated seconds.
 void BM_probe_foam(benchmark::State& state) {
-  const sim::WorldModel& model = orifice_model(OrificeType::foam);
-  const TrialConfig& cfg = model.scene.trials.front();
+  const auto& model = orifice_model(OrificeType::foam);
+  const TrialConfig& cfg = model->scene.trials.front();
   sim::Trial t(model, cfg);
   if (t.done()) {
     fail(state, "the trial ended while settling");
@@ -153,7 +153,7 @@ void BM_probe_foam(benchmark::State& state) {
     const sim::Probe p = sim::measure_jacobian(model, cfg, at);
     benchmark::DoNotOptimize(p.J.data());
   }
-  state.counters["simulated_s"] = 6.0 * model.scene.probe_hold;
+  state.counters["simulated_s"] = 6.0 * model->scene.probe_hold;
 }
 
 void BM_sim_step_jacobian(benchmark::State& st) { sim_step(st, OrificeType::jacobian); }
@@ -167,7 +167,7 @@ void BM_sim_step_rectal(benchmark::State& st) { sim_step(st, OrificeType::rectal
 // restarted from q0 at rest every 10 s of simulated time so it stays near the pose.
 
 void BM_bullet_step_free_wrist(benchmark::State& state) {
-  const sim::WorldModel& model = orifice_model(OrificeType::foam);
+  const sim::WorldModel& model = *orifice_model(OrificeType::foam);
   robot::ApolloOptions opt;
   opt.wrist_held = false;
   opt.dt = kStepDt;

@@ -55,8 +55,9 @@ Snapshot foam_snapshot() {
   t.controller = s.controller;
   t.controller.type = ControllerType::tip;
   s.trials.push_back(t);
-  const sim::WorldModel model = sim::build_model(s);
-  sim::Trial trial(model, model.scene.trials.front());
+  const auto model_ptr = sim::make_model(s);
+  const sim::WorldModel& model = *model_ptr;
+  sim::Trial trial(model_ptr, model.scene.trials.front());
   const sim::TrialResult result = trial.finish();
   if (result.captures.empty()) throw std::runtime_error("the trial captured no frame");
   Snapshot snap;

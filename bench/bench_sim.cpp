@@ -73,8 +73,8 @@ void sim_step(benchmark::State& state, ControllerType type, bool tracking = fals
     g.frequency_hz = 0.25;
     g.feed_forward = true;
   }
-  const sim::WorldModel model = sim::build_model(s);
-  const TrialConfig& cfg = model.scene.trials.front();
+  const auto model = sim::make_model(s);
+  const TrialConfig& cfg = model->scene.trials.front();
   auto t = std::make_unique<sim::Trial>(model, cfg);
   std::int64_t restarts = 0;
   for (auto _ : state) {

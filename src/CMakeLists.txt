@@ -51,6 +51,7 @@ add_custom_target(keyhole_version_info
 add_library(keyhole_core STATIC
   scene/render_meshes.cpp
   control/controller.cpp
+  control/laws.cpp
   control/estimator.cpp
   control/broyden.cpp
   control/rls.cpp
@@ -71,6 +72,7 @@ add_library(keyhole_core STATIC
   plot/plot.cpp
   sim/run.cpp
   io/outputs.cpp
+  io/execute.cpp
   io/output_dir.cpp
   io/build_info.cpp
   io/sha256.cpp

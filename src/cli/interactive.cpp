@@ -80,13 +80,14 @@ const char* kHelp =
 
 }  // namespace
 
-int interactive(const sim::WorldModel& model, const TrialConfig& cfg, std::istream& in,
-                std::ostream& out) {
+int interactive(const std::shared_ptr<const sim::WorldModel>& model_ptr, const TrialConfig& cfg,
+                std::istream& in, std::ostream& out) {
+  const sim::WorldModel& model = *model_ptr;
   // an open-ended session: only the latest rows stay in memory (the snapshots' trail)
   sim::LogPolicy log;
   log.max_kept = kRecentRows;
   log.recent = true;
-  sim::Trial trial(model, cfg, log);
+  sim::Trial trial(model_ptr, cfg, log);
   trial.unlimited();
   trial.set_mode(Mode::locked);
   std::unique_ptr<render::Renderer> renderer;  // started on the first snapshot

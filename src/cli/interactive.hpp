@@ -9,7 +9,7 @@
 namespace keyhole::cli {
 
 // Runs the session until `quit` or the end of input; returns the exit code (0).
-int interactive(const sim::WorldModel& model, const TrialConfig& cfg, std::istream& in,
+int interactive(const std::shared_ptr<const sim::WorldModel>& model, const TrialConfig& cfg, std::istream& in,
                 std::ostream& out);
 
 }  // namespace keyhole::cli

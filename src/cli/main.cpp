@@ -21,6 +21,7 @@
 
 #include "cli/interactive.hpp"
 #include "io/build_info.hpp"
+#include "io/execute.hpp"
 #include "io/merge.hpp"
 #include "io/output_dir.hpp"
 #include "io/outputs.hpp"
@@ -42,8 +43,6 @@ using namespace keyhole;
 constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
 constexpr int kExitBadInput = 2;
-// rows of each trial kept in memory for plots and snapshot trails (the CSVs get all)
-constexpr std::size_t kKeptRows = 2000;
 
 void print_errors(const SceneError& e) {
   std::cerr << format_diagnostics(e.diagnostics()) << "\n";
@@ -179,71 +178,13 @@ struct ArgError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Where time.duration was given: its --set override (the last wins), else its line in
-// the scene file; the caps' errors point there.
-SourceLoc duration_loc(const std::string& scene_path, const std::vector<std::string>& sets) {
-  for (auto it = sets.rbegin(); it != sets.rend(); ++it)
-    if (it->rfind("time.duration=", 0) == 0) return {"--set " + *it, 1, 1};
-  std::ifstream f(scene_path);
-  std::stringstream text;
-  text << f.rdbuf();
-  std::vector<Diagnostic> diags;
-  const scene::SNode root = scene::parse_tree(text.str(), scene_path, diags);
-  const scene::SNode* time = root.find("time");
-  const scene::SNode* d = time ? time->find("duration") : nullptr;
-  return d ? d->loc : SourceLoc{scene_path, 1, 1};
-}
-
-// The caps on a run's total work (see README, "Outputs"): refused before anything runs.
-struct WorkCaps {
-  double max_steps = 1e9;
-  double max_log_bytes = 2.0 * 1024 * 1024 * 1024;  // 2 GiB
-};
-
-void check_work(const std::vector<Scene>& variants, const WorkCaps& caps, const std::string& scene_path,
-                const std::vector<std::string>& sets) {
-  // every variant of a sweep together
-  const Scene& s = variants.front();
-  sim::WorkEstimate w;
-  double bytes = 0.0;
-  std::size_t trials = 0;
-  for (const Scene& v : variants) {
-    const sim::WorkEstimate e = sim::estimate_work(v);
-    w.steps += e.steps;
-    w.rows += e.rows;
-    bytes += e.rows * static_cast<double>(io::csv_row_bytes_max(v.probe_dt > 0.0, logs_measurements(v)));
-    trials += v.trials.size();
-  }
-  const std::string count = s.campaign.enabled ? "the trial count (trials and campaign.trials_per_controller)"
-                                               : "the trial count (trials)";
-  std::vector<Diagnostic> diags;
-  char b[512];
-  if (w.steps > caps.max_steps) {
-    std::snprintf(b, sizeof b,
-                  "the run needs %.3g physics steps (%zu trials x (time.settle + time.duration)/time.dt, "
-                  "plus the J-measurement holds), above the cap of %.3g: shorten time.duration, "
-                  "raise time.dt, lower %s, or raise the cap with --max-steps",
-                  w.steps, trials, caps.max_steps, count.c_str());
-    diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
-  }
-  if (bytes > caps.max_log_bytes) {
-    std::snprintf(b, sizeof b,
-                  "the run's trial CSVs may take %.3g bytes (%.3g rows x %zu columns, time.duration/"
-                  "output.log_dt per trial), above the cap of %.3g: shorten time.duration, raise "
-                  "output.log_dt, lower %s, or raise the cap with --max-log-bytes",
-                  bytes, w.rows, io::csv_columns(s.probe_dt > 0.0, logs_measurements(s)), caps.max_log_bytes, count.c_str());
-    diags.push_back({duration_loc(scene_path, sets), "time.duration", b});
-  }
-  if (!diags.empty()) throw SceneError(std::move(diags));
-}
-
 int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets,
-                 const WorkCaps& caps) {
+                 const io::WorkCaps& caps) {
   const Scene s = load_scene(scene_path, sets);
   sim::RunPlan plan;
   std::string why;
   if (!sim::plan_run(s, {}, plan, why)) throw ArgError(why);
-  check_work(plan.variants, caps, scene_path, sets);  // what run would refuse, validate refuses
+  io::check_work(plan.variants, caps, scene_path, sets);  // what run would refuse, validate refuses
   for (const Scene& v : plan.variants) (void)sim::build_model(v);
   const std::size_t n = plan.variants.front().trials.size();
   std::cout << scene_path << ": ok (scene '" << s.name << "', ";
@@ -260,42 +201,24 @@ struct RunChoice {
 };
 
 int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
-            const std::string& out_opt, int threads, const WorkCaps& caps, const RunChoice& choice) {
+            const std::string& out_opt, int threads, const io::WorkCaps& caps, const RunChoice& choice) {
   SignalWatch signals;  // first: every thread started later has the signals blocked
   const Scene full = load_scene(scene_path, sets);
-  std::string why;
-  sim::RunPlan plan;
-  if (!sim::plan_run(full, choice.trials, plan, why)) throw ArgError("--trial: " + why);
-  sim::ShardSpec shard;
-  if (!choice.shard.empty() && !sim::parse_shard(choice.shard, shard, why)) throw ArgError("--shard: " + why);
-  const bool sharded = !choice.shard.empty();
-  const bool sweep = full.sweep.enabled;
-  check_work(plan.variants, caps, scene_path, sets);
-  // as the user gave it, for messages
-  const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / full.name).string() : out_opt;
-  const std::filesystem::path out = io::output_target(shown);
-  io::check_target(out);  // before anything runs or is written
-  std::vector<std::unique_ptr<const sim::WorldModel>> models;
-  std::vector<const sim::WorldModel*> model_ptrs;
-  bool any_render = false;
-  for (const Scene& v : plan.variants) {
-    models.push_back(std::make_unique<const sim::WorldModel>(sim::build_model(v)));
-    model_ptrs.push_back(models.back().get());
-    any_render = any_render || v.render.enabled;
-  }
-  // a scene that asks for snapshots needs a renderer: say so before the trials run
-  std::unique_ptr<render::Renderer> renderer;
-  if (any_render && !sharded) renderer = io::require_renderer();
+  io::RunRequest req;
+  req.scene_path = scene_path;
+  req.overrides = sets;
+  req.trials = choice.trials;
+  req.shard = choice.shard;
+  req.out = out_opt;
+  req.threads = threads;
+  req.caps = caps;
+  req.cancel = &signals.cancel();
   const bool tty = isatty(STDERR_FILENO) != 0;
-  sim::RunOptions run;
-  run.threads = threads;
-  run.cancel = &signals.cancel();
-  run.max_kept = kKeptRows;
   const auto started = std::chrono::steady_clock::now();
   if (tty || choice.progress_every > 0) {
     // a bar redrawn in place on a terminal; elsewhere (with --progress N) one line
     // every N trials
-    run.progress = [tty, every = choice.progress_every, started](std::size_t done, std::size_t total) {
+    req.progress = [tty, every = choice.progress_every, started](std::size_t done, std::size_t total) {
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       const double rate = s > 0.0 ? static_cast<double>(done) / s : 0.0;
       const double eta = rate > 0.0 ? static_cast<double>(total - done) / rate : 0.0;
@@ -313,68 +236,25 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
       }
     };
   }
-  // the one list of work units; a shard takes its share of it
-  std::vector<sim::WorkUnit> units;
-  for (std::size_t i = 0; i < plan.units.size(); ++i)
-    if (!sharded || sim::in_shard(i, shard)) units.push_back(plan.units[i]);
-  std::vector<std::vector<sim::TrialResult>> results(plan.variants.size());
-  std::size_t snapshots = 0;
-  std::vector<std::string> warnings;
+  io::RunReport rep;
   try {
-    // the output phase starts here: trial CSVs stream into the staging folder
-    io::Staging staging(out);
-    for (const std::string& d : plan.dirs) std::filesystem::create_directories(staging.dir() / d / "trials");
-    run.sink = [&](std::size_t i) -> std::unique_ptr<sim::SampleSink> {
-      const sim::WorkUnit& u = units[i];
-      const Scene& v = plan.variants[u.variant];
-      return std::make_unique<io::CsvSink>(staging.dir() / plan.dirs[u.variant] / "trials" / (v.trials[u.trial].name + ".csv"),
-                                           staging.faults(), v.probe_dt > 0.0, logs_measurements(v));
-    };
-    run.close_sink = [](std::size_t, sim::SampleSink& sink) { static_cast<io::CsvSink&>(sink).close(); };
-    std::vector<sim::TrialResult> flat = sim::run_units(model_ptrs, units, run);
-    for (std::size_t i = 0; i < units.size(); ++i) results[units[i].variant].push_back(std::move(flat[i]));
-    for (std::size_t v = 0; v < plan.variants.size(); ++v) {
-      if (sharded) {
-        io::stage_shard_results(staging, results[v], plan.dirs[v]);
-        continue;
-      }
-      io::OutputOptions opts;
-      opts.renderer = renderer.get();
-      opts.model = model_ptrs[v];
-      std::size_t n = 0;
-      opts.snapshots_written = &n;
-      for (auto& w : io::stage_outputs(staging, plan.variants[v], results[v], opts, false, plan.dirs[v]))
-        if (std::find(warnings.begin(), warnings.end(), w) == warnings.end()) warnings.push_back(w);
-      snapshots += n;
-    }
-    if (sweep) {
-      for (std::size_t v = 0; v < plan.variants.size(); ++v)
-        staging.write_file(std::filesystem::path(plan.dirs[v]) / io::kResolvedName,
-                           resolved_yaml_render(*full.sweep.variants[v].scene));
-      if (!sharded) {
-        const std::vector<std::string> w = io::stage_sweep_table(staging, full, results);
-        warnings.insert(warnings.end(), w.begin(), w.end());
-      }
-    }
-    staging.write_file(io::kResolvedName, resolved_yaml_render(full));
-    io::RunInfo info;
-    info.scene_file = scene_path;
-    info.overrides = sets;
-    info.trials = choice.trials;
-    info.threads = threads;
-    if (sharded) info.shard = shard;
-    info.units = units.size();
-    info.total_units = plan.units.size();
-    io::stage_run_record(staging, info);
-    if (signals.cancel().load()) throw sim::Cancelled{};
-    staging.commit();
+    rep = io::execute_run(full, req);
   } catch (const sim::Cancelled&) {
+    const std::string shown = out_opt.empty() ? (std::filesystem::path("out") / full.name).string() : out_opt;
     std::cerr << "keyhole: interrupted; " << shown << " left as it was\n";
     return signals.exit_code();
   }
+  const std::vector<std::string>& warnings = rep.warnings;
+  const bool sharded = rep.shard.has_value();
+  const bool sweep = full.sweep.enabled;
+  const std::string& shown = rep.shown;
+  const auto& results = rep.results;
+  const auto& plan = rep.plan;
+  const auto& units = rep.units;
+  const std::size_t snapshots = rep.snapshots;
   for (const auto& w : warnings) std::cerr << "keyhole: warning: " << w << "\n";
   if (sharded) {
-    std::cout << "keyhole: scene '" << full.name << "': shard " << shard.k << "/" << shard.n << ": wrote " << shown
+    std::cout << "keyhole: scene '" << full.name << "': shard " << rep.shard->k << "/" << rep.shard->n << ": wrote " << shown
               << " (" << units.size() << " of " << plan.units.size()
               << " trials; put the shards together with keyhole merge)\n";
     if (!sweep)
@@ -430,7 +310,7 @@ TrialConfig start_pose(const Scene& s, const std::string& name) {
 int cmd_probe(const std::string& scene_path, const std::vector<std::string>& sets,
               const std::string& trial_name, const std::string& out_file) {
   const Scene s = load_scene(scene_path, sets);
-  const sim::WorldModel m = sim::build_model(s);
+  const auto m = sim::make_model(s);
   const TrialConfig start = start_pose(s, "start");
   const TrialConfig* cfg = trial_name.empty() ? &start : &named_trial(s, trial_name);
   sim::Trial trial(m, *cfg);
@@ -484,7 +364,7 @@ int cmd_render(const std::string& scene_path, const std::vector<std::string>& se
 int cmd_interactive(const std::string& scene_path, const std::vector<std::string>& sets,
                     const std::string& trial_name) {
   const Scene s = load_scene(scene_path, sets);
-  const sim::WorldModel m = sim::build_model(s);
+  const auto m = sim::make_model(s);
   const TrialConfig start = start_pose(s, "session");
   const TrialConfig* cfg = trial_name.empty() ? &start : &named_trial(s, trial_name);
   return cli::interactive(m, *cfg, std::cin, std::cout);
@@ -506,7 +386,7 @@ int main(int argc, char** argv) {
   run->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
   run->add_option("--threads", threads, "trials run in parallel (outputs do not depend on it)")
       ->check(CLI::Range(1, 256));
-  WorkCaps caps;
+  io::WorkCaps caps;
   run->add_option("--max-steps", caps.max_steps,
                   "refuse a run of more physics steps than this, all trials together (default 1e9)")
       ->check(CLI::PositiveNumber);
@@ -583,6 +463,9 @@ int main(int argc, char** argv) {
     print_errors(e);
     return kExitBadInput;
   } catch (const ArgError& e) {
+    std::cerr << "keyhole: error: " << escape(e.what()) << "\n";
+    return kExitBadInput;
+  } catch (const io::RunArgumentError& e) {
     std::cerr << "keyhole: error: " << escape(e.what()) << "\n";
     return kExitBadInput;
   } catch (const io::OutputRefused& e) {

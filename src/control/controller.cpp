@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "control/laws.hpp"
+
 namespace keyhole::control {
 
 ControllerParams make_params(const ControllerConfig& c, double dt) {
@@ -40,9 +42,13 @@ Command control_locked(const ControllerParams& p, ControllerState& s, const Vec3
   return pi_at_wrist(p, s, s.W_d - W, Wdot);
 }
 
-Command control_adjust(const ControllerParams& p, ControllerState& s, const Vec3& W,
-                       const Vec3& Wdot, const Vec3& T) {
-  if (p.type == ControllerType::wrist) return pi_at_wrist(p, s, s.W_d - W, Wdot);
+Command wrist_law(const ControllerParams& p, ControllerState& s, const Vec3& W, const Vec3& Wdot,
+                  const Vec3&) {
+  return pi_at_wrist(p, s, s.W_d - W, Wdot);
+}
+
+Command tip_law(const ControllerParams& p, ControllerState& s, const Vec3& /*W*/, const Vec3& Wdot,
+                const Vec3& T) {
   // eq. 6: the tip error brought back to W through the estimate J_hat
   const SolveResult r = guarded_solve(s.est.J_hat, s.T_d - T);
   // feed-forward: the damping acts on W's velocity less the one that follows the
@@ -51,6 +57,12 @@ Command control_adjust(const ControllerParams& p, ControllerState& s, const Vec3
   Command c = pi_at_wrist(p, s, r.x, ff ? Vec3(Wdot - guarded_solve(s.est.J_hat, s.T_d_dot).x) : Wdot);
   c.solve = r.kind;
   return c;
+}
+
+Command control_adjust(const ControllerParams& p, ControllerState& s, const Vec3& W,
+                       const Vec3& Wdot, const Vec3& T) {
+  const AdjustLaw f = law(p.type).adjust;
+  return f ? f(p, s, W, Wdot, T) : Command{};
 }
 
 }  // namespace keyhole::control

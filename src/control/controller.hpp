@@ -57,8 +57,9 @@ Command pi_at_wrist(const ControllerParams& p, ControllerState& s, const Vec3& e
 Command control_locked(const ControllerParams& p, ControllerState& s, const Vec3& W,
                        const Vec3& Wdot);
 
-// Adjust mode with the trial's law: wrist (eq. 3 with eq. 5), tip and adaptive
-// (eq. 6; the adaptive estimate must have run first, see estimate()).
+// Adjust mode with the trial's law, from the table of control/laws.def: wrist (eq. 3
+// with eq. 5), tip and adaptive (eq. 6; the adaptive estimate must have run first, see
+// estimate()). An external controller's law is outside: this returns no force.
 Command control_adjust(const ControllerParams& p, ControllerState& s, const Vec3& W,
                        const Vec3& Wdot, const Vec3& T);
 

@@ -89,6 +89,7 @@ const char* controller_colour(ControllerType c) {
     case ControllerType::tip: return "#1f77b4";
     case ControllerType::adaptive: return "#d62728";
     case ControllerType::wrist: return "#2ca02c";
+    default: break;  // a law added to control/laws.def
   }
   return "#404040";
 }
@@ -98,6 +99,7 @@ std::string controller_caption(ControllerType c) {
     case ControllerType::tip: return "tip (fixed J_hat)";
     case ControllerType::adaptive: return "adaptive (Broyden)";
     case ControllerType::wrist: return "wrist (W impedance)";
+    default: break;
   }
   return to_string(c);
 }

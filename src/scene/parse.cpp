@@ -10,6 +10,7 @@
 #include <initializer_list>
 #include <limits>
 #include <map>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -184,6 +185,9 @@ class Reader {
 
   // Index of the name written, or -1 (with an error).
   int choice(const SNode& n, const std::string& path, std::initializer_list<const char*> names) {
+    return choice(n, path, std::span<const char* const>(names.begin(), names.size()));
+  }
+  int choice(const SNode& n, const std::string& path, std::span<const char* const> names) {
     std::string list;
     int i = 0;
     for (const char* name : names) {
@@ -667,9 +671,15 @@ class Reader {
       } else {
         c.controllers.clear();
         for (std::size_t i = 0; i < v->items.size(); ++i) {
-          const int k = choice(v->items[i], join(join(path, "controllers"), i), {"wrist", "tip", "adaptive"});
+          const int k = choice(v->items[i], join(join(path, "controllers"), i), kControllerNames);
           if (k < 0) continue;
           const auto t = static_cast<ControllerType>(k);
+          if (t == ControllerType::external) {
+            error(v->items[i].loc, join(join(path, "controllers"), i),
+                  "a campaign runs the built-in laws; an external controller is driven from Python "
+                  "(keyhole.run_trial), one trial at a time");
+            continue;
+          }
           if (std::find(c.controllers.begin(), c.controllers.end(), t) != c.controllers.end())
             error(v->items[i].loc, join(join(path, "controllers"), i), "listed twice");
           else
@@ -685,7 +695,7 @@ class Reader {
   void controller(const SNode& n, const std::string& path, ControllerConfig& c) {
     if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden", "estimator"})) return;
     if (const SNode* t = n.find("type")) {
-      const int k = choice(*t, join(path, "type"), {"wrist", "tip", "adaptive"});
+      const int k = choice(*t, join(path, "type"), kControllerNames);
       if (k >= 0) c.type = static_cast<ControllerType>(k);
     }
     if (const SNode* v = n.find("kp")) number(*v, join(path, "kp"), closed(0, 1e5), c.kp);

@@ -99,12 +99,8 @@ const char* to_string(OrificeType t) {
 }
 
 const char* to_string(ControllerType t) {
-  switch (t) {
-    case ControllerType::wrist: return "wrist";
-    case ControllerType::tip: return "tip";
-    case ControllerType::adaptive: return "adaptive";
-  }
-  return "?";
+  const auto i = static_cast<std::size_t>(t);
+  return i < std::size(kControllerNames) ? kControllerNames[i] : "?";
 }
 
 const char* to_string(Increment i) {

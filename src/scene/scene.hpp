@@ -61,7 +61,18 @@ class SceneError : public std::runtime_error {
 };
 
 enum class OrificeType { jacobian, fulcrum, foam, rectal };
-enum class ControllerType { wrist, tip, adaptive };
+// one id per line of control/laws.def (the table of controllers)
+enum class ControllerType {
+#define KEYHOLE_LAW(id, name, caption, law, estimates) id,
+#include "control/laws.def"
+#undef KEYHOLE_LAW
+};
+// every controller.type, in the table's order
+inline constexpr const char* kControllerNames[] = {
+#define KEYHOLE_LAW(id, name, caption, law, estimates) name,
+#include "control/laws.def"
+#undef KEYHOLE_LAW
+};
 enum class Increment { consecutive, accumulated };
 // How the adaptive law estimates J (see README, "Estimators")
 enum class EstimatorType { fixed, broyden, rls, kalman, dynamic_broyden };

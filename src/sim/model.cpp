@@ -22,4 +22,8 @@ WorldModel build_model(const Scene& scene) {
   return m;
 }
 
+std::shared_ptr<const WorldModel> make_model(const Scene& scene) {
+  return std::make_shared<const WorldModel>(build_model(scene));
+}
+
 }  // namespace keyhole::sim

@@ -2,6 +2,8 @@
 // Trials read it concurrently and never change it.
 #pragma once
 
+#include <memory>
+
 #include "orifice/orifice.hpp"
 #include "robot/kinematics.hpp"
 #include "scene/scene.hpp"
@@ -24,5 +26,7 @@ struct WorldModel {
 // Throws SceneError (located at the robot keys) when the start pose is unusable,
 // e.g. J_r singular at q0.
 WorldModel build_model(const Scene& scene);
+// The same, shared: what a Trial holds (it keeps its model alive).
+std::shared_ptr<const WorldModel> make_model(const Scene& scene);
 
 }  // namespace keyhole::sim

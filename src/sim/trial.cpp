@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+
+#include "control/laws.hpp"
 
 namespace keyhole::sim {
 
@@ -41,8 +44,20 @@ void Trial::build(const robot::Joints& q) {
   plant_.T0 = model_.T0;
 }
 
-Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log)
-    : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt), log_policy_(log) {
+namespace {
+// a non-owning handle for the synchronous calls whose caller keeps the model alive
+std::shared_ptr<const WorldModel> borrowed(const WorldModel& m) {
+  return std::shared_ptr<const WorldModel>(std::shared_ptr<const WorldModel>(), &m);
+}
+}  // namespace
+
+Trial::Trial(std::shared_ptr<const WorldModel> model_ptr, TrialConfig cfg_in, const LogPolicy& log,
+             std::optional<std::uint64_t> seed)
+    : model_ptr_(std::move(model_ptr)), model_(*model_ptr_), cfg_(std::move(cfg_in)),
+      seed_(seed.value_or(model_.scene.seed)), mode_(Mode::locked), dt_(model_.scene.dt),
+      log_policy_(log) {
+  const WorldModel& model = model_;
+  const TrialConfig& cfg = cfg_;
   const Scene& sc = model.scene;
   build(model.q0);
   params_ = control::make_params(cfg.controller, dt_);
@@ -73,9 +88,10 @@ Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& l
   start_clock();
 }
 
-Trial::Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& from,
+Trial::Trial(std::shared_ptr<const WorldModel> model_ptr, TrialConfig cfg_in, const Snapshot& from,
              const Vec3& W_hold, const control::ControllerParams& gains)
-    : model_(model), cfg_(cfg), mode_(Mode::locked), dt_(model.scene.dt) {
+    : model_ptr_(std::move(model_ptr)), model_(*model_ptr_), cfg_(std::move(cfg_in)),
+      seed_(model_.scene.seed), mode_(Mode::locked), dt_(model_.scene.dt) {
   build(from.q);
   arm_->set_state(from.q, from.qd);
   tissue_ = from.tissue;
@@ -194,13 +210,13 @@ void Trial::start_clock() {
   if (tracked_) {
     tracking_ = TrackingAccumulator(sc.metrics.tolerance, sc.duration);
     if (sc.sensors.target.enabled) {
-      target_sensor_ = PositionSensor(sc.sensors.target, dt_, {sc.seed, noise_trial_id(cfg_), kStreamTarget});
+      target_sensor_ = PositionSensor(sc.sensors.target, dt_, {seed_, noise_trial_id(cfg_), kStreamTarget});
       target_sensor_.start(0, target_true_);
     }
     target_held_ = sc.sensors.target.enabled ? target_sensor_.held() : target_true_;
   }
   if (sc.sensors.tip.enabled) {
-    tip_sensor_ = PositionSensor(sc.sensors.tip, dt_, {sc.seed, noise_trial_id(cfg_), kStreamTip});
+    tip_sensor_ = PositionSensor(sc.sensors.tip, dt_, {seed_, noise_trial_id(cfg_), kStreamTip});
     tip_sensor_.start(0, T_);
   }
   measure();
@@ -334,18 +350,44 @@ void Trial::target() {
 }
 
 void Trial::estimate() {
-  if (mode_ == Mode::adjust && params_.type == ControllerType::adaptive) {
+  if (mode_ == Mode::adjust && control::law(params_.type).estimates) {
     control::estimate(params_.estimator, ctrl_.est, Wm_, Tm_);
   }
+  // an estimate from outside replaces the scene's for this step's law
+  if (pending_ && pending_->J_hat) ctrl_.est.J_hat = *pending_->J_hat;
 }
 
 void Trial::control() {
   switch (mode_) {
     case Mode::free: cmd_ = control::Command{}; break;
     case Mode::locked: cmd_ = control::control_locked(params_, ctrl_, Wm_, Wdot_); break;
-    case Mode::adjust: cmd_ = control::control_adjust(params_, ctrl_, Wm_, Wdot_, Tm_); break;
+    case Mode::adjust:
+      if (control::law(params_.type).adjust) {
+        cmd_ = control::control_adjust(params_, ctrl_, Wm_, Wdot_, Tm_);
+      } else if (pending_ && pending_->f_W) {
+        // an external force at W: no PI (its integral stays as it was)
+        cmd_ = control::Command{};
+        cmd_.f = *pending_->f_W;
+      } else {
+        // an external target for the PI at W (step() checked that one was given)
+        ctrl_.W_d = *pending_->W_d;
+        cmd_ = control::pi_at_wrist(params_, ctrl_, ctrl_.W_d - Wm_, Wdot_);
+      }
+      break;
   }
   if (cmd_.solve == control::SolveKind::damped) ++result_.damped_solves;
+}
+
+bool Trial::needs_command() const {
+  return mode_ == Mode::adjust && !settling_ && !control::law(params_.type).adjust;
+}
+
+void Trial::set_command(const ExternalCommand& c) {
+  if (c.f_W && c.W_d) throw std::invalid_argument("give f_W or W_d, not both");
+  if (c.f_W && !c.f_W->allFinite()) throw std::invalid_argument("f_W is not finite");
+  if (c.W_d && !c.W_d->allFinite()) throw std::invalid_argument("W_d is not finite");
+  if (c.J_hat && !c.J_hat->allFinite()) throw std::invalid_argument("J_hat is not finite");
+  pending_ = c;
 }
 
 void Trial::actuate() {
@@ -424,6 +466,9 @@ void Trial::log() {
     s.W_d = W_;
   } else if (mode_ == Mode::locked || params_.type == ControllerType::wrist) {
     s.W_d = ctrl_.W_d;
+  } else if (!control::law(params_.type).adjust) {
+    // an external command: its W target, or none (W itself) under a force
+    s.W_d = pending_ && pending_->f_W ? Wm_ : ctrl_.W_d;
   } else {
     s.W_d = Wm_ + control::guarded_solve(ctrl_.est.J_hat, ctrl_.T_d - Tm_).x;
   }
@@ -464,11 +509,17 @@ void Trial::log() {
 }
 
 bool Trial::step() {
-  if (done_) return false;
-  if (k_ >= steps_) {
-    done_ = true;
+  if (done_) {
+    pending_.reset();
     return false;
   }
+  if (k_ >= steps_) {
+    done_ = true;
+    pending_.reset();
+    return false;
+  }
+  if (needs_command() && !(pending_ && (pending_->f_W || pending_->W_d)))
+    throw std::logic_error("controller.type external: the step needs a command (a force f_W or a wrist target W_d)");
   estimate();
   control();
   actuate();
@@ -493,6 +544,7 @@ bool Trial::step() {
     }
   }
   if (k_ >= steps_) done_ = true;
+  pending_.reset();
   return !done_;
 }
 
@@ -505,7 +557,7 @@ void Trial::capture() {
 
 void Trial::probe_now() {
   // the holds run on their own Trials built from a snapshot: nothing of this one moves
-  probe_ = measure_jacobian(model_, cfg_, snapshot());
+  probe_ = measure_jacobian(model_ptr_, cfg_, snapshot());
   probe_t_ = time();
 }
 
@@ -526,34 +578,44 @@ double Trial::energy() const {
   return v + arm_->kinetic_energy() + orifice::energy(model_.orifice, tissue_, shaft_);
 }
 
+void Trial::complete(TrialResult& r, const std::optional<Sample>& unkept) const {
+  if (tracked_) r.tracking = tracking_.result();
+  if (unkept) r.log.push_back(*unkept);  // the last row is always kept
+  r.end_time = r.log.empty() ? 0.0 : r.log.back().t;
+  r.metrics = metrics_.result();
+  r.final_J_hat = ctrl_.est.J_hat;
+  r.J_hat_updates = ctrl_.est.updates;
+  if (probe_every_ && probe_) {
+    r.probe_final = probe_;
+    r.probe_final_t = probe_t_;
+  }
+  if (r.status != Status::diverged) {
+    const bool ok = r.metrics.convergence_time.has_value() &&
+                    r.metrics.final_error <= model_.scene.metrics.tolerance;
+    r.status = ok ? Status::converged : Status::not_converged;
+  } else {
+    r.metrics.convergence_time.reset();
+    for (auto& c : r.metrics.convergence_at) c.reset();
+  }
+}
+
 TrialResult Trial::finish() {
   while (step()) {
   }
-  if (tracked_) result_.tracking = tracking_.result();
-  if (unkept_) result_.log.push_back(*unkept_);  // the last row is always kept
+  complete(result_, unkept_);
   unkept_.reset();
-  result_.end_time = result_.log.empty() ? 0.0 : result_.log.back().t;
-  result_.metrics = metrics_.result();
-  result_.final_J_hat = ctrl_.est.J_hat;
-  result_.J_hat_updates = ctrl_.est.updates;
-  if (probe_every_ && probe_) {
-    result_.probe_final = probe_;
-    result_.probe_final_t = probe_t_;
-  }
-  if (result_.status != Status::diverged) {
-    const bool ok = result_.metrics.convergence_time.has_value() &&
-                    result_.metrics.final_error <= model_.scene.metrics.tolerance;
-    result_.status = ok ? Status::converged : Status::not_converged;
-  } else {
-    result_.metrics.convergence_time.reset();
-    for (auto& c : result_.metrics.convergence_at) c.reset();
-  }
   return std::move(result_);
+}
+
+TrialResult Trial::result() const {
+  TrialResult r = result_;
+  complete(r, unkept_);
+  return r;
 }
 
 TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log,
                       const std::atomic<bool>* cancel) {
-  Trial t(model, cfg, log);
+  Trial t(borrowed(model), cfg, log);
   Probe p;
   const bool measured = !t.done();
   // with output.probe_dt the trial probed t = 0 already, from the same state
@@ -579,6 +641,12 @@ control::ControllerParams probe_hold_gains() {
 }
 
 Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at) {
+  return measure_jacobian(borrowed(model), cfg, at);
+}
+
+Probe measure_jacobian(const std::shared_ptr<const WorldModel>& model_ptr, const TrialConfig& cfg,
+                       const Snapshot& at) {
+  const WorldModel& model = *model_ptr;
   const control::ControllerParams hold = probe_hold_gains();
   constexpr double h = 1e-3;        // m
   const double hold_time = model.scene.probe_hold;  // s
@@ -591,7 +659,7 @@ Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Sn
     Vec3 Wp[2], Tp[2];
     for (int side = 0; side < 2; ++side) {
       const Vec3 target = W0 + (side == 0 ? h : -h) * Vec3::Unit(k);
-      Trial t(model, cfg, at, target, hold);
+      Trial t(model_ptr, cfg, at, target, hold);
       const auto n = std::llround(hold_time / model.scene.dt);
       for (std::int64_t i = 0; i < n && !t.done(); ++i) t.step();
       Wp[side] = t.wrist();

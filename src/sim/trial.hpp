@@ -106,6 +106,14 @@ struct TrialResult {
   std::vector<Capture> captures;     // at the scene's render times that the trial reached
 };
 
+// A command from outside the scene's controller for one step (the Python binding's
+// trial.step(f_W=..., W_d=..., J_hat=...)); see Trial::set_command.
+struct ExternalCommand {
+  std::optional<Vec3> f_W;    // N, force at W, added to gravity compensation
+  std::optional<Vec3> W_d;    // m, target of the scene's PI at W (eq. 3)
+  std::optional<Mat3> J_hat;  // replaces the estimate the scene's tip law uses
+};
+
 // Everything needed to restart the physics from an instant (the full tissue state:
 // nodes, creep arms, friction stick points).
 struct Snapshot {
@@ -114,25 +122,53 @@ struct Snapshot {
   Vec3 f_integral = Vec3::Zero();  // N, the PI's integral force ki * int(eps)
 };
 
+// A trial shares its model (never copied: trials of one scene read the same one) and
+// keeps it alive, so the model can outlive whoever built it (a Python Scene dropped
+// while its Trial runs).
 class Trial {
  public:
   // Settles in the locked mode at W0 + start_offset for time.settle, then t = 0.
-  Trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log = {});
+  // `seed`, when given, replaces the scene's seed for this trial's sensor noise.
+  Trial(std::shared_ptr<const WorldModel> model, TrialConfig cfg, const LogPolicy& log = {},
+        std::optional<std::uint64_t> seed = {});
   // A locked hold of W_hold from a snapshot, with the given gains (probe moves).
-  Trial(const WorldModel& model, const TrialConfig& cfg, const Snapshot& from, const Vec3& W_hold,
-        const control::ControllerParams& gains);
+  Trial(std::shared_ptr<const WorldModel> model, TrialConfig cfg, const Snapshot& from,
+        const Vec3& W_hold, const control::ControllerParams& gains);
   ~Trial();
   Trial(const Trial&) = delete;
   Trial& operator=(const Trial&) = delete;
 
   // Advances one dt; false once the trial has ended (duration reached or diverged).
+  // The step is the seam for a controller outside the scene, as MuJoCo's mj_step1 /
+  // mj_step2: read the state (the accessors below), set_command(), step(). Throws
+  // std::logic_error, changing nothing, when the trial needs a command (an external
+  // controller in adjust mode) and none was set.
   bool step();
+  // The command for the next step() only: a force at W or a target for the PI at W
+  // (one of them, for controller.type external; other laws ignore them), and/or a
+  // J_hat for the tip law. Throws std::invalid_argument, changing nothing, for a
+  // non-finite value or both f_W and W_d.
+  void set_command(const ExternalCommand& c);
+  // step() needs a command first: an external controller in adjust mode
+  bool needs_command() const;
   bool done() const { return done_; }
   double time() const { return static_cast<double>(k_) * dt_; }
   // Runs to the end and returns the result (the trial cannot be stepped after).
   TrialResult finish();
+  // The result of the steps so far, finished as finish() would (the trial goes on).
+  TrialResult result() const;
 
+  const WorldModel& model() const { return model_; }
+  const std::shared_ptr<const WorldModel>& model_ptr() const { return model_ptr_; }
+  const TrialConfig& config() const { return cfg_; }
   const Vec3& wrist() const { return W_; }
+  const Vec3& wrist_velocity() const { return Wdot_; }
+  const Vec3& wrist_measured() const { return Wm_; }
+  const Vec3& tip_measured() const { return Tm_; }
+  const robot::Joints& joint_velocities() const { return qd_; }
+  // m s, the PI's integral of eps_W (its force is ki times it)
+  const Vec3& integral() const { return ctrl_.integral; }
+  const control::ControllerParams& gains() const { return params_; }
   const Vec3& tip() const { return T_; }
   const Vec3& orifice_force() const { return load_.F; }
   const robot::ApolloSim& arm() const { return *arm_; }
@@ -154,6 +190,7 @@ class Trial {
   // Lifts the duration limit (an open-ended session).
   void unlimited();
   const Vec3& target() const { return ctrl_.T_d; }
+  const Vec3& tip_target() const { return ctrl_.T_d; }  // T_d (target() is also a stage)
   const Mat3& J_hat() const { return ctrl_.est.J_hat; }
   const robot::Joints& joints() const { return q_; }
   // The current state as a capture, and the result so far (for drawing).
@@ -174,6 +211,9 @@ class Trial {
   void orifice();    // the tissue's step and its load on the shaft
   void integrate();  // the arm under motor, tissue and hand torques, one Bullet step
   void log();
+  // the finishing touches of a result (last row, metrics, status), shared by finish()
+  // and result()
+  void complete(TrialResult& r, const std::optional<Sample>& unkept) const;
   void stop(const std::string& reason);
   void build(const robot::Joints& q);  // arm, tissue and plant at q
   control::ControllerParams enter_hold();
@@ -183,8 +223,11 @@ class Trial {
   void capture();
   void probe_now();  // J measured on a copy of the current state (output.probe_dt)
 
-  const WorldModel& model_;
-  const TrialConfig& cfg_;
+  std::shared_ptr<const WorldModel> model_ptr_;
+  const WorldModel& model_;  // *model_ptr_
+  TrialConfig cfg_;
+  std::uint64_t seed_ = 0;   // of the sensors' noise
+  std::optional<ExternalCommand> pending_;  // for the next step() (set_command)
   std::unique_ptr<robot::ApolloSim> arm_;
   orifice::JacobianPlant plant_;
   orifice::OrificeState tissue_;
@@ -235,7 +278,7 @@ class Trial {
 struct Cancelled {};
 
 // Runs one trial (and its J measurement at t = 0). `cancel`, when given, is polled
-// every step.
+// every step. The caller keeps `model` alive for the call.
 TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg, const LogPolicy& log = {},
                       const std::atomic<bool>* cancel = nullptr);
 
@@ -247,6 +290,9 @@ control::ControllerParams probe_hold_gains();
 
 // Measures J at the snapshot: W moved by +-h along each axis, each hold settled for
 // the scene's output.probe_hold.
+// The caller keeps `model` alive for the call.
 Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at);
+Probe measure_jacobian(const std::shared_ptr<const WorldModel>& model, const TrialConfig& cfg,
+                       const Snapshot& at);
 
 }  // namespace keyhole::sim

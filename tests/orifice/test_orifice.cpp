@@ -22,11 +22,11 @@ double line_distance(const Vec3& A, const Vec3& W, const Vec3& T) {
   return (d - u.dot(d) * u).norm();
 }
 
-sim::Probe probe_at(const sim::WorldModel& m, const Vec3& offset) {
+sim::Probe probe_at(const std::shared_ptr<const sim::WorldModel>& m, const Vec3& offset) {
   TrialConfig t;
   t.name = "probe";
   t.mode = Mode::locked;
-  t.controller = m.scene.controller;
+  t.controller = m->scene.controller;
   t.start_offset = offset;
   sim::Trial trial(m, t);
   return sim::measure_jacobian(m, t, trial.snapshot());
@@ -34,7 +34,7 @@ sim::Probe probe_at(const sim::WorldModel& m, const Vec3& offset) {
 
 TEST(Fulcrum, MeasuredJacobianIsTheLeverModel) {
   const Scene s = load_scene(scene_path("scenes/orifices/fulcrum.yaml"));
-  const sim::WorldModel m = sim::build_model(s);
+  const auto m = sim::make_model(s);
   const sim::Probe p = probe_at(m, Vec3::Zero());
   const double d = (p.T - s.orifice.point).norm(), L = (p.T - p.W).norm();
   const double lever = -d / (L - d);
@@ -71,7 +71,7 @@ TEST(Foam, PivotMovesWithTheLoadWithinTheBand) {
   const Scene s = load_scene(scene_path("scenes/paper/experiment.yaml"),
                              {"time.duration=25", "campaign.trials_per_controller=4",
                               "campaign.controllers=[tip]"});
-  const sim::WorldModel m = sim::build_model(s);
+  const auto m = sim::make_model(s);
   double lo = 1e9, hi = -1e9;
   const Vec3 a = s.orifice.axis;
   for (const auto& t : s.trials) {
@@ -98,7 +98,7 @@ TEST(Foam, PivotMovesWithTheLoadWithinTheBand) {
 
 TEST(Rectal, InsertionPointMovesAndJIsFullAndPoseDependent) {
   const Scene s = load_scene(scene_path("scenes/orifices/rectal.yaml"));
-  const sim::WorldModel m = sim::build_model(s);
+  const auto m = sim::make_model(s);
   // a sweep of the biopsy workspace: the wrist 20 mm across and along the channel
   const Vec3 sweep[] = {Vec3(0, 0, 0),       Vec3(0.02, 0, 0),  Vec3(-0.02, 0, 0),
                         Vec3(0, 0, 0.02),    Vec3(0, 0, -0.02), Vec3(0, 0.02, 0),
@@ -160,7 +160,7 @@ EnergyRun run_actuators_off(OrificeType type, bool tissue) {
   t.mode = Mode::free;
   t.controller = s.controller;
   s.trials = {t};
-  const sim::WorldModel m = sim::build_model(s);
+  const auto m = sim::make_model(s);
   sim::Trial trial(m, s.trials[0]);
   EnergyRun r;
   r.e0 = r.lowest = trial.energy();
@@ -571,7 +571,7 @@ TEST(Settle, EveryPhysicalSceneIsAtRestAfterSettling) {
   for (const char* f : {"scenes/orifices/fulcrum.yaml", "scenes/orifices/foam.yaml", "scenes/orifices/rectal.yaml"}) {
     const Scene s = load_scene(scene_path(f), {"time.duration=10", "render.times=[0]",
                                                "trials=[{name: hold, delta_T: [0, 0, 0], mode: locked}]"});
-    const sim::WorldModel m = sim::build_model(s);
+    const auto m = sim::make_model(s);
     sim::Trial trial(m, s.trials[0]);
     const Vec3 T0 = trial.tip();
     const sim::TrialResult r = trial.finish();

@@ -577,7 +577,7 @@ controller:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {4, 9, "controller.type", "expected one of wrist, tip, adaptive, got 'pid'"}));
+)", {4, 9, "controller.type", "expected one of wrist, tip, adaptive, external, got 'pid'"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 trials:

@@ -73,7 +73,7 @@ TEST(Log, StreamedCsvIsTheFullLogAndTheCopyIsThinned) {
 
 TEST(Log, RecentWindowStaysBoundedInAnOpenEndedTrial) {
   const Scene s = log_scene();
-  const sim::WorldModel m = sim::build_model(s);
+  const auto m = sim::make_model(s);
   sim::LogPolicy log;
   log.max_kept = 20;
   log.recent = true;

@@ -1,0 +1,17 @@
+#include "control/laws.hpp"
+
+namespace keyhole::control {
+
+namespace {
+constexpr Law kLaws[] = {
+#define KEYHOLE_LAW(id, name, caption, law, estimates) {ControllerType::id, name, caption, law, estimates},
+#include "control/laws.def"
+#undef KEYHOLE_LAW
+};
+}  // namespace
+
+std::span<const Law> laws() { return kLaws; }
+
+const Law& law(ControllerType t) { return kLaws[static_cast<std::size_t>(t)]; }
+
+}  // namespace keyhole::control
