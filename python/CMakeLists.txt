@@ -1,0 +1,26 @@
+# The `keyhole` Python package: pybind11 from Debian (pybind11-dev), built against
+# Debian's own interpreter (/usr/bin/python3, which sees python3-numpy and
+# python3-pytest) whatever python3 is first on PATH. The package lands in
+# build/python/keyhole: PYTHONPATH=build/python python3 -c "import keyhole".
+set(KEYHOLE_PYTHON "/usr/bin/python3" CACHE FILEPATH "The interpreter the Python package is built for")
+set(Python_EXECUTABLE ${KEYHOLE_PYTHON})
+find_package(Python 3.9 COMPONENTS Interpreter Development.Module QUIET)
+find_package(pybind11 2.6 CONFIG QUIET)
+if(NOT Python_FOUND OR NOT pybind11_FOUND)
+  message(STATUS "keyhole: Python package not built (needs ${KEYHOLE_PYTHON} and pybind11-dev)")
+  set(KEYHOLE_HAVE_PYTHON OFF PARENT_SCOPE)
+  return()
+endif()
+set(KEYHOLE_HAVE_PYTHON ON PARENT_SCOPE)
+set(KEYHOLE_PYTHON_EXE ${Python_EXECUTABLE} PARENT_SCOPE)
+message(STATUS "keyhole: Python package for ${Python_EXECUTABLE} (${Python_VERSION}), pybind11 ${pybind11_VERSION}")
+
+set(KEYHOLE_PY_DIR ${CMAKE_BINARY_DIR}/python/keyhole)
+set(KEYHOLE_PY_DIR ${KEYHOLE_PY_DIR} PARENT_SCOPE)
+pybind11_add_module(keyhole_python src/module.cpp)
+set_target_properties(keyhole_python PROPERTIES OUTPUT_NAME _keyhole LIBRARY_OUTPUT_DIRECTORY ${KEYHOLE_PY_DIR})
+target_link_libraries(keyhole_python PRIVATE keyhole_core)
+# the pure-Python part of the package, copied beside the extension
+foreach(f __init__.py env.py)
+  configure_file(keyhole/${f} ${KEYHOLE_PY_DIR}/${f} COPYONLY)
+endforeach()
