@@ -55,3 +55,22 @@ keyhole_test(test_records io/test_records.cpp)
 add_test(NAME slurm.array
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_slurm.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 set_tests_properties(slurm.array PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+
+# The Python package (pytest from Debian's python3-pytest, Debian's interpreter): the
+# API, the environment and the examples. Under the sanitizers the interpreter is not
+# instrumented: the ASan runtime is preloaded (leak checks off: CPython keeps its
+# objects to the end).
+if(KEYHOLE_HAVE_PYTHON)
+  set(KEYHOLE_PY_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "KEYHOLE_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+      "KEYHOLE_BIN=$<TARGET_FILE:keyhole>" "PYTHONDONTWRITEBYTECODE=1")
+  if(KEYHOLE_SANITIZE)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE KEYHOLE_LIBASAN
+                    OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND KEYHOLE_PY_ENV "LD_PRELOAD=${KEYHOLE_LIBASAN}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+  endif()
+  foreach(t api env examples)
+    add_test(NAME python.${t}
+      COMMAND ${KEYHOLE_PYTHON_EXE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)
+    set_tests_properties(python.${t} PROPERTIES ENVIRONMENT "${KEYHOLE_PY_ENV}" LABELS python)
+  endforeach()
+endif()

@@ -58,7 +58,7 @@ std::string shape_of(const py::array& a) {
 }
 
 Vec3 to_vec3(const py::handle& h, const char* name) {
-  py::array_t<double> a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
+  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
   if (!a) {
     PyErr_Clear();
     throw py::value_error(std::string(name) + ": expected 3 numbers");
@@ -71,7 +71,7 @@ Vec3 to_vec3(const py::handle& h, const char* name) {
 }
 
 Mat3 to_mat3(const py::handle& h, const char* name) {
-  py::array_t<double> a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
+  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
   if (!a) {
     PyErr_Clear();
     throw py::value_error(std::string(name) + ": expected a 3x3 matrix");
@@ -468,6 +468,7 @@ PYBIND11_MODULE(_keyhole, m) {
   m.doc() = "keyhole's C++ core (see the keyhole package for the documented API)";
 
   static py::exception<SceneError> scene_error(m, "SceneError", PyExc_ValueError);
+  scene_error.attr("__module__") = "keyhole";
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
