@@ -3,9 +3,21 @@
 file(GLOB KEYHOLE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM KEYHOLE_BENCH_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/bench_mujoco.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/bench_render.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/bench_render.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/bench_python.cpp)
 add_executable(keyhole_bench ${KEYHOLE_BENCH_SOURCES})
 target_link_libraries(keyhole_bench PRIVATE keyhole_core benchmark::benchmark)
+
+# The Python package's overhead (BM_python_*): an embedded interpreter imports the
+# package from the build tree.
+if(KEYHOLE_HAVE_PYTHON)
+  message(STATUS "keyhole: BM_python_* are built")
+  target_sources(keyhole_bench PRIVATE bench_python.cpp)
+  target_link_libraries(keyhole_bench PRIVATE pybind11::embed)
+  target_compile_definitions(keyhole_bench PRIVATE KEYHOLE_PYTHON_DIR="${CMAKE_BINARY_DIR}/python"
+                             KEYHOLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(keyhole_bench keyhole_python)
+endif()
 
 # MuJoCo (Debian's libmujoco-dev, 2.2.2) as a peer to Bullet. Its CMake config needs
 # OpenGL (find_dependency) and names /usr/include/libqhull_r/ as an include folder,

@@ -4,8 +4,9 @@
 # build/python/keyhole: PYTHONPATH=build/python python3 -c "import keyhole".
 set(KEYHOLE_PYTHON "/usr/bin/python3" CACHE FILEPATH "The interpreter the Python package is built for")
 set(Python_EXECUTABLE ${KEYHOLE_PYTHON})
-find_package(Python 3.9 COMPONENTS Interpreter Development.Module QUIET)
-find_package(pybind11 2.6 CONFIG QUIET)
+# GLOBAL: the benchmarks embed the same interpreter (pybind11::embed)
+find_package(Python 3.9 COMPONENTS Interpreter Development.Module Development.Embed QUIET GLOBAL)
+find_package(pybind11 2.6 CONFIG QUIET GLOBAL)
 if(NOT Python_FOUND OR NOT pybind11_FOUND)
   message(STATUS "keyhole: Python package not built (needs ${KEYHOLE_PYTHON} and pybind11-dev)")
   set(KEYHOLE_HAVE_PYTHON OFF PARENT_SCOPE)

@@ -2,7 +2,9 @@
 # Installs every build and test dependency of keyhole from Debian 12 packages.
 # Used by the README's commands and by .ci/run; safe to run again. clang and
 # libclang-rt-14-dev (which holds libclang_rt.fuzzer) build the fuzzers; libssl-dev
-# gives run.json its SHA-256; slurm-wlm and munge run the single-node Slurm test.
+# gives run.json its SHA-256; slurm-wlm and munge run the single-node Slurm test;
+# python3-dev, pybind11-dev, numpy, pytest and matplotlib build and test the Python
+# package (for Debian's /usr/bin/python3).
 set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -11,6 +13,7 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox \
   libassimp-dev libpng-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri \
   libmujoco-dev libqhull-dev python3 \
+  python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib \
   clang libclang-rt-14-dev libssl-dev slurm-wlm munge"
 missing=""
 for p in $PKGS; do

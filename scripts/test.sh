@@ -9,6 +9,15 @@ jobs=$(nproc)
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=ON
 cmake --build build -j "$jobs"
 ctest --test-dir build --output-on-failure -j "$jobs"
+# the Python package's tests must have been part of it: never skipped silently
+python_tests_ran() {
+  n=$(ctest --test-dir "$1" -N -L python | sed -n 's/^Total Tests: //p')
+  if [ "${n:-0}" -lt 3 ]; then
+    echo "test.sh: the Python tests are missing from $1 (pybind11-dev or Debian's python3 not found?)" >&2
+    exit 1
+  fi
+}
+python_tests_ran build
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DKEYHOLE_SANITIZE=ON -DKEYHOLE_BENCH=OFF \
   -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
 cmake --build build-asan -j "$jobs"
@@ -18,6 +27,7 @@ cmake --build build-asan -j "$jobs"
 # label slurm): its daemons are Debian's, and the keyhole it drives is the Release one.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Experiment|slurm)\.' -LE slurm
+python_tests_ran build-asan
 
 # Fuzzers (tests/fuzz): a fixed seed and run count (about 30 s each on a 2-core
 # machine), then every seed and regression input once.
