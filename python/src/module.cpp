@@ -486,7 +486,8 @@ PYBIND11_MODULE(_keyhole, m) {
     }
   });
 
-  py::class_<PyScene>(m, "Scene", "An immutable scene and its world model, shared by its trials.")
+  py::class_<PyScene>(m, "Scene", "An immutable scene and its world model, shared by its trials (see load_scene): "
+                                  "name, path, overrides, trials (names), dt, duration, tolerance, resolved_yaml.")
       .def_property_readonly("name", [](const PyScene& s) { return s.scene().name; })
       .def_property_readonly("path", [](const PyScene& s) { return s.path; })
       .def_property_readonly("overrides", [](const PyScene& s) { return s.overrides; })
@@ -507,7 +508,13 @@ PYBIND11_MODULE(_keyhole, m) {
 
   m.def("load_scene", &load, py::arg("path"), py::arg("overrides") = py::none());
 
-  py::class_<PyState>(m, "State")
+  py::class_<PyState>(m, "State", R"(A trial's state between steps, copied when taken (SI units).
+
+t (s); q, qdot (6,) joints 1-6 (rad, rad/s); W, Wdot (3,) the wrist centre (m, m/s);
+T (3,) the tip (m); T_d (3,) the tip target (m); F (3,) the orifice's force on the
+instrument (N); W_m, T_m (3,) what the controller measures (the truth without
+sensors); J_hat (3, 3) the estimate; integral (3,) the PI's integral of eps_W (m s,
+its force is gains['ki'] times it); mode ('free', 'locked', 'adjust'); done.)")
       .def_readonly("t", &PyState::t)
       .def_property_readonly("q", [](const PyState& s) { return vec<6>(s.q); })
       .def_property_readonly("qdot", [](const PyState& s) { return vec<6>(s.qdot); })
@@ -523,29 +530,49 @@ PYBIND11_MODULE(_keyhole, m) {
       .def_readonly("mode", &PyState::mode)
       .def_readonly("done", &PyState::done);
 
-  py::class_<PyTrialResult>(m, "TrialResult")
+  py::class_<PyTrialResult>(m, "TrialResult",
+                             "One trial's result: name, status, summary (its summary.json entry, a dict) and "
+                             "samples (every logged row, a dict of numpy arrays; see README, \"Python\").")
       .def_readonly("name", &PyTrialResult::name)
       .def_readonly("status", &PyTrialResult::status)
       .def_readonly("summary", &PyTrialResult::summary)
       .def_readonly("samples", &PyTrialResult::samples)
       .def("__repr__", [](const PyTrialResult& r) { return "<keyhole.TrialResult '" + r.name + "': " + r.status + ">"; });
 
-  py::class_<PyRunResult>(m, "RunResult")
+  py::class_<PyRunResult>(m, "RunResult",
+                           "A run's results: trials (TrialResult, in the scene's order), summary (summary.json "
+                           "as a dict; None for a sweep) and out (the folder written, or None).")
       .def_readonly("trials", &PyRunResult::trials)
       .def_readonly("summary", &PyRunResult::summary)
       .def_readonly("out", &PyRunResult::out);
 
-  py::class_<PyTrial>(m, "Trial")
+  py::class_<PyTrial>(m, "Trial", R"(One trial of a scene: its own state, stepped from Python.
+
+Trial(scene, name, controller=None, seed=None) builds the trial and settles it (t = 0).
+`controller` replaces the trial's controller.type (e.g. 'external'); `seed` the
+scene's seed for this trial's sensor noise. The trial keeps its scene's model alive.)")
       .def(py::init<const PyScene&, const std::string&, const std::optional<std::string>&, std::optional<std::uint64_t>>(),
            py::arg("scene"), py::arg("name"), py::arg("controller") = py::none(), py::arg("seed") = py::none())
-      .def("reset", &PyTrial::reset, py::arg("seed") = py::none())
+      .def("reset", &PyTrial::reset, py::arg("seed") = py::none(),
+           "Start the trial again from its settled start; `seed` as in the constructor.")
       .def("step", &PyTrial::step, py::arg("n") = 1, py::kw_only(), py::arg("f_W") = py::none(),
-           py::arg("W_d") = py::none(), py::arg("J_hat") = py::none())
-      .def_property_readonly("state", &PyTrial::state)
-      .def("probe", &PyTrial::probe)
-      .def("render", &PyTrial::render, py::arg("width") = 640, py::arg("height") = 480, py::arg("camera") = py::none())
-      .def("result", &PyTrial::result)
-      .def_property_readonly("gains", &PyTrial::gains)
+           py::arg("W_d") = py::none(), py::arg("J_hat") = py::none(),
+           R"(Advance n control steps; False once the trial has ended.
+
+With controller.type external, give f_W (3,), a force at W in N added to gravity
+compensation, or W_d (3,), a target in m for the scene's PI at W. J_hat (3, 3)
+replaces the estimate the scene's tip law uses. The command holds for the n steps.
+ValueError (naming the argument, the trial unchanged) for a wrong shape or a
+non-finite value; RuntimeError when an external trial gets no command.)")
+      .def_property_readonly("state", &PyTrial::state, "The current State (a copy).")
+      .def("probe", &PyTrial::probe,
+           "J measured by small settled W moves on a copy of the trial (not disturbed): "
+           "{'J': (3, 3), 'pivot': (3,), 'W': (3,), 'T': (3,)}, m.")
+      .def("render", &PyTrial::render, py::arg("width") = 640, py::arg("height") = 480, py::arg("camera") = py::none(),
+           "The current instant drawn off-screen: an (height, width, 3) uint8 array. camera: a dict with "
+           "position, look_at, up (3,) and fov_deg, else the scene's. RuntimeError without a renderer.")
+      .def("result", &PyTrial::result, "The TrialResult of the steps so far (the trial goes on).")
+      .def_property_readonly("gains", &PyTrial::gains, "The PI's gains: {'kp', 'ki', 'kd', 'dt'} (N/m, N/(m s), N s/m, s).")
       .def_property_readonly("name", &PyTrial::name)
       .def_property_readonly("controller", &PyTrial::controller)
       .def_property_readonly("done", &PyTrial::done)
