@@ -37,6 +37,10 @@ Command pi_at_wrist(const ControllerParams& p, ControllerState& s, const Vec3& e
   return c;
 }
 
+void hold_integral(const ControllerParams& p, ControllerState& s, const Command& c) {
+  s.integral -= c.eps_W * p.dt;
+}
+
 Command control_locked(const ControllerParams& p, ControllerState& s, const Vec3& W,
                        const Vec3& Wdot) {
   return pi_at_wrist(p, s, s.W_d - W, Wdot);

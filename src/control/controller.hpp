@@ -53,6 +53,12 @@ ControllerState init_controller(const ControllerParams& p, const Mat3& J_hat0, c
 Command pi_at_wrist(const ControllerParams& p, ControllerState& s, const Vec3& eps_W,
                     const Vec3& Wdot);
 
+// Anti-windup by clamping (conditional integration): undoes this step's integration
+// of c.eps_W while a drive saturates, so the integral holds what the arm could act
+// on. Clamping needs no tuning constant; back-calculation would need the saturated
+// joint torques mapped back to W through J_r^-T, singular where the arm is.
+void hold_integral(const ControllerParams& p, ControllerState& s, const Command& c);
+
 // Locked mode: hold W_d.
 Command control_locked(const ControllerParams& p, ControllerState& s, const Vec3& W,
                        const Vec3& Wdot);

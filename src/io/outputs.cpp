@@ -144,6 +144,7 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
     t["peak_contact_pressure_kPa"] = r.peak_contact_pressure * 1e-3;
     t["peak_strain"] = r.peak_strain;
     t["time_over_force_limit_s"] = r.time_over_force_limit;
+    if (r.limited) t["time_saturated_s"] = r.time_saturated;  // robot.torque_limit / speed_limit
     t["settle_time_s"] = r.settle_time;
     t["final_J_hat"] = mat_json(r.final_J_hat);
     t["J_hat_updates"] = r.J_hat_updates;

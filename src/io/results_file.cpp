@@ -155,6 +155,8 @@ std::string encode_result(const sim::TrialResult& t) {
   w.f(t.peak_contact_pressure);
   w.f(t.peak_strain);
   w.f(t.time_over_force_limit);
+  w.i(t.limited ? 1 : 0);
+  w.f(t.time_saturated);
   w.f(t.settle_time);
   w.m3(t.final_J_hat);
   w.i(t.J_hat_updates);
@@ -232,6 +234,8 @@ sim::TrialResult decode_result(const std::string& bytes, const std::string& what
   t.peak_contact_pressure = r.f();
   t.peak_strain = r.f();
   t.time_over_force_limit = r.f();
+  t.limited = r.i() != 0;
+  t.time_saturated = r.f();
   t.settle_time = r.f();
   t.final_J_hat = r.m3();
   t.J_hat_updates = r.i();

@@ -12,7 +12,7 @@
 
 namespace keyhole::io {
 
-inline constexpr int kResultsFormat = 2;
+inline constexpr int kResultsFormat = 3;
 
 std::string encode_result(const sim::TrialResult& r);
 // Throws std::runtime_error("...: <why>") on a short, foreign or damaged file.

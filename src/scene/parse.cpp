@@ -386,7 +386,7 @@ class Reader {
 
   void robot(const SNode& n, RobotConfig& r) {
     if (!open_map(n, "robot", {"q0", "joint_damping", "q_min", "q_max", "gravity_compensation",
-                               "gravity", "links", "wrist"}))
+                               "gravity", "links", "wrist", "torque_limit", "speed_limit"}))
       return;
     if (const SNode* w = n.find("wrist")) {
       const int k = choice(*w, "robot.wrist", {"passive", "rigid"});
@@ -413,6 +413,10 @@ class Reader {
       }
     }
     if (const SNode* l = n.find("links")) links(*l, r);
+    if (const SNode* v = n.find("torque_limit"))
+      numbers(*v, "robot.torque_limit", 3, closed(0, 1e6), r.torque_limit.data());
+    if (const SNode* v = n.find("speed_limit"))
+      numbers(*v, "robot.speed_limit", 3, closed(0, 1e3), r.speed_limit.data());
 
     // Limits and start pose together; blame what the user wrote, not a default.
     if (!(qmin_ok && qmax_ok) || !(q0 || qmin || qmax)) return;
@@ -693,7 +697,8 @@ class Reader {
 
   // Sets only the keys present, so a trial's map overrides the scene's key by key.
   void controller(const SNode& n, const std::string& path, ControllerConfig& c) {
-    if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden", "estimator"})) return;
+    if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden", "estimator", "anti_windup"})) return;
+    if (const SNode* v = n.find("anti_windup")) boolean(*v, join(path, "anti_windup"), c.anti_windup);
     if (const SNode* t = n.find("type")) {
       const int k = choice(*t, join(path, "type"), kControllerNames);
       if (k >= 0) c.type = static_cast<ControllerType>(k);

@@ -70,6 +70,7 @@ void controller(Out& o, int d, const ControllerConfig& c) {
   o.key(d + 1, "alpha", num(c.broyden.alpha));
   o.key(d + 1, "r_eps", num(c.broyden.r_eps));
   o.key(d + 1, "increment", to_string(c.broyden.increment));
+  if (!c.anti_windup) o.key(d, "anti_windup", "false");  // the default (true) stays implicit
 }
 
 // a mesh path as it resolves from anywhere: absolute; empty for a built-in one
@@ -122,6 +123,10 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   o.key(1, "gravity_compensation", num(r.gravity_compensation));
   o.key(1, "gravity", vec(r.gravity));
   o.key(1, "wrist", to_string(r.wrist));
+  if (r.limited()) {  // off by default: absent, so older resolved scenes read the same
+    o.key(1, "torque_limit", list(r.torque_limit));
+    o.key(1, "speed_limit", list(r.speed_limit));
+  }
   o.key(1, "links");
   for (const LinkParams& l : r.links) {
     o.item(2, "mass", num(l.mass));

@@ -107,6 +107,16 @@ struct RobotConfig {
   // a rigid instrument holder (the paper's opening comparison)
   WristKind wrist = WristKind::passive;
   Vec3 gravity = Vec3(0, 0, -9.81);       // m/s^2, robot frame
+  // The drives of joints 1-3 (0: no limit, the default): the most torque each gives
+  // (N m), and the speed above which it adds no torque in the direction of motion
+  // beyond gravity compensation (rad/s).
+  std::array<double, 3> torque_limit{};
+  std::array<double, 3> speed_limit{};
+  bool limited() const {
+    for (int j = 0; j < 3; ++j)
+      if (torque_limit[j] > 0.0 || speed_limit[j] > 0.0) return true;
+    return false;
+  }
 };
 
 // The ultrasound probe, rigidly mounted on link 6, its axis through W.
@@ -204,6 +214,9 @@ struct ControllerConfig {
   double ki = 20.0;    // N/(m s), integral gain at W
   double kd = 30.0;    // N s/m, damping of the impedance at W (not in eq. 3; see README)
   Mat3 J_hat0 = Mat3::Identity();
+  // while a drive saturates (robot.torque_limit, speed_limit) the PI stops integrating
+  // (clamping); false lets the integral wind up, for comparison
+  bool anti_windup = true;
   BroydenConfig broyden;
   EstimatorConfig estimator;
 };

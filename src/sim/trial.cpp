@@ -56,6 +56,7 @@ Trial::Trial(std::shared_ptr<const WorldModel> model_ptr, TrialConfig cfg_in, co
     : model_ptr_(std::move(model_ptr)), model_(*model_ptr_), cfg_(std::move(cfg_in)),
       seed_(seed.value_or(model_.scene.seed)), mode_(Mode::locked), dt_(model_.scene.dt),
       log_policy_(log) {
+  result_.limited = model_.scene.robot.limited();
   const WorldModel& model = model_;
   const TrialConfig& cfg = cfg_;
   const Scene& sc = model.scene;
@@ -392,9 +393,33 @@ void Trial::set_command(const ExternalCommand& c) {
 
 void Trial::actuate() {
   // eq. 3 / eq. 6: tau = tau_grav + J_r^T f on the active joints; the wrist is passive
-  tau3_ = robot::gravity_compensation(model_.kin, frames_) + J_r_.transpose() * cmd_.f;
+  const Vec3 grav = robot::gravity_compensation(model_.kin, frames_);
+  tau3_ = grav + J_r_.transpose() * cmd_.f;
+  if (result_.limited) saturate(grav);
   tau_motor_.setZero();
   tau_motor_.head<3>() = tau3_;
+}
+
+void Trial::saturate(const Vec3& grav) {
+  // the drives: at its speed limit a joint gets no torque beyond gravity compensation
+  // in the direction of its motion; then each torque is clipped to its limit
+  const RobotConfig& rb = model_.scene.robot;
+  bool saturated = false;
+  for (int j = 0; j < 3; ++j) {
+    double tau = tau3_[j];
+    if (rb.speed_limit[j] > 0.0 && std::abs(qd_[j]) >= rb.speed_limit[j] && (tau - grav[j]) * qd_[j] > 0.0) {
+      tau = grav[j];
+      saturated = true;
+    }
+    if (rb.torque_limit[j] > 0.0 && std::abs(tau) > rb.torque_limit[j]) {
+      tau = std::copysign(rb.torque_limit[j], tau);
+      saturated = true;
+    }
+    tau3_[j] = tau;
+  }
+  if (!saturated) return;
+  if (cfg_.controller.anti_windup) control::hold_integral(params_, ctrl_, cmd_);
+  if (!settling_) result_.time_saturated += dt_;
 }
 
 void Trial::orifice() {

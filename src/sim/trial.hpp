@@ -92,6 +92,10 @@ struct TrialResult {
   double peak_contact_pressure = 0.0;
   double peak_strain = 0.0;
   double time_over_force_limit = 0.0;
+  // robot.torque_limit / speed_limit: the limits are set, and the time a drive of
+  // joints 1-3 spent saturated (s)
+  bool limited = false;
+  double time_saturated = 0.0;
   double settle_time = 0.0;  // s spent settling before t = 0
   Mat3 final_J_hat = Mat3::Identity();
   std::int64_t J_hat_updates = 0;
@@ -208,6 +212,7 @@ class Trial {
   void estimate();
   void control();
   void actuate();
+  void saturate(const Vec3& grav);  // the drives' torque and speed limits, anti-windup
   void orifice();    // the tissue's step and its load on the shaft
   void integrate();  // the arm under motor, tissue and hand torques, one Bullet step
   void log();
