@@ -282,7 +282,7 @@ controller:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {4, 3, "controller.kpp", "unknown key 'kpp' (valid keys: type, kp, ki, kd, J_hat0, broyden, estimator)"}));
+)", {4, 3, "controller.kpp", "unknown key 'kpp' (valid keys: type, kp, ki, kd, J_hat0, broyden, estimator, anti_windup)"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 trials:
