@@ -367,6 +367,10 @@ int cmd_interactive(const std::string& scene_path, const std::vector<std::string
   const auto m = sim::make_model(s);
   const TrialConfig start = start_pose(s, "session");
   const TrialConfig* cfg = trial_name.empty() ? &start : &named_trial(s, trial_name);
+  // the console's `move` runs the trial's own law: an external one has none here
+  if (cfg->controller.type == ControllerType::external)
+    throw ArgError("--trial: trial '" + cfg->name + "' has an external controller, whose commands come from a "
+                   "program (see README, \"Python\"); the console drives wrist, tip or adaptive");
   return cli::interactive(m, *cfg, std::cin, std::cout);
 }
 

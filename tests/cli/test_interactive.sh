@@ -46,6 +46,10 @@ check "session goes on" test "$(wc -l <"$WORK/out3")" -eq 3
 # bad scene: exit 2, as everywhere
 printf 'quit\n' | "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" --set controller.kp=x >/dev/null 2>"$WORK/err4"
 check "bad scene exit 2" test $? -eq 2
+# an external controller's commands come from a program: the console refuses it
+printf 'quit\n' | "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" --set controller.type=external >/dev/null 2>"$WORK/err4b"
+check "external controller exit 2" test $? -eq 2
+check "external controller says why" grep -q "has an external controller" "$WORK/err4b"
 
 # hostile lines: each gets one error line and the session goes on (invalid UTF-8
 # anywhere, counts out of range or not whole, endless lines)
