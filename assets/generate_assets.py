@@ -256,15 +256,11 @@ def probe():
     return m
 
 
-def foam_jaw():
-    # two clamping blocks with a 20 mm foam band lining each jaw, around a 20 mm
-    # channel along +y centred on the origin
+def block():
+    # a unit cube centred on the origin: the renderer scales and places one per jaw
+    # block and foam band, sized from the scene's channel
     m = Mesh()
-    for s in (-1, 1):
-        xs = sorted((s * 0.03, s * 0.08))
-        box(m, (xs[0], -0.02, -0.04), (xs[1], 0.02, 0.04))
-        xs = sorted((s * 0.01, s * 0.03))
-        box(m, (xs[0], -0.025, -0.035), (xs[1], 0.025, 0.035))
+    box(m, (-0.5, -0.5, -0.5), (0.5, 0.5, 0.5))
     return m
 
 
@@ -299,7 +295,7 @@ def main():
         ('apollo/link5.obj', link5, 'Apollo link 5, inner gimbal ring, DH frame 5'),
         ('apollo/link6.obj', link6, 'Apollo link 6, probe clamp, DH frame 6'),
         ('instrument/probe.obj', probe, 'ultrasound probe along +z, W at 0, tip at 0.30'),
-        ('orifice/foam_jaw.obj', foam_jaw, 'foam jaw, channel along +y'),
+        ('orifice/block.obj', block, 'unit cube centred on the origin (foam jaw blocks and bands)'),
         ('orifice/pelvis.obj', pelvis, 'stylised pelvis, channel along +y'),
     ]
     for rel, make, title in meshes:

@@ -237,9 +237,15 @@ void check_work(const std::vector<Scene>& variants, const WorkCaps& caps, const 
   if (!diags.empty()) throw SceneError(std::move(diags));
 }
 
+// What the pictures cannot draw as simulated: said on stderr, never fatal.
+void print_scene_warnings(const Scene& s) {
+  for (const Diagnostic& d : s.warnings) std::cerr << d.str() << "\n";
+}
+
 int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets,
                  const WorkCaps& caps) {
   const Scene s = load_scene(scene_path, sets);
+  print_scene_warnings(s);
   sim::RunPlan plan;
   std::string why;
   if (!sim::plan_run(s, {}, plan, why)) throw ArgError(why);
@@ -263,6 +269,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
             const std::string& out_opt, int threads, const WorkCaps& caps, const RunChoice& choice) {
   SignalWatch signals;  // first: every thread started later has the signals blocked
   const Scene full = load_scene(scene_path, sets);
+  print_scene_warnings(full);
   std::string why;
   sim::RunPlan plan;
   if (!sim::plan_run(full, choice.trials, plan, why)) throw ArgError("--trial: " + why);
@@ -449,6 +456,7 @@ int cmd_probe(const std::string& scene_path, const std::vector<std::string>& set
 int cmd_render(const std::string& scene_path, const std::vector<std::string>& sets,
                const std::string& trial_name, double t, const std::string& out_file) {
   Scene s = load_scene(scene_path, sets);
+  print_scene_warnings(s);
   const TrialConfig* cfg = &named_trial(s, trial_name);
   if (!(t >= 0.0 && t <= s.duration)) {
     char b[128];

@@ -1,6 +1,7 @@
 #include "render/assets.hpp"
 
 #include <cstdlib>
+#include <filesystem>
 
 #ifndef KEYHOLE_ASSET_DIR
 #define KEYHOLE_ASSET_DIR "assets"
@@ -20,9 +21,14 @@ std::string builtin_link_mesh(int i) {
 std::string builtin_instrument_mesh() { return asset_dir() + "/instrument/probe.obj"; }
 
 std::string builtin_orifice_mesh(const std::string& orifice_type) {
-  if (orifice_type == "foam") return asset_dir() + "/orifice/foam_jaw.obj";
+  if (orifice_type == "foam") return asset_dir() + "/orifice/block.obj";
   if (orifice_type == "rectal") return asset_dir() + "/orifice/pelvis.obj";
   return {};
+}
+
+bool same_mesh(const std::string& path, const std::string& builtin) {
+  return !builtin.empty() && std::filesystem::path(path).lexically_normal() ==
+                                 std::filesystem::path(builtin).lexically_normal();
 }
 
 }  // namespace keyhole::render

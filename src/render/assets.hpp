@@ -12,10 +12,20 @@ std::string asset_dir();
 
 // assets/apollo/link<i>.obj, i = 1..6 (DH frame i).
 std::string builtin_link_mesh(int i);
-// assets/instrument/probe.obj (DH frame 6).
+// assets/instrument/probe.obj (DH frame 6): the shaft along +z from W, its tip at
+// kProbeMeshLength, its shaft kProbeMeshRadius across; drawn scaled to the instrument.
 std::string builtin_instrument_mesh();
-// The orifice's mesh by its type name: "foam" -> foam_jaw.obj, "rectal" ->
-// pelvis.obj; empty for types without a body (jacobian, fulcrum).
+inline constexpr double kProbeMeshLength = 0.30;  // m
+inline constexpr double kProbeMeshRadius = 0.010;  // m
+// assets/orifice/pelvis.obj is drawn at its size for this outer_radius, scaled in
+// proportion to the scene's.
+inline constexpr double kPelvisMeshOuterRadius = 0.05;  // m
+// The orifice's mesh by its type name: "foam" -> block.obj (a unit cube, drawn once
+// per jaw block and foam band), "rectal" -> pelvis.obj; empty for types without a
+// body (jacobian, fulcrum).
 std::string builtin_orifice_mesh(const std::string& orifice_type);
+
+// Whether `path` names the file `builtin` does (both made lexically normal).
+bool same_mesh(const std::string& path, const std::string& builtin);
 
 }  // namespace keyhole::render

@@ -103,6 +103,7 @@ const char* kLitFs = R"(#version 330 core
 in vec3 v_world;
 in vec3 v_normal;
 uniform vec3 u_colour;
+uniform int u_flat;
 uniform vec3 u_eye;
 uniform vec3 u_key;
 uniform vec3 u_fill;
@@ -112,6 +113,10 @@ vec3 encode(vec3 c) {
   return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
 }
 void main() {
+  if (u_flat != 0) {
+    o_colour = vec4(encode(u_colour), 1.0);
+    return;
+  }
   vec3 n = normalize(v_normal);
   vec3 v = normalize(u_eye - v_world);
   // shade the side facing the camera (thin or open meshes show their back faces)
@@ -422,21 +427,27 @@ class EglRenderer final : public Renderer {
     const GLint u_model = glGetUniformLocation(lit_, "u_model");
     const GLint u_normal = glGetUniformLocation(lit_, "u_normal");
     const GLint u_colour = glGetUniformLocation(lit_, "u_colour");
-    auto draw = [&](const GpuMesh& g, const Eigen::Matrix4d& model, const Rgb& c) {
+    const GLint u_flat = glGetUniformLocation(lit_, "u_flat");
+    auto draw = [&](const GpuMesh& g, const Eigen::Matrix4d& model, const Rgb& c, bool flat) {
       const Eigen::Matrix4f mf = model.cast<float>();
       const Eigen::Matrix3f nf = model.topLeftCorner<3, 3>().inverse().transpose().cast<float>();
       glUniformMatrix4fv(u_model, 1, GL_FALSE, mf.data());
       glUniformMatrix3fv(u_normal, 1, GL_FALSE, nf.data());
       glUniform3f(u_colour, c.r, c.g, c.b);
+      glUniform1i(u_flat, flat ? 1 : 0);
       glBindVertexArray(g.vao);
       glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
     };
-    for (const MeshInstance& mi : frame.meshes) draw(mesh(mi.mesh), mi.pose.matrix(), mi.colour);
+    for (const MeshInstance& mi : frame.meshes) {
+      Eigen::Matrix4d model = mi.pose.matrix();
+      model.leftCols<3>() *= mi.scale.asDiagonal();  // scale in the mesh's own axes first
+      draw(mesh(mi.mesh), model, mi.colour, mi.flat);
+    }
     for (const Marker& m : frame.markers) {
       Eigen::Matrix4d model = Eigen::Matrix4d::Identity();
       model.topLeftCorner<3, 3>() *= std::max(m.radius, 1e-6);
       model.topRightCorner<3, 1>() = m.p;
-      draw(sphere_, model, m.colour);
+      draw(sphere_, model, m.colour, false);
     }
     check_gl("drawing meshes");
 

@@ -13,12 +13,16 @@ struct Rgb {
   float r = 0.f, g = 0.f, b = 0.f;  // linear 0..1
 };
 
-// A mesh file (path as given in the scene, resolved by the caller) placed by `pose`
-// (mesh coordinates -> robot frame), drawn lit and shaded in `colour`.
+// A mesh file (path as given in the scene, resolved by the caller) scaled by
+// `scale` along its own axes, then placed by `pose` (mesh coordinates -> robot
+// frame), drawn lit and shaded in `colour`, or unlit in exactly `colour` when `flat`
+// (so that a test can find it by its pixels).
 struct MeshInstance {
   std::string mesh;
   Iso3 pose = Iso3::Identity();
   Rgb colour{0.7f, 0.7f, 0.72f};
+  Vec3 scale = Vec3::Ones();
+  bool flat = false;
 };
 
 struct Segment {  // e.g. one spring, coloured by strain

@@ -18,6 +18,7 @@ constexpr Rgb kGimbal{0.30f, 0.32f, 0.38f};
 constexpr Rgb kClamp{0.42f, 0.42f, 0.46f};
 constexpr Rgb kProbe{0.85f, 0.84f, 0.78f};
 constexpr Rgb kFoam{0.80f, 0.62f, 0.25f};
+constexpr Rgb kJaw{0.36f, 0.38f, 0.42f};
 constexpr Rgb kPelvis{0.80f, 0.74f, 0.62f};
 constexpr Rgb kTarget{0.05f, 0.85f, 0.10f};
 constexpr Rgb kWrist{0.10f, 0.30f, 1.00f};
@@ -27,6 +28,33 @@ constexpr Rgb kFulcrum{1.00f, 0.45f, 0.05f};
 // the minimal rotation taking unit a onto unit b
 Eigen::Matrix3d align(const Vec3& a, const Vec3& b) {
   return Eigen::Quaterniond::FromTwoVectors(a, b).toRotationMatrix();
+}
+
+// steel blocks of the jaw, this thick (m), beyond where the network is held
+constexpr double kJawBlock = 0.05;
+
+// The built-in foam jaw from one unit cube, in the body's frame (origin at the
+// channel's middle, +y along it): per channel section a foam band on each side from
+// the section's wall radius out to outer_radius, and a block on each side beyond.
+void foam_jaw(const NetworkConfig& n, const Iso3& body, const std::string& cube,
+              std::vector<MeshInstance>& out) {
+  double total = 0.0;
+  for (const NetworkSection& sec : n.sections) total += sec.length;
+  const double ro = n.outer_radius;
+  auto place = [&](double x0, double x1, double y0, double y1, double half_z, const Rgb& c) {
+    for (double side : {-1.0, 1.0}) {
+      MeshInstance mi{cube, body, c};
+      mi.pose.translation() = body * Vec3(side * 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0);
+      mi.scale = Vec3(x1 - x0, y1 - y0, 2.0 * half_z);
+      out.push_back(mi);
+    }
+  };
+  double y = -0.5 * total;
+  for (const NetworkSection& sec : n.sections) {
+    if (sec.wall_radius < ro) place(sec.wall_radius, ro, y, y + sec.length, ro, kFoam);
+    y += sec.length;
+  }
+  place(ro, ro + kJawBlock, -0.5 * total, 0.5 * total, ro + 0.25 * kJawBlock, kJaw);
 }
 }  // namespace
 
@@ -63,13 +91,31 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
   }
   Iso3 probe = fr.f[6];
   probe.linear() = probe.linear() * align(Vec3::UnitZ(), s.instrument.axis.normalized());
-  f.meshes.push_back(MeshInstance{paths.instrument, probe, kProbe});
+  MeshInstance probe_mesh{paths.instrument, probe, kProbe};
+  // the built-in probe takes the simulated instrument's length and radius; a scene's
+  // own mesh is drawn as given (validation warns when it ends elsewhere)
+  if (same_mesh(paths.instrument, builtin_instrument_mesh())) {
+    const double across = s.instrument.radius / kProbeMeshRadius;
+    probe_mesh.scale = Vec3(across, across, s.instrument.length / kProbeMeshLength);
+  }
+  f.meshes.push_back(probe_mesh);
 
   // what the orifice draws of itself: its body (placed by the orifice), the
   // network's springs coloured by strain, the fulcrum's ring and marker
   const orifice::Drawing d = orifice::drawing(model.orifice, c.nodes);
-  if (!paths.orifice.empty() && !d.body.mesh.empty())
-    f.meshes.push_back(MeshInstance{paths.orifice, d.body.pose, d.body.mesh == "pelvis" ? kPelvis : kFoam});
+  if (!paths.orifice.empty() && !d.body.mesh.empty()) {
+    const bool pelvis = d.body.mesh == "pelvis";
+    if (!same_mesh(paths.orifice, builtin_orifice_mesh(to_string(s.orifice.type)))) {
+      f.meshes.push_back(MeshInstance{paths.orifice, d.body.pose, pelvis ? kPelvis : kFoam});
+    } else if (pelvis) {
+      // the pelvis holds the tissue: its ring grows with where the network is held
+      MeshInstance mi{paths.orifice, d.body.pose, kPelvis};
+      mi.scale = Vec3::Constant(s.orifice.network.outer_radius / kPelvisMeshOuterRadius);
+      f.meshes.push_back(mi);
+    } else {
+      foam_jaw(s.orifice.network, d.body.pose, paths.orifice, f.meshes);
+    }
+  }
   f.lines.reserve(f.lines.size() + d.segments.size());
   for (const orifice::DrawSegment& sg : d.segments)
     f.lines.push_back(Segment{sg.a, sg.b, sg.strained ? strain_colour(sg.strain) : kFulcrum});

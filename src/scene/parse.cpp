@@ -1151,6 +1151,50 @@ class Reader {
       r.orifice_mesh = meshes_->builtin_orifice(s.orifice.type);
       if (!r.orifice_mesh.empty()) check_mesh(n.loc, join(mp, "orifice"), r.orifice_mesh, builtin);
     }
+    geometry_warnings(n, instrument_node, orifice_node, s);
+  }
+
+  // What the pictures cannot show as simulated: the built-in probe is scaled to the
+  // instrument and the built-in bodies sized to the orifice, a scene's own meshes are
+  // drawn as given.
+  void geometry_warnings(const SNode& n, const SNode* instrument_node, const SNode* orifice_node,
+                         Scene& s) {
+    auto warn = [&](const SourceLoc& loc, const std::string& path, const std::string& msg) {
+      s.warnings.push_back(Diagnostic{loc, path, msg, true});
+    };
+    char buf[256];
+    const auto normal = [](const std::string& p) { return std::filesystem::path(p).lexically_normal(); };
+    if (instrument_node && meshes_ &&
+        normal(s.render.instrument_mesh) != normal(meshes_->builtin_instrument())) {
+      Eigen::AlignedBox3d b;
+      try {
+        b = meshes_->bounds(s.render.instrument_mesh);
+      } catch (const std::exception&) {
+        // check_mesh has reported it
+      }
+      if (!b.isEmpty() && std::abs(b.max().z() - s.instrument.length) > 1e-3) {
+        std::snprintf(buf, sizeof buf,
+                      "drawn as given, not scaled: the mesh ends at z = %.4g m along the shaft, the "
+                      "tip is at instrument.length = %.4g m (the built-in probe is scaled to it)",
+                      b.max().z(), s.instrument.length);
+        warn(instrument_node->loc, "render.meshes.instrument", buf);
+      }
+    }
+    if (orifice_node && !(meshes_ && normal(s.render.orifice_mesh) ==
+                                          normal(meshes_->builtin_orifice(s.orifice.type)))) {
+      const OrificeType t = s.orifice.type;
+      if (t == OrificeType::jacobian || t == OrificeType::fulcrum)
+        warn(orifice_node->loc, "render.meshes.orifice",
+             std::string("a ") + to_string(t) + " orifice has no body to draw: this mesh is not drawn");
+      else
+        warn(orifice_node->loc, "render.meshes.orifice",
+             "drawn as given on the channel (its +y along orifice.axis), not sized to "
+             "orifice.network (the built-in body is)");
+    }
+    if (s.orifice.type == OrificeType::jacobian)
+      warn(n.loc, "render",
+           "with a jacobian orifice the tip T is the plant's (T0 + J (W - W0)), not the drawn "
+           "probe's end: the red tip marker leaves the probe once W moves");
   }
 
  private:

@@ -15,6 +15,13 @@ class RenderMeshes : public MeshCheck {
     return render::builtin_orifice_mesh(to_string(type));
   }
   void load(const std::string& file) const override { (void)render::load_mesh(file); }
+  Eigen::AlignedBox3d bounds(const std::string& file) const override {
+    const render::Mesh m = render::load_mesh(file);
+    Eigen::AlignedBox3d b;
+    for (std::size_t i = 0; i < m.vertex_count(); ++i)
+      b.extend(Vec3(m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]));
+    return b;
+  }
 };
 
 }  // namespace

@@ -67,7 +67,7 @@ std::string Diagnostic::str() const {
   // Line 0 means "the whole file" (e.g. it cannot be read): no position to show.
   std::string s = loc.file;
   if (loc.line > 0) s += ":" + std::to_string(loc.line) + ":" + std::to_string(loc.col);
-  s += ": error: ";
+  s += warning ? ": warning: " : ": error: ";
   if (!path.empty()) s += path + ": ";
   // one diagnostic, one line: what the user wrote may hold newlines or raw bytes
   return escape(s + message);

@@ -44,6 +44,7 @@ struct Diagnostic {
   SourceLoc loc;
   std::string path;  // dotted key path with list indexes, e.g. trials.0.delta_T
   std::string message;
+  bool warning = false;     // printed as `warning:`; a warning never stops a run
   std::string str() const;  // escaped: always one line
 };
 
@@ -345,6 +346,9 @@ struct Scene {
   TargetConfig target;  // every trial's, unless it gives its own
   CampaignConfig campaign;
   RenderConfig render;
+  // what the renderer cannot draw as simulated (located, `warning:`); the scene
+  // still runs
+  std::vector<Diagnostic> warnings;
   std::vector<TrialConfig> trials;
   SweepConfig sweep;  // the variants carry their own scenes (without sweep:)
 };
@@ -378,6 +382,11 @@ class MeshCheck {
   virtual std::string builtin_instrument() const = 0;
   virtual std::string builtin_orifice(OrificeType type) const = 0;  // "" for none
   virtual void load(const std::string& file) const = 0;  // throws std::exception why not
+  // the mesh's bounding box in its own coordinates (m); empty when unknown
+  virtual Eigen::AlignedBox3d bounds(const std::string& file) const {
+    (void)file;
+    return {};
+  }
 };
 
 // parse_scene with the mesh checks given; nullptr skips them (the scene's mesh paths

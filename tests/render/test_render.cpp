@@ -16,6 +16,7 @@
 #include <png.h>
 #include <unistd.h>
 
+#include "render/assets.hpp"
 #include "render/mesh.hpp"
 #include "render/png.hpp"
 #include "render/renderer.hpp"
@@ -90,8 +91,9 @@ Frame busy_frame() {
   probe.pose.translation() = Vec3(0, -0.1, 0);
   f.meshes.push_back(probe);
   MeshInstance jaw;
-  jaw.mesh = kAssets + "/orifice/foam_jaw.obj";
+  jaw.mesh = kAssets + "/orifice/block.obj";
   jaw.pose.translation() = Vec3(0, 0.05, 0);
+  jaw.scale = Vec3(0.16, 0.04, 0.08);
   jaw.colour = Rgb{0.8f, 0.5f, 0.3f};
   f.meshes.push_back(jaw);
   for (int i = 0; i < 20; ++i) {
@@ -230,7 +232,7 @@ Bounds bounds(const Mesh& m) {
 TEST(Mesh, EveryAssetLoads) {
   for (const char* rel : {"apollo/link1.obj", "apollo/link2.obj", "apollo/link3.obj", "apollo/link4.obj",
                           "apollo/link5.obj", "apollo/link6.obj", "instrument/probe.obj",
-                          "orifice/foam_jaw.obj", "orifice/pelvis.obj"}) {
+                          "orifice/block.obj", "orifice/pelvis.obj"}) {
     const Mesh m = load_mesh(kAssets + "/" + rel);
     EXPECT_GT(m.triangle_count(), 10u) << rel;
     EXPECT_EQ(m.positions.size(), m.normals.size()) << rel;
@@ -270,10 +272,23 @@ TEST(Mesh, LinksLieAlongTheirDhFrames) {
   EXPECT_LE(pr.hi.z(), 0.30 + 1e-3);
   EXPECT_LT(std::max(pr.hi.x(), -pr.lo.x()), 0.03);
 
-  for (const char* rel : {"orifice/foam_jaw.obj", "orifice/pelvis.obj"}) {
-    const Bounds b = bounds(load_mesh(kAssets + "/" + rel));
-    EXPECT_LT(b.mean.cwiseAbs().maxCoeff(), 0.04) << rel;  // centred on the channel
+  // the shaft's radius, as the renderer scales it (assets.hpp)
+  const Mesh probe = load_mesh(kAssets + "/instrument/probe.obj");
+  int shaft = 0;
+  for (std::size_t i = 0; i < probe.vertex_count(); ++i) {
+    const double rho = std::hypot(probe.positions[3 * i], probe.positions[3 * i + 1]);
+    if (probe.positions[3 * i + 2] > 0.2 || rho < 1e-9) continue;  // the head, the end cap's centre
+    ++shaft;
+    ASSERT_NEAR(rho, keyhole::render::kProbeMeshRadius, 1e-6);
   }
+  EXPECT_GE(shaft, 24);
+  EXPECT_NEAR(pr.hi.z(), keyhole::render::kProbeMeshLength, 1e-6);
+
+  const Bounds pel0 = bounds(load_mesh(kAssets + "/orifice/pelvis.obj"));
+  EXPECT_LT(pel0.mean.cwiseAbs().maxCoeff(), 0.04);  // centred on the channel
+  const Bounds blk = bounds(load_mesh(kAssets + "/orifice/block.obj"));
+  EXPECT_EQ(blk.lo, Eigen::Vector3d::Constant(-0.5));  // the unit cube the jaw is drawn from
+  EXPECT_EQ(blk.hi, Eigen::Vector3d::Constant(0.5));
   const Bounds pel = bounds(load_mesh(kAssets + "/orifice/pelvis.obj"));
   EXPECT_NEAR(pel.hi.x() - pel.lo.x(), 0.25, 0.05);
 }

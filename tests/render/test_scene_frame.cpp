@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
@@ -100,12 +101,52 @@ TEST(SceneFrame, SpringsColouredByStrain) {
   const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
   ASSERT_EQ(r.captures.size(), 1u);
   const Frame f = render::build_frame(m, r, r.captures[0]);
-  EXPECT_EQ(f.meshes.size(), 8u);  // and the foam jaw
+  EXPECT_EQ(f.meshes.size(), 11u);  // and the foam jaw: two foam bands and two blocks
+  // the bands run from the channel wall out to where the network is held, along the
+  // channel; the blocks lie beyond (the unit cube's corners, placed)
+  const auto& n = s.orifice.network;
+  for (std::size_t i = 7; i < 11; ++i) {
+    const auto& mi = f.meshes[i];
+    double r_lo = 1e9, r_hi = 0, a_lo = 1e9, a_hi = -1e9;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 corner(c & 1 ? 0.5 : -0.5, c & 2 ? 0.5 : -0.5, c & 4 ? 0.5 : -0.5);
+      const Vec3 p = mi.pose * Vec3(mi.scale.cwiseProduct(corner)) - m.orifice.entry;
+      const double along = p.dot(m.orifice.axis);
+      const Vec3 across = p - along * m.orifice.axis;
+      const double x = std::abs(across.dot(mi.pose.linear().col(0)));
+      r_lo = std::min(r_lo, x), r_hi = std::max(r_hi, x);
+      a_lo = std::min(a_lo, along), a_hi = std::max(a_hi, along);
+    }
+    const bool band = i < 9;
+    EXPECT_NEAR(r_lo, band ? n.sections[0].wall_radius : n.outer_radius, 1e-12) << i;
+    EXPECT_NEAR(r_hi, band ? n.outer_radius : n.outer_radius + 0.05, 1e-12) << i;
+    EXPECT_NEAR(a_lo, 0.0, 1e-12) << i;
+    EXPECT_NEAR(a_hi, n.sections[0].length, 1e-12) << i;
+  }
   EXPECT_EQ(f.lines.size(), m.orifice.springs.size() + m.orifice.anchors.size() + 5);  // + the target's and W's crosses
   // the probe (11 mm) in a 9 mm channel: some springs are not white
   int coloured = 0;
   for (const auto& l : f.lines) coloured += (l.colour.r < 0.99f || l.colour.b < 0.99f || l.colour.g < 0.99f);
   EXPECT_GT(coloured, 10);
+}
+
+// The pelvis grows with where the rectal network is held, at the channel entry.
+TEST(SceneFrame, PelvisSizedAndPlacedFromTheOrifice) {
+  for (double outer : {0.05, 0.08}) {
+    Scene s = small_scene();
+    s.orifice = default_orifice(OrificeType::rectal);
+    s.orifice.network.outer_radius = outer;
+    s.settle = 0.0;
+    s.render.times = {0.0};
+    const sim::WorldModel m = sim::build_model(s);
+    const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
+    ASSERT_EQ(r.captures.size(), 1u);
+    const Frame f = render::build_frame(m, r, r.captures[0]);
+    ASSERT_EQ(f.meshes.size(), 8u);
+    EXPECT_EQ(f.meshes[7].scale, Vec3::Constant(outer / 0.05));
+    EXPECT_LT((f.meshes[7].pose.translation() - s.orifice.point).norm(), 1e-12);
+    EXPECT_LT((f.meshes[7].pose.linear() * Vec3::UnitY() - s.orifice.axis).norm(), 1e-12);
+  }
 }
 
 TEST(SceneFrame, SnapshotNames) {
@@ -156,6 +197,93 @@ TEST(SceneFrame, RenderedMarkersLandWhereProjected) {
 
   renderer->render(f, cam, w, h, b);
   EXPECT_TRUE(a == b) << "two renders of the same state differ";
+}
+
+// Whether a pixel is not the background: the probe drawn flat over it.
+double coverage(const std::array<std::uint8_t, 3>& p, const std::array<std::uint8_t, 3>& bg,
+                const std::array<std::uint8_t, 3>& fg) {
+  // the multisample resolve averages the encoded values: the fraction covered
+  return double(int(p[0]) - int(bg[0])) / double(int(fg[0]) - int(bg[0]));
+}
+
+// Three instruments, three pictures: the drawn probe ends at the simulated tip T
+// and is as wide as the simulated shaft. The probe is drawn alone, in a flat
+// colour, seen from the side by a camera put on the plane through T normal to the
+// shaft: the whole probe lies on one side of that plane and touches it at its tip
+// only, so its last covered column is T's and its width across the shaft is
+// 2 f r / sqrt(D^2 - r^2) at every column (f the focal length in pixels, D the
+// camera's distance from the shaft's axis).
+TEST(SceneFrame, DrawnProbeEndsAtTheSimulatedTip) {
+  std::string why;
+  auto renderer = render::make_renderer(&why);
+  if (!renderer) GTEST_SKIP() << why;
+  struct Case {
+    double length, radius;
+  };
+  for (const Case k : {Case{0.25, 0.008}, Case{0.30, 0.011}, Case{0.35, 0.014}}) {
+    SCOPED_TRACE("instrument.length " + std::to_string(k.length));
+    Scene s = small_scene();
+    s.instrument.length = k.length;
+    s.instrument.radius = k.radius;
+    s.orifice = default_orifice(OrificeType::fulcrum);  // T is the shaft's end, and moves
+    s.settle = 0.05;
+    s.render.times = {0.04};
+    s.render.width = 640;
+    s.render.height = 480;
+    const sim::WorldModel m = sim::build_model(s);
+    const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
+    ASSERT_EQ(r.captures.size(), 1u);
+    const sim::Capture& c = r.captures[0];
+    ASSERT_GT((c.T - m.T0).norm(), 1e-4) << "the tip must have moved";
+    ASSERT_NEAR((c.T - c.W).norm(), k.length, 1e-9);
+
+    Frame f = render::build_frame(m, r, c);
+    Frame probe;
+    probe.background = f.background;
+    probe.meshes = {f.meshes.at(6)};
+    probe.meshes[0].flat = true;
+    probe.meshes[0].colour = render::Rgb{1.0f, 1.0f, 1.0f};
+
+    // the camera from the simulated W and T only
+    const Vec3 u = (c.T - c.W).normalized();
+    const Vec3 nrm = u.unitOrthogonal();
+    const double D = 0.5;
+    Camera cam;
+    cam.position = c.T + D * nrm;
+    cam.look_at = c.T;
+    cam.up = nrm.cross(u);  // the image's x runs along +u: the probe lies left of T
+    cam.fov_deg = 40;
+    const int w = 640, h = 480;
+    std::vector<std::uint8_t> rgb;
+    renderer->render(probe, cam, w, h, rgb);
+    const auto bg = render::to_srgb8(probe.background);
+    const auto fg = render::to_srgb8(probe.meshes[0].colour);
+    const Eigen::Vector2d pt = render::project(cam, w, h, c.T);
+
+    // the tip: the right edge of the last column with any probe in it, and the mean
+    // row of that column's probe pixels
+    int last = -1;
+    for (int x = 0; x < w; ++x)
+      for (int y = 0; y < h; ++y)
+        if (px(rgb, w, x, y) != bg) last = std::max(last, x);
+    ASSERT_GE(last, 0) << "nothing drawn";
+    double rows = 0, weight = 0;
+    for (int y = 0; y < h; ++y) {
+      const double a = coverage(px(rgb, w, last, y), bg, fg);
+      rows += a * (y + 0.5);
+      weight += a;
+    }
+    EXPECT_LE(std::abs((last + 1) - pt.x()), 1.0) << "drawn tip column " << last + 1 << ", T at " << pt.x();
+    EXPECT_LE(std::abs(rows / weight - pt.y()), 1.0) << "drawn tip row " << rows / weight << ", T at " << pt.y();
+
+    // the shaft's width at 40 % of its length from W
+    const Eigen::Vector2d ps = render::project(cam, w, h, c.W + 0.4 * k.length * u);
+    double width = 0;
+    for (int y = 0; y < h; ++y) width += coverage(px(rgb, w, int(ps.x()), y), bg, fg);
+    const double focal = 0.5 * h / std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180.0);
+    const double expected = 2.0 * focal * k.radius / std::sqrt(D * D - k.radius * k.radius);
+    EXPECT_LE(std::abs(width - expected), 1.0) << "shaft " << width << " px wide, expected " << expected;
+  }
 }
 
 TEST(SceneFrame, DefaultCameraSeesTheInstrument) {
@@ -257,6 +385,45 @@ TEST(SceneRender, Errors) {
   e = errors(scene_text("render:\n  times: [0]\n  meshes:\n    instrument: no_such_probe.obj\n"));
   EXPECT_TRUE(has(e, "scene_render_test.yaml:7:17: error: render.meshes.instrument: cannot load mesh '"))
       << (e.empty() ? "" : e[0]);
+}
+
+std::vector<std::string> warnings(const std::string& text) {
+  std::vector<std::string> out;
+  for (const auto& d : parse_scene(text, kScene).warnings) out.push_back(d.str());
+  return out;
+}
+
+// What the pictures cannot show as simulated is a located warning, never an error.
+TEST(SceneRender, WarnsOfWhatItCannotDraw) {
+  const std::string probe = std::string(KEYHOLE_SOURCE_DIR) + "/assets/instrument/probe.obj";
+  const std::string foam = "orifice: {type: foam}\ntime: {duration: 1.0, settle: 0}\n"
+                           "trials:\n  - {name: a, delta_T: [0.01, 0, 0]}\n";
+  // the built-in meshes are drawn as simulated: nothing to say
+  EXPECT_TRUE(warnings(foam + "render: {times: [0]}\n").empty());
+  EXPECT_TRUE(warnings(foam + "render: {times: [0], meshes: {instrument: " + probe + "}}\n").empty());
+  // the built-in file named is still the built-in probe, scaled
+  EXPECT_TRUE(warnings("instrument: {length: 0.35}\n" + foam +
+                       "render: {times: [0], meshes: {instrument: ../assets/instrument/probe.obj}}\n")
+                  .empty());
+  // the scene's own probe (a copy of the built-in one) ends at 0.30 m, not at L
+  const auto dir = std::filesystem::temp_directory_path() / ("keyhole_warn_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(probe, dir / "mine.obj", std::filesystem::copy_options::overwrite_existing);
+  auto w = warnings("instrument: {length: 0.35}\n" + foam + "render:\n  times: [0]\n  meshes: {instrument: " +
+                    (dir / "mine.obj").string() + "}\n");
+  std::filesystem::remove_all(dir);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_TRUE(has(w, "scene_render_test.yaml:8:24: warning: render.meshes.instrument: drawn as given, "
+                     "not scaled: the mesh ends at z = 0.3 m along the shaft, the tip is at "
+                     "instrument.length = 0.35 m")) << w[0];
+  // a body for an orifice that has none; the jacobian plant's tip
+  w = warnings(scene_text("orifice: {type: fulcrum}\nrender: {times: [0], meshes: {orifice: " + probe + "}}\n"));
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_TRUE(has(w, "warning: render.meshes.orifice: a fulcrum orifice has no body to draw")) << w[0];
+  w = warnings(scene_text("render: {times: [0]}\n"));
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_TRUE(has(w, ":4:9: warning: render: with a jacobian orifice the tip T is the plant's")) << w[0];
+  EXPECT_TRUE(warnings(scene_text("")).empty());
 }
 
 TEST(SceneRender, CorruptMeshIsASceneError) {
