@@ -161,9 +161,12 @@ Camera scene_camera(const Scene& scene, const Frame& frame) {
   return default_camera(fit);
 }
 
-std::string snapshot_name(const std::string& trial, double t) {
+std::string snapshot_name(const std::string& trial, double t, double duration) {
+  // as many integer digits as the scene's longest time, so that a glob sorts by time
+  int digits = 1;
+  for (double d = std::floor(duration); d >= 10.0 && digits < 9; d /= 10.0) ++digits;
   char buf[64];
-  std::snprintf(buf, sizeof buf, "_%.2fs.png", t);
+  std::snprintf(buf, sizeof buf, "_%0*.2fs.png", digits + 3, t);
   return trial + buf;
 }
 
@@ -194,7 +197,7 @@ std::size_t write_snapshots(Renderer& renderer, const sim::WorldModel& model,
     for (const auto& [t, c] : snapshot_captures(s, r)) {
       const Frame frame = build_frame(model, r, *c);
       render_png(renderer, frame, scene_camera(s, frame), s.render.width, s.render.height,
-                 (dir / "snapshots" / snapshot_name(r.name, t)).string());
+                 (dir / "snapshots" / snapshot_name(r.name, t, s.duration)).string());
       ++n;
     }
   }

@@ -42,8 +42,10 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
 // orifice and the markers of `frame` (the arm's links left out of the fit).
 Camera scene_camera(const Scene& scene, const Frame& frame);
 
-// "adaptive_2.50s.png": the trial's name and the time with 2 decimals.
-std::string snapshot_name(const std::string& trial, double t);
+// "adaptive_02.50s.png": the trial's name and the time with 2 decimals, zero-padded
+// to the integer digits of `duration` (the scene's time.duration) so that names sort
+// in time order.
+std::string snapshot_name(const std::string& trial, double t, double duration);
 
 // The scene's render times (in the scene's order) that the trial reached, each with
 // its capture.

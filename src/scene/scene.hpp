@@ -278,7 +278,7 @@ struct MetricsConfig {
 };
 
 // Off-screen snapshots: each trial is captured at `times` and drawn as
-// snapshots/<trial>_<time>s.png after the run.
+// snapshots/<trial>_<time>s.png after the run (the time zero-padded to sort).
 struct RenderCamera {
   Vec3 position = Vec3(0.9, -0.6, 0.3);   // m, robot frame
   Vec3 look_at = Vec3(0.25, 0.15, -0.3);  // m

@@ -3,6 +3,7 @@
 // exactly; the scene's `render:` keys and their errors; snapshot names.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <filesystem>
@@ -150,9 +151,17 @@ TEST(SceneFrame, PelvisSizedAndPlacedFromTheOrifice) {
 }
 
 TEST(SceneFrame, SnapshotNames) {
-  EXPECT_EQ(render::snapshot_name("adaptive", 2.5), "adaptive_2.50s.png");
-  EXPECT_EQ(render::snapshot_name("tip_x", 0.0), "tip_x_0.00s.png");
-  EXPECT_EQ(render::snapshot_name("a", 15.0), "a_15.00s.png");
+  EXPECT_EQ(render::snapshot_name("adaptive", 2.5, 20.0), "adaptive_02.50s.png");
+  EXPECT_EQ(render::snapshot_name("tip_x", 0.0, 9.99), "tip_x_0.00s.png");
+  EXPECT_EQ(render::snapshot_name("a", 15.0, 15.0), "a_15.00s.png");
+  EXPECT_EQ(render::snapshot_name("a", 0.5, 100.0), "a_000.50s.png");
+  EXPECT_EQ(render::snapshot_name("a", 1e5, 1e5), "a_100000.00s.png");
+  // sorted as text, in time order
+  std::vector<std::string> names;
+  for (double t : {10.0, 2.0, 0.5, 19.99, 0.0}) names.push_back(render::snapshot_name("adaptive", t, 20.0));
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"adaptive_00.00s.png", "adaptive_00.50s.png", "adaptive_02.00s.png",
+                                             "adaptive_10.00s.png", "adaptive_19.99s.png"}));
 }
 
 TEST(SceneFrame, RenderedMarkersLandWhereProjected) {
