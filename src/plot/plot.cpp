@@ -9,8 +9,10 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <optional>
@@ -179,12 +181,39 @@ Vec3 commanded(const Scene& scene, const sim::TrialResult& r) {
   return Vec3::Zero();
 }
 
-// style shared by every script
-const char* kPreamble =
-    "set terminal pngcairo size 1000,700 font ',11'\n"
-    "set termoption noenhanced\n"
-    "set encoding utf8\n"
-    "set datafile missing 'NaN'\n";
+// The head of every script: the terminal and the output, PNG unless gnuplot is
+// given another `format` (gnuplot -e "format='pdf'" STEM.gp), the same figure at the
+// same size in each (PDF at 72 dpi, cairo's points), then the shared style.
+std::string terminal(const std::string& stem, int width, int height) {
+  const std::string px = std::to_string(width) + "," + std::to_string(height);
+  char in[64];
+  std::snprintf(in, sizeof in, "%.4gin,%.4gin", width / 72.0, height / 72.0);
+  return "# format: png (default), pdf or svg: gnuplot -e \"format='svg'\" " + stem + ".gp\n"
+         "if (!exists('format')) format = 'png'\n"
+         "if (format eq 'pdf') {\n"
+         "  set terminal pdfcairo size " + std::string(in) + " font ',11'\n"
+         "} else {\n"
+         "  if (format eq 'svg') {\n"
+         "    set terminal svg size " + px + " dynamic font ',11'\n"
+         "  } else {\n"
+         "    set terminal pngcairo size " + px + " font ',11'\n"
+         "  }\n"
+         "}\n"
+         "set termoption noenhanced\n"
+         "set encoding utf8\n"
+         "set datafile missing 'NaN'\n"
+         "set output " + quote(stem + ".") + ".format\n";
+}
+
+// Trials a plot cannot draw (no samples logged), named in the data's header and on
+// the figure, so that none goes missing unsaid.
+std::string undrawn_label(const std::vector<std::string>& names) {
+  if (names.empty()) return "";
+  std::string list;
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  return "set label 9 " + quote("not drawn (no samples): " + list) +
+         " at screen 0.01, screen 0.015 left font ',9' tc rgb '#b00000'\n";
+}
 
 struct TipPlot {
   std::string dat, gp;
@@ -203,8 +232,12 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   std::map<std::string, double> targets;  // the distinct |dT| (label -> mm)
   std::map<ControllerType, int> campaign_count;  // campaign trials drawn, per controller
   int block = 0;
+  std::vector<std::string> skipped;
   for (const auto& r : results) {
-    if (r.log.empty()) continue;  // an empty block would shift the indexes
+    if (r.log.empty()) {  // an empty block would shift the indexes
+      skipped.push_back(r.name);
+      continue;
+    }
     const Vec3 dT = commanded(scene, r);
     const double mag = dT.norm();
     const Vec3 u = mag > 0 ? Vec3(dT / mag) : Vec3::Zero();
@@ -263,8 +296,8 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   std::string& g = p.gp;
   g += "# keyhole: tip response of every trial of scene " + scene.name + "\n";
   g += "# Re-render with: cd plots && gnuplot tip.gp  (data: tip.dat, see its header)\n";
-  g += kPreamble;
-  g += "set output 'tip.png'\n";
+  g += terminal("tip", 1000, 700);
+  g += undrawn_label(skipped);
   g += "set multiplot layout 2,1 title " + quote("scene " + scene.name) + " font ',13'\n";
   g += "set grid\n";
   g += "set autoscale xfix\n";
@@ -362,8 +395,7 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
   std::string& g = f.gp;
   g += "# keyhole: J_hat entries of trial " + r.name + " of scene " + scene.name + "\n";
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
-  g += kPreamble;
-  g += "set output " + quote(f.stem + ".png") + "\n";
+  g += terminal(f.stem, 1000, 700);
   g += "set title " + quote("scene " + scene.name + ": J_hat of trial " + trial_title(r)) +
        " font ',13'\n";
   g += "set grid\n";
@@ -397,8 +429,12 @@ Files force_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   std::map<ControllerType, int> campaign_count;
   static const char* comp_colour[3] = {"#d62728", "#2ca02c", "#1f77b4"};
   int block = 0;
+  std::vector<std::string> skipped;
   for (const auto& r : results) {
-    if (r.log.empty()) continue;
+    if (r.log.empty()) {
+      skipped.push_back(r.name);
+      continue;
+    }
     d += block ? "\n\n" : "";
     d += "# index " + std::to_string(block) + ": " + trial_title(r) + "\n# t F Fx Fy Fz\n";
     for (const auto& s : r.log) {
@@ -443,8 +479,8 @@ Files force_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   std::string& g = f.gp;
   g += "# keyhole: orifice force on the instrument, every trial of scene " + scene.name + "\n";
   g += "# Re-render with: cd plots && gnuplot force.gp  (data: force.dat, see its header)\n";
-  g += kPreamble;
-  g += "set output 'force.png'\n";
+  g += terminal("force", 1000, 700);
+  g += undrawn_label(skipped);
   g += "set multiplot layout 2,1 title " + quote("scene " + scene.name + ": orifice force") +
        " font ',13'\n";
   g += "set grid\n";
@@ -470,14 +506,6 @@ Files force_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
 }
 
 // ---- campaign (paper Figs. 13-15) -----------------------------------------------------
-
-std::string preamble(int width, int height) {
-  return "set terminal pngcairo size " + std::to_string(width) + "," + std::to_string(height) +
-         " font ',11'\n"
-         "set termoption noenhanced\n"
-         "set encoding utf8\n"
-         "set datafile missing 'NaN'\n";
-}
 
 // Figs. 13 and 14: every campaign trial's |T - T0| versus time, one panel per controller.
 Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>& groups) {
@@ -505,10 +533,14 @@ Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>
   }
   double t_max = 0.0, disp_max = 0.0;
   block = 0;
+  std::vector<std::string> skipped;
   for (const auto& g : groups) {
     for (const auto& t : g.trials) {
       const auto& r = *t.r;
-      if (r.log.empty()) continue;  // an empty block would shift the indexes
+      if (r.log.empty()) {  // an empty block would shift the indexes
+        skipped.push_back(r.name);
+        continue;
+      }
       const Vec3 T0 = r.log.front().T;
       d += block ? "\n\n" : "\n";
       d += "# index " + std::to_string(block) + ": " + trial_title(r) + ", " +
@@ -541,8 +573,8 @@ Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>
   g += "# keyhole: tip displacement |T - T0| of every campaign trial of scene " + scene.name +
        " (paper Figs. 13-14)\n";
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
-  g += preamble(1000, std::max(700, 330 * static_cast<int>(panels) + 40));
-  g += "set output " + quote(f.stem + ".png") + "\n";
+  g += terminal(f.stem, 1000, std::max(700, 330 * static_cast<int>(panels) + 40));
+  g += undrawn_label(skipped);
   g += "set multiplot layout " + std::to_string(panels) + ",1 title " +
        quote("scene " + scene.name + ": tip displacement of every campaign trial") +
        " font ',13'\n";
@@ -577,6 +609,70 @@ Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>
            controller_colour(gr.controller) + "' notitle";
     }
     g += ", \\\n     " + goal + "\n";
+  }
+  g += "unset multiplot\n";
+  g += "unset output\n";
+  return f;
+}
+
+// Every campaign trial's error |T_d - T| versus time, one panel per controller, on a
+// log scale (from the move's size down to below the tolerance), drawn from
+// campaign_displacement.dat's third column.
+Files campaign_error(const Scene& scene, const std::vector<CampaignGroup>& groups) {
+  Files f;
+  f.stem = "campaign_error";
+  const double tol = scene.metrics.tolerance * 1e3;  // mm
+  std::vector<std::pair<int, int>> range(groups.size(), {-1, -1});
+  std::vector<std::string> skipped;
+  int block = 0;
+  for (size_t k = 0; k < groups.size(); ++k) {
+    int n = 0;
+    for (const auto& t : groups[k].trials) {
+      if (t.r->log.empty()) skipped.push_back(t.r->name);
+      n += !t.r->log.empty();
+    }
+    if (n) range[k] = {block, block + n - 1};
+    block += n;
+  }
+  const size_t panels = std::max<size_t>(groups.size(), 1);
+  std::string& g = f.gp;
+  g += "# keyhole: tip error |T_d - T| of every campaign trial of scene " + scene.name + "\n";
+  g += "# Re-render with: cd plots && gnuplot " + f.stem +
+       ".gp  (data: campaign_displacement.dat, column 3)\n";
+  g += terminal(f.stem, 1000, std::max(700, 330 * static_cast<int>(panels) + 40));
+  g += undrawn_label(skipped);
+  g += "set multiplot layout " + std::to_string(panels) + ",1 title " +
+       quote("scene " + scene.name + ": tip error of every campaign trial") + " font ',13'\n";
+  g += "set grid\n";
+  g += "set logscale y\n";
+  g += "set format y '%g'\n";
+  g += "set xrange [0:*]\n";
+  g += "set yrange [" + num(std::max(tol * 1e-2, 1e-6)) + ":*]\n";
+  g += "set xlabel 'time [s]'\n";
+  g += "set ylabel '|T_d - T| [mm]'\n";
+  g += "set key right top box opaque\n";
+  g += "set lmargin at screen 0.08\n";
+  g += "set rmargin at screen 0.97\n";
+  const std::string band = num(tol) + " with lines dt 2 lw 1.5 lc rgb '#404040' title " +
+                           quote("tolerance " + short_num(tol) + " mm");
+  if (groups.empty()) {
+    g += "set title 'no campaign trials'\n";
+    g += "plot [0:1] " + band + "\n";
+  }
+  for (size_t k = 0; k < groups.size(); ++k) {
+    const auto& gr = groups[k];
+    const size_t n = gr.trials.size();
+    g += "set title " +
+         quote(controller_caption(gr.controller) + ", " + std::to_string(n) + " trial" +
+               (n == 1 ? "" : "s") + ", " + std::to_string(gr.converged) + " converged") +
+         "\n";
+    g += "plot " + band;
+    // a zero error has no place on a log axis: skipped as missing
+    if (range[k].first >= 0)
+      g += ", \\\n     'campaign_displacement.dat' index " + std::to_string(range[k].first) + ":" +
+           std::to_string(range[k].second) + " using 1:($3 > 0 ? $3 : NaN) with lines lw 1 lc rgb '" +
+           controller_colour(gr.controller) + "' notitle";
+    g += "\n";
   }
   g += "unset multiplot\n";
   g += "unset output\n";
@@ -659,8 +755,7 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
   g += "# A trial that did not converge is drawn on the top row; medians count it as censored\n";
   g += "# (converging after the trial's duration), as the summary's campaign block does.\n";
-  g += kPreamble;
-  g += "set output " + quote(f.stem + ".png") + "\n";
+  g += terminal(f.stem, 1000, 700);
   g += "set title " + quote(title) + " font ',13'\n";
   if (!ratio_text.empty())
     g += "set label 101 " + quote(ratio_text) + " at graph 0.5, graph 0.97 center front\n";
@@ -794,16 +889,35 @@ std::string resolve(const std::string& gnuplot) {
   return fs::absolute(gnuplot).string();
 }
 
+// cairo stamps a PDF with the time it was made; the same run must give the same
+// bytes, so the stamp becomes the epoch (same length: the file's offsets hold)
+void fix_pdf_date(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  const std::string key = "/CreationDate (D:";
+  const std::size_t at = text.find(key);
+  if (at == std::string::npos) return;
+  std::size_t i = at + key.size();
+  const char epoch[] = "19700101000000";
+  for (std::size_t k = 0; k < sizeof epoch - 1 && i < text.size() && text[i] >= '0' && text[i] <= '9'; ++k, ++i)
+    text[i] = epoch[k];
+  write_file(p, text);
+}
+
 const char* kMissing =
     "gnuplot not found: wrote plots/*.gp and *.dat; install gnuplot-nox to render them";
 
 }  // namespace
 
 std::string run_gnuplot(const std::string& gnuplot, const fs::path& cwd,
-                        const std::string& script) {
+                        const std::string& script, const std::string& format) {
   // -d: default settings, no ~/.gnuplot or gnuplotrc, so a script renders the same
   // for everyone
-  const RunResult r = run_program({resolve(gnuplot), "-d", script}, &cwd);
+  std::vector<std::string> args{resolve(gnuplot), "-d"};
+  if (!format.empty()) args.insert(args.end(), {"-e", "format='" + format + "'"});
+  args.push_back(script);
+  const RunResult r = run_program(args, &cwd);
   if (r.error.empty()) return {};
   return (r.not_found ? "not found: " : "") + r.error;
 }
@@ -844,9 +958,9 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
     if (scene.campaign.enabled) {
       const sim::CampaignStats cs = sim::campaign_stats(scene, results);
       const auto groups = campaign_groups(cs);
-      for (const Files& f : {campaign_displacement(scene, groups),
+      for (const Files& f : {campaign_displacement(scene, groups), campaign_error(scene, groups),
                              campaign_convergence(scene, groups, cs)}) {
-        write_file(staging / (f.stem + ".dat"), f.dat);
+        if (!f.dat.empty()) write_file(staging / (f.stem + ".dat"), f.dat);
         write_file(staging / (f.stem + ".gp"), f.gp);
         jobs.push_back({f.stem});
       }
@@ -863,19 +977,34 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
     throw std::runtime_error("cannot write plots to " + target.string() + ": " + e.what());
   }
 
-  // render; a missing or failing plotter is a warning, never an error
+  // a trial no plot can draw is said, not dropped
+  std::string undrawn;
+  for (const auto& r : results)
+    if (r.log.empty()) undrawn += (undrawn.empty() ? "'" : ", '") + r.name + "'";
+  if (!undrawn.empty())
+    report.warnings.push_back("plots: no samples logged for trial " + undrawn +
+                              ": not drawn (each plot names it)");
+
+  // render each script in each format; a missing or failing plotter is a warning,
+  // never an error
   bool missing = gnuplot.empty();
   for (const auto& job : jobs) {
-    if (missing) break;
-    const RunResult r = run_program({resolve(gnuplot), "-d", job.stem + ".gp"}, &staging);
-    if (r.not_found) {
-      missing = true;
-    } else if (!r.error.empty()) {
-      report.warnings.push_back("gnuplot failed on plots/" + job.stem + ".gp (" + r.error +
-                                "); its .gp and .dat are kept");
-      fs::remove(staging / (job.stem + ".png"), ec);  // no half-drawn image
-    } else if (!fs::exists(staging / (job.stem + ".png"))) {
-      report.warnings.push_back("gnuplot wrote no plots/" + job.stem + ".png");
+    for (const std::string& format : scene.plots.formats) {
+      if (missing) break;
+      const std::string out = job.stem + "." + format;
+      const RunResult r = run_program(
+          {resolve(gnuplot), "-d", "-e", "format='" + format + "'", job.stem + ".gp"}, &staging);
+      if (r.not_found) {
+        missing = true;
+      } else if (!r.error.empty()) {
+        report.warnings.push_back("gnuplot failed on plots/" + job.stem + ".gp as " + format + " (" +
+                                  r.error + "); its .gp and .dat are kept");
+        fs::remove(staging / out, ec);  // no half-drawn image
+      } else if (!fs::exists(staging / out)) {
+        report.warnings.push_back("gnuplot wrote no plots/" + out);
+      } else if (format == "pdf") {
+        fix_pdf_date(staging / out);
+      }
     }
   }
   if (missing) report.warnings.push_back(kMissing);
@@ -896,7 +1025,9 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
   }
 
   for (const auto& job : jobs) {
-    for (const char* ext : {".dat", ".gp", ".png"}) {
+    std::vector<std::string> exts{".dat", ".gp"};
+    for (const std::string& format : scene.plots.formats) exts.push_back("." + format);
+    for (const std::string& ext : exts) {
       if (fs::exists(target / (job.stem + ext)))
         report.written.push_back("plots/" + job.stem + ext);
     }

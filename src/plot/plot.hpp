@@ -38,6 +38,10 @@ struct PlotReport {
 //                                        axes; y clipped at twice campaign.distance),
 //                                        the target distance dashed and the tolerance
 //                                        band shaded
+//   campaign_error.gp/.png               every campaign trial's error |T_d - T| versus
+//                                        time, one panel per controller, log scale,
+//                                        the tolerance dashed (data: column 3 of
+//                                        campaign_displacement.dat)
 //   campaign_convergence.dat/.gp/.png    Fig. 15: each trial's convergence time, one
 //                                        column per controller (trials spread across it
 //                                        by index), the median as a bar and in the key;
@@ -50,6 +54,10 @@ struct PlotReport {
 // tip.png is still drawn for a campaign, but its campaign trials are thin lines in one
 // colour per controller with one key entry per controller (no per-trial legend);
 // trials of the scene's own `trials:` keep theirs.
+// Each script draws its figure as .png, or as .pdf or .svg when gnuplot is given
+// `format` (`gnuplot -e "format='pdf'" tip.gp`); every format of scene.plots.formats
+// is rendered. A trial with no logged samples cannot be drawn: each plot names it
+// (in the figure), and a warning says so.
 // The folder is staged under DIR and renamed into place once complete. PNGs are
 // rendered with `gnuplot` (a name looked up on PATH, or a path); if it is missing or
 // fails, the .gp and .dat files are still written and a warning says so. Throws
@@ -72,11 +80,12 @@ PlotReport write_plots(const std::filesystem::path& dir, const Scene& scene,
                        const std::vector<sim::TrialResult>& results,
                        const std::string& gnuplot = "gnuplot");
 
-// Runs `gnuplot -d SCRIPT` with the working directory `cwd` and waits for it. Returns
-// an empty string on success, else why it failed ("not found: ..." when the program
-// cannot be started because it does not exist). Exposed for tests.
+// Runs `gnuplot -d SCRIPT` (with `-e "format='FORMAT'"` when format is given) with the
+// working directory `cwd` and waits for it. Returns an empty string on success, else
+// why it failed ("not found: ..." when the program cannot be started because it does
+// not exist). Exposed for tests.
 std::string run_gnuplot(const std::string& gnuplot, const std::filesystem::path& cwd,
-                        const std::string& script);
+                        const std::string& script, const std::string& format = "");
 
 // Whether `gnuplot --version` can be run and succeeds.
 bool gnuplot_available(const std::string& gnuplot = "gnuplot");

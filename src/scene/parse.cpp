@@ -301,7 +301,7 @@ class Reader {
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
                              "controller", "metrics", "output", "trials", "campaign", "render",
-                             "sensors", "target", "sweep"}))
+                             "sensors", "target", "sweep", "plots"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
     else if (!stem.empty()) derived_name(root, stem, s);
@@ -323,6 +323,7 @@ class Reader {
     if (const SNode* n = root.find("target")) target(*n, "target", s, s.target);
     output(root.find("output"), s);
     if (const SNode* n = root.find("render")) render(*n, file, s);
+    if (const SNode* n = root.find("plots")) plots(*n, s.plots);
     // Last: each trial starts from the scene's controller as written above.
     const SNode* camp = root.find("campaign");
     if (camp) campaign(*camp, s);
@@ -1016,6 +1017,34 @@ class Reader {
       if (const SNode* c = t.find("controller")) controller(*c, join(path, "controller"), trial.controller);
       s.trials.push_back(std::move(trial));
     }
+  }
+
+  // ---- plots --------------------------------------------------------------
+
+  void plots(const SNode& n, PlotsConfig& p) {
+    const std::string path = "plots";
+    if (!open_map(n, path, {"formats"})) return;
+    const SNode* f = require(n, path, "formats");
+    if (!f) return;
+    const std::string fp = join(path, "formats");
+    if (!f->is_sequence() || f->items.empty()) {
+      error(f->loc, fp, "expected a non-empty list of formats (png, pdf, svg), got " + describe(*f));
+      return;
+    }
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < f->items.size(); ++i) {
+      const SNode& it = f->items[i];
+      const bool known = it.is_scalar() && std::any_of(kPlotFormats.begin(), kPlotFormats.end(),
+                                                       [&](const char* k) { return it.text == k; });
+      if (!known) {
+        error(it.loc, join(fp, i), "expected png, pdf or svg, got " + describe(it));
+      } else if (std::find(out.begin(), out.end(), it.text) != out.end()) {
+        error(it.loc, join(fp, i), "'" + it.text + "' is already in the list");
+      } else {
+        out.push_back(it.text);
+      }
+    }
+    if (out.size() == f->items.size()) p.formats = out;
   }
 
   // ---- render -------------------------------------------------------------

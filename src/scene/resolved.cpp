@@ -232,6 +232,11 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
     }
   }
 
+  o.key(0, "plots");
+  std::string formats = "[";
+  for (std::size_t i = 0; i < s.plots.formats.size(); ++i) formats += (i ? ", " : "") + s.plots.formats[i];
+  o.key(1, "formats", formats + "]");
+
   if (s.campaign.enabled) {
     const CampaignConfig& c = s.campaign;
     o.key(0, "campaign");

@@ -296,6 +296,12 @@ struct RenderConfig {
   std::string orifice_mesh;
 };
 
+// `plots: {formats: [png, pdf, svg]}`: every plot in each format, from one script.
+inline constexpr std::array<const char*, 3> kPlotFormats{"png", "pdf", "svg"};
+struct PlotsConfig {
+  std::vector<std::string> formats{"png"};  // distinct, of kPlotFormats, in the scene's order
+};
+
 struct Scene;
 
 // One variant of a sweep: the scene with `values` spliced in (each a scene path and
@@ -346,6 +352,7 @@ struct Scene {
   TargetConfig target;  // every trial's, unless it gives its own
   CampaignConfig campaign;
   RenderConfig render;
+  PlotsConfig plots;
   // what the renderer cannot draw as simulated (located, `warning:`); the scene
   // still runs
   std::vector<Diagnostic> warnings;

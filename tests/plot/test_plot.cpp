@@ -203,7 +203,7 @@ TEST_F(PlotTest, WritesDataAndScripts) {
   const std::string gp = slurp(dir / "plots/tip.gp");
   EXPECT_NE(gp.find("set terminal pngcairo size 1000,700 font ',11'"), std::string::npos);
   EXPECT_NE(gp.find("set multiplot layout 2,1"), std::string::npos);
-  EXPECT_NE(gp.find("set output 'tip.png'"), std::string::npos);
+  EXPECT_NE(gp.find("set output 'tip.'.format"), std::string::npos);  // png unless told
   EXPECT_NE(gp.find("'tip.dat' index 1 using 1:3"), std::string::npos);
   EXPECT_NE(gp.find("'slow (tip)'"), std::string::npos);
   EXPECT_NE(gp.find("'fast (adaptive)'"), std::string::npos);
@@ -294,7 +294,7 @@ TEST_F(PlotTest, MissingGnuplotWarnsAndKeepsScripts) {
 TEST_F(PlotTest, FailingPlotterWarns) {
   // a plotter that starts, complains and fails on every script
   const fs::path fake = root_ / "fake gnuplot";
-  spit(fake, "#!/bin/sh\necho \"$2: no luck\" >&2\nexit 3\n");
+  spit(fake, "#!/bin/sh\nfor a; do last=$a; done\necho \"$last: no luck\" >&2\nexit 3\n");
   fs::permissions(fake, fs::perms::owner_all);
   const auto rep = plot::write_plots(root_ / "out", test_scene(), test_results(), fake.string());
   ASSERT_EQ(rep.warnings.size(), 2u);  // tip and fast_J_hat
@@ -453,7 +453,7 @@ TEST_F(PlotTest, CampaignPlots) {
   const auto rep = plot::write_plots(dir, scene, results, "/nonexistent/gnuplot");
   for (const char* f : {"plots/campaign_displacement.dat", "plots/campaign_displacement.gp",
                         "plots/campaign_convergence.dat", "plots/campaign_convergence.gp",
-                        "plots/tip.gp"})
+                        "plots/campaign_error.gp", "plots/tip.gp"})
     EXPECT_TRUE(has(rep.written, f)) << f;
 
   // displacement: one block per trial, tip's then adaptive's, |T - T0| in mm
@@ -478,6 +478,14 @@ TEST_F(PlotTest, CampaignPlots) {
   EXPECT_NE(dgp.find("target 10 mm"), std::string::npos);
   EXPECT_NE(dgp.find("(9.5):(10.5) with filledcurves"), std::string::npos);  // tolerance band
   EXPECT_EQ(dgp.find("tip_00"), std::string::npos);  // no per-trial legend
+  // error curves per controller: the same blocks, their error column, log scale
+  const std::string egp = slurp(dir / "plots/campaign_error.gp");
+  EXPECT_NE(egp.find("set multiplot layout 2,1"), std::string::npos);
+  EXPECT_NE(egp.find("set logscale y"), std::string::npos);
+  EXPECT_NE(egp.find("'campaign_displacement.dat' index 0:2 using 1:($3 > 0 ? $3 : NaN)"), std::string::npos);
+  EXPECT_NE(egp.find("'campaign_displacement.dat' index 3:5 using 1:($3 > 0 ? $3 : NaN)"), std::string::npos);
+  EXPECT_NE(egp.find("'adaptive (Broyden), 3 trials, 2 converged'"), std::string::npos);
+  EXPECT_NE(egp.find("0.5 with lines dt 2"), std::string::npos);  // the tolerance, mm
 
   // convergence: a block per controller, a row per trial with its time
   const auto conv = blocks(slurp(dir / "plots/campaign_convergence.dat"));
@@ -568,7 +576,8 @@ TEST_F(PlotTest, CampaignPngsRenderAndRepeat) {
        "unset output\n");
   ASSERT_EQ(plot::run_gnuplot("gnuplot", blank_dir, "blank.gp"), "");
   const auto blank = fs::file_size(blank_dir / "blank.png");
-  for (const char* f : {"plots/campaign_displacement.png", "plots/campaign_convergence.png"}) {
+  for (const char* f : {"plots/campaign_displacement.png", "plots/campaign_error.png",
+                        "plots/campaign_convergence.png"}) {
     EXPECT_TRUE(has(a.written, f)) << f;
     const std::string png = slurp(root_ / "a" / f);
     const auto chunks = png_chunks(png);
@@ -580,6 +589,70 @@ TEST_F(PlotTest, CampaignPngsRenderAndRepeat) {
     for (const auto& c : chunks) EXPECT_NE(c, "tIME") << f << ": a timestamp";
     EXPECT_GT(png.size(), 3 * blank) << f << " (blank page: " << blank << " bytes)";
   }
+}
+
+// plots.formats: one script, every format asked for, each what it says it is, the
+// same bytes on a second run (the PDF's date stamp included)
+TEST_F(PlotTest, EveryFormatFromTheSameScript) {
+  if (!plot::gnuplot_available()) GTEST_SKIP() << "gnuplot not on PATH";
+  Scene s = test_scene();
+  s.plots.formats = {"svg", "pdf", "png"};
+  const auto a = plot::write_plots(root_ / "a", s, test_results());
+  EXPECT_TRUE(a.warnings.empty()) << a.warnings.front();
+  for (const char* stem : {"plots/tip", "plots/fast_J_hat"}) {
+    const std::string st(stem);
+    for (const char* ext : {".gp", ".png", ".pdf", ".svg"}) EXPECT_TRUE(has(a.written, st + ext)) << st + ext;
+    EXPECT_EQ(slurp(root_ / "a" / (st + ".png")).substr(1, 3), "PNG");
+    const std::string pdf = slurp(root_ / "a" / (st + ".pdf"));
+    EXPECT_EQ(pdf.substr(0, 5), "%PDF-");
+    EXPECT_NE(pdf.find("/CreationDate (D:19700101000000"), std::string::npos);
+    const std::string svg = slurp(root_ / "a" / (st + ".svg"));
+    EXPECT_NE(svg.find("<svg"), std::string::npos);
+    EXPECT_NE(svg.find("width=\"1000\""), std::string::npos);
+  }
+  // the saved script draws any of them again, from inside plots/
+  const std::string svg = slurp(root_ / "a/plots/tip.svg");
+  fs::remove(root_ / "a/plots/tip.svg");
+  ASSERT_EQ(plot::run_gnuplot("gnuplot", root_ / "a/plots", "tip.gp", "svg"), "");
+  EXPECT_EQ(slurp(root_ / "a/plots/tip.svg"), svg);
+  const auto b = plot::write_plots(root_ / "b", s, test_results());
+  ASSERT_EQ(a.written, b.written);
+  for (const auto& f : a.written) EXPECT_EQ(slurp(root_ / "a" / f), slurp(root_ / "b" / f)) << f;
+  // png only by default
+  const auto c = plot::write_plots(root_ / "c", test_scene(), test_results());
+  EXPECT_FALSE(mentions(c.written, ".pdf"));
+  EXPECT_FALSE(mentions(c.written, ".svg"));
+}
+
+// A trial that logged nothing cannot be drawn; it is named on each plot and in a
+// warning, and every other trial is drawn.
+TEST_F(PlotTest, NoTrialIsDroppedSilently) {
+  Scene s = test_scene();
+  s.orifice.type = OrificeType::fulcrum;  // force.png too
+  TrialConfig c = s.trials[0];
+  c.name = "stillborn";
+  s.trials.push_back(c);
+  auto results = test_results();
+  sim::TrialResult dead = results[0];
+  dead.name = "stillborn";
+  dead.log.clear();
+  results.insert(results.begin() + 1, dead);
+  const auto rep = plot::write_plots(root_ / "out", s, results, "/nonexistent/gnuplot");
+  EXPECT_TRUE(mentions(rep.warnings, "no samples logged for trial 'stillborn': not drawn")) << rep.warnings.front();
+  for (const char* f : {"plots/tip", "plots/force"}) {
+    const std::string gp = slurp(root_ / "out" / (std::string(f) + ".gp"));
+    EXPECT_NE(gp.find("not drawn (no samples): stillborn"), std::string::npos) << f;
+    // the two others, in their blocks
+    EXPECT_EQ(blocks(slurp(root_ / "out" / (std::string(f) + ".dat"))).size(), 2u) << f;
+    EXPECT_NE(gp.find("index 1 using"), std::string::npos) << f;
+    EXPECT_EQ(gp.find("index 2 using"), std::string::npos) << f;
+  }
+  // all drawn: no label
+  results.erase(results.begin() + 1);
+  s.trials.pop_back();
+  const auto ok = plot::write_plots(root_ / "ok", s, results, "/nonexistent/gnuplot");
+  EXPECT_EQ(slurp(root_ / "ok/plots/tip.gp").find("not drawn"), std::string::npos);
+  EXPECT_FALSE(mentions(ok.warnings, "no samples"));
 }
 
 TEST_F(PlotTest, UnwritableFolderThrows) {

@@ -435,6 +435,22 @@ TEST(SceneRender, WarnsOfWhatItCannotDraw) {
   EXPECT_TRUE(warnings(scene_text("")).empty());
 }
 
+TEST(ScenePlots, FormatsRead) {
+  EXPECT_EQ(parse_scene(scene_text(""), kScene).plots.formats, (std::vector<std::string>{"png"}));
+  EXPECT_EQ(parse_scene(scene_text("plots: {formats: [pdf, svg, png]}\n"), kScene).plots.formats,
+            (std::vector<std::string>{"pdf", "svg", "png"}));
+  // read back from the resolved scene
+  const Scene r = parse_scene(resolved_yaml(parse_scene(scene_text("plots: {formats: [svg]}\n"), kScene)), kScene);
+  EXPECT_EQ(r.plots.formats, (std::vector<std::string>{"svg"}));
+  auto e = errors(scene_text("plots:\n  formats: [png, eps]\n"));
+  EXPECT_TRUE(has(e, "scene_render_test.yaml:5:18: error: plots.formats.1: expected png, pdf or svg, got 'eps'"))
+      << (e.empty() ? "" : e[0]);
+  EXPECT_TRUE(has(errors(scene_text("plots: {formats: [pdf, pdf]}\n")), "plots.formats.1: 'pdf' is already in the list"));
+  EXPECT_TRUE(has(errors(scene_text("plots: {formats: []}\n")), "plots.formats: expected a non-empty list"));
+  EXPECT_TRUE(has(errors(scene_text("plots: {format: png}\n")), "plots.format: unknown key"));
+  EXPECT_TRUE(has(errors(scene_text("plots: {}\n")), "plots.formats: missing required key"));
+}
+
 TEST(SceneRender, CorruptMeshIsASceneError) {
   const auto dir = std::filesystem::temp_directory_path() / ("keyhole_scene_render_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
