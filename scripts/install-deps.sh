@@ -8,7 +8,7 @@ SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PKGS="build-essential cmake ninja-build pkg-config ccache \
   libbullet-dev libbullet-extras-dev libeigen3-dev libyaml-cpp-dev \
-  libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox \
+  libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox ffmpeg \
   libassimp-dev libpng-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri \
   libmujoco-dev libqhull-dev python3 \
   clang libclang-rt-14-dev libssl-dev slurm-wlm munge"

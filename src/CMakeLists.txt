@@ -10,6 +10,7 @@ add_library(keyhole_render STATIC
   render/png.cpp
   render/snapshot.cpp
   render/assets.cpp
+  render/video.cpp
   ${KEYHOLE_RENDER_BACKEND}
 )
 target_include_directories(keyhole_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

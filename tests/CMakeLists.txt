@@ -26,6 +26,9 @@ keyhole_test(test_render render/test_render.cpp render/test_scene_frame.cpp)
 target_link_libraries(test_render PRIVATE keyhole_render PNG::PNG)
 add_test(NAME cli.render
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_render_cli.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+# trial videos through ffmpeg: frame count, size, rate; thread-count independence; clips
+add_test(NAME cli.video
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_video.sh $<TARGET_FILE:keyhole>)
 
 keyhole_test(test_orifice orifice/test_orifice.cpp)
 target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

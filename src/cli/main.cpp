@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -29,6 +30,7 @@
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
+#include "render/video.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 #include "sim/model.hpp"
@@ -284,15 +286,19 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   io::check_target(out);  // before anything runs or is written
   std::vector<std::unique_ptr<const sim::WorldModel>> models;
   std::vector<const sim::WorldModel*> model_ptrs;
-  bool any_render = false;
+  bool any_render = false, any_video = false;
   for (const Scene& v : plan.variants) {
     models.push_back(std::make_unique<const sim::WorldModel>(sim::build_model(v)));
     model_ptrs.push_back(models.back().get());
     any_render = any_render || v.render.enabled;
+    any_video = any_video || (v.render.enabled && v.render.video);
   }
-  // a scene that asks for snapshots needs a renderer: say so before the trials run
+  // a scene that asks for snapshots needs a renderer (and ffmpeg for videos): say so
+  // before the trials run
   std::unique_ptr<render::Renderer> renderer;
   if (any_render && !sharded) renderer = io::require_renderer();
+  if (any_video && !sharded && !render::ffmpeg_available())
+    throw std::runtime_error("render.video needs ffmpeg: not found (install the Debian package ffmpeg)");
   const bool tty = isatty(STDERR_FILENO) != 0;
   sim::RunOptions run;
   run.threads = threads;
@@ -397,7 +403,7 @@ int cmd_run(const std::string& scene_path, const std::vector<std::string>& sets,
   const Scene& s = plan.variants.front();
   std::cout << "keyhole: scene '" << s.name << "': wrote " << shown
             << " (summary.json, trials/*.csv, plots/" << (s.render.enabled ? ", snapshots/" : "")
-            << ", scene.resolved.yaml, run.json)\n";
+            << (s.render.enabled && s.render.video ? ", videos/" : "") << ", scene.resolved.yaml, run.json)\n";
   if (s.render.enabled)
     std::cout << "keyhole: " << snapshots << " snapshot" << (snapshots == 1 ? "" : "s")
               << " written to " << (std::filesystem::path(shown) / "snapshots").string() << "\n";
@@ -489,6 +495,61 @@ int cmd_render(const std::string& scene_path, const std::vector<std::string>& se
   return kExitOk;
 }
 
+// `keyhole render --from A --to B --out FILE.mp4|.gif`: the scene's render.video
+// settings (or 30 fps, real time, render.width x height), the trial run up to B.
+int cmd_render_clip(const std::string& scene_path, const std::vector<std::string>& sets,
+                    const std::string& trial_name, double from, double to, const std::string& out_file) {
+  Scene s = load_scene(scene_path, sets);
+  print_scene_warnings(s);
+  const TrialConfig trial = named_trial(s, trial_name);
+  char b[200];
+  if (!(from >= 0.0 && from < to && to <= s.duration)) {
+    std::snprintf(b, sizeof b, "--from, --to: need 0 <= from < to <= %g s, the scene's time.duration (got %g, %g)",
+                  s.duration, from, to);
+    throw ArgError(b);
+  }
+  const std::string ext = std::filesystem::path(out_file).extension().string();
+  if (ext != ".mp4" && ext != ".gif") throw ArgError("--out: a clip is written as .mp4 or .gif (got '" + out_file + "')");
+  VideoConfig v = s.render.enabled && s.render.video ? *s.render.video : VideoConfig{};
+  if (!(s.render.enabled && s.render.video)) {
+    v.width = s.render.width;
+    v.height = s.render.height;
+  }
+  v.format = ext == ".gif" ? VideoFormat::gif : VideoFormat::mp4;
+  if (v.format == VideoFormat::mp4 && (v.width % 2 || v.height % 2)) {
+    std::snprintf(b, sizeof b, "--out: an mp4 needs an even width and height (the scene gives %dx%d)", v.width, v.height);
+    throw ArgError(b);
+  }
+  v.from = from;
+  v.to = to;
+  std::unique_ptr<render::Renderer> renderer = io::require_renderer();
+  if (!render::ffmpeg_available())
+    throw std::runtime_error("a clip needs ffmpeg: not found (install the Debian package ffmpeg)");
+  // the trial up to B only (the run does not depend on its length), a frame per
+  // speed / fps of trial time from A
+  s.render.enabled = true;
+  s.render.times.clear();
+  s.render.video = v;
+  s.duration = std::max(to, s.dt);
+  const sim::WorldModel m = sim::build_model(s);
+  const sim::TrialResult r = sim::run_trial(m, trial);
+  const std::filesystem::path out(out_file);
+  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  // written beside and renamed: a reader never sees half a video
+  const std::string part = out_file + ".part-" + std::to_string(getpid());
+  const std::size_t n = render::write_video(*renderer, m, r, part);
+  if (n == 0) {
+    std::snprintf(b, sizeof b, "trial '%s' stopped at %g s (%s) before t = %g s: nothing to render",
+                  r.name.c_str(), r.end_time, r.stop_reason.c_str(), from);
+    throw std::runtime_error(b);
+  }
+  std::filesystem::rename(part, out_file);
+  std::cout << "keyhole: wrote " << out_file << " (trial '" << r.name << "' from " << from << " to "
+            << to << " s, " << n << " frames at " << v.fps << " fps, " << v.width << "x" << v.height
+            << ")\n";
+  return kExitOk;
+}
+
 int cmd_interactive(const std::string& scene_path, const std::vector<std::string>& sets,
                     const std::string& trial_name) {
   const Scene s = load_scene(scene_path, sets);
@@ -553,12 +614,18 @@ int main(int argc, char** argv) {
 
   std::string render_trial, render_out;
   double render_time = 0.0;
+  std::optional<double> render_from, render_to;
   auto* rend = app.add_subcommand("render", "render one frame of a trial to a PNG file");
   rend->add_option("scene", scene_path, "scene file (YAML)")->required();
   rend->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
   rend->add_option("--trial", render_trial, "the trial to run")->required();
-  rend->add_option("--time", render_time, "trial time of the frame, s (0 to time.duration)")->required();
-  rend->add_option("--out", render_out, "PNG file to write")->required();
+  auto* time_opt = rend->add_option("--time", render_time, "trial time of the frame, s (0 to time.duration)");
+  auto* from_opt = rend->add_option("--from", render_from, "start of a clip, s of trial time");
+  auto* to_opt = rend->add_option("--to", render_to, "end of a clip, s of trial time (with --from)");
+  time_opt->excludes(from_opt)->excludes(to_opt);
+  from_opt->needs(to_opt);
+  to_opt->needs(from_opt);
+  rend->add_option("--out", render_out, "PNG file (--time), or MP4 / GIF file of a clip (--from, --to)")->required();
 
   std::string session_trial;
   auto* inter = app.add_subcommand("interactive",
@@ -586,7 +653,11 @@ int main(int argc, char** argv) {
     if (*val) return cmd_validate(scene_path, sets, caps);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
-    if (*rend) return cmd_render(scene_path, sets, render_trial, render_time, render_out);
+    if (*rend) {
+      if (render_from) return cmd_render_clip(scene_path, sets, render_trial, *render_from, *render_to, render_out);
+      if (time_opt->count() == 0) throw ArgError("render: give --time T (a PNG) or --from A --to B (a clip)");
+      return cmd_render(scene_path, sets, render_trial, render_time, render_out);
+    }
   } catch (const SceneError& e) {
     print_errors(e);
     return kExitBadInput;

@@ -306,6 +306,7 @@ std::vector<std::string> stage_outputs(Staging& staging, const Scene& scene,
   auto warnings = plot::write_plots(dir, scene, results, options.gnuplot).warnings;
   std::size_t snapshots = 0;
   if (scene.render.enabled) snapshots = render::write_snapshots(*renderer, *model, results, dir);
+  if (scene.render.enabled) render::write_videos(*renderer, *model, results, dir);
   if (options.snapshots_written) *options.snapshots_written = snapshots;
   return warnings;
 }

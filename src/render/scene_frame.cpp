@@ -7,6 +7,7 @@
 
 #include "render/assets.hpp"
 #include "render/snapshot.hpp"
+#include "render/video.hpp"
 #include "robot/kinematics.hpp"
 
 namespace keyhole::render {
@@ -200,6 +201,81 @@ std::size_t write_snapshots(Renderer& renderer, const sim::WorldModel& model,
                  (dir / "snapshots" / snapshot_name(r.name, t, s.duration)).string());
       ++n;
     }
+  }
+  return n;
+}
+
+std::size_t write_video(Renderer& renderer, const sim::WorldModel& model,
+                        const sim::TrialResult& result, const std::string& path) {
+  const Scene& s = model.scene;
+  if (!s.render.enabled || !s.render.video) return 0;
+  const VideoConfig& v = *s.render.video;
+  // each frame's capture, found by its step as the trial took it
+  std::vector<const sim::Capture*> frames;
+  std::size_t next = 0;
+  for (double t : video_frame_times(s)) {
+    const auto k = std::llround(t / s.dt);
+    while (next < result.captures.size() && std::llround(result.captures[next].t / s.dt) < k) ++next;
+    if (next == result.captures.size()) break;  // the trial stopped before it
+    if (std::llround(result.captures[next].t / s.dt) == k) frames.push_back(&result.captures[next]);
+  }
+  if (frames.empty()) return 0;
+
+  // one camera for the whole video: what the first and the last frame show
+  Frame fit = build_frame(model, result, *frames.front());
+  const Frame last = build_frame(model, result, *frames.back());
+  fit.markers.insert(fit.markers.end(), last.markers.begin(), last.markers.end());
+  fit.trail.insert(fit.trail.end(), last.trail.begin(), last.trail.end());
+  const Camera cam = scene_camera(s, fit);
+
+  VideoSpec spec;
+  spec.width = v.width;
+  spec.height = v.height;
+  spec.fps = v.fps;
+  spec.gif = v.format == VideoFormat::gif;
+  std::vector<std::uint8_t> rgb;
+  const std::string palette = path + ".palette.png";
+  if (spec.gif) {
+    // the GIF's 256 colours from every 10th frame: no frame is kept in memory
+    VideoSpec ps = spec;
+    ps.path = palette;
+    ps.palette_pass = true;
+    VideoEncoder pal(ps);
+    for (std::size_t i = 0; i < frames.size(); i += 10) {
+      renderer.render(build_frame(model, result, *frames[i]), cam, v.width, v.height, rgb);
+      pal.write(rgb);
+    }
+    pal.finish();
+    spec.palette = palette;
+  }
+  spec.path = path;
+  try {
+    VideoEncoder enc(spec);
+    for (const sim::Capture* c : frames) {
+      renderer.render(build_frame(model, result, *c), cam, v.width, v.height, rgb);
+      enc.write(rgb);
+    }
+    enc.finish();
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove(palette, ec);
+    throw;
+  }
+  std::error_code ec;
+  std::filesystem::remove(palette, ec);
+  return frames.size();
+}
+
+std::size_t write_videos(Renderer& renderer, const sim::WorldModel& model,
+                         const std::vector<sim::TrialResult>& results,
+                         const std::filesystem::path& dir) {
+  const Scene& s = model.scene;
+  if (!s.render.enabled || !s.render.video) return 0;
+  std::filesystem::create_directories(dir / "videos");
+  std::size_t n = 0;
+  for (const sim::TrialResult& r : results) {
+    const std::string path = (dir / "videos" / (r.name + "." + to_string(s.render.video->format))).string();
+    n += write_video(renderer, model, r, path) > 0;
   }
   return n;
 }

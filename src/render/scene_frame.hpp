@@ -52,6 +52,21 @@ std::string snapshot_name(const std::string& trial, double t, double duration);
 std::vector<std::pair<double, const sim::Capture*>> snapshot_captures(
     const Scene& scene, const sim::TrialResult& result);
 
+// The trial's video (render.video, its frame times from video_frame_times) into
+// `path`: every frame drawn from the trial's captures after the run, seen by one
+// camera fitted to the first and the last frame, piped into ffmpeg (a GIF takes a
+// palette pass over every 10th frame first). A trial that stopped early ends its
+// video there. Returns the frames written (0: the trial reached none, no file).
+// Throws std::runtime_error from the renderer or ffmpeg.
+std::size_t write_video(Renderer& renderer, const sim::WorldModel& model,
+                        const sim::TrialResult& result, const std::string& path);
+
+// videos/<trial>.mp4 (or .gif) of every trial into dir/videos/ (created); returns how
+// many were written.
+std::size_t write_videos(Renderer& renderer, const sim::WorldModel& model,
+                         const std::vector<sim::TrialResult>& results,
+                         const std::filesystem::path& dir);
+
 // Renders every snapshot of every trial into dir/snapshots/ (created); returns how
 // many were written. Throws std::runtime_error from the renderer or the PNG writer.
 std::size_t write_snapshots(Renderer& renderer, const sim::WorldModel& model,

@@ -12,6 +12,7 @@
 #include <map>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -1089,9 +1090,12 @@ class Reader {
   void render(const SNode& n, const std::string& file, Scene& s) {
     const std::string path = "render";
     RenderConfig& r = s.render;
-    if (!open_map(n, path, {"times", "width", "height", "camera", "meshes"})) return;
+    if (!open_map(n, path, {"times", "width", "height", "camera", "meshes", "video"})) return;
     r.enabled = true;
-    if (const SNode* t = require(n, path, "times")) {
+    const SNode* t = n.find("times");
+    if (!t && !n.find("video"))
+      error(n.loc, join(path, "times"), "missing required key 'times' (or 'video')");
+    if (t) {
       const std::string tp = join(path, "times");
       if (!t->is_sequence() || t->items.empty()) {
         error(t->loc, tp, "expected a non-empty list of times (s), got " + describe(*t));
@@ -1118,6 +1122,7 @@ class Reader {
     }
     if (const SNode* v = n.find("width")) pixels(*v, join(path, "width"), r.width);
     if (const SNode* v = n.find("height")) pixels(*v, join(path, "height"), r.height);
+    if (const SNode* v = n.find("video")) video(*v, join(path, "video"), s);
     if (const SNode* c = n.find("camera")) {
       const std::string cp = join(path, "camera");
       if (open_map(*c, cp, {"position", "look_at", "fov"})) {
@@ -1181,6 +1186,47 @@ class Reader {
       if (!r.orifice_mesh.empty()) check_mesh(n.loc, join(mp, "orifice"), r.orifice_mesh, builtin);
     }
     geometry_warnings(n, instrument_node, orifice_node, s);
+  }
+
+  void video(const SNode& n, const std::string& path, Scene& s) {
+    if (!open_map(n, path, {"fps", "speed", "width", "height", "format"})) return;
+    VideoConfig v;
+    bool ok = true;
+    if (const SNode* f = n.find("fps")) ok &= number(*f, join(path, "fps"), closed(1, 120), v.fps);
+    if (const SNode* f = n.find("speed")) ok &= number(*f, join(path, "speed"), closed(0.01, 100), v.speed);
+    const SNode* w = n.find("width");
+    const SNode* h = n.find("height");
+    v.width = s.render.width;
+    v.height = s.render.height;
+    if (w) ok &= pixels(*w, join(path, "width"), v.width);
+    if (h) ok &= pixels(*h, join(path, "height"), v.height);
+    if (const SNode* f = n.find("format")) {
+      const int k = choice(*f, join(path, "format"), {"mp4", "gif"});
+      if (k >= 0) v.format = static_cast<VideoFormat>(k);
+      ok &= k >= 0;
+    }
+    // H.264 in yuv420p, the format every player reads, halves the colour planes
+    if (ok && v.format == VideoFormat::mp4) {
+      for (const auto& [node, key, val] : {std::tuple{w, "width", v.width}, std::tuple{h, "height", v.height}}) {
+        if (val % 2 == 0) continue;
+        error(node ? node->loc : n.loc, join(path, key),
+              "must be even for mp4 (got " + std::to_string(val) + (node ? "" : ", from render." + std::string(key)) + ")");
+        ok = false;
+      }
+    }
+    if (ok && duration_ok_) {
+      const double frames = std::floor(s.duration * v.fps / v.speed + 1e-9) + 1;
+      if (frames > double(kMaxVideoFrames)) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf,
+                      "the video would have %.0f frames per trial (time.duration x fps / speed), above "
+                      "%zu: lower fps or raise speed",
+                      frames, kMaxVideoFrames);
+        error(n.loc, path, buf);
+        ok = false;
+      }
+    }
+    if (ok) s.render.video = v;
   }
 
   // What the pictures cannot show as simulated: the built-in probe is scaled to the

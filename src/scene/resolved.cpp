@@ -199,9 +199,17 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
     o.key(0, "render");
     std::string times = "[";
     for (std::size_t i = 0; i < rc.times.size(); ++i) times += (i ? ", " : "") + num(rc.times[i]);
-    o.key(1, "times", times + "]");
+    if (!rc.times.empty() || !rc.video) o.key(1, "times", times + "]");
     o.key(1, "width", std::to_string(rc.width));
     o.key(1, "height", std::to_string(rc.height));
+    if (rc.video) {
+      o.key(1, "video");
+      o.key(2, "fps", num(rc.video->fps));
+      o.key(2, "speed", num(rc.video->speed));
+      o.key(2, "width", std::to_string(rc.video->width));
+      o.key(2, "height", std::to_string(rc.video->height));
+      o.key(2, "format", to_string(rc.video->format));
+    }
     if (rc.camera) {
       o.key(1, "camera");
       o.key(2, "position", vec(rc.camera->position));

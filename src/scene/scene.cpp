@@ -171,3 +171,24 @@ std::string read_scene_file(const std::string& path) {
 }
 
 }  // namespace keyhole
+
+namespace keyhole {
+
+const char* to_string(VideoFormat f) { return f == VideoFormat::gif ? "gif" : "mp4"; }
+
+std::vector<double> video_frame_times(const Scene& scene) {
+  std::vector<double> out;
+  if (!scene.render.enabled || !scene.render.video) return out;
+  const VideoConfig& v = *scene.render.video;
+  const double end = v.to >= 0.0 ? std::min(v.to, scene.duration) : scene.duration;
+  const double step = v.speed / v.fps;
+  // i * step rather than a running sum: no drift over thousands of frames
+  for (std::size_t i = 0; out.size() < kMaxVideoFrames; ++i) {
+    const double t = v.from + double(i) * step;
+    if (t > end + 1e-9) break;
+    out.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace keyhole

@@ -285,6 +285,20 @@ struct RenderCamera {
   double fov_deg = 40.0;                  // vertical field of view
 };
 
+// render.video: videos/<trial>.mp4 (or .gif) after the run, one frame every
+// speed / fps of trial time, drawn from captures like the snapshots.
+enum class VideoFormat { mp4, gif };
+const char* to_string(VideoFormat f);
+inline constexpr std::size_t kMaxVideoFrames = 36000;  // per trial: 20 minutes at 30 fps
+struct VideoConfig {
+  double fps = 30.0;        // video frames per second, [1, 120]
+  double speed = 1.0;       // trial seconds per video second, [0.01, 100]
+  int width = 0, height = 0;  // pixels; the parser puts render.width / height for 0
+  VideoFormat format = VideoFormat::mp4;
+  // the trial times the video spans, [from, to] (to < 0: time.duration); set by
+  // `keyhole render --from --to`, not a scene key
+  double from = 0.0, to = -1.0;
+};
 struct RenderConfig {
   bool enabled = false;
   std::vector<double> times;            // s, trial time of each snapshot
@@ -294,6 +308,7 @@ struct RenderConfig {
   std::array<std::string, 6> link_meshes;
   std::string instrument_mesh;
   std::string orifice_mesh;
+  std::optional<VideoConfig> video;
 };
 
 // `plots: {formats: [png, pdf, svg]}`: every plot in each format, from one script.
@@ -359,6 +374,10 @@ struct Scene {
   std::vector<TrialConfig> trials;
   SweepConfig sweep;  // the variants carry their own scenes (without sweep:)
 };
+
+// The trial times of a video's frames: from, from + speed / fps, ... up to `to` (or
+// time.duration); empty without render.video.
+std::vector<double> video_frame_times(const Scene& scene);
 
 // The CSV carries the measured W, T and the true target: with sensors or a moving
 // target in any trial.

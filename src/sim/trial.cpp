@@ -226,7 +226,10 @@ void Trial::start_clock() {
     result_.log.reserve(static_cast<std::size_t>(rows / keep_every_ + 2));
   if (sc.render.enabled) {
     for (double t : sc.render.times) capture_steps_.push_back(std::llround(t / dt_));
+    for (double t : video_frame_times(sc)) capture_steps_.push_back(std::llround(t / dt_));
     std::sort(capture_steps_.begin(), capture_steps_.end());
+    // a snapshot and a frame (or slow-motion frames) on one step: one capture
+    capture_steps_.erase(std::unique(capture_steps_.begin(), capture_steps_.end()), capture_steps_.end());
   }
   if (!done_) {
     metrics_.add(0.0, T_, tracked_ ? target_true_ : ctrl_.T_d);
