@@ -105,8 +105,80 @@ void BM_snapshot_640x480(benchmark::State& state) {
   state.SetLabel(renderer->name());
 }
 
+// A 20 s trial of the paper's plant (a 20 mm adaptive move), captured for a video at
+// 30 fps, 640x480: 601 frames.
+struct VideoRun {
+  std::unique_ptr<sim::WorldModel> model;
+  sim::TrialResult result;
+};
+
+VideoRun video_run() {
+  Scene s = default_scene();
+  s.name = "bench_video";
+  s.duration = 20.0;
+  s.render.enabled = true;
+  s.render.width = 640;
+  s.render.height = 480;
+  s.render.video = VideoConfig{};
+  s.render.video->width = 640;
+  s.render.video->height = 480;
+  TrialConfig t;
+  t.name = "video";
+  t.delta_T = Vec3(0.020, 0.0, 0.0);
+  t.controller = s.controller;
+  t.controller.type = ControllerType::adaptive;
+  s.trials.push_back(t);
+  VideoRun run;
+  run.model = std::make_unique<sim::WorldModel>(sim::build_model(s));
+  run.result = sim::run_trial(*run.model, run.model->scene.trials.front());
+  return run;
+}
+
+// The whole video (frames drawn, piped into ffmpeg, H.264 encoded) against drawing
+// its frames alone: `ratio` is what encoding adds (the target is at most 2).
+void BM_video_20s_640x480(benchmark::State& state) {
+  std::string why;
+  const std::unique_ptr<render::Renderer> renderer = render::make_renderer(&why);
+  if (!renderer) {
+    state.SkipWithError(("no renderer: " + why).c_str());
+    return;
+  }
+  try {
+    static const VideoRun run = video_run();
+    const sim::WorldModel& m = *run.model;
+    const Scene& s = m.scene;
+    std::vector<std::uint8_t> rgb;
+    using clock = std::chrono::steady_clock;
+    clock::duration frames_only{}, video{};
+    std::size_t frames = 0;
+    const render::Frame first = render::build_frame(m, run.result, run.result.captures.front());
+    const render::Camera cam = render::scene_camera(s, first);
+    renderer->render(first, cam, 640, 480, rgb);  // meshes loaded once
+    for (auto _ : state) {
+      const auto t0 = clock::now();
+      for (const sim::Capture& c : run.result.captures)
+        renderer->render(render::build_frame(m, run.result, c), cam, 640, 480, rgb);
+      const auto t1 = clock::now();
+      frames = render::write_video(*renderer, m, run.result, "/tmp/keyhole_bench_video.mp4");
+      video += clock::now() - t1;
+      frames_only += t1 - t0;
+    }
+    const auto sec = [](clock::duration d) { return std::chrono::duration<double>(d).count(); };
+    constexpr auto per = benchmark::Counter::kAvgIterations;
+    state.counters["frames"] = double(frames);
+    state.counters["frames_s"] = benchmark::Counter(sec(frames_only), per);
+    state.counters["video_s"] = benchmark::Counter(sec(video), per);
+    state.counters["ratio"] = sec(video) / sec(frames_only);
+  } catch (const std::exception& e) {
+    fail(state, e.what());
+    return;
+  }
+  state.SetLabel(renderer->name());
+}
+
 }  // namespace
 
 BENCHMARK(BM_snapshot_640x480)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_video_20s_640x480)->UseRealTime()->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace keyhole::bench

@@ -380,7 +380,6 @@ TEST(SceneRender, Errors) {
   EXPECT_TRUE(has(e, ":5:")) << (e.empty() ? "" : e[0]);
   EXPECT_TRUE(has(e, "error: render.times.1: must be <= 2"));
   EXPECT_TRUE(has(errors(scene_text("render:\n  times: []\n")), "render.times: expected a non-empty list"));
-  EXPECT_TRUE(has(errors(scene_text("render: {width: 320}\n")), "render.times: missing required key"));
   EXPECT_TRUE(has(errors(scene_text("render: {times: [0], width: 8}\n")), "render.width: must be >= 16"));
   EXPECT_TRUE(has(errors(scene_text("render: {times: [0], height: 100.5}\n")), "render.height: must be an integer"));
   EXPECT_TRUE(has(errors(scene_text("render: {times: [0], camera: {position: [1, 0, 0], look_at: [0, 0, 0], fov: 170}}\n")),
@@ -449,6 +448,50 @@ TEST(ScenePlots, FormatsRead) {
   EXPECT_TRUE(has(errors(scene_text("plots: {formats: []}\n")), "plots.formats: expected a non-empty list"));
   EXPECT_TRUE(has(errors(scene_text("plots: {format: png}\n")), "plots.format: unknown key"));
   EXPECT_TRUE(has(errors(scene_text("plots: {}\n")), "plots.formats: missing required key"));
+}
+
+TEST(SceneRender, VideoKeysAndFrameTimes) {
+  const Scene s = parse_scene(scene_text("render:\n  width: 320\n  height: 200\n"
+                                         "  video: {fps: 25, speed: 0.5, format: gif}\n"),
+                              kScene);
+  ASSERT_TRUE(s.render.video);
+  EXPECT_TRUE(s.render.times.empty());  // no snapshots, a video only
+  EXPECT_EQ(s.render.video->fps, 25);
+  EXPECT_EQ(s.render.video->speed, 0.5);
+  EXPECT_EQ(s.render.video->width, 320);  // render's size unless the video gives its own
+  EXPECT_EQ(s.render.video->height, 200);
+  EXPECT_EQ(s.render.video->format, VideoFormat::gif);
+  // 2 s of trial at half speed and 25 fps: a frame every 0.02 s, both ends included
+  const auto t = video_frame_times(s);
+  ASSERT_EQ(t.size(), 101u);
+  EXPECT_EQ(t.front(), 0.0);
+  EXPECT_NEAR(t[37], 0.74, 1e-15);
+  EXPECT_NEAR(t.back(), 2.0, 1e-12);
+  // read back from the resolved scene
+  const Scene r = parse_scene(resolved_yaml(s), kScene);
+  ASSERT_TRUE(r.render.video);
+  EXPECT_EQ(r.render.video->fps, 25);
+  EXPECT_EQ(r.render.video->width, 320);
+  EXPECT_EQ(r.render.video->format, VideoFormat::gif);
+  EXPECT_TRUE(r.render.times.empty());
+  // a clip's span
+  Scene c = s;
+  c.render.video->from = 0.5;
+  c.render.video->to = 0.6;
+  EXPECT_EQ(video_frame_times(c).size(), 6u);
+  // the trial captures each frame's step once, snapshots shared
+  Scene run = small_scene();
+  run.render.times = {0.02};
+  run.render.video = VideoConfig{};
+  run.render.video->fps = 100;  // a frame every 0.01 s of the 0.05 s trial
+  const sim::WorldModel m = sim::build_model(run);
+  const sim::TrialResult tr = sim::run_trial(m, run.trials[0]);
+  ASSERT_EQ(tr.captures.size(), 6u);
+  for (std::size_t i = 0; i < 6; ++i) EXPECT_NEAR(tr.captures[i].t, 0.01 * double(i), 1e-12);
+  EXPECT_TRUE(has(errors(scene_text("render: {width: 320}\n")), "render.times: missing required key 'times' (or 'video')"));
+  EXPECT_TRUE(has(errors(scene_text("render: {width: 321, video: {}}\n")),
+                  "render.video.width: must be even for mp4 (got 321, from render.width)"));
+  EXPECT_TRUE(has(errors(scene_text("render: {video: {speed: 0}}\n")), "render.video.speed: must be >= 0.01"));
 }
 
 TEST(SceneRender, CorruptMeshIsASceneError) {
