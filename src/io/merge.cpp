@@ -52,7 +52,7 @@ std::vector<std::string> stage_sweep_table(Staging& staging, const Scene& scene,
   const SweepTable t = sweep_table(scene, results);
   staging.write_file("sweep.csv", sweep_csv(t));
   staging.write_file("sweep.json", sweep_json(t));
-  return plot::write_sweep_plots(staging.dir(), t, gnuplot).warnings;
+  return plot::write_sweep_plots(staging.dir(), t, gnuplot, scene.plots.formats).warnings;
 }
 
 MergeReport merge_shards(const fs::path& target, const std::vector<std::string>& shard_dirs,

@@ -184,7 +184,7 @@ Vec3 commanded(const Scene& scene, const sim::TrialResult& r) {
 // The head of every script: the terminal and the output, PNG unless gnuplot is
 // given another `format` (gnuplot -e "format='pdf'" STEM.gp), the same figure at the
 // same size in each (PDF at 72 dpi, cairo's points), then the shared style.
-std::string terminal(const std::string& stem, int width, int height) {
+std::string terminal_head(const std::string& stem, int width, int height) {
   const std::string px = std::to_string(width) + "," + std::to_string(height);
   char in[64];
   std::snprintf(in, sizeof in, "%.4gin,%.4gin", width / 72.0, height / 72.0);
@@ -296,7 +296,7 @@ TipPlot tip_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   std::string& g = p.gp;
   g += "# keyhole: tip response of every trial of scene " + scene.name + "\n";
   g += "# Re-render with: cd plots && gnuplot tip.gp  (data: tip.dat, see its header)\n";
-  g += terminal("tip", 1000, 700);
+  g += terminal_head("tip", 1000, 700);
   g += undrawn_label(skipped);
   g += "set multiplot layout 2,1 title " + quote("scene " + scene.name) + " font ',13'\n";
   g += "set grid\n";
@@ -395,7 +395,7 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
   std::string& g = f.gp;
   g += "# keyhole: J_hat entries of trial " + r.name + " of scene " + scene.name + "\n";
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
-  g += terminal(f.stem, 1000, 700);
+  g += terminal_head(f.stem, 1000, 700);
   g += "set title " + quote("scene " + scene.name + ": J_hat of trial " + trial_title(r)) +
        " font ',13'\n";
   g += "set grid\n";
@@ -479,7 +479,7 @@ Files force_plot(const Scene& scene, const std::vector<sim::TrialResult>& result
   std::string& g = f.gp;
   g += "# keyhole: orifice force on the instrument, every trial of scene " + scene.name + "\n";
   g += "# Re-render with: cd plots && gnuplot force.gp  (data: force.dat, see its header)\n";
-  g += terminal("force", 1000, 700);
+  g += terminal_head("force", 1000, 700);
   g += undrawn_label(skipped);
   g += "set multiplot layout 2,1 title " + quote("scene " + scene.name + ": orifice force") +
        " font ',13'\n";
@@ -573,7 +573,7 @@ Files campaign_displacement(const Scene& scene, const std::vector<CampaignGroup>
   g += "# keyhole: tip displacement |T - T0| of every campaign trial of scene " + scene.name +
        " (paper Figs. 13-14)\n";
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
-  g += terminal(f.stem, 1000, std::max(700, 330 * static_cast<int>(panels) + 40));
+  g += terminal_head(f.stem, 1000, std::max(700, 330 * static_cast<int>(panels) + 40));
   g += undrawn_label(skipped);
   g += "set multiplot layout " + std::to_string(panels) + ",1 title " +
        quote("scene " + scene.name + ": tip displacement of every campaign trial") +
@@ -639,7 +639,7 @@ Files campaign_error(const Scene& scene, const std::vector<CampaignGroup>& group
   g += "# keyhole: tip error |T_d - T| of every campaign trial of scene " + scene.name + "\n";
   g += "# Re-render with: cd plots && gnuplot " + f.stem +
        ".gp  (data: campaign_displacement.dat, column 3)\n";
-  g += terminal(f.stem, 1000, std::max(700, 330 * static_cast<int>(panels) + 40));
+  g += terminal_head(f.stem, 1000, std::max(700, 330 * static_cast<int>(panels) + 40));
   g += undrawn_label(skipped);
   g += "set multiplot layout " + std::to_string(panels) + ",1 title " +
        quote("scene " + scene.name + ": tip error of every campaign trial") + " font ',13'\n";
@@ -755,7 +755,7 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
   g += "# Re-render with: cd plots && gnuplot " + f.stem + ".gp  (data: " + f.stem + ".dat)\n";
   g += "# A trial that did not converge is drawn on the top row; medians count it as censored\n";
   g += "# (converging after the trial's duration), as the summary's campaign block does.\n";
-  g += terminal(f.stem, 1000, 700);
+  g += terminal_head(f.stem, 1000, 700);
   g += "set title " + quote(title) + " font ',13'\n";
   if (!ratio_text.empty())
     g += "set label 101 " + quote(ratio_text) + " at graph 0.5, graph 0.97 center front\n";
@@ -891,7 +891,7 @@ std::string resolve(const std::string& gnuplot) {
 
 // cairo stamps a PDF with the time it was made; the same run must give the same
 // bytes, so the stamp becomes the epoch (same length: the file's offsets hold)
-void fix_pdf_date(const fs::path& p) {
+void fix_pdf_date_impl(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   in.close();
@@ -921,6 +921,12 @@ std::string run_gnuplot(const std::string& gnuplot, const fs::path& cwd,
   if (r.error.empty()) return {};
   return (r.not_found ? "not found: " : "") + r.error;
 }
+
+std::string script_head(const std::string& stem, int width, int height) {
+  return terminal_head(stem, width, height);
+}
+
+void fix_pdf_date(const fs::path& pdf) { fix_pdf_date_impl(pdf); }
 
 bool gnuplot_available(const std::string& gnuplot) {
   if (gnuplot.empty()) return false;
@@ -1003,7 +1009,7 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
       } else if (!fs::exists(staging / out)) {
         report.warnings.push_back("gnuplot wrote no plots/" + out);
       } else if (format == "pdf") {
-        fix_pdf_date(staging / out);
+        fix_pdf_date_impl(staging / out);
       }
     }
   }

@@ -87,6 +87,14 @@ PlotReport write_plots(const std::filesystem::path& dir, const Scene& scene,
 std::string run_gnuplot(const std::string& gnuplot, const std::filesystem::path& cwd,
                         const std::string& script, const std::string& format = "");
 
+// The head of a plot script: the terminal for `format` (png unless gnuplot is given
+// -e "format='pdf'" or 'svg'), the output STEM.<format>, the shared style.
+std::string script_head(const std::string& stem, int width, int height);
+
+// Sets a cairo PDF's /CreationDate to the epoch (same length), so that a run repeats
+// byte for byte.
+void fix_pdf_date(const std::filesystem::path& pdf);
+
 // Whether `gnuplot --version` can be run and succeeds.
 bool gnuplot_available(const std::string& gnuplot = "gnuplot");
 

@@ -51,7 +51,8 @@ void write(const fs::path& p, const std::string& text) {
 
 }  // namespace
 
-PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const std::string& gnuplot) {
+PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const std::string& gnuplot,
+                             const std::vector<std::string>& formats) {
   PlotReport report;
   const fs::path plots = dir / "plots";
   fs::create_directories(plots);
@@ -88,11 +89,7 @@ PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const
     // several swept paths: the other paths vary along the line too, so points only
     const std::string style = t.paths.size() == 1 ? "linespoints" : "points";
     std::string gp =
-        "set terminal pngcairo size 1000,700 font ',11'\n"
-        "set termoption noenhanced\n"
-        "set encoding utf8\n"
-        "set datafile missing 'NaN'\n"
-        "set output " + quote(stem + ".png") + "\n" +
+        script_head(stem, 1000, 700) +
         "set title " + quote(std::string(metric_label(t.metric)) + " against " + t.paths[k] +
                              (t.paths.size() > 1 ? " (the other swept keys vary too)" : "")) + "\n" +
         "set xlabel " + quote(t.paths[k]) + "\n" + "set ylabel " + quote(metric_label(t.metric)) + "\n" +
@@ -105,16 +102,21 @@ PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const
     write(plots / (stem + ".gp"), gp);
     report.written.push_back("plots/" + stem + ".dat");
     report.written.push_back("plots/" + stem + ".gp");
-    if (missing) continue;
-    const std::string err = run_gnuplot(gnuplot, plots, stem + ".gp");
-    if (err.rfind("not found: ", 0) == 0) {
-      missing = true;
-    } else if (!err.empty()) {
-      report.warnings.push_back("gnuplot failed on plots/" + stem + ".gp (" + err + "); its .gp and .dat are kept");
-      std::error_code ec;
-      fs::remove(plots / (stem + ".png"), ec);
-    } else {
-      report.written.push_back("plots/" + stem + ".png");
+    for (const std::string& format : formats) {
+      if (missing) break;
+      const std::string out = stem + "." + format;
+      const std::string err = run_gnuplot(gnuplot, plots, stem + ".gp", format);
+      if (err.rfind("not found: ", 0) == 0) {
+        missing = true;
+      } else if (!err.empty()) {
+        report.warnings.push_back("gnuplot failed on plots/" + stem + ".gp as " + format + " (" + err +
+                                  "); its .gp and .dat are kept");
+        std::error_code ec;
+        fs::remove(plots / out, ec);
+      } else {
+        if (format == "pdf") fix_pdf_date(plots / out);
+        report.written.push_back("plots/" + out);
+      }
     }
   }
   if (missing && !report.written.empty())

@@ -12,7 +12,9 @@
 
 namespace keyhole::plot {
 
+// Each plot in every format of `formats` (png, pdf, svg) from its one script.
 PlotReport write_sweep_plots(const std::filesystem::path& dir, const io::SweepTable& table,
-                             const std::string& gnuplot = "gnuplot");
+                             const std::string& gnuplot = "gnuplot",
+                             const std::vector<std::string>& formats = {"png"});
 
 }  // namespace keyhole::plot

@@ -203,6 +203,11 @@ check "sweep.csv: columns" grep -q '^variant,controller.kp,controller.broyden.al
 check "sweep.csv: an unset value is empty" grep -q '^4_kp-200,200,,' "$WORK/sw/sweep.csv"
 check "sweep.json: variants" test "$(json "$WORK/sw/sweep.json" "len(d['variants'])")" = 5
 check "sweep: plots against each swept key" test -f "$WORK/sw/plots/sweep_0.gp" -a -f "$WORK/sw/plots/sweep_1.gp"
+"$KEYHOLE" run "$WORK/sweep.yaml" --set 'plots.formats=[svg, pdf]' --out "$WORK/swf" >/dev/null
+if command -v gnuplot >/dev/null; then
+  check "sweep: plots.formats for the sweep's plots" test -f "$WORK/swf/plots/sweep_0.svg" -a -f "$WORK/swf/plots/sweep_1.pdf" -a ! -e "$WORK/swf/plots/sweep_0.png"
+  check "sweep: plots.formats for each variant's plots" test -f "$WORK/swf/variants/0_kp-60_alpha-0.1/plots/tip.svg" -a -f "$WORK/swf/variants/0_kp-60_alpha-0.1/plots/tip.pdf"
+fi
 # a variant is the scene with its values set: the same as a run with those overrides
 sed '/^sweep:/,$d' "$WORK/sweep.yaml" >"$WORK/nosweep.yaml"
 "$KEYHOLE" run "$WORK/nosweep.yaml" --set controller.kp=120 --set controller.broyden.alpha=0.1 --out "$WORK/v2" >/dev/null
