@@ -48,7 +48,14 @@ check "clip from > to: exit 2" test $? -eq 2
 "$KEYHOLE" render "$WORK/vid.yaml" --trial a --from 0 --to 0.5 --out "$WORK/c.avi" >"$WORK/stdout" 2>"$WORK/stderr"
 check "clip extension: exit 2" test $? -eq 2
 check "clip extension: message" grep -q -- "--out: a clip is written as .mp4 or .gif" "$WORK/stderr"
-check "clip errors: nothing written" test ! -e "$WORK/c.mp4" -a ! -e "$WORK/c.avi"
+"$KEYHOLE" render "$WORK/vid.yaml" --trial a --out "$WORK/c.png" >"$WORK/stdout" 2>"$WORK/stderr"
+check "render without --time or --from: exit 2" test $? -eq 2
+check "render without --time or --from: message" grep -q -- "give --time T (a PNG) or --from A --to B (a clip)" "$WORK/stderr"
+"$KEYHOLE" render "$WORK/vid.yaml" --trial a --time 0.1 --from 0 --to 0.5 --out "$WORK/c.mp4" >"$WORK/stdout" 2>"$WORK/stderr"
+check "render --time with --from: exit 2" test $? -eq 2
+"$KEYHOLE" render "$WORK/vid.yaml" --trial a --from 0 --out "$WORK/c.mp4" >"$WORK/stdout" 2>"$WORK/stderr"
+check "render --from without --to: exit 2" test $? -eq 2
+check "clip errors: nothing written" test ! -e "$WORK/c.mp4" -a ! -e "$WORK/c.avi" -a ! -e "$WORK/c.png"
 show_on_fail
 
 if ! command -v ffprobe >/dev/null; then echo "skip video checks: no ffmpeg"; exit $fail; fi
