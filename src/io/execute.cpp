@@ -13,6 +13,7 @@
 #include "io/record.hpp"
 #include "io/sweep.hpp"
 #include "render/renderer.hpp"
+#include "render/video.hpp"
 #include "scene/tree.hpp"
 #include "sim/model.hpp"
 
@@ -120,15 +121,19 @@ RunReport execute_run(const Scene& full, const RunRequest& req) {
   check_target(out);  // before anything runs or is written
   std::vector<std::unique_ptr<const sim::WorldModel>> models;
   std::vector<const sim::WorldModel*> model_ptrs;
-  bool any_render = false;
+  bool any_render = false, any_video = false;
   for (const Scene& v : plan.variants) {
     models.push_back(std::make_unique<const sim::WorldModel>(sim::build_model(v)));
     model_ptrs.push_back(models.back().get());
     any_render = any_render || v.render.enabled;
+    any_video = any_video || (v.render.enabled && v.render.video);
   }
-  // a scene that asks for snapshots needs a renderer: say so before the trials run
+  // a scene that asks for snapshots needs a renderer (and ffmpeg for videos): say so
+  // before the trials run
   std::unique_ptr<render::Renderer> renderer;
   if (any_render && !sharded) renderer = require_renderer();
+  if (any_video && !sharded && !render::ffmpeg_available())
+    throw std::runtime_error("render.video needs ffmpeg: not found (install the Debian package ffmpeg)");
   sim::RunOptions run;
   run.threads = req.threads;
   run.cancel = req.cancel;

@@ -42,13 +42,30 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
 // orifice and the markers of `frame` (the arm's links left out of the fit).
 Camera scene_camera(const Scene& scene, const Frame& frame);
 
-// "adaptive_2.50s.png": the trial's name and the time with 2 decimals.
-std::string snapshot_name(const std::string& trial, double t);
+// "adaptive_02.50s.png": the trial's name and the time with 2 decimals, zero-padded
+// to the integer digits of `duration` (the scene's time.duration) so that names sort
+// in time order.
+std::string snapshot_name(const std::string& trial, double t, double duration);
 
 // The scene's render times (in the scene's order) that the trial reached, each with
 // its capture.
 std::vector<std::pair<double, const sim::Capture*>> snapshot_captures(
     const Scene& scene, const sim::TrialResult& result);
+
+// The trial's video (render.video, its frame times from video_frame_times) into
+// `path`: every frame drawn from the trial's captures after the run, seen by one
+// camera fitted to the first and the last frame, piped into ffmpeg (a GIF takes a
+// palette pass over every 10th frame first). A trial that stopped early ends its
+// video there. Returns the frames written (0: the trial reached none, no file).
+// Throws std::runtime_error from the renderer or ffmpeg.
+std::size_t write_video(Renderer& renderer, const sim::WorldModel& model,
+                        const sim::TrialResult& result, const std::string& path);
+
+// videos/<trial>.mp4 (or .gif) of every trial into dir/videos/ (created); returns how
+// many were written.
+std::size_t write_videos(Renderer& renderer, const sim::WorldModel& model,
+                         const std::vector<sim::TrialResult>& results,
+                         const std::filesystem::path& dir);
 
 // Renders every snapshot of every trial into dir/snapshots/ (created); returns how
 // many were written. Throws std::runtime_error from the renderer or the PNG writer.

@@ -13,6 +13,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -305,7 +306,7 @@ class Reader {
 
     if (!open_map(root, "", {"name", "seed", "time", "robot", "instrument", "orifice",
                              "controller", "metrics", "output", "trials", "campaign", "render",
-                             "sensors", "target", "sweep"}))
+                             "sensors", "target", "sweep", "plots"}))
       return;
     if (const SNode* n = root.find("name")) name(*n, "name", true, s.name);
     else if (!stem.empty()) derived_name(root, stem, s);
@@ -327,6 +328,7 @@ class Reader {
     if (const SNode* n = root.find("target")) target(*n, "target", s, s.target);
     output(root.find("output"), s);
     if (const SNode* n = root.find("render")) render(*n, file, s);
+    if (const SNode* n = root.find("plots")) plots(*n, s.plots);
     // Last: each trial starts from the scene's controller as written above.
     const SNode* camp = root.find("campaign");
     if (camp) campaign(*camp, s);
@@ -1033,6 +1035,34 @@ class Reader {
     }
   }
 
+  // ---- plots --------------------------------------------------------------
+
+  void plots(const SNode& n, PlotsConfig& p) {
+    const std::string path = "plots";
+    if (!open_map(n, path, {"formats"})) return;
+    const SNode* f = require(n, path, "formats");
+    if (!f) return;
+    const std::string fp = join(path, "formats");
+    if (!f->is_sequence() || f->items.empty()) {
+      error(f->loc, fp, "expected a non-empty list of formats (png, pdf, svg), got " + describe(*f));
+      return;
+    }
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < f->items.size(); ++i) {
+      const SNode& it = f->items[i];
+      const bool known = it.is_scalar() && std::any_of(kPlotFormats.begin(), kPlotFormats.end(),
+                                                       [&](const char* k) { return it.text == k; });
+      if (!known) {
+        error(it.loc, join(fp, i), "expected png, pdf or svg, got " + describe(it));
+      } else if (std::find(out.begin(), out.end(), it.text) != out.end()) {
+        error(it.loc, join(fp, i), "'" + it.text + "' is already in the list");
+      } else {
+        out.push_back(it.text);
+      }
+    }
+    if (out.size() == f->items.size()) p.formats = out;
+  }
+
   // ---- render -------------------------------------------------------------
 
   bool pixels(const SNode& n, const std::string& path, int& out) {
@@ -1075,9 +1105,12 @@ class Reader {
   void render(const SNode& n, const std::string& file, Scene& s) {
     const std::string path = "render";
     RenderConfig& r = s.render;
-    if (!open_map(n, path, {"times", "width", "height", "camera", "meshes"})) return;
+    if (!open_map(n, path, {"times", "width", "height", "camera", "meshes", "video"})) return;
     r.enabled = true;
-    if (const SNode* t = require(n, path, "times")) {
+    const SNode* t = n.find("times");
+    if (!t && !n.find("video"))
+      error(n.loc, join(path, "times"), "missing required key 'times' (or 'video')");
+    if (t) {
       const std::string tp = join(path, "times");
       if (!t->is_sequence() || t->items.empty()) {
         error(t->loc, tp, "expected a non-empty list of times (s), got " + describe(*t));
@@ -1104,6 +1137,7 @@ class Reader {
     }
     if (const SNode* v = n.find("width")) pixels(*v, join(path, "width"), r.width);
     if (const SNode* v = n.find("height")) pixels(*v, join(path, "height"), r.height);
+    if (const SNode* v = n.find("video")) video(*v, join(path, "video"), s);
     if (const SNode* c = n.find("camera")) {
       const std::string cp = join(path, "camera");
       if (open_map(*c, cp, {"position", "look_at", "fov"})) {
@@ -1166,6 +1200,91 @@ class Reader {
       r.orifice_mesh = meshes_->builtin_orifice(s.orifice.type);
       if (!r.orifice_mesh.empty()) check_mesh(n.loc, join(mp, "orifice"), r.orifice_mesh, builtin);
     }
+    geometry_warnings(n, instrument_node, orifice_node, s);
+  }
+
+  void video(const SNode& n, const std::string& path, Scene& s) {
+    if (!open_map(n, path, {"fps", "speed", "width", "height", "format"})) return;
+    VideoConfig v;
+    bool ok = true;
+    if (const SNode* f = n.find("fps")) ok &= number(*f, join(path, "fps"), closed(1, 120), v.fps);
+    if (const SNode* f = n.find("speed")) ok &= number(*f, join(path, "speed"), closed(0.01, 100), v.speed);
+    const SNode* w = n.find("width");
+    const SNode* h = n.find("height");
+    v.width = s.render.width;
+    v.height = s.render.height;
+    if (w) ok &= pixels(*w, join(path, "width"), v.width);
+    if (h) ok &= pixels(*h, join(path, "height"), v.height);
+    if (const SNode* f = n.find("format")) {
+      const int k = choice(*f, join(path, "format"), {"mp4", "gif"});
+      if (k >= 0) v.format = static_cast<VideoFormat>(k);
+      ok &= k >= 0;
+    }
+    // H.264 in yuv420p, the format every player reads, halves the colour planes
+    if (ok && v.format == VideoFormat::mp4) {
+      for (const auto& [node, key, val] : {std::tuple{w, "width", v.width}, std::tuple{h, "height", v.height}}) {
+        if (val % 2 == 0) continue;
+        error(node ? node->loc : n.loc, join(path, key),
+              "must be even for mp4 (got " + std::to_string(val) + (node ? "" : ", from render." + std::string(key)) + ")");
+        ok = false;
+      }
+    }
+    if (ok && duration_ok_) {
+      const double frames = std::floor(s.duration * v.fps / v.speed + 1e-9) + 1;
+      if (frames > double(kMaxVideoFrames)) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf,
+                      "the video would have %.0f frames per trial (time.duration x fps / speed), above "
+                      "%zu: lower fps or raise speed",
+                      frames, kMaxVideoFrames);
+        error(n.loc, path, buf);
+        ok = false;
+      }
+    }
+    if (ok) s.render.video = v;
+  }
+
+  // What the pictures cannot show as simulated: the built-in probe is scaled to the
+  // instrument and the built-in bodies sized to the orifice, a scene's own meshes are
+  // drawn as given.
+  void geometry_warnings(const SNode& n, const SNode* instrument_node, const SNode* orifice_node,
+                         Scene& s) {
+    auto warn = [&](const SourceLoc& loc, const std::string& path, const std::string& msg) {
+      s.warnings.push_back(Diagnostic{loc, path, msg, true});
+    };
+    char buf[256];
+    const auto normal = [](const std::string& p) { return std::filesystem::path(p).lexically_normal(); };
+    if (instrument_node && meshes_ &&
+        normal(s.render.instrument_mesh) != normal(meshes_->builtin_instrument())) {
+      Eigen::AlignedBox3d b;
+      try {
+        b = meshes_->bounds(s.render.instrument_mesh);
+      } catch (const std::exception&) {
+        // check_mesh has reported it
+      }
+      if (!b.isEmpty() && std::abs(b.max().z() - s.instrument.length) > 1e-3) {
+        std::snprintf(buf, sizeof buf,
+                      "drawn as given, not scaled: the mesh ends at z = %.4g m along the shaft, the "
+                      "tip is at instrument.length = %.4g m (the built-in probe is scaled to it)",
+                      b.max().z(), s.instrument.length);
+        warn(instrument_node->loc, "render.meshes.instrument", buf);
+      }
+    }
+    if (orifice_node && !(meshes_ && normal(s.render.orifice_mesh) ==
+                                          normal(meshes_->builtin_orifice(s.orifice.type)))) {
+      const OrificeType t = s.orifice.type;
+      if (t == OrificeType::jacobian || t == OrificeType::fulcrum)
+        warn(orifice_node->loc, "render.meshes.orifice",
+             std::string("a ") + to_string(t) + " orifice has no body to draw: this mesh is not drawn");
+      else
+        warn(orifice_node->loc, "render.meshes.orifice",
+             "drawn as given on the channel (its +y along orifice.axis), not sized to "
+             "orifice.network (the built-in body is)");
+    }
+    if (s.orifice.type == OrificeType::jacobian)
+      warn(n.loc, "render",
+           "with a jacobian orifice the tip T is the plant's (T0 + J (W - W0)), not the drawn "
+           "probe's end: the red tip marker leaves the probe once W moves");
   }
 
  private:

@@ -67,7 +67,7 @@ std::string Diagnostic::str() const {
   // Line 0 means "the whole file" (e.g. it cannot be read): no position to show.
   std::string s = loc.file;
   if (loc.line > 0) s += ":" + std::to_string(loc.line) + ":" + std::to_string(loc.col);
-  s += ": error: ";
+  s += warning ? ": warning: " : ": error: ";
   if (!path.empty()) s += path + ": ";
   // one diagnostic, one line: what the user wrote may hold newlines or raw bytes
   return escape(s + message);
@@ -164,6 +164,27 @@ std::string read_scene_file(const std::string& path) {
   if (text.size() > kMaxSceneBytes)
     fail("scene larger than " + std::to_string(kMaxSceneBytes) + " bytes");
   return text;
+}
+
+}  // namespace keyhole
+
+namespace keyhole {
+
+const char* to_string(VideoFormat f) { return f == VideoFormat::gif ? "gif" : "mp4"; }
+
+std::vector<double> video_frame_times(const Scene& scene) {
+  std::vector<double> out;
+  if (!scene.render.enabled || !scene.render.video) return out;
+  const VideoConfig& v = *scene.render.video;
+  const double end = v.to >= 0.0 ? std::min(v.to, scene.duration) : scene.duration;
+  const double step = v.speed / v.fps;
+  // i * step rather than a running sum: no drift over thousands of frames
+  for (std::size_t i = 0; out.size() < kMaxVideoFrames; ++i) {
+    const double t = v.from + double(i) * step;
+    if (t > end + 1e-9) break;
+    out.push_back(t);
+  }
+  return out;
 }
 
 }  // namespace keyhole

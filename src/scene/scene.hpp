@@ -44,6 +44,7 @@ struct Diagnostic {
   SourceLoc loc;
   std::string path;  // dotted key path with list indexes, e.g. trials.0.delta_T
   std::string message;
+  bool warning = false;     // printed as `warning:`; a warning never stops a run
   std::string str() const;  // escaped: always one line
 };
 
@@ -301,13 +302,27 @@ struct MetricsConfig {
 };
 
 // Off-screen snapshots: each trial is captured at `times` and drawn as
-// snapshots/<trial>_<time>s.png after the run.
+// snapshots/<trial>_<time>s.png after the run (the time zero-padded to sort).
 struct RenderCamera {
   Vec3 position = Vec3(0.9, -0.6, 0.3);   // m, robot frame
   Vec3 look_at = Vec3(0.25, 0.15, -0.3);  // m
   double fov_deg = 40.0;                  // vertical field of view
 };
 
+// render.video: videos/<trial>.mp4 (or .gif) after the run, one frame every
+// speed / fps of trial time, drawn from captures like the snapshots.
+enum class VideoFormat { mp4, gif };
+const char* to_string(VideoFormat f);
+inline constexpr std::size_t kMaxVideoFrames = 36000;  // per trial: 20 minutes at 30 fps
+struct VideoConfig {
+  double fps = 30.0;        // video frames per second, [1, 120]
+  double speed = 1.0;       // trial seconds per video second, [0.01, 100]
+  int width = 0, height = 0;  // pixels; the parser puts render.width / height for 0
+  VideoFormat format = VideoFormat::mp4;
+  // the trial times the video spans, [from, to] (to < 0: time.duration); set by
+  // `keyhole render --from --to`, not a scene key
+  double from = 0.0, to = -1.0;
+};
 struct RenderConfig {
   bool enabled = false;
   std::vector<double> times;            // s, trial time of each snapshot
@@ -317,6 +332,13 @@ struct RenderConfig {
   std::array<std::string, 6> link_meshes;
   std::string instrument_mesh;
   std::string orifice_mesh;
+  std::optional<VideoConfig> video;
+};
+
+// `plots: {formats: [png, pdf, svg]}`: every plot in each format, from one script.
+inline constexpr std::array<const char*, 3> kPlotFormats{"png", "pdf", "svg"};
+struct PlotsConfig {
+  std::vector<std::string> formats{"png"};  // distinct, of kPlotFormats, in the scene's order
 };
 
 struct Scene;
@@ -369,9 +391,17 @@ struct Scene {
   TargetConfig target;  // every trial's, unless it gives its own
   CampaignConfig campaign;
   RenderConfig render;
+  PlotsConfig plots;
+  // what the renderer cannot draw as simulated (located, `warning:`); the scene
+  // still runs
+  std::vector<Diagnostic> warnings;
   std::vector<TrialConfig> trials;
   SweepConfig sweep;  // the variants carry their own scenes (without sweep:)
 };
+
+// The trial times of a video's frames: from, from + speed / fps, ... up to `to` (or
+// time.duration); empty without render.video.
+std::vector<double> video_frame_times(const Scene& scene);
 
 // The CSV carries the measured W, T and the true target: with sensors or a moving
 // target in any trial.
@@ -402,6 +432,11 @@ class MeshCheck {
   virtual std::string builtin_instrument() const = 0;
   virtual std::string builtin_orifice(OrificeType type) const = 0;  // "" for none
   virtual void load(const std::string& file) const = 0;  // throws std::exception why not
+  // the mesh's bounding box in its own coordinates (m); empty when unknown
+  virtual Eigen::AlignedBox3d bounds(const std::string& file) const {
+    (void)file;
+    return {};
+  }
 };
 
 // parse_scene with the mesh checks given; nullptr skips them (the scene's mesh paths
