@@ -238,13 +238,17 @@ void check_work(const std::vector<Scene>& variants, const WorkCaps& caps, const 
 }
 
 int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets,
-                 const WorkCaps& caps) {
+                 const WorkCaps& caps, bool print) {
   const Scene s = load_scene(scene_path, sets);
   sim::RunPlan plan;
   std::string why;
   if (!sim::plan_run(s, {}, plan, why)) throw ArgError(why);
   check_work(plan.variants, caps, scene_path, sets);  // what run would refuse, validate refuses
   for (const Scene& v : plan.variants) (void)sim::build_model(v);
+  if (print) {  // the resolved scene alone on stdout, so that it can be saved and run
+    std::cout << resolved_yaml_render(s);
+    return kExitOk;
+  }
   const std::size_t n = plan.variants.front().trials.size();
   std::cout << scene_path << ": ok (scene '" << s.name << "', ";
   if (s.sweep.enabled) std::cout << plan.variants.size() << " sweep variants of ";
@@ -535,6 +539,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   val->add_option("--max-log-bytes", caps.max_log_bytes, "the cap on trial CSV bytes that run applies (default 2 GiB)")
       ->check(CLI::PositiveNumber);
+  bool print_resolved = false;
+  val->add_flag("--print", print_resolved,
+                "print the resolved scene (every default written out) as YAML on stdout");
 
   std::string trial_name, probe_out;
   auto* probe = app.add_subcommand("probe", "measure J at the start pose (or a trial's end) by small settled W moves");
@@ -575,7 +582,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps, choice);
     if (*merge) return cmd_merge(merge_out, merge_shards);
-    if (*val) return cmd_validate(scene_path, sets, caps);
+    if (*val) return cmd_validate(scene_path, sets, caps, print_resolved);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
     if (*rend) return cmd_render(scene_path, sets, render_trial, render_time, render_out);

@@ -277,9 +277,50 @@ class Reader {
       if (known) continue;
       std::string hint;
       for (const char* k : keys) hint += (hint.empty() ? "" : ", ") + std::string(k);
-      error(e.key_loc, join(path, e.key), "unknown key '" + e.key + "' (valid keys: " + hint + ")");
+      const std::string close = closest_key(e.key, keys);
+      error(e.key_loc, join(path, e.key),
+            "unknown key '" + e.key + "'" + (close.empty() ? "" : ": did you mean '" + close + "'?") +
+                " (valid keys: " + hint + ")");
     }
     return true;
+  }
+
+  // The one valid key a typo is close to: the fewest edits (letter case counts half,
+  // a swap of neighbours one), at most 2 and under a third of the key; "" when none or
+  // a tie.
+  static std::string closest_key(const std::string& typed, std::initializer_list<const char*> keys) {
+    const auto lower = [](char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; };
+    const auto distance = [&](const std::string& a, const std::string& b) {
+      // optimal string alignment, in half edits
+      std::vector<std::vector<int>> d(a.size() + 1, std::vector<int>(b.size() + 1, 0));
+      for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = static_cast<int>(2 * i);
+      for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = static_cast<int>(2 * j);
+      for (std::size_t i = 1; i <= a.size(); ++i)
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+          const int sub = a[i - 1] == b[j - 1] ? 0 : lower(a[i - 1]) == lower(b[j - 1]) ? 1 : 2;
+          int v = std::min({d[i - 1][j] + 2, d[i][j - 1] + 2, d[i - 1][j - 1] + sub});
+          if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) v = std::min(v, d[i - 2][j - 2] + 2);
+          d[i][j] = v;
+        }
+      return d[a.size()][b.size()];
+    };
+    if (typed.size() > 64) return "";  // no key is that long; spare the table
+    std::string best;
+    int best_d = 1 << 30;
+    bool tie = false;
+    for (const char* k : keys) {
+      const int dist = distance(typed, k);
+      if (dist < best_d) {
+        best_d = dist;
+        best = k;
+        tie = false;
+      } else if (dist == best_d) {
+        tie = true;
+      }
+    }
+    const int limit = std::min(4, static_cast<int>(2 * best.size()) / 3);  // half edits
+    if (tie || best_d > limit) return "";
+    return best;
   }
 
   const SNode* require(const SNode& map, const std::string& path, const char* key) {
@@ -326,7 +367,10 @@ class Reader {
     // Last: each trial starts from the scene's controller as written above.
     const SNode* camp = root.find("campaign");
     if (camp) campaign(*camp, s);
-    if (const SNode* n = camp ? root.find("trials") : require(root, "", "trials")) trials(*n, s);
+    if (const SNode* n = root.find("trials")) trials(*n, s);
+    else if (!camp)
+      error(root.loc, "trials",
+            "missing required key 'trials' (a list of trials), or a 'campaign' that generates them");
     if (camp && s.campaign.enabled) {
       const std::size_t explicit_trials = s.trials.size();
       expand_campaign(s);

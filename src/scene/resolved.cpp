@@ -70,6 +70,50 @@ void controller(Out& o, int d, const ControllerConfig& c) {
   o.key(d + 1, "alpha", num(c.broyden.alpha));
   o.key(d + 1, "r_eps", num(c.broyden.r_eps));
   o.key(d + 1, "increment", to_string(c.broyden.increment));
+  // the wrist law estimates nothing: the parser refuses an estimator there
+  if (c.type == ControllerType::wrist) return;
+  const EstimatorConfig& e = c.estimator;
+  o.key(d, "estimator");
+  o.key(d + 1, "type", to_string(e.type));
+  if (e.type == EstimatorType::rls || e.type == EstimatorType::dynamic_broyden) {
+    o.key(d + 1, "lambda", num(e.lambda));
+    o.key(d + 1, "p0", num(e.p0));
+  }
+  if (e.type == EstimatorType::kalman) {
+    o.key(d + 1, "sigma0", num(e.sigma0));
+    o.key(d + 1, "Q", mat(e.Q));
+    o.key(d + 1, "R", mat(e.R));
+  }
+}
+
+// each key the parser reads for this type (it refuses the others)
+void target(Out& o, int d, const TargetConfig& g) {
+  o.key(d, "type", to_string(g.type));
+  o.key(d, "feed_forward", g.feed_forward ? "true" : "false");
+  if (g.type == TargetType::path) {
+    std::string t = "[", p = "[";
+    for (std::size_t i = 0; i < g.times.size(); ++i) t += (i ? ", " : "") + num(g.times[i]);
+    for (std::size_t i = 0; i < g.points.size(); ++i) p += (i ? ", " : "") + vec(g.points[i]);
+    o.key(d, "times", t + "]");
+    o.key(d, "points", p + "]");
+    o.key(d, "interpolation", g.cubic ? "cubic" : "linear");
+  }
+  if (g.type == TargetType::sine) {
+    o.key(d, "amplitude", vec(g.amplitude));
+    o.key(d, "frequency_hz", num(g.frequency_hz));
+    o.key(d, "phase_rad", num(g.phase_rad));
+  }
+}
+
+bool moving(const TargetConfig& g) { return g.type != TargetType::static_target || g.feed_forward; }
+
+void sensor(Out& o, int d, const char* name, const SensorConfig& c) {
+  if (!c.enabled) return;
+  o.key(d, name);
+  if (c.rate_hz > 0.0) o.key(d + 1, "rate_hz", num(c.rate_hz));  // 0 (every step) is unwritable
+  o.key(d + 1, "latency_s", num(c.latency_s));
+  o.key(d + 1, "noise_sd", num(c.noise_sd));
+  o.key(d + 1, "dropout", num(c.dropout));
 }
 
 // a mesh path as it resolves from anywhere: absolute; empty for a built-in one
@@ -189,6 +233,20 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   o.key(1, "force_limit", num(s.metrics.force_limit));
   if (s.metrics.divergence) o.key(1, "divergence", num(*s.metrics.divergence));
 
+  if (s.sensors.any()) {
+    o.key(0, "sensors");
+    sensor(o, 1, "tip", s.sensors.tip);
+    sensor(o, 1, "target", s.sensors.target);
+    if (s.sensors.encoder_resolution > 0.0) {
+      o.key(1, "encoders");
+      o.key(2, "resolution_rad", num(s.sensors.encoder_resolution));
+    }
+  }
+  if (moving(s.target)) {
+    o.key(0, "target");
+    target(o, 1, s.target);
+  }
+
   o.key(0, "output");
   o.key(1, "log_dt", num(s.log_dt));
   if (s.probe_dt > 0.0) o.key(1, "probe_dt", num(s.probe_dt));
@@ -255,6 +313,10 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
     o.key(2, "start_offset", vec(t.start_offset));
     o.key(2, "controller");
     controller(o, 3, t.controller);
+    if (moving(t.target) || moving(s.target)) {
+      o.key(2, "target");
+      target(o, 3, t.target);
+    }
   }
   return o.text();
 }

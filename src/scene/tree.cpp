@@ -104,6 +104,8 @@ class Builder : public YAML::EventHandler {
     long first_node = 0;   // nodes_ when it opened: its size when it closes
     bool have_key = false;  // map: a key is waiting for its value
     SNode key;
+    std::vector<bool> merged;  // map: entry i came from a merge key (a written key replaces it)
+    bool have_merge = false;
   };
   struct Anchored {
     SNode node;
@@ -177,17 +179,60 @@ class Builder : public YAML::EventHandler {
                             std::string(key.is_map() ? "a map" : key.is_sequence() ? "a list" : "null")});
       return;
     }
-    for (const SEntry& e : top.node.entries) {
+    // yaml-cpp 0.7 reads `<<` as an ordinary key: merge keys are expanded here (a
+    // quoted '<<' stays an ordinary key)
+    if (key.plain && key.text == "<<") {
+      if (top.have_merge) {
+        diags_.push_back({key.loc, sub, "a second merge key '<<' in this map: merge several maps with `<<: [*a, *b]`"});
+        return;
+      }
+      top.have_merge = true;
+      merge(top, n, sub);
+      return;
+    }
+    // yaml-cpp marks an empty value (`key:` then a newline) at the next token, often
+    // lines below; point at the key instead, which is what the user wrote.
+    if (n.is_null() && n.loc.line != key.loc.line) n.loc = key.loc;
+    for (std::size_t i = 0; i < top.node.entries.size(); ++i) {
+      SEntry& e = top.node.entries[i];
       if (e.key != key.text) continue;
+      if (top.merged[i]) {  // a key written beside `<<` wins over the merged one
+        e = SEntry{std::move(key.text), key.loc, std::move(n)};
+        top.merged[i] = false;
+        return;
+      }
       diags_.push_back({key.loc, sub,
                         "duplicate key '" + key.text + "' (first at line " +
                             std::to_string(e.key_loc.line) + ")"});
       return;  // keep the first, so validation still sees one value
     }
-    // yaml-cpp marks an empty value (`key:` then a newline) at the next token, often
-    // lines below; point at the key instead, which is what the user wrote.
-    if (n.is_null() && n.loc.line != key.loc.line) n.loc = key.loc;
     top.node.entries.push_back(SEntry{std::move(key.text), key.loc, std::move(n)});
+    top.merged.push_back(false);
+  }
+
+  // `<<: *a` or `<<: [*a, *b]`: the keys of each map not in this one yet (written keys
+  // and earlier maps win). The merged values keep their own locations, so an error in
+  // one points at the text it was written in.
+  void merge(Frame& top, const SNode& value, const std::string& sub) {
+    const auto one = [&](const SNode& m) {
+      if (!m.is_map()) {
+        diags_.push_back({m.loc, sub, "a merge key '<<' takes a map or a list of maps (`<<: *name`), got " +
+                                          describe(m)});
+        return;
+      }
+      for (const SEntry& e : m.entries) {
+        bool present = false;
+        for (const SEntry& have : top.node.entries) present = present || have.key == e.key;
+        if (present) continue;
+        top.node.entries.push_back(e);
+        top.merged.push_back(true);
+      }
+    };
+    if (value.is_sequence()) {
+      for (const SNode& m : value.items) one(m);
+    } else {
+      one(value);
+    }
   }
 
   // a non-scalar key has no name of its own: the path of its map

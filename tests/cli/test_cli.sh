@@ -65,6 +65,20 @@ expect_bad "validate bad" "error: controller.kp" validate "$WORK/type.yaml"
 check "validate ok" test $? -eq 0
 check "validate message" grep -q "ok" "$WORK/stdout"
 
+# validate --print: the resolved scene alone on stdout; it validates to itself and runs
+# to the same outputs as the scene it came from
+"$KEYHOLE" validate --print "$SRC/scenes/examples/minimal.yaml" >"$WORK/printed.yaml" 2>"$WORK/stderr"
+check "validate --print exit 0" test $? -eq 0
+check "validate --print: the resolved scene" grep -q '^name: "minimal"' "$WORK/printed.yaml"
+check "validate --print: every default" grep -q '^  joint_damping: ' "$WORK/printed.yaml"
+"$KEYHOLE" validate --print "$WORK/printed.yaml" >"$WORK/printed2.yaml" 2>&1
+check "validate --print: a fixed point" cmp -s "$WORK/printed.yaml" "$WORK/printed2.yaml"
+"$KEYHOLE" run "$SRC/scenes/examples/minimal.yaml" --out "$WORK/min1" >/dev/null 2>&1
+"$KEYHOLE" run "$WORK/printed.yaml" --out "$WORK/min2" >/dev/null 2>&1
+check "validate --print: the same outputs" diff -r -x run.json "$WORK/min1" "$WORK/min2"
+expect_bad "validate --print bad" "error: controller.kp" validate --print "$WORK/type.yaml"
+check "validate --print bad: no YAML" test ! -s "$WORK/stdout"
+
 # a run prints where it wrote and one line per trial, outputs complete
 "$KEYHOLE" run "$WORK/good.yaml" --out "$WORK/run1" >"$WORK/stdout" 2>"$WORK/stderr"
 check "run exit 0" test $? -eq 0
