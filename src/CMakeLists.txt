@@ -20,8 +20,8 @@ endif()
 # built-in meshes; an installed binary finds them through $KEYHOLE_ASSET_DIR
 target_compile_definitions(keyhole_render PRIVATE KEYHOLE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 
-# The scene parser alone (yaml-cpp and Eigen, no render/ or Bullet): what the fuzzer
-# links. load_scene's mesh checks live in keyhole_core (scene/render_meshes.cpp).
+# The scene parser alone (yaml-cpp and Eigen, no render/ or Bullet; the DH kinematics,
+# for the orifice's reach): what the fuzzer links. load_scene's mesh checks live in keyhole_core (scene/render_meshes.cpp).
 add_library(keyhole_scene STATIC
   scene/scene.cpp
   scene/defaults.cpp
@@ -29,6 +29,7 @@ add_library(keyhole_scene STATIC
   scene/parse.cpp
   scene/campaign.cpp
   scene/resolved.cpp
+  robot/kinematics.cpp
 )
 target_include_directories(keyhole_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_scene PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
@@ -60,7 +61,6 @@ add_library(keyhole_core STATIC
   orifice/jacobian.cpp
   orifice/fulcrum.cpp
   orifice/network.cpp
-  robot/kinematics.cpp
   robot/apollo.cpp
   sim/model.cpp
   sim/trial.cpp

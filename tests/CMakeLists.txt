@@ -8,7 +8,7 @@ function(keyhole_test name)
 endfunction()
 
 keyhole_test(test_scene scene/test_parse.cpp)
-keyhole_test(test_reference scene/test_reference.cpp)
+keyhole_test(test_reference scene/test_reference.cpp scene/test_validation.cpp)
 keyhole_test(test_robot robot/test_kinematics.cpp)
 keyhole_test(test_control control/test_controller.cpp control/test_estimators.cpp)
 keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp sim/test_log.cpp sim/test_sensors.cpp sim/test_tracking.cpp)

@@ -1,7 +1,7 @@
 // Documented defaults of every scene key. Apollo's link masses and inertias are not
 // published; these are plausible values for a light arm of this size (aluminium
 // links of 0.25 m and 0.30 m, a small gimbal wrist, a 0.3 kg ultrasound probe),
-// with rod inertias m l^2 / 12 about the COM. README §"Scene format" lists them.
+// with rod inertias m l^2 / 12 about the COM. docs/scene-reference.md lists them.
 #include <numbers>
 
 #include "scene/scene.hpp"

@@ -17,6 +17,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "control/linalg.hpp"
+#include "robot/kinematics.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 
@@ -382,6 +383,50 @@ class Reader {
                 "trial name '" + it->first + "' is also a name the campaign generates");
       }
     }
+    if (diags_.empty()) orifice_reach(root, s);
+  }
+
+  // The instrument must reach a physical orifice at every trial's start, or the run
+  // is meaningless (a fulcrum beyond the tip "diverges" with a J of the wrong sign).
+  // Checked on a valid scene only, so the figures are the scene's own.
+  void orifice_reach(const SNode& root, const Scene& s) {
+    const OrificeConfig& o = s.orifice;
+    if (o.type == OrificeType::jacobian) return;
+    const SNode* orif = root.find("orifice");
+    const SNode* at = orif && orif->is_map() ? (orif->find("point") ? orif->find("point") : orif->find("type")) : nullptr;
+    const SourceLoc loc = at ? at->loc : orif ? orif->loc : root.loc;
+    const robot::KinematicModel m = robot::make_kinematic_model(s.robot, s.instrument);
+    const robot::Frames fr = robot::forward(m, robot::Joints(s.robot.q0.data()));
+    const Vec3 w0 = fr.wrist();
+    const double length = s.instrument.length;
+    // figures for a reader: 4 significant digits
+    const auto f = [](double v) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.4g", std::abs(v) < 1e-12 ? 0.0 : v);
+      return std::string(b);
+    };
+    const auto point = [&](const Vec3& v) { return "(" + f(v.x()) + ", " + f(v.y()) + ", " + f(v.z()) + ")"; };
+    if (o.type == OrificeType::fulcrum) {
+      for (const TrialConfig& t : s.trials) {
+        const Vec3 w = w0 + t.start_offset;
+        const double d = (o.point - w).norm();
+        if (d < length) continue;
+        error(loc, "orifice.point",
+              "the instrument cannot reach the fulcrum: A = " + point(o.point) + " is " + f(d) +
+                  " m from W at trial '" + t.name + "''s start, W = " + point(w) +
+                  ", not less than instrument.length = " + f(length));
+        return;  // one trial says it; the others would repeat it
+      }
+      return;
+    }
+    // a channel: the tip at the start pose must be inside it
+    const Vec3 t0 = robot::tip(m, fr);
+    const double depth = (t0 - o.point).dot(o.axis);
+    if (depth > 0.0) return;
+    error(loc, "orifice.point",
+          "the tip at the start pose, T0 = " + point(t0) + ", is not past the channel entry " + point(o.point) +
+              " (it is " + f(-depth) + " m before it along orifice.axis): the instrument does not enter the " +
+              to_string(o.type) + " channel");
   }
 
   void time(const SNode& n, Scene& s) {
