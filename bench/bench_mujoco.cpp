@@ -1,6 +1,7 @@
-// MuJoCo as a peer: the same arm as keyhole's Bullet multibody, written as
-// MJCF from the modified DH table and the scene's link masses, inertias and COMs,
-// hinge joints with the scene's viscous damping, Euler at 1 ms, contacts off. Built
+// MuJoCo as a peer: the same arm as keyhole's Bullet multibody, the default scene's
+// robot written as MJCF by robot::export_mjcf (`keyhole export`): the modified DH
+// table, the link masses, inertias and COMs, hinge joints with the scene's viscous
+// damping, Euler at 1 ms, no contacts. Built
 // only where CMake finds Debian's libmujoco-dev (KEYHOLE_BENCH_MUJOCO).
 //
 // main() first checks the model: the wrist centre W (a site at frame 4's origin) and
@@ -17,12 +18,11 @@
 #include <memory>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <string>
 
-#include <Eigen/Geometry>
 #include <mujoco/mujoco.h>
 
+#include "robot/export.hpp"
 #include "robot/kinematics.hpp"
 #include "scene/scene.hpp"
 
@@ -31,63 +31,7 @@ namespace keyhole::bench {
 
 namespace {
 
-constexpr double kMjDt = 0.001;
-
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
-std::string vec(const Vec3& v) { return num(v.x()) + " " + num(v.y()) + " " + num(v.z()); }
-std::string quat(const Mat3& r) {
-  const Eigen::Quaterniond q(r);
-  return num(q.w()) + " " + num(q.x()) + " " + num(q.y()) + " " + num(q.z());
-}
-
-// MJCF of the arm. Body k+1 sits in body k at frame k+1's pose for q = 0: modified DH
-// RotX(alpha) TransX(a) RotZ(theta) TransZ(d), so pos = (a, 0, 0) + RotX(alpha) (0, 0, d)
-// and quat = RotX(alpha) RotZ(theta); the hinge turns about the body's z.
-std::string arm_mjcf(const robot::KinematicModel& kin, const Scene& scene) {
-  const RobotConfig& robot = scene.robot;
-  const InstrumentConfig& inst = scene.instrument;
-  std::ostringstream x;
-  x << "<mujoco model=\"apollo\">\n"
-    << "  <compiler angle=\"radian\" inertiafromgeom=\"false\"/>\n"
-    << "  <option timestep=\"" << num(kMjDt) << "\" integrator=\"Euler\" gravity=\""
-    << vec(robot.gravity) << "\">\n"
-    << "    <flag contact=\"disable\"/>\n"
-    << "  </option>\n"
-    << "  <worldbody>\n";
-  std::string indent = "    ";
-  for (int k = 0; k < 6; ++k) {
-    const robot::DHRow& r = kin.dh[k];
-    const LinkParams& lp = kin.links[k];
-    const Mat3 rx = Eigen::AngleAxisd(r.alpha, Vec3::UnitX()).toRotationMatrix();
-    const Vec3 pos = Vec3(r.a, 0, 0) + rx * Vec3(0, 0, r.d);
-    const Mat3 rot = rx * Eigen::AngleAxisd(r.theta, Vec3::UnitZ()).toRotationMatrix();
-    x << indent << "<body name=\"link" << k + 1 << "\" pos=\"" << vec(pos) << "\" quat=\""
-      << quat(rot) << "\">\n";
-    indent += "  ";
-    x << indent << "<inertial pos=\"" << vec(lp.com) << "\" mass=\"" << num(lp.mass)
-      << "\" diaginertia=\"" << vec(lp.inertia) << "\"/>\n";
-    x << indent << "<joint name=\"q" << k + 1 << "\" type=\"hinge\" axis=\"0 0 1\" damping=\""
-      << num(robot.joint_damping[k]) << "\"/>\n";
-    if (k == 3) x << indent << "<site name=\"W\" pos=\"0 0 0\"/>\n";
-  }
-  x << indent << "<site name=\"T\" pos=\"" << vec(kin.tip_local) << "\"/>\n";
-  if (inst.mass > 0.0) {
-    x << indent << "<body name=\"instrument\" quat=\"" << quat(robot::instrument_frame(inst.axis)) << "\">\n"
-      << indent << "  <inertial pos=\"0 0 " << num(inst.com_distance) << "\" mass=\""
-      << num(inst.mass) << "\" diaginertia=\"" << vec(inst.inertia) << "\"/>\n"
-      << indent << "</body>\n";
-  }
-  for (int k = 5; k >= 0; --k) {
-    indent.resize(indent.size() - 2);
-    x << indent << "</body>\n";
-  }
-  x << "  </worldbody>\n</mujoco>\n";
-  return x.str();
-}
+constexpr double kMjDt = 0.001;  // the default scene's time.dt, which the MJCF's timestep is
 
 struct MjDeleter {
   void operator()(mjModel* m) const { mj_deleteModel(m); }
@@ -107,8 +51,7 @@ struct MjArm {
 std::unique_ptr<MjArm> make_arm() {
   auto arm = std::make_unique<MjArm>();
   arm->kin = robot::make_kinematic_model(arm->scene.robot, arm->scene.instrument);
-  arm->kin.dh = robot::apollo_dh();
-  const std::string xml = arm_mjcf(arm->kin, arm->scene);
+  const std::string xml = robot::export_mjcf(arm->scene);
   auto vfs = std::make_unique<mjVFS>();  // ~2 MB: not on the stack
   mj_defaultVFS(vfs.get());
   const char* name = "apollo.xml";

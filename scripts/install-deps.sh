@@ -2,7 +2,8 @@
 # Installs every build and test dependency of keyhole from Debian 12 packages.
 # Used by the README's commands and by .ci/run; safe to run again. clang and
 # libclang-rt-14-dev (which holds libclang_rt.fuzzer) build the fuzzers; libssl-dev
-# gives run.json its SHA-256; slurm-wlm and munge run the single-node Slurm test.
+# gives run.json its SHA-256; slurm-wlm and munge run the single-node Slurm test;
+# libmujoco-dev and liburdfdom-dev / -tools cross-check `keyhole export`.
 set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -10,7 +11,7 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   libbullet-dev libbullet-extras-dev libeigen3-dev libyaml-cpp-dev \
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox \
   libassimp-dev libpng-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri \
-  libmujoco-dev libqhull-dev python3 \
+  libmujoco-dev libqhull-dev liburdfdom-dev liburdfdom-tools python3 \
   clang libclang-rt-14-dev libssl-dev slurm-wlm munge"
 missing=""
 for p in $PKGS; do

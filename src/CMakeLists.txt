@@ -62,6 +62,7 @@ add_library(keyhole_core STATIC
   orifice/fulcrum.cpp
   orifice/network.cpp
   robot/apollo.cpp
+  robot/export.cpp
   sim/model.cpp
   sim/trial.cpp
   sim/sensor.cpp

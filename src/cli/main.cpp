@@ -29,6 +29,7 @@
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
+#include "robot/export.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 #include "sim/model.hpp"
@@ -253,6 +254,23 @@ int cmd_validate(const std::string& scene_path, const std::vector<std::string>& 
   std::cout << scene_path << ": ok (scene '" << s.name << "', ";
   if (s.sweep.enabled) std::cout << plan.variants.size() << " sweep variants of ";
   std::cout << n << " trial" << (n == 1 ? "" : "s") << ")\n";
+  return kExitOk;
+}
+
+// The scene's robot as MJCF or URDF, to FILE (or stdout without --out).
+int cmd_export(const std::string& scene_path, const std::vector<std::string>& sets, const std::string& format,
+               const std::string& out) {
+  const Scene s = load_scene(scene_path, sets);
+  const std::string text = format == "mjcf" ? robot::export_mjcf(s) : robot::export_urdf(s);
+  if (out.empty()) {
+    std::cout << text;
+    return kExitOk;
+  }
+  std::ofstream f(out, std::ios::binary);
+  f << text;
+  f.close();
+  if (!f) throw std::runtime_error("cannot write '" + out + "'");
+  std::cout << "keyhole: scene '" << s.name << "': wrote " << out << " (" << format << ")\n";
   return kExitOk;
 }
 
@@ -559,6 +577,13 @@ int main(int argc, char** argv) {
   rend->add_option("--time", render_time, "trial time of the frame, s (0 to time.duration)")->required();
   rend->add_option("--out", render_out, "PNG file to write")->required();
 
+  std::string export_format, export_out;
+  auto* exp = app.add_subcommand("export", "write the scene's robot and instrument as MJCF (MuJoCo) or URDF");
+  exp->add_option("scene", scene_path, "scene file (YAML)")->required();
+  exp->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  exp->add_option("--format", export_format, "mjcf or urdf")->required()->check(CLI::IsMember({"mjcf", "urdf"}));
+  exp->add_option("--out", export_out, "file to write (default: stdout)");
+
   std::string session_trial;
   auto* inter = app.add_subcommand("interactive",
                                    "the adjust-mode console: commands on stdin, one JSON line each on stdout");
@@ -585,6 +610,7 @@ int main(int argc, char** argv) {
     if (*val) return cmd_validate(scene_path, sets, caps, print_resolved);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
+    if (*exp) return cmd_export(scene_path, sets, export_format, export_out);
     if (*rend) return cmd_render(scene_path, sets, render_trial, render_time, render_out);
   } catch (const SceneError& e) {
     print_errors(e);

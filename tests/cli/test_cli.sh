@@ -79,6 +79,18 @@ check "validate --print: the same outputs" diff -r -x run.json "$WORK/min1" "$WO
 expect_bad "validate --print bad" "error: controller.kp" validate --print "$WORK/type.yaml"
 check "validate --print bad: no YAML" test ! -s "$WORK/stdout"
 
+# export: the scene's robot as URDF (checked by check_urdf where installed) or MJCF
+"$KEYHOLE" export "$SRC/scenes/orifices/foam.yaml" --format urdf --out "$WORK/foam.urdf" >/dev/null 2>&1
+check "export urdf exit 0" test $? -eq 0
+check "export urdf: the scene's robot" grep -q '<robot name="foam">' "$WORK/foam.urdf"
+if command -v check_urdf >/dev/null 2>&1; then
+  check "export urdf: check_urdf" sh -c "check_urdf '$WORK/foam.urdf' >/dev/null"
+fi
+"$KEYHOLE" export "$WORK/good.yaml" --format mjcf --set instrument.length=0.35 >"$WORK/fig07.xml" 2>&1
+check "export mjcf to stdout" grep -q '<site name="T" pos="0 0 0.34999999999999998"/>' "$WORK/fig07.xml"
+expect_bad "export format" "format" export "$WORK/good.yaml" --format sdf --out "$WORK/out"
+expect_bad "export bad scene" "error: controller.kp" export "$WORK/type.yaml" --format mjcf --out "$WORK/out"
+
 # a run prints where it wrote and one line per trial, outputs complete
 "$KEYHOLE" run "$WORK/good.yaml" --out "$WORK/run1" >"$WORK/stdout" 2>"$WORK/stderr"
 check "run exit 0" test $? -eq 0

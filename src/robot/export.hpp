@@ -1,0 +1,23 @@
+// The scene's robot and instrument as MJCF (MuJoCo) or URDF (ROS, PyBullet): the
+// same bodies, inertias, joints, damping and limits that keyhole simulates, built
+// from the modified DH table. See README, "The robot in other simulators".
+#pragma once
+
+#include <string>
+
+#include "scene/scene.hpp"
+
+namespace keyhole::robot {
+
+// MJCF: bodies link1..link6 and instrument, hinges q1..q6 (damping and range from the
+// scene), sites W (the wrist centre) and T (the tip), Euler at time.dt, gravity;
+// geoms for drawing only (no mass, no contacts). A rigid wrist has no hinges 4-6: its
+// bodies are welded at q0.
+std::string export_mjcf(const Scene& scene);
+
+// URDF: links base, link1..link6, instrument and tip (a massless frame at T), revolute
+// joints q1..q6 with limits and damping (fixed ones for a rigid wrist), fixed joints
+// for the instrument and the tip. W is link4's origin.
+std::string export_urdf(const Scene& scene);
+
+}  // namespace keyhole::robot
