@@ -1,6 +1,7 @@
 #!/bin/sh
 # Installs every build and test dependency of keyhole from Debian 12 packages.
-# Used by the README's commands and by .ci/run; safe to run again. clang and
+# Used by the README's commands and by .ci/run; safe to run again. The README's
+# "Dependencies" table lists the same packages (a test compares them). clang and
 # libclang-rt-14-dev (which holds libclang_rt.fuzzer) build the fuzzers; libssl-dev
 # gives run.json its SHA-256; slurm-wlm and munge run the single-node Slurm test;
 # libmujoco-dev and liburdfdom-dev / -tools cross-check `keyhole export`.
@@ -8,9 +9,9 @@ set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PKGS="build-essential cmake ninja-build pkg-config ccache \
-  libbullet-dev libbullet-extras-dev libeigen3-dev libyaml-cpp-dev \
+  libbullet-dev libeigen3-dev libyaml-cpp-dev \
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev gnuplot-nox \
-  libassimp-dev libpng-dev libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri \
+  libassimp-dev libpng-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
   libmujoco-dev libqhull-dev liburdfdom-dev liburdfdom-tools python3 \
   clang libclang-rt-14-dev libssl-dev slurm-wlm munge"
 missing=""

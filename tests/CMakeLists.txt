@@ -79,3 +79,8 @@ if(URDFDOM_FOUND)
   target_link_libraries(test_export PRIVATE PkgConfig::URDFDOM)
   target_compile_definitions(test_export PRIVATE KEYHOLE_TEST_URDFDOM)
 endif()
+
+# The README example test: every fenced block of README.md run or checked, the
+# dependency table against scripts/install-deps.sh, the main job's scenes
+add_test(NAME docs.readme
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_readme.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})

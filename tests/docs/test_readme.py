@@ -1,0 +1,218 @@
+#!/usr/bin/env python3
+"""The README example test: every fenced block of README.md is run or checked, as
+the marker on the line before it says (a block without one fails):
+
+  <!-- test: run -->              each line is a shell command run in a scratch folder
+                                  that sees the repository's scenes/, assets/ and docs/
+                                  with `keyhole` on the PATH; each must exit 0
+  <!-- test: skip REASON -->      not run, for the reason given
+  <!-- test: usage -->            each `keyhole SUB ...` line: `keyhole SUB --help`
+                                  works and lists every --flag shown
+  <!-- test: file PATH -->        the block is written to PATH in the scratch folder
+  <!-- test: output COMMAND -->   COMMAND prints exactly the block
+  <!-- test: shows FILE -->       the block is FILE without its comment lines
+  <!-- test: fragment [BASE] -->  the block's top-level keys set into BASE (default
+                                  scenes/examples/minimal.yaml, copied to the scratch
+                                  folder's root) with --set: it validates
+  <!-- test: fragment-lines [BASE] --> the same, one line at a time
+  <!-- test: layout -->           each path at a line's start exists
+
+It also checks that the "Dependencies" table lists the packages of
+scripts/install-deps.sh, and that the scenes the README says scripts/main.sh runs
+are the scenes it runs (and that they validate).
+
+usage: test_readme.py KEYHOLE SOURCE_DIR
+"""
+import os
+import re
+import shlex
+import subprocess
+import sys
+import tempfile
+
+keyhole, src = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+readme = os.path.join(src, "README.md")
+failures = []
+
+
+def fail(line, msg):
+    failures.append("README.md:%d: %s" % (line, msg))
+
+
+def blocks():
+    """(marker, marker line, fence line, text) for every fenced block."""
+    lines = open(readme, encoding="utf-8").read().split("\n")
+    i = 0
+    while i < len(lines):
+        if lines[i].startswith("```"):
+            start = i
+            j = i + 1
+            while j < len(lines) and lines[j] != "```":
+                j += 1
+            marker = lines[start - 1] if start > 0 else ""
+            yield marker, start, start + 1, "\n".join(lines[start + 1:j]) + "\n"
+            i = j + 1
+        else:
+            i += 1
+
+
+work = tempfile.mkdtemp(prefix="keyhole-readme-")
+bindir = os.path.join(work, ".bin")
+os.makedirs(bindir)
+os.symlink(keyhole, os.path.join(bindir, "keyhole"))
+os.makedirs(os.path.join(work, "scenes"))
+for d in os.listdir(os.path.join(src, "scenes")):
+    os.symlink(os.path.join(src, "scenes", d), os.path.join(work, "scenes", d))
+for d in ("assets", "docs"):
+    os.symlink(os.path.join(src, d), os.path.join(work, d))
+env = dict(os.environ, PATH=bindir + os.pathsep + os.environ.get("PATH", ""))
+
+
+def sh(cmd):
+    return subprocess.run(["bash", "-c", cmd], cwd=work, env=env, capture_output=True, text=True, timeout=300)
+
+
+def top_level(text):
+    """{key: value text} of a YAML block's top-level keys (the value dedented)."""
+    out, key, body = {}, None, []
+    for ln in text.split("\n"):
+        m = re.match(r"^([A-Za-z_][A-Za-z0-9_]*):(.*)$", ln)
+        if m:
+            if key:
+                out[key] = body
+            key, body = m.group(1), [m.group(2)]
+        elif key is not None:
+            body.append(ln)
+    if key:
+        out[key] = body
+    result = {}
+    for k, b in out.items():
+        first, rest = b[0].strip(), [x for x in b[1:] if x.strip()]
+        if rest:
+            indent = min(len(x) - len(x.lstrip()) for x in rest)
+            result[k] = "\n".join(x[indent:] for x in rest)
+        else:
+            result[k] = re.sub(r"\s+#.*$", "", first)
+    return result
+
+
+def validate_fragment(line, text, base):
+    sets = []
+    for k, v in top_level(text).items():
+        sets += ["--set", k + "=" + v]
+    if not sets:
+        fail(line, "a fragment with no top-level key")
+        return
+    # the base is copied to the scratch folder's root, so that paths in the fragment
+    # (meshes) resolve as in a scene at the repository's root
+    copy = os.path.join(work, "fragment_base.yaml")
+    with open(copy, "w") as f:
+        f.write(open(os.path.join(src, base)).read())
+    r = subprocess.run([keyhole, "validate", copy] + sets, cwd=work, env=env, capture_output=True, text=True)
+    if r.returncode != 0:
+        fail(line, "the fragment does not validate in %s:\n%s" % (base, r.stderr))
+
+
+count = 0
+for marker, mline, fline, text in blocks():
+    count += 1
+    m = re.match(r"^<!-- test: (\S+)\s*(.*?)\s*-->$", marker)
+    if not m:
+        fail(fline, "a fenced block without a `<!-- test: ... -->` marker on the line before it")
+        continue
+    kind, arg = m.group(1), m.group(2)
+    if kind == "skip":
+        if not arg:
+            fail(mline, "a skipped block must say why")
+    elif kind == "run":
+        for cmd in text.split("\n"):
+            cmd = re.sub(r"\s+#.*$", "", cmd).strip()
+            if not cmd:
+                continue
+            r = sh(cmd)
+            if r.returncode != 0:
+                fail(fline, "`%s` exited with %d:\n%s" % (cmd, r.returncode, r.stderr))
+    elif kind == "usage":
+        for ln in text.split("\n"):
+            words = ln.split()
+            if len(words) < 2 or words[0] != "keyhole":
+                continue
+            sub = [] if words[1].startswith("--") else [words[1]]
+            if words[1] == "--version":
+                r = subprocess.run([keyhole, "--version"], capture_output=True, text=True)
+                if r.returncode != 0:
+                    fail(fline, "keyhole --version exited with %d" % r.returncode)
+                continue
+            r = subprocess.run([keyhole] + sub + ["--help"], capture_output=True, text=True)
+            if r.returncode != 0:
+                fail(fline, "`keyhole %s --help` exited with %d" % (" ".join(sub), r.returncode))
+                continue
+            for flag in re.findall(r"--[a-z][a-z-]*", ln):
+                if flag not in r.stdout:
+                    fail(fline, "`keyhole %s` has no option %s" % (sub[0], flag))
+    elif kind == "file":
+        path = os.path.join(work, arg)
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        if os.path.islink(os.path.dirname(path)):
+            fail(mline, "%s would land in the repository" % arg)
+            continue
+        with open(path, "w") as f:
+            f.write(text)
+    elif kind == "output":
+        r = sh(arg)
+        got = r.stdout + r.stderr
+        if got != text:
+            fail(fline, "`%s` prints\n%s\ninstead of\n%s" % (arg, got, text))
+    elif kind == "shows":
+        want = [ln for ln in open(os.path.join(src, arg)).read().split("\n") if ln and not ln.startswith("#")]
+        got = [ln for ln in text.split("\n") if ln]
+        if got != want:
+            fail(fline, "the block is not %s (without its comments)" % arg)
+    elif kind in ("fragment", "fragment-lines"):
+        base = arg or "scenes/examples/minimal.yaml"
+        if kind == "fragment":
+            validate_fragment(fline, text, base)
+        else:
+            for ln in text.split("\n"):
+                if ln.strip():
+                    validate_fragment(fline, ln + "\n", base)
+    elif kind == "layout":
+        for ln in text.split("\n"):
+            if not ln.strip():
+                continue
+            path = ln.split()[0]
+            if not os.path.exists(os.path.join(src, path)):
+                fail(fline, "the layout names %s, which does not exist" % path)
+    else:
+        fail(mline, "unknown marker kind '%s'" % kind)
+
+# The dependency table and scripts/install-deps.sh name the same packages.
+readme_text = open(readme, encoding="utf-8").read()
+deps = readme_text[readme_text.index("## Dependencies"):]
+deps = deps[: deps.find("\n## ", 1)] if "\n## " in deps[1:] else deps
+listed = set()
+for row in re.findall(r"^\| (`.*?) \|", deps, re.M):
+    listed |= set(re.findall(r"`([^`]+)`", row))
+script = open(os.path.join(src, "scripts/install-deps.sh")).read()
+pkgs = set(re.search(r'PKGS="([^"]*)"', script).group(1).replace("\\", " ").split())
+if listed != pkgs:
+    failures.append("README.md, Dependencies: only in the README: %s; only in scripts/install-deps.sh: %s"
+                    % (sorted(listed - pkgs), sorted(pkgs - listed)))
+
+# The scenes the README says scripts/main.sh runs are the ones it runs, and validate.
+para = re.search(r"^`\./scripts/main\.sh` runs (.*?)\n\n", readme_text, re.M | re.S)
+said = set(re.findall(r"`(scenes/[^`]+\.yaml)`", para.group(1))) if para else set()
+main = open(os.path.join(src, "scripts/main.sh")).read()
+runs = set(re.findall(r"scenes/[A-Za-z0-9_/.-]+\.yaml", main))
+if said != runs:
+    failures.append("README.md: the main job runs %s, the README says %s" % (sorted(runs), sorted(said)))
+for scene in sorted(runs):
+    r = subprocess.run([keyhole, "validate", os.path.join(src, scene)], capture_output=True, text=True)
+    if r.returncode != 0:
+        failures.append("%s (run by scripts/main.sh) does not validate:\n%s" % (scene, r.stderr))
+
+subprocess.run(["rm", "-rf", work])
+for f in failures:
+    print("FAIL " + f)
+print("%d fenced blocks checked, %d failures" % (count, len(failures)))
+sys.exit(1 if failures or count == 0 else 0)
