@@ -2,6 +2,7 @@
 
 #include <sstream>
 #include <unordered_map>
+#include <unordered_set>
 
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/exceptions.h>
@@ -214,6 +215,9 @@ class Builder : public YAML::EventHandler {
   // and earlier maps win). The merged values keep their own locations, so an error in
   // one points at the text it was written in.
   void merge(Frame& top, const SNode& value, const std::string& sub) {
+    // hashed: a hostile document may merge tens of thousands of keys into one map
+    std::unordered_set<std::string> present;
+    for (const SEntry& have : top.node.entries) present.insert(have.key);
     const auto one = [&](const SNode& m) {
       if (!m.is_map()) {
         diags_.push_back({m.loc, sub, "a merge key '<<' takes a map or a list of maps (`<<: *name`), got " +
@@ -221,9 +225,7 @@ class Builder : public YAML::EventHandler {
         return;
       }
       for (const SEntry& e : m.entries) {
-        bool present = false;
-        for (const SEntry& have : top.node.entries) present = present || have.key == e.key;
-        if (present) continue;
+        if (!present.insert(e.key).second) continue;
         top.node.entries.push_back(e);
         top.merged.push_back(true);
       }
