@@ -15,6 +15,9 @@ the marker on the line before it says (a block without one fails):
                                   scenes/examples/minimal.yaml, copied to the scratch
                                   folder's root) with --set: it validates
   <!-- test: fragment-lines [BASE] --> the same, one line at a time
+  <!-- test: summary DIR TRIAL KEY DECIMALS --> the block's numbers are KEY of TRIAL
+                                  in DIR/summary.json (written by an earlier block), to
+                                  DECIMALS places
   <!-- test: layout -->           each path at a line's start exists
 
 It also checks that the "Dependencies" table lists the packages of
@@ -23,6 +26,7 @@ are the scenes it runs (and that they validate).
 
 usage: test_readme.py KEYHOLE SOURCE_DIR
 """
+import json
 import os
 import re
 import shlex
@@ -44,13 +48,17 @@ def blocks():
     lines = open(readme, encoding="utf-8").read().split("\n")
     i = 0
     while i < len(lines):
-        if lines[i].startswith("```"):
+        m = re.match(r"^( *)```", lines[i])
+        if m:
+            # a fence indented in a list item: its lines carry the same indent
+            pad = m.group(1)
             start = i
             j = i + 1
-            while j < len(lines) and lines[j] != "```":
+            while j < len(lines) and lines[j] != pad + "```":
                 j += 1
-            marker = lines[start - 1] if start > 0 else ""
-            yield marker, start, start + 1, "\n".join(lines[start + 1:j]) + "\n"
+            marker = lines[start - 1].strip() if start > 0 else ""
+            body = [ln[len(pad):] if ln.startswith(pad) else ln for ln in lines[start + 1:j]]
+            yield marker, start, start + 1, "\n".join(body) + "\n"
             i = j + 1
         else:
             i += 1
@@ -176,6 +184,29 @@ for marker, mline, fline, text in blocks():
             for ln in text.split("\n"):
                 if ln.strip():
                     validate_fragment(fline, ln + "\n", base)
+    elif kind == "summary":
+        # DIR TRIAL KEY DECIMALS: the block's numbers are the trial's KEY in the
+        # summary of the run an earlier block wrote to DIR, rounded
+        out, trial, key, decimals = arg.split()
+        out = os.path.join(work, out)
+        if not os.path.exists(os.path.join(out, "summary.json")):
+            fail(fline, "no earlier block wrote %s/summary.json" % arg.split()[0])
+            continue
+        summary = json.load(open(os.path.join(out, "summary.json")))
+        value = [t for t in summary["trials"] if t["name"] == trial][0][key]
+        flat = []
+        stack = [value]
+        while stack:
+            v = stack.pop(0)
+            if isinstance(v, list):
+                stack = v + stack
+            else:
+                flat.append(v)
+        shown = lambda v: re.sub(r"^-(0\.0*)$", r"\1", "%.*f" % (int(decimals), v))  # no "-0.000"
+        want = [shown(v) for v in flat]
+        got = [shown(float(g)) for g in re.findall(r"-?\d+\.\d+", text)]
+        if got != want:
+            fail(fline, "%s of trial %s in %s is %s, the README shows %s" % (key, trial, scene, want, got))
     elif kind == "layout":
         for ln in text.split("\n"):
             if not ln.strip():
