@@ -56,7 +56,11 @@ std::string export_mjcf(const Scene& scene) {
     << "<mujoco model=\"" << model_name(scene) << "\">\n"
     << "  <compiler angle=\"radian\" inertiafromgeom=\"false\"/>\n"
     << "  <option timestep=\"" << num(scene.dt) << "\" integrator=\"Euler\" gravity=\"" << vec(robot.gravity)
-    << "\"/>\n"
+    << "\">\n"
+    // keyhole's arm touches nothing; with contacts on, MuJoCo's collision pass alone
+    // costs a quarter of a step
+    << "    <flag contact=\"disable\"/>\n"
+    << "  </option>\n"
     << "  <default>\n"
     << "    <geom contype=\"0\" conaffinity=\"0\" group=\"1\" rgba=\"0.7 0.7 0.75 1\"/>\n"
     << "  </default>\n"

@@ -10,8 +10,8 @@
 namespace keyhole::robot {
 
 // MJCF: bodies link1..link6 and instrument, hinges q1..q6 (damping and range from the
-// scene), sites W (the wrist centre) and T (the tip), Euler at time.dt, gravity;
-// geoms for drawing only (no mass, no contacts). A rigid wrist has no hinges 4-6: its
+// scene), sites W (the wrist centre) and T (the tip), Euler at time.dt, gravity,
+// contacts off; geoms for drawing only (no mass). A rigid wrist has no hinges 4-6: its
 // bodies are welded at q0.
 std::string export_mjcf(const Scene& scene);
 
