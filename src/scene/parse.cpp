@@ -191,7 +191,9 @@ class Reader {
       if (n.is_scalar() && n.text == name) return i;
       list += (i++ ? ", " : "") + std::string(name);
     }
-    error(n.loc, path, "expected one of " + list + ", got " + describe(n));
+    const std::string close = n.is_scalar() ? closest_key(n.text, names) : "";
+    error(n.loc, path, "expected one of " + list + ", got " + describe(n) +
+                           (close.empty() ? "" : ": did you mean '" + close + "'?"));
     return -1;
   }
 
@@ -286,7 +288,7 @@ class Reader {
     return true;
   }
 
-  // The one valid key a typo is close to: the fewest edits (letter case counts half,
+  // The one valid key (or value) a typo is close to: the fewest edits (letter case counts half,
   // a swap of neighbours one), at most 2 and under a third of the key; "" when none or
   // a tie.
   static std::string closest_key(const std::string& typed, std::initializer_list<const char*> keys) {

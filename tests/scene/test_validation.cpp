@@ -144,6 +144,15 @@ TEST(DidYouMean, NothingWhenNoKeyIsCloseOrTwoAreAsClose) {
             std::string::npos);
 }
 
+TEST(DidYouMean, AMisspeltChoiceToo) {
+  const auto ds = errors(kHead + "controller: {type: adaptiv}\ntrials:\n  - {name: a, delta_T: [0.01, 0, 0]}\n");
+  ASSERT_EQ(ds.size(), 1u);
+  EXPECT_EQ(ds[0].message, "expected one of wrist, tip, adaptive, got 'adaptiv': did you mean 'adaptive'?");
+  // far from every value: the list alone
+  EXPECT_EQ(errors(kHead + "orifice: {type: sponge}\ntrials:\n  - {name: a, delta_T: [0.01, 0, 0]}\n")[0].message,
+            "expected one of jacobian, fulcrum, foam, rectal, got 'sponge'");
+}
+
 // ---- a missing trials list ---------------------------------------------------------
 
 TEST(MissingTrials, TheMessageNamesCampaign) {
