@@ -2,7 +2,6 @@
 
 #include <sstream>
 #include <unordered_map>
-#include <unordered_set>
 
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/exceptions.h>
@@ -107,6 +106,9 @@ class Builder : public YAML::EventHandler {
     SNode key;
     std::vector<bool> merged;  // map: entry i came from a merge key (a written key replaces it)
     bool have_merge = false;
+    // map: key -> its entry, so that a map of tens of thousands of keys (hostile
+    // input) is checked for duplicates in linear time
+    std::unordered_map<std::string, std::size_t> index;
   };
   struct Anchored {
     SNode node;
@@ -194,9 +196,9 @@ class Builder : public YAML::EventHandler {
     // yaml-cpp marks an empty value (`key:` then a newline) at the next token, often
     // lines below; point at the key instead, which is what the user wrote.
     if (n.is_null() && n.loc.line != key.loc.line) n.loc = key.loc;
-    for (std::size_t i = 0; i < top.node.entries.size(); ++i) {
+    if (const auto it = top.index.find(key.text); it != top.index.end()) {
+      const std::size_t i = it->second;
       SEntry& e = top.node.entries[i];
-      if (e.key != key.text) continue;
       if (top.merged[i]) {  // a key written beside `<<` wins over the merged one
         e = SEntry{std::move(key.text), key.loc, std::move(n)};
         top.merged[i] = false;
@@ -207,6 +209,7 @@ class Builder : public YAML::EventHandler {
                             std::to_string(e.key_loc.line) + ")"});
       return;  // keep the first, so validation still sees one value
     }
+    top.index.emplace(key.text, top.node.entries.size());
     top.node.entries.push_back(SEntry{std::move(key.text), key.loc, std::move(n)});
     top.merged.push_back(false);
   }
@@ -215,9 +218,6 @@ class Builder : public YAML::EventHandler {
   // and earlier maps win). The merged values keep their own locations, so an error in
   // one points at the text it was written in.
   void merge(Frame& top, const SNode& value, const std::string& sub) {
-    // hashed: a hostile document may merge tens of thousands of keys into one map
-    std::unordered_set<std::string> present;
-    for (const SEntry& have : top.node.entries) present.insert(have.key);
     const auto one = [&](const SNode& m) {
       if (!m.is_map()) {
         diags_.push_back({m.loc, sub, "a merge key '<<' takes a map or a list of maps (`<<: *name`), got " +
@@ -225,7 +225,7 @@ class Builder : public YAML::EventHandler {
         return;
       }
       for (const SEntry& e : m.entries) {
-        if (!present.insert(e.key).second) continue;
+        if (!top.index.emplace(e.key, top.node.entries.size()).second) continue;
         top.node.entries.push_back(e);
         top.merged.push_back(true);
       }

@@ -53,6 +53,12 @@ n = 19
 sys.stdout.write(''.join('a%d: &a%d {%s}\n' % (i, i, ', '.join('k%d_%d: 0' % (i, j) for j in range(1300))) for i in range(n)))
 sys.stdout.write('b: {<<: [%s]}\n' % ', '.join('*a%d' % i for i in range(n)))
 " >"$WORK/merges.yaml"
+# one map of 49000 keys, all unknown: duplicates looked up by hash, not by scanning
+python3 -c "
+import sys
+sys.stdout.write('time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\n' + ''.join('k%06d: 0\n' % i for i in range(49000)))
+" >"$WORK/wide.yaml"
+hostile "a map of 49000 keys" "^$WORK/wide.yaml:3:1: error: k000000: unknown key" validate "$WORK/wide.yaml"
 hostile "merge of 24700 keys" "^$WORK/merges.yaml:1:1: error: a0: unknown key" validate "$WORK/merges.yaml"
 hostile "run /dev/zero" "^/dev/zero: error: scene larger" run /dev/zero --out "$WORK/out/x"
 hostile "1e300 plant, run" "must be <= 1000 \(got 1e300\)" run "$SCENE" --out "$WORK/out/x" \
