@@ -280,7 +280,8 @@ class Reader {
       if (known) continue;
       std::string hint;
       for (const char* k : keys) hint += (hint.empty() ? "" : ", ") + std::string(k);
-      const std::string close = closest_key(e.key, keys);
+      // past the first thousand errors nobody reads a guess: spare a hostile file's cost
+      const std::string close = diags_.size() < 1000 ? closest_key(e.key, keys) : "";
       error(e.key_loc, join(path, e.key),
             "unknown key '" + e.key + "'" + (close.empty() ? "" : ": did you mean '" + close + "'?") +
                 " (valid keys: " + hint + ")");
