@@ -52,6 +52,7 @@ add_custom_target(keyhole_version_info
 add_library(keyhole_core STATIC
   scene/render_meshes.cpp
   control/controller.cpp
+  control/laws.cpp
   control/estimator.cpp
   control/broyden.cpp
   control/rls.cpp
@@ -72,6 +73,7 @@ add_library(keyhole_core STATIC
   plot/plot.cpp
   sim/run.cpp
   io/outputs.cpp
+  io/execute.cpp
   io/output_dir.cpp
   io/build_info.cpp
   io/sha256.cpp
