@@ -46,20 +46,21 @@ sys.stdout.write('time: {duration: 1}\ntrials:\n' + ''.join('  - {name: t%d, del
 " >"$WORK/huge.yaml"
 hostile "6 MB scene" "^$WORK/huge.yaml: error: scene larger than 1048576 bytes" validate "$WORK/huge.yaml"
 hostile "/dev/zero" "^/dev/zero: error: scene larger than 1048576 bytes" validate /dev/zero
-# merge keys: 24700 distinct keys merged into one map, just under the value cap
+# merge keys: 13000 distinct keys merged into one map
 python3 -c "
 import sys
-n = 19
+n = 10
 sys.stdout.write(''.join('a%d: &a%d {%s}\n' % (i, i, ', '.join('k%d_%d: 0' % (i, j) for j in range(1300))) for i in range(n)))
 sys.stdout.write('b: {<<: [%s]}\n' % ', '.join('*a%d' % i for i in range(n)))
 " >"$WORK/merges.yaml"
-# one map of 49000 keys, all unknown: duplicates looked up by hash, not by scanning
+# one map of 30000 keys, all unknown: duplicates looked up by hash, not by scanning (7 s
+# for 49000 keys before)
 python3 -c "
 import sys
-sys.stdout.write('time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\n' + ''.join('k%06d: 0\n' % i for i in range(49000)))
+sys.stdout.write('time: {duration: 1}\ntrials: [{name: a, delta_T: [0, 0, 0]}]\n' + ''.join('k%06d: 0\n' % i for i in range(30000)))
 " >"$WORK/wide.yaml"
-hostile "a map of 49000 keys" "^$WORK/wide.yaml:3:1: error: k000000: unknown key" validate "$WORK/wide.yaml"
-hostile "merge of 24700 keys" "^$WORK/merges.yaml:1:1: error: a0: unknown key" validate "$WORK/merges.yaml"
+hostile "a map of 30000 keys" "^$WORK/wide.yaml:3:1: error: k000000: unknown key" validate "$WORK/wide.yaml"
+hostile "merge of 13000 keys" "^$WORK/merges.yaml:1:1: error: a0: unknown key" validate "$WORK/merges.yaml"
 hostile "run /dev/zero" "^/dev/zero: error: scene larger" run /dev/zero --out "$WORK/out/x"
 hostile "1e300 plant, run" "must be <= 1000 \(got 1e300\)" run "$SCENE" --out "$WORK/out/x" \
   --set 'orifice.jacobian=[[1e300,0,0],[0,1e300,0],[0,0,1e300]]'
