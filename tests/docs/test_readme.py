@@ -5,6 +5,8 @@ the marker on the line before it says (a block without one fails):
   <!-- test: run -->              each line is a shell command run in a scratch folder
                                   that sees the repository's scenes/, assets/ and docs/
                                   with `keyhole` on the PATH; each must exit 0
+  <!-- test: python -->           the block is run by Debian's /usr/bin/python3 in the
+                                  scratch folder, with the build's Python package
   <!-- test: skip REASON -->      not run, for the reason given
   <!-- test: usage -->            each `keyhole SUB ...` line: `keyhole SUB --help`
                                   works and lists every --flag shown
@@ -73,6 +75,9 @@ for d in os.listdir(os.path.join(src, "scenes")):
     os.symlink(os.path.join(src, "scenes", d), os.path.join(work, "scenes", d))
 for d in ("assets", "docs"):
     os.symlink(os.path.join(src, d), os.path.join(work, d))
+# build/: the build that made KEYHOLE (its python/ holds the Python package)
+build = os.path.dirname(os.path.dirname(keyhole))
+os.symlink(build, os.path.join(work, "build"))
 env = dict(os.environ, PATH=bindir + os.pathsep + os.environ.get("PATH", ""))
 
 
@@ -132,6 +137,14 @@ for marker, mline, fline, text in blocks():
     if kind == "skip":
         if not arg:
             fail(mline, "a skipped block must say why")
+    elif kind == "python":
+        if not os.path.isdir(os.path.join(build, "python", "keyhole")):
+            fail(fline, "the build has no Python package in %s/python" % build)
+            continue
+        r = subprocess.run(["/usr/bin/python3", "-"], input=text, cwd=work, capture_output=True, text=True, timeout=300,
+                           env=dict(env, PYTHONPATH=os.path.join(build, "python"), PYTHONDONTWRITEBYTECODE="1"))
+        if r.returncode != 0:
+            fail(fline, "the Python block exited with %d:\n%s" % (r.returncode, r.stderr[-3000:]))
     elif kind == "run":
         for cmd in text.split("\n"):
             cmd = re.sub(r"\s+#.*$", "", cmd).strip()
