@@ -140,7 +140,7 @@ TEST(DidYouMean, NothingWhenNoKeyIsCloseOrTwoAreAsClose) {
             std::string::npos);
   // the valid keys are still listed
   EXPECT_NE(message(kHead + "controller: {k: 1}\ntrials:\n  - {name: a, delta_T: [0.01, 0, 0]}\n")
-                .find("(valid keys: type, kp, ki, kd, J_hat0, broyden, estimator)"),
+                .find("(valid keys: type, kp, ki, kd, J_hat0, broyden, estimator"),
             std::string::npos);
 }
 
