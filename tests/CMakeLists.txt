@@ -8,6 +8,7 @@ function(keyhole_test name)
 endfunction()
 
 keyhole_test(test_scene scene/test_parse.cpp)
+keyhole_test(test_reference scene/test_reference.cpp scene/test_validation.cpp)
 keyhole_test(test_robot robot/test_kinematics.cpp)
 keyhole_test(test_control control/test_controller.cpp control/test_estimators.cpp)
 keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp sim/test_log.cpp sim/test_sensors.cpp sim/test_tracking.cpp sim/test_external.cpp sim/test_limits.cpp)
@@ -59,6 +60,34 @@ add_test(NAME slurm.array
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/test_slurm.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 set_tests_properties(slurm.array PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
 
+# `keyhole export` against MuJoCo (libmujoco-dev; its config also needs libqhull-dev's
+# include folder) and urdfdom (liburdfdom-dev); each part is skipped without its library
+keyhole_test(test_export robot/test_export.cpp)
+find_package(mujoco QUIET)
+if(TARGET mujoco::mujoco)
+  get_target_property(_mujoco_includes mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+  set(_mujoco_ok ON)
+  foreach(_dir IN LISTS _mujoco_includes)
+    if(NOT EXISTS "${_dir}")
+      set(_mujoco_ok OFF)
+    endif()
+  endforeach()
+  if(_mujoco_ok)
+    target_link_libraries(test_export PRIVATE mujoco::mujoco)
+    target_compile_definitions(test_export PRIVATE KEYHOLE_TEST_MUJOCO)
+  endif()
+endif()
+pkg_check_modules(URDFDOM QUIET IMPORTED_TARGET urdfdom)
+if(URDFDOM_FOUND)
+  target_link_libraries(test_export PRIVATE PkgConfig::URDFDOM)
+  target_compile_definitions(test_export PRIVATE KEYHOLE_TEST_URDFDOM)
+endif()
+
+# The README example test: every fenced block of README.md run or checked, the
+# dependency table against scripts/install-deps.sh, the main job's scenes
+add_test(NAME docs.readme
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_readme.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+
 # The Python package (pytest from Debian's python3-pytest, Debian's interpreter): the
 # API, the environment and the examples. Under the sanitizers the interpreter is not
 # instrumented: the ASan runtime is preloaded (leak checks off: CPython keeps its
@@ -76,4 +105,6 @@ if(KEYHOLE_HAVE_PYTHON)
       COMMAND ${KEYHOLE_PYTHON_EXE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)
     set_tests_properties(python.${t} PROPERTIES ENVIRONMENT "${KEYHOLE_PY_ENV}" LABELS python)
   endforeach()
+  # the README's Python block runs the same way (under the sanitizers too)
+  set_tests_properties(docs.readme PROPERTIES ENVIRONMENT "${KEYHOLE_PY_ENV}")
 endif()

@@ -32,6 +32,7 @@
 #include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
 #include "render/video.hpp"
+#include "robot/export.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 #include "sim/model.hpp"
@@ -186,7 +187,7 @@ void print_scene_warnings(const Scene& s) {
 }
 
 int cmd_validate(const std::string& scene_path, const std::vector<std::string>& sets,
-                 const io::WorkCaps& caps) {
+                 const io::WorkCaps& caps, bool print) {
   const Scene s = load_scene(scene_path, sets);
   print_scene_warnings(s);
   sim::RunPlan plan;
@@ -194,10 +195,31 @@ int cmd_validate(const std::string& scene_path, const std::vector<std::string>& 
   if (!sim::plan_run(s, {}, plan, why)) throw ArgError(why);
   io::check_work(plan.variants, caps, scene_path, sets);  // what run would refuse, validate refuses
   for (const Scene& v : plan.variants) (void)sim::build_model(v);
+  if (print) {  // the resolved scene alone on stdout, so that it can be saved and run
+    std::cout << resolved_yaml_render(s);
+    return kExitOk;
+  }
   const std::size_t n = plan.variants.front().trials.size();
   std::cout << scene_path << ": ok (scene '" << s.name << "', ";
   if (s.sweep.enabled) std::cout << plan.variants.size() << " sweep variants of ";
   std::cout << n << " trial" << (n == 1 ? "" : "s") << ")\n";
+  return kExitOk;
+}
+
+// The scene's robot as MJCF or URDF, to FILE (or stdout without --out).
+int cmd_export(const std::string& scene_path, const std::vector<std::string>& sets, const std::string& format,
+               const std::string& out) {
+  const Scene s = load_scene(scene_path, sets);
+  const std::string text = format == "mjcf" ? robot::export_mjcf(s) : robot::export_urdf(s);
+  if (out.empty()) {
+    std::cout << text;
+    return kExitOk;
+  }
+  std::ofstream f(out, std::ios::binary);
+  f << text;
+  f.close();
+  if (!f) throw std::runtime_error("cannot write '" + out + "'");
+  std::cout << "keyhole: scene '" << s.name << "': wrote " << out << " (" << format << ")\n";
   return kExitOk;
 }
 
@@ -484,6 +506,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   val->add_option("--max-log-bytes", caps.max_log_bytes, "the cap on trial CSV bytes that run applies (default 2 GiB)")
       ->check(CLI::PositiveNumber);
+  bool print_resolved = false;
+  val->add_flag("--print", print_resolved,
+                "print the resolved scene (every default written out) as YAML on stdout");
 
   std::string trial_name, probe_out;
   auto* probe = app.add_subcommand("probe", "measure J at the start pose (or a trial's end) by small settled W moves");
@@ -506,6 +531,13 @@ int main(int argc, char** argv) {
   from_opt->needs(to_opt);
   to_opt->needs(from_opt);
   rend->add_option("--out", render_out, "PNG file (--time), or MP4 / GIF file of a clip (--from, --to)")->required();
+
+  std::string export_format, export_out;
+  auto* exp = app.add_subcommand("export", "write the scene's robot and instrument as MJCF (MuJoCo) or URDF");
+  exp->add_option("scene", scene_path, "scene file (YAML)")->required();
+  exp->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  exp->add_option("--format", export_format, "mjcf or urdf")->required()->check(CLI::IsMember({"mjcf", "urdf"}));
+  exp->add_option("--out", export_out, "file to write (default: stdout)");
 
   std::string session_trial;
   auto* inter = app.add_subcommand("interactive",
@@ -530,9 +562,10 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps, choice);
     if (*merge) return cmd_merge(merge_out, merge_shards);
-    if (*val) return cmd_validate(scene_path, sets, caps);
+    if (*val) return cmd_validate(scene_path, sets, caps, print_resolved);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
+    if (*exp) return cmd_export(scene_path, sets, export_format, export_out);
     if (*rend) {
       if (render_from) return cmd_render_clip(scene_path, sets, render_trial, *render_from, *render_to, render_out);
       if (time_opt->count() == 0) throw ArgError("render: give --time T (a PNG) or --from A --to B (a clip)");

@@ -19,6 +19,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "control/linalg.hpp"
+#include "robot/kinematics.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 
@@ -195,7 +196,9 @@ class Reader {
       if (n.is_scalar() && n.text == name) return i;
       list += (i++ ? ", " : "") + std::string(name);
     }
-    error(n.loc, path, "expected one of " + list + ", got " + describe(n));
+    const std::string close = n.is_scalar() ? closest_key(n.text, names) : "";
+    error(n.loc, path, "expected one of " + list + ", got " + describe(n) +
+                           (close.empty() ? "" : ": did you mean '" + close + "'?"));
     return -1;
   }
 
@@ -282,9 +285,51 @@ class Reader {
       if (known) continue;
       std::string hint;
       for (const char* k : keys) hint += (hint.empty() ? "" : ", ") + std::string(k);
-      error(e.key_loc, join(path, e.key), "unknown key '" + e.key + "' (valid keys: " + hint + ")");
+      // past the first thousand errors nobody reads a guess: spare a hostile file's cost
+      const std::string close = diags_.size() < 1000 ? closest_key(e.key, std::span<const char* const>(keys.begin(), keys.size())) : "";
+      error(e.key_loc, join(path, e.key),
+            "unknown key '" + e.key + "'" + (close.empty() ? "" : ": did you mean '" + close + "'?") +
+                " (valid keys: " + hint + ")");
     }
     return true;
+  }
+
+  // The one valid key (or value) a typo is close to: the fewest edits (letter case counts half,
+  // a swap of neighbours one), at most 2 and under a third of the key; "" when none or
+  // a tie.
+  static std::string closest_key(const std::string& typed, std::span<const char* const> keys) {
+    const auto lower = [](char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; };
+    const auto distance = [&](const std::string& a, const std::string& b) {
+      // optimal string alignment, in half edits
+      std::vector<std::vector<int>> d(a.size() + 1, std::vector<int>(b.size() + 1, 0));
+      for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = static_cast<int>(2 * i);
+      for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = static_cast<int>(2 * j);
+      for (std::size_t i = 1; i <= a.size(); ++i)
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+          const int sub = a[i - 1] == b[j - 1] ? 0 : lower(a[i - 1]) == lower(b[j - 1]) ? 1 : 2;
+          int v = std::min({d[i - 1][j] + 2, d[i][j - 1] + 2, d[i - 1][j - 1] + sub});
+          if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) v = std::min(v, d[i - 2][j - 2] + 2);
+          d[i][j] = v;
+        }
+      return d[a.size()][b.size()];
+    };
+    if (typed.size() > 64) return "";  // no key is that long; spare the table
+    std::string best;
+    int best_d = 1 << 30;
+    bool tie = false;
+    for (const char* k : keys) {
+      const int dist = distance(typed, k);
+      if (dist < best_d) {
+        best_d = dist;
+        best = k;
+        tie = false;
+      } else if (dist == best_d) {
+        tie = true;
+      }
+    }
+    const int limit = std::min(4, static_cast<int>(2 * best.size()) / 3);  // half edits
+    if (tie || best_d > limit) return "";
+    return best;
   }
 
   const SNode* require(const SNode& map, const std::string& path, const char* key) {
@@ -332,7 +377,10 @@ class Reader {
     // Last: each trial starts from the scene's controller as written above.
     const SNode* camp = root.find("campaign");
     if (camp) campaign(*camp, s);
-    if (const SNode* n = camp ? root.find("trials") : require(root, "", "trials")) trials(*n, s);
+    if (const SNode* n = root.find("trials")) trials(*n, s);
+    else if (!camp)
+      error(root.loc, "trials",
+            "missing required key 'trials' (a list of trials), or a 'campaign' that generates them");
     if (camp && s.campaign.enabled) {
       const std::size_t explicit_trials = s.trials.size();
       expand_campaign(s);
@@ -344,6 +392,50 @@ class Reader {
                 "trial name '" + it->first + "' is also a name the campaign generates");
       }
     }
+    if (diags_.empty()) orifice_reach(root, s);
+  }
+
+  // The instrument must reach a physical orifice at every trial's start, or the run
+  // is meaningless (a fulcrum beyond the tip "diverges" with a J of the wrong sign).
+  // Checked on a valid scene only, so the figures are the scene's own.
+  void orifice_reach(const SNode& root, const Scene& s) {
+    const OrificeConfig& o = s.orifice;
+    if (o.type == OrificeType::jacobian) return;
+    const SNode* orif = root.find("orifice");
+    const SNode* at = orif && orif->is_map() ? (orif->find("point") ? orif->find("point") : orif->find("type")) : nullptr;
+    const SourceLoc loc = at ? at->loc : orif ? orif->loc : root.loc;
+    const robot::KinematicModel m = robot::make_kinematic_model(s.robot, s.instrument);
+    const robot::Frames fr = robot::forward(m, robot::Joints(s.robot.q0.data()));
+    const Vec3 w0 = fr.wrist();
+    const double length = s.instrument.length;
+    // figures for a reader: 4 significant digits
+    const auto f = [](double v) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.4g", std::abs(v) < 1e-12 ? 0.0 : v);
+      return std::string(b);
+    };
+    const auto point = [&](const Vec3& v) { return "(" + f(v.x()) + ", " + f(v.y()) + ", " + f(v.z()) + ")"; };
+    if (o.type == OrificeType::fulcrum) {
+      for (const TrialConfig& t : s.trials) {
+        const Vec3 w = w0 + t.start_offset;
+        const double d = (o.point - w).norm();
+        if (d < length) continue;
+        error(loc, "orifice.point",
+              "the instrument cannot reach the fulcrum: A = " + point(o.point) + " is " + f(d) +
+                  " m from W at trial '" + t.name + "''s start, W = " + point(w) +
+                  ", not less than instrument.length = " + f(length));
+        return;  // one trial says it; the others would repeat it
+      }
+      return;
+    }
+    // a channel: the tip at the start pose must be inside it
+    const Vec3 t0 = robot::tip(m, fr);
+    const double depth = (t0 - o.point).dot(o.axis);
+    if (depth > 0.0) return;
+    error(loc, "orifice.point",
+          "the tip at the start pose, T0 = " + point(t0) + ", is not past the channel entry " + point(o.point) +
+              " (it is " + f(-depth) + " m before it along orifice.axis): the instrument does not enter the " +
+              to_string(o.type) + " channel");
   }
 
   void time(const SNode& n, Scene& s) {
