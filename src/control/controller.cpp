@@ -14,6 +14,7 @@ ControllerParams make_params(const ControllerConfig& c, double dt) {
   p.kd = c.kd;
   p.dt = dt;
   p.estimator = make_estimator(c.broyden, c.estimator);
+  p.estimator.dt = dt;
   return p;
 }
 

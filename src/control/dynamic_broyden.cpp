@@ -7,8 +7,41 @@
 
 namespace keyhole::control {
 
+namespace {
+// RLS on the regressor phi = (dW, dt) with the parameters [J | drift_rate]: where the
+// motion term is not observed (an eye-in-hand image), the target's motion is taken as
+// a drift of the error that changes slowly against the forgetting horizon. Its dt
+// column tells a move of the target from a move of the arm, once the arm has moved in
+// ways the drift alone cannot explain.
+bool with_drift(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
+  using Vec4 = Eigen::Vector4d;
+  const double dt = static_cast<double>(s.steps) * p.dt;
+  const Vec4 phi(dW[0], dW[1], dW[2], dt);
+  const Vec4 Pphi = s.P4 * phi;
+  const double den = p.lambda + phi.dot(Pphi);
+  if (!(den > 0.0)) return false;
+  const Vec4 k = Pphi / den;
+  const Vec3 r = dT - s.motion - s.J_hat * dW - s.drift_rate * dt;
+  const Mat3 J = s.J_hat + r * k.head<3>().transpose();
+  const Vec3 drift = s.drift_rate + r * k[3];
+  Eigen::Matrix4d P = s.P4 - (Pphi * Pphi.transpose()) / den;
+  if (p.lambda < 1.0) {
+    // as rls: forgetting bounded by the starting trace, so no wind-up at rest
+    P /= p.lambda;
+    const double trace = P.trace(), cap = 4.0 * p.p0;
+    if (trace > cap) P *= cap / trace;
+  }
+  if (!J.allFinite() || !drift.allFinite() || !P.allFinite()) return false;
+  s.J_hat = J;
+  s.drift_rate = drift;
+  s.P4 = P;
+  return true;
+}
+}  // namespace
+
 bool dynamic_broyden_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW,
                           const Vec3& dT) {
+  if (p.drift) return with_drift(p, s, dW, dT);
   return rls_on_residual(p, s, dW, dT - s.motion - s.J_hat * dW);
 }
 

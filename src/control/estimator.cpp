@@ -24,6 +24,7 @@ EstimatorState init_estimator(const EstimatorParams& p, const Mat3& J_hat0) {
   s.J_hat = J_hat0;
   s.P = p.p0 * Mat3::Identity();
   s.Pk = (p.sigma0 * p.sigma0) * Mat9::Identity();
+  s.P4 = p.p0 * Eigen::Matrix4d::Identity();
   return s;
 }
 
@@ -35,10 +36,12 @@ EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, c
     s.W_ref = W;
     s.T_ref = T;
     s.motion.setZero();
+    s.steps = 0;
     s.primed = true;
     return EstimateResult::primed;
   }
   s.motion += motion;
+  ++s.steps;
   const Vec3 dW = W - s.W_ref;
   const Vec3 dT = T - s.T_ref;
   EstimateResult r = EstimateResult::below_threshold;
@@ -57,6 +60,7 @@ EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, c
     s.W_ref = W;
     s.T_ref = T;
     s.motion.setZero();
+    s.steps = 0;
   }
   return r;
 }

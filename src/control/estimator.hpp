@@ -32,6 +32,10 @@ struct EstimatorParams {
   double sigma0 = 1.0;                 // kalman: initial sd of each entry of J
   Mat3 Q = Mat3::Zero();               // kalman: per-update covariance of each row of J
   Mat3 R = 1e-10 * Mat3::Identity();   // m^2, kalman: covariance of the increment's noise
+  // dynamic_broyden: the target-motion term is not observed (an image error in the
+  // probe's frame): it is estimated with J as a drift rate of the error, m/s
+  bool drift = false;
+  double dt = 1e-3;                    // s, the control period (the drift's regressor)
 };
 
 EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e);
@@ -47,6 +51,11 @@ struct EstimatorState {
   Mat3 P = Mat3::Zero();     // rls, dynamic_broyden: weighting over W directions, m^-2
   Mat9 Pk = Mat9::Zero();    // kalman: covariance of vec(J), row-major (J(r, c) at 3 r + c)
   Vec3 motion = Vec3::Zero();  // dynamic_broyden: target-motion term since W_ref, m
+  std::int64_t steps = 0;      // control iterations since W_ref
+  // dynamic_broyden with drift: the error's drift rate (m/s) estimated beside J, and
+  // the weighting over the regressor (dW, dt), m^-2 and s^-2
+  Vec3 drift_rate = Vec3::Zero();
+  Eigen::Matrix4d P4 = Eigen::Matrix4d::Zero();
 };
 using BroydenState = EstimatorState;
 
@@ -72,7 +81,8 @@ bool rls_on_residual(const EstimatorParams& p, EstimatorState& s, const Vec3& dW
 bool kalman_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT);
 
 // dynamic_broyden.cpp: rls on dT - motion, the part of dT not due to dW (Piepmeier,
-// McMurray & Lipkin 2004, the target-motion term of dynamic Broyden).
+// McMurray & Lipkin 2004, the target-motion term of dynamic Broyden). With p.drift the
+// motion term is unknown and is fitted too: rls on dT = J dW + drift_rate dt.
 bool dynamic_broyden_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW,
                           const Vec3& dT);
 

@@ -799,9 +799,68 @@ class Reader {
     return true;
   }
 
+  // The image's field of view about the tip, in the probe frame.
+  void fov(const SNode& n, const std::string& path, const Scene& s, FovConfig& f) {
+    if (!open_map(n, path, {"shape", "half_size", "axis", "half_angle_rad", "range"})) return;
+    f = FovConfig{};
+    f.axis = s.instrument.axis.normalized();
+    if (const SNode* t = require(n, path, "shape")) {
+      const int k = choice(*t, join(path, "shape"), {"box", "cone"});
+      if (k >= 0) f.shape = k == 0 ? FovShape::box : FovShape::cone;
+    }
+    const auto only = [&](const char* key, FovShape shape) -> const SNode* {
+      const SNode* v = n.find(key);
+      if (v && f.shape != FovShape::none && f.shape != shape) {
+        error(v->loc, join(path, key), std::string("only a ") + (shape == FovShape::box ? "box" : "cone") +
+                                           " field of view has '" + key + "'");
+        return nullptr;
+      }
+      return v;
+    };
+    const auto needs = [&](const char* key, FovShape shape) {
+      if (f.shape == shape && !n.find(key))
+        error(n.loc, join(path, key), std::string("missing required key '") + key + "' (a " +
+                                          (shape == FovShape::box ? "box" : "cone") + " field of view)");
+    };
+    if (const SNode* v = only("half_size", FovShape::box)) {
+      Vec3 h;
+      if (vec3(*v, join(path, "half_size"), closed(0, 1), h)) {
+        if (!(h.minCoeff() > 0.0)) error(v->loc, join(path, "half_size"), "every half-width must be > 0");
+        else f.half_size = h;
+      }
+    }
+    if (const SNode* v = only("axis", FovShape::cone)) {
+      Vec3 a;
+      if (vec3(*v, join(path, "axis"), closed(-1e3, 1e3), a)) {
+        if (!(a.norm() > 1e-9)) error(v->loc, join(path, "axis"), "must not be the zero vector");
+        else f.axis = a.normalized();
+      }
+    }
+    if (const SNode* v = only("half_angle_rad", FovShape::cone))
+      number(*v, join(path, "half_angle_rad"), left_open(0, 1.5707963267948966), f.half_angle_rad);
+    if (const SNode* v = only("range", FovShape::cone)) number(*v, join(path, "range"), left_open(0, 1), f.range);
+    needs("half_size", FovShape::box);
+    needs("half_angle_rad", FovShape::cone);
+    needs("range", FovShape::cone);
+  }
+
   void sensor(const SNode& n, const std::string& path, const Scene& s, SensorConfig& c) {
-    if (!open_map(n, path, {"rate_hz", "latency_s", "noise_sd", "dropout"})) return;
+    const bool image = path == "sensors.target";
+    if (!open_map(n, path, {"rate_hz", "latency_s", "noise_sd", "dropout", "frame", "fov"})) return;
     c.enabled = true;
+    for (const char* key : {"frame", "fov"})
+      if (const SNode* v = n.find(key); v && !image)
+        error(v->loc, join(path, key), std::string("only the target's image (sensors.target) has '") + key + "'");
+    if (const SNode* v = image ? n.find("frame") : nullptr) {
+      const int k = choice(*v, join(path, "frame"), {"robot", "probe"});
+      if (k >= 0) c.frame = k == 0 ? SensorFrame::robot : SensorFrame::probe;
+    }
+    if (const SNode* v = image ? n.find("fov") : nullptr) {
+      if (c.frame != SensorFrame::probe)
+        error(v->loc, join(path, "fov"), "a field of view needs frame: probe (it is about the tip, in the probe's frame)");
+      else
+        fov(*v, join(path, "fov"), s, c.fov);
+    }
     if (const SNode* v = n.find("rate_hz")) {
       double r = 0;
       const std::string rp = join(path, "rate_hz");
@@ -825,6 +884,9 @@ class Reader {
     if (!open_map(n, "sensors", {"tip", "target", "encoders"})) return;
     if (const SNode* t = n.find("tip")) sensor(*t, "sensors.tip", s, s.sensors.tip);
     if (const SNode* t = n.find("target")) sensor(*t, "sensors.target", s, s.sensors.target);
+    // in the probe's frame the controller knows only the image error, not T
+    if (const SNode* t = n.find("tip"); t && s.sensors.target.frame == SensorFrame::probe)
+      error(t->loc, "sensors.tip", "with sensors.target.frame: probe the controller sees only the image error (target - T), not T: no tip sensor");
     if (const SNode* e = n.find("encoders")) {
       if (open_map(*e, "sensors.encoders", {"resolution_rad"}))
         if (const SNode* v = e->find("resolution_rad"))
@@ -844,11 +906,14 @@ class Reader {
   // Key by key over the target it starts from (the scene's, for a trial).
   void target(const SNode& n, const std::string& path, const Scene& s, TargetConfig& g) {
     if (!open_map(n, path, {"type", "times", "points", "interpolation", "amplitude", "frequency_hz",
-                            "phase_rad", "feed_forward"}))
+                            "phase_rad", "feed_forward", "point", "nodes"}))
       return;
     if (const SNode* t = n.find("type")) {
-      const int k = choice(*t, join(path, "type"), {"static", "path", "sine"});
+      const int k = choice(*t, join(path, "type"), {"static", "path", "sine", "tissue"});
       if (k >= 0) g.type = static_cast<TargetType>(k);
+      if (g.type == TargetType::tissue && s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal)
+        error(t->loc, join(path, "type"), std::string("a tissue target is a point of the spring network: orifice.type ") +
+                                              to_string(s.orifice.type) + " has none (foam or rectal have one)");
     }
     const auto only = [&](const char* key, TargetType type) -> const SNode* {
       const SNode* v = n.find(key);
@@ -858,7 +923,11 @@ class Reader {
       }
       return v;
     };
-    if (const SNode* v = n.find("feed_forward")) boolean(*v, join(path, "feed_forward"), g.feed_forward);
+    if (const SNode* v = n.find("feed_forward")) {
+      if (boolean(*v, join(path, "feed_forward"), g.feed_forward) && g.feed_forward &&
+          s.sensors.target.frame == SensorFrame::probe)
+        error(v->loc, join(path, "feed_forward"), "the target's velocity is not seen with sensors.target.frame: probe (the image gives target - T only)");
+    }
     if (const SNode* v = only("amplitude", TargetType::sine)) vec3(*v, join(path, "amplitude"), closed(-0.05, 0.05), g.amplitude);
     if (const SNode* v = only("phase_rad", TargetType::sine)) number(*v, join(path, "phase_rad"), closed(-100, 100), g.phase_rad);
     if (const SNode* v = only("frequency_hz", TargetType::sine)) {
@@ -866,6 +935,15 @@ class Reader {
       number(*v, join(path, "frequency_hz"), {0, nyquist, true, true}, g.frequency_hz);
     } else if (g.type == TargetType::sine && !(g.frequency_hz > 0.0)) {
       error(n.loc, join(path, "frequency_hz"), "missing required key 'frequency_hz' (a sine target)");
+    }
+    if (const SNode* v = only("point", TargetType::tissue)) vec3(*v, join(path, "point"), closed(-0.1, 0.1), g.point);
+    if (const SNode* v = only("nodes", TargetType::tissue)) {
+      double k = 0;
+      const std::string np = join(path, "nodes");
+      if (number(*v, np, closed(1, 16), k)) {
+        if (k != std::floor(k)) error(v->loc, np, "must be an integer (got " + v->text + ")");
+        else g.nodes = static_cast<int>(k);
+      }
     }
     if (const SNode* v = only("interpolation", TargetType::path)) {
       const int k = choice(*v, join(path, "interpolation"), {"linear", "cubic"});

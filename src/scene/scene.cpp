@@ -134,6 +134,7 @@ const char* to_string(TargetType t) {
     case TargetType::static_target: return "static";
     case TargetType::path: return "path";
     case TargetType::sine: return "sine";
+    case TargetType::tissue: return "tissue";
   }
   return "?";
 }

@@ -217,8 +217,9 @@ struct CampaignSlot {
 
 // The target's motion about T0 + delta_T (m, robot frame): static (today's target),
 // a path through waypoints (offsets at times, held before the first and after the
-// last), or a sine A sin(2 pi f t + phase) per axis.
-enum class TargetType { static_target, path, sine };
+// last), a sine A sin(2 pi f t + phase) per axis, or a material point of the spring
+// network (tissue): it moves by the displacement of `point` in the tissue since t = 0.
+enum class TargetType { static_target, path, sine, tissue };
 const char* to_string(TargetType t);
 struct TargetConfig {
   TargetType type = TargetType::static_target;
@@ -228,6 +229,11 @@ struct TargetConfig {
   Vec3 amplitude = Vec3::Zero();  // m (sine)
   double frequency_hz = 0.0;      // Hz (sine)
   double phase_rad = 0.0;         // rad (sine)
+  // tissue: the material point, relative to T0 + delta_T (m, robot frame), whose
+  // displacement the target follows, and how many network nodes nearest to it carry it
+  // (inverse-distance weights of their displacements)
+  Vec3 point = Vec3::Zero();
+  int nodes = 4;
   // the tip law adds the target's velocity brought to W through J_hat, times kd, to
   // the PI's force: the damping then acts on the error of W's velocity, not on W's
   bool feed_forward = false;
@@ -266,17 +272,33 @@ struct SettleConfig {
 // A sampled position sensor: the controller sees the truth `latency_s` old, every
 // 1 / rate_hz, with Gaussian noise, some samples lost, held in between. The defaults
 // are a perfect sensor read every control step.
+// Where the target's image reports it: in the robot frame (a tracked target), or as
+// an ultrasound probe does, relative to the tip in the probe's (link 6's) frame.
+enum class SensorFrame { robot, probe };
+// The image's field of view about the tip, in the probe frame: a box of half-widths,
+// or a cone with its apex at the tip. Outside it the image reports nothing.
+enum class FovShape { none, box, cone };
+struct FovConfig {
+  FovShape shape = FovShape::none;
+  Vec3 half_size = Vec3::Zero();  // m, box half-widths along the probe frame's axes
+  Vec3 axis = Vec3(0, 0, 1);      // unit, cone axis in the probe frame (default: the instrument's axis)
+  double half_angle_rad = 0.0;    // cone, (0, pi/2]
+  double range = 0.0;             // m, cone: the farthest depth seen along the axis
+};
+
 struct SensorConfig {
   bool enabled = false;
   double rate_hz = 0.0;    // Hz; 0 = every control step; 1 / (rate_hz time.dt) a whole number
   double latency_s = 0.0;  // s, a whole number of time.dt
   double noise_sd = 0.0;   // m, per axis
   double dropout = 0.0;    // probability that a sample is lost, [0, 1)
+  SensorFrame frame = SensorFrame::robot;  // sensors.target only
+  FovConfig fov;                           // frame: probe only
 };
 
 struct SensorsConfig {
   SensorConfig tip;                 // a tracker on the tip, in the robot frame
-  SensorConfig target;              // the image of the target, in the robot frame
+  SensorConfig target;              // the image of the target (robot or probe frame)
   double encoder_resolution = 0.0;  // rad, quantum of every joint encoder (0 = exact)
   bool any() const { return tip.enabled || target.enabled || encoder_resolution > 0.0; }
 };

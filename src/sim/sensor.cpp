@@ -42,8 +42,22 @@ std::uint64_t noise_trial_id(const TrialConfig& t) {
   return h | (1ULL << 63);
 }
 
+bool in_view(const FovConfig& f, const Eigen::Vector3d& p) {
+  switch (f.shape) {
+    case FovShape::none: return true;
+    case FovShape::box: return (p.cwiseAbs() - f.half_size).maxCoeff() <= 0.0;
+    case FovShape::cone: {
+      // apex at the tip: depth along the axis within (0, range], angle off it within
+      const double depth = p.dot(f.axis);
+      if (!(depth > 0.0) || depth > f.range) return false;
+      return (p - depth * f.axis).norm() <= depth * std::tan(f.half_angle_rad);
+    }
+  }
+  return true;
+}
+
 PositionSensor::PositionSensor(const SensorConfig& c, double dt, const NoiseKey& key)
-    : dt_(dt), sd_(c.noise_sd), dropout_(c.dropout), key_(key) {
+    : dt_(dt), sd_(c.noise_sd), dropout_(c.dropout), fov_(c.fov), key_(key) {
   // validation made both whole numbers of steps
   period_ = c.rate_hz > 0.0 ? std::max<std::int64_t>(1, std::llround(1.0 / (c.rate_hz * dt))) : 1;
   latency_ = std::llround(c.latency_s / dt);
@@ -55,6 +69,7 @@ void PositionSensor::start(std::int64_t k0, const Eigen::Vector3d& x0) {
   for (auto& h : history_) h = x0;
   held_ = x0;
   dropped_ = 0;
+  seen_ = true;
   read(k0, x0);
 }
 
@@ -70,7 +85,10 @@ const Eigen::Vector3d& PositionSensor::read(std::int64_t k, const Eigen::Vector3
   }
   // the truth latency steps ago (before the start: the start's)
   const std::int64_t old = k - latency_;
-  held_ = history_[static_cast<std::size_t>(((old % n) + n) % n)];
+  const Eigen::Vector3d& truth = history_[static_cast<std::size_t>(((old % n) + n) % n)];
+  seen_ = in_view(fov_, truth);
+  if (!seen_) return held_;
+  held_ = truth;
   if (sd_ > 0.0)
     for (int a = 0; a < 3; ++a) held_[a] += sd_ * noise_normal(key_, sample, static_cast<std::uint64_t>(a));
   return held_;

@@ -28,11 +28,17 @@ double noise_normal(const NoiseKey& k, std::uint64_t sample, std::uint64_t axis)
 // controller on the same start, common random numbers) or a hash of its name.
 std::uint64_t noise_trial_id(const TrialConfig& t);
 
+// Whether a point p (m, in the probe frame, relative to the tip) is in the field of
+// view; true for FovShape::none.
+bool in_view(const FovConfig& f, const Eigen::Vector3d& p);
+
 enum NoiseStream : std::uint64_t { kStreamTip = 1, kStreamTarget = 2 };
 
 // A position sensor read every control step k (dt): it takes a sample every `period`
 // steps of the truth `latency` steps old, adds noise, may drop it, and holds the last
-// sample in between (zero-order hold). The history buffer is sized once.
+// sample in between (zero-order hold). A sample whose truth is outside the field of
+// view is no sample (the last one is held, seen() turns false). The history buffer
+// is sized once.
 class PositionSensor {
  public:
   PositionSensor() = default;
@@ -42,6 +48,9 @@ class PositionSensor {
   // The reading at step k with the truth x at k.
   const Eigen::Vector3d& read(std::int64_t k, const Eigen::Vector3d& x);
   const Eigen::Vector3d& held() const { return held_; }
+  // false while the last sample taken found its truth outside the field of view (the
+  // held value is then the last one seen)
+  bool seen() const { return seen_; }
   std::int64_t dropped() const { return dropped_; }
   double period_s() const { return static_cast<double>(period_) * dt_; }
 
@@ -49,6 +58,8 @@ class PositionSensor {
   std::int64_t period_ = 1, latency_ = 0;
   double dt_ = 1e-3;
   double sd_ = 0.0, dropout_ = 0.0;
+  FovConfig fov_;
+  bool seen_ = true;
   NoiseKey key_;
   std::vector<Eigen::Vector3d> history_;  // ring of the last latency + 1 truths
   std::int64_t k0_ = 0;

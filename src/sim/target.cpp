@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace keyhole::sim {
@@ -48,6 +49,7 @@ Vec3 TargetMotion::offset(double t) const {
     case TargetType::path: return on_path(c_, t, 0);
     case TargetType::sine:
       return c_.amplitude * std::sin(2.0 * std::numbers::pi * c_.frequency_hz * t + c_.phase_rad);
+    case TargetType::tissue: return Vec3::Zero();  // the trial reads the tissue (TissuePoint)
   }
   return Vec3::Zero();
 }
@@ -60,8 +62,46 @@ Vec3 TargetMotion::velocity(double t) const {
       const double w = 2.0 * std::numbers::pi * c_.frequency_hz;
       return c_.amplitude * (w * std::cos(w * t + c_.phase_rad));
     }
+    case TargetType::tissue: return Vec3::Zero();
   }
   return Vec3::Zero();
+}
+
+TissuePoint::TissuePoint(const std::vector<Vec3>& x, const Vec3& p, int k) {
+  // the k nearest nodes, by a partial selection (k is small), ties to the lower index
+  n_ = std::clamp(k, 0, std::min<int>(kMaxNodes, static_cast<int>(x.size())));
+  std::array<double, kMaxNodes> d{};
+  for (int i = 0; i < n_; ++i) d[static_cast<std::size_t>(i)] = std::numeric_limits<double>::infinity();
+  for (std::size_t j = 0; j < x.size(); ++j) {
+    const double dj = (x[j] - p).norm();
+    int at = n_;
+    while (at > 0 && dj < d[static_cast<std::size_t>(at - 1)]) --at;
+    if (at == n_) continue;
+    for (int i = n_ - 1; i > at; --i) {
+      d[static_cast<std::size_t>(i)] = d[static_cast<std::size_t>(i - 1)];
+      index_[static_cast<std::size_t>(i)] = index_[static_cast<std::size_t>(i - 1)];
+    }
+    d[static_cast<std::size_t>(at)] = dj;
+    index_[static_cast<std::size_t>(at)] = static_cast<int>(j);
+  }
+  // inverse-distance weights (Shepard's): a point on a node follows that node alone
+  double sum = 0.0;
+  for (int i = 0; i < n_; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    x0_[u] = x[static_cast<std::size_t>(index_[u])];
+    weight_[u] = d[0] < 1e-12 ? (i == 0 ? 1.0 : 0.0) : 1.0 / d[u];
+    sum += weight_[u];
+  }
+  for (int i = 0; i < n_; ++i) weight_[static_cast<std::size_t>(i)] /= sum;
+}
+
+Vec3 TissuePoint::displacement(const std::vector<Vec3>& x) const {
+  Vec3 u = Vec3::Zero();
+  for (int i = 0; i < n_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    u += weight_[k] * (x[static_cast<std::size_t>(index_[k])] - x0_[k]);
+  }
+  return u;
 }
 
 void TrackingAccumulator::Sums::add(const Vec3& e, const Vec3& v, double tol) {

@@ -2,7 +2,9 @@
 // follows it.
 #pragma once
 
+#include <array>
 #include <optional>
+#include <vector>
 
 #include "scene/scene.hpp"
 
@@ -18,6 +20,27 @@ class TargetMotion {
 
  private:
   TargetConfig c_;
+};
+
+// A material point of the spring network (a tissue target): tied to the `nodes`
+// network nodes nearest to it, it moves by the inverse-distance weighted mean of their
+// displacements since it was tied. Fixed-size: reading it allocates nothing.
+class TissuePoint {
+ public:
+  static constexpr int kMaxNodes = 16;
+  TissuePoint() = default;
+  // ties the point p (m) to the k nodes nearest to it at the positions x (m)
+  TissuePoint(const std::vector<Vec3>& x, const Vec3& p, int k);
+  Vec3 displacement(const std::vector<Vec3>& x) const;  // m, since tied
+  int count() const { return n_; }
+  int node(int i) const { return index_[static_cast<std::size_t>(i)]; }
+  double weight(int i) const { return weight_[static_cast<std::size_t>(i)]; }
+
+ private:
+  int n_ = 0;
+  std::array<int, kMaxNodes> index_{};
+  std::array<double, kMaxNodes> weight_{};
+  std::array<Vec3, kMaxNodes> x0_{};
 };
 
 struct TrackingResult {

@@ -61,6 +61,10 @@ Trial::Trial(std::shared_ptr<const WorldModel> model_ptr, TrialConfig cfg_in, co
   const Scene& sc = model.scene;
   build(model.q0);
   params_ = control::make_params(cfg.controller, dt_);
+  // an image in the probe's frame gives the error alone: dynamic Broyden must fit the
+  // target's motion itself
+  probe_image_ = sc.sensors.target.enabled && sc.sensors.target.frame == SensorFrame::probe;
+  params_.estimator.drift = probe_image_;
   // Start from the locked mode's steady state: the integral already balances what
   // gravity compensation misses (the held wrist's moment, a scaled model), so t = 0
   // is an equilibrium and the transient is the adjust move alone. With a physical
@@ -206,12 +210,18 @@ void Trial::start_clock() {
   target_ = TargetMotion(cfg_.target);
   target_center_ = ctrl_.T_d;
   tracked_ = cfg_.mode == Mode::adjust && (target_.moves() || sc.sensors.target.enabled);
-  target_true_ = target_center_ + target_.offset(0.0);
+  // a tissue target is tied to the network as it lies at t = 0
+  if (cfg_.target.type == TargetType::tissue)
+    tissue_point_ = TissuePoint(tissue_.x, target_center_ + cfg_.target.point, cfg_.target.nodes);
+  target_true_ = target_center_ + target_offset();
+  target_velocity_ = target_.velocity(0.0);
   if (tracked_) {
     tracking_ = TrackingAccumulator(sc.metrics.tolerance, sc.duration);
     if (sc.sensors.target.enabled) {
       target_sensor_ = PositionSensor(sc.sensors.target, dt_, {seed_, noise_trial_id(cfg_), kStreamTarget});
-      target_sensor_.start(0, target_true_);
+      target_sensor_.start(0, probe_image_ ? image_truth() : target_true_);
+      in_view_ = target_sensor_.seen();
+      W_hold_ = Wm_;
     }
     target_held_ = sc.sensors.target.enabled ? target_sensor_.held() : target_true_;
   }
@@ -246,7 +256,7 @@ void Trial::start_clock() {
   }
   if (!done_) {
     metrics_.add(0.0, T_, tracked_ ? target_true_ : ctrl_.T_d);
-    if (tracked_) tracking_.add(0.0, target_true_ - T_, target_.velocity(0.0));
+    if (tracked_) tracking_.add(0.0, target_true_ - T_, target_velocity_);
     if (probe_every_) probe_now();
     log();
     capture();
@@ -298,8 +308,12 @@ bool Trial::sense() {
   }
   if (tracked_) {
     // the target's truth at this instant: what the metrics judge the tip against
-    target_true_ = target_center_ + target_.offset(time());
-    tracking_.add(time(), target_true_ - T_, target_.velocity(time()));
+    const Vec3 before = target_true_;
+    target_true_ = target_center_ + target_offset();
+    // a tissue target's velocity from its last step (the network has no velocities)
+    target_velocity_ = cfg_.target.type == TargetType::tissue ? Vec3((target_true_ - before) / dt_)
+                                                              : target_.velocity(time());
+    tracking_.add(time(), target_true_ - T_, target_velocity_);
   }
   metrics_.add(time(), T_, tracked_ ? target_true_ : ctrl_.T_d);
   const auto& rb = model_.scene.robot;
@@ -320,6 +334,7 @@ void Trial::measure() {
   const SensorsConfig& sn = model_.scene.sensors;
   Wm_ = W_;
   Tm_ = T_;
+  R_m_ = frames_.f[6].linear();
   if (sn.encoder_resolution > 0.0) {
     const double r = sn.encoder_resolution;
     robot::Joints qm;
@@ -328,6 +343,7 @@ void Trial::measure() {
     robot::forward(model_.kin, qm, fm);
     Wm_ = fm.wrist();
     Tm_ = model_.orifice.physical() ? robot::tip(model_.kin, fm) : plant_.tip(Wm_);
+    R_m_ = fm.f[6].linear();
   }
   if (sn.tip.enabled && !settling_) Tm_ = tip_sensor_.read(k_, T_);
 }
@@ -337,9 +353,21 @@ void Trial::target() {
   // without one, the truth; the feed-forward velocity is the image's last difference
   if (!tracked_) return;
   const SensorConfig& img = model_.scene.sensors.target;
+  if (probe_image_) {
+    // the image error in the probe's frame, brought to the robot frame through the
+    // encoders' orientation of the probe: T_d - T_m is all the tip laws use, so they
+    // see the image error and nothing of T. Out of view the last target is kept and
+    // the arm holds where it lost it.
+    const Vec3 e = target_sensor_.read(k_, image_truth());
+    const bool was = in_view_;
+    in_view_ = target_sensor_.seen();
+    if (in_view_) ctrl_.T_d = Tm_ + R_m_ * e;
+    else if (was) W_hold_ = Wm_;
+    return;
+  }
   if (!img.enabled) {
     ctrl_.T_d = target_true_;
-    if (cfg_.target.feed_forward) ctrl_.T_d_dot = target_.velocity(time());
+    if (cfg_.target.feed_forward) ctrl_.T_d_dot = target_velocity_;
     return;
   }
   const Vec3 seen = target_sensor_.read(k_, target_true_);
@@ -349,9 +377,27 @@ void Trial::target() {
   ctrl_.T_d = seen;
 }
 
+Vec3 Trial::target_offset() const {
+  if (cfg_.target.type == TargetType::tissue) return tissue_point_.displacement(tissue_.x);
+  return target_.offset(time());
+}
+
+Vec3 Trial::image_truth() const {
+  // the target relative to the tip in the probe's (link 6's) frame
+  return frames_.f[6].linear().transpose() * (target_true_ - T_);
+}
+
 void Trial::estimate() {
   if (mode_ == Mode::adjust && control::law(params_.type).estimates) {
-    control::estimate(params_.estimator, ctrl_.est, Wm_, Tm_);
+    if (!probe_image_) {
+      control::estimate(params_.estimator, ctrl_.est, Wm_, Tm_);
+    } else if (in_view_) {
+      // on the image error alone: T_m - T_d = -(target - T) moves as T for a still target
+      control::estimate(params_.estimator, ctrl_.est, Wm_, Vec3(Tm_ - ctrl_.T_d));
+    } else {
+      // no image: the increments start again when the target is back in view
+      ctrl_.est.primed = false;
+    }
   }
   // an estimate from outside replaces the scene's for this step's law
   if (pending_ && pending_->J_hat) ctrl_.est.J_hat = *pending_->J_hat;
@@ -362,7 +408,11 @@ void Trial::control() {
     case Mode::free: cmd_ = control::Command{}; break;
     case Mode::locked: cmd_ = control::control_locked(params_, ctrl_, Wm_, Wdot_); break;
     case Mode::adjust:
-      if (control::law(params_.type).adjust) {
+      if (probe_image_ && !in_view_ && control::law(params_.type).adjust &&
+          params_.type != ControllerType::wrist) {
+        // the target is out of the image: the tip laws hold W where they lost it
+        cmd_ = control::pi_at_wrist(params_, ctrl_, W_hold_ - Wm_, Wdot_);
+      } else if (control::law(params_.type).adjust) {
         cmd_ = control::control_adjust(params_, ctrl_, Wm_, Wdot_, Tm_);
       } else if (pending_ && pending_->f_W) {
         // an external force at W: no PI (its integral stays as it was)
@@ -466,6 +516,8 @@ void Trial::log() {
     s.W_d = W_;
   } else if (mode_ == Mode::locked || params_.type == ControllerType::wrist) {
     s.W_d = ctrl_.W_d;
+  } else if (probe_image_ && !in_view_) {
+    s.W_d = W_hold_;  // the hold while the target is out of view
   } else if (!control::law(params_.type).adjust) {
     // an external command: its W target, or none (W itself) under a force
     s.W_d = pending_ && pending_->f_W ? Wm_ : ctrl_.W_d;

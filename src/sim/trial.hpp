@@ -165,6 +165,8 @@ class Trial {
   const Vec3& wrist_velocity() const { return Wdot_; }
   const Vec3& wrist_measured() const { return Wm_; }
   const Vec3& tip_measured() const { return Tm_; }
+  // the target is in the image's field of view (always, but with frame: probe and a fov)
+  bool target_in_view() const { return in_view_; }
   const robot::Joints& joint_velocities() const { return qd_; }
   // m s, the PI's integral of eps_W (its force is ki times it)
   const Vec3& integral() const { return ctrl_.integral; }
@@ -206,6 +208,8 @@ class Trial {
   void measure();  // the sensors: Wm_, Tm_ from the truth W_, T_
   void target();   // T_d from the (measured) target
   void estimate();
+  Vec3 image_truth() const;  // m, the target - T in the probe's frame (truth)
+  Vec3 target_offset() const;  // m, the true target's offset from T0 + delta_T now
   void control();
   void actuate();
   void orifice();    // the tissue's step and its load on the shaft
@@ -269,6 +273,13 @@ class Trial {
   Vec3 target_true_ = Vec3::Zero();    // m, at time()
   Vec3 target_held_ = Vec3::Zero();    // m, the last measured target (for its velocity)
   TrackingAccumulator tracking_;
+  TissuePoint tissue_point_;            // a tissue target's tie to the network
+  Vec3 target_velocity_ = Vec3::Zero(); // m/s, the true target's, at time()
+  // sensors.target.frame: probe: the image gives target - T in the probe's frame
+  bool probe_image_ = false;
+  bool in_view_ = true;        // the image's last sample saw the target (fov)
+  Vec3 W_hold_ = Vec3::Zero(); // m, where the tip laws hold while it is out of view
+  Mat3 R_m_ = Mat3::Identity();  // the probe's orientation as the encoders give it
   Mat3 J_r_ = Mat3::Zero();  // eq. 2 at the sensed q, for Wdot and the torques
   Vec3 hand_ = Vec3::Zero();  // N, external push at the tip (interactive)
   Vec3 tau3_;

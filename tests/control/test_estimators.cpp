@@ -148,7 +148,7 @@ TEST(Family, BroydenThroughTheFamilyIsThePapersBroyden) {
 // servoed after the target: dW = J^-1 v dt plus a small exciting motion. The target's
 // motion enters dy, so an estimator that fits dy to dW alone sees no change of y
 // along the servo direction and learns J^-1-ward nonsense there.
-EstimatorState run_moving_target(const EstimatorParams& p) {
+EstimatorState run_moving_target(const EstimatorParams& p, bool give_motion = true) {
   const Mat3 J = plant_J();
   const Vec3 v_dt(4e-4, -2e-4, 1e-4);  // m, the target's motion per control step
   const Vec3 dW_servo = J.inverse() * v_dt;
@@ -161,7 +161,7 @@ EstimatorState run_moving_target(const EstimatorParams& p) {
     W += dW_servo + Vec3(g(rng), g(rng), g(rng));
     x += v_dt;
     // the motion term of the increment: dy/dt dt = -v dt
-    estimate(p, s, W, Vec3(J * W - x), -v_dt);
+    estimate(p, s, W, Vec3(J * W - x), give_motion ? Vec3(-v_dt) : Vec3::Zero());
   }
   return s;
 }
@@ -185,6 +185,25 @@ TEST(DynamicBroyden, UnbiasedOnAMovingTargetWhereStaticEstimatorsAreNot) {
   RecordProperty("J_hat_error_broyden", std::to_string(broyden));
   std::printf("|J_hat - J|_F on a moving target: dynamic_broyden %.3g, rls %.3g, broyden %.3g\n",
               dynamic, rls, broyden);
+}
+
+TEST(DynamicBroyden, FitsAnUnobservedMotionTermAsADrift) {
+  // an eye-in-hand image: the motion term is not given; with drift the estimator fits
+  // it beside J (dt = 1 ms a step), the static ones stay biased
+  EstimatorParams p;
+  p.lambda = 0.99;
+  p.dt = 1e-3;
+  p.type = EstimatorType::dynamic_broyden;
+  p.drift = true;
+  const EstimatorState d = run_moving_target(p, false);
+  const double dynamic = (d.J_hat - plant_J()).norm();
+  p.type = EstimatorType::broyden;
+  const double broyden = (run_moving_target(p, false).J_hat - plant_J()).norm();
+  std::printf("|J_hat - J|_F, motion not given: dynamic_broyden %.3g (drift %.3g m/s, true %.3g), broyden %.3g\n",
+              dynamic, d.drift_rate.norm(), Vec3(4e-4, -2e-4, 1e-4).norm() / 1e-3, broyden);
+  EXPECT_LT(dynamic, 1e-3);
+  EXPECT_LT((d.drift_rate + Vec3(4e-4, -2e-4, 1e-4) / 1e-3).norm(), 1e-3 * Vec3(4e-4, -2e-4, 1e-4).norm() / 1e-3);
+  EXPECT_GT(broyden, 0.5);
 }
 
 }  // namespace

@@ -1220,6 +1220,47 @@ TEST(SceneSensors, BadValuesAreLocated) {
                         {"sensors.tip.noise_sd=-0.001"}));
 }
 
+TEST(SceneSensors, ProbeFrameAndFieldOfView) {
+  const Scene c = parse_scene(std::string(kMinimal) +
+                                  "sensors: {target: {rate_hz: 20, frame: probe, fov: {shape: cone, half_angle_rad: 0.5, range: 0.06}}}\n",
+                              "s.yaml");
+  EXPECT_EQ(c.sensors.target.frame, SensorFrame::probe);
+  EXPECT_EQ(c.sensors.target.fov.shape, FovShape::cone);
+  EXPECT_DOUBLE_EQ(c.sensors.target.fov.range, 0.06);
+  EXPECT_EQ(c.sensors.target.fov.axis, c.instrument.axis.normalized());  // the probe's own axis by default
+  const Scene b = parse_scene(std::string(kMinimal) +
+                                  "sensors: {target: {frame: probe, fov: {shape: box, half_size: [0.02, 0.01, 0.03]}}}\n",
+                              "s.yaml");
+  EXPECT_EQ(b.sensors.target.fov.shape, FovShape::box);
+  EXPECT_DOUBLE_EQ(b.sensors.target.fov.half_size.z(), 0.03);
+  EXPECT_EQ(parse_scene(std::string(kMinimal) + "sensors: {target: {rate_hz: 20}}\n", "s.yaml").sensors.target.frame,
+            SensorFrame::robot);
+}
+
+TEST(SceneSensors, ProbeFrameBadInputIsLocated) {
+  const std::string head = std::string(kMinimal) + "sensors:\n  target:\n";
+  EXPECT_TRUE(one_error(head + "    frame: camera\n", {8, 12, "sensors.target.frame", "expected one of robot, probe"}));
+  EXPECT_TRUE(one_error(head + "    fov: {shape: box, half_size: [0.01, 0.01, 0.01]}\n",
+                        {8, 10, "sensors.target.fov", "a field of view needs frame: probe"}));
+  EXPECT_TRUE(one_error(head + "    frame: probe\n    fov: {shape: box}\n",
+                        {9, 10, "sensors.target.fov.half_size", "missing required key 'half_size'"}));
+  EXPECT_TRUE(one_error(head + "    frame: probe\n    fov: {shape: cone, half_angle_rad: 2, range: 0.05}\n",
+                        {9, 40, "sensors.target.fov.half_angle_rad", "must be <="}));
+  EXPECT_TRUE(one_error(head + "    frame: probe\n    fov: {shape: box, half_size: [0.01, 0.01, 0.01], range: 0.1}\n",
+                        {9, 61, "sensors.target.fov.range", "only a cone field of view has 'range'"}));
+  EXPECT_TRUE(one_error(head + "    frame: probe\n    fov: {shape: box, half_size: [0.01, 0, 0.01]}\n",
+                        {9, 34, "sensors.target.fov.half_size", "every half-width must be > 0"}));
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors:\n  tip: {frame: probe}\n",
+                        {7, 16, "sensors.tip.frame", "only the target's image (sensors.target) has 'frame'"}));
+  // the controller knows only the image error: no tip tracker beside it
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors:\n  tip: {rate_hz: 100}\n  target: {frame: probe}\n",
+                        {7, 8, "sensors.tip", "sees only the image error"}));
+  // nor the target's velocity
+  EXPECT_TRUE(one_error(std::string(kMinimal) +
+                            "sensors: {target: {frame: probe}}\ntarget: {type: sine, amplitude: [0.001, 0, 0], frequency_hz: 0.2, feed_forward: true}\n",
+                        {7, 81, "target.feed_forward", "the target's velocity is not seen"}));
+}
+
 
 // ---- moving targets ----------------------------------------------------------------
 
