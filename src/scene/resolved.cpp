@@ -104,6 +104,10 @@ void target(Out& o, int d, const TargetConfig& g) {
     o.key(d, "frequency_hz", num(g.frequency_hz));
     o.key(d, "phase_rad", num(g.phase_rad));
   }
+  if (g.type == TargetType::tissue) {
+    o.key(d, "point", vec(g.point));
+    o.key(d, "nodes", std::to_string(g.nodes));
+  }
 }
 
 bool moving(const TargetConfig& g) { return g.type != TargetType::static_target || g.feed_forward; }
@@ -115,6 +119,19 @@ void sensor(Out& o, int d, const char* name, const SensorConfig& c) {
   o.key(d + 1, "latency_s", num(c.latency_s));
   o.key(d + 1, "noise_sd", num(c.noise_sd));
   o.key(d + 1, "dropout", num(c.dropout));
+  if (c.frame != SensorFrame::probe) return;  // robot, the default, stays implicit
+  o.key(d + 1, "frame", "probe");
+  if (c.fov.shape == FovShape::none) return;
+  o.key(d + 1, "fov");
+  if (c.fov.shape == FovShape::box) {
+    o.key(d + 2, "shape", "box");
+    o.key(d + 2, "half_size", vec(c.fov.half_size));
+  } else {
+    o.key(d + 2, "shape", "cone");
+    o.key(d + 2, "axis", vec(c.fov.axis));
+    o.key(d + 2, "half_angle_rad", num(c.fov.half_angle_rad));
+    o.key(d + 2, "range", num(c.fov.range));
+  }
 }
 
 // a mesh path as it resolves from anywhere: absolute; empty for a built-in one
