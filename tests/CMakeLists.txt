@@ -98,7 +98,12 @@ if(KEYHOLE_HAVE_PYTHON)
   if(KEYHOLE_SANITIZE)
     execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE KEYHOLE_LIBASAN
                     OUTPUT_STRIP_TRAILING_WHITESPACE)
-    list(APPEND KEYHOLE_PY_ENV "LD_PRELOAD=${KEYHOLE_LIBASAN}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+    # libstdc++ too: the interpreter is C, so without it ASan's __cxa_throw interceptor
+    # finds no real __cxa_throw and the first C++ exception aborts
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so.6 OUTPUT_VARIABLE KEYHOLE_LIBSTDCXX
+                    OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND KEYHOLE_PY_ENV "LD_PRELOAD=${KEYHOLE_LIBASAN}:${KEYHOLE_LIBSTDCXX}"
+         "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
   endif()
   foreach(t api env examples)
     add_test(NAME python.${t}
