@@ -29,6 +29,7 @@ namespace {
 using scene::SEntry;
 using scene::SNode;
 using scene::describe;
+using scene::flow;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
@@ -1577,34 +1578,6 @@ bool splice(SNode& root, const std::vector<std::string>& parts, SNode value, con
 }
 
 // ---- sweeps ---------------------------------------------------------------------
-
-// A node as YAML flow text: how a variant's values are shown, named and written back.
-std::string flow(const SNode& n) {
-  switch (n.kind) {
-    case SNode::Kind::null: return "null";
-    case SNode::Kind::scalar: {
-      if (n.plain) return n.text;
-      std::string q = "\"";
-      for (char c : n.text) {
-        if (c == '"' || c == '\\') q += '\\';
-        q += c;
-      }
-      return q + "\"";
-    }
-    case SNode::Kind::sequence: {
-      std::string t = "[";
-      for (std::size_t i = 0; i < n.items.size(); ++i) t += (i ? ", " : "") + flow(n.items[i]);
-      return t + "]";
-    }
-    case SNode::Kind::map: {
-      std::string t = "{";
-      for (std::size_t i = 0; i < n.entries.size(); ++i)
-        t += (i ? ", " : "") + n.entries[i].key + ": " + flow(n.entries[i].value);
-      return t + "}";
-    }
-  }
-  return "";
-}
 
 // "<index>_<key>-<value>_..." from the last key of each path, in file-name characters
 std::string variant_dir(std::size_t index, std::size_t count, const std::vector<std::pair<std::string, std::string>>& values) {

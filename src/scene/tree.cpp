@@ -22,6 +22,33 @@ SNode* SNode::find(std::string_view key) {
   return nullptr;
 }
 
+std::string flow(const SNode& n) {
+  switch (n.kind) {
+    case SNode::Kind::null: return "null";
+    case SNode::Kind::scalar: {
+      if (n.plain) return n.text;
+      std::string q = "\"";
+      for (char c : n.text) {
+        if (c == '"' || c == '\\') q += '\\';
+        q += c;
+      }
+      return q + "\"";
+    }
+    case SNode::Kind::sequence: {
+      std::string t = "[";
+      for (std::size_t i = 0; i < n.items.size(); ++i) t += (i ? ", " : "") + flow(n.items[i]);
+      return t + "]";
+    }
+    case SNode::Kind::map: {
+      std::string t = "{";
+      for (std::size_t i = 0; i < n.entries.size(); ++i)
+        t += (i ? ", " : "") + n.entries[i].key + ": " + flow(n.entries[i].value);
+      return t + "}";
+    }
+  }
+  return "";
+}
+
 std::string describe(const SNode& node) {
   switch (node.kind) {
     case SNode::Kind::scalar: return "'" + node.text + "'";

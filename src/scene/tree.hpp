@@ -42,6 +42,8 @@ struct SEntry {
 
 // For messages: "'abc'" for a scalar, "a list", "a map", "null".
 std::string describe(const SNode& node);
+// A node as YAML flow text (a sweep variant's values, an example with a key taken out).
+std::string flow(const SNode& node);
 
 // Scene files are small and shallow (the shipped ones: under 2 KB, 6 levels); these
 // limits stop hostile input (deep nesting, alias bombs) before it costs memory.

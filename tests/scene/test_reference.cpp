@@ -127,35 +127,6 @@ std::vector<std::string> split_path(const std::string& p) {
   return parts;
 }
 
-// ---- a tree as flow YAML, for examples with a key taken out ---------------------
-
-std::string emit(const SNode& n) {
-  switch (n.kind) {
-    case SNode::Kind::null: return "null";
-    case SNode::Kind::scalar: {
-      if (n.plain) return n.text;
-      std::string q = "\"";
-      for (char c : n.text) {
-        if (c == '"' || c == '\\') q += '\\';
-        q += c;
-      }
-      return q + "\"";
-    }
-    case SNode::Kind::sequence: {
-      std::string t = "[";
-      for (std::size_t i = 0; i < n.items.size(); ++i) t += (i ? ", " : "") + emit(n.items[i]);
-      return t + "]";
-    }
-    case SNode::Kind::map: {
-      std::string t = "{";
-      for (std::size_t i = 0; i < n.entries.size(); ++i)
-        t += (i ? ", " : "") + n.entries[i].key + ": " + emit(n.entries[i].value);
-      return t + "}";
-    }
-  }
-  return "";
-}
-
 // The node at `parts` (list indexes as numbers), or nullptr.
 SNode* at(SNode& root, const std::vector<std::string>& parts) {
   SNode* n = &root;
@@ -332,7 +303,7 @@ TEST(SceneReference, DefaultsAreTheParsersDefaults) {
       entries.erase(std::remove_if(entries.begin(), entries.end(),
                                    [&](const scene::SEntry& e) { return e.key == parts.back(); }),
                     entries.end());
-      const std::string without = emit(root);
+      const std::string without = scene::flow(root);
       const std::string a = resolved(without, {});
       const std::string b = resolved(without, {dotted(r.key) + "=" + it->second});
       if (a.empty() || b.empty()) continue;  // the key cannot be left out or set here
