@@ -7,7 +7,7 @@
 // solve, K dx = beta F with beta = 1 - exp(-dt / tau): exact exponential decay of a
 // linear network at any dt. K is a band matrix (rings of nodes along the channel);
 // its band Cholesky factor is reused as the preconditioner of a conjugate-gradient
-// solve with the current tangent (to a relative residual of 1e-3); a contact made or
+// solve with the current tangent (to a relative residual of 1e-2); a contact made or
 // lost updates the factor by rank one per direction, and a solve that needs more
 // than a few iterations refactors it.
 //
@@ -18,6 +18,7 @@
 // mu_k N until it sticks again.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include <Eigen/Geometry>
@@ -69,14 +70,13 @@ inline double spring_energy(const OrificeModel& m, const Spring& sp, double dl) 
 // Shear of a block spring on node j: the relative displacement normal to the block's
 // rest direction (small strain: linear and conservative), long-term part and
 // Maxwell arm.
-inline Vec3 rest_normal_part(const OrificeModel& m, const Spring& sp, const Vec3& v) {
-  const Vec3 u0 = (m.rest[sp.j] - m.rest[sp.i]) / sp.rest;
+inline Vec3 rest_normal_part(const OrificeModel& m, std::size_t k, const Vec3& v) {
+  const Vec3& u0 = m.spring_u0[k];
   return v - u0.dot(v) * u0;
 }
-inline Vec3 shear_force(const OrificeModel& m, const OrificeState& st, std::size_t k, const Vec3& d,
-                        double /*len*/, double a) {
+inline Vec3 shear_force(const OrificeModel& m, const OrificeState& st, std::size_t k, const Vec3& d, double a) {
   const Spring& sp = m.springs[k];
-  const Vec3 et = rest_normal_part(m, sp, d - (m.rest[sp.j] - m.rest[sp.i]));
+  const Vec3 et = rest_normal_part(m, k, d - m.spring_d0[k]);
   return -(m.long_term_ratio * sp.shear) * et - a * st.q_shear[k];
 }
 
@@ -86,22 +86,45 @@ inline double* row(std::vector<double>& band, int b, int i) {
   return band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
 }
 
-// four partial sums: the additions pipeline (and pair into SIMD lanes) instead of
-// waiting on one another; the order is fixed, so results stay bit-identical
-inline double dot(const double* a, const double* b, int n) {
-  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-  int k = 0;
-  for (; k + 4 <= n; k += 4) {
-    s0 += a[k] * b[k];
-    s1 += a[k + 1] * b[k + 1];
-    s2 += a[k + 2] * b[k + 2];
-    s3 += a[k + 3] * b[k + 3];
-  }
-  for (; k < n; ++k) s0 += a[k] * b[k];
-  return (s0 + s1) + (s2 + s3);
+// Sixteen partial sums, kept as the lanes of four vectors: the additions pipeline and
+// fill SIMD lanes instead of waiting on one another (a triangular solve is bound by
+// the latency of its dot products, one row after another). The order of every
+// addition is fixed by the lanes, not by the instruction set, and there is no fused
+// multiply-add, so every clone below gives bit-identical results.
+typedef double Lanes4 __attribute__((vector_size(32)));
+
+inline Lanes4 load4(const double* p) {
+  Lanes4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
 }
 
-bool band_cholesky(std::vector<double>& band, int n, int b) {
+// The band kernels are compiled twice, for AVX2 and for baseline x86-64, and the
+// loader picks one for the machine (GCC's function multiversioning); elsewhere, and
+// under clang, the baseline build alone.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
+#define KEYHOLE_BAND_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define KEYHOLE_BAND_KERNEL
+#endif
+
+inline double dot(const double* a, const double* b, int n) {
+  Lanes4 s0 = {0.0, 0.0, 0.0, 0.0}, s1 = s0, s2 = s0, s3 = s0;
+  int k = 0;
+  for (; k + 16 <= n; k += 16) {
+    s0 += load4(a + k) * load4(b + k);
+    s1 += load4(a + k + 4) * load4(b + k + 4);
+    s2 += load4(a + k + 8) * load4(b + k + 8);
+    s3 += load4(a + k + 12) * load4(b + k + 12);
+  }
+  for (; k + 4 <= n; k += 4) s0 += load4(a + k) * load4(b + k);
+  const Lanes4 s = (s0 + s1) + (s2 + s3);
+  double tail = 0.0;
+  for (; k < n; ++k) tail += a[k] * b[k];
+  return ((s[0] + s[1]) + (s[2] + s[3])) + tail;
+}
+
+KEYHOLE_BAND_KERNEL bool band_cholesky(std::vector<double>& band, int n, int b) {
   for (int i = 0; i < n; ++i) {
     double* Li = row(band, b, i);
     const int j0 = std::max(0, i - b);
@@ -119,17 +142,31 @@ bool band_cholesky(std::vector<double>& band, int n, int b) {
   return true;
 }
 
-void band_solve(const std::vector<double>& band, int n, int b, std::vector<double>& x) {
+// x[k] -= c y[k] for k < n (x and y do not overlap)
+inline void axpy_minus(double* __restrict x, const double* __restrict y, double c, int n) {
+  int k = 0;
+  const Lanes4 cc = {c, c, c, c};
+  for (; k + 4 <= n; k += 4) {
+    const Lanes4 v = load4(x + k) - load4(y + k) * cc;
+    std::memcpy(x + k, &v, sizeof v);
+  }
+  for (; k < n; ++k) x[k] -= y[k] * c;
+}
+
+// L L^T x = x in place
+KEYHOLE_BAND_KERNEL void band_solve(const std::vector<double>& band, int n, int b, std::vector<double>& x) {
   for (int i = 0; i < n; ++i) {
     const double* Li = band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
     const int k0 = std::max(0, i - b);
-    x[i] = (x[i] - dot(Li + k0, x.data() + k0, i - k0)) / Li[i];
+    // the reciprocal does not wait for x: the division leaves the chain of rows
+    x[i] = (x[i] - dot(Li + k0, x.data() + k0, i - k0)) * (1.0 / Li[i]);
   }
   for (int i = n - 1; i >= 0; --i) {
     const double* Li = band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
-    const double xi = x[i] / Li[i];
+    const double xi = x[i] * (1.0 / Li[i]);
     x[i] = xi;
-    for (int k = std::max(0, i - b); k < i; ++k) x[k] -= Li[k] * xi;
+    const int k0 = std::max(0, i - b);
+    axpy_minus(x.data() + k0, Li + k0, xi, i - k0);
   }
 }
 
@@ -186,8 +223,9 @@ double arm_factor(const OrificeModel& m, double dt) {
 // The tangent block of spring k at the current positions (false: degenerate). `a` is
 // the Maxwell-arm factor (0: long-term stiffness alone, the quasi-static solve).
 // (d = x_j - x_i, len = |d| > 0: the caller has them)
-inline void spring_tangent(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, const Vec3& d,
-                           double len, Mat3& B, bool& plat) {
+// Returns the spring's tension, long-term part and Maxwell arm.
+inline double spring_tangent(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, const Vec3& d,
+                             double len, Mat3& B, bool& plat) {
   const Spring& sp = m.springs[k];
   const Vec3 u = d / len;
   const double dl = len - sp.rest;
@@ -198,11 +236,10 @@ inline void spring_tangent(const OrificeModel& m, const OrificeState& st, std::s
   // positive definite; it only changes the approach to rest, not where rest is)
   const double tension = r * spring_force(m, sp, dl) + a * st.q_spring[k];
   const double g = std::max(0.0, tension / len);
-  B = (kt - g) * (u * u.transpose()) + g * Mat3::Identity();
-  if (sp.shear > 0.0) {
-    const Vec3 u0 = (m.rest[sp.j] - m.rest[sp.i]) / sp.rest;
-    B += sp.shear * scale * (Mat3::Identity() - u0 * u0.transpose());
-  }
+  B.noalias() = (kt - g) * (u * u.transpose());
+  B.diagonal().array() += g;
+  if (sp.shear > 0.0) B += sp.shear * scale * m.spring_across[k];
+  return tension;
 }
 
 inline bool spring_block(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, Mat3& B,
@@ -230,9 +267,8 @@ inline bool contact_block(const OrificeModel& m, const OrificeState& st, const S
 
 // The tangent K at the current state, block by block (springs, wall contacts), once
 // per step: the solve's products and a refreshed factor both read these blocks.
-void tangent(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction,
-             bool springs = true) {
-  for (std::size_t k = 0; springs && k < m.springs.size(); ++k) {
+void tangent(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
     bool plat = false;
     if (!spring_block(m, st, k, a, st.t_spring[k], plat)) st.t_spring[k].setZero();
     st.t_plateau[k] = plat;
@@ -368,11 +404,21 @@ inline void add3(std::vector<double>& v, int i, const Vec3& x) {
 void tangent_times(const OrificeModel& m, const OrificeState& st, const std::vector<double>& p,
                    std::vector<double>& out) {
   std::fill(out.begin(), out.end(), 0.0);
+  const double* P = p.data();
+  double* O = out.data();
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
     const Spring& sp = m.springs[k];
-    const Vec3 y = st.t_spring[k] * (at3(p, sp.i) - at3(p, sp.j));
-    add3(out, sp.i, y);
-    add3(out, sp.j, -y);
+    const double* pi = P + 3 * sp.i;
+    const double* pj = P + 3 * sp.j;
+    const double dx = pi[0] - pj[0], dy = pi[1] - pj[1], dz = pi[2] - pj[2];
+    const Mat3& B = st.t_spring[k];  // symmetric: its lower triangle, read by columns
+    const double yx = B(0, 0) * dx + B(1, 0) * dy + B(2, 0) * dz;
+    const double yy = B(1, 0) * dx + B(1, 1) * dy + B(2, 1) * dz;
+    const double yz = B(2, 0) * dx + B(2, 1) * dy + B(2, 2) * dz;
+    double* oi = O + 3 * sp.i;
+    double* oj = O + 3 * sp.j;
+    oi[0] += yx, oi[1] += yy, oi[2] += yz;
+    oj[0] -= yx, oj[1] -= yy, oj[2] -= yz;
   }
   for (const Anchor& an : m.anchors) add3(out, an.i, an.k * st.t_anchor * at3(p, an.i));
   for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
@@ -393,9 +439,10 @@ inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
 //
 // The tolerance only shapes the approach to rest, never the rest itself: the forces
 // are evaluated exactly every step, so the network stops exactly where they
-// balance. A relative residual of 1e-3 changes each step's decay, and so the
-// relaxation time, by about 0.1 %.
-constexpr double kSolveTolerance = 1e-3;  // relative residual |F - K y| / |F|
+// balance. A relative residual of 1e-2 changes each step's decay, and so the
+// relaxation time, by about 1 % (the relaxation test allows 10 %); 1e-3 took twice
+// the conjugate-gradient iterations for a relaxation time within 0.1 %.
+constexpr double kSolveTolerance = 1e-2;  // relative residual |F - K y| / |F|
 constexpr int kMaxIterations = 6;
 
 void solve(const OrificeModel& m, OrificeState& st) {
@@ -553,28 +600,54 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
   const double a = arm_factor(m, dt);
   const bool fric = has_friction(m);
   bool refactor = !st.factored;
+  const double scale = r + (1.0 - r) * a;  // the springs' stiffness now, over E0
   auto& f = st.force;
   std::fill(f.begin(), f.end(), Vec3::Zero());
+  // the lengths first, in a pass of their own: their square roots and reciprocals
+  // then pipeline instead of each waiting at the head of the long loop below
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    const Spring& sp = m.springs[k];
+    const double len = (st.x[sp.j] - st.x[sp.i]).norm();
+    st.t_len[k] = len;
+    st.t_inv[k] = len > 0.0 ? 1.0 / len : 0.0;
+  }
   // each spring's force and, from the same d and |d|, its tangent block and its
   // direction for the creep arms below (the positions do not change until the end)
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
     const Spring& sp = m.springs[k];
     const Vec3 d = st.x[sp.j] - st.x[sp.i];
-    const double len = d.norm();
-    st.t_len[k] = len;
+    const double len = st.t_len[k];
     if (len <= 0.0) {
       st.t_spring[k].setZero();
       st.t_plateau[k] = 0;
       continue;
     }
-    st.t_dir[k] = d / len;
-    bool plat = false;
-    spring_tangent(m, st, k, a, d, len, st.t_spring[k], plat);
-    st.t_plateau[k] = plat;
+    // spring_tangent's block, written out: it is symmetric, and this loop is the
+    // step's hottest
+    const double inv = st.t_inv[k];
+    const Vec3 u = d * inv;
+    st.t_dir[k] = u;
     const double dl = len - sp.rest;
+    const bool plat = on_plateau(m, sp, dl);
+    st.t_plateau[k] = plat;
+    const double tension = r * spring_force(m, sp, dl) + a * st.q_spring[k];
+    const double g = std::max(0.0, tension * inv);
+    const double c = (plat ? m.plateau_ratio : 1.0) * sp.k * scale - g;
+    Mat3& B = st.t_spring[k];
+    const double ux = u.x(), uy = u.y(), uz = u.z();
+    double bxx = c * ux * ux + g, byy = c * uy * uy + g, bzz = c * uz * uz + g;
+    double bxy = c * ux * uy, bxz = c * ux * uz, byz = c * uy * uz;
+    Vec3 fs = tension * u;
+    if (sp.shear > 0.0) {
+      const double sh_k = sp.shear * scale;
+      const Mat3& P = m.spring_across[k];
+      bxx += sh_k * P(0, 0), byy += sh_k * P(1, 1), bzz += sh_k * P(2, 2);
+      bxy += sh_k * P(0, 1), bxz += sh_k * P(0, 2), byz += sh_k * P(1, 2);
+      fs -= shear_force(m, st, k, d, a);
+    }
+    B(0, 0) = bxx, B(1, 1) = byy, B(2, 2) = bzz;
+    B(0, 1) = B(1, 0) = bxy, B(0, 2) = B(2, 0) = bxz, B(1, 2) = B(2, 1) = byz;
     load.peak_strain = std::max(load.peak_strain, std::abs(dl) / sp.rest);
-    Vec3 fs = ((r * spring_force(m, sp, dl) + a * st.q_spring[k]) / len) * d;
-    if (sp.shear > 0.0) fs -= shear_force(m, st, k, d, len, a);
     f[sp.i] += fs;
     f[sp.j] -= fs;
   }
@@ -591,8 +664,16 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     if (!touch(sh, st.x[w], nrm, pen, at, s)) {
       st.touching[wi] = 0;
       st.stuck[wi] = 0;
+      st.t_contact[wi].setZero();
+      st.t_normal[wi].setZero();
       continue;
     }
+    // the contact's tangent block (with the stick spring, stuck or sliding: slip is
+    // a return mapping of its stick point after the step, so a sliding node can
+    // never overtake the shaft within a step)
+    st.t_contact[wi] = m.contact_stiffness * (nrm * nrm.transpose());
+    if (fric) st.t_contact[wi] += m.friction_stiffness * (Mat3::Identity() - nrm * nrm.transpose());
+    st.t_normal[wi] = nrm;
     const double fn = m.contact_stiffness * pen;
     f[w] += fn * nrm;
     Vec3 on_shaft = -fn * nrm;
@@ -631,7 +712,7 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     load.F += on_shaft;
     ++load.contacts;
   }
-  tangent(m, st, sh, a, fric, false);  // the contacts' blocks (the springs' are done)
+  st.t_anchor = r + (1.0 - r) * a;
   if (refactor) factor(m, st);
   else sync_contacts(m, st, fric);
   for (std::size_t i = 0; i < m.rest.size(); ++i) {
@@ -653,7 +734,7 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
       const double kp = (st.t_plateau[k] ? m.plateau_ratio : 1.0) * sp.k;
       st.q_spring[k] = a * (st.q_spring[k] + (1.0 - r) * kp * ddl);
       if (sp.shear > 0.0)
-        st.q_shear[k] = a * (st.q_shear[k] + (1.0 - r) * sp.shear * rest_normal_part(m, sp, beta * (dxj - dxi)));
+        st.q_shear[k] = a * (st.q_shear[k] + (1.0 - r) * sp.shear * rest_normal_part(m, k, beta * (dxj - dxi)));
     }
     for (std::size_t k = 0; k < m.anchors.size(); ++k) {
       const Anchor& an = m.anchors[k];
@@ -690,7 +771,7 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
       const double len = d.norm();
       if (len <= 0.0) continue;
       Vec3 fs = (r * spring_force(m, sp, len - sp.rest) / len) * d;
-      if (sp.shear > 0.0) fs -= shear_force(m, st, k, d, len, 0.0);
+      if (sp.shear > 0.0) fs -= shear_force(m, st, k, d, 0.0);
       f[sp.i] += fs;
       f[sp.j] -= fs;
     }
@@ -744,7 +825,7 @@ double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft
     if (r < 1.0) e += st.q_spring[k] * st.q_spring[k] / (2.0 * (1.0 - r) * sp.k);
     if (sp.shear > 0.0) {
       const Vec3 d = st.x[sp.j] - st.x[sp.i];
-      e += 0.5 * r * sp.shear * rest_normal_part(m, sp, d - (m.rest[sp.j] - m.rest[sp.i])).squaredNorm();
+      e += 0.5 * r * sp.shear * rest_normal_part(m, k, d - m.spring_d0[k]).squaredNorm();
       if (r < 1.0) e += st.q_shear[k].squaredNorm() / (2.0 * (1.0 - r) * sp.shear);
     }
   }
@@ -825,7 +906,18 @@ void finish_network(OrificeModel& m) {
   m.kind = &detail::network_kind();
   int reach = 0;
   for (const Spring& sp : m.springs) reach = std::max(reach, std::abs(sp.i - sp.j));
-  m.band = 3 * reach + 2;
+  // rounded up to whole four-lane vectors: the band kernels then run without a
+  // remainder loop past the first rows, for a few multiplications by zero
+  m.band = (3 * reach + 2 + 3) / 4 * 4;
+  m.spring_d0.resize(m.springs.size());
+  m.spring_u0.resize(m.springs.size());
+  m.spring_across.resize(m.springs.size());
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    const Spring& sp = m.springs[k];
+    m.spring_d0[k] = m.rest[sp.j] - m.rest[sp.i];
+    m.spring_u0[k] = m.spring_d0[k] / sp.rest;
+    m.spring_across[k] = Mat3::Identity() - m.spring_u0[k] * m.spring_u0[k].transpose();
+  }
   if (m.wall_area.size() != m.wall.size()) m.wall_area.resize(m.wall.size(), 1.0);
 }
 

@@ -137,6 +137,10 @@ struct OrificeModel {
   Vec3 axis = Vec3::UnitY();
   double channel_length = 0.0;     // m
   int band = 0;                    // half-bandwidth of K in scalar unknowns
+  // per spring, from the rest positions (finish_network): the rest vector x_j - x_i,
+  // its direction u0 and the projector I - u0 u0^T across it, which the shear uses
+  std::vector<Vec3> spring_d0, spring_u0;
+  std::vector<Mat3> spring_across;
   bool physical() const { return !kind->holds_wrist(); }
   bool network() const { return !rest.empty(); }
 };
@@ -159,6 +163,7 @@ struct OrificeState {
   std::vector<Vec3> t_normal;
   std::vector<Vec3> t_dir;     // each spring's unit direction at the step's start
   std::vector<double> t_len;   // and its length
+  std::vector<double> t_inv;   // 1 / length (0 for a degenerate spring)
   std::vector<std::uint8_t> t_plateau;
   double t_anchor = 1.0;
   // the contacts in the factor, with the normals they entered with
