@@ -93,10 +93,13 @@ inline double* row(std::vector<double>& band, int b, int i) {
 // multiply-add, so every clone below gives bit-identical results.
 typedef double Lanes4 __attribute__((vector_size(32)));
 
-inline Lanes4 load4(const double* p) {
-  Lanes4 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
+// s += a[0..3] * b[0..3] (the vectors pass by reference: by value they would change
+// the calling convention between the clones)
+inline void mac4(Lanes4& s, const double* a, const double* b) {
+  Lanes4 x, y;
+  std::memcpy(&x, a, sizeof x);
+  std::memcpy(&y, b, sizeof y);
+  s += x * y;
 }
 
 // The band kernels are compiled twice, for AVX2 and for baseline x86-64, and the
@@ -112,12 +115,12 @@ inline double dot(const double* a, const double* b, int n) {
   Lanes4 s0 = {0.0, 0.0, 0.0, 0.0}, s1 = s0, s2 = s0, s3 = s0;
   int k = 0;
   for (; k + 16 <= n; k += 16) {
-    s0 += load4(a + k) * load4(b + k);
-    s1 += load4(a + k + 4) * load4(b + k + 4);
-    s2 += load4(a + k + 8) * load4(b + k + 8);
-    s3 += load4(a + k + 12) * load4(b + k + 12);
+    mac4(s0, a + k, b + k);
+    mac4(s1, a + k + 4, b + k + 4);
+    mac4(s2, a + k + 8, b + k + 8);
+    mac4(s3, a + k + 12, b + k + 12);
   }
-  for (; k + 4 <= n; k += 4) s0 += load4(a + k) * load4(b + k);
+  for (; k + 4 <= n; k += 4) mac4(s0, a + k, b + k);
   const Lanes4 s = (s0 + s1) + (s2 + s3);
   double tail = 0.0;
   for (; k < n; ++k) tail += a[k] * b[k];
@@ -147,7 +150,10 @@ inline void axpy_minus(double* __restrict x, const double* __restrict y, double 
   int k = 0;
   const Lanes4 cc = {c, c, c, c};
   for (; k + 4 <= n; k += 4) {
-    const Lanes4 v = load4(x + k) - load4(y + k) * cc;
+    Lanes4 v, w;
+    std::memcpy(&v, x + k, sizeof v);
+    std::memcpy(&w, y + k, sizeof w);
+    v -= w * cc;
     std::memcpy(x + k, &v, sizeof v);
   }
   for (; k < n; ++k) x[k] -= y[k] * c;
