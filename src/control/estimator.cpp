@@ -22,7 +22,8 @@ EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e)
 EstimatorState init_estimator(const EstimatorParams& p, const Mat3& J_hat0) {
   EstimatorState s;
   s.J_hat = J_hat0;
-  s.P = p.p0 * Mat3::Identity();
+  s.P = p.type == EstimatorType::kalman ? Mat3((p.sigma0 * p.sigma0) * Mat3::Identity())
+                                         : Mat3(p.p0 * Mat3::Identity());
   s.Pk = (p.sigma0 * p.sigma0) * Mat9::Identity();
   s.P4 = p.p0 * Eigen::Matrix4d::Identity();
   return s;

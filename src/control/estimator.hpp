@@ -48,8 +48,10 @@ struct EstimatorState {
   Vec3 T_ref = Vec3::Zero();
   bool primed = false;
   std::int64_t updates = 0;
-  Mat3 P = Mat3::Zero();     // rls, dynamic_broyden: weighting over W directions, m^-2
-  Mat9 Pk = Mat9::Zero();    // kalman: covariance of vec(J), row-major (J(r, c) at 3 r + c)
+  // rls, dynamic_broyden: weighting over W directions, m^-2; kalman with R = r I: the
+  // covariance of each row of J (vec(J)'s is I3 (x) P, see kalman.cpp)
+  Mat3 P = Mat3::Zero();
+  Mat9 Pk = Mat9::Zero();    // kalman, any other R: covariance of vec(J), row-major (J(r, c) at 3 r + c)
   Vec3 motion = Vec3::Zero();  // dynamic_broyden: target-motion term since W_ref, m
   std::int64_t steps = 0;      // control iterations since W_ref
   // dynamic_broyden with drift: the error's drift rate (m/s) estimated beside J, and
@@ -79,6 +81,10 @@ bool rls_on_residual(const EstimatorParams& p, EstimatorState& s, const Vec3& dW
 
 // kalman.cpp: vec(J) a random walk (process noise Q per row), dT = J dW + v, v ~ N(0, R).
 bool kalman_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT);
+// R = r I3: the rows of J decouple and the filter keeps one 3x3 covariance (s.P)
+bool kalman_isotropic(const Mat3& R);
+// the covariance of vec(J) (row-major), whichever form the filter keeps it in
+Mat9 kalman_covariance(const EstimatorParams& p, const EstimatorState& s);
 
 // dynamic_broyden.cpp: rls on dT - motion, the part of dT not due to dW (Piepmeier,
 // McMurray & Lipkin 2004, the target-motion term of dynamic Broyden). With p.drift the

@@ -1,8 +1,13 @@
 // A Kalman filter on x = vec(J) (row-major, J(r, c) at 3 r + c): a random walk
 // x+ = x + w, cov(w) = I3 (x) Q (each row of J walks with Q), observed through the
-// increment dT = H x + v with H = I3 (x) dW^T, cov(v) = R. H's Kronecker shape keeps
-// the products small (P H^T is three 9x3 slices times dW), and P stays symmetric, so
-// only its upper triangle is computed.
+// increment dT = H x + v with H = I3 (x) dW^T, cov(v) = R.
+//
+// With R = r I3 the rows of J are observed independently with one gain: if
+// P = I3 (x) P_w then P H^T = I3 (x) P_w dW, S = (dW^T P_w dW + r) I3, and
+// P - P H^T S^-1 H P + I3 (x) Q = I3 (x) (P_w - P_w dW dW^T P_w / s + Q). P starts as
+// sigma0^2 I9 = I3 (x) sigma0^2 I3, so it keeps that shape exactly and the update is
+// a 3x3 one (the Kronecker identity is exact; only rounding differs from the 9x9
+// form). Any other R couples the rows through S^-1: then the full 9x9 covariance.
 #include "control/estimator.hpp"
 
 #include <cmath>
@@ -11,7 +16,42 @@
 
 namespace keyhole::control {
 
-bool kalman_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
+bool kalman_isotropic(const Mat3& R) {
+  return R(0, 1) == 0.0 && R(0, 2) == 0.0 && R(1, 0) == 0.0 && R(1, 2) == 0.0 && R(2, 0) == 0.0 &&
+         R(2, 1) == 0.0 && R(1, 1) == R(0, 0) && R(2, 2) == R(0, 0);
+}
+
+Mat9 kalman_covariance(const EstimatorParams& p, const EstimatorState& s) {
+  if (!kalman_isotropic(p.R)) return s.Pk;
+  Mat9 P = Mat9::Zero();
+  for (int r = 0; r < 3; ++r) P.block<3, 3>(3 * r, 3 * r) = s.P;
+  return P;
+}
+
+namespace {
+
+// R = r I3: one 3x3 covariance P_w (in s.P) shared by the three rows of J
+bool kalman_rows(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
+  const Vec3 Pd = s.P * dW;
+  const double den = p.R(0, 0) + dW.dot(Pd);
+  const Vec3 k = Pd / den;
+  const Vec3 innovation = dT - s.J_hat * dW;
+  const Mat3 J = s.J_hat + innovation * k.transpose();
+  // P_w - k (P_w dW)^T: symmetric (P_w is), so the upper triangle, mirrored
+  Mat3 P;
+  for (int b = 0; b < 3; ++b)
+    for (int a = 0; a <= b; ++a) P(a, b) = P(b, a) = s.P(a, b) - k[a] * Pd[b] + p.Q(a, b);
+  // one finite sum stands for every entry being finite (a NaN or inf anywhere spoils it)
+  if (!std::isfinite(J.sum() + P.sum())) return false;
+  s.J_hat = J;
+  s.P = P;
+  return true;
+}
+
+// any R: the full covariance of vec(J). H's Kronecker shape keeps the products small
+// (P H^T is three 9x3 slices times dW), and P stays symmetric, so only its upper
+// triangle is computed.
+bool kalman_full(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
   using Mat93 = Eigen::Matrix<double, 9, 3>;
   Mat93 PHt;
   for (int r = 0; r < 3; ++r) PHt.col(r).noalias() = s.Pk.middleCols<3>(3 * r) * dW;
@@ -25,7 +65,6 @@ bool kalman_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, co
   dx.noalias() = K * innovation;
   Mat3 J = s.J_hat;
   for (int r = 0; r < 3; ++r) J.row(r) += dx.segment<3>(3 * r).transpose();
-  // P - K (P H^T)^T = P - P H^T S^-1 H P: symmetric, so the upper triangle, mirrored
   Mat9 P;
   double sum = J.sum();
   for (int b = 0; b < 9; ++b) {
@@ -37,11 +76,16 @@ bool kalman_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, co
     }
   }
   for (int r = 0; r < 3; ++r) P.block<3, 3>(3 * r, 3 * r) += p.Q;
-  // one finite sum stands for every entry being finite (a NaN or inf anywhere spoils it)
   if (!std::isfinite(sum)) return false;
   s.J_hat = J;
   s.Pk = P;
   return true;
+}
+
+}  // namespace
+
+bool kalman_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
+  return kalman_isotropic(p.R) ? kalman_rows(p, s, dW, dT) : kalman_full(p, s, dW, dT);
 }
 
 }  // namespace keyhole::control

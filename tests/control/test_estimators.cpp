@@ -82,9 +82,10 @@ TEST(Kalman, ConvergesToJOnExcitingMotion) {
   // uncorrelated
   const double r = p.R(0, 0);
   const Mat3 row_cov = (Mat3::Identity() / (p.sigma0 * p.sigma0) + info / r).inverse();
+  const control::Mat9 Pk = control::kalman_covariance(p, s);
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) {
-      const Mat3 block = s.Pk.block<3, 3>(3 * a, 3 * b);
+      const Mat3 block = Pk.block<3, 3>(3 * a, 3 * b);
       if (a == b) EXPECT_LT((block - row_cov).norm(), 1e-6 * row_cov.norm());
       else EXPECT_LT(block.norm(), 1e-6 * row_cov.norm());
     }
@@ -99,6 +100,42 @@ TEST(Kalman, WithNoiseAndProcessNoiseStillConverges) {
   w.n = 2000;
   p.R = 2.0 * w.noise * w.noise * Mat3::Identity();  // an increment differences two samples
   p.Q = 1e-12 * Mat3::Identity();
+  const EstimatorState s = run_walk(p, w, plant_J());
+  EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
+}
+
+TEST(Kalman, RowFormEqualsTheFullCovariance) {
+  // R = r I keeps P = I3 (x) P_w (kalman.cpp): the 3x3 row form must give the 9x9
+  // filter's estimate and covariance. An R off isotropy by 1e-12 takes the full form;
+  // the two differ by that perturbation and rounding only.
+  Walk w;
+  w.noise = 2e-6;
+  w.n = 2000;
+  EstimatorParams rows;
+  rows.type = EstimatorType::kalman;
+  rows.R = 8e-12 * Mat3::Identity();
+  rows.Q = 1e-12 * Mat3::Identity();
+  rows.Q(0, 1) = rows.Q(1, 0) = 3e-13;  // any PSD Q keeps the shape
+  EstimatorParams full = rows;
+  full.R(1, 1) *= 1.0 + 1e-12;
+  ASSERT_TRUE(kalman_isotropic(rows.R));
+  ASSERT_FALSE(kalman_isotropic(full.R));
+  const EstimatorState a = run_walk(rows, w, plant_J()), b = run_walk(full, w, plant_J());
+  EXPECT_EQ(a.updates, b.updates);
+  EXPECT_LT((a.J_hat - b.J_hat).cwiseAbs().maxCoeff(), 1e-9);
+  const Mat9 Pa = kalman_covariance(rows, a), Pb = kalman_covariance(full, b);
+  EXPECT_LT((Pa - Pb).cwiseAbs().maxCoeff(), 1e-9 * Pb.cwiseAbs().maxCoeff());
+  EXPECT_LT((a.J_hat - plant_J()).norm(), 1e-3);
+}
+
+TEST(Kalman, AnisotropicNoiseConverges) {
+  // noise 4x larger on z than on x, y: R says so, the full form weighs the rows apart
+  Walk w;
+  w.noise = 2e-6;
+  w.n = 2000;
+  EstimatorParams p;
+  p.type = EstimatorType::kalman;
+  p.R = Vec3(8e-12, 8e-12, 1.3e-10).asDiagonal();
   const EstimatorState s = run_walk(p, w, plant_J());
   EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
 }
