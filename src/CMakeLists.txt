@@ -83,6 +83,7 @@ add_library(keyhole_core STATIC
   io/merge.cpp
   io/sweep.cpp
   plot/sweep_plot.cpp
+  plot/tracking_plot.cpp
   sim/units.cpp
   ${KEYHOLE_VERSION_INFO}
   render/scene_frame.cpp

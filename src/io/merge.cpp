@@ -12,6 +12,7 @@
 #include "io/sha256.hpp"
 #include "io/sweep.hpp"
 #include "plot/sweep_plot.hpp"
+#include "plot/tracking_plot.hpp"
 #include "sim/units.hpp"
 
 namespace keyhole::io {
@@ -52,7 +53,10 @@ std::vector<std::string> stage_sweep_table(Staging& staging, const Scene& scene,
   const SweepTable t = sweep_table(scene, results);
   staging.write_file("sweep.csv", sweep_csv(t));
   staging.write_file("sweep.json", sweep_json(t));
-  return plot::write_sweep_plots(staging.dir(), t, gnuplot, scene.plots.formats).warnings;
+  std::vector<std::string> warnings = plot::write_sweep_plots(staging.dir(), t, gnuplot, scene.plots.formats).warnings;
+  for (std::string& w : plot::write_sweep_tracking_plot(staging.dir(), t, gnuplot, scene.plots.formats).warnings)
+    warnings.push_back(std::move(w));
+  return warnings;
 }
 
 MergeReport merge_shards(const fs::path& target, const std::vector<std::string>& shard_dirs,

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "io/tracking_json.hpp"
 #include "plot/plot.hpp"
 #include "render/renderer.hpp"
 #include "render/scene_frame.hpp"
@@ -82,6 +83,7 @@ ordered_json campaign_block(const Scene& scene, const std::vector<sim::TrialResu
     put_median(c, "median_convergence_time_s", status.medians[k]);
     c["min_convergence_time_s"] = opt_json(g.min_time);
     c["max_convergence_time_s"] = opt_json(g.max_time);
+    if (g.tracking) c["tracking"] = tracking_json(*g.tracking);  // a moving or measured target
     ctrls[to_string(g.controller)] = std::move(c);
   }
   j["controllers"] = std::move(ctrls);
@@ -145,6 +147,7 @@ std::string summary_json(const Scene& scene, const std::vector<sim::TrialResult>
     t["peak_strain"] = r.peak_strain;
     t["time_over_force_limit_s"] = r.time_over_force_limit;
     if (r.limited) t["time_saturated_s"] = r.time_saturated;  // robot.torque_limit / speed_limit
+    if (r.time_out_of_view) t["time_out_of_view_s"] = *r.time_out_of_view;  // sensors.target.fov
     t["settle_time_s"] = r.settle_time;
     t["final_J_hat"] = mat_json(r.final_J_hat);
     t["J_hat_updates"] = r.J_hat_updates;

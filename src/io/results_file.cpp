@@ -174,6 +174,7 @@ std::string encode_result(const sim::TrialResult& t) {
     w.f(t.tracking->within_tolerance);
     w.opt(t.tracking->mean_lag);
   }
+  w.opt(t.time_out_of_view);
   w.i(static_cast<std::int64_t>(t.log.size()));
   for (const sim::Sample& s : t.log) {
     w.f(s.t);
@@ -254,6 +255,7 @@ sim::TrialResult decode_result(const std::string& bytes, const std::string& what
     k.mean_lag = r.opt();
     t.tracking = k;
   }
+  t.time_out_of_view = r.opt();
   t.log.resize(r.count(55 * sizeof(double)));  // the doubles written per row
   for (sim::Sample& s : t.log) {
     s.t = r.f();

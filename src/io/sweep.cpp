@@ -1,5 +1,7 @@
 #include "io/sweep.hpp"
 
+#include "io/tracking_json.hpp"
+
 #include <algorithm>
 #include <charconv>
 
@@ -29,6 +31,23 @@ ordered_json opt(const std::optional<double>& v) { return v ? ordered_json(*v) :
 
 }  // namespace
 
+ordered_json tracking_json(const sim::TrackingStats& t) {
+  ordered_json j;
+  j["trials"] = t.trials;
+  j["reached"] = t.reached;
+  ordered_json rms;
+  rms["mean"] = t.rms_mean * 1e3;
+  rms["sd"] = t.rms_sd * 1e3;
+  rms["ci"] = {t.rms_lo * 1e3, t.rms_hi * 1e3};
+  rms["min"] = *std::min_element(t.rms.begin(), t.rms.end()) * 1e3;
+  rms["max"] = *std::max_element(t.rms.begin(), t.rms.end()) * 1e3;
+  j["rms_error_mm"] = std::move(rms);
+  j["max_error_mm"] = t.max_error * 1e3;
+  j["within_tolerance"] = t.within_tolerance;
+  j["mean_lag_s"] = opt(t.mean_lag);
+  return j;
+}
+
 SweepTable sweep_table(const Scene& scene, const std::vector<std::vector<sim::TrialResult>>& results) {
   SweepTable t;
   t.paths = scene.sweep.paths;
@@ -39,6 +58,7 @@ SweepTable sweep_table(const Scene& scene, const std::vector<std::vector<sim::Tr
     });
     if (used) t.groups.push_back(c);
   }
+  t.tracked.assign(t.groups.size(), false);
   for (std::size_t v = 0; v < scene.sweep.variants.size() && v < results.size(); ++v) {
     const SweepVariant& var = scene.sweep.variants[v];
     SweepRow row;
@@ -53,9 +73,11 @@ SweepTable sweep_table(const Scene& scene, const std::vector<std::vector<sim::Tr
     for (ControllerType c : t.groups) {
       SweepCell cell;
       std::vector<sim::Observation> times, errors;
+      std::vector<const sim::TrialResult*> members;
       for (const sim::TrialResult& r : results[v]) {
         if (r.controller != c) continue;
         ++cell.trials;
+        members.push_back(&r);
         const bool ok = r.status == sim::Status::converged && r.metrics.convergence_time;
         cell.converged += ok;
         times.push_back(ok ? sim::Observation{*r.metrics.convergence_time, false} : sim::Observation{bound, true});
@@ -63,6 +85,8 @@ SweepTable sweep_table(const Scene& scene, const std::vector<std::vector<sim::Tr
       }
       cell.convergence = sim::censored_median(times);
       cell.final_error = sim::censored_median(errors);
+      cell.tracking = sim::tracking_stats(members, var.scene->seed);
+      if (cell.tracking) t.tracked[row.groups.size()] = true;
       row.groups.push_back(cell);
     }
     t.rows.push_back(std::move(row));
@@ -73,6 +97,7 @@ SweepTable sweep_table(const Scene& scene, const std::vector<std::vector<sim::Tr
 std::optional<double> sweep_metric(const SweepTable& t, const SweepCell& c) {
   if (c.trials == 0) return std::nullopt;
   if (t.metric == "converged") return c.converged;
+  if (t.metric == "rms_tracking_error") return c.tracking ? std::optional<double>(c.tracking->rms_mean * 1e3) : std::nullopt;
   if (t.metric == "median_final_error") return c.final_error.value ? std::optional<double>(*c.final_error.value * 1e3) : std::nullopt;
   return c.convergence.value;
 }
@@ -80,22 +105,38 @@ std::optional<double> sweep_metric(const SweepTable& t, const SweepCell& c) {
 std::string sweep_csv(const SweepTable& t) {
   std::string out = "variant";
   for (const std::string& p : t.paths) out += "," + field(p);
-  for (ControllerType c : t.groups) {
-    const std::string g = to_string(c);
+  for (std::size_t k = 0; k < t.groups.size(); ++k) {
+    const std::string g = to_string(t.groups[k]);
     out += "," + g + "_trials," + g + "_converged," + g + "_median_convergence_time_s," + g +
            "_median_convergence_lower_bound_s," + g + "_median_final_error_mm";
+    if (t.tracked[k])
+      for (const char* k : {"_tracking_trials", "_tracking_reached", "_rms_error_mm", "_rms_error_sd_mm",
+                            "_rms_error_ci_lo_mm", "_rms_error_ci_hi_mm", "_max_error_mm",
+                            "_within_tolerance", "_mean_lag_s"})
+        out += "," + g + k;
   }
   out += "\n";
   for (const SweepRow& r : t.rows) {
     out += field(r.dir);
     for (const auto& v : r.values) out += "," + (v ? field(*v) : std::string());
-    for (const SweepCell& c : r.groups) {
+    for (std::size_t k = 0; k < r.groups.size(); ++k) {
+      const SweepCell& c = r.groups[k];
       out += "," + std::to_string(c.trials) + "," + std::to_string(c.converged) + ",";
       if (c.convergence.value) out += num(*c.convergence.value);
       out += ",";
       if (c.convergence.lower_bound) out += num(*c.convergence.lower_bound);
       out += ",";
       if (c.final_error.value) out += num(*c.final_error.value * 1e3);
+      if (!t.tracked[k]) continue;
+      if (!c.tracking) {
+        out += ",,,,,,,,,";  // this variant's trials of the group have no tracking metrics
+        continue;
+      }
+      const sim::TrackingStats& m = *c.tracking;
+      out += "," + std::to_string(m.trials) + "," + std::to_string(m.reached);
+      for (double v : {m.rms_mean, m.rms_sd, m.rms_lo, m.rms_hi, m.max_error}) out += "," + num(v * 1e3);
+      out += "," + num(m.within_tolerance) + ",";
+      if (m.mean_lag) out += num(*m.mean_lag);
     }
     out += "\n";
   }
@@ -124,6 +165,7 @@ std::string sweep_json(const SweepTable& t) {
       g["median_censored"] = !c.convergence.value && c.convergence.n > 0;
       if (c.convergence.lower_bound) g["median_lower_bound_s"] = *c.convergence.lower_bound;
       g["median_final_error_mm"] = c.final_error.value ? ordered_json(*c.final_error.value * 1e3) : ordered_json(nullptr);
+      if (c.tracking) g["tracking"] = tracking_json(*c.tracking);
       groups[to_string(t.groups[k])] = std::move(g);
     }
     row["controllers"] = std::move(groups);

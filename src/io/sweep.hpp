@@ -1,6 +1,7 @@
 // A sweep's table (sweep.csv, sweep.json): one row per variant with its swept values
 // and, per controller group, the censored median convergence time (sim/stats), the
-// converged count and the median final error.
+// converged count and the median final error, and the tracking metrics when the
+// trials have them.
 #pragma once
 
 #include <optional>
@@ -15,6 +16,7 @@ struct SweepCell {
   int trials = 0, converged = 0;
   sim::CensoredMedian convergence;  // s; a trial that did not converge is censored at its duration
   sim::CensoredMedian final_error;  // m, never censored
+  std::optional<sim::TrackingStats> tracking;  // when the group's trials have a moving or measured target
 };
 
 struct SweepRow {
@@ -26,6 +28,7 @@ struct SweepRow {
 struct SweepTable {
   std::vector<std::string> paths;
   std::vector<ControllerType> groups;  // every controller some variant runs, in enum order
+  std::vector<bool> tracked;           // per group: some variant's cell has tracking metrics
   std::string metric;
   std::vector<SweepRow> rows;
 };

@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "plot/tracking_plot.hpp"
 #include "sim/stats.hpp"
 
 extern char** environ;
@@ -976,6 +977,14 @@ PlotReport write_plots(const fs::path& dir, const Scene& scene,
     for (const auto& r : results) {
       if (r.controller != ControllerType::adaptive) continue;
       const Files f = jhat_plot(scene, r);
+      write_file(staging / (f.stem + ".dat"), f.dat);
+      write_file(staging / (f.stem + ".gp"), f.gp);
+      jobs.push_back({f.stem});
+    }
+    // sensors or a moving target: the target's true and measured path with the tip
+    for (const auto& r : results) {
+      if (!r.measured) continue;
+      const PlotScript f = trial_tracking_plot(scene, r);
       write_file(staging / (f.stem + ".dat"), f.dat);
       write_file(staging / (f.stem + ".gp"), f.gp);
       jobs.push_back({f.stem});

@@ -39,6 +39,7 @@ std::string quote(const std::string& s) {
 const char* metric_label(const std::string& m) {
   if (m == "converged") return "trials converged";
   if (m == "median_final_error") return "median final error (mm)";
+  if (m == "rms_tracking_error") return "mean RMS tracking error (mm)";
   return "median convergence time (s)";
 }
 

@@ -1688,7 +1688,7 @@ std::vector<SweepPoint> read_sweep(const SNode& n, SweepConfig& sw, std::vector<
     bool ok = false;
     for (const char* k : kSweepMetrics) ok = ok || (m->is_scalar() && m->text == k);
     if (ok) sw.metric = m->text;
-    else err(m->loc, "sweep.metric", "expected one of median_convergence_time, converged, median_final_error, got " + describe(*m));
+    else err(m->loc, "sweep.metric", "expected one of median_convergence_time, converged, median_final_error, rms_tracking_error, got " + describe(*m));
   }
   std::size_t count = 1;
   std::vector<const SEntry*> axes;

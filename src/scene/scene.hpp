@@ -387,8 +387,8 @@ struct SweepConfig {
   std::string base_yaml;
 };
 // The metrics a sweep can plot.
-inline constexpr std::array<const char*, 3> kSweepMetrics{"median_convergence_time", "converged",
-                                                          "median_final_error"};
+inline constexpr std::array<const char*, 4> kSweepMetrics{"median_convergence_time", "converged",
+                                                          "median_final_error", "rms_tracking_error"};
 inline constexpr std::size_t kMaxSweepVariants = 10000;
 
 struct Scene {

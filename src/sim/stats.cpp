@@ -104,6 +104,53 @@ MedianRatio median_ratio(const std::vector<Observation>& a, const std::vector<Ob
   return r;
 }
 
+std::optional<TrackingStats> tracking_stats(const std::vector<const TrialResult*>& trials,
+                                            std::uint64_t seed) {
+  TrackingStats ts;
+  double within = 0.0, lag = 0.0;
+  int lags = 0;
+  for (const TrialResult* t : trials) {
+    if (!t || !t->tracking) continue;
+    const TrackingResult& k = *t->tracking;
+    ++ts.trials;
+    ts.reached += k.from.has_value();
+    ts.rms.push_back(k.rms_error);
+    ts.max_error = std::max(ts.max_error, k.max_error);
+    within += k.within_tolerance;
+    if (k.mean_lag) {
+      lag += *k.mean_lag;
+      ++lags;
+    }
+  }
+  if (ts.trials == 0) return std::nullopt;
+  const double n = static_cast<double>(ts.trials);
+  double sum = 0.0;
+  for (double v : ts.rms) sum += v;
+  ts.rms_mean = sum / n;
+  double sq = 0.0;
+  for (double v : ts.rms) sq += (v - ts.rms_mean) * (v - ts.rms_mean);
+  ts.rms_sd = ts.trials > 1 ? std::sqrt(sq / (n - 1.0)) : 0.0;
+  ts.within_tolerance = within / n;
+  if (lags > 0) ts.mean_lag = lag / lags;
+  // the mean's percentile bootstrap, as median_ratio's (same generator, same quantiles)
+  std::mt19937_64 g(seed);
+  std::vector<double> means(static_cast<std::size_t>(kBootstrapResamples));
+  for (double& m : means) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < ts.rms.size(); ++i)
+      s += ts.rms[std::min(ts.rms.size() - 1, static_cast<std::size_t>(unit(g) * n))];
+    m = s / n;
+  }
+  std::sort(means.begin(), means.end());
+  const double B = static_cast<double>(kBootstrapResamples);
+  const auto i_lo = static_cast<std::size_t>(std::floor(0.5 * (1.0 - kConfidenceLevel) * B));
+  const auto i_hi = static_cast<std::size_t>(
+      std::clamp(std::ceil(0.5 * (1.0 + kConfidenceLevel) * B) - 1.0, 0.0, B - 1.0));
+  ts.rms_lo = means[i_lo];
+  ts.rms_hi = means[i_hi];
+  return ts;
+}
+
 CampaignStats campaign_stats(const Scene& scene, const std::vector<TrialResult>& results) {
   CampaignStats cs;
   cs.censor_bound = scene.duration;
@@ -131,6 +178,7 @@ CampaignStats campaign_stats(const Scene& scene, const std::vector<TrialResult>&
       g.min_time = std::min(g.min_time.value_or(v), v);
       g.max_time = std::max(g.max_time.value_or(v), v);
     }
+    g.tracking = tracking_stats(g.trials, scene.seed);
   }
 
   const auto it = std::find(ctrls.begin(), ctrls.end(), ControllerType::tip);

@@ -54,6 +54,29 @@ MedianRatio median_ratio(const std::vector<Observation>& a, const std::vector<Ob
                          std::uint64_t seed, int resamples = kBootstrapResamples,
                          double level = kConfidenceLevel);
 
+// ---- tracking (a moving or measured target) ---------------------------------------
+
+// The tracking metrics of a group of trials (TrialResult::tracking, each over its own
+// window from its first time within tolerance): each trial's RMS error, summarised
+// over the trials by their mean, sd and a percentile-bootstrap interval of the mean;
+// the largest error of any trial; the mean fraction of samples within tolerance; the
+// mean lag over the trials that have one.
+struct TrackingStats {
+  int trials = 0;                  // with tracking metrics
+  int reached = 0;                 // came within tolerance at least once (a window start)
+  std::vector<double> rms;         // m, each trial's RMS error, in the given order
+  double rms_mean = 0.0, rms_sd = 0.0;  // m; sd with n - 1 (0 for one trial)
+  double rms_lo = 0.0, rms_hi = 0.0;    // m, the mean's bootstrap interval (kConfidenceLevel)
+  double max_error = 0.0;          // m, over every trial's window
+  double within_tolerance = 0.0;   // mean fraction
+  std::optional<double> mean_lag;  // s, mean over the trials with a lag (null: none)
+};
+
+// Empty when no trial has tracking metrics. The interval resamples the trials' RMS
+// errors kBootstrapResamples times from std::mt19937_64(seed).
+std::optional<TrackingStats> tracking_stats(const std::vector<const TrialResult*>& trials,
+                                            std::uint64_t seed);
+
 // ---- a campaign's trials ----------------------------------------------------------
 
 // One convergence threshold over every group: the trial's tolerance first, then
@@ -70,6 +93,7 @@ struct GroupStats {
   std::vector<const TrialResult*> trials;  // by campaign index
   int converged = 0, diverged = 0;         // by status (the trial's tolerance)
   std::optional<double> min_time, max_time;  // s, over the converged trials
+  std::optional<TrackingStats> tracking;     // when its trials have tracking metrics
 };
 
 struct CampaignStats {

@@ -223,6 +223,7 @@ void Trial::start_clock() {
       target_sensor_.start(0, probe_image_ ? image_truth() : target_true_);
       in_view_ = target_sensor_.seen();
       W_hold_ = Wm_;
+      if (probe_image_ && sc.sensors.target.fov.shape != FovShape::none) result_.time_out_of_view = 0.0;
     }
     target_held_ = sc.sensors.target.enabled ? target_sensor_.held() : target_true_;
   }
@@ -616,6 +617,10 @@ bool Trial::step() {
     result_.peak_contact_pressure = std::max(result_.peak_contact_pressure, load_.peak_pressure);
     result_.peak_strain = std::max(result_.peak_strain, load_.peak_strain);
     if (load_.F.norm() > model_.scene.metrics.force_limit) result_.time_over_force_limit += dt_;
+    // the true target outside the field of view at the step's end (what the image
+    // would see without latency): the step counts
+    if (valid && result_.time_out_of_view && !in_view(model_.scene.sensors.target.fov, image_truth()))
+      *result_.time_out_of_view += dt_;
     if (valid) {
       // the last sample is probed too, so the final J_hat has a J to compare with
       if (probe_every_ && (k_ % probe_every_ == 0 || k_ >= steps_ || done_)) probe_now();

@@ -104,6 +104,8 @@ struct TrialResult {
   bool probed = false;               // output.probe_dt is on: samples carry J_p
   bool measured = false;             // sensors are on: the CSV logs W_m, T_m
   std::optional<TrackingResult> tracking;  // a moving or measured target
+  // s the true target spent outside the image's field of view (sensors.target.fov only)
+  std::optional<double> time_out_of_view;
   std::optional<Probe> probe_final;  // the last J probed (at the last sample)
   double probe_final_t = 0.0;        // s, when it was probed
   std::vector<Sample> log;
