@@ -88,7 +88,7 @@ PlotScript trial_tracking_plot(const Scene& scene, const sim::TrialResult& r) {
       g += ", \\\n     " + data + " using 1:" + col(3) + " with points pt 7 ps 0.3 lc rgb '#d62728' title 'tip (measured)'";
     g += "\n";
   }
-  g += "set xlabel 'time [s]'\nset ylabel 'error [mm]'\n";
+  g += "set xlabel 'time [s]'\nset ylabel 'error [mm]'\nset yrange [0:*]\n";
   g += "plot " + data + " using 1:14 with lines lw 2 lc rgb '#000000' title '|target - T| (true)', \\\n"
        "     " + data + " using 1:15 with lines lw 1 lc rgb '#7f7f7f' title '|T_d - T| (seen)', \\\n"
        "     " + num(1e3 * scene.metrics.tolerance) + " with lines dt 2 lw 1 lc rgb '#404040' title 'tolerance'\n";
@@ -133,16 +133,20 @@ PlotReport write_sweep_tracking_plot(const fs::path& dir, const io::SweepTable& 
       }
     }
   }
+  // the variants' folder names, cut to fit under the axis (sweep.csv has them whole)
   std::string tics;
-  for (std::size_t r = 0; r < t.rows.size(); ++r)
-    tics += (r ? ", " : "") + quote(t.rows[r].dir) + " " + std::to_string(r);
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    std::string name = t.rows[r].dir;
+    if (name.size() > 28) name = name.substr(0, 26) + "..";
+    tics += (r ? ", " : "") + quote(name) + " " + std::to_string(r);
+  }
   std::string gp = "# keyhole: RMS tracking error of each sweep variant (the sweep.csv numbers)\n"
                    "# Re-render with: cd plots && gnuplot " + stem + ".gp  (data: " + stem + ".dat)\n" +
                    script_head(stem, 1000, 700) +
                    "set title 'RMS tracking error after first convergence, per variant (dots: trials; bars: mean, 95 % bootstrap interval)'\n"
                    "set ylabel 'RMS tracking error [mm]'\nset grid ytics\nset key outside right top\n"
                    "set xrange [-0.5:" + num(static_cast<double>(t.rows.size()) - 0.5) + "]\nset yrange [0:*]\n"
-                   "set bmargin 10\nset xtics rotate by -30 left (" + tics + ")\nplot ";
+                   "set bmargin 11\nset rmargin 16\nset xtics rotate by -40 left (" + tics + ")\nplot ";
   for (std::size_t gi = 0; gi < groups.size(); ++gi) {
     const std::string name = to_string(t.groups[groups[gi]]);
     const std::string colour = group_colour(t.groups[groups[gi]]);
