@@ -31,6 +31,10 @@ struct PlotReport {
 //                                        instrument versus time for every trial (with
 //                                        the scene's force limit, when it has one) and
 //                                        its components below
+//   <trial>_tracking.dat / .gp / .png    trials that log measurements (sensors or a
+//                                        moving target): the true and measured target
+//                                        and the tip per axis, and the tracking error
+//                                        (plot/tracking_plot.hpp)
 // and, when scene.campaign.enabled (paper §V), for the generated trials (those with a
 // campaign slot, grouped by it):
 //   campaign_displacement.dat/.gp/.png   Figs. 13-14: |T - T0| (mm) versus time of every

@@ -132,6 +132,11 @@ TEST(ResultsFile, RoundTripKeepsTheMeasurementsAndTheTrackingMetrics) {
   EXPECT_EQ(back.tracking->mean_lag, r.tracking->mean_lag);
   EXPECT_EQ(io::summary_json(m.scene, {back}), io::summary_json(m.scene, {r}));
   EXPECT_EQ(io::trial_csv(back), io::trial_csv(r));
+  // the time out of the image's view, absent without a field of view, kept when there
+  EXPECT_FALSE(back.time_out_of_view);
+  sim::TrialResult viewed = r;
+  viewed.time_out_of_view = 1.25;
+  EXPECT_EQ(io::decode_result(io::encode_result(viewed), "t").time_out_of_view, viewed.time_out_of_view);
 }
 
 TEST(ResultsFile, RefusesShortForeignAndLaterFiles) {
