@@ -619,8 +619,9 @@ bool Trial::step() {
     if (load_.F.norm() > model_.scene.metrics.force_limit) result_.time_over_force_limit += dt_;
     // the true target outside the field of view at the step's end (what the image
     // would see without latency): the step counts
+    // (counted in steps, so that 6.22 s reads 6.22, not a sum of 6220 roundings)
     if (valid && result_.time_out_of_view && !in_view(model_.scene.sensors.target.fov, image_truth()))
-      *result_.time_out_of_view += dt_;
+      *result_.time_out_of_view = static_cast<double>(++out_of_view_steps_) * dt_;
     if (valid) {
       // the last sample is probed too, so the final J_hat has a J to compare with
       if (probe_every_ && (k_ % probe_every_ == 0 || k_ >= steps_ || done_)) probe_now();

@@ -285,6 +285,7 @@ class Trial {
   // sensors.target.frame: probe: the image gives target - T in the probe's frame
   bool probe_image_ = false;
   bool in_view_ = true;        // the image's last sample saw the target (fov)
+  std::int64_t out_of_view_steps_ = 0;  // steps that ended with the true target out of the fov
   Vec3 W_hold_ = Vec3::Zero(); // m, where the tip laws hold while it is out of view
   Mat3 R_m_ = Mat3::Identity();  // the probe's orientation as the encoders give it
   Mat3 J_r_ = Mat3::Zero();  // eq. 2 at the sensed q, for Wdot and the torques
