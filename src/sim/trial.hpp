@@ -104,6 +104,8 @@ struct TrialResult {
   bool probed = false;               // output.probe_dt is on: samples carry J_p
   bool measured = false;             // sensors are on: the CSV logs W_m, T_m
   std::optional<TrackingResult> tracking;  // a moving or measured target
+  // s the true target spent outside the image's field of view (sensors.target.fov only)
+  std::optional<double> time_out_of_view;
   std::optional<Probe> probe_final;  // the last J probed (at the last sample)
   double probe_final_t = 0.0;        // s, when it was probed
   std::vector<Sample> log;
@@ -283,6 +285,7 @@ class Trial {
   // sensors.target.frame: probe: the image gives target - T in the probe's frame
   bool probe_image_ = false;
   bool in_view_ = true;        // the image's last sample saw the target (fov)
+  std::int64_t out_of_view_steps_ = 0;  // steps that ended with the true target out of the fov
   Vec3 W_hold_ = Vec3::Zero(); // m, where the tip laws hold while it is out of view
   Mat3 R_m_ = Mat3::Identity();  // the probe's orientation as the encoders give it
   Mat3 J_r_ = Mat3::Zero();  // eq. 2 at the sensed q, for Wdot and the torques
