@@ -36,7 +36,7 @@ target_include_directories(keyhole_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_scene PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
 
 # The console's command parser alone (UTF-8 checks from the scene library): fuzzed too.
-add_library(keyhole_console STATIC cli/command.cpp)
+add_library(keyhole_console STATIC console/command.cpp)
 target_link_libraries(keyhole_console PUBLIC keyhole_scene)
 target_include_directories(keyhole_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
@@ -92,5 +92,11 @@ target_link_libraries(keyhole_core PUBLIC keyhole_scene Eigen3::Eigen PkgConfig:
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CRYPTO)
 add_dependencies(keyhole_core keyhole_version_info)
 
+# The console's session (one trial driven by the command language) and its stdin
+# transport: what `keyhole interactive` and `keyhole serve` share.
+add_library(keyhole_session STATIC console/session.cpp console/stdin.cpp)
+target_link_libraries(keyhole_session PUBLIC keyhole_core keyhole_console nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::CRYPTO)
+
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)
-target_link_libraries(keyhole PRIVATE keyhole_core keyhole_console CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyhole PRIVATE keyhole_core keyhole_session CLI11::CLI11 nlohmann_json::nlohmann_json)

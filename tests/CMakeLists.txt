@@ -34,6 +34,10 @@ add_test(NAME cli.video
 keyhole_test(test_orifice orifice/test_orifice.cpp)
 target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
+# the console's session (the stdin console's and keyhole serve's one implementation)
+keyhole_test(test_console console/test_session.cpp)
+target_link_libraries(test_console PRIVATE keyhole_session)
+
 add_test(NAME cli.interactive
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_interactive.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 

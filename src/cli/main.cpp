@@ -458,7 +458,7 @@ int cmd_interactive(const std::string& scene_path, const std::vector<std::string
   if (cfg->controller.type == ControllerType::external)
     throw ArgError("--trial: trial '" + cfg->name + "' has an external controller, whose commands come from a "
                    "program (see README, \"Python\"); the console drives wrist, tip or adaptive");
-  return cli::interactive(m, *cfg, std::cin, std::cout);
+  return cli::interactive(m, trial_name);
 }
 
 }  // namespace

@@ -328,7 +328,10 @@ bool Trial::sense() {
       return true;  // the state is valid: log it, then stop
     }
   }
-  if (metrics_.last_error() > divergence_) stop("tip error passed the divergence threshold");
+  // only a move has a target to diverge from: free and locked hold none (a hand may
+  // push the free arm anywhere)
+  if (mode_ == Mode::adjust && metrics_.last_error() > divergence_)
+    stop("tip error passed the divergence threshold");
   return true;
 }
 

@@ -73,4 +73,48 @@ lim='ulimit -v 1000000'
 if ldd "$KEYHOLE" 2>/dev/null | grep -q libasan; then lim=':'; fi
 head -c 64000000 /dev/zero | tr '\0' 'x' | ($lim; "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml") >"$WORK/out6" 2>&1
 check "endless line refused" grep -q '"error":"line longer than 4096 bytes"' "$WORK/out6"
+# free mode has no target and no divergence stop: a hand pushes the free arm 100 mm
+# away (the old console stopped here, against a target fixed at `mode free`)
+printf 'mode free\npush 0 0 2\nstep 500\nstep 500\n' | "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" >"$WORK/free" 2>&1
+check "free mode: no target" grep -q '"T_d":null' <(sed -n 2p "$WORK/free")
+check "free mode: pushed on, not stopped" grep -q '^{"ok":true,"command":"step","steps":500,"state":{"t":2.0,"mode":"free"' <(sed -n 5p "$WORK/free")
+check "free mode: no stop reason" test "$(grep -c stopped "$WORK/free")" -eq 0
+
+# after a stop run and step answer why and that reset restarts; reset does
+printf 'target 0.01 0 0\nrun 30\nrun 1\nstep\nreset\nstep 5\n' | "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" \
+  --trial tip --set metrics.divergence=0.02 --set 'controller.J_hat0=[[1,0,0],[0,1,0],[0,0,1]]' >"$WORK/stop" 2>&1
+check "diverging run: an error" grep -q '"ok":false,"command":"run","error":"the trial stopped at t = [0-9.]* s: tip error passed the divergence threshold' <(sed -n 3p "$WORK/stop")
+for n in 4 5; do
+  check "after the stop, line $n: why and reset" grep -q '"ok":false,.*divergence threshold; '"'"'reset'"'"' restarts it"' <(sed -n ${n}p "$WORK/stop")
+done
+check "reset restarts at t = 0" grep -q '"ok":true,"command":"reset".*"state":{"t":0.0,' <(sed -n 6p "$WORK/stop")
+check "the reset trial steps" grep -q '"ok":true,"command":"step","steps":5,"state":{"t":0.01,' <(sed -n 7p "$WORK/stop")
+
+# a pipe keeps its order: the lines after run wait for it, but a stop read while it
+# runs ends it; run ... every N streams state lines
+start=$(date +%s%N)
+(printf 'run 600\n'; sleep 0.5; printf 'stop\nstate\nrun 0.2 every 20\nquit\n') |
+  "$KEYHOLE" interactive "$SRC/scenes/paper/fig07.yaml" >"$WORK/pipe" 2>&1
+ms=$(( ($(date +%s%N) - start) / 1000000 ))
+check "stop ends a 600 s run ($ms ms)" test "$ms" -lt 10000
+check "the run says interrupted" grep -q '"ok":true,"command":"run","interrupted":true' <(sed -n 2p "$WORK/pipe")
+check "then stop, then state" test "$(sed -n '3p;4p' "$WORK/pipe" | grep -o '"command":"[a-z]*"' | tr '\n' ' ')" = '"command":"stop" "command":"state" '
+check "run every 20 steps: 5 state lines" test "$(grep -c '^{"event":"state","command":"run"' "$WORK/pipe")" -eq 5
+check "then its reply" grep -q '"ok":true,"command":"run","steps":100' <(sed -n 10p "$WORK/pipe")
+
+# a terminal (a pty through script): a prompt, text with units, help; a command
+# that changes the trial interrupts a run, a query does not
+if command -v script >/dev/null; then
+  (sleep 0.5; printf 'help\nrun 30\n'; sleep 1; printf 'state\n'; sleep 0.3; printf 'mode adjust\n'; sleep 0.3; printf 'quit\n'; sleep 0.3) |
+    timeout 20 script -qec "$KEYHOLE interactive $SRC/scenes/paper/fig07.yaml" /dev/null | tr -d '\r' >"$WORK/tty"
+  check "terminal: a prompt" grep -q '^keyhole> ' "$WORK/tty"
+  check "terminal: help lists the commands" grep -q '^  run SECONDS \[every STEPS\]$' "$WORK/tty"
+  check "terminal: units, not JSON" grep -q '^t 0.000 s  locked  e 0.000 mm  T 250.00 300.00 -300.00 mm' "$WORK/tty"
+  check "terminal: no JSON" test "$(grep -c '^{' "$WORK/tty")" -eq 0
+  check "terminal: mode interrupts the run" grep -q '^run interrupted after [0-9]* steps$' "$WORK/tty"
+  # state answered while the run went on (at about 1 s), before the interruption
+  check "terminal: state does not" test "$(grep -n '^t 1\.[0-9]* s' "$WORK/tty" | head -1 | cut -d: -f1)" -lt "$(grep -n '^run interrupted' "$WORK/tty" | cut -d: -f1)"
+else
+  echo "FAIL script (util-linux) not found: the terminal checks need it"; fail=1
+fi
 exit $fail
