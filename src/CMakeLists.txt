@@ -98,5 +98,13 @@ add_library(keyhole_session STATIC console/session.cpp console/stdin.cpp)
 target_link_libraries(keyhole_session PUBLIC keyhole_core keyhole_console nlohmann_json::nlohmann_json
   PRIVATE PkgConfig::CRYPTO)
 
+# `keyhole serve`: the session behind HTTP + WebSocket (Boost.Beast, header-only),
+# serving the page in web/
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)
+add_library(keyhole_serve STATIC serve/server.cpp)
+target_link_libraries(keyhole_serve PUBLIC keyhole_session PRIVATE Boost::headers Threads::Threads)
+target_compile_definitions(keyhole_serve PRIVATE KEYHOLE_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)
-target_link_libraries(keyhole PRIVATE keyhole_core keyhole_session CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyhole PRIVATE keyhole_core keyhole_session keyhole_serve CLI11::CLI11 nlohmann_json::nlohmann_json)

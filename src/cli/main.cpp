@@ -21,6 +21,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/interactive.hpp"
+#include "serve/server.hpp"
 #include "io/build_info.hpp"
 #include "io/execute.hpp"
 #include "io/merge.hpp"
@@ -461,6 +462,21 @@ int cmd_interactive(const std::string& scene_path, const std::vector<std::string
   return cli::interactive(m, trial_name);
 }
 
+int cmd_serve(const std::string& scene_path, const std::vector<std::string>& sets, const serve::ServeOptions& o) {
+  const Scene s = load_scene(scene_path, sets);
+  const auto m = sim::make_model(s);
+  const TrialConfig start = start_pose(s, "session");
+  const TrialConfig* cfg = o.trial.empty() ? &start : &named_trial(s, o.trial);
+  if (cfg->controller.type == ControllerType::external)
+    throw ArgError("--trial: trial '" + cfg->name + "' has an external controller, whose commands come from a "
+                   "program (see README, \"Python\"); the page drives wrist, tip or adaptive");
+  try {
+    return serve::serve(m, o, std::cout);
+  } catch (const serve::ServeArgumentError& e) {
+    throw ArgError(e.what());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -546,6 +562,18 @@ int main(int argc, char** argv) {
   inter->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
   inter->add_option("--trial", session_trial, "start from this trial's start pose and controller");
 
+  serve::ServeOptions serve_opt;
+  auto* srv = app.add_subcommand("serve", "the console in a browser: a local HTTP + WebSocket server and its page");
+  srv->add_option("scene", scene_path, "scene file (YAML)")->required();
+  srv->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
+  srv->add_option("--trial", serve_opt.trial, "start from this trial's start pose and controller");
+  srv->add_option("--port", serve_opt.port, "TCP port (0: a free one; the URL printed says which)")->capture_default_str();
+  srv->add_option("--host", serve_opt.host, "IP address to listen on (anything but loopback warns)")->capture_default_str();
+  srv->add_option("--speed", serve_opt.speed, "real-time factor, 0.01 to 100")->capture_default_str();
+  srv->add_option("--rate", serve_opt.rate_hz, "state messages per second, 30 to 60")->capture_default_str();
+  srv->add_option("--web-dir", serve_opt.web_dir, "the page's files (default: the source tree's web/)");
+  srv->add_option("--latency-log", serve_opt.latency_log, "write the state-to-screen latency figures here at exit (JSON)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -565,6 +593,7 @@ int main(int argc, char** argv) {
     if (*val) return cmd_validate(scene_path, sets, caps, print_resolved);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);
     if (*inter) return cmd_interactive(scene_path, sets, session_trial);
+    if (*srv) return cmd_serve(scene_path, sets, serve_opt);
     if (*exp) return cmd_export(scene_path, sets, export_format, export_out);
     if (*rend) {
       if (render_from) return cmd_render_clip(scene_path, sets, render_trial, *render_from, *render_to, render_out);

@@ -78,6 +78,7 @@ class Session {
   const TrialConfig& config() const { return cfg_; }
   bool paused() const { return paused_; }
   double speed() const { return speed_; }
+  void set_speed(double s) { speed_ = s; }  // real-time factor, [kMinSpeed, kMaxSpeed]
   // in adjust mode, the tip is within metrics.tolerance of its target
   bool converged() const;
   // free mode has no target
