@@ -94,3 +94,8 @@ add_dependencies(keyhole_core keyhole_version_info)
 
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)
 target_link_libraries(keyhole PRIVATE keyhole_core keyhole_console CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# The drawing data of `keyhole serve`'s page: the snapshot's frame as JSON.
+add_library(keyhole_view STATIC serve/view.cpp)
+target_include_directories(keyhole_view PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(keyhole_view PUBLIC keyhole_core PRIVATE keyhole_render)

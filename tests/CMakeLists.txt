@@ -113,3 +113,10 @@ if(KEYHOLE_HAVE_PYTHON)
   # the README's Python block runs the same way (under the sanitizers too)
   set_tests_properties(docs.readme PROPERTIES ENVIRONMENT "${KEYHOLE_PY_ENV}")
 endif()
+
+# the page's drawing data (serve/view.cpp) against the frames the snapshots draw
+keyhole_test(test_view serve/test_view.cpp)
+target_link_libraries(test_view PRIVATE keyhole_view nlohmann_json::nlohmann_json)
+# the same data written to files, without the server (developing the page)
+add_executable(keyhole_dump_view serve/dump_view.cpp)
+target_link_libraries(keyhole_dump_view PRIVATE keyhole_view)
