@@ -6,7 +6,8 @@
 # gives run.json its SHA-256; slurm-wlm and munge run the single-node Slurm test;
 # libmujoco-dev and liburdfdom-dev / -tools cross-check `keyhole export`;
 # python3-dev, pybind11-dev, numpy, pytest and matplotlib build and test the Python
-# package (for Debian's /usr/bin/python3).
+# package (for Debian's /usr/bin/python3); chromium, chromium-driver and
+# python3-selenium drive the page of `keyhole serve` in a real browser.
 set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -16,7 +17,8 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   libassimp-dev libpng-dev libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
   libmujoco-dev libqhull-dev liburdfdom-dev liburdfdom-tools python3 \
   python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib \
-  clang libclang-rt-14-dev libssl-dev slurm-wlm munge"
+  clang libclang-rt-14-dev libssl-dev slurm-wlm munge \
+  chromium chromium-driver python3-selenium"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
