@@ -617,8 +617,9 @@
   $('clear-trail').addEventListener('click', () => { if (world) { world.trail.n = 0; world.trail.g.setDrawRange(0, 0); dirty = true; } });
   $('home-view').addEventListener('click', () => { if (homeCamera) setCamera(homeCamera); });
   $('snapshot').addEventListener('click', () => send('snapshot', (r) => {
-    const data = r.png || r.image || r.data;
+    const data = r.png;
     if (!r.ok || !data) return;
+    lastSnapshot = data;
     const a = document.createElement('a');
     a.href = 'data:image/png;base64,' + data;
     a.download = (r.file || `keyhole_${state ? state.t.toFixed(2) : 0}s.png`).split('/').pop();
@@ -630,7 +631,8 @@
   window.addEventListener('resize', () => { dirty = true; });
 
   // ---- the loop: draw, then echo the frame drawn (the server's latency figure) ----
-  let frames = 0, fpsStart = performance.now();
+  let frames = 0, framesDrawn = 0, fpsStart = performance.now();
+  let lastSnapshot = null;
   function loop() {
     requestAnimationFrame(loop);
     resize();
@@ -639,6 +641,7 @@
       renderer.render(world.scene, camera);
       dirty = false;
       ++frames;
+      ++framesDrawn;
     }
     if (newFrame !== null && newFrame !== drawnFrame && ws && ws.readyState === WebSocket.OPEN) {
       drawnFrame = newFrame;
@@ -654,15 +657,35 @@
     }
   }
 
-  // what a test reads: the pixel a robot-frame point lands on (CSS px of the canvas)
+  // what a test reads (tests/serve/test_browser.py): where things are drawn, in CSS
+  // px of the canvas, the last messages, and a command's reply
   window.keyhole = {
     project(p) {
       const v = new THREE.Vector3(p[0], p[1], p[2]).project(camera);
       return [(v.x + 1) / 2 * canvas.clientWidth, (1 - v.y) / 2 * canvas.clientHeight];
     },
+    // the instance drawn frontmost at canvas pixel (x, y), or -1 (markers, lines: -1)
+    front(x, y) {
+      if (!world) return -1;
+      const ndc = new THREE.Vector2(2 * x / canvas.clientWidth - 1, 1 - 2 * y / canvas.clientHeight);
+      raycaster.setFromCamera(ndc, camera);
+      const hits = raycaster.intersectObjects(world.scene.children.filter((o) => o.isMesh), false);
+      return hits.length ? world.instances.indexOf(hits[0].object) : -1;
+    },
+    // a point `up` metres above the tip on the plane through it facing the camera
+    aboveTip(up) {
+      const tip = tipPosition(), n = new THREE.Vector3();
+      camera.getWorldDirection(n);
+      const u = camera.up.clone().addScaledVector(n, -camera.up.dot(n)).normalize();
+      return tip.addScaledVector(u, up).toArray();
+    },
+    command: (cmd) => new Promise((resolve) => send(cmd, resolve)),
     state: () => state,
+    hello: () => hello,
     scene: () => world && world.msg,
+    lastSnapshot: () => lastSnapshot,
     webgl: () => !!renderer,
+    framesDrawn: () => framesDrawn,
   };
 
   connect();

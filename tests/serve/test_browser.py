@@ -1,0 +1,277 @@
+#!/usr/bin/env python3
+"""The page of `keyhole serve` in a real browser (Debian's chromium, headless, driven by
+chromium-driver through selenium), against the real server.
+
+    test_browser.py KEYHOLE SOURCE_DIR [--measure SECONDS]
+
+Opens the page, clicks adjust, types a 10 mm displacement and presses Move, waits
+(bounded) for the page to show "converged" with the target where it was sent, then
+clicks in the view to set a target 5 mm above the tip and waits again. Then it pauses,
+takes the renderer's snapshot of that instant through the page's button, sizes the
+view to the snapshot and takes a screenshot of it, which must show the arm: not
+blank, and at the pixels where the page's own geometry puts the arm's links, the
+arm's colour, the colour the snapshot has there. With --measure it then streams for
+SECONDS and prints the server's state-to-screen latency (the page's echoes) and the
+page's frame rate. Exit 0 passed, 1 failed, 77 skipped (no browser installed).
+"""
+import base64
+import io
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+DRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
+
+try:
+    from PIL import Image
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+except ImportError as e:  # pragma: no cover - only where the packages are missing
+    print("test_browser: skipped: %s (install python3-selenium, python3-pil)" % e)
+    sys.exit(77)
+
+
+class Failure(Exception):
+    pass
+
+
+def check(cond, what):
+    if not cond:
+        raise Failure(what)
+
+
+def wait_for(what, pred, timeout):
+    """pred() until it is truthy, at most `timeout` s; its value"""
+    end = time.monotonic() + timeout
+    while True:
+        v = pred()
+        if v:
+            return v
+        if time.monotonic() > end:
+            raise Failure("timed out after %g s waiting for %s" % (timeout, what))
+        time.sleep(0.1)
+
+
+def start_server(keyhole, scene, log):
+    p = subprocess.Popen([keyhole, "serve", scene, "--port", "0"], stdin=subprocess.DEVNULL,
+                         stdout=subprocess.PIPE, stderr=log, text=True)
+    end = time.monotonic() + 30
+    for line in p.stdout:
+        m = re.search(r"(http://127\.0\.0\.1:\d+/\?token=[0-9a-f]+)", line)
+        if m:
+            return p, m.group(1)
+        if time.monotonic() > end:
+            break
+    p.kill()
+    raise Failure("keyhole serve printed no URL")
+
+
+def browser(profile):
+    o = webdriver.ChromeOptions()
+    o.binary_location = CHROMIUM
+    # no GPU here: WebGL through ANGLE's software rasteriser (SwiftShader)
+    for a in ["--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--use-gl=angle",
+              "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--window-size=1400,900",
+              "--force-device-scale-factor=1", "--user-data-dir=" + profile]:
+        o.add_argument(a)
+    o.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(DRIVER), options=o)
+
+
+def srgb_to_linear(c):
+    c = c / 255.0
+    return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+
+def js(d, code, *args):
+    return d.execute_script(code, *args)
+
+
+def state(d):
+    return js(d, "return window.keyhole && window.keyhole.state();")
+
+
+def dist(a, b):
+    return sum((x - y) ** 2 for x, y in zip(a, b)) ** 0.5
+
+
+def wait_converged_at(d, target, tol, timeout, what):
+    """the page shows converged with the trial's target at `target` (m, within tol)"""
+    def ok():
+        s = state(d)
+        el = d.find_element(By.ID, "status")
+        return (s and s["T_d"] and dist(s["T_d"], target) < tol and el.get_attribute("data-converged") == "true"
+                and el.text == "converged" and s)
+    return wait_for(what, ok, timeout)
+
+
+def run(keyhole, src, measure):
+    scene = os.path.join(src, "scenes/examples/minimal.yaml")
+    tmp = tempfile.mkdtemp(prefix="keyhole_browser_")
+    log = open(os.path.join(tmp, "serve.log"), "w")
+    server, url = start_server(keyhole, scene, log)
+    d = None
+    try:
+        d = browser(os.path.join(tmp, "profile"))
+        d.get(url)
+        wait_for("the page's first state and scene",
+                 lambda: js(d, "return !!(window.keyhole && keyhole.state() && keyhole.scene());"), 30)
+        check(js(d, "return keyhole.webgl();"), "the page has no WebGL")
+        wait_for("control of the trial", lambda: d.find_element(By.ID, "mode-adjust").is_enabled(), 10)
+
+        # adjust, then a 10 mm displacement typed into the page
+        d.find_element(By.ID, "mode-adjust").click()
+        wait_for("adjust mode", lambda: (state(d) or {}).get("mode") == "adjust", 10)
+        T0 = state(d)["T"]
+        for field, v in (("dx", "10"), ("dy", "0"), ("dz", "0")):
+            e = d.find_element(By.ID, field)
+            e.clear()
+            e.send_keys(v)
+        d.find_element(By.ID, "target-go").click()
+        target = [T0[0] + 0.010, T0[1], T0[2]]
+        s = wait_converged_at(d, target, 2e-4, 60, "converged at the typed 10 mm target")
+        check(dist(s["T"], target) < 1e-3, "converged but the tip is %g m from the target" % dist(s["T"], target))
+        print("test_browser: converged at t = %.2f s after a typed 10 mm move" % s["t"])
+
+        # a click in the view: the target 5 mm above the tip, on the plane facing the camera
+        above = js(d, "return keyhole.aboveTip(0.005);")
+        x, y = js(d, "return keyhole.project(arguments[0]);", above)
+        canvas = d.find_element(By.ID, "view")
+        w, h = canvas.size["width"], canvas.size["height"]
+        ActionChains(d).move_to_element_with_offset(canvas, x - w / 2, y - h / 2).click().perform()
+        # one CSS pixel is under 1 mm at this distance
+        s = wait_converged_at(d, above, 1.5e-3, 60, "converged at the target clicked in the view")
+        print("test_browser: converged at t = %.2f s at the clicked target (%.2f mm from where clicked)"
+              % (s["t"], 1e3 * dist(s["T_d"], above)))
+
+        # pause; the renderer's snapshot of this instant through the page's button
+        d.find_element(By.ID, "pause").click()
+        wait_for("paused", lambda: (state(d) or {}).get("paused") is True, 10)
+        d.find_element(By.ID, "snapshot").click()
+        png = wait_for("the snapshot", lambda: js(d, "return keyhole.lastSnapshot();"), 60)
+        snap = Image.open(io.BytesIO(base64.b64decode(png))).convert("RGB")
+        W, H = snap.size
+        # the view at the snapshot's size: the same camera, the same picture
+        js(d, "const c = document.getElementById('view'); c.style.width = arguments[0] + 'px';"
+              "c.style.height = arguments[1] + 'px';", W, H)
+        n0 = js(d, "return keyhole.framesDrawn();")
+        wait_for("the view redrawn", lambda: js(d, "return keyhole.framesDrawn();") >= n0 + 2, 20)
+        time.sleep(0.3)
+        shot = Image.open(io.BytesIO(canvas.screenshot_as_png)).convert("RGB")
+        shot.save(os.path.join(tmp, "page.png"))
+        snap.save(os.path.join(tmp, "snapshot.png"))
+        check(shot.size == (W, H), "the screenshot is %s, the snapshot %s" % (shot.size, snap.size))
+        sp, pp = shot.load(), snap.load()
+
+        # not blank: WebGL really drew (a blank canvas is the background alone)
+        bg = [round(255 * (12.92 * c if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055))
+              for c in js(d, "return keyhole.scene().background;")]
+        drawn = sum(1 for j in range(0, H, 4) for i in range(0, W, 4)
+                    if max(abs(a - b) for a, b in zip(sp[i, j], bg)) > 30)
+        total = len(range(0, H, 4)) * len(range(0, W, 4))
+        colours = len(set(shot.getdata()))
+        print("test_browser: %.0f %% of the view drawn over the background, %d colours" % (100.0 * drawn / total, colours))
+        check(drawn > 0.05 * total and colours > 200, "the view is blank (WebGL drew nothing)")
+
+        # where the page's geometry puts the arm's links (instances 0-2, in its interior)
+        arm = [c for c in js(d, "return keyhole.scene().instances.slice(0, 3).map(i => i.colour);")]
+        pts = js(d, """
+            const out = [];
+            for (let y = 6; y < arguments[1] - 6; y += 6)
+              for (let x = 6; x < arguments[0] - 6; x += 6) {
+                const k = keyhole.front(x, y);
+                if (k >= 0 && k < 3 && [[4, 0], [-4, 0], [0, 4], [0, -4]].every(([a, b]) => keyhole.front(x + a, y + b) === k))
+                  out.push([x, y, k]);
+              }
+            return out;""", W, H)
+        check(len(pts) >= 20, "the arm is not in view (%d points)" % len(pts))
+        like_arm = like_snapshot = lit = 0
+        for x, y, k in pts:
+            p = sp[x, y]
+            lin = [srgb_to_linear(c) for c in p]
+            ratio = [lin[c] / arm[k][c] for c in range(3)]
+            # the arm's colour under the snapshot's shading: its linear colour scaled
+            # (a specular highlight adds white: allow a little)
+            if max(ratio) - min(ratio) < 0.12 * max(ratio) + 0.02:
+                like_arm += 1
+            if max(abs(a - b) for a, b in zip(p, pp[x, y])) <= 24:
+                like_snapshot += 1
+            if max(abs(a - b) for a, b in zip(p, bg)) > 25:
+                lit += 1
+        n = len(pts)
+        print("test_browser: %d arm points: %d of the arm's colour, %d as in the snapshot, %d off the background"
+              % (n, like_arm, like_snapshot, lit))
+        check(like_arm >= 0.9 * n, "the arm's points are not of its colour")
+        check(like_snapshot >= 0.85 * n, "the arm's points differ from the snapshot")
+        check(lit >= 0.6 * n, "the arm's points are the background's")
+
+        if measure > 0:
+            measure_latency(d, measure)
+        errors = [e for e in d.get_log("browser") if e["level"] == "SEVERE"]
+        check(not errors, "the page logged errors: %s" % errors)
+        print("test_browser: passed (pictures in %s)" % tmp)
+    except Failure:
+        if d:
+            try:
+                d.save_screenshot(os.path.join(tmp, "failure.png"))
+                print("test_browser: page log:", d.get_log("browser"))
+            except Exception:
+                pass
+        log.flush()
+        print("test_browser: server log (%s):\n%s" % (log.name, open(log.name).read()[-4000:]))
+        raise
+    finally:
+        if d:
+            d.quit()
+        server.terminate()
+        try:
+            server.wait(10)
+        except subprocess.TimeoutExpired:
+            server.kill()
+
+
+def measure_latency(d, seconds):
+    d.find_element(By.ID, "pause").click()  # resume
+    wait_for("running", lambda: (state(d) or {}).get("paused") is False, 10)
+    js(d, "const c = document.getElementById('view'); c.style.width = ''; c.style.height = '';")
+    f0, t0 = js(d, "return keyhole.framesDrawn();"), time.monotonic()
+    time.sleep(seconds)
+    fps = (js(d, "return keyhole.framesDrawn();") - f0) / (time.monotonic() - t0)
+    size = js(d, "const c = document.getElementById('view'); return [c.width, c.height];")
+    reply = d.execute_async_script("const done = arguments[arguments.length - 1];"
+                                   "keyhole.command('stats').then(done);")
+    print("test_browser: page %dx%d at %.1f frames/s; stats: %s" % (size[0], size[1], fps,
+                                                                     json.dumps(reply.get("stats"))))
+
+
+def main():
+    args = sys.argv[1:]
+    measure = 0.0
+    if "--measure" in args:
+        i = args.index("--measure")
+        measure = float(args[i + 1])
+        del args[i:i + 2]
+    if len(args) != 2:
+        print(__doc__)
+        return 2
+    if not (os.access(CHROMIUM, os.X_OK) and os.access(DRIVER, os.X_OK)):
+        print("test_browser: skipped: no chromium / chromedriver (install chromium, chromium-driver)")
+        return 77
+    try:
+        run(args[0], args[1], measure)
+    except Failure as e:
+        print("test_browser: FAILED: %s" % e)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
