@@ -257,14 +257,17 @@
       n.g.attributes.position.needsUpdate = true;
       n.g.attributes.colour.needsUpdate = true;
     }
+    // no target in free mode: hide its marker and its cross (the last lines but the
+    // two of W's cross, as render::build_frame draws them)
+    const hasTarget = state.T_d !== null && state.T_d !== undefined;
     if (v.lines.length === w.linePos.length) {
       w.linePos.set(v.lines);
+      const nl = w.linePos.length / 6;
+      if (!hasTarget && nl >= 5) w.linePos.fill(0, 6 * (nl - 5), 6 * (nl - 2));
       w.lg.attributes.position.needsUpdate = true;
     }
     const m = v.markers, nm = w.markers.length;
     w.markers.forEach((o, k) => o.position.set(m[3 * k], m[3 * k + 1], m[3 * k + 2]));
-    // no target in free mode: hide its marker and cross
-    const hasTarget = state.T_d !== null && state.T_d !== undefined;
     if (nm >= 3) w.markers[nm - 3].visible = hasTarget;
     const tip = w.markers[nm - 1].position;
     addTrail(w, tip.x, tip.y, tip.z);
@@ -509,31 +512,36 @@
     if (!state) return null;
     return new THREE.Vector3(state.T[0], state.T[1], state.T[2]);
   }
-  // where the pointer's ray meets the plane through the tip facing the camera
-  function onTipPlane(ev) {
-    const tip = tipPosition();
-    if (!tip) return null;
+  // where the pointer's ray meets the plane through `at` (default: the tip) facing
+  // the camera
+  function onTipPlane(ev, at) {
+    const through = at || tipPosition();
+    if (!through) return null;
     const n = new THREE.Vector3();
     camera.getWorldDirection(n);
-    const plane = new THREE.Plane().setFromNormalAndCoplanarPoint(n, tip);
+    const plane = new THREE.Plane().setFromNormalAndCoplanarPoint(n, through);
     const p = new THREE.Vector3();
     return ray(ev).intersectPlane(plane, p) ? p : null;
   }
-  const kHandStiffness = 200;  // N/m: the pointer 10 mm from the tip pulls with 2 N
+  const kHandStiffness = 200;  // N/m: the pointer 10 mm from where it took hold pulls with 2 N
   const kHandMax = 20;         // N
   let drag = null;  // {kind: 'push'|'target', x0, y0, moved}
   let lastPush = 0;
 
-  function hitsProbe(ev) {
-    if (!world) return false;
-    const probe = world.instances[6];
-    return probe && ray(ev) && raycaster.intersectObject(probe).length > 0;
+  // where the pointer touches the probe, or null
+  function probePoint(ev) {
+    if (!world || !world.instances[6]) return null;
+    ray(ev);
+    const hits = raycaster.intersectObject(world.instances[6]);
+    return hits.length ? hits[0].point : null;
   }
 
   canvas.addEventListener('pointerdown', (ev) => {
     if (ev.button !== 0 || !state || !haveControl) return;
-    if (state.mode === 'free' && (hitsProbe(ev) || ev.shiftKey)) {
-      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false };
+    const grab = state.mode === 'free' ? (probePoint(ev) || (ev.shiftKey ? onTipPlane(ev) : null)) : null;
+    if (grab) {
+      // the hand pulls from where it took hold of the probe
+      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false, grab };
       if (controls) controls.enabled = false;
       canvas.setPointerCapture(ev.pointerId);
     } else if (state.mode === 'adjust') {
@@ -546,9 +554,9 @@
     if (!drag) return;
     if (Math.hypot(ev.clientX - drag.x0, ev.clientY - drag.y0) > 4) drag.moved = true;
     if (drag.kind === 'push') {
-      const p = onTipPlane(ev), tip = tipPosition();
+      const p = onTipPlane(ev, drag.grab), tip = tipPosition();
       if (!p) return;
-      const F = p.clone().sub(tip).multiplyScalar(kHandStiffness);
+      const F = p.clone().sub(drag.grab).multiplyScalar(kHandStiffness);
       if (F.length() > kHandMax) F.setLength(kHandMax);
       showArrow(tip, F);
       const now = performance.now();
