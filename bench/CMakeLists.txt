@@ -6,7 +6,7 @@ list(REMOVE_ITEM KEYHOLE_BENCH_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/bench_render.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/bench_python.cpp)
 add_executable(keyhole_bench ${KEYHOLE_BENCH_SOURCES})
-target_link_libraries(keyhole_bench PRIVATE keyhole_core benchmark::benchmark)
+target_link_libraries(keyhole_bench PRIVATE keyhole_core keyhole_view benchmark::benchmark)
 
 # The Python package's overhead (BM_python_*): an embedded interpreter imports the
 # package from the build tree.

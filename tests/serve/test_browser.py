@@ -2,7 +2,7 @@
 """The page of `keyhole serve` in a real browser (Debian's chromium, headless, driven by
 chromium-driver through selenium), against the real server.
 
-    test_browser.py KEYHOLE SOURCE_DIR [--measure SECONDS]
+    test_browser.py KEYHOLE SOURCE_DIR [--scene SCENE] [--measure SECONDS]
 
 Opens the page, clicks adjust, types a 10 mm displacement and presses Move, waits
 (bounded) for the page to show "converged" with the target where it was sent, then
@@ -12,7 +12,8 @@ view to the snapshot and takes a screenshot of it, which must show the arm: not
 blank, and at the pixels where the page's own geometry puts the arm's links, the
 arm's colour, the colour the snapshot has there. With --measure it then streams for
 SECONDS and prints the server's state-to-screen latency (the page's echoes) and the
-page's frame rate. Exit 0 passed, 1 failed, 77 skipped (no browser installed).
+page's frame rate. The scene is scenes/examples/minimal.yaml unless --scene names
+another. Exit 0 passed, 1 failed, 77 skipped (no browser installed).
 """
 import base64
 import io
@@ -113,8 +114,8 @@ def wait_converged_at(d, target, tol, timeout, what):
     return wait_for(what, ok, timeout)
 
 
-def run(keyhole, src, measure):
-    scene = os.path.join(src, "scenes/examples/minimal.yaml")
+def run(keyhole, src, scene, measure):
+    scene = scene or os.path.join(src, "scenes/examples/minimal.yaml")
     tmp = tempfile.mkdtemp(prefix="keyhole_browser_")
     log = open(os.path.join(tmp, "serve.log"), "w")
     server, url = start_server(keyhole, scene, log)
@@ -254,11 +255,12 @@ def measure_latency(d, seconds):
 
 def main():
     args = sys.argv[1:]
-    measure = 0.0
-    if "--measure" in args:
-        i = args.index("--measure")
-        measure = float(args[i + 1])
-        del args[i:i + 2]
+    opts = {"--measure": "0", "--scene": ""}
+    for k in opts:
+        if k in args:
+            i = args.index(k)
+            opts[k] = args[i + 1]
+            del args[i:i + 2]
     if len(args) != 2:
         print(__doc__)
         return 2
@@ -266,7 +268,7 @@ def main():
         print("test_browser: skipped: no chromium / chromedriver (install chromium, chromium-driver)")
         return 77
     try:
-        run(args[0], args[1], measure)
+        run(args[0], args[1], opts["--scene"], float(opts["--measure"]))
     except Failure as e:
         print("test_browser: FAILED: %s" % e)
         return 1
