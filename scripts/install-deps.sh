@@ -8,7 +8,8 @@
 # python3-dev, pybind11-dev, numpy, pytest and matplotlib build and test the Python
 # package (for Debian's /usr/bin/python3); chromium, chromium-driver and
 # python3-selenium drive the page of `keyhole serve` in a real browser, python3-pil
-# reads its screenshots.
+# reads its screenshots; libboost-dev (Beast, Asio) serves it, libjs-three is its
+# three.js, python3-websockets tests its protocol.
 set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -19,7 +20,8 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   libmujoco-dev libqhull-dev liburdfdom-dev liburdfdom-tools python3 \
   python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib \
   clang libclang-rt-14-dev libssl-dev slurm-wlm munge \
-  chromium chromium-driver python3-selenium python3-pil"
+  chromium chromium-driver python3-selenium python3-pil \
+  libboost-dev libjs-three python3-websockets"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -25,8 +25,9 @@ cmake --build build-asan -j "$jobs"
 # the sanitizers they alone would take tens of minutes, and the single foam trials of
 # the orifice tests run the same code there. So does the real Slurm test (slurm.*,
 # label slurm): its daemons are Debian's, and the keyhole it drives is the Release one.
+# So do the timing tests of `keyhole serve` (label release: the state rate, the browser).
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Experiment|slurm)\.' -LE slurm
+  ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Experiment|slurm)\.' -LE '^(slurm|release)$'
 python_tests_ran build-asan
 
 # Fuzzers (tests/fuzz): a fixed seed and run count (about 30 s each on a 2-core

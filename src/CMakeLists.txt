@@ -103,7 +103,7 @@ target_link_libraries(keyhole_session PUBLIC keyhole_core keyhole_console nlohma
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
 add_library(keyhole_serve STATIC serve/server.cpp)
-target_link_libraries(keyhole_serve PUBLIC keyhole_session PRIVATE Boost::headers Threads::Threads)
+target_link_libraries(keyhole_serve PUBLIC keyhole_session PRIVATE keyhole_view Boost::headers Threads::Threads)
 target_compile_definitions(keyhole_serve PRIVATE KEYHOLE_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)

@@ -124,3 +124,16 @@ target_link_libraries(test_view PRIVATE keyhole_view nlohmann_json::nlohmann_jso
 # the same data written to files, without the server (developing the page)
 add_executable(keyhole_dump_view serve/dump_view.cpp)
 target_link_libraries(keyhole_dump_view PRIVATE keyhole_view)
+
+# keyhole serve over a real WebSocket client (Debian's python3-websockets, Debian's
+# interpreter): token, Origin, hello/scene/state, convergence, malformed and 10 MB
+# messages, watchers and control, SIGINT. The state rate over 5 s is a timing test:
+# Release pass only (label release, which scripts/test.sh leaves out of the sanitizer
+# pass), run alone.
+add_test(NAME serve.protocol
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_protocol.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+set_tests_properties(serve.protocol PROPERTIES TIMEOUT 180 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+add_test(NAME serve.rate
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_protocol.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} rate)
+set_tests_properties(serve.rate PROPERTIES LABELS release RUN_SERIAL TRUE TIMEOUT 60
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")

@@ -29,6 +29,7 @@
 
 #include "console/session.hpp"
 #include "console/stdin.hpp"
+#include "serve/view.hpp"
 
 #ifndef KEYHOLE_WEB_DIR
 #define KEYHOLE_WEB_DIR "web"
@@ -214,10 +215,12 @@ class Server {
   void handle_message(int caller, const std::string& text, Clock::time_point at, std::vector<console::Event>& events);
   void route(std::vector<console::Event>& events);
   void send(int caller, const Json& msg, bool droppable = false);
-  void broadcast(const Json& msg, bool droppable);
+  void send_raw(int caller, std::string msg, bool droppable);
+  void broadcast(std::string msg, bool droppable);
+  void broadcast(const Json& msg, bool droppable) { broadcast(dump(msg), droppable); }
   Json hello(int caller) const;
-  Json scene_message() const;
-  Json state_message();
+  std::string scene_message() const;
+  std::string state_message();
   Json latency_json() const;
   void stdin_loop();
   void request_stop() {
@@ -488,15 +491,19 @@ Json Server::hello(int caller) const {
   return j;
 }
 
-Json Server::scene_message() const {
-  Json j;
-  j["type"] = "scene";
-  j["name"] = model_->scene.name;
-  j["trial"] = session_.trial_name();
-  return j;
+std::string Server::scene_message() const {
+  // the page's static drawing data (meshes, the network's topology, the camera)
+  try {
+    return serve::scene_json(session_.trial());
+  } catch (const std::exception& e) {
+    Json j;
+    j["type"] = "scene";
+    j["error"] = e.what();
+    return dump(j);
+  }
 }
 
-Json Server::state_message() {
+std::string Server::state_message() {
   const sim::Trial& t = session_.trial();
   Json j;
   j["type"] = "state";
@@ -525,7 +532,12 @@ Json Server::state_message() {
   Json q = Json::array();
   for (int i = 0; i < 6; ++i) q.push_back(t.joints()[i]);
   j["q"] = q;
-  return j;
+  // the page's drawing data for this instant, after the state's own fields
+  std::string out = dump(j);
+  out.back() = ',';
+  serve::append_view(t, out);
+  out += '}';
+  return out;
 }
 
 Json Server::latency_json() const {
@@ -551,7 +563,11 @@ void Server::send(int caller, const Json& msg, bool droppable) {
     out_ << (stdin_terminal_ ? console::text_line(msg) : dump(msg)) << "\n" << std::flush;
     return;
   }
-  auto s = std::make_shared<const std::string>(dump(msg));
+  send_raw(caller, dump(msg), droppable);
+}
+
+void Server::send_raw(int caller, std::string msg, bool droppable) {
+  auto s = std::make_shared<const std::string>(std::move(msg));
   asio::post(ioc_, [this, caller, s, droppable] {
     auto it = clients_.find(caller);
     if (it == clients_.end()) return;
@@ -559,8 +575,8 @@ void Server::send(int caller, const Json& msg, bool droppable) {
   });
 }
 
-void Server::broadcast(const Json& msg, bool droppable) {
-  auto s = std::make_shared<const std::string>(dump(msg));
+void Server::broadcast(std::string msg, bool droppable) {
+  auto s = std::make_shared<const std::string>(std::move(msg));
   asio::post(ioc_, [this, s, droppable] {
     for (auto& [id, w] : clients_)
       if (auto ws = w.lock()) ws->send(s, droppable);
@@ -591,7 +607,7 @@ void Server::handle(const Incoming& m, std::vector<console::Event>& events) {
       pages_[m.caller] = true;
       if (controller_ < 0) controller_ = m.caller;
       send(m.caller, hello(m.caller));
-      send(m.caller, scene_message());
+      send_raw(m.caller, scene_message(), false);
       break;
     }
     case Incoming::close: {
@@ -717,10 +733,12 @@ void Server::sim_loop() {
       broadcast(scene_message(), false);
     }
     if (Clock::now() >= next_frame) {
-      const Json s = state_message();
-      sent_.emplace_back(frame_, Clock::now());
-      if (sent_.size() > kSentFrames) sent_.pop_front();
-      if (!pages_.empty()) broadcast(s, true);
+      if (!pages_.empty()) {
+        std::string s = state_message();
+        sent_.emplace_back(frame_, Clock::now());
+        if (sent_.size() > kSentFrames) sent_.pop_front();
+        broadcast(std::move(s), true);
+      }
       next_frame += period;
       if (next_frame < Clock::now()) next_frame = Clock::now() + period;  // fell behind: no burst
     }
