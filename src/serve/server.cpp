@@ -394,7 +394,13 @@ void Server::start() {
 
 void Server::accept() {
   acceptor_.async_accept(asio::make_strand(ioc_), [this](beast::error_code ec, tcp::socket s) {
-    if (!ec) std::make_shared<HttpSession>(std::move(s), *this)->run();
+    if (!ec) {
+      // small messages both ways: Nagle's algorithm would hold each for the peer's
+      // delayed ACK (40 ms)
+      beast::error_code ignored;
+      s.set_option(tcp::no_delay(true), ignored);
+      std::make_shared<HttpSession>(std::move(s), *this)->run();
+    }
     if (acceptor_.is_open()) accept();
   });
 }
@@ -739,8 +745,10 @@ void Server::sim_loop() {
         if (sent_.size() > kSentFrames) sent_.pop_front();
         broadcast(std::move(s), true);
       }
+      // late wake-ups are made up on the next frames, so the mean rate holds; a long
+      // stall (over 0.1 s) is not replayed as a burst
       next_frame += period;
-      if (next_frame < Clock::now()) next_frame = Clock::now() + period;  // fell behind: no burst
+      if (Clock::now() - next_frame > std::chrono::milliseconds(100)) next_frame = Clock::now() + period;
     }
   }
 }
