@@ -203,6 +203,12 @@ async def protocol(p, base, token):
     check("the server still accepts pages", hello_d["type"] == "hello")
     await d.ws.close()
 
+    # a snapshot: the renderer's PNG in the reply, or an error that says it is unavailable
+    r = await a.cmd(17, "snapshot")
+    check("snapshot: a PNG or 'rendering unavailable'",
+          (r["ok"] is True and r["png"].startswith("iVBORw0KGgo")) or
+          (r["ok"] is False and "rendering unavailable" in r["error"]), {k: str(v)[:80] for k, v in r.items()})
+
     # the stdin console drives the same session
     p.stdin.write("state\n")
     p.stdin.flush()
@@ -286,13 +292,15 @@ def main():
     p, base, token = start()
     try:
         asyncio.run(protocol(p, base, token) if MODE == "protocol" else rate(base, token))
-        check("still running before SIGINT", p.poll() is None, p.poll())
-        p.send_signal(signal.SIGINT)
+        # the protocol test stops the server with SIGINT, the rate test with SIGTERM
+        sig = signal.SIGINT if MODE == "protocol" else signal.SIGTERM
+        check("still running before the signal", p.poll() is None, p.poll())
+        p.send_signal(sig)
         try:
             rc = p.wait(15)
         except subprocess.TimeoutExpired:
             rc = None
-        check("SIGINT: exit 0", rc == 0, rc)
+        check("%s: exit 0" % sig.name, rc == 0, rc)
         rest = p.stdout.read()
         check("a closing line with the latency", "keyhole serve: stopped at" in rest and
               ("latency median" in rest or MODE == "rate"), rest)
