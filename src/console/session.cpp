@@ -155,9 +155,8 @@ Json Session::stats_json() const {
   // simulated seconds per wall second while the clock ran (1 = real time at speed 1)
   j["real_time_factor"] = wall_running_ > 0 ? sim_running_ / wall_running_ : 0.0;
   // wall seconds of computing per simulated second: below 1, the machine keeps up
-  j["compute_per_sim_s"] = sim_running_ > 0 || steps_total_ > 0
-                               ? compute_ / (static_cast<double>(steps_total_) * model_->scene.dt)
-                               : 0.0;
+  j["compute_per_sim_s"] =
+      steps_total_ > 0 ? compute_ / (static_cast<double>(steps_total_) * model_->scene.dt) : 0.0;
   return j;
 }
 

@@ -52,6 +52,7 @@ constexpr std::size_t kMaxFileBytes = 32 * 1024 * 1024;
 constexpr std::size_t kQueuedStates = 8;  // a slow page skips states beyond this backlog
 constexpr std::size_t kSentFrames = 1024;  // frames whose send time an echo can match
 constexpr std::size_t kMaxLatencySamples = 1'000'000;
+constexpr int kMaxPending = 16;  // a page's messages read but not yet handled: then it waits
 
 // 32 hex digits from the system's random source
 std::string make_token() {
@@ -152,6 +153,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   WsSession(tcp::socket&& s, Server& server, int id) : ws_(std::move(s)), server_(server), id_(id) {}
   void run(http::request<http::string_body> req);
   void send(std::shared_ptr<const std::string> msg, bool droppable);
+  // the simulation handled one of this page's messages
+  void handled();
   int id() const { return id_; }
 
  private:
@@ -163,6 +166,9 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   beast::flat_buffer buffer_;
   std::deque<std::pair<std::shared_ptr<const std::string>, bool>> queue_;
   bool open_ = false;
+  // a page that sends faster than the simulation handles waits (TCP backpressure)
+  int pending_ = 0;
+  bool held_ = false;
 };
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
@@ -207,6 +213,7 @@ class Server {
   void opened(const std::shared_ptr<WsSession>& s);
   void closed(int id);
   void push(Incoming m);  // to the simulation (any thread)
+  void handled(int caller);  // the simulation is done with one of caller's messages
 
  private:
   // ---- the simulation thread ----
@@ -235,7 +242,9 @@ class Server {
   std::filesystem::path web_dir_, three_dir_;
   asio::io_context ioc_{1};
   tcp::acceptor acceptor_{ioc_};
-  std::unordered_map<int, std::weak_ptr<WsSession>> clients_;  // io thread only
+  // io thread only; owned here too, as a page held back (backpressure) has no read
+  // pending to keep it alive
+  std::unordered_map<int, std::shared_ptr<WsSession>> clients_;
   int next_id_ = 1;                                             // io thread only
 
   std::mutex mu_;
@@ -257,7 +266,7 @@ class Server {
 
 void WsSession::run(http::request<http::string_body> req) {
   ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
-  ws_.read_message_max(kMaxMessageBytes);
+  ws_.read_message_max(0);  // read() counts the bytes itself
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(http::field::server, "keyhole"); }));
   ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
@@ -269,13 +278,23 @@ void WsSession::run(http::request<http::string_body> req) {
 }
 
 void WsSession::read() {
-  ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+  // in pieces, counted here: a message over the limit is refused with a close of our
+  // own (1009), which drains the rest before the socket closes, so the page sees why
+  // (Beast's own limit tears the socket down with the rest unread: a reset)
+  ws_.async_read_some(buffer_, 16 * 1024, [self = shared_from_this()](beast::error_code ec, std::size_t) {
     if (ec) {
-      // a message over the limit: Beast has sent the close frame (1009, too big)
       self->open_ = false;
       self->server_.closed(self->id_);
       return;
     }
+    if (self->buffer_.size() > kMaxMessageBytes) {
+      self->open_ = false;
+      self->buffer_.consume(self->buffer_.size());
+      self->ws_.async_close(websocket::close_reason(websocket::close_code::too_big, "message too big"),
+                            [self](beast::error_code) { self->server_.closed(self->id_); });
+      return;
+    }
+    if (!self->ws_.is_message_done()) return self->read();
     Incoming m;
     m.kind = self->ws_.got_text() ? Incoming::message : Incoming::binary;
     m.caller = self->id_;
@@ -283,8 +302,17 @@ void WsSession::read() {
     m.at = Clock::now();
     self->buffer_.consume(self->buffer_.size());
     self->server_.push(std::move(m));
-    self->read();
+    if (++self->pending_ < kMaxPending) self->read();
+    else self->held_ = true;
   });
+}
+
+void WsSession::handled() {
+  --pending_;
+  if (held_ && open_ && pending_ < kMaxPending) {
+    held_ = false;
+    read();
+  }
 }
 
 void WsSession::send(std::shared_ptr<const std::string> msg, bool droppable) {
@@ -306,6 +334,7 @@ void WsSession::write() {
       return;
     }
     self->queue_.pop_front();
+    if (!self->open_) self->queue_.clear();
     if (!self->queue_.empty()) self->write();
   });
 }
@@ -471,6 +500,14 @@ void Server::closed(int id) {
   push({Incoming::close, id, {}, Clock::now()});
 }
 
+void Server::handled(int caller) {
+  asio::post(ioc_, [this, caller] {
+    auto it = clients_.find(caller);
+    if (it == clients_.end()) return;
+    it->second->handled();
+  });
+}
+
 void Server::push(Incoming m) {
   {
     std::lock_guard<std::mutex> lk(mu_);
@@ -577,15 +614,14 @@ void Server::send_raw(int caller, std::string msg, bool droppable) {
   asio::post(ioc_, [this, caller, s, droppable] {
     auto it = clients_.find(caller);
     if (it == clients_.end()) return;
-    if (auto ws = it->second.lock()) ws->send(s, droppable);
+    it->second->send(s, droppable);
   });
 }
 
 void Server::broadcast(std::string msg, bool droppable) {
   auto s = std::make_shared<const std::string>(std::move(msg));
   asio::post(ioc_, [this, s, droppable] {
-    for (auto& [id, w] : clients_)
-      if (auto ws = w.lock()) ws->send(s, droppable);
+    for (auto& [id, ws] : clients_) ws->send(s, droppable);
   });
 }
 
@@ -641,6 +677,7 @@ void Server::handle(const Incoming& m, std::vector<console::Event>& events) {
     }
     case Incoming::message: handle_message(m.caller, m.text, m.at, events); break;
   }
+  if (m.kind == Incoming::message || m.kind == Incoming::binary) handled(m.caller);
 }
 
 void Server::handle_message(int caller, const std::string& text, Clock::time_point at,

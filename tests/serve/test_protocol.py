@@ -177,6 +177,16 @@ async def protocol(p, base, token):
     r = await a.reply()
     check("a binary message: an error reply", r["ok"] is False and "binary" in r["error"], r)
     check("the trial is untouched", a.state["mode"] == "locked" and a.state["stopped"] is None, a.state)
+    # a flood: the page waits (backpressure), nothing is lost, the order holds
+    for i in range(500):
+        await a.ws.send(json.dumps({"id": 1000 + i, "cmd": "state"}))
+    got = []
+    try:
+        for _ in range(500):
+            got.append((await a.reply(30))["id"])
+    except asyncio.TimeoutError:
+        pass
+    check("500 messages at once: 500 replies, in order", got == list(range(1000, 1500)), got[-3:])
 
     # a second page watches: it reads, it cannot command
     b, hello_b, _ = await connect(base, token)
@@ -195,7 +205,8 @@ async def protocol(p, base, token):
         await asyncio.wait_for(c.task, 10)
     except websockets.exceptions.ConnectionClosed:
         pass
-    check("a 10 MB message is refused (close 1009)", c.ws.close_code == 1009, c.ws.close_code)
+    check("a 10 MB message is refused (close 1009)", c.ws.close_code == 1009 and c.ws.close_reason == "message too big",
+          (c.ws.close_code, c.ws.close_reason))
     f0 = a.state["frame"]
     await asyncio.sleep(0.3)
     check("the others still stream after it", a.state["frame"] > f0)
@@ -260,8 +271,12 @@ async def protocol(p, base, token):
     check("and commands", r["ok"] is True and r["state"]["mode"] == "locked", r)
     r = await b.cmd(6, "reset")
     check("reset restarts", r["ok"] is True and r["state"]["t"] < 0.5, r)
-    await asyncio.sleep(0.3)
-    check("the scene is sent again after reset", any(m["type"] == "scene" for m in b.others), b.others)
+    for _ in range(200):
+        if any(m["type"] == "scene" for m in b.others):
+            break
+        await asyncio.sleep(0.05)
+    check("the scene is sent again after reset", any(m["type"] == "scene" for m in b.others),
+          [m["type"] for m in b.others])
     await b.ws.close()
 
 
