@@ -313,7 +313,7 @@ void Session::execute(int caller, Right right, const Json& id, const Command& c,
     }
     case K::snapshot: {
       try {
-        r.update(snapshot(c, caller));
+        r.update(snapshot(c));
       } catch (const std::exception& e) {
         return reply(error(w, e.what()));
       }
@@ -325,7 +325,7 @@ void Session::execute(int caller, Right right, const Json& id, const Command& c,
   reply(std::move(r));
 }
 
-Json Session::snapshot(const Command& c, int /*caller*/) {
+Json Session::snapshot(const Command& c) {
   if (!renderer_) renderer_ = io::require_renderer();
   const sim::WorldModel& model = *model_;
   const sim::Capture cap = trial_->capture_now();

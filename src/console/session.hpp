@@ -116,7 +116,7 @@ class Session {
   void end_job(std::vector<Event>& out, bool interrupted);
   void drain(std::vector<Event>& out);
   std::string stopped_error() const;
-  Json snapshot(const Command& c, int caller);
+  Json snapshot(const Command& c);
 
   std::shared_ptr<const sim::WorldModel> model_;
   std::string trial_name_;
