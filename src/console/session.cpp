@@ -240,7 +240,10 @@ void Session::execute(int caller, Right right, const Json& id, const Command& c,
       break;
     case K::speed: speed_ = c.speed; break;
     case K::mode:
-      trial_->set_mode(c.name == "free" ? Mode::free : c.name == "locked" ? Mode::locked : Mode::adjust);
+      // adjust entered from another mode targets the tip where it is: the target kept
+      // from before (where free mode began, say) may be far from a tip pushed since
+      if (c.name == "adjust" && t.mode() != Mode::adjust) trial_->command(Vec3::Zero());
+      else trial_->set_mode(c.name == "free" ? Mode::free : c.name == "locked" ? Mode::locked : Mode::adjust);
       break;
     case K::move:
     case K::target: {

@@ -46,6 +46,21 @@ TEST(Session, FreeModeHasNoTargetAndNoDivergence) {
   EXPECT_DOUBLE_EQ(s.trial().time(), 2.0);
 }
 
+TEST(Session, AdjustAfterFreeTargetsTheTipWhereItIs) {
+  // the arm pushed 100 mm in free mode, then adjust: the target is the tip there, not
+  // where free mode began (which would be past the divergence threshold at once)
+  Session s(model(), "tip", true);
+  run(s, "mode free");
+  run(s, "push 0 0 2");
+  run(s, "step 500");
+  run(s, "push 0 0 0");
+  const Json r = last(run(s, "mode adjust"));
+  EXPECT_LT(r.at("state").at("e_mm").get<double>(), 1e-9);
+  const Json after = last(run(s, "step 500"));
+  EXPECT_TRUE(after.at("ok").get<bool>()) << after.dump();
+  EXPECT_FALSE(s.trial().done());
+}
+
 TEST(Session, DivergenceInAdjustAgainstTheCurrentTarget) {
   // fig09's lesson: the tip law with J_hat = I on J = diag(-0.5, 1, -0.5) runs away;
   // in adjust the trial stops, and says why
