@@ -91,6 +91,8 @@ Session::Session(std::shared_ptr<const sim::WorldModel> model, const std::string
 
 Session::~Session() = default;
 
+void Session::end_renderer() { renderer_.reset(); }
+
 std::vector<std::string> Session::trial_names() const {
   std::vector<std::string> names{"session"};
   for (const auto& t : model_->scene.trials)

@@ -70,6 +70,9 @@ class Session {
   // a job runs or lines wait for it
   bool waiting() const { return busy() || !queue_.empty(); }
   bool quit() const { return quit_; }
+  // Ends the renderer (started by the first snapshot) on the calling thread: its GL
+  // context is current on the thread that made the snapshots, which must end it.
+  void end_renderer();
 
   const sim::Trial& trial() const { return *trial_; }
   const sim::WorldModel& model() const { return *model_; }

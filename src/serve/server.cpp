@@ -245,6 +245,9 @@ class Server {
   // io thread only; owned here too, as a page held back (backpressure) has no read
   // pending to keep it alive
   std::unordered_map<int, std::shared_ptr<WsSession>> clients_;
+  // accepted, not yet greeted: they join clients_ when the simulation sends hello, so
+  // that no state reaches a page before its hello
+  std::unordered_map<int, std::shared_ptr<WsSession>> joining_;
   int next_id_ = 1;                                             // io thread only
 
   std::mutex mu_;
@@ -491,12 +494,13 @@ void Server::upgrade(tcp::socket&& s, http::request<http::string_body>&& req) {
 }
 
 void Server::opened(const std::shared_ptr<WsSession>& s) {
-  clients_[s->id()] = s;
+  joining_[s->id()] = s;
   push({Incoming::open, s->id(), {}, Clock::now()});
 }
 
 void Server::closed(int id) {
   clients_.erase(id);
+  joining_.erase(id);
   push({Incoming::close, id, {}, Clock::now()});
 }
 
@@ -648,6 +652,13 @@ void Server::handle(const Incoming& m, std::vector<console::Event>& events) {
     case Incoming::open: {
       pages_[m.caller] = true;
       if (controller_ < 0) controller_ = m.caller;
+      // in the io thread's order: it joins, then its hello, then the broadcasts
+      asio::post(ioc_, [this, id = m.caller] {
+        auto it = joining_.find(id);
+        if (it == joining_.end()) return;  // closed meanwhile
+        clients_[id] = std::move(it->second);
+        joining_.erase(it);
+      });
       send(m.caller, hello(m.caller));
       send_raw(m.caller, scene_message(), false);
       break;
@@ -788,6 +799,8 @@ void Server::sim_loop() {
       if (Clock::now() - next_frame > std::chrono::milliseconds(100)) next_frame = Clock::now() + period;
     }
   }
+  // the snapshots' GL context belongs to this thread
+  session_.end_renderer();
 }
 
 void Server::run_until_signal() {
