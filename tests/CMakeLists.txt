@@ -34,6 +34,10 @@ add_test(NAME cli.video
 keyhole_test(test_orifice orifice/test_orifice.cpp)
 target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
+# the console's session (the stdin console's and keyhole serve's one implementation)
+keyhole_test(test_console console/test_session.cpp)
+target_link_libraries(test_console PRIVATE keyhole_session)
+
 add_test(NAME cli.interactive
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_interactive.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 
@@ -113,3 +117,23 @@ if(KEYHOLE_HAVE_PYTHON)
   # the README's Python block runs the same way (under the sanitizers too)
   set_tests_properties(docs.readme PROPERTIES ENVIRONMENT "${KEYHOLE_PY_ENV}")
 endif()
+
+# the page's drawing data (serve/view.cpp) against the frames the snapshots draw
+keyhole_test(test_view serve/test_view.cpp)
+target_link_libraries(test_view PRIVATE keyhole_view nlohmann_json::nlohmann_json)
+# the same data written to files, without the server (developing the page)
+add_executable(keyhole_dump_view serve/dump_view.cpp)
+target_link_libraries(keyhole_dump_view PRIVATE keyhole_view)
+
+# keyhole serve over a real WebSocket client (Debian's python3-websockets, Debian's
+# interpreter): token, Origin, hello/scene/state, convergence, malformed and 10 MB
+# messages, watchers and control, SIGINT. The state rate over 5 s is a timing test:
+# Release pass only (label release, which scripts/test.sh leaves out of the sanitizer
+# pass), run alone.
+add_test(NAME serve.protocol
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_protocol.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+set_tests_properties(serve.protocol PROPERTIES TIMEOUT 180 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+add_test(NAME serve.rate
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_protocol.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} rate)
+set_tests_properties(serve.rate PROPERTIES LABELS release RUN_SERIAL TRUE TIMEOUT 60
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
