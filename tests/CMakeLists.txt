@@ -137,3 +137,12 @@ add_test(NAME serve.rate
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_protocol.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} rate)
 set_tests_properties(serve.rate PROPERTIES LABELS release RUN_SERIAL TRUE TIMEOUT 60
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
+# The page of `keyhole serve` in Debian's headless chromium (selenium, Debian's
+# interpreter): the page drawing what the snapshot draws, a target set through the
+# page, convergence shown on it, a screenshot that shows the arm. Release pass only
+# (label release), run alone; skipped (77) without chromium.
+add_test(NAME serve.browser
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_browser.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+set_tests_properties(serve.browser PROPERTIES LABELS release SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")

@@ -4,14 +4,15 @@ chromium-driver through selenium), against the real server.
 
     test_browser.py KEYHOLE SOURCE_DIR [--scene SCENE] [--measure SECONDS]
 
-Opens the page, clicks adjust, types a 10 mm displacement and presses Move, waits
-(bounded) for the page to show "converged" with the target where it was sent, then
-clicks in the view to set a target 5 mm above the tip and waits again. Then it pauses,
-takes the renderer's snapshot of that instant through the page's button, sizes the
-view to the snapshot and takes a screenshot of it, which must show the arm: not
-blank, and at the pixels where the page's own geometry puts the arm's links, the
-arm's colour, the colour the snapshot has there. With --measure it then streams for
-SECONDS and prints the server's state-to-screen latency (the page's echoes) and the
+Opens the page; pauses at the start pose, takes the renderer's snapshot through the
+page's button, sizes the view to it and takes a screenshot, which must draw what the
+snapshot draws: not blank, and at the pixels where the page's own geometry puts the
+arm's links, the arm's colour, the snapshot's pixels there. Then it clicks adjust,
+types a 10 mm displacement and presses Move, waits (bounded) for the page to show
+"converged" with the target where it was sent, clicks in the view to set a target
+5 mm above the tip and waits again, and takes a screenshot that must show the arm.
+With --measure it then streams for SECONDS and prints the server's state-to-screen
+latency (the page's echoes) and the
 page's frame rate. The scene is scenes/examples/minimal.yaml unless --scene names
 another. Exit 0 passed, 1 failed, 77 skipped (no browser installed).
 """
@@ -114,6 +115,90 @@ def wait_converged_at(d, target, tol, timeout, what):
     return wait_for(what, ok, timeout)
 
 
+def background(d):
+    """the background as the page writes it (sRGB 8 bit)"""
+    return [round(255 * (12.92 * c if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055))
+            for c in js(d, "return keyhole.scene().background;")]
+
+
+def screenshot(d, tmp, name):
+    shot = Image.open(io.BytesIO(d.find_element(By.ID, "view").screenshot_as_png)).convert("RGB")
+    shot.save(os.path.join(tmp, name))
+    return shot
+
+
+def check_drawn(d, shot, what):
+    """not blank: WebGL really drew (a blank canvas is the background alone)"""
+    W, H = shot.size
+    sp, bg = shot.load(), background(d)
+    drawn = sum(1 for j in range(0, H, 4) for i in range(0, W, 4)
+                if max(abs(a - b) for a, b in zip(sp[i, j], bg)) > 30)
+    total = len(range(0, H, 4)) * len(range(0, W, 4))
+    colours = len(set(shot.getdata()))
+    print("test_browser: %s: %.0f %% of the view drawn over the background, %d colours"
+          % (what, 100.0 * drawn / total, colours))
+    check(drawn > 0.05 * total and colours > 200, "%s: the view is blank (WebGL drew nothing)" % what)
+
+
+def check_arm(d, shot, what, snap=None):
+    """at the pixels where the page's geometry puts the arm's links (instances 0-2, in
+    their interior), the arm's colour under the snapshot's shading, off the
+    background, and (given the snapshot of the same instant and camera) its pixels"""
+    W, H = shot.size
+    sp, bg = shot.load(), background(d)
+    pp = snap.load() if snap else None
+    arm = js(d, "return keyhole.scene().instances.slice(0, 3).map(i => i.colour);")
+    pts = js(d, """
+        const out = [];
+        for (let y = 6; y < arguments[1] - 6; y += 6)
+          for (let x = 6; x < arguments[0] - 6; x += 6) {
+            const k = keyhole.front(x, y);
+            if (k >= 0 && k < 3 && [[4, 0], [-4, 0], [0, 4], [0, -4]].every(([a, b]) => keyhole.front(x + a, y + b) === k))
+              out.push([x, y, k]);
+          }
+        return out;""", W, H)
+    check(len(pts) >= 20, "%s: the arm is not in view (%d points)" % (what, len(pts)))
+    like_arm = like_snapshot = lit = 0
+    for x, y, k in pts:
+        p = sp[x, y]
+        lin = [srgb_to_linear(c) for c in p]
+        ratio = [lin[c] / arm[k][c] for c in range(3)]
+        # the arm's linear colour scaled by the shading (a highlight adds a little white)
+        if max(ratio) - min(ratio) < 0.12 * max(ratio) + 0.02:
+            like_arm += 1
+        if pp and max(abs(a - b) for a, b in zip(p, pp[x, y])) <= 8:
+            like_snapshot += 1
+        if max(abs(a - b) for a, b in zip(p, bg)) > 25:
+            lit += 1
+    n = len(pts)
+    print("test_browser: %s: %d arm points: %d of the arm's colour, %d off the background%s"
+          % (what, n, like_arm, lit, ", %d as in the snapshot" % like_snapshot if pp else ""))
+    check(like_arm >= 0.9 * n, "%s: the arm's points are not of its colour" % what)
+    check(lit >= 0.6 * n, "%s: the arm's points are the background's" % what)
+    if pp:
+        check(like_snapshot >= 0.95 * n, "%s: the arm's points differ from the snapshot" % what)
+        # the whole picture: the page draws what the snapshot draws
+        differ = sum(1 for j in range(0, H, 2) for i in range(0, W, 2)
+                     if max(abs(a - b) for a, b in zip(sp[i, j], pp[i, j])) > 24)
+        total = len(range(0, H, 2)) * len(range(0, W, 2))
+        print("test_browser: %s: %.2f %% of the pixels differ from the snapshot's" % (what, 100.0 * differ / total))
+        check(differ < 0.01 * total, "%s: the page's picture differs from the snapshot's" % what)
+
+
+def set_view_size(d, w, h):
+    """the view's canvas at w x h CSS px (None: as the layout sizes it), redrawn"""
+    js(d, "const c = document.getElementById('view'); c.style.width = arguments[0];"
+          "c.style.height = arguments[1];", "%dpx" % w if w else "", "%dpx" % h if h else "")
+    n0 = js(d, "return keyhole.framesDrawn();")
+    wait_for("the view redrawn", lambda: js(d, "return keyhole.framesDrawn();") >= n0 + 2, 20)
+
+
+def pause(d, paused):
+    if (state(d) or {}).get("paused") is not paused:
+        d.find_element(By.ID, "pause").click()
+    wait_for("paused" if paused else "running", lambda: (state(d) or {}).get("paused") is paused, 10)
+
+
 def run(keyhole, src, scene, measure):
     scene = scene or os.path.join(src, "scenes/examples/minimal.yaml")
     tmp = tempfile.mkdtemp(prefix="keyhole_browser_")
@@ -127,6 +212,22 @@ def run(keyhole, src, scene, measure):
                  lambda: js(d, "return !!(window.keyhole && keyhole.state() && keyhole.scene());"), 30)
         check(js(d, "return keyhole.webgl();"), "the page has no WebGL")
         wait_for("control of the trial", lambda: d.find_element(By.ID, "mode-adjust").is_enabled(), 10)
+
+        # the page against the renderer: paused at the start pose (where the snapshot's
+        # fitted camera is the page's), the snapshot through the page's button, the
+        # view sized to it, a screenshot
+        pause(d, True)
+        d.find_element(By.ID, "snapshot").click()
+        png = wait_for("the snapshot", lambda: js(d, "return keyhole.lastSnapshot();"), 60)
+        snap = Image.open(io.BytesIO(base64.b64decode(png))).convert("RGB")
+        snap.save(os.path.join(tmp, "snapshot.png"))
+        set_view_size(d, *snap.size)
+        shot = screenshot(d, tmp, "page_start.png")
+        check(shot.size == snap.size, "the screenshot is %s, the snapshot %s" % (shot.size, snap.size))
+        check_drawn(d, shot, "start")
+        check_arm(d, shot, "start", snap)
+        set_view_size(d, None, None)
+        pause(d, False)
 
         # adjust, then a 10 mm displacement typed into the page
         d.find_element(By.ID, "mode-adjust").click()
@@ -153,66 +254,10 @@ def run(keyhole, src, scene, measure):
         print("test_browser: converged at t = %.2f s at the clicked target (%.2f mm from where clicked)"
               % (s["t"], 1e3 * dist(s["T_d"], above)))
 
-        # pause; the renderer's snapshot of this instant through the page's button
-        d.find_element(By.ID, "pause").click()
-        wait_for("paused", lambda: (state(d) or {}).get("paused") is True, 10)
-        d.find_element(By.ID, "snapshot").click()
-        png = wait_for("the snapshot", lambda: js(d, "return keyhole.lastSnapshot();"), 60)
-        snap = Image.open(io.BytesIO(base64.b64decode(png))).convert("RGB")
-        W, H = snap.size
-        # the view at the snapshot's size: the same camera, the same picture
-        js(d, "const c = document.getElementById('view'); c.style.width = arguments[0] + 'px';"
-              "c.style.height = arguments[1] + 'px';", W, H)
-        n0 = js(d, "return keyhole.framesDrawn();")
-        wait_for("the view redrawn", lambda: js(d, "return keyhole.framesDrawn();") >= n0 + 2, 20)
-        time.sleep(0.3)
-        shot = Image.open(io.BytesIO(canvas.screenshot_as_png)).convert("RGB")
-        shot.save(os.path.join(tmp, "page.png"))
-        snap.save(os.path.join(tmp, "snapshot.png"))
-        check(shot.size == (W, H), "the screenshot is %s, the snapshot %s" % (shot.size, snap.size))
-        sp, pp = shot.load(), snap.load()
-
-        # not blank: WebGL really drew (a blank canvas is the background alone)
-        bg = [round(255 * (12.92 * c if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055))
-              for c in js(d, "return keyhole.scene().background;")]
-        drawn = sum(1 for j in range(0, H, 4) for i in range(0, W, 4)
-                    if max(abs(a - b) for a, b in zip(sp[i, j], bg)) > 30)
-        total = len(range(0, H, 4)) * len(range(0, W, 4))
-        colours = len(set(shot.getdata()))
-        print("test_browser: %.0f %% of the view drawn over the background, %d colours" % (100.0 * drawn / total, colours))
-        check(drawn > 0.05 * total and colours > 200, "the view is blank (WebGL drew nothing)")
-
-        # where the page's geometry puts the arm's links (instances 0-2, in its interior)
-        arm = [c for c in js(d, "return keyhole.scene().instances.slice(0, 3).map(i => i.colour);")]
-        pts = js(d, """
-            const out = [];
-            for (let y = 6; y < arguments[1] - 6; y += 6)
-              for (let x = 6; x < arguments[0] - 6; x += 6) {
-                const k = keyhole.front(x, y);
-                if (k >= 0 && k < 3 && [[4, 0], [-4, 0], [0, 4], [0, -4]].every(([a, b]) => keyhole.front(x + a, y + b) === k))
-                  out.push([x, y, k]);
-              }
-            return out;""", W, H)
-        check(len(pts) >= 20, "the arm is not in view (%d points)" % len(pts))
-        like_arm = like_snapshot = lit = 0
-        for x, y, k in pts:
-            p = sp[x, y]
-            lin = [srgb_to_linear(c) for c in p]
-            ratio = [lin[c] / arm[k][c] for c in range(3)]
-            # the arm's colour under the snapshot's shading: its linear colour scaled
-            # (a specular highlight adds white: allow a little)
-            if max(ratio) - min(ratio) < 0.12 * max(ratio) + 0.02:
-                like_arm += 1
-            if max(abs(a - b) for a, b in zip(p, pp[x, y])) <= 24:
-                like_snapshot += 1
-            if max(abs(a - b) for a, b in zip(p, bg)) > 25:
-                lit += 1
-        n = len(pts)
-        print("test_browser: %d arm points: %d of the arm's colour, %d as in the snapshot, %d off the background"
-              % (n, like_arm, like_snapshot, lit))
-        check(like_arm >= 0.9 * n, "the arm's points are not of its colour")
-        check(like_snapshot >= 0.85 * n, "the arm's points differ from the snapshot")
-        check(lit >= 0.6 * n, "the arm's points are the background's")
+        # converged: the screenshot shows the arm
+        shot = screenshot(d, tmp, "page_converged.png")
+        check_drawn(d, shot, "converged")
+        check_arm(d, shot, "converged")
 
         if measure > 0:
             measure_latency(d, measure)
@@ -240,9 +285,6 @@ def run(keyhole, src, scene, measure):
 
 
 def measure_latency(d, seconds):
-    d.find_element(By.ID, "pause").click()  # resume
-    wait_for("running", lambda: (state(d) or {}).get("paused") is False, 10)
-    js(d, "const c = document.getElementById('view'); c.style.width = ''; c.style.height = '';")
     f0, t0 = js(d, "return keyhole.framesDrawn();"), time.monotonic()
     time.sleep(seconds)
     fps = (js(d, "return keyhole.framesDrawn();") - f0) / (time.monotonic() - t0)
