@@ -300,7 +300,7 @@
   let nextId = 1;
   const pending = new Map();  // id -> what to do with the reply
   let hello = null, state = null, haveControl = false;
-  let drawnFrame = -1, newFrame = null;
+  let drawnFrame = -1, newFrame = null, plotsDirty = false;
   let dirty = true;
 
   function send(cmd, onReply) {
@@ -386,6 +386,7 @@
     newFrame = msg.frame;
     if (prev && msg.t < prev.t) plots.clear();  // a reset
     plots.add(msg);
+    plotsDirty = true;
     showState(msg);
   }
 
@@ -656,7 +657,11 @@
       ws.send(JSON.stringify({ id: nextId++, echo: newFrame }));
     }
     newFrame = null;
-    plots.draw();
+    // the plots only when a state came in (they cost about as much as the 3-D view)
+    if (plotsDirty) {
+      plots.draw();
+      plotsDirty = false;
+    }
     const now = performance.now();
     if (now - fpsStart > 1000) {
       $('r-fps').textContent = (frames * 1000 / (now - fpsStart)).toFixed(0) + ' fps';
