@@ -383,6 +383,7 @@
     const prev = state;
     state = msg;
     if (world && msg.view) applyView(world, msg.view, msg);
+    updatePush(false);  // the held point moved with the probe
     newFrame = msg.frame;
     if (prev && msg.t < prev.t) plots.clear();  // a reset
     plots.add(msg);
@@ -524,10 +525,36 @@
     const p = new THREE.Vector3();
     return ray(ev).intersectPlane(plane, p) ? p : null;
   }
-  const kHandStiffness = 200;  // N/m: the pointer 10 mm from where it took hold pulls with 2 N
+  // the hand: a spring and damper between the pointer and the point of the probe it
+  // took hold of (which moves with the probe), so that the probe follows the pointer
+  const kHandStiffness = 100;  // N/m: the pointer 10 mm from the held point pulls with 1 N
+  const kHandDamping = 5;      // N s/m, on the held point's velocity
   const kHandMax = 20;         // N
-  let drag = null;  // {kind: 'push'|'target', x0, y0, moved}
+  let drag = null;  // {kind: 'push'|'target', x0, y0, moved, ...}
   let lastPush = 0;
+
+  function heldPoint() {
+    const probe = world.instances[6];
+    probe.updateMatrixWorld();
+    return probe.localToWorld(drag.local.clone());
+  }
+
+  // the hand's force now; sent at most 10 times a second, and always when `force`
+  function updatePush(force) {
+    if (!drag || drag.kind !== 'push' || !world) return;
+    const held = heldPoint(), now = performance.now();
+    const dt = Math.max((now - drag.lastT) / 1e3, 1e-3);
+    const v = held.clone().sub(drag.lastHeld).divideScalar(dt);
+    drag.lastHeld = held;
+    drag.lastT = now;
+    const F = drag.pointer.clone().sub(held).multiplyScalar(kHandStiffness).addScaledVector(v, -kHandDamping);
+    if (F.length() > kHandMax) F.setLength(kHandMax);
+    showArrow(tipPosition(), F);
+    if (force || now - lastPush > 100) {
+      lastPush = now;
+      send(`push ${F.x.toFixed(3)} ${F.y.toFixed(3)} ${F.z.toFixed(3)}`);
+    }
+  }
 
   // where the pointer touches the probe, or null
   function probePoint(ev) {
@@ -541,8 +568,11 @@
     if (ev.button !== 0 || !state || !haveControl) return;
     const grab = state.mode === 'free' ? (probePoint(ev) || (ev.shiftKey ? onTipPlane(ev) : null)) : null;
     if (grab) {
-      // the hand pulls from where it took hold of the probe
-      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false, grab };
+      // the hand holds the probe where it touched it (in the probe's frame)
+      const probe = world.instances[6];
+      probe.updateMatrixWorld();
+      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false, local: probe.worldToLocal(grab.clone()),
+        pointer: grab.clone(), lastHeld: grab.clone(), lastT: performance.now() };
       if (controls) controls.enabled = false;
       canvas.setPointerCapture(ev.pointerId);
     } else if (state.mode === 'adjust') {
@@ -555,16 +585,10 @@
     if (!drag) return;
     if (Math.hypot(ev.clientX - drag.x0, ev.clientY - drag.y0) > 4) drag.moved = true;
     if (drag.kind === 'push') {
-      const p = onTipPlane(ev, drag.grab), tip = tipPosition();
+      const p = onTipPlane(ev, heldPoint());
       if (!p) return;
-      const F = p.clone().sub(drag.grab).multiplyScalar(kHandStiffness);
-      if (F.length() > kHandMax) F.setLength(kHandMax);
-      showArrow(tip, F);
-      const now = performance.now();
-      if (now - lastPush > 100) {  // 10 commands a second at most
-        lastPush = now;
-        send(`push ${F.x.toFixed(3)} ${F.y.toFixed(3)} ${F.z.toFixed(3)}`);
-      }
+      drag.pointer = p;
+      updatePush(false);
     } else if (drag.kind === 'target' && drag.shift) {
       const p = onTipPlane(ev);
       if (p && world) { world.markers[world.markers.length - 3].position.copy(p); world.markers[world.markers.length - 3].visible = true; dirty = true; }
@@ -593,7 +617,7 @@
     if (!world.arrow.visible) return;
     world.arrow.position.copy(tip);
     world.arrow.setDirection(F.clone().normalize());
-    world.arrow.setLength(0.01 + len / kHandStiffness, 0.012, 0.008);
+    world.arrow.setLength(0.01 + 2 * len / kHandStiffness, 0.012, 0.008);
     dirty = true;
   }
 
