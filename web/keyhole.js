@@ -383,7 +383,8 @@
     const prev = state;
     state = msg;
     if (world && msg.view) applyView(world, msg.view, msg);
-    updatePush(false);  // the held point moved with the probe
+    trackTip(msg.t);
+    updatePush();
     newFrame = msg.frame;
     if (prev && msg.t < prev.t) plots.clear();  // a reset
     plots.add(msg);
@@ -525,32 +526,43 @@
     const p = new THREE.Vector3();
     return ray(ev).intersectPlane(plane, p) ? p : null;
   }
-  // the hand: a spring and damper between the pointer and the point of the probe it
-  // took hold of (which moves with the probe), so that the probe follows the pointer
-  const kHandStiffness = 100;  // N/m: the pointer 10 mm from the held point pulls with 1 N
-  const kHandDamping = 5;      // N s/m, on the held point's velocity
+  // the hand: the console's push is a force at the shaft's end, so the hand is a
+  // spring and damper pulling that end towards where the pointer has carried it (the
+  // end at the press plus the pointer's way since, on the plane through the point
+  // pressed, facing the camera). Stiffer, or sent less often, and the loop through
+  // the server (about 0.1 s) rings.
+  const kHandStiffness = 40;   // N/m: the pointer 25 mm away pulls with 1 N
+  const kHandDamping = 8;      // N s/m, on the tip's velocity
   const kHandMax = 20;         // N
   let drag = null;  // {kind: 'push'|'target', x0, y0, moved, ...}
   let lastPush = 0;
 
-  function heldPoint() {
-    const probe = world.instances[6];
-    probe.updateMatrixWorld();
-    return probe.localToWorld(drag.local.clone());
+  // the shaft's end: the physical tip (the kinematic plant's T moves apart from it)
+  function shaftEnd() {
+    const inst = world.msg.instrument, f = world.instances[inst.frame_instance];
+    const p = new THREE.Vector3(inst.tip_local[0], inst.tip_local[1], inst.tip_local[2]);
+    return p.applyQuaternion(f.quaternion).add(f.position);
   }
 
-  // the hand's force now; sent at most 10 times a second, and always when `force`
-  function updatePush(force) {
+  // the end's velocity from each new state (trial time, smoothed)
+  function trackTip(t) {
     if (!drag || drag.kind !== 'push' || !world) return;
-    const held = heldPoint(), now = performance.now();
-    const dt = Math.max((now - drag.lastT) / 1e3, 1e-3);
-    const v = held.clone().sub(drag.lastHeld).divideScalar(dt);
-    drag.lastHeld = held;
-    drag.lastT = now;
-    const F = drag.pointer.clone().sub(held).multiplyScalar(kHandStiffness).addScaledVector(v, -kHandDamping);
+    const end = shaftEnd();
+    if (drag.lastT !== null && t > drag.lastT) drag.v.lerp(end.clone().sub(drag.lastEnd).divideScalar(t - drag.lastT), 0.5);
+    drag.lastEnd = end;
+    drag.lastT = t;
+  }
+
+  // the hand's force now, sent at most once per state (30 a second)
+  function updatePush() {
+    if (!drag || drag.kind !== 'push' || !world) return;
+    const want = drag.end0.clone().add(drag.pointer).sub(drag.grab);
+    const end = shaftEnd();
+    const F = want.sub(end).multiplyScalar(kHandStiffness).addScaledVector(drag.v, -kHandDamping);
     if (F.length() > kHandMax) F.setLength(kHandMax);
-    showArrow(tipPosition(), F);
-    if (force || now - lastPush > 100) {
+    showArrow(end, F);
+    const now = performance.now();
+    if (now - lastPush > 30) {
       lastPush = now;
       send(`push ${F.x.toFixed(3)} ${F.y.toFixed(3)} ${F.z.toFixed(3)}`);
     }
@@ -568,11 +580,8 @@
     if (ev.button !== 0 || !state || !haveControl) return;
     const grab = state.mode === 'free' ? (probePoint(ev) || (ev.shiftKey ? onTipPlane(ev) : null)) : null;
     if (grab) {
-      // the hand holds the probe where it touched it (in the probe's frame)
-      const probe = world.instances[6];
-      probe.updateMatrixWorld();
-      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false, local: probe.worldToLocal(grab.clone()),
-        pointer: grab.clone(), lastHeld: grab.clone(), lastT: performance.now() };
+      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false, grab: grab.clone(), pointer: grab.clone(),
+        end0: shaftEnd(), lastEnd: shaftEnd(), lastT: null, v: new THREE.Vector3() };
       if (controls) controls.enabled = false;
       canvas.setPointerCapture(ev.pointerId);
     } else if (state.mode === 'adjust') {
@@ -585,10 +594,10 @@
     if (!drag) return;
     if (Math.hypot(ev.clientX - drag.x0, ev.clientY - drag.y0) > 4) drag.moved = true;
     if (drag.kind === 'push') {
-      const p = onTipPlane(ev, heldPoint());
+      const p = onTipPlane(ev, drag.grab);
       if (!p) return;
       drag.pointer = p;
-      updatePush(false);
+      updatePush();
     } else if (drag.kind === 'target' && drag.shift) {
       const p = onTipPlane(ev);
       if (p && world) { world.markers[world.markers.length - 3].position.copy(p); world.markers[world.markers.length - 3].visible = true; dirty = true; }
@@ -716,6 +725,9 @@
       const u = camera.up.clone().addScaledVector(n, -camera.up.dot(n)).normalize();
       return tip.addScaledVector(u, up).toArray();
     },
+    shaftEnd: () => shaftEnd().toArray(),
+    // while the hand holds the probe: where it pulls the shaft's end to
+    handTarget: () => drag && drag.kind === 'push' ? drag.end0.clone().add(drag.pointer).sub(drag.grab).toArray() : null,
     command: (cmd) => new Promise((resolve) => send(cmd, resolve)),
     state: () => state,
     hello: () => hello,

@@ -222,6 +222,13 @@ std::string scene_json(const sim::WorldModel& model, const render::Frame& frame,
   }
   out += ']';
 
+  // the instrument's physical end in DH frame 6 (the sixth instance's pose): where
+  // the hand's force acts (the tip of a physical orifice; the kinematic plant's T
+  // moves apart from it)
+  out += R"(,"instrument":{"frame_instance":5,"tip_local":[)";
+  vec(out, model.kin.tip_local);
+  out += "]}";
+
   // the image's field of view about the tip, in the probe's frame (DH frame 6, the
   // sixth instance's pose)
   const FovConfig& fov = s.sensors.target.fov;

@@ -11,6 +11,7 @@ arm's links, the arm's colour, the snapshot's pixels there. Then it clicks adjus
 types a 10 mm displacement and presses Move, waits (bounded) for the page to show
 "converged" with the target where it was sent, clicks in the view to set a target
 5 mm above the tip and waits again, and takes a screenshot that must show the arm.
+Last, in free mode, it drags the probe up the screen, and the tip must follow.
 With --measure it then streams for SECONDS and prints the server's state-to-screen
 latency (the page's echoes) and the
 page's frame rate. The scene is scenes/examples/minimal.yaml unless --scene names
@@ -258,6 +259,32 @@ def run(keyhole, src, scene, measure):
         shot = screenshot(d, tmp, "page_converged.png")
         check_drawn(d, shot, "converged")
         check_arm(d, shot, "converged")
+
+        # free mode: the probe dragged up the screen follows the pointer (the hand
+        # pulls the shaft's end; the kinematic plant's T moves apart from it)
+        d.find_element(By.ID, "mode-free").click()
+        wait_for("free mode", lambda: (state(d) or {}).get("mode") == "free", 10)
+        s = state(d)
+        check(s["T_d"] is None and s["e"] is None, "free mode has a target")
+        end0 = js(d, "return keyhole.shaftEnd();")
+        held = [0.3 * a + 0.7 * b for a, b in zip(s["W"], end0)]  # on the shaft
+        x, y = js(d, "return keyhole.project(arguments[0]);", held)
+        check(js(d, "return keyhole.front(arguments[0], arguments[1]);", x, y) == 6, "the probe is not at %s" % [x, y])
+        ActionChains(d).move_to_element_with_offset(canvas, x - w / 2, y - h / 2).click_and_hold() \
+            .move_by_offset(0, -15).pause(0.2).move_by_offset(0, -15).perform()
+        want = js(d, "return keyhole.handTarget();")
+        check(want and want[2] > end0[2] + 0.01, "the hand does not pull up: %s from %s" % (want, end0))
+        # the end settles where the pointer carried it, 2 mm, for 1 s
+        settled = []
+        def follows():
+            ok = dist(js(d, "return keyhole.shaftEnd();"), want) < 2e-3
+            settled.append(ok)
+            return ok and len(settled) >= 10 and all(settled[-10:])
+        wait_for("the probe's end following the pointer", follows, 20)
+        ActionChains(d).release().perform()
+        end = js(d, "return keyhole.shaftEnd();")
+        print("test_browser: free mode: the dragged probe's end moved %.1f mm, %.2f mm from the pointer's place"
+              % (1e3 * dist(end, end0), 1e3 * dist(end, want)))
 
         if measure > 0:
             measure_latency(d, measure)

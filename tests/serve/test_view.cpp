@@ -14,6 +14,7 @@
 #include "orifice/orifice.hpp"
 #include "render/mesh.hpp"
 #include "render/scene_frame.hpp"
+#include "robot/kinematics.hpp"
 #include "scene/scene.hpp"
 #include "serve/view.hpp"
 #include "sim/model.hpp"
@@ -74,6 +75,14 @@ void check_scene(const sim::Trial& trial, const json& j, const render::Frame& f)
   near6(j["camera"]["fov_deg"], cam.fov_deg);
   ASSERT_EQ(j.at("markers").size(), f.markers.size());
   EXPECT_EQ(j.at("trail").size(), 3 * f.trail.size());
+  // the shaft's end from the sixth instance's pose: the physical tip (a physical
+  // orifice's T)
+  const json& inst = j.at("instrument");
+  ASSERT_EQ(inst.at("frame_instance"), 5);
+  const Vec3 local(inst["tip_local"][0], inst["tip_local"][1], inst["tip_local"][2]);
+  const Vec3 end = f.meshes[5].pose * local;
+  EXPECT_LT((end - robot::tip(trial.model().kin, trial.frames())).norm(), 1e-5);
+  if (trial.model().orifice.physical()) EXPECT_LT((end - trial.tip()).norm(), 1e-5);
 }
 
 void check_view(const sim::Trial& trial, const json& v, const render::Frame& f, const sim::Capture& c) {
