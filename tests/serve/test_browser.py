@@ -15,7 +15,7 @@ Last, in free mode, it drags the probe up the screen, and the tip must follow.
 With --measure it then streams for SECONDS and prints the server's state-to-screen
 latency (the page's echoes) and the
 page's frame rate. The scene is scenes/examples/minimal.yaml unless --scene names
-another. Exit 0 passed, 1 failed, 77 skipped (no browser installed).
+another (then the free-mode drag is left out). Exit 0 passed, 1 failed, 77 skipped (no browser installed).
 """
 import base64
 import io
@@ -200,7 +200,14 @@ def pause(d, paused):
     wait_for("paused" if paused else "running", lambda: (state(d) or {}).get("paused") is paused, 10)
 
 
+def finish(d, tmp):
+    errors = [e for e in d.get_log("browser") if e["level"] == "SEVERE"]
+    check(not errors, "the page logged errors: %s" % errors)
+    print("test_browser: passed (pictures in %s)" % tmp)
+
+
 def run(keyhole, src, scene, measure):
+    default_scene = not scene
     scene = scene or os.path.join(src, "scenes/examples/minimal.yaml")
     tmp = tempfile.mkdtemp(prefix="keyhole_browser_")
     log = open(os.path.join(tmp, "serve.log"), "w")
@@ -260,6 +267,12 @@ def run(keyhole, src, scene, measure):
         check_drawn(d, shot, "converged")
         check_arm(d, shot, "converged")
 
+        if measure > 0:
+            measure_latency(d, measure)
+
+        if not default_scene:
+            return finish(d, tmp)  # --scene measures; the drag is checked on the default scene
+
         # free mode: the probe dragged up the screen follows the pointer (the hand
         # pulls the shaft's end; the kinematic plant's T moves apart from it)
         d.find_element(By.ID, "mode-free").click()
@@ -267,13 +280,22 @@ def run(keyhole, src, scene, measure):
         s = state(d)
         check(s["T_d"] is None and s["e"] is None, "free mode has a target")
         end0 = js(d, "return keyhole.shaftEnd();")
-        held = [0.3 * a + 0.7 * b for a, b in zip(s["W"], end0)]  # on the shaft
-        x, y = js(d, "return keyhole.project(arguments[0]);", held)
-        check(js(d, "return keyhole.front(arguments[0], arguments[1]);", x, y) == 6, "the probe is not at %s" % [x, y])
+        # a point of the shaft the view shows (not behind a jaw)
+        xy = None
+        for f in (0.7, 0.8, 0.6, 0.9, 0.5, 0.4, 0.3):
+            p = js(d, "return keyhole.project(arguments[0]);", [(1 - f) * a + f * b for a, b in zip(s["W"], end0)])
+            if js(d, "return keyhole.front(arguments[0], arguments[1]);", *p) == 6:
+                xy = p
+                break
+        check(xy, "the probe's shaft is not in view")
+        x, y = xy
         ActionChains(d).move_to_element_with_offset(canvas, x - w / 2, y - h / 2).click_and_hold() \
             .move_by_offset(0, -15).pause(0.2).move_by_offset(0, -15).perform()
         want = js(d, "return keyhole.handTarget();")
-        check(want and want[2] > end0[2] + 0.01, "the hand does not pull up: %s from %s" % (want, end0))
+        check(want, "the page holds no probe")
+        wy = js(d, "return keyhole.project(arguments[0]);", want)[1]
+        ey = js(d, "return keyhole.project(arguments[0]);", end0)[1]
+        check(ey - wy > 15, "the hand does not pull up the screen: to y = %.0f px from %.0f" % (wy, ey))
         # the end settles where the pointer carried it, 2 mm, for 1 s
         settled = []
         def follows():
@@ -286,11 +308,7 @@ def run(keyhole, src, scene, measure):
         print("test_browser: free mode: the dragged probe's end moved %.1f mm, %.2f mm from the pointer's place"
               % (1e3 * dist(end, end0), 1e3 * dist(end, want)))
 
-        if measure > 0:
-            measure_latency(d, measure)
-        errors = [e for e in d.get_log("browser") if e["level"] == "SEVERE"]
-        check(not errors, "the page logged errors: %s" % errors)
-        print("test_browser: passed (pictures in %s)" % tmp)
+        finish(d, tmp)
     except Failure:
         if d:
             try:
