@@ -324,7 +324,7 @@
       else if (msg.type === 'scene') onScene(msg);
       else if (msg.type === 'state') onState(msg);
       else if (msg.type === 'reply') onReply(msg);
-      else if (msg.type === 'control') setControl(!!msg.control);
+      else if (msg.type === 'control') setControl(!!msg.control, !!msg.free);
     };
   }
 
@@ -349,9 +349,11 @@
     setControl(!!msg.control);
   }
 
-  function setControl(c) {
+  // free: nobody controls the trial (the controlling page closed)
+  function setControl(c, free) {
     haveControl = c;
-    $('control-text').textContent = c ? 'you control the trial' : 'watching (another page controls)';
+    $('control-text').textContent = c ? 'you control the trial'
+      : free ? 'watching (nobody controls: take control)' : 'watching (another page controls)';
     $('take-control').hidden = c;
     document.querySelectorAll('#panel button, #panel select, #panel input').forEach((el) => {
       if (el.id !== 'take-control' && el.id !== 'home-view' && el.id !== 'clear-trail') el.disabled = !c;
