@@ -439,7 +439,7 @@
       rows.push([s.t, s.e === null || s.e === undefined ? NaN : s.e * 1e3, norm(F)].concat(s.J_hat || []));
       while (rows.length > 2 && rows[0][0] < s.t - span) rows.shift();
     }
-    function axes(ctx, w, h, t0, t1, lo, hi, unit, right) {
+    function axes(ctx, w, h, t0, t1, lo, hi, right) {
       ctx.strokeStyle = '#3a3e48';
       ctx.fillStyle = '#9aa0aa';
       ctx.font = '10px sans-serif';
@@ -449,7 +449,8 @@
         if (!right) { ctx.beginPath(); ctx.moveTo(M, y); ctx.lineTo(w - M, y); ctx.stroke(); }
         const v = hi - (hi - lo) * k / 4;
         ctx.textAlign = right ? 'left' : 'right';
-        ctx.fillText(v.toPrecision(3) + unit, right ? w - M + 3 : M - 3, y + 3);
+        // the units are in the plot's title: the labels stay narrow
+        ctx.fillText(+v.toPrecision(3) + '', right ? w - M + 3 : M - 3, y + 3);
       }
       if (!right) {
         ctx.textAlign = 'center';
@@ -481,6 +482,7 @@
       return [lo - pad, hi + pad];
     }
     const jColours = ['#ff6060', '#ffb040', '#ffe060', '#60ff80', '#40e0d0', '#60a0ff', '#b080ff', '#ff80d0', '#e0e0e0'];
+    $('j-key').innerHTML = jColours.map((c, k) => `<span style="color:${c}">${Math.floor(k / 3) + 1}${k % 3 + 1}</span>`).join(' ');
     function draw() {
       if (rows.length < 2) return;
       const t1 = rows[rows.length - 1][0], t0 = Math.max(rows[0][0], t1 - span);
@@ -490,8 +492,8 @@
       const [elo, ehi] = range([1]);
       const [flo, fhi] = range([2]);
       const e0 = Math.min(0, elo), f0 = Math.min(0, flo);
-      axes(ctx, ce.width, ce.height, t0, t1, e0, ehi, ' mm', false);
-      axes(ctx, ce.width, ce.height, t0, t1, f0, fhi, ' N', true);
+      axes(ctx, ce.width, ce.height, t0, t1, e0, ehi, false);
+      axes(ctx, ce.width, ce.height, t0, t1, f0, fhi, true);
       series(ctx, ce.width, ce.height, t0, t1, e0, ehi, 1, '#ff5050');
       series(ctx, ce.width, ce.height, t0, t1, f0, fhi, 2, '#50b0ff');
       ctx = cj.getContext('2d');
@@ -499,7 +501,7 @@
       if (rows[0].length < 12) return;
       const cols = [3, 4, 5, 6, 7, 8, 9, 10, 11];
       const [jlo, jhi] = range(cols);
-      axes(ctx, cj.width, cj.height, t0, t1, jlo, jhi, '', false);
+      axes(ctx, cj.width, cj.height, t0, t1, jlo, jhi, false);
       cols.forEach((c, k) => series(ctx, cj.width, cj.height, t0, t1, jlo, jhi, c, jColours[k]));
     }
     return { clear, add, draw };
