@@ -300,7 +300,7 @@
   let nextId = 1;
   const pending = new Map();  // id -> what to do with the reply
   let hello = null, state = null, haveControl = false;
-  let drawnFrame = -1, newFrame = null;
+  let drawnFrame = -1, newFrame = null, plotsDirty = false;
   let dirty = true;
 
   function send(cmd, onReply) {
@@ -324,7 +324,7 @@
       else if (msg.type === 'scene') onScene(msg);
       else if (msg.type === 'state') onState(msg);
       else if (msg.type === 'reply') onReply(msg);
-      else if (msg.type === 'control') setControl(!!msg.control);
+      else if (msg.type === 'control') setControl(!!msg.control, !!msg.free);
     };
   }
 
@@ -349,9 +349,11 @@
     setControl(!!msg.control);
   }
 
-  function setControl(c) {
+  // free: nobody controls the trial (the controlling page closed)
+  function setControl(c, free) {
     haveControl = c;
-    $('control-text').textContent = c ? 'you control the trial' : 'watching (another page controls)';
+    $('control-text').textContent = c ? 'you control the trial'
+      : free ? 'watching (nobody controls: take control)' : 'watching (another page controls)';
     $('take-control').hidden = c;
     document.querySelectorAll('#panel button, #panel select, #panel input').forEach((el) => {
       if (el.id !== 'take-control' && el.id !== 'home-view' && el.id !== 'clear-trail') el.disabled = !c;
@@ -383,9 +385,12 @@
     const prev = state;
     state = msg;
     if (world && msg.view) applyView(world, msg.view, msg);
+    trackTip(msg.t);
+    updatePush();
     newFrame = msg.frame;
     if (prev && msg.t < prev.t) plots.clear();  // a reset
     plots.add(msg);
+    plotsDirty = true;
     showState(msg);
   }
 
@@ -434,7 +439,7 @@
       rows.push([s.t, s.e === null || s.e === undefined ? NaN : s.e * 1e3, norm(F)].concat(s.J_hat || []));
       while (rows.length > 2 && rows[0][0] < s.t - span) rows.shift();
     }
-    function axes(ctx, w, h, t0, t1, lo, hi, unit, right) {
+    function axes(ctx, w, h, t0, t1, lo, hi, right) {
       ctx.strokeStyle = '#3a3e48';
       ctx.fillStyle = '#9aa0aa';
       ctx.font = '10px sans-serif';
@@ -444,7 +449,8 @@
         if (!right) { ctx.beginPath(); ctx.moveTo(M, y); ctx.lineTo(w - M, y); ctx.stroke(); }
         const v = hi - (hi - lo) * k / 4;
         ctx.textAlign = right ? 'left' : 'right';
-        ctx.fillText(v.toPrecision(3) + unit, right ? w - M + 3 : M - 3, y + 3);
+        // the units are in the plot's title: the labels stay narrow
+        ctx.fillText(+v.toPrecision(3) + '', right ? w - M + 3 : M - 3, y + 3);
       }
       if (!right) {
         ctx.textAlign = 'center';
@@ -476,6 +482,7 @@
       return [lo - pad, hi + pad];
     }
     const jColours = ['#ff6060', '#ffb040', '#ffe060', '#60ff80', '#40e0d0', '#60a0ff', '#b080ff', '#ff80d0', '#e0e0e0'];
+    $('j-key').innerHTML = jColours.map((c, k) => `<span style="color:${c}">${Math.floor(k / 3) + 1}${k % 3 + 1}</span>`).join(' ');
     function draw() {
       if (rows.length < 2) return;
       const t1 = rows[rows.length - 1][0], t0 = Math.max(rows[0][0], t1 - span);
@@ -485,8 +492,8 @@
       const [elo, ehi] = range([1]);
       const [flo, fhi] = range([2]);
       const e0 = Math.min(0, elo), f0 = Math.min(0, flo);
-      axes(ctx, ce.width, ce.height, t0, t1, e0, ehi, ' mm', false);
-      axes(ctx, ce.width, ce.height, t0, t1, f0, fhi, ' N', true);
+      axes(ctx, ce.width, ce.height, t0, t1, e0, ehi, false);
+      axes(ctx, ce.width, ce.height, t0, t1, f0, fhi, true);
       series(ctx, ce.width, ce.height, t0, t1, e0, ehi, 1, '#ff5050');
       series(ctx, ce.width, ce.height, t0, t1, f0, fhi, 2, '#50b0ff');
       ctx = cj.getContext('2d');
@@ -494,7 +501,7 @@
       if (rows[0].length < 12) return;
       const cols = [3, 4, 5, 6, 7, 8, 9, 10, 11];
       const [jlo, jhi] = range(cols);
-      axes(ctx, cj.width, cj.height, t0, t1, jlo, jhi, '', false);
+      axes(ctx, cj.width, cj.height, t0, t1, jlo, jhi, false);
       cols.forEach((c, k) => series(ctx, cj.width, cj.height, t0, t1, jlo, jhi, c, jColours[k]));
     }
     return { clear, add, draw };
@@ -523,10 +530,47 @@
     const p = new THREE.Vector3();
     return ray(ev).intersectPlane(plane, p) ? p : null;
   }
-  const kHandStiffness = 200;  // N/m: the pointer 10 mm from where it took hold pulls with 2 N
+  // the hand: the console's push is a force at the shaft's end, so the hand is a
+  // spring and damper pulling that end towards where the pointer has carried it (the
+  // end at the press plus the pointer's way since, on the plane through the point
+  // pressed, facing the camera). Stiffer, or sent less often, and the loop through
+  // the server (about 0.1 s) rings.
+  const kHandStiffness = 40;   // N/m: the pointer 25 mm away pulls with 1 N
+  const kHandDamping = 8;      // N s/m, on the tip's velocity
   const kHandMax = 20;         // N
-  let drag = null;  // {kind: 'push'|'target', x0, y0, moved}
+  let drag = null;  // {kind: 'push'|'target', x0, y0, moved, ...}
   let lastPush = 0;
+
+  // the shaft's end: the physical tip (the kinematic plant's T moves apart from it)
+  function shaftEnd() {
+    const inst = world.msg.instrument, f = world.instances[inst.frame_instance];
+    const p = new THREE.Vector3(inst.tip_local[0], inst.tip_local[1], inst.tip_local[2]);
+    return p.applyQuaternion(f.quaternion).add(f.position);
+  }
+
+  // the end's velocity from each new state (trial time, smoothed)
+  function trackTip(t) {
+    if (!drag || drag.kind !== 'push' || !world) return;
+    const end = shaftEnd();
+    if (drag.lastT !== null && t > drag.lastT) drag.v.lerp(end.clone().sub(drag.lastEnd).divideScalar(t - drag.lastT), 0.5);
+    drag.lastEnd = end;
+    drag.lastT = t;
+  }
+
+  // the hand's force now, sent at most once per state (30 a second)
+  function updatePush() {
+    if (!drag || drag.kind !== 'push' || !world) return;
+    const want = drag.end0.clone().add(drag.pointer).sub(drag.grab);
+    const end = shaftEnd();
+    const F = want.sub(end).multiplyScalar(kHandStiffness).addScaledVector(drag.v, -kHandDamping);
+    if (F.length() > kHandMax) F.setLength(kHandMax);
+    showArrow(end, F);
+    const now = performance.now();
+    if (now - lastPush > 30) {
+      lastPush = now;
+      send(`push ${F.x.toFixed(3)} ${F.y.toFixed(3)} ${F.z.toFixed(3)}`);
+    }
+  }
 
   // where the pointer touches the probe, or null
   function probePoint(ev) {
@@ -540,8 +584,8 @@
     if (ev.button !== 0 || !state || !haveControl) return;
     const grab = state.mode === 'free' ? (probePoint(ev) || (ev.shiftKey ? onTipPlane(ev) : null)) : null;
     if (grab) {
-      // the hand pulls from where it took hold of the probe
-      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false, grab };
+      drag = { kind: 'push', x0: ev.clientX, y0: ev.clientY, moved: false, grab: grab.clone(), pointer: grab.clone(),
+        end0: shaftEnd(), lastEnd: shaftEnd(), lastT: null, v: new THREE.Vector3() };
       if (controls) controls.enabled = false;
       canvas.setPointerCapture(ev.pointerId);
     } else if (state.mode === 'adjust') {
@@ -554,16 +598,10 @@
     if (!drag) return;
     if (Math.hypot(ev.clientX - drag.x0, ev.clientY - drag.y0) > 4) drag.moved = true;
     if (drag.kind === 'push') {
-      const p = onTipPlane(ev, drag.grab), tip = tipPosition();
+      const p = onTipPlane(ev, drag.grab);
       if (!p) return;
-      const F = p.clone().sub(drag.grab).multiplyScalar(kHandStiffness);
-      if (F.length() > kHandMax) F.setLength(kHandMax);
-      showArrow(tip, F);
-      const now = performance.now();
-      if (now - lastPush > 100) {  // 10 commands a second at most
-        lastPush = now;
-        send(`push ${F.x.toFixed(3)} ${F.y.toFixed(3)} ${F.z.toFixed(3)}`);
-      }
+      drag.pointer = p;
+      updatePush();
     } else if (drag.kind === 'target' && drag.shift) {
       const p = onTipPlane(ev);
       if (p && world) { world.markers[world.markers.length - 3].position.copy(p); world.markers[world.markers.length - 3].visible = true; dirty = true; }
@@ -592,7 +630,7 @@
     if (!world.arrow.visible) return;
     world.arrow.position.copy(tip);
     world.arrow.setDirection(F.clone().normalize());
-    world.arrow.setLength(0.01 + len / kHandStiffness, 0.012, 0.008);
+    world.arrow.setLength(0.01 + 2 * len / kHandStiffness, 0.012, 0.008);
     dirty = true;
   }
 
@@ -656,7 +694,11 @@
       ws.send(JSON.stringify({ id: nextId++, echo: newFrame }));
     }
     newFrame = null;
-    plots.draw();
+    // the plots only when a state came in (they cost about as much as the 3-D view)
+    if (plotsDirty) {
+      plots.draw();
+      plotsDirty = false;
+    }
     const now = performance.now();
     if (now - fpsStart > 1000) {
       $('r-fps').textContent = (frames * 1000 / (now - fpsStart)).toFixed(0) + ' fps';
@@ -687,6 +729,9 @@
       const u = camera.up.clone().addScaledVector(n, -camera.up.dot(n)).normalize();
       return tip.addScaledVector(u, up).toArray();
     },
+    shaftEnd: () => shaftEnd().toArray(),
+    // while the hand holds the probe: where it pulls the shaft's end to
+    handTarget: () => drag && drag.kind === 'push' ? drag.end0.clone().add(drag.pointer).sub(drag.grab).toArray() : null,
     command: (cmd) => new Promise((resolve) => send(cmd, resolve)),
     state: () => state,
     hello: () => hello,
