@@ -233,6 +233,9 @@ async def protocol(p, base, token):
     check("speed 10", r["ok"] is True, r)
     r = await a.cmd(22, "target 0.01 0 0")
     check("a 10 mm target", r["ok"] is True and abs(r["state"]["e_mm"] - 10.0) < 0.5, r)
+    # states already on their way when the target was set still show the old one (on a
+    # slow machine, under the sanitizers, several are): only later ones count
+    t_target = r["state"]["t"] if r.get("state") and r["state"].get("t") is not None else 0.0
     deadline = time.monotonic() + 60
     converged = None
     while time.monotonic() < deadline:
@@ -240,7 +243,7 @@ async def protocol(p, base, token):
         s = a.state
         if s["stopped"] is not None:
             break
-        if s["converged"] and s["t"] > 1.0:
+        if s["converged"] and s["t"] > max(1.0, t_target + 0.05):
             converged = s
             break
     check("converged, within 60 s of wall time", converged is not None and converged["e"] <= 5e-4, a.state)
