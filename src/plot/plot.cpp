@@ -931,6 +931,25 @@ std::string script_head(const std::string& stem, int width, int height) {
 
 void fix_pdf_date(const fs::path& pdf) { fix_pdf_date_impl(pdf); }
 
+bool render_formats(const std::string& gnuplot, const fs::path& plots, const std::string& stem,
+                    const std::vector<std::string>& formats, PlotReport& report) {
+  for (const std::string& format : formats) {
+    const std::string out = stem + "." + format;
+    const std::string err = run_gnuplot(gnuplot, plots, stem + ".gp", format);
+    if (err.rfind("not found: ", 0) == 0) return false;
+    if (!err.empty()) {
+      report.warnings.push_back("gnuplot failed on plots/" + stem + ".gp as " + format + " (" + err +
+                                "); its .gp and .dat are kept");
+      std::error_code ec;
+      fs::remove(plots / out, ec);
+    } else {
+      if (format == "pdf") fix_pdf_date(plots / out);
+      report.written.push_back("plots/" + out);
+    }
+  }
+  return true;
+}
+
 bool gnuplot_available(const std::string& gnuplot) {
   if (gnuplot.empty()) return false;
   return run_program({resolve(gnuplot), "--version"}, nullptr).error.empty();

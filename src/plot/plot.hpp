@@ -99,6 +99,12 @@ std::string script_head(const std::string& stem, int width, int height);
 // byte for byte.
 void fix_pdf_date(const std::filesystem::path& pdf);
 
+// Renders plots/STEM.gp (in `plots`) in each format: a format gnuplot fails on is a
+// warning, its .gp and .dat kept; a PDF gets fix_pdf_date. False when gnuplot cannot
+// be started (nothing rendered from then on).
+bool render_formats(const std::string& gnuplot, const std::filesystem::path& plots, const std::string& stem,
+                    const std::vector<std::string>& formats, PlotReport& report);
+
 // Whether `gnuplot --version` can be run and succeeds.
 bool gnuplot_available(const std::string& gnuplot = "gnuplot");
 

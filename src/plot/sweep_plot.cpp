@@ -103,22 +103,7 @@ PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const
     write(plots / (stem + ".gp"), gp);
     report.written.push_back("plots/" + stem + ".dat");
     report.written.push_back("plots/" + stem + ".gp");
-    for (const std::string& format : formats) {
-      if (missing) break;
-      const std::string out = stem + "." + format;
-      const std::string err = run_gnuplot(gnuplot, plots, stem + ".gp", format);
-      if (err.rfind("not found: ", 0) == 0) {
-        missing = true;
-      } else if (!err.empty()) {
-        report.warnings.push_back("gnuplot failed on plots/" + stem + ".gp as " + format + " (" + err +
-                                  "); its .gp and .dat are kept");
-        std::error_code ec;
-        fs::remove(plots / out, ec);
-      } else {
-        if (format == "pdf") fix_pdf_date(plots / out);
-        report.written.push_back("plots/" + out);
-      }
-    }
+    if (!missing && !render_formats(gnuplot, plots, stem, formats, report)) missing = true;
   }
   if (missing && !report.written.empty())
     report.warnings.push_back("gnuplot not found: wrote plots/sweep_*.gp and *.dat; install gnuplot-nox to render them");

@@ -160,23 +160,7 @@ PlotReport write_sweep_tracking_plot(const fs::path& dir, const io::SweepTable& 
   write(plots / (stem + ".gp"), gp);
   report.written.push_back("plots/" + stem + ".dat");
   report.written.push_back("plots/" + stem + ".gp");
-  bool missing = gnuplot.empty();
-  for (const std::string& format : formats) {
-    if (missing) break;
-    const std::string out = stem + "." + format;
-    const std::string err = run_gnuplot(gnuplot, plots, stem + ".gp", format);
-    if (err.rfind("not found: ", 0) == 0) {
-      missing = true;
-    } else if (!err.empty()) {
-      report.warnings.push_back("gnuplot failed on plots/" + stem + ".gp as " + format + " (" + err +
-                                "); its .gp and .dat are kept");
-      std::error_code ec;
-      fs::remove(plots / out, ec);
-    } else {
-      if (format == "pdf") fix_pdf_date(plots / out);
-      report.written.push_back("plots/" + out);
-    }
-  }
+  const bool missing = gnuplot.empty() || !render_formats(gnuplot, plots, stem, formats, report);
   if (missing)
     report.warnings.push_back("gnuplot not found: wrote plots/" + stem + ".gp and .dat; install gnuplot-nox to render them");
   return report;
