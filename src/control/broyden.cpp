@@ -5,14 +5,32 @@
 
 namespace keyhole::control {
 
+namespace {
+// eq. 12 column by column, (g r_i) dW_j: the same roundings as the matrix expression
+// J + g (dT - J dW) dW^T. Columns are what J dW loads, so a J stored as columns is
+// read back by the next update straight from the store buffer.
+struct Columns {
+  Vec3 c[3];
+};
+[[gnu::always_inline]] inline Columns updated_columns(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha) {
+  const Vec3 r = (alpha / dW.squaredNorm()) * (dT - J * dW);
+  return {{J.col(0) + r * dW[0], J.col(1) + r * dW[1], J.col(2) + r * dW[2]}};
+}
+}  // namespace
+
 Mat3 broyden_update(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha) {
-  return J + (alpha / dW.squaredNorm()) * (dT - J * dW) * dW.transpose();
+  const Columns n = updated_columns(J, dW, dT, alpha);
+  Mat3 next;
+  for (int c = 0; c < 3; ++c) next.col(c) = n.c[c];
+  return next;
 }
 
 bool broyden_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
-  const Mat3 next = broyden_update(s.J_hat, dW, dT, p.broyden.alpha);
-  if (!next.allFinite()) return false;
-  s.J_hat = next;
+  const Columns n = updated_columns(s.J_hat, dW, dT, p.broyden.alpha);
+  // as all_finite, over the three columns at once
+  const double zero = (n.c[0] - n.c[0]).sum() + (n.c[1] - n.c[1]).sum() + (n.c[2] - n.c[2]).sum();
+  if (!(zero == 0.0)) return false;
+  for (int c = 0; c < 3; ++c) s.J_hat.col(c) = n.c[c];
   return true;
 }
 

@@ -20,18 +20,21 @@ bool with_drift(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, con
   const Vec4 Pphi = s.P4 * phi;
   const double den = p.lambda + phi.dot(Pphi);
   if (!(den > 0.0)) return false;
-  const Vec4 k = Pphi / den;
+  const double inv_den = 1.0 / den;
+  const Vec4 k = Pphi * inv_den;
   const Vec3 r = dT - s.motion - s.J_hat * dW - s.drift_rate * dt;
   const Mat3 J = s.J_hat + r * k.head<3>().transpose();
   const Vec3 drift = s.drift_rate + r * k[3];
-  Eigen::Matrix4d P = s.P4 - (Pphi * Pphi.transpose()) / den;
+  // the upper triangle, mirrored: P stays symmetric to the bit
+  Eigen::Matrix4d P;
+  for (int b = 0; b < 4; ++b)
+    for (int a = 0; a <= b; ++a) P(a, b) = P(b, a) = s.P4(a, b) - k[a] * Pphi[b];
   if (p.lambda < 1.0) {
     // as rls: forgetting bounded by the starting trace, so no wind-up at rest
-    P /= p.lambda;
-    const double trace = P.trace(), cap = 4.0 * p.p0;
-    if (trace > cap) P *= cap / trace;
+    const double trace = P.trace();
+    P *= trace > 4.0 * p.p0 * p.lambda ? 4.0 * p.p0 / trace : 1.0 / p.lambda;
   }
-  if (!J.allFinite() || !drift.allFinite() || !P.allFinite()) return false;
+  if (!all_finite(J) || !all_finite(drift) || !all_finite(P)) return false;
   s.J_hat = J;
   s.drift_rate = drift;
   s.P4 = P;

@@ -3,6 +3,8 @@
 // the gate that never opens.
 #include "control/estimator.hpp"
 
+#include <cmath>
+
 namespace keyhole::control {
 
 EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e) {
@@ -30,6 +32,21 @@ EstimatorState init_estimator(const EstimatorParams& p, const Mat3& J_hat0) {
 }
 
 namespace {
+// eq. 14, |dW| > r_eps, decided on |dW|^2 against r_eps^2: the square root (the
+// costliest operation of a Broyden update) is taken only within 1e-9 of the threshold,
+// where rounding could tell the two comparisons apart, so the decision is the same to
+// the bit. The strict comparison also refuses dW = 0 when r_eps = 0 (eq. 13).
+bool passes_gate(const Vec3& dW, double r_eps) {
+  const double sq = dW.squaredNorm();
+  if (!(sq > 0.0)) return false;
+  if (r_eps > 1e-145) {  // r_eps^2 a normal number: rounded to 1e-16 of itself
+    const double t = r_eps * r_eps;
+    if (sq > t * (1.0 + 1e-9)) return true;
+    if (sq < t * (1.0 - 1e-9)) return false;
+  }
+  return std::sqrt(sq) > r_eps;
+}
+
 template <class Step>
 EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, const Vec3& T,
                      const Vec3& motion, Step step) {
@@ -46,8 +63,7 @@ EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, c
   const Vec3 dW = W - s.W_ref;
   const Vec3 dT = T - s.T_ref;
   EstimateResult r = EstimateResult::below_threshold;
-  // eq. 14; the strict comparison also refuses dW = 0 when r_eps = 0 (eq. 13)
-  if (dW.norm() > p.r_eps && dW.squaredNorm() > 0.0) {
+  if (passes_gate(dW, p.r_eps)) {
     if (step(dW, dT)) {
       ++s.updates;
       r = EstimateResult::updated;

@@ -66,6 +66,13 @@ EstimatorState init_estimator(const EstimatorParams& p, const Mat3& J_hat0);
 
 enum class EstimateResult { primed, updated, below_threshold, rejected };
 
+// Every entry finite, with one comparison: x - x is 0 for a finite x and NaN for an
+// infinite or NaN one, and a sum of zeros is exactly 0.
+template <int R, int C>
+inline bool all_finite(const Eigen::Matrix<double, R, C>& m) {
+  return (m - m).sum() == 0.0;
+}
+
 // ---- the updates, one per file. Each takes the increment (dW, dT) that passed the
 // gate and returns false, leaving the state as it was, when the result is not finite.
 
