@@ -88,6 +88,11 @@ add_library(keyhole_core STATIC
   ${KEYHOLE_VERSION_INFO}
   render/scene_frame.cpp
 )
+# the network's kernels take square roots of sums of squares only: without errno the
+# compiler can vectorise them (see lengths_and_reciprocals in network.cpp)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(orifice/network.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+endif()
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_core PUBLIC keyhole_scene Eigen3::Eigen PkgConfig::BULLET keyhole_render
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CRYPTO)

@@ -127,24 +127,6 @@ inline double dot(const double* a, const double* b, int n) {
   return ((s[0] + s[1]) + (s[2] + s[3])) + tail;
 }
 
-KEYHOLE_BAND_KERNEL bool band_cholesky(std::vector<double>& band, int n, int b) {
-  for (int i = 0; i < n; ++i) {
-    double* Li = row(band, b, i);
-    const int j0 = std::max(0, i - b);
-    for (int j = j0; j <= i; ++j) {
-      const double* Lj = row(band, b, j);
-      const double s = Li[j] - dot(Li + j0, Lj + j0, j - j0);
-      if (j < i) {
-        Li[j] = s / Lj[j];
-      } else {
-        if (!(s > 0.0)) return false;
-        Li[i] = std::sqrt(s);
-      }
-    }
-  }
-  return true;
-}
-
 // x[k] -= c y[k] for k < n (x and y do not overlap)
 inline void axpy_minus(double* __restrict x, const double* __restrict y, double c, int n) {
   int k = 0;
@@ -159,20 +141,75 @@ inline void axpy_minus(double* __restrict x, const double* __restrict y, double 
   for (; k < n; ++k) x[k] -= y[k] * c;
 }
 
-// L L^T x = x in place
-KEYHOLE_BAND_KERNEL void band_solve(const std::vector<double>& band, int n, int b, std::vector<double>& x) {
-  for (int i = 0; i < n; ++i) {
-    const double* Li = band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
-    const int k0 = std::max(0, i - b);
-    // the reciprocal does not wait for x: the division leaves the chain of rows
-    x[i] = (x[i] - dot(Li + k0, x.data() + k0, i - k0)) * (1.0 / Li[i]);
+// Right-looking (outer-product) band Cholesky: once column k is final it updates the
+// triangle of the band below it, row by row, with contiguous axpys. The left-looking
+// form took a dot product per entry, each waiting on the entry before it (a division
+// and a reduction in a chain 3 n b long): 154 us a foam factor, where this is ~4x
+// less. `col` holds b entries; `inv` gets the reciprocals of the diagonal, which
+// the solves multiply by.
+KEYHOLE_BAND_KERNEL bool band_cholesky(std::vector<double>& band, int n, int b, std::vector<double>& col,
+                                       std::vector<double>& inv) {
+  for (int k = 0; k < n; ++k) {
+    double* Lk = row(band, b, k);
+    if (!(Lk[k] > 0.0)) return false;
+    const double l = std::sqrt(Lk[k]);
+    Lk[k] = l;
+    inv[k] = 1.0 / l;
+    const int last = std::min(n - 1, k + b);
+    for (int i = k + 1; i <= last; ++i) {
+      double& lik = row(band, b, i)[k];
+      lik *= inv[k];
+      col[i - k - 1] = lik;
+    }
+    // A(i, k+1..i) -= L(i, k) L(k+1..i, k)
+    for (int i = k + 1; i <= last; ++i) axpy_minus(row(band, b, i) + k + 1, col.data(), col[i - k - 1], i - k);
   }
-  for (int i = n - 1; i >= 0; --i) {
-    const double* Li = band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
-    const double xi = x[i] * (1.0 / Li[i]);
-    x[i] = xi;
+  return true;
+}
+
+// L L^T x = x in place; `inv` holds the reciprocals of L's diagonal. Both sweeps are
+// chains, row after row: the entries the next row needs at once stay in registers
+// (a vector load of a value just stored waits for the store), so each row waits on
+// one multiply-subtract-multiply, the rest of its work overlapping.
+KEYHOLE_BAND_KERNEL void band_solve(const std::vector<double>& band, const std::vector<double>& inv, int n,
+                                    int b, std::vector<double>& x) {
+  const double* L = band.data();
+  const double* D = inv.data();
+  double* X = x.data();
+  // L y = x: y[i-1..i-4] in registers (zero before the first row, where the band's
+  // storage holds zeros too; b >= 4)
+  double y1 = 0.0, y2 = 0.0, y3 = 0.0, y4 = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double* Li = L + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
     const int k0 = std::max(0, i - b);
-    axpy_minus(x.data() + k0, Li + k0, xi, i - k0);
+    double s = X[i];
+    if (i - 4 > k0) s -= dot(Li + k0, X + k0, i - 4 - k0);
+    s -= (Li[i - 4] * y4 + Li[i - 3] * y3) + Li[i - 2] * y2;
+    const double yi = (s - Li[i - 1] * y1) * D[i];
+    X[i] = yi;
+    y4 = y3, y3 = y2, y2 = y1, y1 = yi;
+  }
+  // L^T x = y: row i's update of x[i-1] in a register, the rest of its column by axpy
+  double carry = n > 0 ? X[n - 1] : 0.0;
+  for (int i = n - 1; i >= 0; --i) {
+    const double* Li = L + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
+    const double xi = carry * D[i];
+    X[i] = xi;
+    if (i == 0) break;
+    carry = X[i - 1] - Li[i - 1] * xi;
+    const int k0 = std::max(0, i - b);
+    axpy_minus(X + k0, Li + k0, xi, i - 1 - k0);
+  }
+}
+
+// len = sqrt(len), inv = 1 / len, in place over n springs: a contiguous loop the
+// compiler vectorises (IEEE square roots and quotients are exact in every lane, so
+// each clone gives the same bits; this file is built without errno for sqrt). inv
+// is inf for a zero length: only springs of positive length read it.
+KEYHOLE_BAND_KERNEL void lengths_and_reciprocals(double* __restrict len, double* __restrict inv, int n) {
+  for (int k = 0; k < n; ++k) {
+    len[k] = std::sqrt(len[k]);
+    inv[k] = 1.0 / len[k];
   }
 }
 
@@ -299,45 +336,67 @@ void factor(const OrificeModel& m, OrificeState& st) {
     st.m_touch[wi] = st.touching[wi];
     st.m_normal[wi] = st.t_normal[wi];
   }
-  if (!band_cholesky(st.band, n, b)) {
+  if (!band_cholesky(st.band, n, b, st.chol_col, st.inv_diag)) {
     // not reachable with positive stiffnesses; keep the step defined: anchors alone
     std::fill(st.band.begin(), st.band.end(), 0.0);
     for (const Anchor& an : m.anchors) add_node(st.band, b, an.i, an.k * Mat3::Identity());
     for (int i = 0; i < n; ++i) row(st.band, b, i)[i] += 1e-6;
-    band_cholesky(st.band, n, b);
+    band_cholesky(st.band, n, b, st.chol_col, st.inv_diag);
   }
   st.factored = true;
   ++st.factorizations;
 }
 
-// L L^T + sign v v^T in place (sign +1 an update, -1 a downdate), v nonzero from
-// index p on; v is scratch and left zero. Only the band changes: the product keeps
-// K's band because v v^T is one node's block. False: the downdate would lose
-// positive definiteness (the caller refactors).
-bool band_rank1(std::vector<double>& band, int n, int b, std::vector<double>& v, int p, double sign) {
-  bool ok = true;
+// L L^T + sign sum_r v_r v_r^T in place (sign +1 an update, -1 a downdate), each v_r
+// nonzero from index p on and left zero (scratch). The rank-one updates run column by
+// column together, so each column of L (a strided walk) is read once for all of them;
+// every entry sees the same operations, in the same order, as one update after the
+// other. Only the band changes: the product keeps K's band because v v^T is one
+// node's block. False: a downdate would lose positive definiteness (the caller
+// refactors).
+bool band_rank_updates(std::vector<double>& band, std::vector<double>& inv, int n, int b, double* const v[],
+                       int count, int p, double sign) {
+  double c[3], s[3], ic[3];
+  bool on[3];
   for (int k = p; k < n; ++k) {
-    const double vk = v[k];
-    if (vk == 0.0) continue;
-    v[k] = 0.0;
-    if (!ok) continue;  // finish zeroing the scratch
     double* Lk = row(band, b, k);
-    const double lkk = Lk[k];
-    const double r2 = lkk * lkk + sign * vk * vk;
-    if (!(r2 > 1e-10 * lkk * lkk)) {
-      ok = false;
-      continue;
+    bool any = false, ok = true;
+    for (int r = 0; r < count; ++r) {
+      const double vk = v[r][k];
+      on[r] = false;
+      if (vk == 0.0) continue;
+      v[r][k] = 0.0;
+      if (!ok) continue;
+      const double lkk = Lk[k];
+      const double r2 = lkk * lkk + sign * vk * vk;
+      if (!(r2 > 1e-10 * lkk * lkk)) {
+        ok = false;
+        continue;
+      }
+      const double rr = std::sqrt(r2);
+      c[r] = rr / lkk, s[r] = vk / lkk, ic[r] = 1.0 / c[r];
+      Lk[k] = rr;
+      inv[k] = 1.0 / rr;
+      on[r] = any = true;
     }
-    const double r = std::sqrt(r2), c = r / lkk, s = vk / lkk, ic = 1.0 / c;
-    Lk[k] = r;
+    if (!ok) {
+      for (int r = 0; r < count; ++r) std::fill(v[r] + k + 1, v[r] + n, 0.0);
+      return false;
+    }
+    if (!any) continue;
     const int last = std::min(n - 1, k + b);
     double* lik = band.data() + static_cast<std::ptrdiff_t>(k + 1) * b + b + k;  // L(k + 1, k)
     for (int i = k + 1; i <= last; ++i, lik += b) {
-      *lik = (*lik + sign * s * v[i]) * ic;
-      v[i] = c * v[i] - s * *lik;
+      double l = *lik;
+      for (int r = 0; r < count; ++r) {
+        if (!on[r]) continue;
+        l = (l + sign * s[r] * v[r][i]) * ic[r];
+        v[r][i] = c[r] * v[r][i] - s[r] * l;
+      }
+      *lik = l;
     }
   }
-  return ok;
+  return true;
 }
 
 // Adds (sign +1) or removes (-1) wall node wi's contact block, about `normal`, from
@@ -357,15 +416,15 @@ bool contact_rank(const OrificeModel& m, OrificeState& st, std::size_t wi, const
     k[1] = k[2] = m.friction_stiffness;
     count = 3;
   }
-  bool ok = true;
+  double* v[3];
   for (int r = 0; r < count; ++r) {
-    const Vec3 v = std::sqrt(k[r]) * dirs[r];
-    st.cg_z[p] = v.x();
-    st.cg_z[p + 1] = v.y();
-    st.cg_z[p + 2] = v.z();
-    ok = band_rank1(st.band, n, m.band, st.cg_z, p, sign) && ok;
+    v[r] = st.rank_v.data() + static_cast<std::ptrdiff_t>(r) * n;
+    const Vec3 d = std::sqrt(k[r]) * dirs[r];
+    v[r][p] = d.x();
+    v[r][p + 1] = d.y();
+    v[r][p + 2] = d.z();
   }
-  return ok;
+  return band_rank_updates(st.band, st.inv_diag, n, m.band, v, count, p, sign);
 }
 
 // Brings the factor's contact set to this step's: a contact made or lost is a
@@ -436,7 +495,8 @@ inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
   return dot(a.data(), b.data(), static_cast<int>(a.size()));
 }
 
-// Solves K y = rhs (in st.rhs on entry, y on return) with this step's tangent:
+// Solves K y = rhs (in st.rhs on entry, y on return) with this step's tangent, K y
+// of the last solution y in st.cg_q on entry:
 // conjugate gradients preconditioned by the factor of an earlier tangent (kept in
 // step with the contact set by rank updates), started from the last step's solution
 // at its best scale: a freely relaxing network needs nothing more, so about half
@@ -466,8 +526,8 @@ void solve(const OrificeModel& m, OrificeState& st) {
   }
   const double goal = kSolveTolerance * fnorm;
   // the start: the last solution, scaled to its best multiple in K's energy norm
-  // (exp(-dt / tau) while the network relaxes freely; less after a slip's jump)
-  tangent_times(m, st, y, Ap);
+  // (exp(-dt / tau) while the network relaxes freely; less after a slip's jump).
+  // K y is in Ap already: network_step forms it with the blocks.
   const double yKy = dot(y, Ap);
   const double c = yKy > 0.0 ? std::clamp(dot(y, st.rhs) / yKy, 0.0, 1.0) : 0.0;
   for (int i = 0; i < n; ++i) {
@@ -481,7 +541,7 @@ void solve(const OrificeModel& m, OrificeState& st) {
     }
     if (std::sqrt(dot(res, res)) <= goal) break;
     std::copy(res.begin(), res.end(), z.begin());
-    band_solve(st.band, n, b, z);
+    band_solve(st.band, st.inv_diag, n, b, z);
     std::copy(z.begin(), z.end(), p.begin());
     double rz = dot(res, z);
     bool done = false;
@@ -502,7 +562,7 @@ void solve(const OrificeModel& m, OrificeState& st) {
         break;
       }
       std::copy(res.begin(), res.end(), z.begin());
-      band_solve(st.band, n, b, z);
+      band_solve(st.band, st.inv_diag, n, b, z);
       const double rz1 = dot(res, z);
       const double beta = rz1 / rz;
       rz = rz1;
@@ -609,14 +669,19 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
   const double scale = r + (1.0 - r) * a;  // the springs' stiffness now, over E0
   auto& f = st.force;
   std::fill(f.begin(), f.end(), Vec3::Zero());
-  // the lengths first, in a pass of their own: their square roots and reciprocals
-  // then pipeline instead of each waiting at the head of the long loop below
+  // K y for the solve's start (y the last step's solution), formed with each block as
+  // it is made (tangent_times' arithmetic, in its order): one pass over the springs
+  // fewer
+  const double* Y = st.cg_y.data();
+  double* KY = st.cg_q.data();
+  std::fill(st.cg_q.begin(), st.cg_q.end(), 0.0);
+  // the lengths first, in passes of their own: the squares (gathered by node), then
+  // their roots and reciprocals over contiguous arrays, in SIMD lanes
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
     const Spring& sp = m.springs[k];
-    const double len = (st.x[sp.j] - st.x[sp.i]).norm();
-    st.t_len[k] = len;
-    st.t_inv[k] = len > 0.0 ? 1.0 / len : 0.0;
+    st.t_len[k] = (st.x[sp.j] - st.x[sp.i]).squaredNorm();
   }
+  lengths_and_reciprocals(st.t_len.data(), st.t_inv.data(), static_cast<int>(m.springs.size()));
   // each spring's force and, from the same d and |d|, its tangent block and its
   // direction for the creep arms below (the positions do not change until the end)
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
@@ -653,6 +718,18 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     }
     B(0, 0) = bxx, B(1, 1) = byy, B(2, 2) = bzz;
     B(0, 1) = B(1, 0) = bxy, B(0, 2) = B(2, 0) = bxz, B(1, 2) = B(2, 1) = byz;
+    {
+      const double* yi = Y + 3 * sp.i;
+      const double* yj = Y + 3 * sp.j;
+      const double ex = yi[0] - yj[0], ey = yi[1] - yj[1], ez = yi[2] - yj[2];
+      const double kx = bxx * ex + bxy * ey + bxz * ez;
+      const double ky = bxy * ex + byy * ey + byz * ez;
+      const double kz = bxz * ex + byz * ey + bzz * ez;
+      double* oi = KY + 3 * sp.i;
+      double* oj = KY + 3 * sp.j;
+      oi[0] += kx, oi[1] += ky, oi[2] += kz;
+      oj[0] -= kx, oj[1] -= ky, oj[2] -= kz;
+    }
     load.peak_strain = std::max(load.peak_strain, std::abs(dl) / sp.rest);
     f[sp.i] += fs;
     f[sp.j] -= fs;
@@ -663,6 +740,8 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     const Anchor& an = m.anchors[k];
     f[an.i] -= r * an.k * (st.x[an.i] - m.rest[an.i]) + a * st.q_anchor[k];
   }
+  st.t_anchor = r + (1.0 - r) * a;
+  for (const Anchor& an : m.anchors) add3(st.cg_q, an.i, an.k * st.t_anchor * at3(st.cg_y, an.i));
   for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
     const int w = m.wall[wi];
     Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
@@ -715,10 +794,10 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
       load.M_W += (foot - sh.W).cross(-ft);  // at the contact point: a moment about W
     }
     st.touching[wi] = 1;
+    add3(st.cg_q, w, st.t_contact[wi] * at3(st.cg_y, w));
     load.F += on_shaft;
     ++load.contacts;
   }
-  st.t_anchor = r + (1.0 - r) * a;
   if (refactor) factor(m, st);
   else sync_contacts(m, st, fric);
   for (std::size_t i = 0; i < m.rest.size(); ++i) {
@@ -809,7 +888,7 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
       st.rhs[3 * i + 1] = f[i].y();
       st.rhs[3 * i + 2] = f[i].z();
     }
-    band_solve(st.band, n, m.band, st.rhs);
+    band_solve(st.band, st.inv_diag, n, m.band, st.rhs);
     double largest = 0.0;
     for (std::size_t i = 0; i < m.rest.size(); ++i) {
       const Vec3 dx(st.rhs[3 * i], st.rhs[3 * i + 1], st.rhs[3 * i + 2]);

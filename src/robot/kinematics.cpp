@@ -15,6 +15,17 @@ std::array<DHRow, 6> apollo_dh() {
            {-pi / 2, 0.0, 0.0, 0.0}}};
 }
 
+namespace {
+void fixed_parts(KinematicModel& m) {
+  for (int i = 0; i < 6; ++i) {
+    Iso3 t = Iso3::Identity();
+    t.rotate(Eigen::AngleAxisd(m.dh[i].alpha, Vec3::UnitX()));
+    t.translate(Vec3(m.dh[i].a, 0, 0));
+    m.dh_fixed[i] = t;
+  }
+}
+}  // namespace
+
 KinematicModel make_kinematic_model(const RobotConfig& robot, const InstrumentConfig& inst) {
   KinematicModel m;
   m.dh = apollo_dh();
@@ -25,6 +36,7 @@ KinematicModel make_kinematic_model(const RobotConfig& robot, const InstrumentCo
   m.instrument_mass = inst.mass;
   m.gravity = robot.gravity;
   m.gravity_scale = robot.gravity_compensation;
+  fixed_parts(m);
   return m;
 }
 
@@ -40,10 +52,9 @@ Mat3 instrument_frame(const Vec3& axis) {
 }
 
 namespace {
-Iso3 dh_transform(const DHRow& r, double q) {
-  Iso3 t = Iso3::Identity();
-  t.rotate(Eigen::AngleAxisd(r.alpha, Vec3::UnitX()));
-  t.translate(Vec3(r.a, 0, 0));
+// Rx(alpha) Tx(a) (fixed) Rz(theta + q) Tz(d), in that order of operations
+Iso3 dh_transform(const Iso3& fixed, const DHRow& r, double q) {
+  Iso3 t = fixed;
   t.rotate(Eigen::AngleAxisd(r.theta + q, Vec3::UnitZ()));
   t.translate(Vec3(0, 0, r.d));
   return t;
@@ -52,7 +63,7 @@ Iso3 dh_transform(const DHRow& r, double q) {
 
 void forward(const KinematicModel& m, const Joints& q, Frames& out) {
   out.f[0] = Iso3::Identity();
-  for (int i = 0; i < 6; ++i) out.f[i + 1] = out.f[i] * dh_transform(m.dh[i], q[i]);
+  for (int i = 0; i < 6; ++i) out.f[i + 1] = out.f[i] * dh_transform(m.dh_fixed[i], m.dh[i], q[i]);
 }
 
 Frames forward(const KinematicModel& m, const Joints& q) {

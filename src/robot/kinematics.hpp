@@ -29,6 +29,9 @@ std::array<DHRow, 6> apollo_dh();
 // The parameters the kinematics needs, taken from the scene once.
 struct KinematicModel {
   std::array<DHRow, 6> dh;
+  // each row's part that q does not change, Rx(alpha) then Tx(a): computed once by
+  // make_kinematic_model, not at every step
+  std::array<Iso3, 6> dh_fixed;
   std::array<LinkParams, 6> links;
   Vec3 tip_local;           // T in frame 6, m
   Vec3 instrument_com;      // instrument COM in frame 6, m
