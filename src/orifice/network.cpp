@@ -80,10 +80,15 @@ inline Vec3 shear_force(const OrificeModel& m, const OrificeState& st, std::size
   return -(m.long_term_ratio * sp.shear) * et - a * st.q_shear[k];
 }
 
-// ---- band Cholesky of K (n unknowns, half-bandwidth b), in place -------------------
-// row i holds L(i, j) for j in [i - b, i] at band[i (b + 1) + b - i + j]
-inline double* row(std::vector<double>& band, int b, int i) {
-  return band.data() + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
+// ---- band Cholesky of K = U^T U (n unknowns, half-bandwidth b), in place ---------
+// Row k of the upper factor U (column k of L = U^T) holds U(k, j) for j in [k, k + b]
+// at band[k b + j], contiguous: the factor, both solves and the rank updates then all
+// walk memory in order. Entries past the matrix's edge (j >= n) stay zero.
+inline double* urow(std::vector<double>& band, int b, int k) {
+  return band.data() + static_cast<std::ptrdiff_t>(k) * b;
+}
+inline const double* urow(const std::vector<double>& band, int b, int k) {
+  return band.data() + static_cast<std::ptrdiff_t>(k) * b;
 }
 
 // Sixteen partial sums, kept as the lanes of four vectors: the additions pipeline and
@@ -141,64 +146,60 @@ inline void axpy_minus(double* __restrict x, const double* __restrict y, double 
   for (; k < n; ++k) x[k] -= y[k] * c;
 }
 
-// Right-looking (outer-product) band Cholesky: once column k is final it updates the
-// triangle of the band below it, row by row, with contiguous axpys. The left-looking
-// form took a dot product per entry, each waiting on the entry before it (a division
-// and a reduction in a chain 3 n b long): 154 us a foam factor, where this is ~4x
-// less. `col` holds b entries; `inv` gets the reciprocals of the diagonal, which
-// the solves multiply by.
-KEYHOLE_BAND_KERNEL bool band_cholesky(std::vector<double>& band, int n, int b, std::vector<double>& col,
-                                       std::vector<double>& inv) {
+// Right-looking (outer-product) band Cholesky: once row k of U is final it updates
+// the triangle of the band below it, row by row, with contiguous axpys. The
+// left-looking form took a dot product per entry, each waiting on the entry before it
+// (a division and a reduction in a chain 3 n b long): 154 us a foam factor, where
+// this takes about 50. `inv` gets the reciprocals of the diagonal, which the solves
+// multiply by.
+KEYHOLE_BAND_KERNEL bool band_cholesky(std::vector<double>& band, int n, int b, std::vector<double>& inv) {
   for (int k = 0; k < n; ++k) {
-    double* Lk = row(band, b, k);
-    if (!(Lk[k] > 0.0)) return false;
-    const double l = std::sqrt(Lk[k]);
-    Lk[k] = l;
+    double* Uk = urow(band, b, k);
+    if (!(Uk[k] > 0.0)) return false;
+    const double l = std::sqrt(Uk[k]);
+    Uk[k] = l;
     inv[k] = 1.0 / l;
     const int last = std::min(n - 1, k + b);
-    for (int i = k + 1; i <= last; ++i) {
-      double& lik = row(band, b, i)[k];
-      lik *= inv[k];
-      col[i - k - 1] = lik;
-    }
-    // A(i, k+1..i) -= L(i, k) L(k+1..i, k)
-    for (int i = k + 1; i <= last; ++i) axpy_minus(row(band, b, i) + k + 1, col.data(), col[i - k - 1], i - k);
+    for (int j = k + 1; j <= last; ++j) Uk[j] *= inv[k];
+    // A(i, i..last) -= U(k, i) U(k, i..last)
+    for (int i = k + 1; i <= last; ++i) axpy_minus(urow(band, b, i) + i, Uk + i, Uk[i], last - i + 1);
   }
   return true;
 }
 
-// L L^T x = x in place; `inv` holds the reciprocals of L's diagonal. Both sweeps are
+// U^T U x = x in place; `inv` holds the reciprocals of U's diagonal. Both sweeps are
 // chains, row after row: the entries the next row needs at once stay in registers
 // (a vector load of a value just stored waits for the store), so each row waits on
 // one multiply-subtract-multiply, the rest of its work overlapping.
 KEYHOLE_BAND_KERNEL void band_solve(const std::vector<double>& band, const std::vector<double>& inv, int n,
                                     int b, std::vector<double>& x) {
-  const double* L = band.data();
   const double* D = inv.data();
   double* X = x.data();
-  // L y = x: y[i-1..i-4] in registers (zero before the first row, where the band's
-  // storage holds zeros too; b >= 4)
-  double y1 = 0.0, y2 = 0.0, y3 = 0.0, y4 = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const double* Li = L + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
-    const int k0 = std::max(0, i - b);
-    double s = X[i];
-    if (i - 4 > k0) s -= dot(Li + k0, X + k0, i - 4 - k0);
-    s -= (Li[i - 4] * y4 + Li[i - 3] * y3) + Li[i - 2] * y2;
-    const double yi = (s - Li[i - 1] * y1) * D[i];
-    X[i] = yi;
-    y4 = y3, y3 = y2, y2 = y1, y1 = yi;
+  if (n == 0) return;
+  // U^T y = x, by columns of U^T: y[k], then its share out of x[k+1..]; x[k+1] is
+  // carried in a register, the rest by axpy
+  double carry = X[0];
+  for (int k = 0; k < n; ++k) {
+    const double* Uk = urow(band, b, k);
+    const double yk = carry * D[k];
+    X[k] = yk;
+    if (k == n - 1) break;
+    carry = X[k + 1] - Uk[k + 1] * yk;
+    const int last = std::min(n - 1, k + b);
+    axpy_minus(X + k + 2, Uk + k + 2, yk, last - k - 1);
   }
-  // L^T x = y: row i's update of x[i-1] in a register, the rest of its column by axpy
-  double carry = n > 0 ? X[n - 1] : 0.0;
-  for (int i = n - 1; i >= 0; --i) {
-    const double* Li = L + static_cast<std::ptrdiff_t>(i) * (b + 1) + b - i;
-    const double xi = carry * D[i];
-    X[i] = xi;
-    if (i == 0) break;
-    carry = X[i - 1] - Li[i - 1] * xi;
-    const int k0 = std::max(0, i - b);
-    axpy_minus(X + k0, Li + k0, xi, i - 1 - k0);
+  // U x = y, by rows: x[k+1..k+4] in registers (zero past the last row, where the
+  // band's storage holds zeros too; b >= 4), the older entries by a dot product
+  double x1 = 0.0, x2 = 0.0, x3 = 0.0, x4 = 0.0;
+  for (int k = n - 1; k >= 0; --k) {
+    const double* Uk = urow(band, b, k);
+    const int last = std::min(n - 1, k + b);
+    double s = X[k];
+    if (last > k + 4) s -= dot(Uk + k + 5, X + k + 5, last - k - 4);
+    s -= (Uk[k + 4] * x4 + Uk[k + 3] * x3) + Uk[k + 2] * x2;
+    const double xk = (s - Uk[k + 1] * x1) * D[k];
+    X[k] = xk;
+    x4 = x3, x3 = x2, x2 = x1, x1 = xk;
   }
 }
 
@@ -213,26 +214,27 @@ KEYHOLE_BAND_KERNEL void lengths_and_reciprocals(double* __restrict len, double*
   }
 }
 
-// adds the 3x3 block B between nodes i and j (K_ii += B, K_jj += B, K_ij -= B)
+// adds the 3x3 block B (symmetric) between nodes i and j (K_ii += B, K_jj += B,
+// K_ij = K_ji -= B), to the upper triangle
 void add_pair(std::vector<double>& band, int b, int i, int j, const Mat3& B) {
   if (i < j) std::swap(i, j);
   for (int r = 0; r < 3; ++r) {
-    double* Ri = row(band, b, 3 * i + r);
-    double* Rj = row(band, b, 3 * j + r);
+    double* Ui = urow(band, b, 3 * i + r);
+    double* Uj = urow(band, b, 3 * j + r);
     for (int c = 0; c < 3; ++c) {
-      if (c <= r) {
-        Ri[3 * i + c] += B(r, c);
-        Rj[3 * j + c] += B(r, c);
+      if (c >= r) {
+        Ui[3 * i + c] += B(r, c);
+        Uj[3 * j + c] += B(r, c);
       }
-      Ri[3 * j + c] -= B(r, c);
+      Uj[3 * i + c] -= B(r, c);
     }
   }
 }
 
 void add_node(std::vector<double>& band, int b, int i, const Mat3& B) {
   for (int r = 0; r < 3; ++r) {
-    double* Ri = row(band, b, 3 * i + r);
-    for (int c = 0; c <= r; ++c) Ri[3 * i + c] += B(r, c);
+    double* Ui = urow(band, b, 3 * i + r);
+    for (int c = r; c < 3; ++c) Ui[3 * i + c] += B(r, c);
   }
 }
 
@@ -336,48 +338,50 @@ void factor(const OrificeModel& m, OrificeState& st) {
     st.m_touch[wi] = st.touching[wi];
     st.m_normal[wi] = st.t_normal[wi];
   }
-  if (!band_cholesky(st.band, n, b, st.chol_col, st.inv_diag)) {
+  if (!band_cholesky(st.band, n, b, st.inv_diag)) {
     // not reachable with positive stiffnesses; keep the step defined: anchors alone
     std::fill(st.band.begin(), st.band.end(), 0.0);
     for (const Anchor& an : m.anchors) add_node(st.band, b, an.i, an.k * Mat3::Identity());
-    for (int i = 0; i < n; ++i) row(st.band, b, i)[i] += 1e-6;
-    band_cholesky(st.band, n, b, st.chol_col, st.inv_diag);
+    for (int i = 0; i < n; ++i) urow(st.band, b, i)[i] += 1e-6;
+    band_cholesky(st.band, n, b, st.inv_diag);
   }
   st.factored = true;
   ++st.factorizations;
 }
 
-// L L^T + sign sum_r v_r v_r^T in place (sign +1 an update, -1 a downdate), each v_r
-// nonzero from index p on and left zero (scratch). The rank-one updates run column by
-// column together, so each column of L (a strided walk) is read once for all of them;
-// every entry sees the same operations, in the same order, as one update after the
-// other. Only the band changes: the product keeps K's band because v v^T is one
-// node's block. False: a downdate would lose positive definiteness (the caller
-// refactors).
-bool band_rank_updates(std::vector<double>& band, std::vector<double>& inv, int n, int b, double* const v[],
-                       int count, int p, double sign) {
-  double c[3], s[3], ic[3];
-  bool on[3];
+// U^T U + sign sum_r v_r v_r^T in place (sign +1 an update, -1 a downdate), each v_r
+// nonzero from index p on and left zero (scratch). The rank-one updates run row by
+// row of U together, each row read once for all of them; every entry sees the same
+// operations, in the same order, as one update after the other. Only the band
+// changes: the product keeps K's band because v v^T is one node's block. False: a
+// downdate would lose positive definiteness (the caller refactors).
+KEYHOLE_BAND_KERNEL bool band_rank_updates(std::vector<double>& band, std::vector<double>& inv, int n, int b,
+                                           double* const v[], int count, int p, double sign) {
+  // an update that does not reach row k (v_r[k] = 0) is the identity there
+  double c[3] = {1.0, 1.0, 1.0}, s[3] = {0.0, 0.0, 0.0}, ic[3] = {1.0, 1.0, 1.0}, ss[3] = {0.0, 0.0, 0.0};
+  double* v0 = v[0];
+  double* v1 = count > 1 ? v[1] : v[0];
+  double* v2 = count > 2 ? v[2] : v[0];
   for (int k = p; k < n; ++k) {
-    double* Lk = row(band, b, k);
+    double* Uk = urow(band, b, k);
     bool any = false, ok = true;
     for (int r = 0; r < count; ++r) {
       const double vk = v[r][k];
-      on[r] = false;
+      c[r] = 1.0, s[r] = 0.0, ic[r] = 1.0, ss[r] = 0.0;
       if (vk == 0.0) continue;
       v[r][k] = 0.0;
       if (!ok) continue;
-      const double lkk = Lk[k];
-      const double r2 = lkk * lkk + sign * vk * vk;
-      if (!(r2 > 1e-10 * lkk * lkk)) {
+      const double ukk = Uk[k];
+      const double r2 = ukk * ukk + sign * vk * vk;
+      if (!(r2 > 1e-10 * ukk * ukk)) {
         ok = false;
         continue;
       }
       const double rr = std::sqrt(r2);
-      c[r] = rr / lkk, s[r] = vk / lkk, ic[r] = 1.0 / c[r];
-      Lk[k] = rr;
+      c[r] = rr / ukk, s[r] = vk / ukk, ic[r] = 1.0 / c[r], ss[r] = sign * s[r];
+      Uk[k] = rr;
       inv[k] = 1.0 / rr;
-      on[r] = any = true;
+      any = true;
     }
     if (!ok) {
       for (int r = 0; r < count; ++r) std::fill(v[r] + k + 1, v[r] + n, 0.0);
@@ -385,15 +389,22 @@ bool band_rank_updates(std::vector<double>& band, std::vector<double>& inv, int 
     }
     if (!any) continue;
     const int last = std::min(n - 1, k + b);
-    double* lik = band.data() + static_cast<std::ptrdiff_t>(k + 1) * b + b + k;  // L(k + 1, k)
-    for (int i = k + 1; i <= last; ++i, lik += b) {
-      double l = *lik;
-      for (int r = 0; r < count; ++r) {
-        if (!on[r]) continue;
-        l = (l + sign * s[r] * v[r][i]) * ic[r];
-        v[r][i] = c[r] * v[r][i] - s[r] * l;
+    if (count == 1) {
+      for (int i = k + 1; i <= last; ++i) {
+        const double l = (Uk[i] + ss[0] * v0[i]) * ic[0];
+        v0[i] = c[0] * v0[i] - s[0] * l;
+        Uk[i] = l;
       }
-      *lik = l;
+    } else {
+      for (int i = k + 1; i <= last; ++i) {
+        double l = (Uk[i] + ss[0] * v0[i]) * ic[0];
+        v0[i] = c[0] * v0[i] - s[0] * l;
+        l = (l + ss[1] * v1[i]) * ic[1];
+        v1[i] = c[1] * v1[i] - s[1] * l;
+        l = (l + ss[2] * v2[i]) * ic[2];
+        v2[i] = c[2] * v2[i] - s[2] * l;
+        Uk[i] = l;
+      }
     }
   }
   return true;

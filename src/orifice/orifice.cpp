@@ -49,7 +49,6 @@ OrificeState initial_state(const OrificeModel& m) {
   s.rhs.assign(3 * nodes, 0.0);
   for (auto* v : {&s.cg_r, &s.cg_z, &s.cg_p, &s.cg_q, &s.cg_y, &s.inv_diag}) v->assign(3 * nodes, 0.0);
   s.rank_v.assign(9 * nodes, 0.0);  // three vectors
-  s.chol_col.assign(static_cast<std::size_t>(m.band), 0.0);
   return s;
 }
 

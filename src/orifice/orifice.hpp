@@ -177,7 +177,6 @@ struct OrificeState {
   std::vector<double> band, rhs;
   std::vector<double> inv_diag;  // 1 / the factor's diagonal
   std::vector<double> cg_r, cg_z, cg_p, cg_q;
-  std::vector<double> chol_col;  // the factor's column below its diagonal (band entries)
   std::vector<double> rank_v;    // a contact's rank updates' three vectors, zero between updates
   std::vector<double> cg_y;     // the last step's solve, the next one's start
   std::int64_t iterations = 0;  // conjugate-gradient iterations, all steps
