@@ -712,7 +712,10 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     const double dl = len - sp.rest;
     const bool plat = on_plateau(m, sp, dl);
     st.t_plateau[k] = plat;
-    const double tension = r * spring_force(m, sp, dl) + a * st.q_spring[k];
+    // spring_force, with the plateau test above
+    const double knee = -m.plateau_strain * sp.rest;
+    const double elastic = plat ? sp.k * (knee + m.plateau_ratio * (dl - knee)) : sp.k * dl;
+    const double tension = r * elastic + a * st.q_spring[k];
     const double g = std::max(0.0, tension * inv);
     const double c = (plat ? m.plateau_ratio : 1.0) * sp.k * scale - g;
     Mat3& B = st.t_spring[k];
@@ -721,10 +724,12 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     double bxy = c * ux * uy, bxz = c * ux * uz, byz = c * uy * uz;
     Vec3 fs = tension * u;
     if (sp.shear > 0.0) {
+      // sh_k (I - u0 u0^T), the projector's entries formed as finish_network forms them
       const double sh_k = sp.shear * scale;
-      const Mat3& P = m.spring_across[k];
-      bxx += sh_k * P(0, 0), byy += sh_k * P(1, 1), bzz += sh_k * P(2, 2);
-      bxy += sh_k * P(0, 1), bxz += sh_k * P(0, 2), byz += sh_k * P(1, 2);
+      const Vec3& u0 = m.spring_u0[k];
+      bxx += sh_k * (1.0 - u0.x() * u0.x()), byy += sh_k * (1.0 - u0.y() * u0.y());
+      bzz += sh_k * (1.0 - u0.z() * u0.z());
+      bxy -= sh_k * (u0.x() * u0.y()), bxz -= sh_k * (u0.x() * u0.z()), byz -= sh_k * (u0.y() * u0.z());
       fs -= shear_force(m, st, k, d, a);
     }
     B(0, 0) = bxx, B(1, 1) = byy, B(2, 2) = bzz;
@@ -767,8 +772,21 @@ Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, doub
     // the contact's tangent block (with the stick spring, stuck or sliding: slip is
     // a return mapping of its stick point after the step, so a sliding node can
     // never overtake the shaft within a step)
-    st.t_contact[wi] = m.contact_stiffness * (nrm * nrm.transpose());
-    if (fric) st.t_contact[wi] += m.friction_stiffness * (Mat3::Identity() - nrm * nrm.transpose());
+    // kc n n^T (+ kf (I - n n^T)), entry by entry as the matrix expression rounds it
+    {
+      const double xx = nrm.x() * nrm.x(), yy = nrm.y() * nrm.y(), zz = nrm.z() * nrm.z();
+      const double xy = nrm.x() * nrm.y(), xz = nrm.x() * nrm.z(), yz = nrm.y() * nrm.z();
+      const double kc = m.contact_stiffness;
+      double cxx = kc * xx, cyy = kc * yy, czz = kc * zz, cxy = kc * xy, cxz = kc * xz, cyz = kc * yz;
+      if (fric) {
+        const double kf = m.friction_stiffness;
+        cxx += kf * (1.0 - xx), cyy += kf * (1.0 - yy), czz += kf * (1.0 - zz);
+        cxy -= kf * xy, cxz -= kf * xz, cyz -= kf * yz;
+      }
+      Mat3& C = st.t_contact[wi];
+      C(0, 0) = cxx, C(1, 1) = cyy, C(2, 2) = czz;
+      C(0, 1) = C(1, 0) = cxy, C(0, 2) = C(2, 0) = cxz, C(1, 2) = C(2, 1) = cyz;
+    }
     st.t_normal[wi] = nrm;
     const double fn = m.contact_stiffness * pen;
     f[w] += fn * nrm;
