@@ -89,9 +89,10 @@ add_library(keyhole_core STATIC
   render/scene_frame.cpp
 )
 # the network's kernels take square roots of sums of squares only: without errno the
-# compiler can vectorise them (see lengths_and_reciprocals in network.cpp)
+# compiler can vectorise them (see lengths_and_reciprocals in network.cpp); and never
+# a fused multiply-add, so its AVX2 and baseline builds give the same bits
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(orifice/network.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+  set_source_files_properties(orifice/network.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off")
 endif()
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_core PUBLIC keyhole_scene Eigen3::Eigen PkgConfig::BULLET keyhole_render

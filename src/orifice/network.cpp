@@ -107,10 +107,12 @@ inline void mac4(Lanes4& s, const double* a, const double* b) {
   s += x * y;
 }
 
-// The band kernels are compiled twice, for AVX2 and for baseline x86-64, and the
-// loader picks one for the machine (GCC's function multiversioning); elsewhere, and
-// under clang, the baseline build alone.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__)
+// The band kernels and the step's loops are compiled twice, for AVX2 and for baseline
+// x86-64, and the loader picks one for the machine (GCC's function multiversioning);
+// elsewhere, and under clang, the baseline build alone. With no fused multiply-add
+// (the AVX2 target has none, and this file is built with -ffp-contract=off) both give
+// the same bits (-DKEYHOLE_NO_CLONES builds the baseline alone, to compare).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__) && !defined(KEYHOLE_NO_CLONES)
 #define KEYHOLE_BAND_KERNEL __attribute__((target_clones("avx2", "default")))
 #else
 #define KEYHOLE_BAND_KERNEL
@@ -477,7 +479,7 @@ inline void add3(std::vector<double>& v, int i, const Vec3& x) {
 }
 
 // out = K p with the tangent blocks of this step
-void tangent_times(const OrificeModel& m, const OrificeState& st, const std::vector<double>& p,
+KEYHOLE_BAND_KERNEL void tangent_times(const OrificeModel& m, const OrificeState& st, const std::vector<double>& p,
                    std::vector<double>& out) {
   std::fill(out.begin(), out.end(), 0.0);
   const double* P = p.data();
@@ -522,7 +524,7 @@ inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
 constexpr double kSolveTolerance = 1e-2;  // relative residual |F - K y| / |F|
 constexpr int kMaxIterations = 6;
 
-void solve(const OrificeModel& m, OrificeState& st) {
+KEYHOLE_BAND_KERNEL void solve(const OrificeModel& m, OrificeState& st) {
   auto& res = st.cg_r;
   auto& z = st.cg_z;
   auto& p = st.cg_p;
@@ -671,7 +673,8 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   finish_network(m);
 }
 
-Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh, double dt) {
+KEYHOLE_BAND_KERNEL Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh,
+                                      double dt) {
   Load load;
   const double r = m.long_term_ratio;
   const double a = arm_factor(m, dt);
