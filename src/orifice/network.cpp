@@ -696,6 +696,22 @@ KEYHOLE_BAND_KERNEL Load network_step(const OrificeModel& m, OrificeState& st, c
     st.t_len[k] = (st.x[sp.j] - st.x[sp.i]).squaredNorm();
   }
   lengths_and_reciprocals(st.t_len.data(), st.t_inv.data(), static_cast<int>(m.springs.size()));
+  // then each spring's tension and the axial part of its tangent, in a short loop of
+  // their own: in the long loop below this chain (length, plateau, tension, stiffness)
+  // held each spring up, too few springs fitting in flight to hide it
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    const Spring& sp = m.springs[k];
+    const double dl = st.t_len[k] - sp.rest;
+    const bool plat = on_plateau(m, sp, dl);
+    // spring_force, with the plateau test above
+    const double knee = -m.plateau_strain * sp.rest;
+    const double elastic = plat ? sp.k * (knee + m.plateau_ratio * (dl - knee)) : sp.k * dl;
+    const double tension = r * elastic + a * st.q_spring[k];
+    const double g = std::max(0.0, tension * st.t_inv[k]);
+    st.t_tension[k] = tension;
+    st.t_axial[k] = (plat ? m.plateau_ratio : 1.0) * sp.k * scale - g;
+    st.t_plateau[k] = plat;
+  }
   // each spring's force and, from the same d and |d|, its tangent block and its
   // direction for the creep arms below (the positions do not change until the end)
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
@@ -713,14 +729,9 @@ KEYHOLE_BAND_KERNEL Load network_step(const OrificeModel& m, OrificeState& st, c
     const Vec3 u = d * inv;
     st.t_dir[k] = u;
     const double dl = len - sp.rest;
-    const bool plat = on_plateau(m, sp, dl);
-    st.t_plateau[k] = plat;
-    // spring_force, with the plateau test above
-    const double knee = -m.plateau_strain * sp.rest;
-    const double elastic = plat ? sp.k * (knee + m.plateau_ratio * (dl - knee)) : sp.k * dl;
-    const double tension = r * elastic + a * st.q_spring[k];
+    const double tension = st.t_tension[k];
     const double g = std::max(0.0, tension * inv);
-    const double c = (plat ? m.plateau_ratio : 1.0) * sp.k * scale - g;
+    const double c = st.t_axial[k];
     Mat3& B = st.t_spring[k];
     const double ux = u.x(), uy = u.y(), uz = u.z();
     double bxx = c * ux * ux + g, byy = c * uy * uy + g, bzz = c * uz * uz + g;

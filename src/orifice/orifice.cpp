@@ -42,6 +42,8 @@ OrificeState initial_state(const OrificeModel& m) {
   s.t_dir.assign(m.springs.size(), Vec3::Zero());
   s.t_len.assign(m.springs.size(), 0.0);
   s.t_inv.assign(m.springs.size(), 0.0);
+  s.t_tension.assign(m.springs.size(), 0.0);
+  s.t_axial.assign(m.springs.size(), 0.0);
   s.m_touch.assign(walls, 0);
   s.m_normal.assign(walls, Vec3::Zero());
   s.force.assign(nodes, Vec3::Zero());

@@ -163,7 +163,9 @@ struct OrificeState {
   std::vector<Vec3> t_normal;
   std::vector<Vec3> t_dir;     // each spring's unit direction at the step's start
   std::vector<double> t_len;   // and its length
-  std::vector<double> t_inv;   // 1 / length (0 for a degenerate spring)
+  std::vector<double> t_inv;   // 1 / length (inf for a degenerate spring: not read)
+  std::vector<double> t_tension;  // N, its tension
+  std::vector<double> t_axial;    // N/m, the axial part of its tangent stiffness
   std::vector<std::uint8_t> t_plateau;
   double t_anchor = 1.0;
   // the contacts in the factor, with the normals they entered with
