@@ -113,9 +113,9 @@ inline void mac4(Lanes4& s, const double* a, const double* b) {
 // (the AVX2 target has none, and this file is built with -ffp-contract=off) both give
 // the same bits (-DKEYHOLE_NO_CLONES builds the baseline alone, to compare).
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__) && !defined(KEYHOLE_NO_CLONES)
-#define KEYHOLE_BAND_KERNEL __attribute__((target_clones("avx2", "default")))
+#define KEYHOLE_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
 #else
-#define KEYHOLE_BAND_KERNEL
+#define KEYHOLE_SIMD_CLONES
 #endif
 
 inline double dot(const double* a, const double* b, int n) {
@@ -154,7 +154,7 @@ inline void axpy_minus(double* __restrict x, const double* __restrict y, double 
 // (a division and a reduction in a chain 3 n b long): 154 us a foam factor, where
 // this takes about 50. `inv` gets the reciprocals of the diagonal, which the solves
 // multiply by.
-KEYHOLE_BAND_KERNEL bool band_cholesky(std::vector<double>& band, int n, int b, std::vector<double>& inv) {
+KEYHOLE_SIMD_CLONES bool band_cholesky(std::vector<double>& band, int n, int b, std::vector<double>& inv) {
   for (int k = 0; k < n; ++k) {
     double* Uk = urow(band, b, k);
     if (!(Uk[k] > 0.0)) return false;
@@ -173,7 +173,7 @@ KEYHOLE_BAND_KERNEL bool band_cholesky(std::vector<double>& band, int n, int b, 
 // chains, row after row: the entries the next row needs at once stay in registers
 // (a vector load of a value just stored waits for the store), so each row waits on
 // one multiply-subtract-multiply, the rest of its work overlapping.
-KEYHOLE_BAND_KERNEL void band_solve(const std::vector<double>& band, const std::vector<double>& inv, int n,
+KEYHOLE_SIMD_CLONES void band_solve(const std::vector<double>& band, const std::vector<double>& inv, int n,
                                     int b, std::vector<double>& x) {
   const double* D = inv.data();
   double* X = x.data();
@@ -209,7 +209,7 @@ KEYHOLE_BAND_KERNEL void band_solve(const std::vector<double>& band, const std::
 // compiler vectorises (IEEE square roots and quotients are exact in every lane, so
 // each clone gives the same bits; this file is built without errno for sqrt). inv
 // is inf for a zero length: only springs of positive length read it.
-KEYHOLE_BAND_KERNEL void lengths_and_reciprocals(double* __restrict len, double* __restrict inv, int n) {
+KEYHOLE_SIMD_CLONES void lengths_and_reciprocals(double* __restrict len, double* __restrict inv, int n) {
   for (int k = 0; k < n; ++k) {
     len[k] = std::sqrt(len[k]);
     inv[k] = 1.0 / len[k];
@@ -357,7 +357,7 @@ void factor(const OrificeModel& m, OrificeState& st) {
 // operations, in the same order, as one update after the other. Only the band
 // changes: the product keeps K's band because v v^T is one node's block. False: a
 // downdate would lose positive definiteness (the caller refactors).
-KEYHOLE_BAND_KERNEL bool band_rank_updates(std::vector<double>& band, std::vector<double>& inv, int n, int b,
+KEYHOLE_SIMD_CLONES bool band_rank_updates(std::vector<double>& band, std::vector<double>& inv, int n, int b,
                                            double* const v[], int count, int p, double sign) {
   // an update that does not reach row k (v_r[k] = 0) is the identity there
   double c[3] = {1.0, 1.0, 1.0}, s[3] = {0.0, 0.0, 0.0}, ic[3] = {1.0, 1.0, 1.0}, ss[3] = {0.0, 0.0, 0.0};
@@ -479,7 +479,7 @@ inline void add3(std::vector<double>& v, int i, const Vec3& x) {
 }
 
 // out = K p with the tangent blocks of this step
-KEYHOLE_BAND_KERNEL void tangent_times(const OrificeModel& m, const OrificeState& st, const std::vector<double>& p,
+KEYHOLE_SIMD_CLONES void tangent_times(const OrificeModel& m, const OrificeState& st, const std::vector<double>& p,
                    std::vector<double>& out) {
   std::fill(out.begin(), out.end(), 0.0);
   const double* P = p.data();
@@ -524,7 +524,7 @@ inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
 constexpr double kSolveTolerance = 1e-2;  // relative residual |F - K y| / |F|
 constexpr int kMaxIterations = 6;
 
-KEYHOLE_BAND_KERNEL void solve(const OrificeModel& m, OrificeState& st) {
+KEYHOLE_SIMD_CLONES void solve(const OrificeModel& m, OrificeState& st) {
   auto& res = st.cg_r;
   auto& z = st.cg_z;
   auto& p = st.cg_p;
@@ -673,7 +673,7 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   finish_network(m);
 }
 
-KEYHOLE_BAND_KERNEL Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh,
+KEYHOLE_SIMD_CLONES Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh,
                                       double dt) {
   Load load;
   const double r = m.long_term_ratio;
