@@ -5,26 +5,30 @@
 # With FUZZ_MODE=runs (scripts/test.sh) each harness runs a fixed seed and number of
 # inputs instead, so the run is the same every time. Crashes are written to
 # build-fuzz/crashes/; copy each, once fixed, into tests/fuzz/regressions/.
+# FUZZ_ONLY="merge ws" limits the run to those harnesses. For depth:
+#   FUZZ_MODE=time scripts/fuzz.sh 600     (10 minutes each; see README, "Reliability")
 set -eu
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
 bin=build-fuzz/tests/fuzz
-if [ ! -x "$bin/fuzz_scene" ] || [ ! -x "$bin/fuzz_console" ]; then
+if [ ! -x "$bin/fuzz_scene" ] || [ ! -x "$bin/fuzz_console" ] || [ ! -x "$bin/fuzz_merge" ]; then
   cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++ \
     -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DKEYHOLE_FUZZ=ON -DBUILD_TESTING=OFF -DKEYHOLE_BENCH=OFF
-  cmake --build build-fuzz --target fuzz_scene fuzz_console
+  cmake --build build-fuzz --target fuzz_scene fuzz_console fuzz_merge
 fi
 mkdir -p build-fuzz/crashes
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 # working corpora: libFuzzer adds to the first folder it is given
-mkdir -p "$work/scene" "$work/console"
+mkdir -p "$work/scene" "$work/console" "$work/merge"
 cp scenes/*/*.yaml "$work/scene/"
 cp tests/fuzz/corpus/console/* "$work/console/"
+cp tests/fuzz/corpus/merge/* "$work/merge/"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 run() {  # run HARNESS RUNS MAX_LEN
   name="$1"
+  case " ${FUZZ_ONLY:-$name} " in *" $name "*) ;; *) return 0 ;; esac
   if [ "${FUZZ_MODE:-time}" = runs ]; then
     limit="-seed=1 -runs=$2"
   else
@@ -43,3 +47,4 @@ run() {  # run HARNESS RUNS MAX_LEN
 }
 run scene 8000 4096
 run console 500000 256
+run merge 100000 16384

@@ -40,6 +40,13 @@ add_library(keyhole_console STATIC console/command.cpp)
 target_link_libraries(keyhole_console PUBLIC keyhole_scene)
 target_include_directories(keyhole_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# What keyhole merge reads from a shard folder (run.json, results/*.bin), without the
+# rest of io/: what the merge fuzzer links.
+add_library(keyhole_readers STATIC io/run_record.cpp io/results_file.cpp)
+target_include_directories(keyhole_readers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(keyhole_readers PUBLIC keyhole_scene Eigen3::Eigen PkgConfig::BULLET
+  PRIVATE nlohmann_json::nlohmann_json)
+
 # version, git commit and build type, compiled in; regenerated at every build (the
 # file changes only when they do)
 set(KEYHOLE_VERSION_INFO ${CMAKE_BINARY_DIR}/generated/version_info.cpp)
@@ -79,7 +86,6 @@ add_library(keyhole_core STATIC
   io/build_info.cpp
   io/sha256.cpp
   io/record.cpp
-  io/results_file.cpp
   io/merge.cpp
   io/sweep.cpp
   plot/sweep_plot.cpp
@@ -95,7 +101,7 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties(orifice/network.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off")
 endif()
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(keyhole_core PUBLIC keyhole_scene Eigen3::Eigen PkgConfig::BULLET keyhole_render
+target_link_libraries(keyhole_core PUBLIC keyhole_scene keyhole_readers Eigen3::Eigen PkgConfig::BULLET keyhole_render
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CRYPTO)
 add_dependencies(keyhole_core keyhole_version_info)
 

@@ -6,9 +6,13 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <filesystem>
@@ -145,8 +149,13 @@ void print_sweep(const Scene& s, const std::vector<std::vector<sim::TrialResult>
 // SIGINT and SIGTERM during a run: blocked in every thread (this one starts before
 // any other) and taken by one thread with sigwait(), which sets the flag that the
 // trials poll; the run then removes its staging folder and exits 128 + the signal.
+// Where nothing polls (reading the scene from a FIFO, a mesh, one long step), the
+// watcher ends the process itself kGraceMs after the signal: nothing outside the
+// staging folder has been touched then, the output swap is one rename, and the next
+// run removes the staging folder a dead process left.
 class SignalWatch {
  public:
+  static constexpr int kGraceMs = 500;
   SignalWatch() {
     sigemptyset(&set_);
     sigaddset(&set_, SIGINT);
@@ -157,11 +166,20 @@ class SignalWatch {
       if (sigwait(&set_, &sig) != 0 || quitting_.load()) return;
       signal_ = sig;
       cancel_.store(true);
+      std::unique_lock<std::mutex> lock(mutex_);
+      if (ended_.wait_for(lock, std::chrono::milliseconds(kGraceMs), [this] { return quitting_.load(); })) return;
+      const char msg[] = "keyhole: interrupted\n";
+      [[maybe_unused]] const auto w = write(STDERR_FILENO, msg, sizeof msg - 1);
+      _exit(128 + sig);
     });
   }
   // The signals stay blocked: a late one is ignored as the process ends.
   ~SignalWatch() {
-    quitting_.store(true);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      quitting_.store(true);
+    }
+    ended_.notify_all();
     if (!cancel_.load()) pthread_kill(thread_.native_handle(), SIGTERM);  // wakes sigwait
     thread_.join();
   }
@@ -174,6 +192,8 @@ class SignalWatch {
   sigset_t set_;
   std::atomic<bool> cancel_{false}, quitting_{false};
   int signal_ = 0;  // written before cancel_ is set, read after
+  std::mutex mutex_;
+  std::condition_variable ended_;
   std::thread thread_;
 };
 
@@ -326,7 +346,7 @@ const TrialConfig& named_trial(const Scene& s, const std::string& name) {
     if (t.name == name) return t;
   std::string names;
   for (const auto& t : s.trials) names += (names.empty() ? "" : ", ") + t.name;
-  throw ArgError("--trial: no trial named '" + name + "' in scene '" + s.name + "' (trials: " +
+  throw ArgError("--trial: no trial named '" + clip(name) + "' in scene '" + s.name + "' (trials: " +
                  names + ")");
 }
 
@@ -477,6 +497,20 @@ int cmd_serve(const std::string& scene_path, const std::vector<std::string>& set
   }
 }
 
+// A cap: a positive, finite number (CLI::PositiveNumber lets nan through, and a cap
+// of nan or inf would switch the check off).
+CLI::Validator positive_finite() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) || v <= 0.0)
+          return "expected a positive, finite number, got '" + clip(text, 40) + "'";
+        return {};
+      },
+      "POSITIVE", "positive finite");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -496,10 +530,10 @@ int main(int argc, char** argv) {
   io::WorkCaps caps;
   run->add_option("--max-steps", caps.max_steps,
                   "refuse a run of more physics steps than this, all trials together (default 1e9)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_finite());
   run->add_option("--max-log-bytes", caps.max_log_bytes,
                   "refuse a run whose trial CSVs could exceed this many bytes (default 2 GiB)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_finite());
   RunChoice choice;
   run->add_option("--trial", choice.trials, "run only this trial (repeatable)");
   run->add_option("--progress", choice.progress_every,
@@ -519,9 +553,9 @@ int main(int argc, char** argv) {
   val->add_option("scene", scene_path, "scene file (YAML)")->required();
   val->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
   val->add_option("--max-steps", caps.max_steps, "the cap on physics steps that run applies (default 1e9)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_finite());
   val->add_option("--max-log-bytes", caps.max_log_bytes, "the cap on trial CSV bytes that run applies (default 2 GiB)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_finite());
   bool print_resolved = false;
   val->add_flag("--print", print_resolved,
                 "print the resolved scene (every default written out) as YAML on stdout");

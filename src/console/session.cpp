@@ -77,7 +77,7 @@ Session::Session(std::shared_ptr<const sim::WorldModel> model, const std::string
     if (!found) {
       std::string names;
       for (const auto& n : trial_names()) names += (names.empty() ? "" : ", ") + n;
-      throw std::invalid_argument("no trial named '" + trial + "' in scene '" + s.name + "' (trials: " + names + ")");
+      throw std::invalid_argument("no trial named '" + clip(trial) + "' in scene '" + s.name + "' (trials: " + names + ")");
     }
   }
   // the console's `move` runs the trial's own law: an external one has none here

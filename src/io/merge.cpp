@@ -35,6 +35,18 @@ std::string read_file(const fs::path& p) {
   return ss.str();
 }
 
+// A trial's CSV as a run writes it: below the header, numbers only (a run never writes
+// a non-finite one; a shard's file could hold one written by hand, hash and all).
+bool finite_csv(const std::string& csv) {
+  const std::size_t body = csv.find('\n');
+  if (body == std::string::npos) return true;
+  for (std::size_t i = body; i < csv.size(); ++i) {
+    const char c = static_cast<char>(csv[i] | 0x20);  // lower case
+    if (c == 'n' || c == 'i') return false;            // nan, inf, infinity
+  }
+  return true;
+}
+
 std::string result_rel(const std::string& trial) { return "results/" + trial + ".bin"; }
 std::string csv_rel(const std::string& trial) { return "trials/" + trial + ".csv"; }
 
@@ -172,9 +184,22 @@ MergeReport merge_shards(const fs::path& target, const std::vector<std::string>&
       problems.push_back(r.dir.string() + ": lacks trial '" + name + "' (" + res + ")");
       continue;
     }
-    results[i] = decode_result(read_file(r.dir / res), (r.dir / res).string());
+    try {
+      results[i] = decode_result(read_file(r.dir / res), (r.dir / res).string());
+    } catch (const std::runtime_error& e) {
+      problems.push_back(e.what());
+      continue;
+    }
+    // the plan says what each unit is; a file that says otherwise is not this run's
+    const TrialConfig& cfg = plan.variants[units[i].variant].trials[units[i].trial];
+    const bool same_slot = results[i].campaign.has_value() == cfg.campaign.has_value() &&
+                           (!cfg.campaign || (results[i].campaign->group == cfg.campaign->group &&
+                                              results[i].campaign->index == cfg.campaign->index));
     if (results[i].name != name)
       problems.push_back(r.dir.string() + ": " + res + " holds trial '" + results[i].name + "'");
+    else if (!same_slot || results[i].controller != cfg.controller.type)
+      problems.push_back(r.dir.string() + ": " + res + " holds another controller or campaign slot than trial '" +
+                         name + "' of the scene");
   }
   if (!problems.empty()) throw MergeRefused(problems);
 
@@ -188,10 +213,16 @@ MergeReport merge_shards(const fs::path& target, const std::vector<std::string>&
   for (std::size_t i = 0; i < units.size(); ++i) {
     const std::string& name = plan.variants[units[i].variant].trials[units[i].trial].name;
     const RunRecord& r = *shard_of[i % static_cast<std::size_t>(n) + 1];
-    staging.faults().op();
-    fs::copy_file(r.dir / unit_rel(units[i], csv_rel(name)), staging.dir() / unit_rel(units[i], csv_rel(name)));
+    const std::string csv_path = unit_rel(units[i], csv_rel(name));
+    const std::string csv = read_file(r.dir / csv_path);
+    if (!finite_csv(csv)) {
+      problems.push_back(r.dir.string() + ": " + csv_path + " holds a non-finite number");
+      continue;
+    }
+    staging.write_file(csv_path, csv);
     by_variant[units[i].variant].push_back(std::move(results[i]));
   }
+  if (!problems.empty()) throw MergeRefused(problems);
   std::unique_ptr<render::Renderer> own_renderer;
   OutputOptions opts = options;
   if (!opts.renderer && std::any_of(plan.variants.begin(), plan.variants.end(), [](const Scene& v) { return v.render.enabled; })) {

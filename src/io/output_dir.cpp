@@ -10,12 +10,16 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <random>
+#include <set>
 #include <sstream>
 #include <system_error>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "io/sha256.hpp"
 
 namespace keyhole::io {
 
@@ -110,6 +114,69 @@ void rename_counted(const fs::path& from, const fs::path& to, unsigned flags, Fa
   faults.op();
   if (renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), flags) != 0)
     throw std::system_error(errno, std::generic_category(), "cannot rename " + from.string() + " to " + to.string());
+}
+
+// What the target's run.json says keyhole wrote there: path -> SHA-256 (run.json
+// itself apart). Empty for a folder with a marker alone: then nothing in it but the
+// marker is known to be keyhole's, and everything else is kept.
+std::map<std::string, std::string> manifest_of(const fs::path& target) {
+  std::map<std::string, std::string> m;
+  if (!has_run_record(target)) return m;
+  std::ifstream f(target / kRunRecordName);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const auto j = nlohmann::json::parse(ss.str(), nullptr, false);
+  if (!j.is_object() || !j.contains("files_sha256") || !j["files_sha256"].is_object()) return m;
+  for (const auto& [rel, sum] : j["files_sha256"].items())
+    if (sum.is_string()) m.emplace(rel, sum.get<std::string>());
+  return m;
+}
+
+std::string clip_name(const std::string& s) { return s.size() <= 200 ? s : s.substr(0, 197) + "..."; }
+
+// "a, b, c" of at most 10 names, then how many more
+std::string name_list(const std::vector<std::string>& v) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size() && i < 10; ++i) s += (i ? ", " : "") + clip_name(v[i]);
+  if (v.size() > 10) s += ", ... (" + std::to_string(v.size()) + " in all)";
+  return s;
+}
+
+// Whether `p` is a regular file whose SHA-256 is `sum` (a FIFO or a folder is never
+// read).
+bool unchanged(const fs::path& p, const std::string& sum) {
+  struct stat st;
+  if (lstat(p.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  try {
+    return sha256_file(p) == sum;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+bool exists_no_follow(const fs::path& p) {
+  struct stat st;
+  return lstat(p.c_str(), &st) == 0;
+}
+
+// The files of `target` that keyhole wrote and the user changed since (listed in its
+// run.json with another SHA-256, or no longer a regular file).
+std::vector<std::string> changed_since(const fs::path& target, const std::map<std::string, std::string>& manifest) {
+  std::vector<std::string> changed;
+  for (const auto& [rel, sum] : manifest) {
+    const fs::path p = target / rel;
+    if (!exists_no_follow(p)) continue;  // removed: nothing of the user's to lose
+    if (!unchanged(p, sum)) changed.push_back(rel);
+  }
+  return changed;
+}
+
+[[noreturn]] void refuse_changed(const fs::path& target, const std::vector<std::string>& changed) {
+  throw OutputRefused("--out " + target.string() + ": " + name_list(changed) +
+                      (changed.size() == 1 ? " was" : " were") +
+                      " written by keyhole and changed since; refusing to replace " +
+                      (changed.size() == 1 ? "it" : "them") + ": move " + (changed.size() == 1 ? "it" : "them") +
+                      " elsewhere, or choose another folder");
 }
 
 }  // namespace
@@ -239,6 +306,9 @@ void FileWriter::close() {
 Staging::Staging(const fs::path& target)
     : target_(target), parent_(target.parent_path()), faults_(FaultPoint::from_env()) {
   check_target(target_);
+  // before the trials run: a file of the previous output that the user edited
+  if (const auto changed = changed_since(target_, manifest_of(target_)); !changed.empty())
+    refuse_changed(target_, changed);
   const std::string name = target_.filename().string();
   const std::string self = std::to_string(getpid());
   own_ = self + "." + start_time(self);
@@ -293,8 +363,81 @@ void Staging::write_file(const fs::path& rel, std::string_view text) {
   w.close();
 }
 
+void Staging::carry_user_files() {
+  struct stat st;
+  if (lstat(target_.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return;
+  const std::map<std::string, std::string> manifest = manifest_of(target_);
+  if (const auto changed = changed_since(target_, manifest); !changed.empty()) refuse_changed(target_, changed);
+  // folders that hold a file keyhole wrote: keyhole's, made again by this run if it needs them
+  std::set<std::string> keyhole_dirs;
+  for (const auto& [rel, sum] : manifest)
+    for (std::size_t slash = rel.find('/'); slash != std::string::npos; slash = rel.find('/', slash + 1))
+      keyhole_dirs.insert(rel.substr(0, slash));
+  std::vector<std::string> clashes;
+  std::vector<std::pair<std::string, bool>> keep;  // relative path, is a folder
+  std::vector<std::string> pending{""};
+  while (!pending.empty()) {
+    const std::string rel = std::move(pending.back());
+    pending.pop_back();
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(target_ / rel, ec)) {
+      const std::string name = e.path().filename().string();
+      const std::string r = rel.empty() ? name : rel + "/" + name;
+      struct stat es;
+      if (lstat(e.path().c_str(), &es) != 0) continue;  // gone meanwhile
+      if (S_ISDIR(es.st_mode)) {
+        struct stat ns;
+        if (lstat((dir_ / r).c_str(), &ns) == 0 && !S_ISDIR(ns.st_mode)) {
+          clashes.push_back(r + "/");
+          continue;
+        }
+        if (!keyhole_dirs.count(r)) keep.emplace_back(r, true);
+        pending.push_back(r);
+        continue;
+      }
+      if (rel.empty() && (name == kRunRecordName || name == kMarkerName)) continue;
+      if (manifest.count(r)) continue;  // keyhole's, unchanged (checked above)
+      if (exists_no_follow(dir_ / r)) {
+        clashes.push_back(r);
+        continue;
+      }
+      keep.emplace_back(r, false);
+    }
+    if (ec) throw OutputRefused("--out " + target_.string() + ": cannot read " + (target_ / rel).string() + ": " + ec.message());
+  }
+  if (!clashes.empty())
+    throw OutputRefused("--out " + target_.string() + " holds " + name_list(clashes) +
+                        ", which keyhole did not write and this run would write; refusing to replace " +
+                        (clashes.size() == 1 ? "it" : "them") + ": move " + (clashes.size() == 1 ? "it" : "them") +
+                        " elsewhere, or choose another folder");
+  // folders first (parents before children: the walk found them in that order)
+  std::sort(keep.begin(), keep.end());
+  for (const auto& [r, is_dir] : keep) {
+    const fs::path to = dir_ / r;
+    std::error_code ec;
+    fs::create_directories(is_dir ? to : to.parent_path(), ec);
+    if (ec) throw OutputRefused("--out " + target_.string() + ": cannot keep " + r + ": " + ec.message());
+    if (is_dir) {
+      struct stat ds;
+      if (lstat((target_ / r).c_str(), &ds) == 0) chmod(to.c_str(), ds.st_mode & 07777);
+      continue;
+    }
+    // a second name for the same file: the original stays where it is until the swap,
+    // so a crash at any point loses nothing
+    faults_.op();
+    if (linkat(AT_FDCWD, (target_ / r).c_str(), AT_FDCWD, to.c_str(), 0) != 0) {
+      const int err = errno;
+      if (err == ENOENT) continue;  // removed meanwhile
+      throw OutputRefused("--out " + target_.string() + ": cannot keep " + r + " (a hard link into the new output: " +
+                          std::strerror(err) + "); move it elsewhere, or choose another folder");
+    }
+  }
+}
+
 void Staging::commit() {
   if (done_) throw std::runtime_error("staging folder " + dir_.string() + " is gone");
+  check_target(target_);  // another's folder that appeared meanwhile is not walked
+  carry_user_files();
   // everything on disk before the rename makes it visible
   std::vector<fs::path> dirs;
   for (const auto& e : fs::recursive_directory_iterator(dir_)) {

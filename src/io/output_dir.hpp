@@ -2,10 +2,13 @@
 // replace, the staging folder beside it, and the crash-safe swap.
 //
 // Every keyhole output folder holds its record, run.json (kRunRecordName), and a
-// marker file (kMarkerName) that the staging folder gets first. --out may replace a
-// folder with a keyhole run.json, or with the marker alone (an output of an older
+// marker file (kMarkerName) that the staging folder gets first. --out may write into
+// a folder with a keyhole run.json, or with the marker alone (an output of an older
 // keyhole, or a staging folder), or an empty one; anything else (a folder of other
-// files, a regular file, a symlink) is refused. Outputs are written into a staging folder
+// files, a regular file, a symlink) is refused. Of an earlier output only what its
+// run.json lists is replaced: every other file and folder in it is kept (hard-linked
+// into the new output before the swap), and a listed file the user changed since
+// makes the run refuse, before it starts and again before the swap. Outputs are written into a staging folder
 // beside the target, named .<name>.keyhole-staging.<pid>.<start>.<random> (pid and
 // start time of the writing process), fsynced, and exchanged with the target in one
 // rename; the old output, now under the staging name, is then removed. A later run
@@ -120,6 +123,11 @@ class Staging {
   void discard();
 
  private:
+  // Before the swap: the target's files and folders that keyhole did not write (not
+  // in its run.json) get a hard link at the same path in the staging folder, so the
+  // swap keeps them. OutputRefused (nothing touched) when this run would write one of
+  // them, or when a file keyhole wrote there was changed since.
+  void carry_user_files();
   void swap_exchange();
   void swap_fallback(bool target_exists);
   std::filesystem::path target_, parent_, dir_;

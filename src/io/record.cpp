@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <chrono>
 #include <ctime>
 #include <fstream>
@@ -88,26 +89,8 @@ RunRecord read_run_record(const fs::path& dir) {
   std::ifstream f(dir / kRunRecordName);
   std::stringstream ss;
   ss << f.rdbuf();
-  const auto j = nlohmann::json::parse(ss.str(), nullptr, false);
-  RunRecord r;
+  RunRecord r = parse_run_record(ss.str());
   r.dir = dir;
-  try {
-    if (j.at("format").get<int>() != kRunRecordFormat)
-      throw std::runtime_error("run.json format " + std::to_string(j.at("format").get<int>()) +
-                               ", this keyhole reads format " + std::to_string(kRunRecordFormat));
-    r.version = j.at("keyhole").at("version").get<std::string>();
-    r.commit = j.at("keyhole").at("commit").get<std::string>();
-    r.scene_file = j.at("scene_file").get<std::string>();
-    r.overrides = j.at("overrides").get<std::vector<std::string>>();
-    if (!j.at("trials").is_null()) r.trials = j.at("trials").get<std::vector<std::string>>();
-    if (!j.at("shard").is_null()) r.shard = sim::ShardSpec{j["shard"].at("k").get<int>(), j["shard"].at("n").get<int>()};
-    for (const auto& [k, v] : j.at("files_sha256").items()) r.files.emplace_back(k, v.get<std::string>());
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(std::string("run.json is damaged: ") + e.what());
-  }
-  for (const auto& [k, v] : r.files)
-    if (k == kResolvedName) r.resolved_sha256 = v;
-  if (r.resolved_sha256.empty()) throw std::runtime_error(std::string("run.json lists no ") + kResolvedName);
   return r;
 }
 

@@ -46,7 +46,16 @@ struct RunRecord {
   // relative path -> SHA-256, every file of the folder but run.json
   std::vector<std::pair<std::string, std::string>> files;
 };
-// Throws std::runtime_error(why) when `dir` holds no readable keyhole run.json.
+// Throws std::runtime_error(why) when `dir` holds no readable keyhole run.json, or one
+// whose fields are out of range (a shard's k outside [1, n], n outside [1, kMaxShards],
+// a listed path that leaves the folder, a SHA-256 that is not 64 hex digits).
 RunRecord read_run_record(const std::filesystem::path& dir);
+// The same from run.json's text (dir left empty).
+RunRecord parse_run_record(const std::string& text);
+inline constexpr int kMaxShards = 100000;  // as --shard K/N accepts
+
+// A path relative to a folder that stays inside it: not empty, not absolute, no "."
+// or ".." part, no empty part.
+bool safe_relative(const std::string& rel);
 
 }  // namespace keyhole::io

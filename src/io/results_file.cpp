@@ -1,6 +1,7 @@
 #include "io/results_file.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
@@ -58,7 +59,13 @@ class Reader {
     pos_ += sizeof v;
     return v;
   }
-  double f() { return raw<double>(); }
+  // nothing non-finite is ever written (a trial ends at its first such sample): a file
+  // that holds one was damaged or made by hand
+  double f() {
+    const double v = raw<double>();
+    if (!std::isfinite(v)) fail("damaged (a non-finite number)");
+    return v;
+  }
   std::int64_t i() { return raw<std::int64_t>(); }
   bool b() {
     const auto v = raw<std::uint8_t>();
@@ -87,6 +94,7 @@ class Reader {
     Vec3 v;
     std::memcpy(v.data(), in_.data() + pos_, 3 * sizeof(double));
     pos_ += 3 * sizeof(double);
+    if (!v.allFinite()) fail("damaged (a non-finite number)");
     return v;
   }
   Mat3 m3() {
@@ -94,6 +102,7 @@ class Reader {
     Mat3 m;
     std::memcpy(m.data(), in_.data() + pos_, 9 * sizeof(double));
     pos_ += 9 * sizeof(double);
+    if (!m.allFinite()) fail("damaged (a non-finite number)");
     return m;
   }
   bool at_end() const { return pos_ == in_.size(); }
@@ -219,6 +228,7 @@ sim::TrialResult decode_result(const std::string& bytes, const std::string& what
   t.name = r.s();
   const bool camp = r.b();
   const auto group = r.i(), index = r.i();
+  if (group < 0 || group > INT32_MAX || index < 0 || index > INT32_MAX) r.fail("damaged (bad campaign slot)");
   if (camp) t.campaign = CampaignSlot{static_cast<int>(group), static_cast<int>(index)};
   t.controller = get_enum<ControllerType>(r, 3);
   t.mode = get_enum<Mode>(r, 3);

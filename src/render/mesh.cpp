@@ -1,5 +1,9 @@
 #include "render/mesh.hpp"
 
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
 #include <stdexcept>
 
 #include <assimp/Importer.hpp>
@@ -12,6 +16,14 @@ Mesh load_mesh(const std::string& path) {
   auto fail = [&](const std::string& why) {
     return std::runtime_error("mesh '" + path + "': " + why);
   };
+  // what a path names is looked at before assimp opens it: a FIFO would block the
+  // open, and a huge (or sparse) file would be read whole before it is refused
+  struct stat st;
+  if (stat(path.c_str(), &st) != 0) throw fail(std::string("cannot load (") + std::strerror(errno) + ")");
+  if (!S_ISREG(st.st_mode)) throw fail("cannot load (not a regular file)");
+  if (st.st_size > kMaxMeshBytes)
+    throw fail("cannot load (" + std::to_string(st.st_size) + " bytes, more than the " +
+               std::to_string(kMaxMeshBytes >> 20) + " MiB a mesh may have)");
   // one Importer per call: assimp's importers keep state and are not shared
   Assimp::Importer importer;
   // no lines or points: only triangles reach the renderer

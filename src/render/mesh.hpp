@@ -19,7 +19,8 @@ struct Mesh {
 // Loads every mesh of the file with its node transforms applied, smooth normals
 // generated where the file has none. Throws std::runtime_error naming the path and
 // assimp's message for a missing, unreadable or corrupt file, or one with no
-// triangles.
+// triangles, and at once for anything but a regular file of at most kMaxMeshBytes.
+inline constexpr long long kMaxMeshBytes = 256LL << 20;
 Mesh load_mesh(const std::string& path);
 
 }  // namespace keyhole::render

@@ -3,6 +3,7 @@
 // pass reads it into a Scene that starts from default_scene(). Every problem is
 // collected, so a user fixes a scene in one round instead of one error per run.
 #include <algorithm>
+#include <unordered_map>
 #include <charconv>
 #include <cstdio>
 #include <cmath>
@@ -115,12 +116,12 @@ class Reader {
     }
     if (r.lo_open ? !(v > r.lo) : !(v >= r.lo)) {
       error(n.loc, path, std::string(r.lo_open ? "must be > " : "must be >= ") + fmt(r.lo) +
-                             " (got " + n.text + ")");
+                             " (got " + clip(n.text) + ")");
       return false;
     }
     if (r.hi_open ? !(v < r.hi) : !(v <= r.hi)) {
       error(n.loc, path, std::string(r.hi_open ? "must be < " : "must be <= ") + fmt(r.hi) +
-                             " (got " + n.text + ")");
+                             " (got " + clip(n.text) + ")");
       return false;
     }
     out = v;
@@ -147,6 +148,20 @@ class Reader {
     bool ok = true;
     for (std::size_t i = 0; i < count; ++i) ok &= number(n.items[i], join(path, i), r, out[i]);
     return ok;
+  }
+
+  // A direction given as a vector: its length must lie in [1e-6, 1e6] (scaled by
+  // its largest component first, so that no square overflows or underflows). A length
+  // past those is a slip of the pen (1e308, 1e-320), not a direction anyone meant.
+  bool direction(const SNode& n, const std::string& path, const Vec3& v, Vec3& out) {
+    const double big = v.cwiseAbs().maxCoeff();
+    const double norm = big > 0.0 ? big * (v / big).norm() : 0.0;
+    if (!(norm >= 1e-6 && norm <= 1e6)) {
+      error(n.loc, path, "must be a non-zero direction, of length within [1e-6, 1e6] (got length " + fmt(norm) + ")");
+      return false;
+    }
+    out = v / v.stableNorm();  // as before the range check: the same bits
+    return true;
   }
 
   bool vec3(const SNode& n, const std::string& path, const Range& r, Vec3& out) {
@@ -216,7 +231,7 @@ class Reader {
       if (!(alnum || ch == '_' || ch == '-' || (allow_dot && ch == '.'))) ok = false;
     }
     if (!ok) {
-      error(n.loc, path, std::string("must match ") + pattern + " (got '" + n.text + "')");
+      error(n.loc, path, std::string("must match ") + pattern + " (got '" + clip(n.text) + "')");
       return false;
     }
     if (n.text == "." || n.text == "..") {  // would name the output folder's parent
@@ -264,7 +279,7 @@ class Reader {
     const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
     if (r.ec != std::errc()) {
       error(n.loc, path, "must be <= " + std::to_string(std::numeric_limits<std::uint64_t>::max()) +
-                             " (got " + n.text + ")");
+                             " (got " + clip(n.text) + ")");
       return false;
     }
     out = v;
@@ -289,7 +304,7 @@ class Reader {
       // past the first thousand errors nobody reads a guess: spare a hostile file's cost
       const std::string close = diags_.size() < 1000 ? closest_key(e.key, std::span<const char* const>(keys.begin(), keys.size())) : "";
       error(e.key_loc, join(path, e.key),
-            "unknown key '" + e.key + "'" + (close.empty() ? "" : ": did you mean '" + close + "'?") +
+            "unknown key '" + clip(e.key) + "'" + (close.empty() ? "" : ": did you mean '" + close + "'?") +
                 " (valid keys: " + hint + ")");
     }
     return true;
@@ -572,14 +587,7 @@ class Reader {
     if (cd) cd_ok = number(*cd, "instrument.com_distance", at_least(0), ins.com_distance);
     if (const SNode* a = n.find("axis")) {
       Vec3 v;
-      if (vec3(*a, "instrument.axis", any_finite(), v)) {
-        // stableNorm: huge or tiny finite components must not overflow to inf or 0.
-        const double norm = v.stableNorm();
-        if (!(norm > 0) || !std::isfinite(norm))
-          error(a->loc, "instrument.axis", "must be a non-zero direction");
-        else
-          ins.axis = v / norm;
-      }
+      if (vec3(*a, "instrument.axis", any_finite(), v)) direction(*a, "instrument.axis", v, ins.axis);
     }
     if (const SNode* m = n.find("mass")) number(*m, "instrument.mass", closed(0, 100), ins.mass);
     if (const SNode* in = n.find("inertia")) vec3(*in, "instrument.inertia", closed(0, 100), ins.inertia);
@@ -618,11 +626,7 @@ class Reader {
     }
     if (const SNode* a = n.find("axis")) {
       Vec3 v;
-      if (vec3(*a, "orifice.axis", any_finite(), v)) {
-        const double norm = v.stableNorm();
-        if (!(norm > 0) || !std::isfinite(norm)) error(a->loc, "orifice.axis", "must be a non-zero direction");
-        else o.axis = v / norm;
-      }
+      if (vec3(*a, "orifice.axis", any_finite(), v)) direction(*a, "orifice.axis", v, o.axis);
     }
     if (const SNode* f = n.find("fulcrum")) {
       if (type_ok && o.type != OrificeType::fulcrum) {
@@ -893,7 +897,7 @@ class Reader {
     const double steps = v / s.dt;
     if (std::abs(steps - std::round(steps)) > 1e-9 * std::max(1.0, steps)) {
       error(n.loc, path, std::string(what) + " must be a whole number of time.dt = " + fmt(s.dt) +
-                             " (got " + n.text + ", " + fmt(steps) + " steps)");
+                             " (got " + clip(n.text) + ", " + fmt(steps) + " steps)");
       return false;
     }
     return true;
@@ -1226,7 +1230,7 @@ class Reader {
       if (!known) {
         error(it.loc, join(fp, i), "expected png, pdf or svg, got " + describe(it));
       } else if (std::find(out.begin(), out.end(), it.text) != out.end()) {
-        error(it.loc, join(fp, i), "'" + it.text + "' is already in the list");
+        error(it.loc, join(fp, i), "'" + clip(it.text) + "' is already in the list");
       } else {
         out.push_back(it.text);
       }
@@ -1494,7 +1498,7 @@ void apply_override(SNode& root, const std::string& ov, std::vector<Diagnostic>&
   const SourceLoc at{label, 1, 1};
   const std::size_t eq = ov.find('=');
   if (eq == std::string::npos) {
-    diags.push_back({at, "", "expected PATH=VALUE, got '" + ov + "' (no '=')"});
+    diags.push_back({at, "", "expected PATH=VALUE, got '" + clip(ov) + "' (no '=')"});
     return;
   }
   const std::string path = ov.substr(0, eq);
@@ -1557,17 +1561,17 @@ bool splice(SNode& root, const std::vector<std::string>& parts, SNode value, con
       const auto r = std::from_chars(key.data(), key.data() + key.size(), index);
       const std::string where = walked.empty() ? "the scene" : "'" + walked + "'";
       if (r.ec != std::errc() || r.ptr != key.data() + key.size()) {
-        diags.push_back({at, path, where + " is a list: expected an index, got '" + key + "'"});
+        diags.push_back({at, path, where + " is a list: expected an index, got '" + clip(key) + "'"});
         return false;
       }
       if (index >= node->items.size()) {
-        diags.push_back({at, path, "index " + key + " is out of range: " + where + " has " +
+        diags.push_back({at, path, "index " + clip(key) + " is out of range: " + where + " has " +
                                        items(node->items.size())});
         return false;
       }
       node = &node->items[index];
     } else {
-      diags.push_back({at, path, "cannot set '" + key + "' inside '" + walked +
+      diags.push_back({at, path, "cannot set '" + clip(key) + "' inside '" + walked +
                                      "': it is a scalar (" + describe(*node) + ")"});
       return false;
     }
@@ -1836,18 +1840,25 @@ Scene parse_scene(const std::string& text, const std::string& file,
   if (diags.empty()) return s;
 
   // File order for the scene's own errors; override errors after, in --set order.
-  const auto rank = [&](const Diagnostic& d) -> std::size_t {
-    if (d.loc.file == file) return 0;
-    for (std::size_t i = 0; i < overrides.size(); ++i)
-      if (d.loc.file == "--set " + overrides[i]) return i + 1;
-    return overrides.size() + 1;
-  };
-  std::stable_sort(diags.begin(), diags.end(), [&](const Diagnostic& a, const Diagnostic& b) {
-    const std::size_t ra = rank(a), rb = rank(b);
-    if (ra != rb) return ra < rb;
-    if (a.loc.line != b.loc.line) return a.loc.line < b.loc.line;
-    return a.loc.col < b.loc.col;
+  // (ranked once each, through a map: 20 000 overrides with an error each stay linear)
+  std::unordered_map<std::string, std::size_t> order;
+  for (std::size_t i = overrides.size(); i-- > 0;) order["--set " + overrides[i]] = i + 1;  // the first wins
+  std::vector<std::pair<std::size_t, std::size_t>> keys(diags.size());  // rank, index
+  for (std::size_t i = 0; i < diags.size(); ++i) {
+    const std::string& f = diags[i].loc.file;
+    const auto it = f == file ? order.end() : order.find(f);
+    keys[i] = {f == file ? 0 : it != order.end() ? it->second : overrides.size() + 1, i};
+  }
+  std::stable_sort(keys.begin(), keys.end(), [&](const auto& a, const auto& b) {
+    if (a.first != b.first) return a.first < b.first;
+    const SourceLoc &la = diags[a.second].loc, &lb = diags[b.second].loc;
+    if (la.line != lb.line) return la.line < lb.line;
+    return la.col < lb.col;
   });
+  std::vector<Diagnostic> sorted;
+  sorted.reserve(diags.size());
+  for (const auto& k : keys) sorted.push_back(std::move(diags[k.second]));
+  diags = std::move(sorted);
   throw SceneError(std::move(diags));
 }
 

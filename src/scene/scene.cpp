@@ -63,10 +63,20 @@ std::string escape(std::string_view s) {
   return out;
 }
 
+std::string clip(std::string_view s, std::size_t max) {
+  if (s.size() <= max) return std::string(s);
+  std::size_t cut = max;
+  while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // a continuation byte
+  std::string out(s.substr(0, cut));
+  out.append("... (").append(std::to_string(s.size())).append(" bytes)");
+  return out;
+}
+
 std::string Diagnostic::str() const {
+  // an override's text is its location: cut as any echo of the user's input
+  std::string s = loc.file.rfind("--set ", 0) == 0 ? clip(loc.file, 200) : loc.file;
   // Line 0 means "the whole file" (e.g. it cannot be read): no position to show.
-  std::string s = loc.file;
-  if (loc.line > 0) s += ":" + std::to_string(loc.line) + ":" + std::to_string(loc.col);
+  if (loc.line > 0) s.append(":").append(std::to_string(loc.line)).append(":").append(std::to_string(loc.col));
   s += warning ? ": warning: " : ": error: ";
   if (!path.empty()) s += path + ": ";
   // one diagnostic, one line: what the user wrote may hold newlines or raw bytes

@@ -38,6 +38,9 @@ bool valid_utf8(std::string_view s);
 // `s` for one line of a message: newlines, control bytes and bytes that are not
 // UTF-8 written as \n, \t, \r, \xNN.
 std::string escape(std::string_view s);
+// At most `max` bytes of `s` (cut before a UTF-8 sequence, never inside one), then
+// "..." and the whole length: what a message echoes of the user's input.
+std::string clip(std::string_view s, std::size_t max = 80);
 
 // One problem with the input, printed as `FILE:LINE:COL: error: KEY.PATH: message`.
 struct Diagnostic {

@@ -51,7 +51,7 @@ std::string flow(const SNode& n) {
 
 std::string describe(const SNode& node) {
   switch (node.kind) {
-    case SNode::Kind::scalar: return "'" + node.text + "'";
+    case SNode::Kind::scalar: return "'" + clip(node.text) + "'";
     case SNode::Kind::sequence: return "a list";
     case SNode::Kind::map: return "a map";
     case SNode::Kind::null: break;
@@ -232,7 +232,7 @@ class Builder : public YAML::EventHandler {
         return;
       }
       diags_.push_back({key.loc, sub,
-                        "duplicate key '" + key.text + "' (first at line " +
+                        "duplicate key '" + clip(key.text) + "' (first at line " +
                             std::to_string(e.key_loc.line) + ")"});
       return;  // keep the first, so validation still sees one value
     }

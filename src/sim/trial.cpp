@@ -708,7 +708,7 @@ TrialResult run_trial(const WorldModel& model, const TrialConfig& cfg, const Log
   Probe p;
   const bool measured = !t.done();
   // with output.probe_dt the trial probed t = 0 already, from the same state
-  if (measured) p = t.last_probe() ? *t.last_probe() : measure_jacobian(model, cfg, t.snapshot());
+  if (measured) p = t.last_probe() ? *t.last_probe() : measure_jacobian(borrowed(model), cfg, t.snapshot(), cancel);
   if (cancel) {
     while (t.step())
       if (cancel->load(std::memory_order_relaxed)) throw Cancelled{};
@@ -734,7 +734,7 @@ Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Sn
 }
 
 Probe measure_jacobian(const std::shared_ptr<const WorldModel>& model_ptr, const TrialConfig& cfg,
-                       const Snapshot& at) {
+                       const Snapshot& at, const std::atomic<bool>* cancel) {
   const WorldModel& model = *model_ptr;
   const control::ControllerParams hold = probe_hold_gains();
   constexpr double h = 1e-3;        // m
@@ -750,7 +750,10 @@ Probe measure_jacobian(const std::shared_ptr<const WorldModel>& model_ptr, const
       const Vec3 target = W0 + (side == 0 ? h : -h) * Vec3::Unit(k);
       Trial t(model_ptr, cfg, at, target, hold);
       const auto n = std::llround(hold_time / model.scene.dt);
-      for (std::int64_t i = 0; i < n && !t.done(); ++i) t.step();
+      for (std::int64_t i = 0; i < n && !t.done(); ++i) {
+        t.step();
+        if (cancel && cancel->load(std::memory_order_relaxed)) throw Cancelled{};
+      }
       Wp[side] = t.wrist();
       Tp[side] = t.tip();
     }

@@ -308,10 +308,10 @@ inline constexpr int kProbeHolds = 6;
 control::ControllerParams probe_hold_gains();
 
 // Measures J at the snapshot: W moved by +-h along each axis, each hold settled for
-// the scene's output.probe_hold.
+// the scene's output.probe_hold. `cancel`, when given, is polled every step (Cancelled).
 // The caller keeps `model` alive for the call.
 Probe measure_jacobian(const WorldModel& model, const TrialConfig& cfg, const Snapshot& at);
 Probe measure_jacobian(const std::shared_ptr<const WorldModel>& model, const TrialConfig& cfg,
-                       const Snapshot& at);
+                       const Snapshot& at, const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace keyhole::sim

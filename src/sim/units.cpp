@@ -24,7 +24,7 @@ bool parse_shard(const std::string& text, ShardSpec& out, std::string& why) {
   };
   int k = 0, n = 0;
   if (slash == std::string::npos || !whole(text.substr(0, slash), k) || !whole(text.substr(slash + 1), n)) {
-    why = "expected K/N (two whole numbers, e.g. 3/8), got '" + text + "'";
+    why = "expected K/N (two whole numbers, e.g. 3/8), got '" + clip(text) + "'";
     return false;
   }
   if (n < 1 || n > 100000) {
@@ -56,7 +56,7 @@ bool select_trials(Scene& s, const std::vector<std::string>& names, std::string&
       }
       all += (i ? ", " : "") + s.trials[i].name;
     }
-    why = "no trial named '" + n + "' in scene '" + s.name + "' (trials: " + all + ")";
+    why = "no trial named '" + clip(n) + "' in scene '" + s.name + "' (trials: " + all + ")";
     return false;
   }
   std::vector<TrialConfig> kept;

@@ -65,6 +65,48 @@ hostile "run /dev/zero" "^/dev/zero: error: scene larger" run /dev/zero --out "$
 hostile "1e300 plant, run" "must be <= 1000 \(got 1e300\)" run "$SCENE" --out "$WORK/out/x" \
   --set 'orifice.jacobian=[[1e300,0,0],[0,1e300,0],[0,0,1e300]]'
 
+# files that are not meshes: refused from what the path names, before reading
+mesh_scene() {  # mesh_scene FILE MESHPATH
+  printf 'time: {duration: 0.1}\ntrials: [{name: a, delta_T: [0.01, 0, 0]}]\nrender:\n  times: [0]\n  meshes:\n    instrument: %s\n' "$2" >"$1"
+}
+mkfifo "$WORK/fifo.obj"
+mesh_scene "$WORK/fifo.yaml" "$WORK/fifo.obj"
+hostile "a FIFO as a mesh" "^$WORK/fifo.yaml:6:[0-9]+: error: render.meshes.instrument: cannot load mesh .*not a regular file" \
+  validate "$WORK/fifo.yaml"
+truncate -s 2G "$WORK/sparse.obj"
+mesh_scene "$WORK/sparse.yaml" "$WORK/sparse.obj"
+hostile "a 2 GB sparse mesh" "^$WORK/sparse.yaml:6:[0-9]+: error: render.meshes.instrument: cannot load mesh .*2147483648 bytes" \
+  validate "$WORK/sparse.yaml"
+hostile "a folder as a mesh" "cannot load mesh .*not a regular file" \
+  validate "$(mesh_scene "$WORK/dirmesh.yaml" "$WORK"; echo "$WORK/dirmesh.yaml")"
+
+# 20000 overrides: linear (22.8 s before), and the last one's error located
+sets=()
+for i in $(seq 20000); do sets+=(--set "time.duration=0.$((i % 9 + 1))"); done
+sets+=(--set "time.duration=x")
+hostile "20000 overrides" "^--set time.duration=x:1:1: error: time.duration: " validate "$SCENE" "${sets[@]}"
+sets=()
+for i in $(seq 20000); do sets+=(--set "k$i=1"); done
+hostile "20000 bad overrides" "^--set k1=1:1:1: error: k1: unknown key" validate "$SCENE" "${sets[@]}"
+unset sets
+
+# directions that overflow or underflow when squared
+for axis in '[1e308, 1e308, 1e308]' '[1e-320, 0, 0]' '[0, 0, 0]' '[1e-7, 0, 0]'; do
+  for key in orifice.axis instrument.axis; do
+    hostile "$key $axis" "^--set $key=.*error: $key: must be a non-zero direction, of length within" \
+      validate "$SCENE" --set "$key=$axis"
+  done
+done
+
+# a value a megabyte long is echoed cut, not whole
+big=$(head -c 1000000 /dev/zero | tr '\0' 'x')
+printf 'time: {duration: %s}\ntrials: [{name: a, delta_T: [0.01, 0, 0]}]\n' "$big" >"$WORK/bigvalue.yaml"
+hostile "a 1 MB value" "error: time.duration: .*\.\.\. \(1000000 bytes\)" validate "$WORK/bigvalue.yaml"
+check "a 1 MB value: the line is short" test "$(head -1 "$WORK/stderr" | wc -c)" -lt 1000
+"$KEYHOLE" validate "$SCENE" --set "time.duration=$big" >/dev/null 2>"$WORK/stderr"
+check "a 1 MB override: one short line" test "$(wc -c <"$WORK/stderr")" -lt 2000
+unset big
+
 # diagnostics: at most 20, then a tally; one line each
 "$KEYHOLE" validate "$REG/many-errors.yaml" 2>"$WORK/many" >/dev/null
 check "20 diagnostics then a tally" test "$(wc -l <"$WORK/many")" -eq 21

@@ -157,6 +157,68 @@ fi
 
 if want rest; then
 
+# ---- a rerun replaces what keyhole wrote, and only that ------------------------------
+"$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/keep" >/dev/null 2>&1
+echo n >"$WORK/keep/notes.txt"
+mkdir -p "$WORK/keep/analysis/empty" "$WORK/keep/trials/mine"
+echo fit >"$WORK/keep/analysis/fit.py"
+echo row >"$WORK/keep/trials/mine/extra.csv"
+cp "$SCENE" "$WORK/keep/my.yaml"
+ln -s notes.txt "$WORK/keep/link"
+"$KEYHOLE" run "$WORK/keep/my.yaml" --set time.duration=0.3 --out "$WORK/keep" >/dev/null 2>"$WORK/stderr"
+check "rerun: exit 0" test $? -eq 0
+check "rerun: the new output" grep -q '"duration_s": 0.3' "$WORK/keep/summary.json"
+check "rerun: notes.txt kept" grep -qx n "$WORK/keep/notes.txt"
+check "rerun: a folder of the user's kept" grep -qx fit "$WORK/keep/analysis/fit.py"
+check "rerun: an empty folder kept" test -d "$WORK/keep/analysis/empty"
+check "rerun: a file in keyhole's folder kept" grep -qx row "$WORK/keep/trials/mine/extra.csv"
+check "rerun: the scene in its own output folder kept" cmp -s "$SCENE" "$WORK/keep/my.yaml"
+check "rerun: a symlink kept" test -L "$WORK/keep/link"
+check "rerun: the user's files are not in run.json" test "$(python3 -c "
+import json, sys
+d = json.load(open(sys.argv[1]))['files_sha256']
+print(sorted(k for k in d if k.split('/')[-1] in ('notes.txt', 'fit.py', 'my.yaml', 'extra.csv', 'link')))" "$WORK/keep/run.json")" = "[]"
+check "rerun: no staging left" no_leftovers "$WORK"
+# a file keyhole wrote, changed by the user since: refused before any trial, untouched
+echo edited >>"$WORK/keep/summary.json"
+cp -a "$WORK/keep" "$WORK/keep_before"
+"$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/keep" >"$WORK/stdout" 2>"$WORK/stderr"
+check "changed output: exit 2" test $? -eq 2
+check "changed output: names the file" grep -q "summary.json was written by keyhole and changed since" "$WORK/stderr"
+check "changed output: no trial ran" test ! -s "$WORK/stdout"
+check "changed output: untouched" diff -r "$WORK/keep" "$WORK/keep_before"
+# a file of the user's where this run writes one: refused, untouched
+rm -rf "$WORK/keep" "$WORK/keep_before"
+"$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/keep" >/dev/null 2>&1
+rm "$WORK/keep/trials/tip.csv"
+echo mine >"$WORK/keep/trials/tip.csv.mine"
+mv "$WORK/keep/trials/tip.csv.mine" "$WORK/keep/trials/tip.csv"
+"$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/keep" >/dev/null 2>"$WORK/stderr"
+check "user file at an output path: exit 2" test $? -eq 2
+check "user file at an output path: names it" grep -q "trials/tip.csv was written by keyhole and changed since" "$WORK/stderr"
+check "user file at an output path: intact" grep -qx mine "$WORK/keep/trials/tip.csv"
+# a file the previous run did not write, at a path this run writes (a new trial)
+"$KEYHOLE" run "$SCENE" "${SHORT[@]}" --trial wrist --out "$WORK/one" >/dev/null 2>&1
+mkdir -p "$WORK/one/trials"
+echo mine >"$WORK/one/trials/tip.csv"
+"$KEYHOLE" run "$SCENE" "${SHORT[@]}" --out "$WORK/one" >"$WORK/stdout" 2>"$WORK/stderr"
+check "unlisted file at an output path: exit 2" test $? -eq 2
+check "unlisted file at an output path: names it" grep -q "holds trials/tip.csv, which keyhole did not write" "$WORK/stderr"
+check "unlisted file at an output path: intact" grep -qx mine "$WORK/one/trials/tip.csv"
+check "unlisted file at an output path: old output kept" test -s "$WORK/one/trials/wrist.csv" -a -s "$WORK/one/run.json"
+check "unlisted file at an output path: no staging left" no_leftovers "$WORK"
+
+# ---- caps that are not numbers -------------------------------------------------------
+for cap in --max-steps --max-log-bytes; do
+  for v in nan inf -inf -1 0; do
+    "$KEYHOLE" validate "$SCENE" "$cap" "$v" >/dev/null 2>"$WORK/stderr"
+    check "$cap $v: exit 2" test $? -eq 2
+    check "$cap $v: message" grep -q "positive, finite number" "$WORK/stderr"
+  done
+  "$KEYHOLE" run "$SCENE" "${SHORT[@]}" "$cap" nan --out "$WORK/nancap" >/dev/null 2>&1
+  check "$cap nan: run exit 2, nothing written" test $? -eq 2 -a ! -e "$WORK/nancap"
+done
+
 # ---- caps on total work --------------------------------------------------------
 sed 's/^  duration: 20.0/  duration: 1e5/' "$SCENE" >"$WORK/long.yaml"
 line=$(grep -n '^  duration: 1e5' "$WORK/long.yaml" | cut -d: -f1)
@@ -205,6 +267,33 @@ for sig in TERM INT; do
   check "SIG$sig: no staging left" no_leftovers "$WORK/s"
   check "SIG$sig: DIR untouched" same "$WORK/s/out" "$WORK/prev"
 done
+# where nothing polls the flag: reading a scene from a FIFO no one writes; the long
+# first steps of a fine foam network (its settle and its J probe). Exit within 1 s.
+ms_since() { echo $(( ($(date +%s%N) - $1) / 1000000 )); }
+mkfifo "$WORK/fifo.yaml"
+"$KEYHOLE" run "$WORK/fifo.yaml" --out "$WORK/s/fifo" >/dev/null 2>"$WORK/stderr" &
+pid=$!
+sleep 0.5
+t0=$(date +%s%N)
+kill -s INT "$pid"
+wait "$pid"
+rc=$?
+took=$(ms_since "$t0")
+check "SIGINT while loading: exit 130 (got $rc)" test "$rc" -eq 130
+check "SIGINT while loading: within 1 s (${took} ms)" test "$took" -le 1000
+check "SIGINT while loading: nothing written" test ! -e "$WORK/s/fifo"
+"$KEYHOLE" run "$SRC/scenes/orifices/foam.yaml" --set orifice.network.spacing=0.0025 --set orifice.network.spokes=16 \
+  --out "$WORK/s/fine" --threads 2 >/dev/null 2>"$WORK/stderr" &
+pid=$!
+sleep 2
+t0=$(date +%s%N)
+kill -s TERM "$pid"
+wait "$pid"
+rc=$?
+took=$(ms_since "$t0")
+check "SIGTERM in a fine network's trial: exit 143 (got $rc)" test "$rc" -eq 143
+check "SIGTERM in a fine network's trial: within 1 s (${took} ms)" test "$took" -le 1000
+check "SIGTERM in a fine network's trial: DIR not made" test ! -e "$WORK/s/fine"
 set +m
 fi
 

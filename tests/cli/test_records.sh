@@ -169,6 +169,60 @@ cp -r "$WORK/s3" "$WORK/s3bad"
 printf '1' >>"$WORK/s3bad/trials/$(ls "$WORK/s3bad/trials" | head -1)"
 expect_bad "merge: damaged shard" "error: merge: $WORK/s3bad: trials/.*\.csv does not match its SHA-256" "$WORK/mx" \
   merge "$WORK/mx" "$WORK/s1" "$WORK/s2" "$WORK/s3bad" "$WORK/s4"
+# fields read from a shard's files are input: out-of-range k and n, non-finite numbers
+# (the SHA-256 recomputed, so only the range checks stand between them and the merge)
+tamper() {  # tamper DIR PYTHON: edit DIR/run.json's dict d, then rehash every listed file
+  python3 - "$1" "$2" <<'PY'
+import hashlib, json, os, sys
+d_dir, code = sys.argv[1], sys.argv[2]
+p = os.path.join(d_dir, "run.json")
+d = json.load(open(p))
+exec(code)
+for rel in d["files_sha256"]:
+    d["files_sha256"][rel] = hashlib.sha256(open(os.path.join(d_dir, rel), "rb").read()).hexdigest()
+json.dump(d, open(p, "w"), indent=2)
+PY
+}
+for case in "k=5:d['shard']['k'] = 5" "k=0:d['shard']['k'] = 0" "k=-1:d['shard']['k'] = -1" \
+            "n=0:d['shard']['n'] = 0" "k=2.5:d['shard']['k'] = 2.5" "k=1e30:d['shard']['k'] = 10**30"; do
+  rm -rf "$WORK/s2t"
+  cp -r "$WORK/s2" "$WORK/s2t"
+  tamper "$WORK/s2t" "${case#*:}"
+  expect_bad "merge: shard ${case%%:*}" "error: merge: $WORK/s2t: not a keyhole shard folder: run.json is damaged: shard\.[kn]" \
+    "$WORK/mx" merge "$WORK/mx" "$WORK/s1" "$WORK/s2t" "$WORK/s3" "$WORK/s4"
+done
+rm -rf "$WORK/s2t" && cp -r "$WORK/s2" "$WORK/s2t"
+python3 -c "
+import json, sys
+p = sys.argv[1] + '/run.json'
+d = json.load(open(p))
+d['files_sha256']['../../etc/passwd'] = '0' * 64
+json.dump(d, open(p, 'w'), indent=2)" "$WORK/s2t"
+expect_bad "merge: a listed path outside the folder" "error: merge: $WORK/s2t: .*files_sha256 names '\.\./\.\./etc/passwd'" \
+  "$WORK/mx" merge "$WORK/mx" "$WORK/s1" "$WORK/s2t" "$WORK/s3" "$WORK/s4"
+rm -rf "$WORK/s2t" && cp -r "$WORK/s2" "$WORK/s2t"
+bin=$(cd "$WORK/s2t" && ls results/*.bin | head -1)
+# end_time: after the magic, the format, the name, the campaign slot, four enums and
+# the stop reason (see src/io/results_file.cpp)
+python3 -c "
+import struct, sys
+p = sys.argv[1]
+b = bytearray(open(p, 'rb').read())
+o = 16
+o += 8 + struct.unpack_from('<q', b, o)[0]   # name
+o += 1 + 8 + 8 + 4 * 8                        # campaign flag, group, index, enums
+o += 8 + struct.unpack_from('<q', b, o)[0]   # stop reason
+b[o:o + 8] = struct.pack('<d', float('nan'))  # end_time
+open(p, 'wb').write(b)" "$WORK/s2t/$bin"
+tamper "$WORK/s2t" ""
+expect_bad "merge: NaN in a results file" "error: merge: .*$bin: damaged \(a non-finite number\)" \
+  "$WORK/mx" merge "$WORK/mx" "$WORK/s1" "$WORK/s2t" "$WORK/s3" "$WORK/s4"
+rm -rf "$WORK/s2t" && cp -r "$WORK/s2" "$WORK/s2t"
+csv=$(cd "$WORK/s2t" && ls trials/*.csv | head -1)
+sed -i '2s/^[^,]*,/nan,/' "$WORK/s2t/$csv"
+tamper "$WORK/s2t" ""
+expect_bad "merge: NaN in a trial's CSV" "error: merge: $WORK/s2t: $csv holds a non-finite number" \
+  "$WORK/mx" merge "$WORK/mx" "$WORK/s1" "$WORK/s2t" "$WORK/s3" "$WORK/s4"
 expect_bad "--shard 5/4" "error: --shard: K must be within \[1, N\] = \[1, 4\], got 5" "$WORK/sx" \
   run "$EXP" "${CAMP[@]}" --shard 5/4 --out "$WORK/sx"
 expect_bad "--shard abc" "error: --shard: expected K/N" "$WORK/sx" run "$EXP" "${CAMP[@]}" --shard abc --out "$WORK/sx"
