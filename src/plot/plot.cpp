@@ -32,11 +32,11 @@ namespace {
 
 // ---- text helpers -------------------------------------------------------------------
 
-// Shortest text that reads back to the same double (deterministic); NaN for
-// non-finite values, which gnuplot skips as missing.
+// Shortest text that reads back to the same double (deterministic); the missing-data
+// marker for non-finite values, which gnuplot skips.
 void put(std::string& out, double v) {
   if (!std::isfinite(v)) {
-    out += "NaN";
+    out += kMissingValue;
     return;
   }
   if (v == 0.0) v = 0.0;  // no "-0"
@@ -204,7 +204,7 @@ std::string terminal_head(const std::string& stem, int width, int height) {
          "}\n"
          "set termoption noenhanced\n"
          "set encoding utf8\n"
-         "set datafile missing 'NaN'\n"
+         "set datafile missing " + quote(kMissingValue) + "\n"
          "set output " + quote(stem + ".") + ".format\n";
 }
 
@@ -706,8 +706,10 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
   std::string& d = f.dat;
   d += "# keyhole campaign convergence times, scene " + scene.name + ", tolerance " +
        short_num(scene.metrics.tolerance * 1e3) + " mm\n";
-  d += "# columns: i (campaign index), x (column k + offset by i), t_conv [s] (NaN: did not\n";
-  d += "#          converge), converged (1/0), y_nc (the plot's not-converged row, else NaN),\n";
+  d += std::string("# columns: i (campaign index), x (column k + offset by i), t_conv [s] (") +
+       kMissingValue + ": did not\n";
+  d += std::string("#          converge), converged (1/0), y_nc (the plot's not-converged row, else ") +
+       kMissingValue + "),\n";
   d += "#          trial, status\n";
   d += "# one block per controller, two blank lines apart (gnuplot's `index K`):\n";
   for (size_t k = 0; k < groups.size(); ++k) {

@@ -91,8 +91,13 @@ PlotReport write_plots(const std::filesystem::path& dir, const Scene& scene,
 std::string run_gnuplot(const std::string& gnuplot, const std::filesystem::path& cwd,
                         const std::string& script, const std::string& format = "");
 
+// gnuplot's missing-data marker, for a value a .dat file has not (absent, or not
+// finite): every script's head declares it, so that no data file holds "nan" or "inf".
+inline constexpr const char* kMissingValue = "?";
+
 // The head of a plot script: the terminal for `format` (png unless gnuplot is given
-// -e "format='pdf'" or 'svg'), the output STEM.<format>, the shared style.
+// -e "format='pdf'" or 'svg'), the output STEM.<format>, the shared style (with
+// kMissingValue as the missing-data marker).
 std::string script_head(const std::string& stem, int width, int height);
 
 // Sets a cairo PDF's /CreationDate to the epoch (same length), so that a run repeats

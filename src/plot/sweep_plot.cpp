@@ -12,7 +12,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// shortest round-trip text; gnuplot's missing-data marker for non-finite values
 std::string num(double v) {
+  if (!std::isfinite(v)) return kMissingValue;
   if (v == 0.0) v = 0.0;  // no "-0"
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
@@ -76,7 +78,7 @@ PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const
       dat += (g ? "\n\n" : "") + std::string("# ") + to_string(t.groups[g]) + "\n";
       for (const auto& [x, r] : xs) {
         const auto y = io::sweep_metric(t, t.rows[r].groups[g]);
-        dat += num(x) + " " + (y ? num(*y) : std::string("NaN")) + "\n";
+        dat += num(x) + " " + (y ? num(*y) : std::string(kMissingValue)) + "\n";
       }
     }
     // the axes set, so that a plot with no value yet (every median censored) still draws

@@ -12,9 +12,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// shortest round-trip text; NaN (gnuplot's missing value) for non-finite values
+// shortest round-trip text; gnuplot's missing-data marker for non-finite values
 std::string num(double v) {
-  if (!std::isfinite(v)) return "NaN";
+  if (!std::isfinite(v)) return kMissingValue;
   if (v == 0.0) v = 0.0;  // no "-0"
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -46,11 +47,15 @@ std::vector<std::vector<std::vector<double>>> blocks(const std::string& text) {
     }
     blank = 0;
     if (line[0] == '#') continue;
-    // numbers up to the first word that is not one ("NaN" is one: gnuplot's missing)
+    // numbers up to the first word that is not one (the missing-data marker reads as NaN)
     std::istringstream ls(line);
     std::vector<double> row;
     std::string word;
     while (ls >> word) {
+      if (word == plot::kMissingValue) {
+        row.push_back(std::nan(""));
+        continue;
+      }
       char* end = nullptr;
       const double v = std::strtod(word.c_str(), &end);
       if (end != word.c_str() + word.size()) break;
@@ -554,6 +559,92 @@ TEST_F(PlotTest, CampaignPlots) {
   plot::write_plots(dir, off, results, "/nonexistent/gnuplot");
   EXPECT_FALSE(fs::exists(dir / "plots/campaign_convergence.dat"));
   EXPECT_NE(slurp(dir / "plots/tip.gp").find("'tip_00 (tip)'"), std::string::npos);
+}
+
+// A campaign with a trial that did not converge and one whose state went non-finite:
+// no .dat holds "nan" or "inf" (gnuplot's missing-data marker instead), and every
+// script renders exactly as it did with the "NaN" marker it replaced.
+TEST_F(PlotTest, CampaignDataHoldsOnlyFiniteNumbers) {
+  const Scene scene = campaign_scene();
+  auto results = campaign_results(scene);
+  sim::TrialResult& bad = results[1];  // tip_01: its last samples blow up
+  bad.status = sim::Status::diverged;
+  bad.metrics.convergence_time.reset();
+  for (std::size_t k = bad.log.size() - 20; k < bad.log.size(); ++k) {
+    sim::Sample& s = bad.log[k];
+    s.T.x() = std::numeric_limits<double>::infinity();
+    s.e = std::nan("");
+  }
+  // and the estimate of adaptive_02 (its J_hat plot)
+  for (std::size_t k = results[5].log.size() - 20; k < results[5].log.size(); ++k)
+    results[5].log[k].J_hat(0, 0) = -std::numeric_limits<double>::infinity();
+  const bool render = plot::gnuplot_available();
+  const fs::path dir = root_ / "out";
+  const auto rep = plot::write_plots(dir, scene, results, render ? "gnuplot" : "/nonexistent/gnuplot");
+  if (render) EXPECT_TRUE(rep.warnings.empty()) << rep.warnings.front();
+  int dats = 0, missing = 0;
+  for (const auto& e : fs::directory_iterator(dir / "plots")) {
+    if (e.path().extension() != ".dat") continue;
+    ++dats;
+    std::istringstream in(slurp(e.path()));
+    std::string line;
+    for (int n = 1; std::getline(in, line); ++n) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ls(line);
+      std::string word;
+      while (ls >> word) {
+        missing += word == plot::kMissingValue;
+        char* end = nullptr;
+        const double v = std::strtod(word.c_str(), &end);
+        EXPECT_FALSE(end == word.c_str() + word.size() && !std::isfinite(v))
+            << e.path().filename() << ":" << n << ": " << line;
+      }
+    }
+  }
+  EXPECT_GE(dats, 6);      // tip, campaign_displacement, campaign_convergence, 3 J_hat
+  EXPECT_GE(missing, 20 * 2 * 2 + 20 + 6);  // tip_01 in tip.dat and campaign_displacement.dat,
+                                            // adaptive_02's J_hat, each trial's time or y_nc
+  const std::string conv = slurp(dir / "plots/campaign_convergence.dat");
+  EXPECT_NE(conv.find(std::string(" ") + plot::kMissingValue + " 0 "), std::string::npos);  // no time
+  EXPECT_NE(conv.find(std::string(" 1 ") + plot::kMissingValue + " "), std::string::npos);  // no y_nc
+  EXPECT_NE(slurp(dir / "plots/tip.gp").find("set datafile missing '?'\n"), std::string::npos);
+  if (!render) GTEST_SKIP() << "gnuplot not on PATH: the scripts were not rendered";
+
+  // the same images as the "NaN" marker drew: the old files, rebuilt from the new
+  const fs::path old = root_ / "old";
+  fs::copy(dir / "plots", old);
+  int pngs = 0;
+  for (const auto& e : fs::directory_iterator(old)) {
+    std::string text = slurp(e.path());
+    if (e.path().extension() == ".dat") {
+      std::string back;
+      std::istringstream in(text);
+      std::string line;
+      while (std::getline(in, line)) {
+        if (!line.empty() && line[0] != '#') {
+          std::string row, word;
+          std::istringstream ls(line);
+          while (ls >> word) row += (row.empty() ? "" : " ") + (word == plot::kMissingValue ? "NaN" : word);
+          line = row;
+        }
+        back += line + "\n";
+      }
+      spit(e.path(), back);
+    } else if (e.path().extension() == ".gp") {
+      const std::string marker = "set datafile missing '?'\n";
+      ASSERT_NE(text.find(marker), std::string::npos) << e.path();
+      text.replace(text.find(marker), marker.size(), "set datafile missing 'NaN'\n");
+      spit(e.path(), text);
+    }
+  }
+  for (const auto& e : fs::directory_iterator(old)) {
+    if (e.path().extension() != ".gp") continue;
+    const std::string stem = e.path().stem().string();
+    ASSERT_EQ(plot::run_gnuplot("gnuplot", old, stem + ".gp"), "") << stem;
+    EXPECT_EQ(slurp(old / (stem + ".png")), slurp(dir / "plots" / (stem + ".png"))) << stem;
+    ++pngs;
+  }
+  EXPECT_GE(pngs, 5);
 }
 
 TEST_F(PlotTest, CampaignPngsRenderAndRepeat) {
