@@ -489,7 +489,7 @@ int main(int argc, char** argv) {
 
   auto* run = app.add_subcommand("run", "run every trial of a scene and write its outputs");
   run->add_option("scene", scene_path, "scene file (YAML)")->required();
-  run->add_option("--out", out_dir, "output folder (default out/<scene name>)");
+  auto* run_out = run->add_option("--out", out_dir, "output folder (default out/<scene name>)");
   run->add_option("--set", sets, "override a scene value before validation: PATH=VALUE (YAML)");
   run->add_option("--threads", threads, "trials run in parallel (outputs do not depend on it)")
       ->check(CLI::Range(1, 256));
@@ -588,7 +588,11 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(scene_path, sets, out_dir, threads, caps, choice);
+    if (*run) {
+      // an empty --out is no folder, not the default out/<scene name> (as merge --out)
+      if (run_out->count() && out_dir.empty()) throw io::OutputRefused("--out: empty path");
+      return cmd_run(scene_path, sets, out_dir, threads, caps, choice);
+    }
     if (*merge) return cmd_merge(merge_out, merge_shards);
     if (*val) return cmd_validate(scene_path, sets, caps, print_resolved);
     if (*probe) return cmd_probe(scene_path, sets, trial_name, probe_out);

@@ -124,6 +124,11 @@ check "campaign thresholds in summary" test "$(grep -c '"threshold_mm"' "$WORK/c
 expect_bad "probe_dt" "^--set output.probe_dt=-1:1:[0-9]+: error: output.probe_dt: must be > 0" \
   run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/out" --set output.probe_dt=-1
 
+# an empty --out is refused, not read as the default (nothing lands in ./out)
+cd "$WORK"
+expect_bad "empty --out" "error: --out: empty path" run "$WORK/good.yaml" --out ""
+cd - >/dev/null
+
 # default output folder: out/<scene name>, relative to the working directory
 (cd "$WORK" && "$KEYHOLE" run "$WORK/good.yaml" >/dev/null 2>&1)
 check "default out dir" test -s "$WORK/out/fig07/summary.json"
