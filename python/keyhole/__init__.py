@@ -32,8 +32,10 @@ def load_scene(path, overrides=None):
     """Load and validate a scene file; return a :class:`Scene`.
 
     ``overrides`` is a dict of key paths to values, as ``--set`` gives them on the
-    command line, e.g. ``{"controller.kp": 80, "trials.0.delta_T": [0.01, 0, 0]}`` (or
-    a list of ``"key=value"`` strings). Values are written as YAML.
+    command line, e.g. ``{"controller.kp": 80, "trials.0.delta_T": [0.01, 0, 0]}``.
+    Values keep their Python type: a ``str`` is always a string (quoted, so ``"yes"``,
+    ``"1e3"`` or ``"null"`` stays that text; ``{"controller.kp": "80"}`` is an error).
+    A list of ``"key=value"`` strings instead is read as YAML, as ``--set`` is.
 
     Raises :class:`SceneError` (a ``ValueError``) with every problem found:
     ``err.errors`` is the list of ``FILE:LINE:COL: error: KEY.PATH: message`` lines.
@@ -48,8 +50,10 @@ def run(scene, out=None, threads=None):
     dict) and ``samples`` (every logged row as numpy arrays, see README, "Python");
     ``result.summary`` is summary.json as a dict. With ``out``, the usual output folder
     is written exactly as ``keyhole run --out OUT`` writes it (only run.json says how
-    it was started). ``threads`` (default 1) runs trials in parallel; results do not
-    depend on it. The GIL is released while the trials run.
+    it was started); ``out=""`` raises ``ValueError``. ``threads`` (default 1) runs
+    trials in parallel; results do not depend on it. The GIL is released while the
+    trials run; Ctrl-C raises ``KeyboardInterrupt`` within about 50 ms and leaves the
+    output folder as it was.
     """
     return _run(scene, None if out is None else str(out), threads)
 

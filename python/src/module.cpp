@@ -7,7 +7,11 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -85,19 +89,77 @@ Mat3 to_mat3(const py::handle& h, const char* name) {
   return M;
 }
 
+// ---- Ctrl-C ----
+
+// Python runs its signal handlers only when the main thread calls into it, so a long
+// call polls at this interval: the GIL taken for PyErr_CheckSignals alone, no lock held.
+constexpr auto kSignalPoll = std::chrono::milliseconds(50);
+
+// Runs `work` on a thread of its own while this one waits with the GIL released,
+// checking for signals between waits. On a handler's exception (KeyboardInterrupt)
+// `cancel` is set, the work stops at a step boundary (sim::Cancelled, the output folder
+// as it was) and the exception is raised here.
+template <class F>
+auto interruptible(std::atomic<bool>& cancel, F work) -> decltype(work()) {
+  auto done = std::async(std::launch::async, std::move(work));
+  for (;;) {
+    {
+      py::gil_scoped_release nogil;
+      if (done.wait_for(kSignalPoll) == std::future_status::ready) break;
+    }
+    if (PyErr_CheckSignals() != 0) {
+      py::error_already_set interrupt;  // taken now, raised once the work has stopped
+      cancel = true;
+      {
+        py::gil_scoped_release nogil;
+        done.wait();
+      }
+      try {
+        done.get();
+      } catch (...) {  // sim::Cancelled, or whatever ended it first: the signal wins
+      }
+      throw interrupt;
+    }
+  }
+  return done.get();
+}
+
 // ---- scenes ----
+
+// A Python str as a YAML double-quoted scalar, so that it stays the string given: the
+// scene reads a quoted scalar as text only ("yes", "1e3", "null", "a: b" are not a
+// bool, a number, null or a map).
+std::string yaml_string(const std::string& s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20 || c == 0x7f) {  // control characters, as escapes (a newline too)
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += ch;  // UTF-8 passes through
+    }
+  }
+  return out + "\"";
+}
 
 // A Python value as the YAML text of a --set override.
 std::string yaml_value(const py::handle& v) {
   if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
   if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
   if (py::isinstance<py::float_>(v)) return py::repr(v).cast<std::string>();  // round-trips
-  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  if (py::isinstance<py::str>(v)) return yaml_string(v.cast<std::string>());
   if (py::isinstance<py::dict>(v)) {
     std::string s = "{";
     bool first = true;
     for (auto kv : v.cast<py::dict>()) {
-      s += (first ? "" : ", ") + py::str(kv.first).cast<std::string>() + ": " + yaml_value(kv.second);
+      const std::string key = py::isinstance<py::str>(kv.first) ? yaml_string(kv.first.cast<std::string>())
+                                                                 : py::str(kv.first).cast<std::string>();
+      s += (first ? "" : ", ") + key + ": " + yaml_value(kv.second);
       first = false;
     }
     return s + "}";
@@ -282,17 +344,33 @@ class PyTrial {
     if (!J_hat.is_none()) c.J_hat = to_mat3(J_hat, "J_hat");
     if (c.f_W && c.W_d) throw py::value_error("f_W, W_d: give one of them, not both");
     const bool any = c.f_W || c.W_d || c.J_hat;
-    py::gil_scoped_release nogil;
-    std::lock_guard<std::mutex> lock(mu_);
-    if (n > 0 && trial_->needs_command() && !c.f_W && !c.W_d)
-      throw std::logic_error(
-          "trial '" + cfg_.name + "' has an external controller: step() needs f_W (a force at W, N) or W_d "
-          "(a wrist target, m)");
-    for (int i = 0; i < n; ++i) {
-      if (any) trial_->set_command(c);
-      if (!trial_->step()) break;
+    // in slices of kSignalPoll: between them, with the GIL but not the trial's lock,
+    // Ctrl-C raises KeyboardInterrupt at a step boundary (a later step() goes on)
+    int left = n;
+    bool first = true;
+    for (;;) {
+      {
+        py::gil_scoped_release nogil;
+        std::lock_guard<std::mutex> lock(mu_);
+        if (first && n > 0 && trial_->needs_command() && !c.f_W && !c.W_d)
+          throw std::logic_error(
+              "trial '" + cfg_.name + "' has an external controller: step() needs f_W (a force at W, N) or W_d "
+              "(a wrist target, m)");
+        first = false;
+        const auto until = std::chrono::steady_clock::now() + kSignalPoll;
+        while (left > 0) {
+          --left;
+          if (any) trial_->set_command(c);
+          if (!trial_->step()) {
+            left = 0;
+            break;
+          }
+          if (std::chrono::steady_clock::now() >= until) break;
+        }
+        if (left == 0) return !trial_->done();
+      }
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
     }
-    return !trial_->done();
   }
 
   PyState state() {
@@ -421,14 +499,15 @@ PyRunResult run(const PyScene& scene, const py::object& out, const py::object& t
     req.scene_path = scene.path;
     req.overrides = scene.overrides;
     req.out = py::str(out).cast<std::string>();
+    // execute_run reads "" as out/<scene name>; a caller who gave out="" meant a folder
+    if (req.out.empty())
+      throw py::value_error("out: empty path (give a folder, or out=None to write no files)");
     req.threads = threads;
     req.writer = "keyhole.run (Python)";
     req.every_row = &rows;
-    io::RunReport rep;
-    {
-      py::gil_scoped_release nogil;
-      rep = io::execute_run(scene.scene(), req);
-    }
+    std::atomic<bool> cancel{false};
+    req.cancel = &cancel;
+    io::RunReport rep = interruptible(cancel, [&] { return io::execute_run(scene.scene(), req); });
     res.out = rep.shown;
     std::size_t k = 0;
     for (std::size_t v = 0; v < rep.results.size(); ++v)
@@ -445,17 +524,17 @@ PyRunResult run(const PyScene& scene, const py::object& out, const py::object& t
   io::check_runnable(plan);
   std::vector<std::shared_ptr<const sim::WorldModel>> models;
   std::vector<const sim::WorldModel*> ptrs;
-  std::vector<sim::TrialResult> flat;
-  {
-    py::gil_scoped_release nogil;
+  std::atomic<bool> cancel{false};
+  const std::vector<sim::TrialResult> flat = interruptible(cancel, [&] {
     for (const Scene& v : plan.variants) {
       models.push_back(scene.scene().sweep.enabled ? sim::make_model(v) : scene.model);
       ptrs.push_back(models.back().get());
     }
     sim::RunOptions opt;
     opt.threads = threads;
-    flat = sim::run_units(ptrs, plan.units, opt);
-  }
+    opt.cancel = &cancel;
+    return sim::run_units(ptrs, plan.units, opt);
+  });
   for (std::size_t i = 0; i < flat.size(); ++i)
     res.trials.push_back(to_py(plan.variants[plan.units[i].variant], flat[i], nullptr));
   if (!scene.scene().sweep.enabled) res.summary = json_loads(io::summary_json(scene.scene(), flat));
@@ -563,7 +642,9 @@ With controller.type external, give f_W (3,), a force at W in N added to gravity
 compensation, or W_d (3,), a target in m for the scene's PI at W. J_hat (3, 3)
 replaces the estimate the scene's tip law uses. The command holds for the n steps.
 ValueError (naming the argument, the trial unchanged) for a wrong shape or a
-non-finite value; RuntimeError when an external trial gets no command.)")
+non-finite value; RuntimeError when an external trial gets no command. Ctrl-C
+raises KeyboardInterrupt within about 50 ms, the trial stopped at a step boundary
+(a later step() goes on from there).)")
       .def_property_readonly("state", &PyTrial::state, "The current State (a copy).")
       .def("probe", &PyTrial::probe,
            "J measured by small settled W moves on a copy of the trial (not disturbed): "

@@ -5,6 +5,7 @@ import filecmp
 import gc
 import json
 import os
+import re
 import subprocess
 import threading
 
@@ -248,3 +249,72 @@ def test_the_null_backend_raises_a_clear_error():
     env = dict(os.environ, KEYHOLE_RENDER="null")
     p = subprocess.run([os.sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert p.stdout.startswith("refused: rendering unavailable")
+
+
+def test_run_refuses_an_empty_out(tmp_path, monkeypatch):
+    # "" is no folder: not out/<scene name> in the working directory, unasked
+    monkeypatch.chdir(tmp_path)
+    scene = keyhole.load_scene(FIG08, {"time.duration": 0.1})
+    with pytest.raises(ValueError, match="out: empty path"):
+        keyhole.run(scene, out="")
+    assert os.listdir(tmp_path) == []
+
+
+def test_a_str_override_stays_a_string():
+    # a str is quoted for the scene: not read as null, a number, a bool or a map
+    s = keyhole.load_scene(FIG08, {"name": "null", "trials.1.controller": {"type": "adaptive"}})
+    assert s.name == "null"
+    assert s.overrides == ['name="null"', 'trials.1.controller={"type": "adaptive"}']
+    assert keyhole.Trial(s, "tip").controller == "adaptive"
+    for text in ("1e3", "80"):
+        with pytest.raises(keyhole.SceneError, match="expected a number, got the string '%s'" % text):
+            keyhole.load_scene(FIG08, {"controller.kp": text})
+    with pytest.raises(keyhole.SceneError, match="expected true or false"):
+        keyhole.load_scene(FIG08, {"controller.anti_windup": "yes"})
+    # quotes, backslashes and control characters survive the escaping
+    with pytest.raises(keyhole.SceneError, match=re.escape("(got 'a: \"b\\c\\td')")):  # the tab shown escaped
+        keyhole.load_scene(FIG08, {"name": 'a: "b\\c\td'})
+    # the "key=value" form stays YAML, as --set
+    assert keyhole.load_scene(FIG08, ["controller.kp=80"]).overrides == ["controller.kp=80"]
+
+
+# A child that sends itself SIGINT while C++ works: KeyboardInterrupt must arrive at
+# once (not when the call returns, hours later), and the trial must go on from there.
+_INTERRUPT = """
+import json, os, signal, sys, threading, time
+import keyhole
+scene = keyhole.load_scene(sys.argv[1], {"time.duration": 10000})
+sent = []
+def fire():
+    sent.append(time.monotonic())
+    os.kill(os.getpid(), signal.SIGINT)
+def interrupted(call):
+    threading.Timer(0.3, fire).start()
+    try:
+        call()
+    except KeyboardInterrupt:
+        return time.monotonic() - sent.pop()
+    raise SystemExit("no KeyboardInterrupt")
+out = {}
+t = keyhole.Trial(scene, "tip")
+out["step_s"] = interrupted(lambda: t.step(10**9))
+out["steps"] = round(t.t / scene.dt)
+t.step(10)
+ref = keyhole.Trial(scene, "tip")
+ref.step(out["steps"] + 10)
+out["same"] = bool((t.state.T == ref.state.T).all() and t.t == ref.t)
+out["run_s"] = interrupted(lambda: keyhole.run(scene, threads=2))
+out["run_out_s"] = interrupted(lambda: keyhole.run(scene, out=sys.argv[2]))
+out["left"] = os.listdir(os.path.dirname(sys.argv[2]))
+print(json.dumps(out))
+"""
+
+
+def test_ctrl_c_interrupts_step_and_run_at_once(tmp_path):
+    p = subprocess.run([os.sys.executable, "-c", _INTERRUPT, FIG08, str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["step_s"] < 1.0 and out["run_s"] < 1.0 and out["run_out_s"] < 1.0, out
+    assert out["steps"] > 0 and out["same"], out
+    assert out["left"] == [], out  # the output folder as it was: none
