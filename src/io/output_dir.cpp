@@ -367,6 +367,9 @@ void Staging::carry_user_files() {
   struct stat st;
   if (lstat(target_.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return;
   const std::map<std::string, std::string> manifest = manifest_of(target_);
+  // an output of a keyhole that wrote no run.json (the marker alone): what this run
+  // writes again is taken for that older output's, the rest is kept
+  const bool legacy = !has_run_record(target_);
   if (const auto changed = changed_since(target_, manifest); !changed.empty()) refuse_changed(target_, changed);
   // folders that hold a file keyhole wrote: keyhole's, made again by this run if it needs them
   std::set<std::string> keyhole_dirs;
@@ -398,7 +401,7 @@ void Staging::carry_user_files() {
       if (rel.empty() && (name == kRunRecordName || name == kMarkerName)) continue;
       if (manifest.count(r)) continue;  // keyhole's, unchanged (checked above)
       if (exists_no_follow(dir_ / r)) {
-        clashes.push_back(r);
+        if (!legacy) clashes.push_back(r);
         continue;
       }
       keep.emplace_back(r, false);

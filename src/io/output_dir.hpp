@@ -8,7 +8,9 @@
 // files, a regular file, a symlink) is refused. Of an earlier output only what its
 // run.json lists is replaced: every other file and folder in it is kept (hard-linked
 // into the new output before the swap), and a listed file the user changed since
-// makes the run refuse, before it starts and again before the swap. Outputs are written into a staging folder
+// makes the run refuse, before it starts and again before the swap. In a folder with
+// the marker alone (no run.json: an older keyhole's output), the files at paths this
+// run writes are taken for keyhole's and replaced; everything else is kept. Outputs are written into a staging folder
 // beside the target, named .<name>.keyhole-staging.<pid>.<start>.<random> (pid and
 // start time of the writing process), fsynced, and exchanged with the target in one
 // rename; the old output, now under the staging name, is then removed. A later run

@@ -110,6 +110,10 @@ check "replaces its own output" test "$(json "$WORK/a/run.json" "d['overrides']"
 mkdir "$WORK/old" && cp "$WORK/a/.keyhole-output" "$WORK/old/" && echo x >"$WORK/old/summary.json"
 "$KEYHOLE" run "$FIG7" "${SHORT[@]}" --out "$WORK/old" >/dev/null
 check "replaces an older output (marker only)" test -f "$WORK/old/run.json"
+check "an older output: its files at the new run's paths replaced" test "$(cat "$WORK/old/summary.json")" != x
+mkdir "$WORK/old2" && cp "$WORK/a/.keyhole-output" "$WORK/old2/" && echo n >"$WORK/old2/notes.txt"
+"$KEYHOLE" run "$FIG7" "${SHORT[@]}" --out "$WORK/old2" >/dev/null
+check "an older output: the rest kept" grep -qx n "$WORK/old2/notes.txt"
 # a keyhole run.json alone is enough
 rm "$WORK/a/.keyhole-output"
 "$KEYHOLE" run "$FIG7" "${SHORT[@]}" --out "$WORK/a" >/dev/null
