@@ -109,8 +109,12 @@ target_link_libraries(keyhole_session PUBLIC keyhole_core keyhole_console nlohma
 # serving the page in web/
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+# A page's message parsed apart from the server (no Beast, no session): fuzzed too.
+add_library(keyhole_serve_message STATIC serve/message.cpp)
+target_link_libraries(keyhole_serve_message PUBLIC keyhole_console nlohmann_json::nlohmann_json)
 add_library(keyhole_serve STATIC serve/server.cpp)
-target_link_libraries(keyhole_serve PUBLIC keyhole_session PRIVATE keyhole_view Boost::headers Threads::Threads)
+target_link_libraries(keyhole_serve PUBLIC keyhole_session PRIVATE keyhole_serve_message keyhole_view Boost::headers
+  Threads::Threads)
 target_compile_definitions(keyhole_serve PRIVATE KEYHOLE_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)

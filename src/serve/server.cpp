@@ -29,6 +29,7 @@
 
 #include "console/session.hpp"
 #include "console/stdin.hpp"
+#include "serve/message.hpp"
 #include "serve/view.hpp"
 
 #ifndef KEYHOLE_WEB_DIR
@@ -693,58 +694,38 @@ void Server::handle(const Incoming& m, std::vector<console::Event>& events) {
 
 void Server::handle_message(int caller, const std::string& text, Clock::time_point at,
                             std::vector<console::Event>& events) {
-  const auto refuse = [&](const Json& id, const std::string& command, const std::string& why) {
-    Json e;
-    e["ok"] = false;
-    if (!command.empty()) e["command"] = command;
-    e["error"] = why;
-    events.push_back({caller, id, e});
-  };
-  const Json msg = Json::parse(text, nullptr, false);
-  if (msg.is_discarded()) return refuse(nullptr, "", "not JSON");
-  if (!msg.is_object()) return refuse(nullptr, "", "expected a JSON object {\"id\": n, \"cmd\": \"...\"}");
-  Json id = nullptr;
-  if (msg.contains("id")) {
-    id = msg["id"];
-    if (!id.is_number() && !id.is_string()) return refuse(nullptr, "", "id: expected a number or a string");
-  }
-  for (auto& [k, v] : msg.items())
-    if (k != "id" && k != "cmd" && k != "echo") return refuse(id, "", "unknown key '" + k + "' (id, cmd, echo)");
-  const bool has_cmd = msg.contains("cmd"), has_echo = msg.contains("echo");
-  if (has_cmd == has_echo) return refuse(id, "", "expected one of cmd (a command line) or echo (a frame)");
-  if (has_echo) {
-    const Json& f = msg["echo"];
-    if (!f.is_number_unsigned()) return refuse(id, "", "echo: expected a frame number");
-    const auto frame = f.get<std::uint64_t>();
-    for (const auto& [n, t] : sent_)
-      if (n == frame) {
-        if (latency_ms_.size() < kMaxLatencySamples)
-          latency_ms_.push_back(std::chrono::duration<double, std::milli>(at - t).count());
-        return;
-      }
-    return;  // too old or never sent: nothing to match
-  }
-  const Json& c = msg["cmd"];
-  if (!c.is_string()) return refuse(id, "", "cmd: expected a string");
-  const console::ParsedLine p = console::parse_command(c.get<std::string>());
-  using K = console::Command::Kind;
-  if (p.error.empty()) {
-    if (p.cmd.kind == K::control) {
-      if (controller_ < 0) controller_ = caller;
-      Json r;
-      r["ok"] = controller_ == caller;
-      r["command"] = "control";
-      r["control"] = controller_ == caller;
-      if (controller_ != caller) r["error"] = "another page controls the trial";
-      events.push_back({caller, id, r});
+  const PageMessage m = parse_page_message(text);
+  switch (m.kind) {
+    case PageMessage::Kind::error: {
+      Json e;
+      e["ok"] = false;
+      if (!m.command.empty()) e["command"] = m.command;
+      e["error"] = m.error;
+      events.push_back({caller, m.id, e});
       return;
     }
-    if (p.cmd.kind == K::quit) return refuse(id, p.cmd.word, "a page cannot stop the server: close the page");
-    if (p.cmd.kind == K::snapshot && !p.cmd.file.empty())
-      return refuse(id, p.cmd.word, "a page cannot write files: 'snapshot' alone replies with the PNG");
+    case PageMessage::Kind::echo:
+      for (const auto& [n, t] : sent_)
+        if (n == m.frame) {
+          if (latency_ms_.size() < kMaxLatencySamples)
+            latency_ms_.push_back(std::chrono::duration<double, std::milli>(at - t).count());
+          return;
+        }
+      return;  // too old or never sent: nothing to match
+    case PageMessage::Kind::command: break;
+  }
+  if (m.line.error.empty() && m.line.cmd.kind == console::Command::Kind::control) {
+    if (controller_ < 0) controller_ = caller;
+    Json r;
+    r["ok"] = controller_ == caller;
+    r["command"] = "control";
+    r["control"] = controller_ == caller;
+    if (controller_ != caller) r["error"] = "another page controls the trial";
+    events.push_back({caller, m.id, r});
+    return;
   }
   session_.submit(caller, console::Order::interrupting,
-                  caller == controller_ ? console::Right::control : console::Right::watch, id, p, events);
+                  caller == controller_ ? console::Right::control : console::Right::watch, m.id, m.line, events);
 }
 
 void Server::stdin_loop() {
