@@ -9,18 +9,19 @@ set -eu
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
 bin=build-fuzz/tests/fuzz
-if [ ! -x "$bin/fuzz_scene" ] || [ ! -x "$bin/fuzz_console" ]; then
+if [ ! -x "$bin/fuzz_scene" ] || [ ! -x "$bin/fuzz_console" ] || [ ! -x "$bin/fuzz_ws" ]; then
   cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++ \
     -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DKEYHOLE_FUZZ=ON -DBUILD_TESTING=OFF -DKEYHOLE_BENCH=OFF
-  cmake --build build-fuzz --target fuzz_scene fuzz_console
+  cmake --build build-fuzz --target fuzz_scene fuzz_console fuzz_ws
 fi
 mkdir -p build-fuzz/crashes
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 # working corpora: libFuzzer adds to the first folder it is given
-mkdir -p "$work/scene" "$work/console"
+mkdir -p "$work/scene" "$work/console" "$work/ws"
 cp scenes/*/*.yaml "$work/scene/"
 cp tests/fuzz/corpus/console/* "$work/console/"
+cp tests/fuzz/corpus/ws/* "$work/ws/"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 run() {  # run HARNESS RUNS MAX_LEN
@@ -43,3 +44,4 @@ run() {  # run HARNESS RUNS MAX_LEN
 }
 run scene 8000 4096
 run console 500000 256
+run ws 1000000 4096

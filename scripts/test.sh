@@ -34,5 +34,5 @@ python_tests_ran build-asan
 # machine), then every seed and regression input once.
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DKEYHOLE_FUZZ=ON -DBUILD_TESTING=OFF -DKEYHOLE_BENCH=OFF
-cmake --build build-fuzz -j "$jobs" --target fuzz_scene fuzz_console
+cmake --build build-fuzz -j "$jobs" --target fuzz_scene fuzz_console fuzz_ws
 FUZZ_MODE=runs ./scripts/fuzz.sh

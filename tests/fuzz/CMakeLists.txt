@@ -6,3 +6,7 @@ target_link_options(fuzz_scene PRIVATE -fsanitize=fuzzer)
 add_executable(fuzz_console fuzz_console.cpp)
 target_link_libraries(fuzz_console PRIVATE keyhole_console)
 target_link_options(fuzz_console PRIVATE -fsanitize=fuzzer)
+
+add_executable(fuzz_ws fuzz_ws.cpp)
+target_link_libraries(fuzz_ws PRIVATE keyhole_serve_message)
+target_link_options(fuzz_ws PRIVATE -fsanitize=fuzzer)
