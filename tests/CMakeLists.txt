@@ -137,6 +137,18 @@ add_test(NAME serve.rate
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_protocol.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} rate)
 set_tests_properties(serve.rate PROPERTIES LABELS release RUN_SERIAL TRUE TIMEOUT 60
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+# keyhole serve's bounds under hostile clients (raw sockets): a client that sends but
+# never reads is dropped (1008) with the server's RSS within 64 MB of its start, a
+# timing and memory test (Release pass only, run alone); under `ulimit -n 128`, 300 idle
+# connections leave a request with the token answered.
+add_test(NAME serve.slow_client
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_limits.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} slow)
+set_tests_properties(serve.slow_client PROPERTIES LABELS release RUN_SERIAL TRUE TIMEOUT 90
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+add_test(NAME serve.descriptors
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_limits.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} descriptors)
+set_tests_properties(serve.descriptors PROPERTIES TIMEOUT 90
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 
 # The page of `keyhole serve` in Debian's headless chromium (selenium, Debian's
 # interpreter): the page drawing what the snapshot draws, a target set through the

@@ -2,7 +2,11 @@
 
 #include <pthread.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <utility>
@@ -14,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <list>
 #include <map>
 #include <mutex>
 #include <random>
@@ -54,6 +59,30 @@ constexpr std::size_t kQueuedStates = 8;  // a slow page skips states beyond thi
 constexpr std::size_t kSentFrames = 1024;  // frames whose send time an echo can match
 constexpr std::size_t kMaxLatencySamples = 1'000'000;
 constexpr int kMaxPending = 16;  // a page's messages read but not yet handled: then it waits
+// What one client can make the server hold (README, "keyhole serve"). A page's
+// outgoing queue: past 8 MiB not yet written (a client that sends but does not read),
+// the connection is closed, 1008 "client too slow"; its queue is freed at once. A
+// single message larger than the bound (a snapshot's PNG) still goes when the queue
+// is empty.
+constexpr std::size_t kMaxQueuedBytes = 8 * 1024 * 1024;
+// the close frame waits behind what the peer does not read: then the socket closes
+constexpr auto kCloseGrace = std::chrono::seconds(2);
+// after a client that held this much, freed memory goes back to the system (glibc
+// keeps it otherwise)
+constexpr std::size_t kTrimAfterBytes = 1024 * 1024;
+// Connections, HTTP and WebSocket together: at most 64, and 32 descriptors fewer than
+// RLIMIT_NOFILE allows (the process's own files, the renderer's). At the cap a new
+// connection takes the place of the oldest one that has not sent a request with the
+// token yet, or is closed at once when there is none.
+constexpr std::size_t kMaxConnections = 64;
+constexpr std::size_t kReservedDescriptors = 32;
+// a new connection's first request with the token: within 5 s, or it is closed; then
+// 30 s between a keep-alive connection's requests
+constexpr auto kFirstRequestTimeout = std::chrono::seconds(5);
+constexpr auto kKeepAliveTimeout = std::chrono::seconds(30);
+// accept() out of descriptors (EMFILE, ENFILE) or memory: wait, rather than spin on a
+// listening socket that stays readable
+constexpr auto kAcceptBackoff = std::chrono::milliseconds(100);
 
 // 32 hex digits from the system's random source
 std::string make_token() {
@@ -146,12 +175,40 @@ std::string dump(const Json& j) { return j.dump(-1, ' ', false, Json::error_hand
 Json vec(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 class Server;
+class HttpSession;
+
+// One accepted connection's place under the cap, given back when its session ends.
+class Slot {
+ public:
+  Slot() = default;
+  explicit Slot(std::size_t& count) : count_(&count) { ++*count_; }
+  Slot(Slot&& o) noexcept : count_(std::exchange(o.count_, nullptr)) {}
+  Slot& operator=(Slot&& o) noexcept {
+    if (this != &o) {
+      release();
+      count_ = std::exchange(o.count_, nullptr);
+    }
+    return *this;
+  }
+  Slot(const Slot&) = delete;
+  Slot& operator=(const Slot&) = delete;
+  ~Slot() { release(); }
+  void release() {
+    if (count_) --*count_;
+    count_ = nullptr;
+  }
+
+ private:
+  std::size_t* count_ = nullptr;
+};
 
 // One WebSocket connection: its reads go to the simulation's inbox, its writes come
 // from the simulation (through the io thread) in order.
 class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
-  WsSession(tcp::socket&& s, Server& server, int id) : ws_(std::move(s)), server_(server), id_(id) {}
+  WsSession(tcp::socket&& s, Slot&& slot, Server& server, int id)
+      : ws_(std::move(s)), closer_(ws_.get_executor()), slot_(std::move(slot)), server_(server), id_(id) {}
+  ~WsSession();
   void run(http::request<http::string_body> req);
   void send(std::shared_ptr<const std::string> msg, bool droppable);
   // the simulation handled one of this page's messages
@@ -161,12 +218,18 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
  private:
   void read();
   void write();
+  // closes with a reason; the socket closes anyway kCloseGrace later
+  void close(websocket::close_code code, const char* reason);
+  void end();  // tells the server, once
   websocket::stream<beast::tcp_stream> ws_;
+  asio::steady_timer closer_;
+  Slot slot_;
   Server& server_;
   int id_;
   beast::flat_buffer buffer_;
   std::deque<std::pair<std::shared_ptr<const std::string>, bool>> queue_;
-  bool open_ = false;
+  std::size_t queued_bytes_ = 0, peak_bytes_ = 0;
+  bool open_ = false, ended_ = false;
   // a page that sends faster than the simulation handles waits (TCP backpressure)
   int pending_ = 0;
   bool held_ = false;
@@ -174,15 +237,22 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  HttpSession(tcp::socket&& s, Server& server) : stream_(std::move(s)), server_(server) {}
-  void run() { read(); }
+  HttpSession(tcp::socket&& s, Slot&& slot, Server& server) : stream_(std::move(s)), slot_(std::move(slot)), server_(server) {}
+  ~HttpSession() { settle(); }
+  void run();
+  // at the cap: this connection, which has not sent a request with the token yet, makes
+  // room for a new one
+  void evict();
 
  private:
   void read();
   void on_read(beast::error_code ec);
   void respond(http::response<http::string_body>&& res);
+  void settle();  // off the server's list of connections without a request yet
   beast::tcp_stream stream_;
+  Slot slot_;
   Server& server_;
+  std::optional<std::list<HttpSession*>::iterator> waiting_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<http::response<http::string_body>> res_;
@@ -210,7 +280,9 @@ class Server {
   bool origin_ok(const http::request<http::string_body>& req) const {
     return req[http::field::origin] == origin_;
   }
-  void upgrade(tcp::socket&& s, http::request<http::string_body>&& req);
+  void upgrade(tcp::socket&& s, Slot&& slot, http::request<http::string_body>&& req);
+  // the io thread's list of connections that have not sent a request with the token
+  std::list<HttpSession*>& waiting() { return waiting_; }
   void opened(const std::shared_ptr<WsSession>& s);
   void closed(int id);
   void push(Incoming m);  // to the simulation (any thread)
@@ -241,8 +313,12 @@ class Server {
   std::ostream& out_;
   std::string token_, origin_;
   std::filesystem::path web_dir_, three_dir_;
+  // io thread only; before ioc_, as the sessions it destroys last give their places back
+  std::size_t connections_ = 0, max_connections_ = kMaxConnections;
+  std::list<HttpSession*> waiting_;  // oldest first
   asio::io_context ioc_{1};
   tcp::acceptor acceptor_{ioc_};
+  asio::steady_timer backoff_{ioc_};
   // io thread only; owned here too, as a page held back (backpressure) has no read
   // pending to keep it alive
   std::unordered_map<int, std::shared_ptr<WsSession>> clients_;
@@ -268,6 +344,15 @@ class Server {
 
 // ---------------------------------------------------------------------------------
 
+WsSession::~WsSession() {
+#if defined(__GLIBC__)
+  if (peak_bytes_ >= kTrimAfterBytes) {
+    queue_.clear();
+    ::malloc_trim(0);
+  }
+#endif
+}
+
 void WsSession::run(http::request<http::string_body> req) {
   ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
   ws_.read_message_max(0);  // read() counts the bytes itself
@@ -281,22 +366,39 @@ void WsSession::run(http::request<http::string_body> req) {
   });
 }
 
+void WsSession::end() {
+  if (ended_) return;
+  ended_ = true;
+  open_ = false;
+  closer_.cancel();
+  server_.closed(id_);
+}
+
+void WsSession::close(websocket::close_code code, const char* reason) {
+  open_ = false;
+  closer_.expires_after(kCloseGrace);
+  closer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec) return;
+    beast::get_lowest_layer(self->ws_).close();
+    self->end();
+  });
+  ws_.async_close(websocket::close_reason(code, reason), [self = shared_from_this()](beast::error_code) {
+    self->closer_.cancel();
+    self->end();
+  });
+}
+
 void WsSession::read() {
   // in pieces, counted here: a message over the limit is refused with a close of our
   // own (1009), which drains the rest before the socket closes, so the page sees why
   // (Beast's own limit tears the socket down with the rest unread: a reset)
   ws_.async_read_some(buffer_, 16 * 1024, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-    if (ec) {
-      self->open_ = false;
-      self->server_.closed(self->id_);
-      return;
-    }
+    if (ec) return self->end();
+    if (!self->open_) return;  // closing: the close reads the rest
     if (self->buffer_.size() > kMaxMessageBytes) {
-      self->open_ = false;
       self->buffer_.consume(self->buffer_.size());
-      self->ws_.async_close(websocket::close_reason(websocket::close_code::too_big, "message too big"),
-                            [self](beast::error_code) { self->server_.closed(self->id_); });
-      return;
+      self->buffer_.shrink_to_fit();
+      return self->close(websocket::close_code::too_big, "message too big");
     }
     if (!self->ws_.is_message_done()) return self->read();
     Incoming m;
@@ -326,6 +428,15 @@ void WsSession::send(std::shared_ptr<const std::string> msg, bool droppable) {
     for (const auto& q : queue_) queued += q.second ? 1 : 0;
     if (queued >= kQueuedStates) return;
   }
+  if (!queue_.empty() && queued_bytes_ + msg->size() > kMaxQueuedBytes) {
+    // what waits behind the write in flight goes now; that one's buffer is Beast's
+    // until its handler runs
+    queue_.erase(queue_.begin() + 1, queue_.end());
+    queued_bytes_ = queue_.front().first->size();
+    return close(websocket::close_code::policy_error, "client too slow");
+  }
+  queued_bytes_ += msg->size();
+  peak_bytes_ = std::max(peak_bytes_, queued_bytes_);
   queue_.emplace_back(std::move(msg), droppable);
   if (queue_.size() == 1) write();
 }
@@ -335,19 +446,42 @@ void WsSession::write() {
   ws_.async_write(asio::buffer(*queue_.front().first), [self = shared_from_this()](beast::error_code ec, std::size_t) {
     if (ec) {
       self->queue_.clear();
+      self->queued_bytes_ = 0;
       return;
     }
+    self->queued_bytes_ -= self->queue_.front().first->size();
     self->queue_.pop_front();
-    if (!self->open_) self->queue_.clear();
+    if (!self->open_) {
+      self->queue_.clear();
+      self->queued_bytes_ = 0;
+    }
     if (!self->queue_.empty()) self->write();
   });
+}
+
+void HttpSession::run() {
+  waiting_ = server_.waiting().insert(server_.waiting().end(), this);
+  read();
+}
+
+void HttpSession::settle() {
+  if (!waiting_) return;
+  server_.waiting().erase(*waiting_);
+  waiting_.reset();
+}
+
+void HttpSession::evict() {
+  settle();
+  slot_.release();
+  beast::error_code ignored;
+  stream_.socket().close(ignored);  // the read in flight ends (operation_aborted), and the session
 }
 
 void HttpSession::read() {
   parser_.emplace();
   parser_->body_limit(kMaxMessageBytes);
   parser_->header_limit(16 * 1024);
-  stream_.expires_after(std::chrono::seconds(30));
+  stream_.expires_after(waiting_ ? kFirstRequestTimeout : kKeepAliveTimeout);
   http::async_read(stream_, buffer_, *parser_,
                    [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_read(ec); });
 }
@@ -367,21 +501,26 @@ void HttpSession::on_read(beast::error_code ec) {
     return;
   }
   http::request<http::string_body> req = parser_->release();
+  const bool authorized = server_.authorized(req);
+  if (authorized) settle();
   const std::string_view target(req.target().data(), req.target().size());
   const std::string_view path = target.substr(0, target.find('?'));
   if (websocket::is_upgrade(req) && path == "/ws") {
-    if (server_.authorized(req) && server_.origin_ok(req)) {
+    if (authorized && server_.origin_ok(req)) {
       stream_.expires_never();
-      return server_.upgrade(stream_.release_socket(), std::move(req));
+      return server_.upgrade(stream_.release_socket(), std::move(slot_), std::move(req));
     }
     http::response<http::string_body> res{http::status::forbidden, req.version()};
     res.set(http::field::content_type, "text/plain");
-    res.body() = server_.authorized(req) ? "origin refused\n" : "token required\n";
+    res.body() = authorized ? "origin refused\n" : "token required\n";
     res.keep_alive(false);
     res.prepare_payload();
     return respond(std::move(res));
   }
-  respond(server_.handle(req));
+  auto res = server_.handle(req);
+  // without the token a connection gets one answer: it holds no place for long
+  if (!authorized) res.keep_alive(false);
+  respond(std::move(res));
 }
 
 void HttpSession::respond(http::response<http::string_body>&& r) {
@@ -417,6 +556,10 @@ void Server::start() {
   if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) throw std::runtime_error("cannot listen on " + opt_.host + ":" + std::to_string(opt_.port) + ": " + ec.message());
   const unsigned short port = acceptor_.local_endpoint().port();
+  rlimit files{};
+  if (::getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur != RLIM_INFINITY)
+    max_connections_ = std::min<std::size_t>(
+        kMaxConnections, files.rlim_cur > kReservedDescriptors * 2 ? files.rlim_cur - kReservedDescriptors : files.rlim_cur / 2);
   const std::string host = addr.is_v6() ? "[" + addr.to_string() + "]" : addr.to_string();
   origin_ = "http://" + host + ":" + std::to_string(port);
   if (!loopback(addr))
@@ -427,14 +570,29 @@ void Server::start() {
 
 void Server::accept() {
   acceptor_.async_accept(asio::make_strand(ioc_), [this](beast::error_code ec, tcp::socket s) {
-    if (!ec) {
-      // small messages both ways: Nagle's algorithm would hold each for the peer's
-      // delayed ACK (40 ms)
-      beast::error_code ignored;
-      s.set_option(tcp::no_delay(true), ignored);
-      std::make_shared<HttpSession>(std::move(s), *this)->run();
+    if (!acceptor_.is_open()) return;
+    if (ec == asio::error::no_descriptors || ec == asio::error::no_memory || ec == asio::error::no_buffer_space ||
+        ec == boost::system::errc::too_many_files_open_in_system) {
+      // the connection stays in the backlog; the oldest without a request makes room
+      if (!waiting_.empty()) waiting_.front()->evict();
+      backoff_.expires_after(kAcceptBackoff);
+      backoff_.async_wait([this](beast::error_code e) {
+        if (!e && acceptor_.is_open()) accept();
+      });
+      return;
     }
-    if (acceptor_.is_open()) accept();
+    if (!ec) {
+      if (connections_ >= max_connections_ && !waiting_.empty()) waiting_.front()->evict();
+      if (connections_ < max_connections_) {
+        // small messages both ways: Nagle's algorithm would hold each for the peer's
+        // delayed ACK (40 ms)
+        beast::error_code ignored;
+        s.set_option(tcp::no_delay(true), ignored);
+        std::make_shared<HttpSession>(std::move(s), Slot(connections_), *this)->run();
+      }
+      // else every place is a page or a request in progress: closed at once (s goes here)
+    }
+    accept();
   });
 }
 
@@ -490,8 +648,8 @@ http::response<http::string_body> Server::handle(const http::request<http::strin
   return res;
 }
 
-void Server::upgrade(tcp::socket&& s, http::request<http::string_body>&& req) {
-  std::make_shared<WsSession>(std::move(s), *this, next_id_++)->run(std::move(req));
+void Server::upgrade(tcp::socket&& s, Slot&& slot, http::request<http::string_body>&& req) {
+  std::make_shared<WsSession>(std::move(s), std::move(slot), *this, next_id_++)->run(std::move(req));
 }
 
 void Server::opened(const std::shared_ptr<WsSession>& s) {
