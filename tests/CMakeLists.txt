@@ -140,14 +140,17 @@ set_tests_properties(serve.rate PROPERTIES LABELS release RUN_SERIAL TRUE TIMEOU
 # keyhole serve's bounds under hostile clients (raw sockets): a client that sends but
 # never reads is dropped (1008) with the server's RSS within 64 MB of its start, a
 # timing and memory test (Release pass only, run alone); under `ulimit -n 128`, 300 idle
-# connections leave a request with the token answered.
+# connections leave a request with the token answered; --host 0.0.0.0 takes the Origin
+# of the address a connection reached.
 add_test(NAME serve.slow_client
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_limits.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} slow)
 set_tests_properties(serve.slow_client PROPERTIES LABELS release RUN_SERIAL TRUE TIMEOUT 90
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 add_test(NAME serve.descriptors
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_limits.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} descriptors)
-set_tests_properties(serve.descriptors PROPERTIES TIMEOUT 90
+add_test(NAME serve.origin_any_host
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/serve/test_limits.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR} origin)
+set_tests_properties(serve.descriptors serve.origin_any_host PROPERTIES TIMEOUT 90
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 
 # The page of `keyhole serve` in Debian's headless chromium (selenium, Debian's

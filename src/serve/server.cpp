@@ -277,9 +277,7 @@ class Server {
   void accept();
   http::response<http::string_body> handle(const http::request<http::string_body>& req);
   bool authorized(const http::request<http::string_body>& req) const;
-  bool origin_ok(const http::request<http::string_body>& req) const {
-    return req[http::field::origin] == origin_;
-  }
+  bool origin_ok(const http::request<http::string_body>& req, const tcp::endpoint& local) const;
   void upgrade(tcp::socket&& s, Slot&& slot, http::request<http::string_body>&& req);
   // the io thread's list of connections that have not sent a request with the token
   std::list<HttpSession*>& waiting() { return waiting_; }
@@ -506,7 +504,9 @@ void HttpSession::on_read(beast::error_code ec) {
   const std::string_view target(req.target().data(), req.target().size());
   const std::string_view path = target.substr(0, target.find('?'));
   if (websocket::is_upgrade(req) && path == "/ws") {
-    if (authorized && server_.origin_ok(req)) {
+    beast::error_code lec;
+    const tcp::endpoint local = stream_.socket().local_endpoint(lec);
+    if (authorized && !lec && server_.origin_ok(req, local)) {
       stream_.expires_never();
       return server_.upgrade(stream_.release_socket(), std::move(slot_), std::move(req));
     }
@@ -565,6 +565,9 @@ void Server::start() {
   if (!loopback(addr))
     std::cerr << "keyhole serve: warning: listening on " << opt_.host
               << ", not loopback: anyone who can reach this address and has the URL can drive the trial\n";
+  if (addr.is_unspecified())
+    std::cerr << "keyhole serve: open the page at one of this machine's addresses: http://ADDRESS:" << port
+              << "/?token=" << token_ << "\n";
   accept();
 }
 
@@ -594,6 +597,26 @@ void Server::accept() {
     }
     accept();
   });
+}
+
+// The WebSocket handshake's Origin must be the page's own: the URL printed
+// (http://HOST:PORT), or, for a page opened at another of this server's addresses
+// (--host 0.0.0.0, reached from another machine), http:// and the request's Host,
+// when that Host is the IP address and port this very connection reached, so an
+// address the server listens on. Only addresses: a name in Host could be any site's
+// that resolves here (DNS rebinding).
+bool Server::origin_ok(const http::request<http::string_body>& req, const tcp::endpoint& local) const {
+  const auto o = req[http::field::origin];
+  const std::string_view origin(o.data(), o.size());
+  if (origin == origin_) return true;
+  const auto h = req[http::field::host];
+  const std::string_view host(h.data(), h.size());
+  constexpr std::string_view scheme = "http://";
+  if (host.empty() || origin.substr(0, scheme.size()) != scheme || origin.substr(scheme.size()) != host) return false;
+  asio::ip::address a = local.address();
+  if (a.is_v6() && a.to_v6().is_v4_mapped()) a = asio::ip::make_address_v4(asio::ip::v4_mapped, a.to_v6());
+  const std::string ip = a.is_v6() ? "[" + a.to_string() + "]" : a.to_string();
+  return host == ip + ":" + std::to_string(local.port());
 }
 
 bool Server::authorized(const http::request<http::string_body>& req) const {

@@ -7,6 +7,9 @@
   test_limits.py KEYHOLE SOURCE_DIR descriptors  under `ulimit -n 128`, 300 idle TCP
                                                  connections: no spin, a request with
                                                  the token is still answered
+  test_limits.py KEYHOLE SOURCE_DIR origin       --host 0.0.0.0: the Origin of the
+                                                 address a connection reached is the
+                                                 page's own; names and others are not
 
 Raw sockets throughout, so the client does exactly what it is meant to (a WebSocket
 library reads on its own). Every server started here is stopped here, by its pid.
@@ -302,5 +305,55 @@ def descriptors():
         stop(p)
 
 
-{"slow": slow, "descriptors": descriptors}[MODE]()
+def local_ipv4():
+    """A non-loopback address of this machine, or None (no network)."""
+    u = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        u.connect(("10.255.255.255", 1))
+        a = u.getsockname()[0]
+        return None if a.startswith("127.") or a == "0.0.0.0" else a
+    except OSError:
+        return None
+    finally:
+        u.close()
+
+
+# --host 0.0.0.0: a page opened at any of the server's addresses may connect; a name,
+# another address than the one reached, another port or a foreign Origin may not.
+def origin():
+    p, port, token = start([KEYHOLE, "serve", SCENE, "--port", "0", "--host", "0.0.0.0"], host="0.0.0.0")
+    try:
+        def status(addr, host=None, origin_=None):
+            st, s, _ = handshake(addr, port, token, host, origin_)
+            s.close()
+            return st
+
+        hp = lambda a: "%s:%d" % (a, port)  # noqa: E731
+        check("the URL printed: Origin http://0.0.0.0:PORT", status("127.0.0.1", origin_="http://" + hp("0.0.0.0"))
+              == 101)
+        check("reached at 127.0.0.1, Host and Origin 127.0.0.1", status("127.0.0.1") == 101)
+        check("reached at 127.0.0.2, Host and Origin 127.0.0.2", status("127.0.0.2") == 101)
+        ip = local_ipv4()
+        if ip:
+            check("reached at %s (another machine's view), Host and Origin it" % ip, status(ip) == 101)
+        else:
+            print("  (no non-loopback IPv4 address here: that case is left out)")
+        check("Origin of another address than the Host: refused",
+              status("127.0.0.1", origin_="http://" + hp("127.0.0.2")) == 403)
+        check("Host and Origin of an address not reached: refused",
+              status("127.0.0.1", host=hp("127.0.0.2")) == 403)
+        check("a name (DNS rebinding): refused", status("127.0.0.1", host=hp("localhost")) == 403)
+        check("a name of another site: refused", status("127.0.0.1", host="evil.example:%d" % port) == 403)
+        check("another port: refused", status("127.0.0.1", host="127.0.0.1:1") == 403)
+        check("https: refused", status("127.0.0.1", origin_="https://" + hp("127.0.0.1")) == 403)
+        check("no Origin: refused", status("127.0.0.1", origin_=" ") == 403)
+        st, s, _ = handshake("127.0.0.1", port, "0" * 32)
+        s.close()
+        check("the token still needed", st == 403, st)
+        check("a page is greeted", greeted(port, token, "127.0.0.2"))
+    finally:
+        stop(p)
+
+
+{"slow": slow, "descriptors": descriptors, "origin": origin}[MODE]()
 sys.exit(1 if failures else 0)
