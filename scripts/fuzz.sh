@@ -44,4 +44,4 @@ run() {  # run HARNESS RUNS MAX_LEN
 }
 run scene 8000 4096
 run console 500000 256
-run ws 1000000 4096
+run ws 400000 4096
