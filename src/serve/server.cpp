@@ -567,7 +567,7 @@ void Server::start() {
               << ", not loopback: anyone who can reach this address and has the URL can drive the trial\n";
   if (addr.is_unspecified())
     std::cerr << "keyhole serve: open the page at one of this machine's addresses: http://ADDRESS:" << port
-              << "/?token=" << token_ << "\n";
+              << "/?token= and the token of the URL\n";
   accept();
 }
 
