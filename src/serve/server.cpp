@@ -2,7 +2,11 @@
 
 #include <pthread.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <utility>
@@ -14,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <list>
 #include <map>
 #include <mutex>
 #include <random>
@@ -29,6 +34,7 @@
 
 #include "console/session.hpp"
 #include "console/stdin.hpp"
+#include "serve/message.hpp"
 #include "serve/view.hpp"
 
 #ifndef KEYHOLE_WEB_DIR
@@ -53,6 +59,30 @@ constexpr std::size_t kQueuedStates = 8;  // a slow page skips states beyond thi
 constexpr std::size_t kSentFrames = 1024;  // frames whose send time an echo can match
 constexpr std::size_t kMaxLatencySamples = 1'000'000;
 constexpr int kMaxPending = 16;  // a page's messages read but not yet handled: then it waits
+// What one client can make the server hold (README, "keyhole serve"). A page's
+// outgoing queue: past 8 MiB not yet written (a client that sends but does not read),
+// the connection is closed, 1008 "client too slow"; its queue is freed at once. A
+// single message larger than the bound (a snapshot's PNG) still goes when the queue
+// is empty.
+constexpr std::size_t kMaxQueuedBytes = 8 * 1024 * 1024;
+// the close frame waits behind what the peer does not read: then the socket closes
+constexpr auto kCloseGrace = std::chrono::seconds(2);
+// after a client that held this much, freed memory goes back to the system (glibc
+// keeps it otherwise)
+constexpr std::size_t kTrimAfterBytes = 1024 * 1024;
+// Connections, HTTP and WebSocket together: at most 64, and 32 descriptors fewer than
+// RLIMIT_NOFILE allows (the process's own files, the renderer's). At the cap a new
+// connection takes the place of the oldest one that has not sent a request with the
+// token yet, or is closed at once when there is none.
+constexpr std::size_t kMaxConnections = 64;
+constexpr std::size_t kReservedDescriptors = 32;
+// a new connection's first request with the token: within 5 s, or it is closed; then
+// 30 s between a keep-alive connection's requests
+constexpr auto kFirstRequestTimeout = std::chrono::seconds(5);
+constexpr auto kKeepAliveTimeout = std::chrono::seconds(30);
+// accept() out of descriptors (EMFILE, ENFILE) or memory: wait, rather than spin on a
+// listening socket that stays readable
+constexpr auto kAcceptBackoff = std::chrono::milliseconds(100);
 
 // 32 hex digits from the system's random source
 std::string make_token() {
@@ -145,12 +175,40 @@ std::string dump(const Json& j) { return j.dump(-1, ' ', false, Json::error_hand
 Json vec(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 class Server;
+class HttpSession;
+
+// One accepted connection's place under the cap, given back when its session ends.
+class Slot {
+ public:
+  Slot() = default;
+  explicit Slot(std::size_t& count) : count_(&count) { ++*count_; }
+  Slot(Slot&& o) noexcept : count_(std::exchange(o.count_, nullptr)) {}
+  Slot& operator=(Slot&& o) noexcept {
+    if (this != &o) {
+      release();
+      count_ = std::exchange(o.count_, nullptr);
+    }
+    return *this;
+  }
+  Slot(const Slot&) = delete;
+  Slot& operator=(const Slot&) = delete;
+  ~Slot() { release(); }
+  void release() {
+    if (count_) --*count_;
+    count_ = nullptr;
+  }
+
+ private:
+  std::size_t* count_ = nullptr;
+};
 
 // One WebSocket connection: its reads go to the simulation's inbox, its writes come
 // from the simulation (through the io thread) in order.
 class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
-  WsSession(tcp::socket&& s, Server& server, int id) : ws_(std::move(s)), server_(server), id_(id) {}
+  WsSession(tcp::socket&& s, Slot&& slot, Server& server, int id)
+      : ws_(std::move(s)), closer_(ws_.get_executor()), slot_(std::move(slot)), server_(server), id_(id) {}
+  ~WsSession();
   void run(http::request<http::string_body> req);
   void send(std::shared_ptr<const std::string> msg, bool droppable);
   // the simulation handled one of this page's messages
@@ -160,12 +218,18 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
  private:
   void read();
   void write();
+  // closes with a reason; the socket closes anyway kCloseGrace later
+  void close(websocket::close_code code, const char* reason);
+  void end();  // tells the server, once
   websocket::stream<beast::tcp_stream> ws_;
+  asio::steady_timer closer_;
+  Slot slot_;
   Server& server_;
   int id_;
   beast::flat_buffer buffer_;
   std::deque<std::pair<std::shared_ptr<const std::string>, bool>> queue_;
-  bool open_ = false;
+  std::size_t queued_bytes_ = 0, peak_bytes_ = 0;
+  bool open_ = false, ended_ = false;
   // a page that sends faster than the simulation handles waits (TCP backpressure)
   int pending_ = 0;
   bool held_ = false;
@@ -173,15 +237,22 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  HttpSession(tcp::socket&& s, Server& server) : stream_(std::move(s)), server_(server) {}
-  void run() { read(); }
+  HttpSession(tcp::socket&& s, Slot&& slot, Server& server) : stream_(std::move(s)), slot_(std::move(slot)), server_(server) {}
+  ~HttpSession() { settle(); }
+  void run();
+  // at the cap: this connection, which has not sent a request with the token yet, makes
+  // room for a new one
+  void evict();
 
  private:
   void read();
   void on_read(beast::error_code ec);
   void respond(http::response<http::string_body>&& res);
+  void settle();  // off the server's list of connections without a request yet
   beast::tcp_stream stream_;
+  Slot slot_;
   Server& server_;
+  std::optional<std::list<HttpSession*>::iterator> waiting_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<http::response<http::string_body>> res_;
@@ -206,10 +277,10 @@ class Server {
   void accept();
   http::response<http::string_body> handle(const http::request<http::string_body>& req);
   bool authorized(const http::request<http::string_body>& req) const;
-  bool origin_ok(const http::request<http::string_body>& req) const {
-    return req[http::field::origin] == origin_;
-  }
-  void upgrade(tcp::socket&& s, http::request<http::string_body>&& req);
+  bool origin_ok(const http::request<http::string_body>& req, const tcp::endpoint& local) const;
+  void upgrade(tcp::socket&& s, Slot&& slot, http::request<http::string_body>&& req);
+  // the io thread's list of connections that have not sent a request with the token
+  std::list<HttpSession*>& waiting() { return waiting_; }
   void opened(const std::shared_ptr<WsSession>& s);
   void closed(int id);
   void push(Incoming m);  // to the simulation (any thread)
@@ -240,8 +311,12 @@ class Server {
   std::ostream& out_;
   std::string token_, origin_;
   std::filesystem::path web_dir_, three_dir_;
+  // io thread only; before ioc_, as the sessions it destroys last give their places back
+  std::size_t connections_ = 0, max_connections_ = kMaxConnections;
+  std::list<HttpSession*> waiting_;  // oldest first
   asio::io_context ioc_{1};
   tcp::acceptor acceptor_{ioc_};
+  asio::steady_timer backoff_{ioc_};
   // io thread only; owned here too, as a page held back (backpressure) has no read
   // pending to keep it alive
   std::unordered_map<int, std::shared_ptr<WsSession>> clients_;
@@ -267,6 +342,15 @@ class Server {
 
 // ---------------------------------------------------------------------------------
 
+WsSession::~WsSession() {
+#if defined(__GLIBC__)
+  if (peak_bytes_ >= kTrimAfterBytes) {
+    queue_.clear();
+    ::malloc_trim(0);
+  }
+#endif
+}
+
 void WsSession::run(http::request<http::string_body> req) {
   ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
   ws_.read_message_max(0);  // read() counts the bytes itself
@@ -280,22 +364,39 @@ void WsSession::run(http::request<http::string_body> req) {
   });
 }
 
+void WsSession::end() {
+  if (ended_) return;
+  ended_ = true;
+  open_ = false;
+  closer_.cancel();
+  server_.closed(id_);
+}
+
+void WsSession::close(websocket::close_code code, const char* reason) {
+  open_ = false;
+  closer_.expires_after(kCloseGrace);
+  closer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec) return;
+    beast::get_lowest_layer(self->ws_).close();
+    self->end();
+  });
+  ws_.async_close(websocket::close_reason(code, reason), [self = shared_from_this()](beast::error_code) {
+    self->closer_.cancel();
+    self->end();
+  });
+}
+
 void WsSession::read() {
   // in pieces, counted here: a message over the limit is refused with a close of our
   // own (1009), which drains the rest before the socket closes, so the page sees why
   // (Beast's own limit tears the socket down with the rest unread: a reset)
   ws_.async_read_some(buffer_, 16 * 1024, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-    if (ec) {
-      self->open_ = false;
-      self->server_.closed(self->id_);
-      return;
-    }
+    if (ec) return self->end();
+    if (!self->open_) return;  // closing: the close reads the rest
     if (self->buffer_.size() > kMaxMessageBytes) {
-      self->open_ = false;
       self->buffer_.consume(self->buffer_.size());
-      self->ws_.async_close(websocket::close_reason(websocket::close_code::too_big, "message too big"),
-                            [self](beast::error_code) { self->server_.closed(self->id_); });
-      return;
+      self->buffer_.shrink_to_fit();
+      return self->close(websocket::close_code::too_big, "message too big");
     }
     if (!self->ws_.is_message_done()) return self->read();
     Incoming m;
@@ -325,6 +426,15 @@ void WsSession::send(std::shared_ptr<const std::string> msg, bool droppable) {
     for (const auto& q : queue_) queued += q.second ? 1 : 0;
     if (queued >= kQueuedStates) return;
   }
+  if (!queue_.empty() && queued_bytes_ + msg->size() > kMaxQueuedBytes) {
+    // what waits behind the write in flight goes now; that one's buffer is Beast's
+    // until its handler runs
+    queue_.erase(queue_.begin() + 1, queue_.end());
+    queued_bytes_ = queue_.front().first->size();
+    return close(websocket::close_code::policy_error, "client too slow");
+  }
+  queued_bytes_ += msg->size();
+  peak_bytes_ = std::max(peak_bytes_, queued_bytes_);
   queue_.emplace_back(std::move(msg), droppable);
   if (queue_.size() == 1) write();
 }
@@ -334,19 +444,42 @@ void WsSession::write() {
   ws_.async_write(asio::buffer(*queue_.front().first), [self = shared_from_this()](beast::error_code ec, std::size_t) {
     if (ec) {
       self->queue_.clear();
+      self->queued_bytes_ = 0;
       return;
     }
+    self->queued_bytes_ -= self->queue_.front().first->size();
     self->queue_.pop_front();
-    if (!self->open_) self->queue_.clear();
+    if (!self->open_) {
+      self->queue_.clear();
+      self->queued_bytes_ = 0;
+    }
     if (!self->queue_.empty()) self->write();
   });
+}
+
+void HttpSession::run() {
+  waiting_ = server_.waiting().insert(server_.waiting().end(), this);
+  read();
+}
+
+void HttpSession::settle() {
+  if (!waiting_) return;
+  server_.waiting().erase(*waiting_);
+  waiting_.reset();
+}
+
+void HttpSession::evict() {
+  settle();
+  slot_.release();
+  beast::error_code ignored;
+  stream_.socket().close(ignored);  // the read in flight ends (operation_aborted), and the session
 }
 
 void HttpSession::read() {
   parser_.emplace();
   parser_->body_limit(kMaxMessageBytes);
   parser_->header_limit(16 * 1024);
-  stream_.expires_after(std::chrono::seconds(30));
+  stream_.expires_after(waiting_ ? kFirstRequestTimeout : kKeepAliveTimeout);
   http::async_read(stream_, buffer_, *parser_,
                    [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_read(ec); });
 }
@@ -366,21 +499,28 @@ void HttpSession::on_read(beast::error_code ec) {
     return;
   }
   http::request<http::string_body> req = parser_->release();
+  const bool authorized = server_.authorized(req);
+  if (authorized) settle();
   const std::string_view target(req.target().data(), req.target().size());
   const std::string_view path = target.substr(0, target.find('?'));
   if (websocket::is_upgrade(req) && path == "/ws") {
-    if (server_.authorized(req) && server_.origin_ok(req)) {
+    beast::error_code lec;
+    const tcp::endpoint local = stream_.socket().local_endpoint(lec);
+    if (authorized && !lec && server_.origin_ok(req, local)) {
       stream_.expires_never();
-      return server_.upgrade(stream_.release_socket(), std::move(req));
+      return server_.upgrade(stream_.release_socket(), std::move(slot_), std::move(req));
     }
     http::response<http::string_body> res{http::status::forbidden, req.version()};
     res.set(http::field::content_type, "text/plain");
-    res.body() = server_.authorized(req) ? "origin refused\n" : "token required\n";
+    res.body() = authorized ? "origin refused\n" : "token required\n";
     res.keep_alive(false);
     res.prepare_payload();
     return respond(std::move(res));
   }
-  respond(server_.handle(req));
+  auto res = server_.handle(req);
+  // without the token a connection gets one answer: it holds no place for long
+  if (!authorized) res.keep_alive(false);
+  respond(std::move(res));
 }
 
 void HttpSession::respond(http::response<http::string_body>&& r) {
@@ -416,25 +556,67 @@ void Server::start() {
   if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) throw std::runtime_error("cannot listen on " + opt_.host + ":" + std::to_string(opt_.port) + ": " + ec.message());
   const unsigned short port = acceptor_.local_endpoint().port();
+  rlimit files{};
+  if (::getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur != RLIM_INFINITY)
+    max_connections_ = std::min<std::size_t>(
+        kMaxConnections, files.rlim_cur > kReservedDescriptors * 2 ? files.rlim_cur - kReservedDescriptors : files.rlim_cur / 2);
   const std::string host = addr.is_v6() ? "[" + addr.to_string() + "]" : addr.to_string();
   origin_ = "http://" + host + ":" + std::to_string(port);
   if (!loopback(addr))
     std::cerr << "keyhole serve: warning: listening on " << opt_.host
               << ", not loopback: anyone who can reach this address and has the URL can drive the trial\n";
+  if (addr.is_unspecified())
+    std::cerr << "keyhole serve: open the page at one of this machine's addresses: http://ADDRESS:" << port
+              << "/?token= and the token of the URL\n";
   accept();
 }
 
 void Server::accept() {
   acceptor_.async_accept(asio::make_strand(ioc_), [this](beast::error_code ec, tcp::socket s) {
-    if (!ec) {
-      // small messages both ways: Nagle's algorithm would hold each for the peer's
-      // delayed ACK (40 ms)
-      beast::error_code ignored;
-      s.set_option(tcp::no_delay(true), ignored);
-      std::make_shared<HttpSession>(std::move(s), *this)->run();
+    if (!acceptor_.is_open()) return;
+    if (ec == asio::error::no_descriptors || ec == asio::error::no_memory || ec == asio::error::no_buffer_space ||
+        ec == boost::system::errc::too_many_files_open_in_system) {
+      // the connection stays in the backlog; the oldest without a request makes room
+      if (!waiting_.empty()) waiting_.front()->evict();
+      backoff_.expires_after(kAcceptBackoff);
+      backoff_.async_wait([this](beast::error_code e) {
+        if (!e && acceptor_.is_open()) accept();
+      });
+      return;
     }
-    if (acceptor_.is_open()) accept();
+    if (!ec) {
+      if (connections_ >= max_connections_ && !waiting_.empty()) waiting_.front()->evict();
+      if (connections_ < max_connections_) {
+        // small messages both ways: Nagle's algorithm would hold each for the peer's
+        // delayed ACK (40 ms)
+        beast::error_code ignored;
+        s.set_option(tcp::no_delay(true), ignored);
+        std::make_shared<HttpSession>(std::move(s), Slot(connections_), *this)->run();
+      }
+      // else every place is a page or a request in progress: closed at once (s goes here)
+    }
+    accept();
   });
+}
+
+// The WebSocket handshake's Origin must be the page's own: the URL printed
+// (http://HOST:PORT), or, for a page opened at another of this server's addresses
+// (--host 0.0.0.0, reached from another machine), http:// and the request's Host,
+// when that Host is the IP address and port this very connection reached, so an
+// address the server listens on. Only addresses: a name in Host could be any site's
+// that resolves here (DNS rebinding).
+bool Server::origin_ok(const http::request<http::string_body>& req, const tcp::endpoint& local) const {
+  const auto o = req[http::field::origin];
+  const std::string_view origin(o.data(), o.size());
+  if (origin == origin_) return true;
+  const auto h = req[http::field::host];
+  const std::string_view host(h.data(), h.size());
+  constexpr std::string_view scheme = "http://";
+  if (host.empty() || origin.substr(0, scheme.size()) != scheme || origin.substr(scheme.size()) != host) return false;
+  asio::ip::address a = local.address();
+  if (a.is_v6() && a.to_v6().is_v4_mapped()) a = asio::ip::make_address_v4(asio::ip::v4_mapped, a.to_v6());
+  const std::string ip = a.is_v6() ? "[" + a.to_string() + "]" : a.to_string();
+  return host == ip + ":" + std::to_string(local.port());
 }
 
 bool Server::authorized(const http::request<http::string_body>& req) const {
@@ -489,8 +671,8 @@ http::response<http::string_body> Server::handle(const http::request<http::strin
   return res;
 }
 
-void Server::upgrade(tcp::socket&& s, http::request<http::string_body>&& req) {
-  std::make_shared<WsSession>(std::move(s), *this, next_id_++)->run(std::move(req));
+void Server::upgrade(tcp::socket&& s, Slot&& slot, http::request<http::string_body>&& req) {
+  std::make_shared<WsSession>(std::move(s), std::move(slot), *this, next_id_++)->run(std::move(req));
 }
 
 void Server::opened(const std::shared_ptr<WsSession>& s) {
@@ -693,58 +875,38 @@ void Server::handle(const Incoming& m, std::vector<console::Event>& events) {
 
 void Server::handle_message(int caller, const std::string& text, Clock::time_point at,
                             std::vector<console::Event>& events) {
-  const auto refuse = [&](const Json& id, const std::string& command, const std::string& why) {
-    Json e;
-    e["ok"] = false;
-    if (!command.empty()) e["command"] = command;
-    e["error"] = why;
-    events.push_back({caller, id, e});
-  };
-  const Json msg = Json::parse(text, nullptr, false);
-  if (msg.is_discarded()) return refuse(nullptr, "", "not JSON");
-  if (!msg.is_object()) return refuse(nullptr, "", "expected a JSON object {\"id\": n, \"cmd\": \"...\"}");
-  Json id = nullptr;
-  if (msg.contains("id")) {
-    id = msg["id"];
-    if (!id.is_number() && !id.is_string()) return refuse(nullptr, "", "id: expected a number or a string");
-  }
-  for (auto& [k, v] : msg.items())
-    if (k != "id" && k != "cmd" && k != "echo") return refuse(id, "", "unknown key '" + k + "' (id, cmd, echo)");
-  const bool has_cmd = msg.contains("cmd"), has_echo = msg.contains("echo");
-  if (has_cmd == has_echo) return refuse(id, "", "expected one of cmd (a command line) or echo (a frame)");
-  if (has_echo) {
-    const Json& f = msg["echo"];
-    if (!f.is_number_unsigned()) return refuse(id, "", "echo: expected a frame number");
-    const auto frame = f.get<std::uint64_t>();
-    for (const auto& [n, t] : sent_)
-      if (n == frame) {
-        if (latency_ms_.size() < kMaxLatencySamples)
-          latency_ms_.push_back(std::chrono::duration<double, std::milli>(at - t).count());
-        return;
-      }
-    return;  // too old or never sent: nothing to match
-  }
-  const Json& c = msg["cmd"];
-  if (!c.is_string()) return refuse(id, "", "cmd: expected a string");
-  const console::ParsedLine p = console::parse_command(c.get<std::string>());
-  using K = console::Command::Kind;
-  if (p.error.empty()) {
-    if (p.cmd.kind == K::control) {
-      if (controller_ < 0) controller_ = caller;
-      Json r;
-      r["ok"] = controller_ == caller;
-      r["command"] = "control";
-      r["control"] = controller_ == caller;
-      if (controller_ != caller) r["error"] = "another page controls the trial";
-      events.push_back({caller, id, r});
+  const PageMessage m = parse_page_message(text);
+  switch (m.kind) {
+    case PageMessage::Kind::error: {
+      Json e;
+      e["ok"] = false;
+      if (!m.command.empty()) e["command"] = m.command;
+      e["error"] = m.error;
+      events.push_back({caller, m.id, e});
       return;
     }
-    if (p.cmd.kind == K::quit) return refuse(id, p.cmd.word, "a page cannot stop the server: close the page");
-    if (p.cmd.kind == K::snapshot && !p.cmd.file.empty())
-      return refuse(id, p.cmd.word, "a page cannot write files: 'snapshot' alone replies with the PNG");
+    case PageMessage::Kind::echo:
+      for (const auto& [n, t] : sent_)
+        if (n == m.frame) {
+          if (latency_ms_.size() < kMaxLatencySamples)
+            latency_ms_.push_back(std::chrono::duration<double, std::milli>(at - t).count());
+          return;
+        }
+      return;  // too old or never sent: nothing to match
+    case PageMessage::Kind::command: break;
+  }
+  if (m.line.error.empty() && m.line.cmd.kind == console::Command::Kind::control) {
+    if (controller_ < 0) controller_ = caller;
+    Json r;
+    r["ok"] = controller_ == caller;
+    r["command"] = "control";
+    r["control"] = controller_ == caller;
+    if (controller_ != caller) r["error"] = "another page controls the trial";
+    events.push_back({caller, m.id, r});
+    return;
   }
   session_.submit(caller, console::Order::interrupting,
-                  caller == controller_ ? console::Right::control : console::Right::watch, id, p, events);
+                  caller == controller_ ? console::Right::control : console::Right::watch, m.id, m.line, events);
 }
 
 void Server::stdin_loop() {

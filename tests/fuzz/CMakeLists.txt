@@ -10,3 +10,7 @@ target_link_options(fuzz_console PRIVATE -fsanitize=fuzzer)
 add_executable(fuzz_merge fuzz_merge.cpp)
 target_link_libraries(fuzz_merge PRIVATE keyhole_readers)
 target_link_options(fuzz_merge PRIVATE -fsanitize=fuzzer)
+
+add_executable(fuzz_ws fuzz_ws.cpp)
+target_link_libraries(fuzz_ws PRIVATE keyhole_serve_message)
+target_link_options(fuzz_ws PRIVATE -fsanitize=fuzzer)
