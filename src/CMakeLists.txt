@@ -70,6 +70,7 @@ add_library(keyhole_core STATIC
   orifice/jacobian.cpp
   orifice/fulcrum.cpp
   orifice/network.cpp
+  orifice/band.cpp
   robot/apollo.cpp
   robot/export.cpp
   sim/model.cpp
@@ -96,10 +97,18 @@ add_library(keyhole_core STATIC
 )
 # the network's kernels take square roots of sums of squares only: without errno the
 # compiler can vectorise them (see lengths_and_reciprocals in network.cpp); and never
-# a fused multiply-add, so its AVX2 and baseline builds give the same bits
+# a fused multiply-add, so its AVX2 and baseline builds give the same bits. The band
+# solver's kernels (band.cpp) are cloned the same way and need the same flags.
+# tests/CMakeLists.txt builds both once more without the clones (orifice.no_clones).
+set(KEYHOLE_NETWORK_SOURCES orifice/network.cpp orifice/band.cpp)
+set(KEYHOLE_NETWORK_OPTIONS "")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(orifice/network.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off")
+  set(KEYHOLE_NETWORK_OPTIONS "-fno-math-errno;-ffp-contract=off")
+  set_source_files_properties(${KEYHOLE_NETWORK_SOURCES} PROPERTIES COMPILE_OPTIONS "${KEYHOLE_NETWORK_OPTIONS}")
 endif()
+list(TRANSFORM KEYHOLE_NETWORK_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+set(KEYHOLE_NETWORK_SOURCES ${KEYHOLE_NETWORK_SOURCES} PARENT_SCOPE)
+set(KEYHOLE_NETWORK_OPTIONS ${KEYHOLE_NETWORK_OPTIONS} PARENT_SCOPE)
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_core PUBLIC keyhole_scene keyhole_readers Eigen3::Eigen PkgConfig::BULLET keyhole_render
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CRYPTO)

@@ -6,7 +6,7 @@
 // relaxes with the same time constant tau. Each step is one linearised implicit
 // solve, K dx = beta F with beta = 1 - exp(-dt / tau): exact exponential decay of a
 // linear network at any dt. K is a band matrix (rings of nodes along the channel);
-// its band Cholesky factor is reused as the preconditioner of a conjugate-gradient
+// its band Cholesky factor (band.hpp) is reused as the preconditioner of a conjugate-gradient
 // solve with the current tangent (to a relative residual of 1e-2); a contact made or
 // lost updates the factor by rank one per direction, and a solve that needs more
 // than a few iterations refactors it.
@@ -18,11 +18,11 @@
 // mu_k N until it sticks again.
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <numbers>
 
 #include <Eigen/Geometry>
 
+#include "orifice/band.hpp"
 #include "orifice/kinds.hpp"
 
 namespace keyhole::orifice {
@@ -80,131 +80,6 @@ inline Vec3 shear_force(const OrificeModel& m, const OrificeState& st, std::size
   return -(m.long_term_ratio * sp.shear) * et - a * st.q_shear[k];
 }
 
-// ---- band Cholesky of K = U^T U (n unknowns, half-bandwidth b), in place ---------
-// Row k of the upper factor U (column k of L = U^T) holds U(k, j) for j in [k, k + b]
-// at band[k b + j], contiguous: the factor, both solves and the rank updates then all
-// walk memory in order. Entries past the matrix's edge (j >= n) stay zero.
-inline double* urow(std::vector<double>& band, int b, int k) {
-  return band.data() + static_cast<std::ptrdiff_t>(k) * b;
-}
-inline const double* urow(const std::vector<double>& band, int b, int k) {
-  return band.data() + static_cast<std::ptrdiff_t>(k) * b;
-}
-
-// Sixteen partial sums, kept as the lanes of four vectors: the additions pipeline and
-// fill SIMD lanes instead of waiting on one another (a triangular solve is bound by
-// the latency of its dot products, one row after another). The order of every
-// addition is fixed by the lanes, not by the instruction set, and there is no fused
-// multiply-add, so every clone below gives bit-identical results.
-typedef double Lanes4 __attribute__((vector_size(32)));
-
-// s += a[0..3] * b[0..3] (the vectors pass by reference: by value they would change
-// the calling convention between the clones)
-inline void mac4(Lanes4& s, const double* a, const double* b) {
-  Lanes4 x, y;
-  std::memcpy(&x, a, sizeof x);
-  std::memcpy(&y, b, sizeof y);
-  s += x * y;
-}
-
-// The band kernels and the step's loops are compiled twice, for AVX2 and for baseline
-// x86-64, and the loader picks one for the machine (GCC's function multiversioning);
-// elsewhere, and under clang, the baseline build alone. With no fused multiply-add
-// (the AVX2 target has none, and this file is built with -ffp-contract=off) both give
-// the same bits (-DKEYHOLE_NO_CLONES builds the baseline alone, to compare).
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__ELF__) && !defined(KEYHOLE_NO_CLONES)
-#define KEYHOLE_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define KEYHOLE_SIMD_CLONES
-#endif
-
-inline double dot(const double* a, const double* b, int n) {
-  Lanes4 s0 = {0.0, 0.0, 0.0, 0.0}, s1 = s0, s2 = s0, s3 = s0;
-  int k = 0;
-  for (; k + 16 <= n; k += 16) {
-    mac4(s0, a + k, b + k);
-    mac4(s1, a + k + 4, b + k + 4);
-    mac4(s2, a + k + 8, b + k + 8);
-    mac4(s3, a + k + 12, b + k + 12);
-  }
-  for (; k + 4 <= n; k += 4) mac4(s0, a + k, b + k);
-  const Lanes4 s = (s0 + s1) + (s2 + s3);
-  double tail = 0.0;
-  for (; k < n; ++k) tail += a[k] * b[k];
-  return ((s[0] + s[1]) + (s[2] + s[3])) + tail;
-}
-
-// x[k] -= c y[k] for k < n (x and y do not overlap)
-inline void axpy_minus(double* __restrict x, const double* __restrict y, double c, int n) {
-  int k = 0;
-  const Lanes4 cc = {c, c, c, c};
-  for (; k + 4 <= n; k += 4) {
-    Lanes4 v, w;
-    std::memcpy(&v, x + k, sizeof v);
-    std::memcpy(&w, y + k, sizeof w);
-    v -= w * cc;
-    std::memcpy(x + k, &v, sizeof v);
-  }
-  for (; k < n; ++k) x[k] -= y[k] * c;
-}
-
-// Right-looking (outer-product) band Cholesky: once row k of U is final it updates
-// the triangle of the band below it, row by row, with contiguous axpys. The
-// left-looking form took a dot product per entry, each waiting on the entry before it
-// (a division and a reduction in a chain 3 n b long): 154 us a foam factor, where
-// this takes about 50. `inv` gets the reciprocals of the diagonal, which the solves
-// multiply by.
-KEYHOLE_SIMD_CLONES bool band_cholesky(std::vector<double>& band, int n, int b, std::vector<double>& inv) {
-  for (int k = 0; k < n; ++k) {
-    double* Uk = urow(band, b, k);
-    if (!(Uk[k] > 0.0)) return false;
-    const double l = std::sqrt(Uk[k]);
-    Uk[k] = l;
-    inv[k] = 1.0 / l;
-    const int last = std::min(n - 1, k + b);
-    for (int j = k + 1; j <= last; ++j) Uk[j] *= inv[k];
-    // A(i, i..last) -= U(k, i) U(k, i..last)
-    for (int i = k + 1; i <= last; ++i) axpy_minus(urow(band, b, i) + i, Uk + i, Uk[i], last - i + 1);
-  }
-  return true;
-}
-
-// U^T U x = x in place; `inv` holds the reciprocals of U's diagonal. Both sweeps are
-// chains, row after row: the entries the next row needs at once stay in registers
-// (a vector load of a value just stored waits for the store), so each row waits on
-// one multiply-subtract-multiply, the rest of its work overlapping.
-KEYHOLE_SIMD_CLONES void band_solve(const std::vector<double>& band, const std::vector<double>& inv, int n,
-                                    int b, std::vector<double>& x) {
-  const double* D = inv.data();
-  double* X = x.data();
-  if (n == 0) return;
-  // U^T y = x, by columns of U^T: y[k], then its share out of x[k+1..]; x[k+1] is
-  // carried in a register, the rest by axpy
-  double carry = X[0];
-  for (int k = 0; k < n; ++k) {
-    const double* Uk = urow(band, b, k);
-    const double yk = carry * D[k];
-    X[k] = yk;
-    if (k == n - 1) break;
-    carry = X[k + 1] - Uk[k + 1] * yk;
-    const int last = std::min(n - 1, k + b);
-    axpy_minus(X + k + 2, Uk + k + 2, yk, last - k - 1);
-  }
-  // U x = y, by rows: x[k+1..k+4] in registers (zero past the last row, where the
-  // band's storage holds zeros too; b >= 4), the older entries by a dot product
-  double x1 = 0.0, x2 = 0.0, x3 = 0.0, x4 = 0.0;
-  for (int k = n - 1; k >= 0; --k) {
-    const double* Uk = urow(band, b, k);
-    const int last = std::min(n - 1, k + b);
-    double s = X[k];
-    if (last > k + 4) s -= dot(Uk + k + 5, X + k + 5, last - k - 4);
-    s -= (Uk[k + 4] * x4 + Uk[k + 3] * x3) + Uk[k + 2] * x2;
-    const double xk = (s - Uk[k + 1] * x1) * D[k];
-    X[k] = xk;
-    x4 = x3, x3 = x2, x2 = x1, x1 = xk;
-  }
-}
-
 // len = sqrt(len), inv = 1 / len, in place over n springs: a contiguous loop the
 // compiler vectorises (IEEE square roots and quotients are exact in every lane, so
 // each clone gives the same bits; this file is built without errno for sqrt). inv
@@ -221,8 +96,8 @@ KEYHOLE_SIMD_CLONES void lengths_and_reciprocals(double* __restrict len, double*
 void add_pair(std::vector<double>& band, int b, int i, int j, const Mat3& B) {
   if (i < j) std::swap(i, j);
   for (int r = 0; r < 3; ++r) {
-    double* Ui = urow(band, b, 3 * i + r);
-    double* Uj = urow(band, b, 3 * j + r);
+    double* Ui = band::row(band, b, 3 * i + r);
+    double* Uj = band::row(band, b, 3 * j + r);
     for (int c = 0; c < 3; ++c) {
       if (c >= r) {
         Ui[3 * i + c] += B(r, c);
@@ -235,7 +110,7 @@ void add_pair(std::vector<double>& band, int b, int i, int j, const Mat3& B) {
 
 void add_node(std::vector<double>& band, int b, int i, const Mat3& B) {
   for (int r = 0; r < 3; ++r) {
-    double* Ui = urow(band, b, 3 * i + r);
+    double* Ui = band::row(band, b, 3 * i + r);
     for (int c = r; c < 3; ++c) Ui[3 * i + c] += B(r, c);
   }
 }
@@ -340,76 +215,15 @@ void factor(const OrificeModel& m, OrificeState& st) {
     st.m_touch[wi] = st.touching[wi];
     st.m_normal[wi] = st.t_normal[wi];
   }
-  if (!band_cholesky(st.band, n, b, st.inv_diag)) {
+  if (!band::cholesky(st.band, n, b, st.inv_diag)) {
     // not reachable with positive stiffnesses; keep the step defined: anchors alone
     std::fill(st.band.begin(), st.band.end(), 0.0);
     for (const Anchor& an : m.anchors) add_node(st.band, b, an.i, an.k * Mat3::Identity());
-    for (int i = 0; i < n; ++i) urow(st.band, b, i)[i] += 1e-6;
-    band_cholesky(st.band, n, b, st.inv_diag);
+    for (int i = 0; i < n; ++i) band::row(st.band, b, i)[i] += 1e-6;
+    band::cholesky(st.band, n, b, st.inv_diag);
   }
   st.factored = true;
   ++st.factorizations;
-}
-
-// U^T U + sign sum_r v_r v_r^T in place (sign +1 an update, -1 a downdate), each v_r
-// nonzero from index p on and left zero (scratch). The rank-one updates run row by
-// row of U together, each row read once for all of them; every entry sees the same
-// operations, in the same order, as one update after the other. Only the band
-// changes: the product keeps K's band because v v^T is one node's block. False: a
-// downdate would lose positive definiteness (the caller refactors).
-KEYHOLE_SIMD_CLONES bool band_rank_updates(std::vector<double>& band, std::vector<double>& inv, int n, int b,
-                                           double* const v[], int count, int p, double sign) {
-  // an update that does not reach row k (v_r[k] = 0) is the identity there
-  double c[3] = {1.0, 1.0, 1.0}, s[3] = {0.0, 0.0, 0.0}, ic[3] = {1.0, 1.0, 1.0}, ss[3] = {0.0, 0.0, 0.0};
-  double* v0 = v[0];
-  double* v1 = count > 1 ? v[1] : v[0];
-  double* v2 = count > 2 ? v[2] : v[0];
-  for (int k = p; k < n; ++k) {
-    double* Uk = urow(band, b, k);
-    bool any = false, ok = true;
-    for (int r = 0; r < count; ++r) {
-      const double vk = v[r][k];
-      c[r] = 1.0, s[r] = 0.0, ic[r] = 1.0, ss[r] = 0.0;
-      if (vk == 0.0) continue;
-      v[r][k] = 0.0;
-      if (!ok) continue;
-      const double ukk = Uk[k];
-      const double r2 = ukk * ukk + sign * vk * vk;
-      if (!(r2 > 1e-10 * ukk * ukk)) {
-        ok = false;
-        continue;
-      }
-      const double rr = std::sqrt(r2);
-      c[r] = rr / ukk, s[r] = vk / ukk, ic[r] = 1.0 / c[r], ss[r] = sign * s[r];
-      Uk[k] = rr;
-      inv[k] = 1.0 / rr;
-      any = true;
-    }
-    if (!ok) {
-      for (int r = 0; r < count; ++r) std::fill(v[r] + k + 1, v[r] + n, 0.0);
-      return false;
-    }
-    if (!any) continue;
-    const int last = std::min(n - 1, k + b);
-    if (count == 1) {
-      for (int i = k + 1; i <= last; ++i) {
-        const double l = (Uk[i] + ss[0] * v0[i]) * ic[0];
-        v0[i] = c[0] * v0[i] - s[0] * l;
-        Uk[i] = l;
-      }
-    } else {
-      for (int i = k + 1; i <= last; ++i) {
-        double l = (Uk[i] + ss[0] * v0[i]) * ic[0];
-        v0[i] = c[0] * v0[i] - s[0] * l;
-        l = (l + ss[1] * v1[i]) * ic[1];
-        v1[i] = c[1] * v1[i] - s[1] * l;
-        l = (l + ss[2] * v2[i]) * ic[2];
-        v2[i] = c[2] * v2[i] - s[2] * l;
-        Uk[i] = l;
-      }
-    }
-  }
-  return true;
 }
 
 // Adds (sign +1) or removes (-1) wall node wi's contact block, about `normal`, from
@@ -437,7 +251,7 @@ bool contact_rank(const OrificeModel& m, OrificeState& st, std::size_t wi, const
     v[r][p + 1] = d.y();
     v[r][p + 2] = d.z();
   }
-  return band_rank_updates(st.band, st.inv_diag, n, m.band, v, count, p, sign);
+  return band::rank_updates(st.band, st.inv_diag, n, m.band, v, count, p, sign);
 }
 
 // Brings the factor's contact set to this step's: a contact made or lost is a
@@ -505,7 +319,7 @@ KEYHOLE_SIMD_CLONES void tangent_times(const OrificeModel& m, const OrificeState
 }
 
 inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
-  return dot(a.data(), b.data(), static_cast<int>(a.size()));
+  return band::dot(a.data(), b.data(), static_cast<int>(a.size()));
 }
 
 // Solves K y = rhs (in st.rhs on entry, y on return) with this step's tangent, K y
@@ -554,7 +368,7 @@ KEYHOLE_SIMD_CLONES void solve(const OrificeModel& m, OrificeState& st) {
     }
     if (std::sqrt(dot(res, res)) <= goal) break;
     std::copy(res.begin(), res.end(), z.begin());
-    band_solve(st.band, st.inv_diag, n, b, z);
+    band::solve(st.band, st.inv_diag, n, b, z);
     std::copy(z.begin(), z.end(), p.begin());
     double rz = dot(res, z);
     bool done = false;
@@ -575,7 +389,7 @@ KEYHOLE_SIMD_CLONES void solve(const OrificeModel& m, OrificeState& st) {
         break;
       }
       std::copy(res.begin(), res.end(), z.begin());
-      band_solve(st.band, st.inv_diag, n, b, z);
+      band::solve(st.band, st.inv_diag, n, b, z);
       const double rz1 = dot(res, z);
       const double beta = rz1 / rz;
       rz = rz1;
@@ -931,7 +745,7 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
       st.rhs[3 * i + 1] = f[i].y();
       st.rhs[3 * i + 2] = f[i].z();
     }
-    band_solve(st.band, st.inv_diag, n, m.band, st.rhs);
+    band::solve(st.band, st.inv_diag, n, m.band, st.rhs);
     double largest = 0.0;
     for (std::size_t i = 0; i < m.rest.size(); ++i) {
       const Vec3 dx(st.rhs[3 * i], st.rhs[3 * i + 1], st.rhs[3 * i + 2]);
