@@ -31,7 +31,7 @@ add_test(NAME cli.render
 add_test(NAME cli.video
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_video.sh $<TARGET_FILE:keyhole>)
 
-keyhole_test(test_orifice orifice/test_orifice.cpp orifice/test_band.cpp)
+keyhole_test(test_orifice orifice/test_orifice.cpp orifice/test_band.cpp orifice/test_tangent.cpp)
 target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # the console's session (the stdin console's and keyhole serve's one implementation)

@@ -24,6 +24,7 @@
 
 #include "orifice/band.hpp"
 #include "orifice/kinds.hpp"
+#include "orifice/network_detail.hpp"
 
 namespace keyhole::orifice {
 
@@ -537,8 +538,8 @@ KEYHOLE_SIMD_CLONES Load network_step(const OrificeModel& m, OrificeState& st, c
       st.t_plateau[k] = 0;
       continue;
     }
-    // spring_tangent's block, written out: it is symmetric, and this loop is the
-    // step's hottest
+    // spring_tangent's block, written out (it is symmetric, and this loop is the
+    // step's hottest); tests/orifice/test_tangent.cpp holds the two to rounding
     const double inv = st.t_inv[k];
     const Vec3 u = d * inv;
     st.t_dir[k] = u;
@@ -600,7 +601,8 @@ KEYHOLE_SIMD_CLONES Load network_step(const OrificeModel& m, OrificeState& st, c
     // the contact's tangent block (with the stick spring, stuck or sliding: slip is
     // a return mapping of its stick point after the step, so a sliding node can
     // never overtake the shaft within a step)
-    // kc n n^T (+ kf (I - n n^T)), entry by entry as the matrix expression rounds it
+    // kc n n^T (+ kf (I - n n^T)), entry by entry: contact_block's matrix expression
+    // to rounding (tests/orifice/test_tangent.cpp)
     {
       const double xx = nrm.x() * nrm.x(), yy = nrm.y() * nrm.y(), zz = nrm.z() * nrm.z();
       const double xy = nrm.x() * nrm.y(), xz = nrm.x() * nrm.z(), yz = nrm.y() * nrm.z();
@@ -836,6 +838,18 @@ class NetworkKind final : public Kind {
 };
 
 }  // namespace
+
+double arm_factor_of(const OrificeModel& m, double dt) { return arm_factor(m, dt); }
+
+bool reference_spring_block(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, Mat3& B,
+                            bool& plateau) {
+  return spring_block(m, st, k, a, B, plateau);
+}
+
+bool reference_contact_block(const OrificeModel& m, const OrificeState& st, const Shaft& sh, std::size_t wi,
+                             Mat3& B, Vec3& normal) {
+  return contact_block(m, st, sh, wi, has_friction(m), B, normal);
+}
 
 const Kind& network_kind() {
   static const NetworkKind kind;

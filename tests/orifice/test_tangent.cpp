@@ -1,0 +1,100 @@
+// network_step writes its tangent blocks out entry by entry (its hottest loop); they
+// must be the blocks of the reference matrix expressions (spring_tangent and the
+// contact block, orifice/network_detail.hpp) at the step's starting state.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "orifice/network_detail.hpp"
+#include "orifice/orifice.hpp"
+
+namespace keyhole::testing {
+namespace {
+
+// What the comparison reached: the branches of the spring block it went through.
+struct Coverage {
+  int steps = 0, springs = 0, plateau = 0, tensed = 0, sheared = 0, creeping = 0, contacts = 0;
+};
+
+// Steps the network with the shaft swept sideways through the channel (contacts made
+// and lost, walls compressed onto the plateau, creep arms loaded) and, every few
+// steps, compares the blocks the step wrote with the reference ones at the state it
+// started from.
+Coverage compare_tangents(OrificeType type, double sweep) {
+  const orifice::OrificeModel m = orifice::build_orifice(default_orifice(type));
+  orifice::OrificeState st = orifice::initial_state(m);
+  const double dt = 1e-3, a = orifice::detail::arm_factor_of(m, dt);
+  orifice::Shaft sh;
+  sh.W = m.entry - 0.2 * m.axis;
+  sh.u = m.axis;
+  Coverage c;
+  for (int k = 0; k < 1500; ++k) {
+    orifice::Shaft s = sh;
+    s.W += Vec3(sweep * std::sin(0.004 * k), 0.5 * sweep * std::sin(0.0025 * k), 0.0);
+    s.v_W = Vec3(0.004 * sweep * std::cos(0.004 * k), 0.00125 * sweep * std::cos(0.0025 * k), 0.0) / dt;
+    if (k % 10 != 0) {
+      orifice::step(m, st, s, dt);
+      continue;
+    }
+    const orifice::OrificeState before = st;
+    orifice::step(m, st, s, dt);
+    ++c.steps;
+    for (std::size_t j = 0; j < m.springs.size(); ++j) {
+      Mat3 B;
+      bool plat = false;
+      EXPECT_TRUE(orifice::detail::reference_spring_block(m, before, j, a, B, plat)) << j;
+      // the same operations up to the order of a few products (u = d / |d| against
+      // d * (1 / |d|), c u_x u_x against c (u_x u_x)): a few roundings of each entry
+      EXPECT_LE((st.t_spring[j] - B).norm(), 1e-14 * B.norm()) << to_string(type) << " step " << k << " spring " << j;
+      EXPECT_EQ(st.t_spring[j], st.t_spring[j].transpose()) << j;
+      EXPECT_EQ(bool(st.t_plateau[j]), plat) << j;
+      ++c.springs;
+      c.plateau += plat;
+      c.tensed += st.t_tension[j] > 0.0;
+      c.sheared += m.springs[j].shear > 0.0;
+      c.creeping += before.q_spring[j] != 0.0;
+    }
+    orifice::OrificeState probe = before;
+    std::fill(probe.touching.begin(), probe.touching.end(), 1);
+    for (std::size_t w = 0; w < m.wall.size(); ++w) {
+      Mat3 B;
+      Vec3 n;
+      if (!orifice::detail::reference_contact_block(m, probe, s, w, B, n)) {
+        EXPECT_EQ(st.t_contact[w], Mat3::Zero()) << w;
+        continue;
+      }
+      // not always the same bits: Eigen folds the stiffness into the outer product,
+      // (k n_x) n_z where the step takes k (n_x n_z), and kc - kf cancels to 0 or to
+      // that rounding
+      EXPECT_LE((st.t_contact[w] - B).norm(), 1e-14 * B.norm())
+          << to_string(type) << " step " << k << " wall node " << w;
+      EXPECT_EQ(st.t_contact[w], st.t_contact[w].transpose()) << w;
+      EXPECT_EQ(st.t_normal[w], n) << w;
+      ++c.contacts;
+    }
+  }
+  std::printf("%s: %d steps compared, %d spring blocks (%d on the plateau, %d tensed, %d sheared, %d creeping), "
+              "%d contacts\n",
+              to_string(type), c.steps, c.springs, c.plateau, c.tensed, c.sheared, c.creeping, c.contacts);
+  return c;
+}
+
+TEST(Tangent, FoamStepWritesOutTheReferenceBlocks) {
+  const Coverage c = compare_tangents(OrificeType::foam, 0.006);
+  EXPECT_GT(c.plateau, 0);
+  EXPECT_GT(c.tensed, 0);
+  EXPECT_GT(c.sheared, 0);
+  EXPECT_GT(c.creeping, 0);
+  EXPECT_GT(c.contacts, 0);
+}
+
+TEST(Tangent, RectalStepWritesOutTheReferenceBlocks) {
+  const Coverage c = compare_tangents(OrificeType::rectal, 0.006);
+  EXPECT_GT(c.tensed, 0);
+  EXPECT_GT(c.sheared, 0);
+  EXPECT_GT(c.creeping, 0);
+  EXPECT_GT(c.contacts, 0);
+}
+
+}  // namespace
+}  // namespace keyhole::testing
