@@ -34,6 +34,23 @@ add_test(NAME cli.video
 keyhole_test(test_orifice orifice/test_orifice.cpp orifice/test_band.cpp orifice/test_tangent.cpp)
 target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
+# The network's AVX2 and baseline clones give the same bits: a short foam run by the
+# network as shipped and by a second build of its two sources with -DKEYHOLE_NO_CLONES
+# (their objects come first on the link line, so keyhole_core's are not pulled in);
+# the driver is compiled once for both.
+add_library(orifice_trial_main OBJECT orifice/trial_driver.cpp)
+target_link_libraries(orifice_trial_main PRIVATE keyhole_core)
+add_executable(orifice_trial $<TARGET_OBJECTS:orifice_trial_main>)
+target_link_libraries(orifice_trial PRIVATE keyhole_core)
+add_executable(orifice_trial_no_clones $<TARGET_OBJECTS:orifice_trial_main> ${KEYHOLE_NETWORK_SOURCES})
+target_compile_definitions(orifice_trial_no_clones PRIVATE KEYHOLE_NO_CLONES)
+target_compile_options(orifice_trial_no_clones PRIVATE ${KEYHOLE_NETWORK_OPTIONS})
+target_link_libraries(orifice_trial_no_clones PRIVATE keyhole_core)
+add_test(NAME orifice.no_clones
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/orifice/test_no_clones.sh $<TARGET_FILE:orifice_trial>
+          $<TARGET_FILE:orifice_trial_no_clones> ${PROJECT_SOURCE_DIR})
+set_tests_properties(orifice.no_clones PROPERTIES TIMEOUT 120)
+
 # the console's session (the stdin console's and keyhole serve's one implementation)
 keyhole_test(test_console console/test_session.cpp)
 target_link_libraries(test_console PRIVATE keyhole_session)
