@@ -1,5 +1,6 @@
-// The Jacobian estimators of the adaptive law: one family, one file each (fixed.cpp,
-// broyden.cpp, rls.cpp, kalman.cpp, dynamic_broyden.cpp). Each estimates J in
+// The Jacobian estimators of the adaptive law: one family, one file each (broyden.cpp,
+// rls.cpp, kalman.cpp, dynamic_broyden.cpp; `fixed`, the gate that never opens, in
+// estimator.cpp with the gate itself). Each estimates J in
 // dT = J dW from measured increments; all share the increment rule of eq. 14 (an
 // update only when |dW| > r_eps, consecutive or accumulated increments). Plain,
 // fixed-size and allocation-free, like the controllers. How they relate: README,
@@ -59,7 +60,6 @@ struct EstimatorState {
   Vec3 drift_rate = Vec3::Zero();
   Eigen::Matrix4d P4 = Eigen::Matrix4d::Zero();
 };
-using BroydenState = EstimatorState;
 
 // The state an estimator starts from, with J_hat0 as its estimate.
 EstimatorState init_estimator(const EstimatorParams& p, const Mat3& J_hat0);

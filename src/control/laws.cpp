@@ -4,7 +4,7 @@ namespace keyhole::control {
 
 namespace {
 constexpr Law kLaws[] = {
-#define KEYHOLE_LAW(id, name, caption, law, estimates) {ControllerType::id, name, caption, law, estimates},
+#define KEYHOLE_LAW(id, name, law, estimates) {ControllerType::id, name, law, estimates},
 #include "control/laws.def"
 #undef KEYHOLE_LAW
 };

@@ -17,7 +17,6 @@ using AdjustLaw = Command (*)(const ControllerParams& p, ControllerState& s, con
 struct Law {
   ControllerType type;
   const char* name;     // controller.type in a scene
-  const char* caption;  // in plots and tables
   AdjustLaw adjust;     // nullptr: the command comes from outside (see Trial::set_command)
   bool estimates;       // runs the scene's estimator (controller.estimator) online
 };

@@ -70,8 +70,4 @@ Drawing drawing(const OrificeModel& m, const std::vector<Vec3>& nodes) {
   return d;
 }
 
-double strain(const OrificeState& s, const Spring& sp) {
-  return ((s.x[sp.j] - s.x[sp.i]).norm() - sp.rest) / sp.rest;
-}
-
 }  // namespace keyhole::orifice

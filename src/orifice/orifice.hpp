@@ -88,9 +88,9 @@ struct OrificeModel;
 struct OrificeState;
 
 // What each orifice kind provides, one file each: jacobian.cpp (the paper's
-// kinematic plant), fulcrum.cpp, network.cpp (foam, rectal). kinds.cpp maps a
-// scene's orifice type to its kind; a new orifice is a new file, a line there, and
-// its scene keys.
+// kinematic plant), fulcrum.cpp, network.cpp (foam, rectal). kind_of (orifice.cpp)
+// maps a scene's orifice type to its kind; a new orifice is a new file, its accessor
+// in kinds.hpp, a case in kind_of, and its scene keys.
 class Kind {
  public:
   virtual ~Kind() = default;
@@ -201,9 +201,6 @@ void relax(const OrificeModel& m, OrificeState& s, const Shaft& shaft);
 // Potential energy stored in the springs (their creep arms too), anchors, contacts
 // and friction springs, J.
 double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft);
-
-// Strain (|d| - rest) / rest of each spring, for drawing.
-double strain(const OrificeState& s, const Spring& sp);
 
 // `nodes`: the network's node positions (ignored by the other kinds)
 Drawing drawing(const OrificeModel& m, const std::vector<Vec3>& nodes);

@@ -67,13 +67,13 @@ class SceneError : public std::runtime_error {
 enum class OrificeType { jacobian, fulcrum, foam, rectal };
 // one id per line of control/laws.def (the table of controllers)
 enum class ControllerType {
-#define KEYHOLE_LAW(id, name, caption, law, estimates) id,
+#define KEYHOLE_LAW(id, name, law, estimates) id,
 #include "control/laws.def"
 #undef KEYHOLE_LAW
 };
 // every controller.type, in the table's order
 inline constexpr const char* kControllerNames[] = {
-#define KEYHOLE_LAW(id, name, caption, law, estimates) name,
+#define KEYHOLE_LAW(id, name, law, estimates) name,
 #include "control/laws.def"
 #undef KEYHOLE_LAW
 };
@@ -195,9 +195,12 @@ struct OrificeConfig {
 // The documented defaults of each orifice type, placed for the default robot.
 OrificeConfig default_orifice(OrificeType type);
 
+// controller.broyden: eq. 12's gain (the broyden estimator's) and eq. 14's gate,
+// which every estimator but `fixed` passes its increments through (the key's name is
+// the paper's)
 struct BroydenConfig {
   double alpha = 0.5;                          // eq. 12 gain, (0, 1]
-  double r_eps = 1e-4;                         // m, eq. 14 threshold
+  double r_eps = 1e-4;                         // m, eq. 14 threshold (every estimator's)
   Increment increment = Increment::consecutive;
 };
 

@@ -171,8 +171,6 @@ class Trial {
   const Vec3& wrist_velocity() const { return Wdot_; }
   const Vec3& wrist_measured() const { return Wm_; }
   const Vec3& tip_measured() const { return Tm_; }
-  // the target is in the image's field of view (always, but with frame: probe and a fov)
-  bool target_in_view() const { return in_view_; }
   const robot::Joints& joint_velocities() const { return qd_; }
   // m s, the PI's integral of eps_W (its force is ki times it)
   const Vec3& integral() const { return ctrl_.integral; }

@@ -45,7 +45,7 @@ TEST(Broyden, AlphaOneSatisfiesTheSecantCondition) {
 
 TEST(Broyden, NothingChangesBelowREps) {
   BroydenParams p;  // alpha 0.5, r_eps 0.1 mm, consecutive
-  BroydenState s;
+  EstimatorState s;
   s.J_hat = Mat3::Identity();
   EXPECT_EQ(estimate(p, s, Vec3::Zero(), Vec3::Zero()), EstimateResult::primed);
   // 0.09 mm: below the threshold, J_hat and the counter stay
@@ -65,7 +65,7 @@ TEST(Broyden, NothingChangesBelowREps) {
 TEST(Broyden, AccumulatedIncrementsCatchSlowMotion) {
   BroydenParams p;
   p.increment = Increment::accumulated;
-  BroydenState s;
+  EstimatorState s;
   s.J_hat = Mat3::Identity();
   estimate(p, s, Vec3::Zero(), Vec3::Zero());
   // two slow steps of 0.06 mm: the second sees dW = 0.12 mm from the reference
@@ -80,7 +80,7 @@ TEST(Broyden, AccumulatedIncrementsCatchSlowMotion) {
 
 TEST(Broyden, RefusesANonFiniteUpdate) {
   BroydenParams p;
-  BroydenState s;
+  EstimatorState s;
   s.J_hat = Mat3::Identity();
   estimate(p, s, Vec3::Zero(), Vec3::Zero());
   const double inf = std::numeric_limits<double>::infinity();

@@ -188,7 +188,7 @@ INSTANTIATE_TEST_SUITE_P(Laws, NoAllocAdjust,
 
 TEST(NoAlloc, EstimateWithUpdate) {
   BroydenParams p;
-  BroydenState s;
+  EstimatorState s;
   s.J_hat = plant_J();
   ASSERT_EQ(estimate(p, s, kW0, kT0), EstimateResult::primed);
   const Vec3 W = kW0 + Vec3(1e-3, 2e-3, 0), T = kT0 + Vec3(-0.4e-3, 2e-3, 0);
@@ -205,7 +205,7 @@ TEST(NoAlloc, EstimateWithUpdate) {
 
 TEST(NoAlloc, EstimateBelowREps) {
   BroydenParams p;
-  BroydenState s;
+  EstimatorState s;
   s.J_hat = plant_J();
   ASSERT_EQ(estimate(p, s, kW0, kT0), EstimateResult::primed);
   const Vec3 W = kW0 + Vec3(1e-6, 0, 0), T = kT0 + Vec3(-0.5e-6, 0, 0);
@@ -222,7 +222,7 @@ TEST(NoAlloc, EstimateBelowREps) {
 
 TEST(NoAlloc, EstimatePriming) {
   BroydenParams p;
-  BroydenState s;
+  EstimatorState s;
   long n = 0;
   {
     CountAllocations c;
