@@ -45,7 +45,7 @@ pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-# Off-screen rendering (see README, "Pictures"): meshes through assimp, PNG through libpng, and
+# Off-screen rendering (see docs/pictures.md): meshes through assimp, PNG through libpng, and
 # EGL + OpenGL (glvnd) when present; without them the null backend is built and
 # scenes with `render:` fail with a clear message.
 find_package(assimp REQUIRED)

@@ -3,7 +3,7 @@
 # each variant a set of `--set PATH=VALUE` overrides, and prints a Markdown table of
 # the campaign's median convergence times at 0.5, 1 and 2 mm (tip / adaptive) and
 # the tip/adaptive median ratio with its 95 % bootstrap interval, read from each
-# run's summary.json (see README, "The experiment").
+# run's summary.json (see docs/experiment.md).
 #
 #   scripts/experiment_table.sh [OUT_DIR]      (default: out/experiment_table)
 #

@@ -6,7 +6,7 @@
 # inputs instead, so the run is the same every time. Crashes are written to
 # build-fuzz/crashes/; copy each, once fixed, into tests/fuzz/regressions/.
 # FUZZ_ONLY="merge ws" limits the run to those harnesses. For depth:
-#   FUZZ_MODE=time scripts/fuzz.sh 600     (10 minutes each; see README, "Reliability")
+#   FUZZ_MODE=time scripts/fuzz.sh 600     (10 minutes each; see docs/reliability.md)
 set -eu
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"

@@ -47,7 +47,7 @@ def run(scene, out=None, threads=None):
     """Run every trial of ``scene``; return a :class:`RunResult`.
 
     ``result.trials`` holds each trial's ``summary`` (its entry of summary.json, a
-    dict) and ``samples`` (every logged row as numpy arrays, see README, "Python");
+    dict) and ``samples`` (every logged row as numpy arrays, see docs/python.md);
     ``result.summary`` is summary.json as a dict. With ``out``, the usual output folder
     is written exactly as ``keyhole run --out OUT`` writes it (only run.json says how
     it was started); ``out=""`` raises ``ValueError``. ``threads`` (default 1) runs

@@ -212,7 +212,7 @@ const TrialConfig& trial_config(const Scene& s, const std::string& name) {
 
 py::object json_loads(const std::string& text) { return py::module_::import("json").attr("loads")(text); }
 
-// Every logged row as numpy arrays, SI units (see README, "Python").
+// Every logged row as numpy arrays, SI units (see docs/python.md).
 py::dict samples(const std::vector<sim::Sample>& log, bool probed, bool measured) {
   const auto n = static_cast<py::ssize_t>(log.size());
   auto col = [n](py::ssize_t k) { return k == 1 ? py::array_t<double>(n) : py::array_t<double>({n, k}); };
@@ -611,7 +611,7 @@ its force is gains['ki'] times it); mode ('free', 'locked', 'adjust'); done.)")
 
   py::class_<PyTrialResult>(m, "TrialResult",
                              "One trial's result: name, status, summary (its summary.json entry, a dict) and "
-                             "samples (every logged row, a dict of numpy arrays; see README, \"Python\").")
+                             "samples (every logged row, a dict of numpy arrays; see docs/python.md).")
       .def_readonly("name", &PyTrialResult::name)
       .def_readonly("status", &PyTrialResult::status)
       .def_readonly("summary", &PyTrialResult::summary)

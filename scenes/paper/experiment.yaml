@@ -9,7 +9,7 @@ seed: 2024
 time:
   duration: 40.0
   dt: 0.001
-  settle: {max: 5.0}   # until rest (see README, "Orifices"), at most 5 s
+  settle: {max: 5.0}   # until rest (see docs/orifices.md), at most 5 s
 orifice:
   type: foam
   point: [0.25, 0.20, -0.30]
@@ -23,7 +23,7 @@ controller:
     r_eps: 1.0e-4
     # at 1 kHz the paper's consecutive rule needs the wrist to move 0.1 mm per
     # millisecond (10 cm/s) before it learns anything, which a low-impedance 20 mm
-    # move never does: the estimate would stay J_hat0 (README, "Fig. 11")
+    # move never does: the estimate would stay J_hat0 (docs/paper.md, Fig. 11)
     increment: accumulated
 output:
   log_dt: 0.02

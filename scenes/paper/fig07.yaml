@@ -7,7 +7,7 @@ name: fig07
 seed: 1
 time:
   duration: 20.0
-  dt: 0.002          # 500 Hz physics and control (see README, "Fig. 11")
+  dt: 0.002          # 500 Hz physics and control (see docs/paper.md, Fig. 11)
 orifice:
   type: jacobian
   jacobian: [[-0.5, 0, 0], [0, 1, 0], [0, 0, -0.5]]

@@ -1,5 +1,5 @@
 # A target behind the foam phantom that moves with breathing, seen in a 20 Hz image
-# 50 ms late with 0.3 mm of noise (see README, "Moving targets and sensors", for where
+# 50 ms late with 0.3 mm of noise (see docs/estimators-sensors-targets.md for where
 # these figures come from). The tip comes from the encoders. Each trial first moves
 # 10 mm across the channel, then follows the target; the summary's `tracking` block
 # judges it against the true target.

@@ -6,7 +6,7 @@
 # random numbers). sweep.csv / sweep.json give, per estimator, the RMS tracking error
 # after first convergence (mean over the seeds, sd, 95 % bootstrap interval), the
 # worst error, the fraction within tolerance and the mean lag; plots/sweep_tracking.png
-# draws it (see README, "The estimator comparison").
+# draws it (see docs/estimators-sensors-targets.md, "The estimator comparison").
 name: estimators
 seed: 1
 time:

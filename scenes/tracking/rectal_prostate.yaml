@@ -5,8 +5,8 @@
 # is sent 5 mm anterior: it presses the wall, and the target moves with the tissue
 # it displaces, as in biopsy. The target is seen only in the probe's own frame (the
 # ultrasound image gives target - T, not T), in a 40 mm box about the tip, at 20 Hz,
-# 50 ms late, with 0.2 mm of noise (see README, "Estimators, sensors and moving
-# targets", for these figures). The summary's `tracking` block judges each trial
+# 50 ms late, with 0.2 mm of noise (see docs/estimators-sensors-targets.md
+# for these figures). The summary's `tracking` block judges each trial
 # against the true target.
 name: rectal_prostate
 seed: 1

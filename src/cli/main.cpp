@@ -478,7 +478,7 @@ int cmd_interactive(const std::string& scene_path, const std::vector<std::string
   // the console's `move` runs the trial's own law: an external one has none here
   if (cfg->controller.type == ControllerType::external)
     throw ArgError("--trial: trial '" + cfg->name + "' has an external controller, whose commands come from a "
-                   "program (see README, \"Python\"); the console drives wrist, tip or adaptive");
+                   "program (see docs/python.md); the console drives wrist, tip or adaptive");
   return cli::interactive(m, trial_name);
 }
 
@@ -489,7 +489,7 @@ int cmd_serve(const std::string& scene_path, const std::vector<std::string>& set
   const TrialConfig* cfg = o.trial.empty() ? &start : &named_trial(s, o.trial);
   if (cfg->controller.type == ControllerType::external)
     throw ArgError("--trial: trial '" + cfg->name + "' has an external controller, whose commands come from a "
-                   "program (see README, \"Python\"); the page drives wrist, tip or adaptive");
+                   "program (see docs/python.md); the page drives wrist, tip or adaptive");
   try {
     return serve::serve(m, o, std::cout);
   } catch (const serve::ServeArgumentError& e) {

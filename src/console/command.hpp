@@ -1,4 +1,4 @@
-// The console's command language (`keyhole interactive`, `keyhole serve`, see README),
+// The console's command language (`keyhole interactive`, `keyhole serve`, see docs/console.md),
 // parsed apart from the session so that any line, however hostile, gives a command or
 // an error message and never an exception: the fuzzer calls parse_command directly.
 #pragma once
@@ -10,7 +10,7 @@
 namespace keyhole::console {
 
 // Caps on one command, so no line can stall the session or grow its memory without
-// bound (see README, "Reliability").
+// bound (see docs/reliability.md).
 inline constexpr std::int64_t kMaxStepsPerCommand = 1'000'000;  // `step N`, `run S` / dt
 inline constexpr double kMaxRunSeconds = 600;                   // `run S` (real time)
 inline constexpr std::size_t kMaxLineBytes = 4096;

@@ -83,7 +83,7 @@ Session::Session(std::shared_ptr<const sim::WorldModel> model, const std::string
   // the console's `move` runs the trial's own law: an external one has none here
   if (cfg.controller.type == ControllerType::external)
     throw std::invalid_argument("trial '" + cfg.name + "' has an external controller, whose commands come from a "
-                                "program (see README, \"Python\"); the console drives wrist, tip or adaptive");
+                                "program (see docs/python.md); the console drives wrist, tip or adaptive");
   trial_name_ = cfg.name;
   rebuild(cfg);
   generation_ = 0;

@@ -1,5 +1,5 @@
 // Broyden's rank-one secant update (eq. 12): the paper's estimator. It is RLS with
-// the gain fixed at alpha dW / |dW|^2 (see README, "Estimators"): it corrects J only
+// the gain fixed at alpha dW / |dW|^2 (see docs/estimators-sensors-targets.md): it corrects J only
 // along the direction it just moved in.
 #include "control/estimator.hpp"
 

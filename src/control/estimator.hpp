@@ -3,8 +3,8 @@
 // estimator.cpp with the gate itself). Each estimates J in
 // dT = J dW from measured increments; all share the increment rule of eq. 14 (an
 // update only when |dW| > r_eps, consecutive or accumulated increments). Plain,
-// fixed-size and allocation-free, like the controllers. How they relate: README,
-// "Estimators".
+// fixed-size and allocation-free, like the controllers. How they relate: see
+// docs/estimators-sensors-targets.md.
 #pragma once
 
 #include <cstdint>

@@ -22,7 +22,7 @@ struct RunArgumentError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// The caps on a run's total work (see README, "Outputs"): refused before anything runs.
+// The caps on a run's total work (see docs/outputs.md): refused before anything runs.
 struct WorkCaps {
   double max_steps = 1e9;
   double max_log_bytes = 2.0 * 1024 * 1024 * 1024;  // 2 GiB

@@ -1,4 +1,4 @@
-// The output folder of `keyhole run` (see README, "Outputs"): which folders --out may
+// The output folder of `keyhole run` (see docs/outputs.md): which folders --out may
 // replace, the staging folder beside it, and the crash-safe swap.
 //
 // Every keyhole output folder holds its record, run.json (kRunRecordName), and a
@@ -59,7 +59,7 @@ std::filesystem::path output_target(const std::string& out);
 // (is_keyhole_output; and not a symlink, whatever it points to).
 void check_target(const std::filesystem::path& target);
 
-// Test hook (documented in the README, "Outputs"): KEYHOLE_TEST_FAULT_AT=k ends the
+// Test hook (documented in the docs/outputs.md): KEYHOLE_TEST_FAULT_AT=k ends the
 // process with _exit(kFaultExit) instead of doing the k-th write, fsync or rename of
 // the output phase; KEYHOLE_TEST_NO_EXCHANGE=1 takes the fallback swap. Both are read
 // once, when the output phase starts.

@@ -10,7 +10,7 @@
 //    relaxes with relaxation_time; each step is one linearised implicit solve.
 //    Springs and anchors are standard linear solids (creep), and the shaft holds
 //    each wall node in contact by a stick-slip friction spring (Coulomb with
-//    stiction). See README, "Orifices".
+//    stiction). See docs/orifices.md.
 #pragma once
 
 #include <cstdint>

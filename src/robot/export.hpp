@@ -1,6 +1,6 @@
 // The scene's robot and instrument as MJCF (MuJoCo) or URDF (ROS, PyBullet): the
 // same bodies, inertias, joints, damping and limits that keyhole simulates, built
-// from the modified DH table. See README, "The robot in other simulators".
+// from the modified DH table. See docs/scene-format.md.
 #pragma once
 
 #include <string>

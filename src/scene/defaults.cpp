@@ -91,7 +91,7 @@ OrificeConfig default_orifice(OrificeType type) {
       // roughly a tenth of its initial stiffness (Gibson & Ashby, ch. 5)
       n.plateau_strain = 0.05;
       n.plateau_ratio = 0.1;
-      // creep and stiction: see README, "Orifices" (values not checked against a
+      // creep and stiction: see docs/orifices.md (values not checked against a
       // measurement of this foam)
       n.long_term_ratio = 0.8;
       n.creep_time = 2.0;
@@ -115,7 +115,7 @@ OrificeConfig default_orifice(OrificeType type) {
       NetworkConfig& n = o.network;
       n.spacing = 0.01;
       n.outer_radius = 0.05;
-      // quasi-linear viscoelastic wall (see README, "Orifices"): relaxes to half its
+      // quasi-linear viscoelastic wall (see docs/orifices.md): relaxes to half its
       // instantaneous stiffness in ~5 s; lubricated stiction above sliding
       n.long_term_ratio = 0.5;
       n.creep_time = 5.0;

@@ -737,7 +737,7 @@ class Reader {
   // The network itself is integrated implicitly, but its friction springs pull the
   // instrument explicitly (Bullet's step): with every wall node stuck the shaft is a
   // mass on n_wall k_t, and symplectic Euler is stable while dt sqrt(n_wall k_t / m) < 2
-  // (README, "Orifices"). Reported where the user can fix it.
+  // (docs/orifices.md). Reported where the user can fix it.
   void network_stability(const SNode& root, const Scene& s) {
     if (s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal) return;
     const NetworkConfig& n = s.orifice.network;

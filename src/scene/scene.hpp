@@ -25,7 +25,7 @@ struct SourceLoc {
 };
 
 // Limits on input, so that hostile input fails fast and in bounded memory (see
-// README, "Reliability"; the tree's own limits are in tree.hpp).
+// docs/reliability.md; the tree's own limits are in tree.hpp).
 inline constexpr std::size_t kMaxSceneBytes = 1 << 20;     // a scene file
 inline constexpr std::size_t kMaxOverrideBytes = 4096;     // one `--set PATH=VALUE`
 inline constexpr std::size_t kMaxOverrideDepth = 16;       // keys in an override's PATH
@@ -78,7 +78,7 @@ inline constexpr const char* kControllerNames[] = {
 #undef KEYHOLE_LAW
 };
 enum class Increment { consecutive, accumulated };
-// How the adaptive law estimates J (see README, "Estimators")
+// How the adaptive law estimates J (see docs/estimators-sensors-targets.md)
 enum class EstimatorType { fixed, broyden, rls, kalman, dynamic_broyden };
 // Paper §II-B: free = gravity compensation only, locked = PI at W holding W0,
 // adjust = move the tip by delta_T with the trial's controller.
@@ -159,7 +159,7 @@ struct NetworkSection {
 // Spring network around a channel: rings of nodes (a wall ring touching the probe and
 // a middle ring) every `spacing` along the axis, springs to neighbours and to fixed
 // anchors at `outer_radius`. Nodes are overdamped with C = relaxation_time x K; springs
-// and anchors are standard linear solids; friction sticks (see README, "Orifices").
+// and anchors are standard linear solids; friction sticks (see docs/orifices.md).
 struct NetworkConfig {
   double spacing = 0.005;          // m between rings along the channel
   int spokes = 8;                  // nodes per ring
@@ -219,7 +219,7 @@ struct ControllerConfig {
   ControllerType type = ControllerType::tip;
   double kp = 60.0;    // N/m, proportional gain at W (eq. 3)
   double ki = 20.0;    // N/(m s), integral gain at W
-  double kd = 30.0;    // N s/m, damping of the impedance at W (not in eq. 3; see README)
+  double kd = 30.0;    // N s/m, damping of the impedance at W (not in eq. 3; see docs/scene-format.md)
   Mat3 J_hat0 = Mat3::Identity();
   // while a drive saturates (robot.torque_limit, speed_limit) the PI stops integrating
   // (clamping); false lets the integral wind up, for comparison
@@ -379,7 +379,7 @@ struct SweepVariant {
   std::shared_ptr<const Scene> scene;
 };
 
-// `sweep:` (see README, "Sweeps"): a grid (cartesian product, the first key varying
+// `sweep:` (see docs/sweeps-and-clusters.md): a grid (cartesian product, the first key varying
 // slowest) over scene paths, then explicit variants.
 struct SweepConfig {
   bool enabled = false;

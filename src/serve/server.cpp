@@ -59,7 +59,7 @@ constexpr std::size_t kQueuedStates = 8;  // a slow page skips states beyond thi
 constexpr std::size_t kSentFrames = 1024;  // frames whose send time an echo can match
 constexpr std::size_t kMaxLatencySamples = 1'000'000;
 constexpr int kMaxPending = 16;  // a page's messages read but not yet handled: then it waits
-// What one client can make the server hold (README, "keyhole serve"). A page's
+// What one client can make the server hold (docs/console.md, "keyhole serve"). A page's
 // outgoing queue: past 8 MiB not yet written (a client that sends but does not read),
 // the connection is closed, 1008 "client too slow"; its queue is freed at once. A
 // single message larger than the bound (a snapshot's PNG) still goes when the queue

@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""The README example test: every fenced block of README.md is run or checked, as
-the marker on the line before it says (a block without one fails):
+"""The documentation example test: every fenced block of README.md and of the pages
+under docs/ that it lists (PAGES, in the order the README once held them: blocks may
+use what an earlier block wrote) is run or checked, in one scratch folder, as the
+marker on the line before it says (a block without one fails):
 
   <!-- test: run -->              each line is a shell command run in a scratch folder
                                   that sees the repository's scenes/, assets/ and docs/
@@ -22,9 +24,10 @@ the marker on the line before it says (a block without one fails):
                                   DECIMALS places
   <!-- test: layout -->           each path at a line's start exists
 
-It also checks that the "Dependencies" table lists the packages of
-scripts/install-deps.sh, and that the scenes the README says scripts/main.sh runs
-are the scenes it runs (and that they validate).
+It also checks that the README's "Dependencies" table lists the packages of
+scripts/install-deps.sh, that the scenes the documentation says scripts/main.sh
+runs are the scenes it runs (and that they validate), and that every relative link
+of these files names a file that exists.
 
 usage: test_readme.py KEYHOLE SOURCE_DIR
 """
@@ -38,16 +41,21 @@ import tempfile
 
 keyhole, src = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 readme = os.path.join(src, "README.md")
+PAGES = ["README.md"] + ["docs/" + p for p in (
+    "command-line.md", "scene-format.md", "outputs.md", "paper.md", "pictures.md", "orifices.md",
+    "experiment.md", "sweeps-and-clusters.md", "estimators-sensors-targets.md", "python.md", "console.md",
+    "benchmarks.md", "reliability.md", "architecture.md")]
 failures = []
+current = "README.md"
 
 
 def fail(line, msg):
-    failures.append("README.md:%d: %s" % (line, msg))
+    failures.append("%s:%d: %s" % (current, line, msg))
 
 
-def blocks():
+def blocks(path):
     """(marker, marker line, fence line, text) for every fenced block."""
-    lines = open(readme, encoding="utf-8").read().split("\n")
+    lines = open(os.path.join(src, path), encoding="utf-8").read().split("\n")
     i = 0
     while i < len(lines):
         m = re.match(r"^( *)```", lines[i])
@@ -127,7 +135,7 @@ def validate_fragment(line, text, base):
 
 
 count = 0
-for marker, mline, fline, text in blocks():
+for current, marker, mline, fline, text in ((p,) + b for p in PAGES for b in blocks(p)):
     count += 1
     m = re.match(r"^<!-- test: (\S+)\s*(.*?)\s*-->$", marker)
     if not m:
@@ -219,7 +227,7 @@ for marker, mline, fline, text in blocks():
         want = [shown(v) for v in flat]
         got = [shown(float(g)) for g in re.findall(r"-?\d+\.\d+", text)]
         if got != want:
-            fail(fline, "%s of trial %s in %s is %s, the README shows %s" % (key, trial, scene, want, got))
+            fail(fline, "%s of trial %s in %s is %s, the page shows %s" % (key, trial, out, want, got))
     elif kind == "layout":
         for ln in text.split("\n"):
             if not ln.strip():
@@ -243,17 +251,28 @@ if listed != pkgs:
     failures.append("README.md, Dependencies: only in the README: %s; only in scripts/install-deps.sh: %s"
                     % (sorted(listed - pkgs), sorted(pkgs - listed)))
 
-# The scenes the README says scripts/main.sh runs are the ones it runs, and validate.
-para = re.search(r"^`\./scripts/main\.sh` runs (.*?)\n\n", readme_text, re.M | re.S)
+# The scenes the documentation says scripts/main.sh runs are the ones it runs, and validate.
+all_text = "\n".join(open(os.path.join(src, p), encoding="utf-8").read() for p in PAGES)
+para = re.search(r"^`\./scripts/main\.sh` runs (.*?)\n\n", all_text, re.M | re.S)
 said = set(re.findall(r"`(scenes/[^`]+\.yaml)`", para.group(1))) if para else set()
 main = open(os.path.join(src, "scripts/main.sh")).read()
 runs = set(re.findall(r"scenes/[A-Za-z0-9_/.-]+\.yaml", main))
 if said != runs:
-    failures.append("README.md: the main job runs %s, the README says %s" % (sorted(runs), sorted(said)))
+    failures.append("the main job runs %s, the documentation says %s" % (sorted(runs), sorted(said)))
 for scene in sorted(runs):
     r = subprocess.run([keyhole, "validate", os.path.join(src, scene)], capture_output=True, text=True)
     if r.returncode != 0:
         failures.append("%s (run by scripts/main.sh) does not validate:\n%s" % (scene, r.stderr))
+
+# Every relative link names a file (a page moved or renamed leaves none dangling).
+for p in PAGES:
+    text = open(os.path.join(src, p), encoding="utf-8").read()
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        if re.match(r"^(https?:|mailto:|#)", target):
+            continue
+        path = os.path.normpath(os.path.join(src, os.path.dirname(p), target.split("#")[0]))
+        if not os.path.exists(path):
+            failures.append("%s: the link (%s) names no file" % (p, target))
 
 subprocess.run(["rm", "-rf", work])
 for f in failures:

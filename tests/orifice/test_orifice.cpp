@@ -90,7 +90,7 @@ TEST(Foam, PivotMovesWithTheLoadWithinTheBand) {
               hi * 1e3, band * 1e3);
   // With the wall-to-middle blocks' shear stiffness (G = E / 3) the wall can no longer
   // slide sideways for free, and the pivot moves ~2 mm instead of the ~17 mm of a
-  // shear-free network (README, "Orifices"): it still moves with the load.
+  // shear-free network (docs/orifices.md): it still moves with the load.
   EXPECT_GE(hi - lo, 1 * kMm);
   EXPECT_GE(lo, -5 * kMm);
   EXPECT_LE(hi, band + 5 * kMm);
@@ -270,7 +270,7 @@ TEST(Experiment, AllTrialsReachTheTargetAndAdaptationIsFaster) {
   const double ratio = median(tip) / median(adaptive);
   std::printf("median convergence: tip %.2f s, adaptive %.2f s, ratio %.2f\n", median(tip),
               median(adaptive), ratio);
-  // the paper measured 5x; sound physics gives less here (README, "The experiment")
+  // the paper measured 5x; sound physics gives less here (docs/experiment.md)
   EXPECT_GT(ratio, 1.05);
 }
 
