@@ -106,6 +106,10 @@ endif()
 
 # The README example test: every fenced block of README.md run or checked, the
 # dependency table against scripts/install-deps.sh, the main job's scenes
+# the include graph of src/ against the layers of docs/architecture.md (known debts listed)
+add_test(NAME architecture.layers
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/test_layers.py ${PROJECT_SOURCE_DIR})
+
 add_test(NAME docs.readme
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_readme.py $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 
