@@ -224,9 +224,9 @@ def slow():
 
         # the close reason: a client that stops reading until the server stops reading
         # it (past the bound: closing), then reads what waits, gets the close frame
-        # (1008) before the socket closes (2 s). It reads when its sends stall for 0.3 s,
-        # or after 1 s without reading (the server past the bound within it), for 0.5 s;
-        # no close frame then (a loaded machine's stall), it stops reading again.
+        # (1008) before the socket closes (2 s). It reads when its sends stall for 1 s
+        # (small socket buffers: that shows soon), for 0.5 s; no close frame then (a
+        # loaded machine's stall), it stops reading again.
         st, s, buf = handshake("127.0.0.1", port, token, small=True)
         buf = bytearray(buf)
         s.settimeout(None)
@@ -235,18 +235,16 @@ def slow():
         t = threading.Thread(target=flood, daemon=True)
         t.start()
         last, still_since, reason = -1, time.monotonic(), (None, None, "the server never stopped reading")
-        read_at = time.monotonic()
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and t.is_alive():
             time.sleep(0.05)
             if sent[0] != last:
                 last, still_since = sent[0], time.monotonic()
-            now = time.monotonic()
-            if (last > 0 and now - still_since > 0.3) or now - read_at > 1.0:
-                reason = read_frames(s, now + 0.5, buf)
+            elif last > 0 and time.monotonic() - still_since > 1.0:
+                reason = read_frames(s, time.monotonic() + 0.5, buf)
                 if reason[2] != "timeout":
                     break
-                still_since = read_at = time.monotonic()
+                still_since = time.monotonic()
         stopped.set()
         try:
             s.shutdown(socket.SHUT_RDWR)
