@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/sha256.hpp"
+#include "scene/scene.hpp"  // clip
 
 namespace keyhole::io {
 
@@ -132,12 +133,10 @@ std::map<std::string, std::string> manifest_of(const fs::path& target) {
   return m;
 }
 
-std::string clip_name(const std::string& s) { return s.size() <= 200 ? s : s.substr(0, 197) + "..."; }
-
 // "a, b, c" of at most 10 names, then how many more
 std::string name_list(const std::vector<std::string>& v) {
   std::string s;
-  for (std::size_t i = 0; i < v.size() && i < 10; ++i) s += (i ? ", " : "") + clip_name(v[i]);
+  for (std::size_t i = 0; i < v.size() && i < 10; ++i) s += (i ? ", " : "") + clip(v[i], 200);
   if (v.size() > 10) s += ", ... (" + std::to_string(v.size()) + " in all)";
   return s;
 }

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/record.hpp"
+#include "scene/scene.hpp"
 
 namespace keyhole::io {
 
@@ -21,8 +22,6 @@ std::int64_t small_int(const nlohmann::json& v, const char* what) {
   if (x < INT32_MIN || x > INT32_MAX) throw std::runtime_error(std::string("run.json is damaged: ") + what + " is out of range");
   return x;
 }
-
-std::string clip(const std::string& s) { return s.size() <= 120 ? s : s.substr(0, 117) + "..."; }
 
 }  // namespace
 

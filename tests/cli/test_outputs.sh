@@ -269,31 +269,26 @@ for sig in TERM INT; do
 done
 # where nothing polls the flag: reading a scene from a FIFO no one writes; the long
 # first steps of a fine foam network (its settle and its J probe). Exit within 1 s.
-ms_since() { echo $(( ($(date +%s%N) - $1) / 1000000 )); }
+# interrupt NAME SIGNAL WANT DELAY OUT ARGS...: run ARGS, send SIGNAL after DELAY s;
+# exit WANT within 1 s, OUT not made
+interrupt() {
+  local name="$1" sig="$2" want="$3" delay="$4" out="$5"; shift 5
+  "$KEYHOLE" run "$@" --out "$out" >/dev/null 2>"$WORK/stderr" &
+  local pid=$! t0 rc took
+  sleep "$delay"
+  t0=$(date +%s%N)
+  kill -s "$sig" "$pid"
+  wait "$pid"
+  rc=$?
+  took=$(( ($(date +%s%N) - t0) / 1000000 ))
+  check "$name: exit $want (got $rc)" test "$rc" -eq "$want"
+  check "$name: within 1 s (${took} ms)" test "$took" -le 1000
+  check "$name: nothing written" test ! -e "$out"
+}
 mkfifo "$WORK/fifo.yaml"
-"$KEYHOLE" run "$WORK/fifo.yaml" --out "$WORK/s/fifo" >/dev/null 2>"$WORK/stderr" &
-pid=$!
-sleep 0.5
-t0=$(date +%s%N)
-kill -s INT "$pid"
-wait "$pid"
-rc=$?
-took=$(ms_since "$t0")
-check "SIGINT while loading: exit 130 (got $rc)" test "$rc" -eq 130
-check "SIGINT while loading: within 1 s (${took} ms)" test "$took" -le 1000
-check "SIGINT while loading: nothing written" test ! -e "$WORK/s/fifo"
-"$KEYHOLE" run "$SRC/scenes/orifices/foam.yaml" --set orifice.network.spacing=0.0025 --set orifice.network.spokes=16 \
-  --out "$WORK/s/fine" --threads 2 >/dev/null 2>"$WORK/stderr" &
-pid=$!
-sleep 2
-t0=$(date +%s%N)
-kill -s TERM "$pid"
-wait "$pid"
-rc=$?
-took=$(ms_since "$t0")
-check "SIGTERM in a fine network's trial: exit 143 (got $rc)" test "$rc" -eq 143
-check "SIGTERM in a fine network's trial: within 1 s (${took} ms)" test "$took" -le 1000
-check "SIGTERM in a fine network's trial: DIR not made" test ! -e "$WORK/s/fine"
+interrupt "SIGINT while loading" INT 130 0.5 "$WORK/s/fifo" "$WORK/fifo.yaml"
+interrupt "SIGTERM in a fine network's trial" TERM 143 2 "$WORK/s/fine" "$SRC/scenes/orifices/foam.yaml" \
+  --set orifice.network.spacing=0.0025 --set orifice.network.spokes=16 --threads 2
 set +m
 fi
 
