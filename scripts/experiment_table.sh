@@ -2,7 +2,7 @@
 # Runs the paper's experiment (scenes/paper/experiment.yaml) once per variant below,
 # each variant a set of `--set PATH=VALUE` overrides, and prints a Markdown table of
 # the campaign's median convergence times at 0.5, 1 and 2 mm (tip / adaptive) and
-# the tip/adaptive median ratio with its 95 % bootstrap interval, read from each
+# the tip/adaptive median ratio with its 95 % paired bootstrap interval, read from each
 # run's summary.json (see docs/experiment.md).
 #
 #   scripts/experiment_table.sh [OUT_DIR]      (default: out/experiment_table)
@@ -58,10 +58,16 @@ def ratio(t):
         r = "> %.2f" % t["median_ratio_lower_bound"]
     else:
         r = "n/a"
-    ci = t.get("median_ratio_ci")
-    if ci:
-        # an end is null where the bootstrap's resamples leave it unbounded
-        r += " [%s, %s]" % ("–" if ci[0] is None else "%.2f" % ci[0], "∞" if ci[1] is None else "%.2f" % ci[1])
+    ci, kind = t.get("median_ratio_ci"), t.get("median_ratio_ci_kind")
+    # a null end is undetermined: a one-sided interval is written as the bound it is
+    if kind == "two_sided":
+        r += " [%.2f, %.2f]" % (ci[0], ci[1])
+    elif kind == "lower_bound_only":
+        r += " [≥ %.2f]" % ci[0]
+    elif kind == "upper_bound_only":
+        r += " [≤ %.2f]" % ci[1]
+    elif kind == "undetermined":
+        r += " [–]"
     return r
 
 args = sys.argv[1:]
@@ -70,7 +76,8 @@ rows = []
 for label, path in zip(args[::2], args[1::2]):
     c = json.load(open(path))["campaign"]
     level = c["ratio_ci"]["level"]
-    cells = [label]
+    # paired over the starts unless a run's controllers had different starts
+    cells = [label if c["ratio_ci"].get("paired") is not False else label + " (unpaired bootstrap)"]
     for t in c["thresholds"]:
         tip, ad = t["controllers"]["tip"], t["controllers"]["adaptive"]
         cells.append("%s (%d/%d) / %s (%d/%d)" % (

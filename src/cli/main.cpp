@@ -84,6 +84,7 @@ std::string fmt_s(double s) {
 
 // The campaign's statistics, one line per convergence threshold (the summary's numbers):
 //   campaign at 0.5 mm: tip 18.9 s (20/20), adaptive 15.8 s (20/20), tip/adaptive 1.19 [1.02, 1.41]
+//   campaign at 0.5 mm: tip > 40 s (censored) (6/20), adaptive 20.3 s (19/20), tip/adaptive > 1.97 [>= 1.8]
 void print_campaign(const Scene& s, const std::vector<sim::TrialResult>& results) {
   const sim::CampaignStats cs = sim::campaign_stats(s, results);
   for (std::size_t h = 0; h < cs.thresholds.size(); ++h) {
@@ -112,16 +113,18 @@ void print_campaign(const Scene& s, const std::vector<sim::TrialResult>& results
       } else {
         std::cout << "-";
       }
-      if (r->lo) {
-        std::snprintf(b, sizeof b, " [%.3g, ", *r->lo);
-        std::cout << b;
-        if (r->hi) {
-          std::snprintf(b, sizeof b, "%.3g]", *r->hi);
-          std::cout << b;
-        } else {
-          std::cout << "unbounded]";
-        }
-        std::cout << " (" << r->level * 100 << "% bootstrap)";
+      if (const auto& ci = r->ci) {
+        // an undetermined end is left out: a one-sided interval prints as the bound it is
+        if (ci->two_sided())
+          std::snprintf(b, sizeof b, " [%.3g, %.3g]", *ci->lo, *ci->hi);
+        else if (ci->lower_bound_only())
+          std::snprintf(b, sizeof b, " [>= %.3g]", *ci->lo);
+        else if (ci->upper_bound_only())
+          std::snprintf(b, sizeof b, " [<= %.3g]", *ci->hi);
+        else
+          std::snprintf(b, sizeof b, " [undetermined]");
+        std::cout << b << " (" << r->level * 100 << "% "
+                  << (r->paired ? "paired bootstrap" : "bootstrap, unpaired: the controllers' starts differ") << ")";
       }
     }
     std::cout << "\n";

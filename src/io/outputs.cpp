@@ -51,16 +51,26 @@ void put_median(ordered_json& j, const char* key, const sim::CensoredMedian& m) 
   if (m.lower_bound) j["median_lower_bound_s"] = *m.lower_bound;
 }
 
+// the interval's form, so that a null end is never read as a number or as infinity
+const char* ci_kind(const sim::RatioInterval& ci) {
+  if (ci.two_sided()) return "two_sided";
+  if (ci.lower_bound_only()) return "lower_bound_only";
+  if (ci.upper_bound_only()) return "upper_bound_only";
+  return "undetermined";
+}
+
 void put_ratio(ordered_json& j, const std::optional<sim::MedianRatio>& r) {
   if (!r) {
     j["median_ratio"] = nullptr;
     j["median_ratio_ci"] = nullptr;
+    j["median_ratio_ci_kind"] = nullptr;
     return;
   }
   j["median_ratio"] = opt_json(r->value);
   if (r->lower_bound) j["median_ratio_lower_bound"] = *r->lower_bound;
-  // [lo, hi]; hi null = unbounded above
-  j["median_ratio_ci"] = r->lo ? ordered_json{*r->lo, opt_json(r->hi)} : ordered_json(nullptr);
+  // [lo, hi]; a null end is undetermined (the kind says which statement is left)
+  j["median_ratio_ci"] = r->ci ? ordered_json{opt_json(r->ci->lo), opt_json(r->ci->hi)} : ordered_json(nullptr);
+  j["median_ratio_ci_kind"] = r->ci ? ordered_json(ci_kind(*r->ci)) : ordered_json(nullptr);
 }
 
 ordered_json campaign_block(const Scene& scene, const std::vector<sim::TrialResult>& results) {
@@ -68,11 +78,15 @@ ordered_json campaign_block(const Scene& scene, const std::vector<sim::TrialResu
   const sim::CampaignStats cs = sim::campaign_stats(scene, results);
   ordered_json j;
   j["censor_bound_s"] = cs.censor_bound;
+  const sim::ThresholdStats& status = cs.thresholds.front();
+  // paired over starts unless the groups' starts differ (see campaign_stats); null
+  // without a ratio (a campaign without both tip and adaptive)
+  const auto& ratio = status.tip_over_adaptive;
   j["ratio_ci"] = {{"method", "percentile bootstrap"},
+                   {"paired", ratio ? ordered_json(ratio->paired) : ordered_json(nullptr)},
                    {"level", sim::kConfidenceLevel},
                    {"resamples", sim::kBootstrapResamples}};
   ordered_json ctrls = ordered_json::object();
-  const sim::ThresholdStats& status = cs.thresholds.front();
   for (std::size_t k = 0; k < cs.groups.size(); ++k) {
     const auto& g = cs.groups[k];
     ordered_json c;

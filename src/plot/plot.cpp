@@ -736,7 +736,6 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
     }
   }
 
-  // the title: tip/adaptive median ratio and its interval, as in the summary
   // the title, and below it the tip/adaptive median ratio with its interval (as in
   // the summary)
   const std::string title = "scene " + scene.name + ": convergence time of each campaign trial";
@@ -749,9 +748,18 @@ Files campaign_convergence(const Scene& scene, const std::vector<CampaignGroup>&
       ratio_text = "median tip/adaptive > " + two(*ratio->lower_bound);
     else
       ratio_text = "median tip/adaptive: n/a";
-    if (ratio->lo)
-      ratio_text += " (" + short_num(ratio->level * 100) + "% CI " + two(*ratio->lo) + " - " +
-                    (ratio->hi ? two(*ratio->hi) : std::string("unbounded")) + ")";
+    // a one-sided interval as the bound it is (an undetermined end is not a number)
+    if (const auto& ci = ratio->ci) {
+      const std::string level = short_num(ratio->level * 100) + "% CI ";
+      if (ci->two_sided())
+        ratio_text += " (" + level + two(*ci->lo) + " - " + two(*ci->hi) + ")";
+      else if (ci->lower_bound_only())
+        ratio_text += " (" + level + ">= " + two(*ci->lo) + ")";
+      else if (ci->upper_bound_only())
+        ratio_text += " (" + level + "<= " + two(*ci->hi) + ")";
+      else
+        ratio_text += " (" + level + "undetermined)";
+    }
   }
 
   std::string& g = f.gp;

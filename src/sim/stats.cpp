@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 namespace keyhole::sim {
 
@@ -14,14 +16,62 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // uniform_real_distribution's, so doubles are made by hand
 double unit(std::mt19937_64& g) { return static_cast<double>(g() >> 11) * 0x1.0p-53; }
 
-// the median of values where +inf stands for a censored time
-double median_of(std::vector<double>& v) {
-  const std::size_t n = v.size();
-  std::nth_element(v.begin(), v.begin() + n / 2, v.end());
-  const double hi = v[n / 2];
-  if (n % 2) return hi;
-  const double lo = *std::max_element(v.begin(), v.begin() + n / 2);
-  return 0.5 * (lo + hi);
+// an index in [0, n) from one draw
+std::size_t pick(std::mt19937_64& g, std::size_t n) {
+  return std::min(n - 1, static_cast<std::size_t>(unit(g) * static_cast<double>(n)));
+}
+
+// the sorted positions of a percentile interval's ends among `resamples` values
+std::size_t quantile_lo(int resamples, double level) {
+  return static_cast<std::size_t>(std::floor(0.5 * (1.0 - level) * static_cast<double>(resamples)));
+}
+std::size_t quantile_hi(int resamples, double level) {
+  const double B = static_cast<double>(resamples);
+  return static_cast<std::size_t>(std::clamp(std::ceil(0.5 * (1.0 + level) * B) - 1.0, 0.0, B - 1.0));
+}
+
+// What one resample tells of the ratio a / b: an interval, -inf / +inf where it gives
+// no bound on that side. A censored median is only a lower bound on the true one, so
+// a censored numerator bounds the ratio from below, a censored denominator from above.
+struct Ends {
+  double lo, hi;
+};
+Ends resample_ratio(const CensoredMedian& a, const CensoredMedian& b) {
+  if (a.value && b.value && *b.value > 0.0) return {*a.value / *b.value, *a.value / *b.value};
+  if (!a.value && b.value && *b.value > 0.0) return {*a.lower_bound / *b.value, kInf};
+  if (a.value && !b.value && *b.lower_bound > 0.0) return {-kInf, *a.value / *b.lower_bound};
+  return {-kInf, kInf};  // both censored (or a zero denominator): nothing
+}
+
+// the point estimate, shared by both bootstraps
+MedianRatio point_ratio(const std::vector<Observation>& a, const std::vector<Observation>& b, int resamples,
+                        double level) {
+  MedianRatio r;
+  r.resamples = resamples;
+  r.level = level;
+  const CensoredMedian ma = censored_median(a), mb = censored_median(b);
+  if (ma.value && mb.value && *mb.value > 0.0) r.value = *ma.value / *mb.value;
+  if (!ma.value && ma.lower_bound && mb.value && *mb.value > 0.0)
+    r.lower_bound = *ma.lower_bound / *mb.value;
+  return r;
+}
+
+// the percentile interval of the resamples' ends: an end whose quantile falls on a
+// resample without a bound on that side stays empty (undetermined, not infinite)
+RatioInterval interval_of(const std::vector<Ends>& ends, double level) {
+  std::vector<double> low, high;
+  for (const Ends& e : ends) {
+    low.push_back(e.lo);
+    high.push_back(e.hi);
+  }
+  std::sort(low.begin(), low.end());
+  std::sort(high.begin(), high.end());
+  const int B = static_cast<int>(ends.size());
+  RatioInterval ci;
+  const double lo = low[std::min(quantile_lo(B, level), low.size() - 1)], hi = high[quantile_hi(B, level)];
+  if (std::isfinite(lo)) ci.lo = lo;
+  if (std::isfinite(hi)) ci.hi = hi;
+  return ci;
 }
 }  // namespace
 
@@ -48,59 +98,43 @@ CensoredMedian censored_median(const std::vector<Observation>& obs) {
 
 MedianRatio median_ratio(const std::vector<Observation>& a, const std::vector<Observation>& b,
                          std::uint64_t seed, int resamples, double level) {
-  MedianRatio r;
-  r.resamples = resamples;
-  r.level = level;
-  const CensoredMedian ma = censored_median(a), mb = censored_median(b);
-  if (ma.value && mb.value && *mb.value > 0.0) r.value = *ma.value / *mb.value;
-  if (!ma.value && ma.lower_bound && mb.value && *mb.value > 0.0)
-    r.lower_bound = *ma.lower_bound / *mb.value;
-  if (a.empty() || b.empty() || resamples < 1) return r;
-
-  auto as_values = [](const std::vector<Observation>& o) {
-    std::vector<double> v;
-    for (const auto& x : o) v.push_back(x.censored ? kInf : x.value);
-    return v;
-  };
-  const std::vector<double> va = as_values(a), vb = as_values(b);
-  std::vector<double> ra(va.size()), rb(vb.size());
-  std::vector<double> low(static_cast<std::size_t>(resamples)), high(low.size());
+  if (a.size() != b.size())
+    throw std::invalid_argument("median_ratio: a paired bootstrap needs one observation of each sample per pair, got " +
+                                std::to_string(a.size()) + " and " + std::to_string(b.size()));
+  MedianRatio r = point_ratio(a, b, resamples, level);
+  r.paired = true;
+  if (a.empty() || resamples < 1) return r;
+  // one draw per pair: both observations of a start move together, so whatever a
+  // start does to both laws stays together in every resample
+  const std::size_t n = a.size();
+  std::vector<Observation> ra(n), rb(n);
+  std::vector<Ends> ends(static_cast<std::size_t>(resamples));
   std::mt19937_64 g(seed);
-  auto draw = [&](const std::vector<double>& from, std::vector<double>& to) {
-    const double n = static_cast<double>(from.size());
-    for (double& x : to) {
-      const auto i = std::min(from.size() - 1, static_cast<std::size_t>(unit(g) * n));
-      x = from[i];
+  for (Ends& e : ends) {
+    for (std::size_t j = 0; j < n; ++j) {
+      const std::size_t i = pick(g, n);
+      ra[j] = a[i];
+      rb[j] = b[i];
     }
-  };
-  for (int k = 0; k < resamples; ++k) {
-    draw(va, ra);
-    draw(vb, rb);
-    const double m1 = median_of(ra), m2 = median_of(rb);
-    // both censored: the ratio is unknown, so it widens the interval both ways
-    double lo_v, hi_v;
-    if (std::isinf(m1) && std::isinf(m2)) {
-      lo_v = 0.0;
-      hi_v = kInf;
-    } else if (std::isinf(m2) || std::isinf(m1)) {
-      lo_v = hi_v = std::isinf(m1) ? kInf : 0.0;
-    } else if (m2 > 0.0) {
-      lo_v = hi_v = m1 / m2;
-    } else {
-      lo_v = 0.0;
-      hi_v = kInf;
-    }
-    low[static_cast<std::size_t>(k)] = lo_v;
-    high[static_cast<std::size_t>(k)] = hi_v;
+    e = resample_ratio(censored_median(ra), censored_median(rb));
   }
-  std::sort(low.begin(), low.end());
-  std::sort(high.begin(), high.end());
-  const double B = static_cast<double>(resamples);
-  const auto i_lo = static_cast<std::size_t>(std::floor(0.5 * (1.0 - level) * B));
-  const auto i_hi = static_cast<std::size_t>(
-      std::clamp(std::ceil(0.5 * (1.0 + level) * B) - 1.0, 0.0, B - 1.0));
-  r.lo = low[std::min(i_lo, low.size() - 1)];
-  if (std::isfinite(high[i_hi])) r.hi = high[i_hi];
+  r.ci = interval_of(ends, level);
+  return r;
+}
+
+MedianRatio median_ratio_unpaired(const std::vector<Observation>& a, const std::vector<Observation>& b,
+                                  std::uint64_t seed, int resamples, double level) {
+  MedianRatio r = point_ratio(a, b, resamples, level);
+  if (a.empty() || b.empty() || resamples < 1) return r;
+  std::vector<Observation> ra(a.size()), rb(b.size());
+  std::vector<Ends> ends(static_cast<std::size_t>(resamples));
+  std::mt19937_64 g(seed);
+  for (Ends& e : ends) {
+    for (Observation& x : ra) x = a[pick(g, a.size())];
+    for (Observation& x : rb) x = b[pick(g, b.size())];
+    e = resample_ratio(censored_median(ra), censored_median(rb));
+  }
+  r.ci = interval_of(ends, level);
   return r;
 }
 
@@ -132,7 +166,7 @@ std::optional<TrackingStats> tracking_stats(const std::vector<const TrialResult*
   ts.rms_sd = ts.trials > 1 ? std::sqrt(sq / (n - 1.0)) : 0.0;
   ts.within_tolerance = within / n;
   if (lags > 0) ts.mean_lag = lag / lags;
-  // the mean's percentile bootstrap, as median_ratio's (same generator, same quantiles)
+  // the mean's percentile bootstrap, as median_ratio_unpaired's (same generator, same quantiles)
   std::mt19937_64 g(seed);
   std::vector<double> means(static_cast<std::size_t>(kBootstrapResamples));
   for (double& m : means) {
@@ -142,12 +176,8 @@ std::optional<TrackingStats> tracking_stats(const std::vector<const TrialResult*
     m = s / n;
   }
   std::sort(means.begin(), means.end());
-  const double B = static_cast<double>(kBootstrapResamples);
-  const auto i_lo = static_cast<std::size_t>(std::floor(0.5 * (1.0 - kConfidenceLevel) * B));
-  const auto i_hi = static_cast<std::size_t>(
-      std::clamp(std::ceil(0.5 * (1.0 + kConfidenceLevel) * B) - 1.0, 0.0, B - 1.0));
-  ts.rms_lo = means[i_lo];
-  ts.rms_hi = means[i_hi];
+  ts.rms_lo = means[quantile_lo(kBootstrapResamples, kConfidenceLevel)];
+  ts.rms_hi = means[quantile_hi(kBootstrapResamples, kConfidenceLevel)];
   return ts;
 }
 
@@ -183,6 +213,22 @@ CampaignStats campaign_stats(const Scene& scene, const std::vector<TrialResult>&
 
   const auto it = std::find(ctrls.begin(), ctrls.end(), ControllerType::tip);
   const auto ia = std::find(ctrls.begin(), ctrls.end(), ControllerType::adaptive);
+  // Both controllers run the same starts, so the trials pair by campaign index. A run
+  // of some trials only (--trial) may leave the groups with different starts: then
+  // there are no pairs and the ratio's interval falls back to resampling each group
+  // on its own (reported as unpaired).
+  bool paired = false;
+  if (it != ctrls.end() && ia != ctrls.end()) {
+    const auto starts = [&](std::size_t k) {
+      std::vector<int> v;
+      for (const TrialResult* t : cs.groups[k].trials) v.push_back(t->campaign->index);
+      return v;
+    };
+    const std::vector<int> st = starts(static_cast<std::size_t>(it - ctrls.begin())),
+                           sa = starts(static_cast<std::size_t>(ia - ctrls.begin()));
+    // sorted by index: equal lists without repeats are the same starts, once each
+    paired = st == sa && std::adjacent_find(st.begin(), st.end()) == st.end();
+  }
   for (std::size_t h = 0; h <= kConvergenceThresholds.size(); ++h) {
     ThresholdStats ts;
     ts.threshold = h == 0 ? scene.metrics.tolerance : kConvergenceThresholds[h - 1];
@@ -205,9 +251,11 @@ CampaignStats campaign_stats(const Scene& scene, const std::vector<TrialResult>&
       ts.converged.push_back(ok);
       obs.push_back(std::move(o));
     }
-    if (it != ctrls.end() && ia != ctrls.end())
-      ts.tip_over_adaptive = median_ratio(obs[static_cast<std::size_t>(it - ctrls.begin())],
-                                          obs[static_cast<std::size_t>(ia - ctrls.begin())], scene.seed);
+    if (it != ctrls.end() && ia != ctrls.end()) {
+      const std::vector<Observation>& tip = obs[static_cast<std::size_t>(it - ctrls.begin())];
+      const std::vector<Observation>& ad = obs[static_cast<std::size_t>(ia - ctrls.begin())];
+      ts.tip_over_adaptive = paired ? median_ratio(tip, ad, scene.seed) : median_ratio_unpaired(tip, ad, scene.seed);
+    }
     cs.thresholds.push_back(std::move(ts));
   }
   return cs;

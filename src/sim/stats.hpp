@@ -32,12 +32,23 @@ struct CensoredMedian {
 // duration, which bounds every observed time).
 CensoredMedian censored_median(const std::vector<Observation>& obs);
 
+// A percentile-bootstrap interval whose ends may each be undetermined: an end is
+// empty when the resamples that decide it have a censored median on that side (the
+// ratio is then only known to exceed, or to stay below, what they bound). One
+// empty end makes the interval a one-sided bound, never a number at infinity.
+struct RatioInterval {
+  std::optional<double> lo, hi;
+  bool two_sided() const { return lo && hi; }
+  bool lower_bound_only() const { return lo && !hi; }
+  bool upper_bound_only() const { return !lo && hi; }
+};
+
 // The ratio of medians a / b with a percentile-bootstrap confidence interval.
 struct MedianRatio {
   std::optional<double> value;        // both medians known (and b's > 0)
   std::optional<double> lower_bound;  // a's median censored, b's known: ratio > this
-  // interval ends; `hi` empty = unbounded above (censored resamples of a reach it)
-  std::optional<double> lo, hi;
+  std::optional<RatioInterval> ci;    // empty when a sample is empty or resamples < 1
+  bool paired = false;                // resampled by pairs (a[i], b[i]) or each on its own
   int resamples = 0;
   double level = 0.0;
 };
@@ -45,14 +56,25 @@ struct MedianRatio {
 inline constexpr int kBootstrapResamples = 2000;
 inline constexpr double kConfidenceLevel = 0.95;
 
-// Resamples a and b with replacement (each to its own size) `resamples` times from a
-// std::mt19937_64 seeded with `seed`, takes the ratio of the resamples' medians (a
-// censored median counted as +inf: a/inf = 0, inf/b = +inf, inf/inf bounds both ends)
-// and returns the (1 - level)/2 and (1 + level)/2 quantiles. Empty interval when
-// either sample is empty.
+// Paired: a[i] and b[i] come from the same start (the same campaign index), so each
+// resample draws a.size() indices with replacement from a std::mt19937_64 seeded with
+// `seed` and takes both observations of each drawn index. Each resample's medians are
+// censored medians; its ratio is a number when both are known, else the one-sided
+// bound they give (a's censored: > a's bound / b's median; b's censored: < a's
+// median / b's bound; both: nothing). `lo` is the (1 - level)/2 quantile of the
+// resamples' lower ends, `hi` the (1 + level)/2 quantile of their upper ends, each
+// empty where that quantile falls on a resample with no bound on that side.
+// Throws std::invalid_argument when a and b differ in size (no pairs).
 MedianRatio median_ratio(const std::vector<Observation>& a, const std::vector<Observation>& b,
                          std::uint64_t seed, int resamples = kBootstrapResamples,
                          double level = kConfidenceLevel);
+
+// The same ratio and interval with a and b resampled independently, each to its own
+// size (from one std::mt19937_64(seed), a then b in each resample): for samples
+// that are not paired. `paired` is false.
+MedianRatio median_ratio_unpaired(const std::vector<Observation>& a, const std::vector<Observation>& b,
+                                  std::uint64_t seed, int resamples = kBootstrapResamples,
+                                  double level = kConfidenceLevel);
 
 // ---- tracking (a moving or measured target) ---------------------------------------
 
@@ -85,7 +107,9 @@ struct ThresholdStats {
   double threshold = 0.0;                // m
   std::vector<CensoredMedian> medians;   // per group
   std::vector<int> converged;            // per group, trials with a time at this threshold
-  std::optional<MedianRatio> tip_over_adaptive;  // when both controllers are in the campaign
+  // when both controllers are in the campaign; paired by start when both groups hold
+  // the same starts (campaign indices), else resampled unpaired (`paired` false)
+  std::optional<MedianRatio> tip_over_adaptive;
 };
 
 struct GroupStats {

@@ -121,6 +121,22 @@ for mm in 0.5 1 2; do
   check "campaign line $mm mm" grep -Eq "^  campaign at $mm mm: tip .* \(./2\), adaptive .* \(./2\), tip/adaptive " "$WORK/stdout"
 done
 check "campaign thresholds in summary" test "$(grep -c '"threshold_mm"' "$WORK/camp/summary.json")" -eq 3
+check "campaign ratio paired" grep -q "(95% paired bootstrap)" "$WORK/stdout"
+check "campaign no infinite end" test -z "$(grep '^  campaign at' "$WORK/stdout" | grep -E 'inf|unbounded')"
+# the tip censored in most resamples at 2 mm (1 of 3 converged in 15 s), the adaptive
+# law converged: the interval is a lower bound only, in the console and the summary;
+# a run of some trials only (different starts per controller) says it is unpaired
+"$KEYHOLE" run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/camp_lb" --threads 2 \
+  --set campaign.trials_per_controller=3 --set time.duration=15 >"$WORK/stdout" 2>&1
+check "lower bound exit 0" test $? -eq 0
+check "lower bound line" grep -Eq "^  campaign at 2 mm: tip > 15 s \(censored\) \(1/3\), adaptive .* \(3/3\), tip/adaptive > [0-9.]+ \[>= [0-9.]+\] \(95% paired bootstrap\)$" "$WORK/stdout"
+check "lower bound kind" grep -q '"median_ratio_ci_kind": "lower_bound_only"' "$WORK/camp_lb/summary.json"
+"$KEYHOLE" run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/camp_some" --threads 2 \
+  --set campaign.trials_per_controller=2 --set time.duration=3 --trial tip_00 --trial tip_01 --trial adaptive_01 \
+  >"$WORK/stdout" 2>&1
+check "unpaired exit 0" test $? -eq 0
+check "unpaired said" test "$(grep -c "bootstrap, unpaired: the controllers' starts differ)$" "$WORK/stdout")" -eq 3
+check "unpaired in summary" grep -q '"paired": false' "$WORK/camp_some/summary.json"
 expect_bad "probe_dt" "^--set output.probe_dt=-1:1:[0-9]+: error: output.probe_dt: must be > 0" \
   run "$SRC/scenes/paper/experiment.yaml" --out "$WORK/out" --set output.probe_dt=-1
 

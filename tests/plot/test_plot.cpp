@@ -541,8 +541,13 @@ TEST_F(PlotTest, CampaignPlots) {
     std::snprintf(b, sizeof b, "%.6g", std::round(v * 100) / 100);
     return std::string(b);
   };
-  const std::string hi = ci[1].is_null() ? std::string("unbounded") : two(ci[1].get<double>());
-  EXPECT_NE(cgp.find("(95% CI " + two(ci[0].get<double>()) + " - " + hi + ")"), std::string::npos) << cgp;
+  // a one-sided interval reads as the bound it is, as the summary's kind says
+  const std::string kind = sj.at("median_ratio_ci_kind").get<std::string>();
+  const std::string range = kind == "two_sided"          ? two(ci[0].get<double>()) + " - " + two(ci[1].get<double>())
+                            : kind == "lower_bound_only" ? ">= " + two(ci[0].get<double>())
+                            : kind == "upper_bound_only" ? "<= " + two(ci[1].get<double>())
+                                                         : std::string("undetermined");
+  EXPECT_NE(cgp.find("(95% CI " + range + ")"), std::string::npos) << cgp;
   EXPECT_NE(cgp.find("set arrow 1 from "), std::string::npos);  // the median bars
   EXPECT_NE(cgp.find("set arrow 2 from "), std::string::npos);
   EXPECT_EQ(cgp.find("tip: 0 did not"), std::string::npos);

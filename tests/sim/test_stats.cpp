@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -70,28 +72,42 @@ TEST(MedianRatio, PointEstimateAndBounds) {
   EXPECT_DOUBLE_EQ(*r.value, 3.0);
   EXPECT_EQ(r.level, 0.95);
   EXPECT_EQ(r.resamples, sim::kBootstrapResamples);
+  EXPECT_TRUE(r.paired);
   // the resampled medians are sample values: the ratio lies in [4/3, 8/1]
-  ASSERT_TRUE(r.lo && r.hi);
-  EXPECT_GE(*r.lo, 4.0 / 3.0);
-  EXPECT_LE(*r.hi, 8.0);
-  EXPECT_LE(*r.lo, *r.value);
-  EXPECT_GE(*r.hi, *r.value);
+  ASSERT_TRUE(r.ci && r.ci->two_sided());
+  EXPECT_GE(*r.ci->lo, 4.0 / 3.0);
+  EXPECT_LE(*r.ci->hi, 8.0);
+  EXPECT_LE(*r.ci->lo, *r.value);
+  EXPECT_GE(*r.ci->hi, *r.value);
 
-  // numerator median censored: a lower bound 40 / 2, and an interval unbounded above
+  // numerator median censored: a lower bound 40 / 2, and an interval that is a lower
+  // bound only (finite: the resamples' censored medians bound the ratio from below)
   const auto c = sim::median_ratio(times({1.0}, 2), times({1.0, 2.0, 3.0}), 1);
   EXPECT_FALSE(c.value);
   ASSERT_TRUE(c.lower_bound);
   EXPECT_DOUBLE_EQ(*c.lower_bound, 20.0);
-  ASSERT_TRUE(c.lo);
-  EXPECT_FALSE(c.hi);
-  // denominator median censored: no ratio, no bound
+  ASSERT_TRUE(c.ci && c.ci->lower_bound_only());
+  EXPECT_TRUE(std::isfinite(*c.ci->lo));
+  EXPECT_GE(*c.ci->lo, 1.0 / 3.0);  // no resample gives less than tip's 1 over adaptive's 3
+  // denominator median censored: no ratio, no bound; the interval an upper bound only
   const auto d = sim::median_ratio(times({1.0, 2.0, 3.0}), times({1.0}, 2), 1);
   EXPECT_FALSE(d.value);
   EXPECT_FALSE(d.lower_bound);
-  // empty sample: nothing
-  const auto e = sim::median_ratio({}, times({1.0}), 1);
+  ASSERT_TRUE(d.ci && d.ci->upper_bound_only());
+  EXPECT_LE(*d.ci->hi, 3.0);  // no resample gives more than 3 / 1
+  // both censored in every resample: nothing determined, on either side
+  const auto both = sim::median_ratio(times({}, 3), times({}, 3), 1);
+  ASSERT_TRUE(both.ci);
+  EXPECT_FALSE(both.ci->lo || both.ci->hi);
+  // empty samples: nothing; samples of different sizes have no pairs
+  const auto e = sim::median_ratio({}, {}, 1);
   EXPECT_FALSE(e.value);
-  EXPECT_FALSE(e.lo);
+  EXPECT_FALSE(e.ci);
+  EXPECT_THROW(sim::median_ratio({}, times({1.0}), 1), std::invalid_argument);
+  EXPECT_THROW(sim::median_ratio(times({1.0, 2.0}), times({1.0}), 1), std::invalid_argument);
+  const auto u = sim::median_ratio_unpaired({}, times({1.0}), 1);
+  EXPECT_FALSE(u.paired);
+  EXPECT_FALSE(u.ci);
 }
 
 TEST(MedianRatio, BootstrapIsDeterministicAndShrinksWithN) {
@@ -101,24 +117,56 @@ TEST(MedianRatio, BootstrapIsDeterministicAndShrinksWithN) {
     a.push_back({10.0 + 0.5 * ((i * 7) % 20), false});
     b.push_back({5.0 + 0.25 * ((i * 11) % 20), false});
   }
-  const auto r1 = sim::median_ratio(a, b, 2024), r2 = sim::median_ratio(a, b, 2024);
-  ASSERT_TRUE(r1.lo && r1.hi && r1.value);
-  EXPECT_EQ(*r1.lo, *r2.lo);  // bit-identical for a seed
-  EXPECT_EQ(*r1.hi, *r2.hi);
-  EXPECT_LT(*r1.lo, *r1.value);
-  EXPECT_GT(*r1.hi, *r1.value);
-  const auto other = sim::median_ratio(a, b, 2025);
-  EXPECT_TRUE(*other.lo != *r1.lo || *other.hi != *r1.hi);  // the seed matters
-  // the same distribution sampled 4x as often: the interval narrows (about 1/2)
-  std::vector<Observation> a4, b4;
-  for (int k = 0; k < 4; ++k) {
-    a4.insert(a4.end(), a.begin(), a.end());
-    b4.insert(b4.end(), b.begin(), b.end());
+  for (const bool paired : {true, false}) {
+    SCOPED_TRACE(paired ? "paired" : "unpaired");
+    const auto ratio = [&](const std::vector<Observation>& x, const std::vector<Observation>& y, std::uint64_t seed) {
+      return paired ? sim::median_ratio(x, y, seed) : sim::median_ratio_unpaired(x, y, seed);
+    };
+    const auto r1 = ratio(a, b, 2024), r2 = ratio(a, b, 2024);
+    ASSERT_TRUE(r1.ci && r1.ci->two_sided() && r1.value);
+    EXPECT_EQ(*r1.ci->lo, *r2.ci->lo);  // bit-identical for a seed
+    EXPECT_EQ(*r1.ci->hi, *r2.ci->hi);
+    EXPECT_LT(*r1.ci->lo, *r1.value);
+    EXPECT_GT(*r1.ci->hi, *r1.value);
+    const auto other = ratio(a, b, 2025);
+    EXPECT_TRUE(*other.ci->lo != *r1.ci->lo || *other.ci->hi != *r1.ci->hi);  // the seed matters
+    // the same distribution sampled 4x as often: the interval narrows (about 1/2)
+    std::vector<Observation> a4, b4;
+    for (int k = 0; k < 4; ++k) {
+      a4.insert(a4.end(), a.begin(), a.end());
+      b4.insert(b4.end(), b.begin(), b.end());
+    }
+    const auto r4 = ratio(a4, b4, 2024);
+    EXPECT_LT(*r4.ci->hi - *r4.ci->lo, 0.75 * (*r1.ci->hi - *r1.ci->lo));
+    EXPECT_LE(*r4.ci->lo, *r4.value);
+    EXPECT_GE(*r4.ci->hi, *r4.value);
   }
-  const auto r4 = sim::median_ratio(a4, b4, 2024);
-  EXPECT_LT(*r4.hi - *r4.lo, 0.75 * (*r1.hi - *r1.lo));
-  EXPECT_LE(*r4.lo, *r4.value);
-  EXPECT_GE(*r4.hi, *r4.value);
+}
+
+TEST(MedianRatio, PairedBootstrapSeesThroughTheStartsSpread) {
+  // 20 starts whose times spread over 5 .. 15 s (the start matters far more than the
+  // controller), tip 2x adaptive at each start within +-2 %. Resampled by start, the
+  // ratio of medians stays near 2; resampled independently, each median moves with
+  // the starts it happens to draw and the interval is wide.
+  std::vector<Observation> tip, ad;
+  for (int i = 0; i < 20; ++i) {
+    const double base = 5.0 * (1.0 + 2.0 * ((i * 7) % 20) / 19.0);
+    const double noise = 0.04 * (((i * 13) % 20) / 19.0 - 0.5);
+    ad.push_back({base, false});
+    tip.push_back({2.0 * base * (1.0 + noise), false});
+  }
+  const auto p = sim::median_ratio(tip, ad, 2024), u = sim::median_ratio_unpaired(tip, ad, 2024);
+  ASSERT_TRUE(p.ci && p.ci->two_sided() && u.ci && u.ci->two_sided() && p.value);
+  const double wp = *p.ci->hi - *p.ci->lo, wu = *u.ci->hi - *u.ci->lo;
+  std::printf("tip/adaptive %.4g: paired [%.4g, %.4g] (width %.3g), unpaired [%.4g, %.4g] (width %.3g)\n",
+              *p.value, *p.ci->lo, *p.ci->hi, wp, *u.ci->lo, *u.ci->hi, wu);
+  EXPECT_TRUE(p.paired);
+  EXPECT_FALSE(u.paired);
+  EXPECT_LE(*p.ci->lo, 2.0);
+  EXPECT_GE(*p.ci->hi, 2.0);
+  EXPECT_LT(wp, 0.1);       // within the per-start spread of the ratio (+-2 %)
+  EXPECT_GT(wu, 0.5);       // the starts' spread, which pairing removes
+  EXPECT_LT(wp, wu / 10.0);  // paired: at least 10x narrower here
 }
 
 TEST(Metrics, ConvergenceAtEachThreshold) {
@@ -199,12 +247,16 @@ TEST(CampaignStats, MembershipIsDataAndCensoredTrialsCount) {
   for (const auto& ts : cs.thresholds) {
     ASSERT_TRUE(ts.medians[0].value);
     EXPECT_EQ(*ts.medians[0].value, 3.0);
-    // adaptive: 1, >10, >10: censored median, no ratio, a ratio interval from 0
+    // adaptive: 1, >10, >10: censored median, no ratio, a ratio interval with no
+    // lower end (the denominator's censored resamples bound the ratio from above only)
     EXPECT_FALSE(ts.medians[1].value);
     EXPECT_EQ(*ts.medians[1].lower_bound, 10.0);
     EXPECT_EQ(ts.medians[1].censored, 2);
     ASSERT_TRUE(ts.tip_over_adaptive);
     EXPECT_FALSE(ts.tip_over_adaptive->value);
+    EXPECT_TRUE(ts.tip_over_adaptive->paired);
+    ASSERT_TRUE(ts.tip_over_adaptive->ci);
+    EXPECT_TRUE(ts.tip_over_adaptive->ci->upper_bound_only());
   }
 
   // the summary reports the same: counted, censored, no number for the median
@@ -224,7 +276,131 @@ TEST(CampaignStats, MembershipIsDataAndCensoredTrialsCount) {
   EXPECT_EQ(ad.at("median_censored"), true);
   EXPECT_EQ(ad.at("median_lower_bound_s"), 10.0);
   EXPECT_TRUE(c.at("median_ratio").is_null());
+  EXPECT_EQ(c.at("median_ratio_ci_kind"), "upper_bound_only");
   ASSERT_EQ(c.at("thresholds").size(), 3u);
   EXPECT_EQ(c.at("thresholds")[2].at("threshold_mm"), 2.0);
   EXPECT_EQ(c.at("thresholds")[2].at("controllers").at("tip").at("median_s"), 3.0);
+}
+
+namespace {
+// a campaign of n starts per controller and results with the given convergence times
+// (-1: never converged), by campaign slot
+struct Campaign {
+  Scene s;
+  std::vector<sim::TrialResult> rs;
+};
+Campaign campaign(int n, const std::vector<double>& tip, const std::vector<double>& ad) {
+  Campaign c{default_scene(), {}};
+  c.s.seed = 11;
+  c.s.duration = 40.0;
+  c.s.campaign.enabled = true;
+  c.s.campaign.trials_per_controller = n;
+  expand_campaign(c.s);
+  for (const TrialConfig& t : c.s.trials) {
+    const double tc = (t.campaign->group == 0 ? tip : ad)[static_cast<std::size_t>(t.campaign->index)];
+    sim::TrialResult r;
+    r.name = t.name;
+    r.campaign = t.campaign;
+    r.controller = t.controller.type;
+    r.status = sim::Status::not_converged;
+    if (tc > 0) {
+      r.status = sim::Status::converged;
+      r.metrics.convergence_time = tc;
+      for (auto& x : r.metrics.convergence_at) x = tc;
+    }
+    c.rs.push_back(r);
+  }
+  return c;
+}
+}  // namespace
+
+TEST(CampaignStats, MostlyCensoredTipGivesALowerBoundOnly) {
+  // 14 of 20 tip trials never converge (40 s): the tip median is censored in nearly
+  // every resample, so the ratio's interval has no upper end, and its lower end is the
+  // bound that those resamples give (40 s over adaptive's median), not infinity
+  std::vector<double> tip(20, -1.0), ad;
+  for (int i = 0; i < 6; ++i) tip[static_cast<std::size_t>(3 * i)] = 20.0 + i;
+  for (int i = 0; i < 20; ++i) ad.push_back(10.0 + 0.5 * ((i * 7) % 20));
+  const Campaign c = campaign(20, tip, ad);
+  const auto cs = sim::campaign_stats(c.s, c.rs);
+  const auto& r = cs.thresholds.front().tip_over_adaptive;
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->paired);
+  EXPECT_FALSE(r->value);
+  ASSERT_TRUE(r->lower_bound);
+  ASSERT_TRUE(r->ci);
+  EXPECT_TRUE(r->ci->lower_bound_only());
+  ASSERT_TRUE(r->ci->lo);
+  EXPECT_TRUE(std::isfinite(*r->ci->lo));
+  // a resample's censored median is at least (20 + 40) / 2 (the fastest tip trial and
+  // the bound), the adaptive median at most 19.5 s; uncensored tip medians (at least
+  // 11 of 20 converged trials drawn, p = 0.5 %) fall below the 2.5 % quantile
+  std::printf("tip/adaptive > %.4g, interval [%.4g, -]\n", *r->lower_bound, *r->ci->lo);
+  EXPECT_GE(*r->ci->lo, 30.0 / 19.5);
+  EXPECT_LE(*r->ci->lo, *r->lower_bound);
+
+  // the summary: [lo, null], said to be a lower bound only; no end is ever infinite
+  const std::string text = io::summary_json(c.s, c.rs);
+  EXPECT_EQ(text.find("inf"), std::string::npos);
+  const auto j = nlohmann::json::parse(text).at("campaign");
+  EXPECT_EQ(j.at("ratio_ci").at("paired"), true);
+  EXPECT_TRUE(j.at("median_ratio").is_null());
+  const auto& ci = j.at("median_ratio_ci");
+  ASSERT_EQ(ci.size(), 2u);
+  EXPECT_EQ(ci[0].get<double>(), *r->ci->lo);
+  EXPECT_TRUE(ci[1].is_null());
+  EXPECT_EQ(j.at("median_ratio_ci_kind"), "lower_bound_only");
+  for (const auto& t : j.at("thresholds")) EXPECT_EQ(t.at("median_ratio_ci_kind"), "lower_bound_only");
+
+  // the mirror case: adaptive mostly censored, an upper bound only
+  const Campaign m = campaign(20, ad, tip);
+  const auto rm = sim::campaign_stats(m.s, m.rs).thresholds.front().tip_over_adaptive;
+  ASSERT_TRUE(rm && rm->ci);
+  EXPECT_TRUE(rm->ci->upper_bound_only());
+  const auto jm = nlohmann::json::parse(io::summary_json(m.s, m.rs)).at("campaign");
+  EXPECT_TRUE(jm.at("median_ratio_ci")[0].is_null());
+  EXPECT_EQ(jm.at("median_ratio_ci")[1].get<double>(), *rm->ci->hi);
+  EXPECT_EQ(jm.at("median_ratio_ci_kind"), "upper_bound_only");
+}
+
+TEST(CampaignStats, PairsByStartAndFallsBackWhenStartsDiffer) {
+  std::vector<double> tip, ad;
+  for (int i = 0; i < 8; ++i) {
+    ad.push_back(5.0 + 1.5 * ((i * 3) % 8));
+    tip.push_back(2.0 * ad.back());
+  }
+  Campaign c = campaign(8, tip, ad);
+  // shuffled results: pairs are made by campaign index, not by order
+  std::reverse(c.rs.begin(), c.rs.end());
+  const auto paired = sim::campaign_stats(c.s, c.rs).thresholds.front().tip_over_adaptive;
+  ASSERT_TRUE(paired && paired->ci && paired->value);
+  EXPECT_TRUE(paired->paired);
+  // tip = 2 x adaptive at every start: every paired resample's ratio is exactly 2
+  EXPECT_EQ(*paired->value, 2.0);
+  EXPECT_EQ(*paired->ci->lo, 2.0);
+  EXPECT_EQ(*paired->ci->hi, 2.0);
+  // the same observations in campaign order give the same interval
+  std::vector<Observation> a, b;
+  for (int i = 0; i < 8; ++i) {
+    a.push_back({tip[static_cast<std::size_t>(i)], false});
+    b.push_back({ad[static_cast<std::size_t>(i)], false});
+  }
+  EXPECT_EQ(*sim::median_ratio(a, b, c.s.seed).ci->hi, *paired->ci->hi);
+
+  // one adaptive trial missing (a run of some trials only): no pairs, the documented
+  // fallback resamples each group on its own and says so
+  std::vector<sim::TrialResult> some;
+  for (const auto& r : c.rs)
+    if (!(r.campaign->group == 1 && r.campaign->index == 3)) some.push_back(r);
+  const auto unpaired = sim::campaign_stats(c.s, some).thresholds.front().tip_over_adaptive;
+  ASSERT_TRUE(unpaired && unpaired->ci);
+  EXPECT_FALSE(unpaired->paired);
+  EXPECT_GT(*unpaired->ci->hi - *unpaired->ci->lo, 0.5);  // the starts' spread is back
+  const auto j = nlohmann::json::parse(io::summary_json(c.s, some)).at("campaign");
+  EXPECT_EQ(j.at("ratio_ci").at("paired"), false);
+  // as many trials but different starts: no pairs either
+  std::vector<sim::TrialResult> shifted = c.rs;
+  for (auto& r : shifted)
+    if (r.campaign->group == 1 && r.campaign->index == 3) r.campaign->index = 9;
+  EXPECT_FALSE(sim::campaign_stats(c.s, shifted).thresholds.front().tip_over_adaptive->paired);
 }
