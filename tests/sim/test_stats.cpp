@@ -11,6 +11,7 @@
 #include "scene/scene.hpp"
 #include "sim/metrics.hpp"
 #include "sim/stats.hpp"
+#include "sim/target.hpp"
 
 using namespace keyhole;
 using sim::Observation;
@@ -403,4 +404,31 @@ TEST(CampaignStats, PairsByStartAndFallsBackWhenStartsDiffer) {
   for (auto& r : shifted)
     if (r.campaign->group == 1 && r.campaign->index == 3) r.campaign->index = 9;
   EXPECT_FALSE(sim::campaign_stats(c.s, shifted).thresholds.front().tip_over_adaptive->paired);
+}
+
+TEST(TrackingLag, IsTakenAfterFirstConvergenceAsTheRms) {
+  // A target at v = 0.6 mm/s followed with a steady lag of 0.5 s (0.3 mm behind, inside
+  // the 0.5 mm tolerance), after a start transient: the tip begins 10 mm further back,
+  // which decays with 0.2 s. First within tolerance at 0.2 ln(10 / 0.2) = 0.78 s.
+  const double tol = 0.5e-3, dt = 1e-3, T = 30.0, lag = 0.5, tau = 0.2;
+  const Vec3 v(0.6e-3, 0, 0);
+  sim::TrackingAccumulator acc(tol, T);
+  double ev_all = 0.0, vv_all = 0.0;  // the fit over every sample, transient included
+  for (int k = 0; k <= static_cast<int>(std::lround(T / dt)); ++k) {
+    const double t = k * dt;
+    const Vec3 e = lag * v + Vec3(10e-3 * std::exp(-t / tau), 0, 0);
+    acc.add(t, e, v);
+    ev_all += e.dot(v);
+    vv_all += v.squaredNorm();
+  }
+  const auto r = acc.result();
+  ASSERT_TRUE(r.from && r.mean_lag);
+  EXPECT_NEAR(*r.from, tau * std::log(10e-3 / (tol - lag * v.norm())), 2 * dt);
+  std::printf("mean lag %.5g s after first convergence (%.4g s), %.5g s over every sample\n", *r.mean_lag,
+              *r.from, ev_all / vv_all);
+  EXPECT_NEAR(*r.mean_lag, lag, 0.01 * lag);
+  // with the transient the same fit is off by a fifth: the window is what matters
+  EXPECT_GT(std::abs(ev_all / vv_all - lag), 0.1 * lag);
+  // the RMS over the same window: the steady 0.3 mm, the transient's tail aside
+  EXPECT_NEAR(r.rms_error, lag * v.norm(), 0.02 * lag * v.norm());
 }
