@@ -9,6 +9,7 @@
 #include "orifice/orifice.hpp"
 #include "io/outputs.hpp"
 #include "sim/paper_util.hpp"
+#include "sim/stats.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -92,8 +93,8 @@ TEST(Foam, PivotMovesWithTheLoadWithinTheBand) {
   // slide sideways for free, and the pivot moves ~2 mm instead of the ~17 mm of a
   // shear-free network (docs/orifices.md): it still moves with the load.
   EXPECT_GE(hi - lo, 1 * kMm);
-  EXPECT_GE(lo, -5 * kMm);
-  EXPECT_LE(hi, band + 5 * kMm);
+  EXPECT_GE(lo, 0.0);   // inside the band: the foam, not the shaft's ends, carries it
+  EXPECT_LE(hi, band);
 }
 
 TEST(Rectal, InsertionPointMovesAndJIsFullAndPoseDependent) {
@@ -246,9 +247,12 @@ TEST(PassiveWrist, LowersTheOrificeForceAgainstARigidHolder) {
     return run_file("scenes/orifices/foam.yaml", sets)[0];
   };
   const auto passive = with("passive"), rigid = with("rigid");
-  EXPECT_LT(passive.max_orifice_force, rigid.max_orifice_force);
-  std::printf("max orifice force: passive %.3f N, rigid %.3f N\n", passive.max_orifice_force,
-              rigid.max_orifice_force);
+  std::printf("max orifice force: passive %.3f N, rigid %.3f N (%.2fx)\n", passive.max_orifice_force,
+              rigid.max_orifice_force, rigid.max_orifice_force / passive.max_orifice_force);
+  // the rigid holder levers the shaft against the foam: at least twice the force (most
+  // of the passive wrist's is the probe's own weight, which the foam carries either way)
+  EXPECT_GT(rigid.max_orifice_force, 2.0 * passive.max_orifice_force);
+  EXPECT_EQ(passive.status, sim::Status::converged);
 }
 
 TEST(Experiment, AllTrialsReachTheTargetAndAdaptationIsFaster) {
@@ -270,8 +274,23 @@ TEST(Experiment, AllTrialsReachTheTargetAndAdaptationIsFaster) {
   const double ratio = median(tip) / median(adaptive);
   std::printf("median convergence: tip %.2f s, adaptive %.2f s, ratio %.2f\n", median(tip),
               median(adaptive), ratio);
-  // the paper measured 5x; sound physics gives less here (docs/experiment.md)
+  // the paper measured 5x; sound physics gives less here (docs/experiment.md). That
+  // adaptation is faster must hold beyond the campaign's chance: the paired bootstrap's
+  // lower end over the 20 starts is above 1
+  std::vector<sim::Observation> a(20), b(20);
+  for (const auto& r : rs) {
+    ASSERT_TRUE(r.campaign.has_value()) << r.name;
+    const int i = r.campaign->index;
+    ASSERT_TRUE(i >= 0 && i < 20) << r.name;
+    const sim::Observation o{r.metrics.convergence_time.value_or(s.duration), !r.metrics.convergence_time};
+    (r.controller == ControllerType::tip ? a : b)[static_cast<std::size_t>(i)] = o;
+  }
+  const sim::MedianRatio mr = sim::median_ratio(a, b, s.seed);
+  ASSERT_TRUE(mr.ci && mr.ci->lo) << "no lower end";
+  std::printf("paired 95 %% interval of the ratio: [%.2f, %s]\n", *mr.ci->lo,
+              mr.ci->hi ? std::to_string(*mr.ci->hi).c_str() : "undetermined");
   EXPECT_GT(ratio, 1.05);
+  EXPECT_GT(*mr.ci->lo, 1.0);
 }
 
 TEST(Experiment, OutputsDoNotDependOnTheThreadCount) {
@@ -378,6 +397,7 @@ TEST(Creep, OneElementFollowsTheAnalyticSlsCurve) {
   const double tau_c = m.creep_time * (kc + k) / (kc + r * k);
   const double dt = 1e-3;
   double worst = 0.0;
+  std::vector<double> ts, ys;
   for (int i = 1; i <= 8000; ++i) {
     orifice::step(m, st, sh, dt);
     const double t = i * dt;
@@ -385,11 +405,18 @@ TEST(Creep, OneElementFollowsTheAnalyticSlsCurve) {
     if (t < 10 * m.relaxation_time) continue;  // the node's own fast relaxation
     const double analytic = x_inf - (x_inf - x0) * std::exp(-t / tau_c);
     worst = std::max(worst, std::abs(x - analytic) / (x_inf - x0));
+    if (t > 0.5 && t < 6.0) {
+      ts.push_back(t);
+      ys.push_back(x_inf - x);
+    }
   }
-  std::printf("SLS element: creep time %.3f s (tau_s / r = %.3f s), worst deviation %.2f %% of the creep\n",
-              tau_c, m.creep_time / r, 100 * worst);
+  // the simulated curve's own time constant, against the analytic one
+  const double tau_fit = fit_time_constant(ts, ys);
+  std::printf("SLS element: fitted creep time %.3f s against %.3f s analytic (tau_s / r = %.3f s), worst "
+              "deviation %.2f %% of the creep\n",
+              tau_fit, tau_c, m.creep_time / r, 100 * worst);
   EXPECT_LT(worst, 0.05);
-  EXPECT_NEAR(tau_c, m.creep_time / r, 0.05 * m.creep_time / r);  // nearly a constant load
+  EXPECT_NEAR(tau_fit, tau_c, 0.02 * tau_c);
 }
 
 TEST(Creep, NetworkReactionFollowsTheAnalyticSlsCurve) {
@@ -575,8 +602,13 @@ TEST(Settle, EveryPhysicalSceneIsAtRestAfterSettling) {
     sim::Trial trial(m, s.trials[0]);
     const Vec3 T0 = trial.tip();
     const sim::TrialResult r = trial.finish();
-    const double drift = (r.log.back().T - T0).norm();
-    std::printf("%s: settled in %.3f s, tip drift %.4f mm in 10 s\n", f, r.settle_time, drift * 1e3);
+    // the largest excursion over the hold, not only where it ends: a tip that swings
+    // and comes back has not settled
+    double drift = 0.0;
+    for (const auto& smp : r.log) drift = std::max(drift, (smp.T - T0).norm());
+    std::printf("%s: settled in %.3f s, largest tip drift %.4f mm in 10 s (%.4f mm at the end)\n", f,
+                r.settle_time, drift * 1e3, (r.log.back().T - T0).norm() * 1e3);
+    ASSERT_FALSE(r.log.empty()) << f;
     EXPECT_LT(drift, 0.05 * kMm) << f;
     EXPECT_LE(r.settle_time, s.settle + 1e-9) << f;
   }
