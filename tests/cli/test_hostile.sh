@@ -15,10 +15,13 @@ check() {
   if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
 }
 # AddressSanitizer reserves terabytes of address space and runs several times
-# slower: no ulimit -v there, and a looser clock (the limits are the Release build's)
+# slower: no ulimit -v there, and a looser clock (the limits are the Release build's).
+# The clock only catches work that grows past linear (20000 overrides took 22.8 s when
+# they were quadratic, 0.7 s now on a quiet 2-core VM): it leaves room for a machine
+# loaded by parallel tests and builds
 limit="ulimit -v 1000000;"
-seconds=2
-if ldd "$KEYHOLE" 2>/dev/null | grep -q libasan; then limit=""; seconds=20; fi
+seconds=10
+if ldd "$KEYHOLE" 2>/dev/null | grep -q libasan; then limit=""; seconds=60; fi
 # hostile NAME PATTERN ARGS...: exit 2 in time, first error line matches PATTERN
 hostile() {
   local name="$1" pattern="$2"; shift 2
