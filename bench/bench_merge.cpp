@@ -10,6 +10,7 @@
 
 #include "io/merge.hpp"
 #include "io/record.hpp"
+#include "io/scene_file.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"
 

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "bench_common.hpp"
+#include "io/scene_file.hpp"
 #include "sim/trial.hpp"
 
 namespace py = pybind11;

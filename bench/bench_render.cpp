@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
+#include "plot/scene_frame.hpp"
 #include "render/frame.hpp"
 #include "render/png.hpp"
 #include "render/renderer.hpp"
-#include "render/scene_frame.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"

@@ -21,44 +21,18 @@ endif()
 # built-in meshes; an installed binary finds them through $KEYHOLE_ASSET_DIR
 target_compile_definitions(keyhole_render PRIVATE KEYHOLE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 
-# The scene parser alone (yaml-cpp and Eigen, no render/ or Bullet; the DH kinematics,
-# for the orifice's reach): what the fuzzer links. load_scene's mesh checks live in keyhole_core (scene/render_meshes.cpp).
-add_library(keyhole_scene STATIC
+# The physics alone: the scene as plain data and its defaults (no parser), the robot,
+# the controllers, the orifices and the trials: what it takes to build a
+# sim::WorldModel from an in-memory Scene and run it. Eigen, Bullet and threads only
+# (tests/physics/ checks that nothing else comes with it).
+find_package(Threads REQUIRED)
+add_library(keyhole_physics STATIC
   scene/scene.cpp
   scene/defaults.cpp
-  scene/tree.cpp
-  scene/parse.cpp
   scene/campaign.cpp
-  scene/resolved.cpp
   robot/kinematics.cpp
-)
-target_include_directories(keyhole_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(keyhole_scene PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
-
-# The console's command parser alone (UTF-8 checks from the scene library): fuzzed too.
-add_library(keyhole_console STATIC console/command.cpp)
-target_link_libraries(keyhole_console PUBLIC keyhole_scene)
-target_include_directories(keyhole_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-
-# What keyhole merge reads from a shard folder (run.json, results/*.bin), without the
-# rest of io/: what the merge fuzzer links.
-add_library(keyhole_readers STATIC io/run_record.cpp io/results_file.cpp)
-target_include_directories(keyhole_readers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(keyhole_readers PUBLIC keyhole_scene Eigen3::Eigen PkgConfig::BULLET
-  PRIVATE nlohmann_json::nlohmann_json)
-
-# version, git commit and build type, compiled in; regenerated at every build (the
-# file changes only when they do)
-set(KEYHOLE_VERSION_INFO ${CMAKE_BINARY_DIR}/generated/version_info.cpp)
-add_custom_target(keyhole_version_info
-  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${KEYHOLE_VERSION_INFO}
-          -DVERSION=${PROJECT_VERSION} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
-          -P ${PROJECT_SOURCE_DIR}/cmake/version_info.cmake
-  BYPRODUCTS ${KEYHOLE_VERSION_INFO}
-  COMMENT "keyhole: version info")
-
-add_library(keyhole_core STATIC
-  scene/render_meshes.cpp
+  robot/apollo.cpp
+  robot/export.cpp
   control/controller.cpp
   control/laws.cpp
   control/estimator.cpp
@@ -71,16 +45,60 @@ add_library(keyhole_core STATIC
   orifice/fulcrum.cpp
   orifice/network.cpp
   orifice/band.cpp
-  robot/apollo.cpp
-  robot/export.cpp
   sim/model.cpp
   sim/trial.cpp
   sim/sensor.cpp
   sim/target.cpp
   sim/metrics.cpp
   sim/stats.cpp
-  plot/plot.cpp
   sim/run.cpp
+  sim/units.cpp
+)
+add_library(keyhole::physics ALIAS keyhole_physics)
+target_include_directories(keyhole_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(keyhole_physics PUBLIC Eigen3::Eigen PkgConfig::BULLET PRIVATE Threads::Threads)
+
+# The scene parser (yaml-cpp inside; scene/parse.hpp) on top of the physics' scene
+# data, without render/: what the scene fuzzer links. load_scene, with the mesh
+# checks, is keyhole_core's (io/scene_file.cpp).
+add_library(keyhole_scene STATIC
+  scene/tree.cpp
+  scene/parse.cpp
+  scene/resolved.cpp
+)
+target_link_libraries(keyhole_scene PUBLIC keyhole_physics PRIVATE yaml-cpp)
+
+# The console's command parser alone (UTF-8 checks from the scene library): fuzzed too.
+add_library(keyhole_console STATIC console/command.cpp)
+target_link_libraries(keyhole_console PUBLIC keyhole_scene)
+target_include_directories(keyhole_console PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# What keyhole merge reads from a shard folder (run.json, results/*.bin), without the
+# rest of io/: what the merge fuzzer links.
+add_library(keyhole_readers STATIC io/run_record.cpp io/results_file.cpp)
+target_include_directories(keyhole_readers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(keyhole_readers PUBLIC keyhole_scene keyhole_physics
+  PRIVATE nlohmann_json::nlohmann_json)
+
+# version, git commit and build type, compiled in; regenerated at every build (the
+# file changes only when they do)
+set(KEYHOLE_VERSION_INFO ${CMAKE_BINARY_DIR}/generated/version_info.cpp)
+add_custom_target(keyhole_version_info
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${KEYHOLE_VERSION_INFO}
+          -DVERSION=${PROJECT_VERSION} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+          -P ${PROJECT_SOURCE_DIR}/cmake/version_info.cmake
+  BYPRODUCTS ${KEYHOLE_VERSION_INFO}
+  COMMENT "keyhole: version info")
+
+# The output folder (io/), plots (plot/), frames from trials (plot/scene_frame.cpp)
+# and load_scene with the renderer's mesh checks (io/scene_file.cpp): the layers
+# above the physics, the parser and the renderer.
+add_library(keyhole_core STATIC
+  io/scene_file.cpp
+  plot/plot.cpp
+  plot/sweep_plot.cpp
+  plot/tracking_plot.cpp
+  plot/scene_frame.cpp
   io/outputs.cpp
   io/execute.cpp
   io/output_dir.cpp
@@ -89,11 +107,7 @@ add_library(keyhole_core STATIC
   io/record.cpp
   io/merge.cpp
   io/sweep.cpp
-  plot/sweep_plot.cpp
-  plot/tracking_plot.cpp
-  sim/units.cpp
   ${KEYHOLE_VERSION_INFO}
-  render/scene_frame.cpp
 )
 # the network's kernels take square roots of sums of squares only: without errno the
 # compiler can vectorise them (see lengths_and_reciprocals in network.cpp); and never
@@ -110,8 +124,8 @@ list(TRANSFORM KEYHOLE_NETWORK_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 set(KEYHOLE_NETWORK_SOURCES ${KEYHOLE_NETWORK_SOURCES} PARENT_SCOPE)
 set(KEYHOLE_NETWORK_OPTIONS ${KEYHOLE_NETWORK_OPTIONS} PARENT_SCOPE)
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(keyhole_core PUBLIC keyhole_scene keyhole_readers Eigen3::Eigen PkgConfig::BULLET keyhole_render
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CRYPTO)
+target_link_libraries(keyhole_core PUBLIC keyhole_physics keyhole_scene keyhole_readers keyhole_render
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::CRYPTO)
 add_dependencies(keyhole_core keyhole_version_info)
 
 # The console's session (one trial driven by the command language) and its stdin
@@ -123,7 +137,6 @@ target_link_libraries(keyhole_session PUBLIC keyhole_core keyhole_console nlohma
 # `keyhole serve`: the session behind HTTP + WebSocket (Boost.Beast, header-only),
 # serving the page in web/
 find_package(Boost 1.74 REQUIRED)
-find_package(Threads REQUIRED)
 # A page's message parsed apart from the server (no Beast, no session): fuzzed too.
 add_library(keyhole_serve_message STATIC serve/message.cpp)
 target_link_libraries(keyhole_serve_message PUBLIC keyhole_console nlohmann_json::nlohmann_json)

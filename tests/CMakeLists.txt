@@ -15,6 +15,33 @@ keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp sim/test_log.cpp sim
 keyhole_test(test_stats sim/test_stats.cpp)
 keyhole_test(test_plot plot/test_plot.cpp)
 
+# keyhole_physics alone: examples/physics_only.cpp links nothing else; the test runs
+# it (the convergence time keyhole run gives scenes/examples/minimal.yaml) and checks
+# with ldd and the library's link closure, read here, that no parser, renderer or
+# output library comes with it.
+add_executable(physics_only ${PROJECT_SOURCE_DIR}/examples/physics_only.cpp)
+target_link_libraries(physics_only PRIVATE keyhole::physics)
+set(_closure "")
+set(_todo keyhole_physics)
+while(_todo)
+  list(POP_FRONT _todo _item)
+  string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" _item "${_item}")
+  if(_item IN_LIST _closure)
+    continue()
+  endif()
+  list(APPEND _closure "${_item}")
+  if(TARGET "${_item}")
+    get_target_property(_libs "${_item}" INTERFACE_LINK_LIBRARIES)
+    if(_libs)
+      list(APPEND _todo ${_libs})
+    endif()
+  endif()
+endwhile()
+list(JOIN _closure "|" _closure)
+add_test(NAME physics.only
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/physics/test_physics_only.sh $<TARGET_FILE:physics_only>
+          "move_x: convergence_time 5.017000 s" "${_closure}")
+
 add_test(NAME cli.end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 
@@ -36,7 +63,7 @@ target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # The network's AVX2 and baseline clones give the same bits: a short foam run by the
 # network as shipped and by a second build of its two sources with -DKEYHOLE_NO_CLONES
-# (their objects come first on the link line, so keyhole_core's are not pulled in);
+# (their objects come first on the link line, so keyhole_physics's are not pulled in);
 # the driver is compiled once for both.
 add_library(orifice_trial_main OBJECT orifice/trial_driver.cpp)
 target_link_libraries(orifice_trial_main PRIVATE keyhole_core)

@@ -13,8 +13,8 @@
 #include <stdexcept>
 
 #include "io/outputs.hpp"
+#include "plot/scene_frame.hpp"
 #include "render/renderer.hpp"
-#include "render/scene_frame.hpp"
 #include "render/snapshot.hpp"
 
 namespace keyhole::console {

@@ -11,6 +11,7 @@
 #include "io/output_dir.hpp"
 #include "io/outputs.hpp"
 #include "io/record.hpp"
+#include "io/scene_file.hpp"
 #include "io/sweep.hpp"
 #include "render/renderer.hpp"
 #include "render/video.hpp"

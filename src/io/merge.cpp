@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "io/record.hpp"
+#include "io/scene_file.hpp"
 #include "render/renderer.hpp"
 #include "io/results_file.hpp"
 #include "io/sha256.hpp"

@@ -14,8 +14,8 @@
 
 #include "io/tracking_json.hpp"
 #include "plot/plot.hpp"
+#include "plot/scene_frame.hpp"
 #include "render/renderer.hpp"
-#include "render/scene_frame.hpp"
 #include "sim/model.hpp"
 #include "sim/stats.hpp"
 

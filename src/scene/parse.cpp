@@ -21,7 +21,7 @@
 
 #include "control/linalg.hpp"
 #include "robot/kinematics.hpp"
-#include "scene/scene.hpp"
+#include "scene/parse.hpp"
 #include "scene/tree.hpp"
 
 namespace keyhole {

@@ -8,7 +8,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "scene/scene.hpp"
+#include "scene/parse.hpp"
 
 namespace keyhole {
 namespace {

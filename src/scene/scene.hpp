@@ -442,45 +442,7 @@ Scene default_scene();
 // Appends the campaign's generated trials (names <controller>_<index>).
 void expand_campaign(Scene& s);
 
-// Reads, overrides and validates a scene. `overrides` are `PATH=VALUE` strings
-// applied before validation. Throws SceneError with every problem found.
-// The render meshes are resolved and loaded (built in keyhole_core, with render/).
-Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
-
-// Same, from text already in memory (`file` names it in messages).
-Scene parse_scene(const std::string& text, const std::string& file,
-                  const std::vector<std::string>& overrides = {});
-
-// How validation finds and checks render meshes; load_scene and parse_scene use the
-// renderer's. Kept abstract so the scene library needs no renderer.
-class MeshCheck {
- public:
-  virtual ~MeshCheck() = default;
-  virtual std::string builtin_link(int link) const = 0;  // 1..6
-  virtual std::string builtin_instrument() const = 0;
-  virtual std::string builtin_orifice(OrificeType type) const = 0;  // "" for none
-  virtual void load(const std::string& file) const = 0;  // throws std::exception why not
-  // the mesh's bounding box in its own coordinates (m); empty when unknown
-  virtual Eigen::AlignedBox3d bounds(const std::string& file) const {
-    (void)file;
-    return {};
-  }
-};
-
-// parse_scene with the mesh checks given; nullptr skips them (the scene's mesh paths
-// stay as written, built-in ones unset): for the fuzzer and parse-only tools.
-Scene parse_scene(const std::string& text, const std::string& file,
-                  const std::vector<std::string>& overrides, const MeshCheck* meshes);
-
 // The file's text, at most kMaxSceneBytes; SceneError when unreadable or larger.
 std::string read_scene_file(const std::string& path);
-
-// The whole scene as YAML (scene.resolved.yaml): every key, defaults included, the
-// name explicit, the scene's own mesh paths absolute (those equal to `builtins`' are
-// left out, so they stay built-in). Reading it back gives the same Scene: the same
-// values, the same trials (a campaign's generated again from the seed).
-std::string resolved_yaml(const Scene& scene, const MeshCheck* builtins = nullptr);
-// resolved_yaml with the renderer's built-in meshes (in keyhole_core, with render/).
-std::string resolved_yaml_render(const Scene& scene);
 
 }  // namespace keyhole

@@ -9,8 +9,8 @@
 #include <numbers>
 
 #include "orifice/orifice.hpp"
+#include "plot/scene_frame.hpp"
 #include "render/mesh.hpp"
-#include "render/scene_frame.hpp"
 
 namespace keyhole::serve {
 

@@ -34,9 +34,6 @@ rank = {f: i for i, layer in enumerate(LAYERS) for f in layer}
 KNOWN = {
     ("scene", "control"): {"scene/scene.hpp", "scene/parse.cpp"},
     ("scene", "robot"): {"scene/parse.cpp"},
-    ("scene", "render"): {"scene/render_meshes.cpp"},
-    ("render", "sim"): {"render/scene_frame.hpp"},
-    ("render", "robot"): {"render/scene_frame.cpp"},
     ("plot", "io"): {"plot/sweep_plot.hpp", "plot/tracking_plot.hpp"},
 }
 

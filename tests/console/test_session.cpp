@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "console/session.hpp"
+#include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 

@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "scene/scene.hpp"
+#include "scene/parse.hpp"
 
 namespace {
 

@@ -8,6 +8,7 @@
 
 #include "io/outputs.hpp"
 #include "io/results_file.hpp"
+#include "io/scene_file.hpp"
 #include "io/sha256.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "io/scene_file.hpp"
 #include "orifice/orifice.hpp"
 #include "io/outputs.hpp"
 #include "sim/paper_util.hpp"

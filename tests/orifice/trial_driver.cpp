@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "io/execute.hpp"
+#include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 
 int main(int argc, char** argv) {

@@ -11,8 +11,9 @@
 #include <unistd.h>
 #include <string>
 
+#include "io/scene_file.hpp"
+#include "plot/scene_frame.hpp"
 #include "render/renderer.hpp"
-#include "render/scene_frame.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"

@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/scene_file.hpp"
 #include "robot/apollo.hpp"
 #include "robot/export.hpp"
 #include "robot/kinematics.hpp"

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 

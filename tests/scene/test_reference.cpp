@@ -19,6 +19,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 #include "scene/tree.hpp"
 

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 
 namespace keyhole {

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <string>
 
+#include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 #include "serve/view.hpp"
 #include "sim/model.hpp"

@@ -11,9 +11,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "io/scene_file.hpp"
 #include "orifice/orifice.hpp"
+#include "plot/scene_frame.hpp"
 #include "render/mesh.hpp"
-#include "render/scene_frame.hpp"
 #include "robot/kinematics.hpp"
 #include "scene/scene.hpp"
 #include "serve/view.hpp"

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"

@@ -7,6 +7,7 @@
 
 #include "control/laws.hpp"
 #include "control/linalg.hpp"
+#include "io/scene_file.hpp"
 #include "paper_util.hpp"
 #include "io/execute.hpp"
 #include "sim/trial.hpp"

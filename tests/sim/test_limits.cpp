@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "io/scene_file.hpp"
 #include "paper_util.hpp"
 #include "sim/trial.hpp"
 

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "io/outputs.hpp"
+#include "io/scene_file.hpp"
 #include "paper_util.hpp"
 
 namespace keyhole::testing {

@@ -6,6 +6,7 @@
 
 #include <cstdio>
 
+#include "io/scene_file.hpp"
 #include "sim/target.hpp"
 #include "sim/trial.hpp"
 

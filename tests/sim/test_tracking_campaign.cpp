@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/outputs.hpp"
+#include "io/scene_file.hpp"
 #include "io/sweep.hpp"
 #include "loop_theory.hpp"
 #include "plot/plot.hpp"

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "io/outputs.hpp"
+#include "io/scene_file.hpp"
 #include "paper_util.hpp"
 #include "sim/metrics.hpp"
 

@@ -1,4 +1,4 @@
-#include "render/scene_frame.hpp"
+#include "plot/scene_frame.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,6 +1,6 @@
-// From a trial's captured state to what the renderer draws (frame.hpp), and the
-// snapshots of a run. Built into keyhole_core: it needs the robot's
-// kinematics and the orifice model, and no GL.
+// From a trial's captured state to what the renderer draws (render/frame.hpp), and
+// the snapshots of a run. Above both sim/ and render/, so it lives here, in
+// keyhole_core, not in keyhole_render (which stays free of the physics).
 #pragma once
 
 #include <array>

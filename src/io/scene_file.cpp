@@ -1,8 +1,9 @@
 // Scene loading with the renderer's mesh checks: kept out of the scene library so
 // that it (and the parser fuzzer) links without render/.
+#include "io/scene_file.hpp"
+
 #include "render/assets.hpp"
 #include "render/mesh.hpp"
-#include "scene/scene.hpp"
 
 namespace keyhole {
 namespace {
