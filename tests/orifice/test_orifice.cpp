@@ -278,15 +278,12 @@ TEST(Experiment, AllTrialsReachTheTargetAndAdaptationIsFaster) {
   // the paper measured 5x; sound physics gives less here (docs/experiment.md). That
   // adaptation is faster must hold beyond the campaign's chance: the paired bootstrap's
   // lower end over the 20 starts is above 1
-  std::vector<sim::Observation> a(20), b(20);
-  for (const auto& r : rs) {
-    ASSERT_TRUE(r.campaign.has_value()) << r.name;
-    const int i = r.campaign->index;
-    ASSERT_TRUE(i >= 0 && i < 20) << r.name;
-    const sim::Observation o{r.metrics.convergence_time.value_or(s.duration), !r.metrics.convergence_time};
-    (r.controller == ControllerType::tip ? a : b)[static_cast<std::size_t>(i)] = o;
-  }
-  const sim::MedianRatio mr = sim::median_ratio(a, b, s.seed);
+  // the statistics the summary reports (paired by start, the scene's seed)
+  const sim::CampaignStats cs = sim::campaign_stats(s, rs);
+  ASSERT_FALSE(cs.thresholds.empty());
+  ASSERT_TRUE(cs.thresholds[0].tip_over_adaptive);
+  const sim::MedianRatio& mr = *cs.thresholds[0].tip_over_adaptive;
+  EXPECT_TRUE(mr.paired);
   ASSERT_TRUE(mr.ci && mr.ci->lo) << "no lower end";
   std::printf("paired 95 %% interval of the ratio: [%.2f, %s]\n", *mr.ci->lo,
               mr.ci->hi ? std::to_string(*mr.ci->hi).c_str() : "undetermined");
