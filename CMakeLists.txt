@@ -64,7 +64,21 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 # the static libraries also go into the Python extension (a shared object)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
+include(GNUInstallDirs)
 add_subdirectory(src)
+
+# find_package(keyhole): the physics library, its headers and this package's config
+# (`cmake --install build --component dev --prefix PREFIX`; examples/physics_only
+# builds against it, tests/install/ checks that)
+include(CMakePackageConfigHelpers)
+set(KEYHOLE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/keyhole)
+install(EXPORT keyholeTargets NAMESPACE keyhole:: DESTINATION ${KEYHOLE_CMAKE_DIR} COMPONENT dev)
+configure_package_config_file(cmake/keyholeConfig.cmake.in ${PROJECT_BINARY_DIR}/keyholeConfig.cmake
+                              INSTALL_DESTINATION ${KEYHOLE_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/keyholeConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/keyholeConfig.cmake ${PROJECT_BINARY_DIR}/keyholeConfigVersion.cmake
+        DESTINATION ${KEYHOLE_CMAKE_DIR} COMPONENT dev)
 option(KEYHOLE_PYTHON_PACKAGE "Build the Python package when pybind11 and Python are found" ON)
 set(KEYHOLE_HAVE_PYTHON OFF)
 if(KEYHOLE_PYTHON_PACKAGE AND NOT KEYHOLE_FUZZ)

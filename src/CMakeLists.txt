@@ -55,8 +55,19 @@ add_library(keyhole_physics STATIC
   sim/units.cpp
 )
 add_library(keyhole::physics ALIAS keyhole_physics)
-target_include_directories(keyhole_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(keyhole_physics PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/keyhole>)
 target_link_libraries(keyhole_physics PUBLIC Eigen3::Eigen PkgConfig::BULLET PRIVATE Threads::Threads)
+# installed as keyhole::physics (find_package(keyhole); cmake/keyholeConfig.cmake.in)
+set_target_properties(keyhole_physics PROPERTIES EXPORT_NAME physics)
+install(TARGETS keyhole_physics EXPORT keyholeTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        COMPONENT dev)
+# its headers: the layers it is built from, as the sources include them
+# ("sim/trial.hpp"); the parser's headers stay out (they are keyhole_scene's)
+foreach(layer core robot control orifice sim scene)
+  install(DIRECTORY ${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/keyhole COMPONENT dev
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def" PATTERN "parse.hpp" EXCLUDE PATTERN "tree.hpp" EXCLUDE)
+endforeach()
 
 # The scene parser (yaml-cpp inside; scene/parse.hpp) on top of the physics' scene
 # data, without render/: what the scene fuzzer links. load_scene, with the mesh

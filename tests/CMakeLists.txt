@@ -15,11 +15,11 @@ keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp sim/test_log.cpp sim
 keyhole_test(test_stats sim/test_stats.cpp)
 keyhole_test(test_plot plot/test_plot.cpp)
 
-# keyhole_physics alone: examples/physics_only.cpp links nothing else; the test runs
+# keyhole_physics alone: examples/physics_only/physics_only.cpp links nothing else; the test runs
 # it (the convergence time keyhole run gives scenes/examples/minimal.yaml) and checks
 # with ldd and the library's link closure, read here, that no parser, renderer or
 # output library comes with it.
-add_executable(physics_only ${PROJECT_SOURCE_DIR}/examples/physics_only.cpp)
+add_executable(physics_only ${PROJECT_SOURCE_DIR}/examples/physics_only/physics_only.cpp)
 target_link_libraries(physics_only PRIVATE keyhole::physics)
 set(_closure "")
 set(_todo keyhole_physics)
@@ -41,6 +41,14 @@ list(JOIN _closure "|" _closure)
 add_test(NAME physics.only
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/physics/test_physics_only.sh $<TARGET_FILE:physics_only>
           "move_x: convergence_time 5.017000 s" "${_closure}")
+
+# find_package(keyhole) from an installed tree (the Release pass: a consumer of the
+# sanitized build would need the sanitizers' flags too)
+if(NOT KEYHOLE_SANITIZE)
+  add_test(NAME install.find_package
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/test_find_package.sh ${PROJECT_BINARY_DIR}
+            ${PROJECT_SOURCE_DIR} "move_x: convergence_time 5.017000 s" ${CMAKE_CXX_COMPILER})
+endif()
 
 add_test(NAME cli.end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
