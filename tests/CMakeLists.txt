@@ -50,6 +50,12 @@ if(NOT KEYHOLE_SANITIZE)
             ${PROJECT_SOURCE_DIR} "move_x: convergence_time 5.017000 s" ${CMAKE_CXX_COMPILER})
 endif()
 
+# every output of five shipped scenes byte-identical to tests/golden/outputs.sha256:
+# what a refactoring must keep (scripts/check_outputs.sh --update after a change of
+# results that is meant)
+add_test(NAME outputs.identical
+  COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+
 add_test(NAME cli.end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 
