@@ -79,6 +79,22 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/keyholeConfigVersion.cmak
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/keyholeConfig.cmake ${PROJECT_BINARY_DIR}/keyholeConfigVersion.cmake
         DESTINATION ${KEYHOLE_CMAKE_DIR} COMPONENT dev)
+# and for pkg-config: `pkg-config --cflags --libs keyhole-physics`
+# (relocatable: the prefix found from the .pc file's own folder)
+file(RELATIVE_PATH KEYHOLE_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+configure_file(cmake/keyhole-physics.pc.in ${PROJECT_BINARY_DIR}/keyhole-physics.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/keyhole-physics.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT dev)
+
+# What an installed keyhole reads (render::data_dir finds share/keyhole from the
+# program's or the Python module's place): the meshes, the page, the shipped scenes;
+# the documentation beside them
+install(DIRECTORY assets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/keyhole/assets COMPONENT runtime
+        PATTERN "__pycache__" EXCLUDE PATTERN "*.pyc" EXCLUDE)
+install(DIRECTORY web/ DESTINATION ${CMAKE_INSTALL_DATADIR}/keyhole/web COMPONENT runtime)
+install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/keyhole/scenes COMPONENT runtime)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs COMPONENT runtime)
+
 option(KEYHOLE_PYTHON_PACKAGE "Build the Python package when pybind11 and Python are found" ON)
 set(KEYHOLE_HAVE_PYTHON OFF)
 if(KEYHOLE_PYTHON_PACKAGE AND NOT KEYHOLE_FUZZ)
@@ -102,3 +118,30 @@ if(KEYHOLE_BENCH)
     message(STATUS "Google Benchmark not found: keyhole_bench is not built")
   endif()
 endif()
+
+# The Debian package (`cmake --build build --target package`: build/keyhole_VERSION_amd64.deb):
+# everything above, installed under /usr; the shared libraries' packages found by
+# dpkg-shlibdeps, the programs keyhole runs (gnuplot, ffmpeg), the Mesa drivers that
+# its off-screen rendering needs, numpy and three.js named here. scripts/test_deb.sh
+# installs it with apt-get, uses it and removes it (the Release pass of the tests).
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME keyhole)
+set(CPACK_PACKAGE_VENDOR "keyhole")
+set(CPACK_PACKAGE_CONTACT "keyhole developers <keyhole@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Simulator of robotic keyhole surgery: a free-wrist robot, its controllers and the orifice's tissue")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS
+    "python3-numpy, gnuplot-nox | gnuplot, ffmpeg, libegl-mesa0, libgl1-mesa-dri, libjs-three")
+if(KEYHOLE_HAVE_PYTHON)
+  # the Python module is built for one interpreter version (its ABI tag)
+  math(EXPR _next "${KEYHOLE_PYTHON_ABI_MINOR} + 1")
+  string(PREPEND CPACK_DEBIAN_PACKAGE_DEPENDS
+         "python3 (>= ${KEYHOLE_PYTHON_ABI}~), python3 (<< ${KEYHOLE_PYTHON_ABI_MAJOR}.${_next}), ")
+else()
+  string(PREPEND CPACK_DEBIAN_PACKAGE_DEPENDS "python3, ")
+endif()
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "libbullet-dev, libeigen3-dev")
+include(CPack)

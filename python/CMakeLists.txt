@@ -14,6 +14,10 @@ if(NOT Python_FOUND OR NOT pybind11_FOUND)
 endif()
 set(KEYHOLE_HAVE_PYTHON ON PARENT_SCOPE)
 set(KEYHOLE_PYTHON_EXE ${Python_EXECUTABLE} PARENT_SCOPE)
+# the interpreter's version the extension is built for (the .deb depends on it)
+set(KEYHOLE_PYTHON_ABI ${Python_VERSION_MAJOR}.${Python_VERSION_MINOR} PARENT_SCOPE)
+set(KEYHOLE_PYTHON_ABI_MAJOR ${Python_VERSION_MAJOR} PARENT_SCOPE)
+set(KEYHOLE_PYTHON_ABI_MINOR ${Python_VERSION_MINOR} PARENT_SCOPE)
 message(STATUS "keyhole: Python package for ${Python_EXECUTABLE} (${Python_VERSION}), pybind11 ${pybind11_VERSION}")
 
 set(KEYHOLE_PY_DIR ${CMAKE_BINARY_DIR}/python/keyhole)
@@ -25,3 +29,11 @@ target_link_libraries(keyhole_python PRIVATE keyhole_core)
 foreach(f __init__.py env.py)
   configure_file(keyhole/${f} ${KEYHOLE_PY_DIR}/${f} COPYONLY)
 endforeach()
+
+# installed into Debian's python3 (its dist-packages under the prefix: /usr/lib/python3/
+# dist-packages for the .deb), importable without PYTHONPATH
+set(KEYHOLE_PYTHON_INSTALL_DIR "lib/python3/dist-packages" CACHE STRING
+    "Where the Python package is installed, relative to the prefix")
+install(TARGETS keyhole_python LIBRARY DESTINATION ${KEYHOLE_PYTHON_INSTALL_DIR}/keyhole COMPONENT runtime)
+install(FILES keyhole/__init__.py keyhole/env.py DESTINATION ${KEYHOLE_PYTHON_INSTALL_DIR}/keyhole
+        COMPONENT runtime)

@@ -158,6 +158,7 @@ target_compile_definitions(keyhole_serve PRIVATE KEYHOLE_WEB_DIR="${PROJECT_SOUR
 
 add_executable(keyhole cli/main.cpp cli/interactive.cpp)
 target_link_libraries(keyhole PRIVATE keyhole_core keyhole_session keyhole_serve CLI11::CLI11 nlohmann_json::nlohmann_json)
+install(TARGETS keyhole RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
 # The drawing data of `keyhole serve`'s page: the snapshot's frame as JSON.
 add_library(keyhole_view STATIC serve/view.cpp)

@@ -35,6 +35,7 @@
 #include "io/scene_file.hpp"
 #include "io/sweep.hpp"
 #include "plot/scene_frame.hpp"
+#include "render/assets.hpp"
 #include "render/renderer.hpp"
 #include "render/snapshot.hpp"
 #include "render/video.hpp"
@@ -520,7 +521,9 @@ CLI::Validator positive_finite() {
 int main(int argc, char** argv) {
   CLI::App app{"keyhole: a simulator for robotic keyhole surgery through an orifice of unknown behaviour"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", io::version_line(), "print the version and git commit, then exit");
+  // the meshes' folder too: an installed keyhole reads its share/keyhole
+  app.set_version_flag("--version", io::version_line() + "\nmeshes: " + render::asset_dir(),
+                       "print the version, the git commit and the meshes' folder, then exit");
   std::string scene_path, out_dir;
   std::vector<std::string> sets;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -609,7 +612,7 @@ int main(int argc, char** argv) {
   srv->add_option("--host", serve_opt.host, "IP address to listen on (anything but loopback warns)")->capture_default_str();
   srv->add_option("--speed", serve_opt.speed, "real-time factor, 0.01 to 100")->capture_default_str();
   srv->add_option("--rate", serve_opt.rate_hz, "state messages per second, 30 to 60")->capture_default_str();
-  srv->add_option("--web-dir", serve_opt.web_dir, "the page's files (default: the source tree's web/)");
+  srv->add_option("--web-dir", serve_opt.web_dir, "the page's files (default: an installed keyhole's share/keyhole/web, else the source tree's web/)");
   srv->add_option("--latency-log", serve_opt.latency_log, "write the state-to-screen latency figures here at exit (JSON)");
 
   try {

@@ -6,8 +6,16 @@
 
 namespace keyhole::render {
 
-// $KEYHOLE_ASSET_DIR when set and non-empty (an installed binary), else the
-// repository's assets/ folder this build was configured from.
+// keyhole's data folder `what` ("assets", "web"): an installed keyhole's
+// share/keyhole/<what> when the code runs from an installed tree (the program or
+// library holding this function lies below a prefix with that folder: /usr/bin/keyhole
+// and /usr/lib/python3/dist-packages/keyhole/_keyhole*.so both find
+// /usr/share/keyhole), else `source_fallback`, the repository's folder this build was
+// configured from. Looked up once per folder and process.
+std::string data_dir(const std::string& what, const std::string& source_fallback);
+
+// $KEYHOLE_ASSET_DIR when set and non-empty, else data_dir("assets", the repository's
+// assets/ folder this build was configured from).
 std::string asset_dir();
 
 // assets/apollo/link<i>.obj, i = 1..6 (DH frame i).

@@ -33,6 +33,7 @@
 #include <nlohmann/json.hpp>
 
 #include "console/session.hpp"
+#include "render/assets.hpp"
 #include "console/stdin.hpp"
 #include "serve/message.hpp"
 #include "serve/view.hpp"
@@ -540,7 +541,7 @@ void HttpSession::respond(http::response<http::string_body>&& r) {
 
 Server::Server(const std::shared_ptr<const sim::WorldModel>& model, const ServeOptions& o, std::ostream& out)
     : model_(model), opt_(o), out_(out), token_(make_token()),
-      web_dir_(o.web_dir.empty() ? std::string(KEYHOLE_WEB_DIR) : o.web_dir), three_dir_(o.three_dir),
+      web_dir_(o.web_dir.empty() ? render::data_dir("web", KEYHOLE_WEB_DIR) : o.web_dir), three_dir_(o.three_dir),
       session_(model, o.trial, false) {
   session_.set_speed(o.speed);
 }

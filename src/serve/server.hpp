@@ -19,7 +19,7 @@ struct ServeOptions {
   std::string trial;               // "" : the scene's start pose
   double speed = 1.0;              // real-time factor, [0.01, 100]
   double rate_hz = 30.0;           // state messages per second, [30, 60]
-  std::string web_dir;             // the page's files ("" : the source tree's web/)
+  std::string web_dir;             // the page's files ("": render::data_dir("web", ...))
   std::string three_dir = "/usr/share/javascript/three";  // Debian's libjs-three
   std::string latency_log;         // "" : none; else the state-to-screen figures, written at exit
   int stdin_fd = 0;                // the console's input (-1: none)
