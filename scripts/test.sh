@@ -20,6 +20,8 @@ python_tests_ran() {
 python_tests_ran build
 # the Debian package, installed with apt-get, used from outside the clone, removed
 ./scripts/test_deb.sh build
+# pip install . into a venv of Debian's python3, offline
+./scripts/test_pip.sh
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DKEYHOLE_SANITIZE=ON -DKEYHOLE_BENCH=OFF \
   -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g"
 cmake --build build-asan -j "$jobs"

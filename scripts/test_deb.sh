@@ -70,12 +70,13 @@ out=$(env -u PYTHONPATH /usr/bin/python3 -c '
 import keyhole
 s = keyhole.load_scene("/usr/share/keyhole/scenes/examples/minimal.yaml")
 r = keyhole.run(s)
-print(keyhole.__file__, "%.3f" % r.trials[0].summary["convergence_time_s"])' 2>&1) || fail "import keyhole: $out"
+print(keyhole.__file__, keyhole.asset_dir(), "%.3f" % r.trials[0].summary["convergence_time_s"])' 2>&1) ||
+  fail "import keyhole: $out"
 case $out in
-  "/usr/lib/python3/dist-packages/keyhole/__init__.py 5.017") ;;
+  "/usr/lib/python3/dist-packages/keyhole/__init__.py /usr/share/keyhole/assets 5.017") ;;
   *) fail "the installed Python package: $out" ;;
 esac
-echo "ok: /usr/bin/python3 imports keyhole from /usr/lib/python3/dist-packages and runs minimal.yaml (5.017 s)"
+echo "ok: /usr/bin/python3 imports keyhole from /usr/lib/python3/dist-packages, reads /usr/share/keyhole/assets and runs minimal.yaml (5.017 s)"
 
 cmake -S "$src/examples/physics_only" -B example -DCMAKE_BUILD_TYPE=Release >configure.log 2>&1 ||
   { cat configure.log; fail "configuring examples/physics_only against /usr"; }

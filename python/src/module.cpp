@@ -24,6 +24,7 @@
 #include "io/outputs.hpp"
 #include "io/scene_file.hpp"
 #include "plot/scene_frame.hpp"
+#include "render/assets.hpp"
 #include "render/renderer.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
@@ -661,6 +662,8 @@ raises KeyboardInterrupt within about 50 ms, the trial stopped at a step boundar
       .def_property_readonly("t", &PyTrial::time);
 
   m.def("run", &run, py::arg("scene"), py::arg("out") = py::none(), py::arg("threads") = py::none());
+  // where the built-in meshes are read from: an installed package's share/keyhole
+  m.def("asset_dir", &render::asset_dir);
   m.def("controllers", [] {
     std::vector<std::string> n;
     for (const control::Law& l : control::laws()) n.push_back(l.name);
