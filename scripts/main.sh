@@ -17,3 +17,14 @@ for scene in scenes/paper/fig07.yaml scenes/paper/fig08.yaml scenes/paper/fig09.
              scenes/orifices/fulcrum.yaml scenes/orifices/foam.yaml scenes/orifices/rectal.yaml; do
   ./build/src/keyhole run "$scene"
 done
+# where everything is, and how to go on
+root=$(pwd)
+echo
+echo "keyhole: the binary is $root/build/src/keyhole; put it on PATH with"
+echo "  export PATH=\"$root/build/src:\$PATH\""
+if [ -d build/python/keyhole ]; then
+  echo "keyhole: the Python package is $root/build/python/keyhole, for Debian's interpreter:"
+  echo "  PYTHONPATH=$root/build/python /usr/bin/python3 -c 'import keyhole'"
+fi
+echo "keyhole: the outputs are in $root/out/<scene>/ (summary.json, trials/*.csv, plots/, snapshots/)"
+echo "keyhole: to install it instead: cmake --build build --target package && apt-get install ./build/keyhole_*_amd64.deb"
