@@ -171,7 +171,7 @@ if(KEYHOLE_HAVE_PYTHON)
     list(APPEND KEYHOLE_PY_ENV "LD_PRELOAD=${KEYHOLE_LIBASAN}:${KEYHOLE_LIBSTDCXX}"
          "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
   endif()
-  foreach(t api env examples)
+  foreach(t api env examples state)
     add_test(NAME python.${t}
       COMMAND ${KEYHOLE_PYTHON_EXE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)
     set_tests_properties(python.${t} PROPERTIES ENVIRONMENT "${KEYHOLE_PY_ENV}" LABELS python)

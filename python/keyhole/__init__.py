@@ -17,13 +17,13 @@ The C++ split of model and state, as Python objects:
 Units are SI throughout (m, s, N, rad); arrays are numpy float64 copies.
 """
 
-from ._keyhole import RunResult, Scene, SceneError, State, Trial, TrialResult
+from ._keyhole import RunResult, Scene, SceneError, Snapshot, State, Trial, TrialResult
 from ._keyhole import asset_dir
 from ._keyhole import controllers as _controllers
 from ._keyhole import load_scene as _load_scene
 from ._keyhole import run as _run
 
-__all__ = ["Scene", "SceneError", "State", "Trial", "TrialResult", "RunResult",
+__all__ = ["Scene", "SceneError", "Snapshot", "State", "Trial", "TrialResult", "RunResult",
            "load_scene", "run", "run_trial", "controllers", "asset_dir"]
 
 _COMMAND_KEYS = ("f_W", "W_d", "J_hat")

@@ -91,6 +91,20 @@ Mat3 to_mat3(const py::handle& h, const char* name) {
   return M;
 }
 
+robot::Joints to_joints(const py::handle& h, const char* name) {
+  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
+  if (!a) {
+    PyErr_Clear();
+    throw py::value_error(std::string(name) + ": expected 6 numbers");
+  }
+  if (a.ndim() != 1 || a.shape(0) != 6)
+    throw py::value_error(std::string(name) + ": expected 6 numbers, got shape " + shape_of(a));
+  robot::Joints q;
+  for (int i = 0; i < 6; ++i) q[i] = a.at(i);
+  if (!q.allFinite()) throw py::value_error(std::string(name) + ": not finite");
+  return q;
+}
+
 // ---- Ctrl-C ----
 
 // Python runs its signal handlers only when the main thread calls into it, so a long
@@ -309,6 +323,14 @@ struct PyState {
   bool done = false;
 };
 
+// A trial's physics at an instant (sim::Snapshot: joints, the whole tissue, the PI's
+// integral force), for Trial.restore(); opaque but for its time and joints.
+struct PySnapshot {
+  sim::Snapshot snap;
+  double t = 0.0;
+  std::shared_ptr<const sim::WorldModel> model;  // whose tissue it holds
+};
+
 class PyTrial {
  public:
   PyTrial(const PyScene& scene, const std::string& name, const std::optional<std::string>& controller,
@@ -466,6 +488,30 @@ class PyTrial {
     d["kd"] = g.kd;
     d["dt"] = g.dt;
     return d;
+  }
+
+  // MuJoCo's qpos / qvel: None keeps the current value
+  void set_state(const py::object& q, const py::object& qdot) {
+    std::optional<robot::Joints> nq, nqd;
+    if (!q.is_none()) nq = to_joints(q, "q");
+    if (!qdot.is_none()) nqd = to_joints(qdot, "qdot");
+    py::gil_scoped_release nogil;
+    std::lock_guard<std::mutex> lock(mu_);
+    trial_->set_state(nq ? *nq : trial_->joints(), nqd ? *nqd : trial_->joint_velocities());
+  }
+
+  PySnapshot snapshot() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return PySnapshot{trial_->snapshot(), trial_->time(), model_};
+  }
+
+  void restore(const PySnapshot& s) {
+    if (s.model != model_)
+      throw py::value_error("snapshot: taken from a trial of another scene (restore() takes a snapshot of a trial "
+                            "of the same Scene object)");
+    py::gil_scoped_release nogil;
+    std::lock_guard<std::mutex> lock(mu_);
+    trial_->restore(s.snap);
   }
 
   const std::string& name() const { return cfg_.name; }
@@ -627,6 +673,15 @@ its force is gains['ki'] times it); mode ('free', 'locked', 'adjust'); done.)")
       .def_readonly("summary", &PyRunResult::summary)
       .def_readonly("out", &PyRunResult::out);
 
+  py::class_<PySnapshot>(m, "Snapshot", "A trial's physics at an instant (Trial.snapshot(), Trial.restore()).")
+      .def_property_readonly("t", [](const PySnapshot& s) { return s.t; }, "s, when it was taken")
+      .def_property_readonly("q", [](const PySnapshot& s) { return vec<6>(s.snap.q); })
+      .def_property_readonly("qdot", [](const PySnapshot& s) { return vec<6>(s.snap.qd); })
+      .def("__repr__", [](const PySnapshot& s) {
+        return "<keyhole.Snapshot at t = " + std::to_string(s.t) + " s, " + std::to_string(s.snap.tissue.x.size()) +
+               " tissue nodes>";
+      });
+
   py::class_<PyTrial>(m, "Trial", R"(One trial of a scene: its own state, stepped from Python.
 
 Trial(scene, name, controller=None, seed=None) builds the trial and settles it (t = 0).
@@ -648,6 +703,21 @@ non-finite value; RuntimeError when an external trial gets no command. Ctrl-C
 raises KeyboardInterrupt within about 50 ms, the trial stopped at a step boundary
 (a later step() goes on from there).)")
       .def_property_readonly("state", &PyTrial::state, "The current State (a copy).")
+      .def("set_state", &PyTrial::set_state, py::kw_only(), py::arg("q") = py::none(), py::arg("qdot") = py::none(),
+           R"(Set the joints' positions q (6,), rad, and velocities qdot (6,), rad/s, now.
+
+As MuJoCo's qpos / qvel then mj_forward: W, T, the shaft and the encoders' readings
+follow at once (state shows them); the clock, the controller, the metrics and the
+tissue do not (the tissue answers the shaft where it now is at the next step:
+restore() a snapshot to set it too). None keeps the current value. ValueError,
+the trial unchanged, for a wrong shape, a non-finite value, a joint at or past its
+limit, or held joints (the jacobian plant's 4-6) changed; RuntimeError once the
+trial has ended.)")
+      .def("snapshot", &PyTrial::snapshot,
+           "The physics now (joints, the whole tissue, the PI's integral force) as a Snapshot, for restore().")
+      .def("restore", &PyTrial::restore, py::arg("snapshot"),
+           "Put the physics back to a Snapshot of a trial of the same Scene object (the clock and the metrics go on). "
+           "ValueError for another scene's snapshot, or the checks of set_state().")
       .def("probe", &PyTrial::probe,
            "J measured by small settled W moves on a copy of the trial (not disturbed): "
            "{'J': (3, 3), 'pivot': (3,), 'W': (3,), 'T': (3,)}, m.")

@@ -280,29 +280,7 @@ bool Trial::sense() {
     stop("non-finite joint state");
     return false;
   }
-  robot::forward(model_.kin, q_, frames_);
-  const Vec3 W = frames_.wrist();
-  // the tip as the passive-joint encoders give it; with the jacobian orifice the
-  // plant defines it from W
-  const Vec3 tip_phys = robot::tip(model_.kin, frames_);
-  const Vec3 T = model_.orifice.physical() ? tip_phys : plant_.tip(W);
-  if (!W.allFinite() || !T.allFinite()) {
-    stop("non-finite wrist or tip position");
-    return false;
-  }
-  W_ = W;
-  T_ = T;
-  // W depends on q1..q3 only: its rate from the encoders' rates through J_r
-  J_r_ = robot::wrist_jacobian(frames_);
-  Wdot_ = J_r_ * qd_.head<3>();
-  shaft_.W = W_;
-  shaft_.length = (tip_phys - W_).norm();
-  shaft_.u = (tip_phys - W_) / shaft_.length;
-  shaft_.radius = model_.scene.instrument.radius;
-  shaft_.v_W = Wdot_;
-  shaft_.R = frames_.f[6].linear();
-  shaft_.omega.setZero();
-  for (int j = 0; j < 6; ++j) shaft_.omega += frames_.f[j + 1].linear().col(2) * qd_[j];
+  if (!kinematics()) return false;
   if (settling_) return true;
 
   // Nothing non-finite is measured: an error that overflows (|T_d - T| of a huge but
@@ -336,9 +314,42 @@ bool Trial::sense() {
   return true;
 }
 
+bool Trial::kinematics() {
+  robot::forward(model_.kin, q_, frames_);
+  const Vec3 W = frames_.wrist();
+  // the tip as the passive-joint encoders give it; with the jacobian orifice the
+  // plant defines it from W
+  const Vec3 tip_phys = robot::tip(model_.kin, frames_);
+  const Vec3 T = model_.orifice.physical() ? tip_phys : plant_.tip(W);
+  if (!W.allFinite() || !T.allFinite()) {
+    stop("non-finite wrist or tip position");
+    return false;
+  }
+  W_ = W;
+  T_ = T;
+  // W depends on q1..q3 only: its rate from the encoders' rates through J_r
+  J_r_ = robot::wrist_jacobian(frames_);
+  Wdot_ = J_r_ * qd_.head<3>();
+  shaft_.W = W_;
+  shaft_.length = (tip_phys - W_).norm();
+  shaft_.u = (tip_phys - W_) / shaft_.length;
+  shaft_.radius = model_.scene.instrument.radius;
+  shaft_.v_W = Wdot_;
+  shaft_.R = frames_.f[6].linear();
+  shaft_.omega.setZero();
+  for (int j = 0; j < 6; ++j) shaft_.omega += frames_.f[j + 1].linear().col(2) * qd_[j];
+  return true;
+}
+
 void Trial::measure() {
   // what the controller sees: the encoders (quantized, when they have a resolution)
   // and the tip's tracker (sampled, delayed, noisy, held); the truth is W_, T_
+  measure_encoders();
+  const SensorsConfig& sn = model_.scene.sensors;
+  if (sn.tip.enabled && !settling_) Tm_ = tip_sensor_.read(k_, T_);
+}
+
+void Trial::measure_encoders() {
   const SensorsConfig& sn = model_.scene.sensors;
   Wm_ = W_;
   Tm_ = T_;
@@ -353,7 +364,6 @@ void Trial::measure() {
     Tm_ = model_.orifice.physical() ? robot::tip(model_.kin, fm) : plant_.tip(Wm_);
     R_m_ = fm.f[6].linear();
   }
-  if (sn.tip.enabled && !settling_) Tm_ = tip_sensor_.read(k_, T_);
 }
 
 void Trial::target() {
@@ -656,7 +666,59 @@ Snapshot Trial::snapshot() const {
   s.qd = qd_;
   s.tissue = tissue_;
   s.f_integral = params_.ki * ctrl_.integral;
+  s.integral = ctrl_.integral;
+  s.ki = params_.ki;
   return s;
+}
+
+void Trial::check_joint_state(const robot::Joints& q, const robot::Joints& qd) const {
+  if (done_) throw std::logic_error("the trial has ended: its state can no longer be set");
+  if (!q.allFinite()) throw std::invalid_argument("q: not finite");
+  if (!qd.allFinite()) throw std::invalid_argument("qdot: not finite");
+  const RobotConfig& rb = model_.scene.robot;
+  const int free = model_.wrist_held ? 3 : 6;
+  for (int i = 0; i < free; ++i) {
+    if (!(q[i] > rb.q_min[i] && q[i] < rb.q_max[i]))
+      throw std::invalid_argument("q[" + std::to_string(i) + "]: " + std::to_string(q[i]) +
+                                  " rad is not inside joint " + std::to_string(i + 1) + "'s limits (" +
+                                  std::to_string(rb.q_min[i]) + ", " + std::to_string(rb.q_max[i]) + ")");
+  }
+  // the jacobian plant holds the passive joints where they are
+  for (int i = free; i < 6; ++i) {
+    if (q[i] != q_[i] || qd[i] != 0.0)
+      throw std::invalid_argument("q[" + std::to_string(i) + "], qdot[" + std::to_string(i) + "]: joint " +
+                                  std::to_string(i + 1) +
+                                  " is held by the scene's orifice (the jacobian plant): keep its q, qdot 0");
+  }
+}
+
+void Trial::set_state(const robot::Joints& q, const robot::Joints& qd) {
+  check_joint_state(q, qd);
+  arm_->set_state(q, qd);
+  arm_->read(q_, qd_);
+  kinematics();
+  measure_encoders();
+  if (!model_.scene.sensors.tip.enabled) Tm_ = T_;
+}
+
+void Trial::restore(const Snapshot& s) {
+  check_joint_state(s.q, s.qd);
+  const orifice::OrificeState& t = s.tissue;
+  if (t.x.size() != tissue_.x.size() || t.touching.size() != tissue_.touching.size() ||
+      t.q_spring.size() != tissue_.q_spring.size())
+    throw std::invalid_argument("snapshot: its tissue is not this model's (" + std::to_string(t.x.size()) +
+                                " nodes, this one has " + std::to_string(tissue_.x.size()) + ")");
+  if (!s.f_integral.allFinite() || !s.integral.allFinite())
+    throw std::invalid_argument("snapshot: its integral is not finite");
+  tissue_ = t;
+  ctrl_.integral = s.ki == params_.ki ? s.integral
+                   : params_.ki > 0.0  ? Vec3(s.f_integral / params_.ki)
+                                       : Vec3::Zero();
+  arm_->set_state(s.q, s.qd);
+  arm_->read(q_, qd_);
+  kinematics();
+  measure_encoders();
+  if (!model_.scene.sensors.tip.enabled) Tm_ = T_;
 }
 
 double Trial::energy() const {

@@ -126,6 +126,10 @@ struct Snapshot {
   robot::Joints q, qd;
   orifice::OrificeState tissue;
   Vec3 f_integral = Vec3::Zero();  // N, the PI's integral force ki * int(eps)
+  // the integral itself and the gain it was taken with: restore() into a trial with
+  // the same ki takes it exactly (ki * x / ki is not always x)
+  Vec3 integral = Vec3::Zero();  // m s
+  double ki = 0.0;               // N/(m s)
 };
 
 // A trial shares its model (never copied: trials of one scene read the same one) and
@@ -182,6 +186,20 @@ class Trial {
   const orifice::OrificeState& tissue() const { return tissue_; }
   const orifice::Shaft& shaft() const { return shaft_; }
   Snapshot snapshot() const;
+  // Sets the joints' positions and velocities at the current instant, as MuJoCo's
+  // qpos / qvel followed by mj_forward: the frames, W, T, the shaft and the encoders'
+  // readings follow at once; the clock, the controller, the metrics and the tissue do
+  // not (the tissue answers the shaft where it now is at the next step; restore() sets
+  // it too); a tip tracker's next reading comes with the next step. Throws
+  // std::invalid_argument, changing nothing, for a non-finite value, a joint at or
+  // past its limit, or held joints (the jacobian plant holds 4-6) given other values;
+  // std::logic_error once the trial has ended.
+  void set_state(const robot::Joints& q, const robot::Joints& qd);
+  // The physics back at a snapshot's instant (this trial's or another trial's of the
+  // same model): the joints as set_state() sets them, the whole tissue state, the PI's
+  // integral force. The same checks, and std::invalid_argument for a tissue of
+  // another model.
+  void restore(const Snapshot& s);
 
   // ---- the interactive session: change what the trial does mid-run ----
   // Switches mode from the current state: locked holds the current W, free leaves
@@ -208,7 +226,13 @@ class Trial {
   double energy() const;
 
  private:
-  bool sense();  // false when the state is unusable (non-finite, joint limit, diverged)
+  bool sense();
+  // sense()'s kinematics: frames, W, T, the shaft, W's rate from q and qd
+  bool kinematics();
+  // measure()'s encoders (W_m, T_m, the probe's orientation), without the tip tracker
+  void measure_encoders();
+  // set_state()'s and restore()'s checks of q and qd
+  void check_joint_state(const robot::Joints& q, const robot::Joints& qd) const;  // false when the state is unusable (non-finite, joint limit, diverged)
   void measure();  // the sensors: Wm_, Tm_ from the truth W_, T_
   void target();   // T_d from the (measured) target
   void estimate();
