@@ -236,7 +236,9 @@ int cmd_validate(const std::string& scene_path, const std::vector<std::string>& 
 int cmd_export(const std::string& scene_path, const std::vector<std::string>& sets, const std::string& format,
                const std::string& out) {
   const Scene s = load_scene(scene_path, sets);
-  const std::string text = format == "mjcf" ? robot::export_mjcf(s) : robot::export_urdf(s);
+  // the URDF's link visuals: the built-in meshes, by absolute path
+  const std::string meshes = std::filesystem::absolute(render::asset_dir() + "/apollo").lexically_normal().string();
+  const std::string text = format == "mjcf" ? robot::export_mjcf(s) : robot::export_urdf(s, meshes);
   if (out.empty()) {
     std::cout << text;
     return kExitOk;

@@ -99,11 +99,43 @@ std::string export_mjcf(const Scene& scene) {
     indent.resize(indent.size() - 2);
     x << indent << "</body>\n";
   }
-  x << "  </worldbody>\n</mujoco>\n";
+  x << "  </worldbody>\n";
+  // the scene's start pose: mj_resetDataKeyframe(m, d, 0) loads it
+  x << "  <keyframe>\n    <key name=\"q0\" qpos=\"";
+  bool first = true;
+  for (int k = 0; k < 6; ++k) {
+    if (welded(scene, k)) continue;
+    x << (first ? "" : " ") << num(robot.q0[k]);
+    first = false;
+  }
+  x << "\"/>\n  </keyframe>\n";
+  // the active joints' drives: a torque each (keyhole's tau_j), limited as the scene's
+  x << "  <actuator>\n";
+  for (int k = 0; k < 3; ++k) {
+    x << "    <motor name=\"tau" << k + 1 << "\" joint=\"q" << k + 1 << "\" gear=\"1\"";
+    if (robot.torque_limit[k] > 0.0)
+      x << " ctrllimited=\"true\" ctrlrange=\"" << num(-robot.torque_limit[k]) << " " << num(robot.torque_limit[k])
+        << "\"";
+    else
+      x << " ctrllimited=\"false\"";
+    x << "/>\n";
+  }
+  x << "  </actuator>\n</mujoco>\n";
   return x.str();
 }
 
-std::string export_urdf(const Scene& scene) {
+namespace {
+// A cylinder from the frame's origin to `to` (URDF cylinders lie along their z):
+// its origin at the middle, z turned onto the segment.
+std::string cylinder(const Vec3& to, double radius, const std::string& in) {
+  const double length = to.norm();
+  const Mat3 turn = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), to / length).toRotationMatrix();
+  return in + "  <origin xyz=\"" + vec(0.5 * to) + "\" rpy=\"" + rpy(turn) + "\"/>\n" + in +
+         "  <geometry><cylinder radius=\"" + num(radius) + "\" length=\"" + num(length) + "\"/></geometry>\n";
+}
+}  // namespace
+
+std::string export_urdf(const Scene& scene, const std::string& mesh_dir) {
   const RobotConfig& robot = scene.robot;
   const InstrumentConfig& inst = scene.instrument;
   const KinematicModel kin = make_kinematic_model(robot, inst);
@@ -129,6 +161,15 @@ std::string export_urdf(const Scene& scene) {
     const LinkParams& lp = kin.links[k];
     x << "  <link name=\"" << link << "\">\n";
     inertial("    ", lp.com, Mat3::Identity(), lp.mass, lp.inertia);
+    // its body: the segment to the next frame's origin (link 6 holds the instrument)
+    const Vec3 next = k < 5 ? placement(kin.dh[k + 1], 0.0).pos : Vec3::Zero();
+    const std::string body = next.norm() > 0.0 ? cylinder(next, 0.02, "    ") : std::string();
+    if (!mesh_dir.empty())
+      x << "    <visual>\n      <origin xyz=\"0 0 0\" rpy=\"0 0 0\"/>\n      <geometry><mesh filename=\"file://"
+        << mesh_dir << "/link" << k + 1 << ".obj\"/></geometry>\n    </visual>\n";
+    else if (!body.empty())
+      x << "    <visual>\n" << body << "    </visual>\n";
+    if (!body.empty()) x << "    <collision>\n" << body << "    </collision>\n";
     x << "  </link>\n";
     const Placement p = placement(kin.dh[k], welded(scene, k) ? robot.q0[k] : 0.0);
     x << "  <joint name=\"q" << k + 1 << "\" type=\"" << (welded(scene, k) ? "fixed" : "revolute") << "\">\n"
@@ -149,11 +190,9 @@ std::string export_urdf(const Scene& scene) {
   x << "  <link name=\"instrument\">\n";
   if (inst.mass > 0.0) inertial("    ", kin.instrument_com, instrument_frame(inst.axis), inst.mass, inst.inertia);
   else inertial("    ", none, Mat3::Identity(), 0.0, none);
-  x << "    <visual>\n"
-    << "      <origin xyz=\"" << vec(0.5 * kin.tip_local) << "\" rpy=\"" << rpy(instrument_frame(inst.axis)) << "\"/>\n"
-    << "      <geometry><cylinder radius=\"" << num(inst.radius) << "\" length=\"" << num(inst.length)
-    << "\"/></geometry>\n"
-    << "    </visual>\n"
+  const std::string shaft = cylinder(kin.tip_local, inst.radius, "    ");
+  x << "    <visual>\n" << shaft << "    </visual>\n"
+    << "    <collision>\n" << shaft << "    </collision>\n"
     << "  </link>\n"
     << "  <joint name=\"instrument_mount\" type=\"fixed\">\n"
     << "    <parent link=\"link6\"/>\n    <child link=\"instrument\"/>\n"

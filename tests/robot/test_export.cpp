@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "io/scene_file.hpp"
+#include "render/assets.hpp"
 #include "robot/apollo.hpp"
 #include "robot/export.hpp"
 #include "robot/kinematics.hpp"
@@ -223,6 +224,51 @@ TEST(ExportMjcf, SitesFollowKeyholesKinematicsAndARigidWristHasNoHinges) {
   const int tr = mj_name2id(rigid->m, mjOBJ_SITE, "T");
   EXPECT_LE((Vec3(rigid->d->site_xpos + 3 * tr) - tip(kin, forward(kin, q0))).norm(), 1e-12);
 }
+TEST(ExportMjcf, KeyframeIsQ0AndMotorsDriveTheActiveJoints) {
+  Scene s = scene_with_a_trial();
+  s.robot.torque_limit = {30.0, 40.0, 0.0};
+  const KinematicModel kin = make_kinematic_model(s.robot, s.instrument);
+  const auto mj = load_mjcf(export_mjcf(s));
+  ASSERT_TRUE(mj->m);
+  ASSERT_EQ(mj->m->nkey, 1);
+  mj_resetDataKeyframe(mj->m, mj->d, 0);
+  mj_forward(mj->m, mj->d);
+  const Joints q0(s.robot.q0.data());
+  for (int k = 0; k < 6; ++k) EXPECT_EQ(mj->d->qpos[k], q0[k]) << k;
+  const int t = mj_name2id(mj->m, mjOBJ_SITE, "T");
+  EXPECT_LE((Vec3(mj->d->site_xpos + 3 * t) - tip(kin, forward(kin, q0))).norm(), 1e-9);
+  // three motors, one per active joint, gear 1, limited as robot.torque_limit says
+  ASSERT_EQ(mj->m->nu, 3);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(mj->m->actuator_trnid[2 * k], mj_name2id(mj->m, mjOBJ_JOINT, (std::string(1, 'q') + std::to_string(k + 1)).c_str()));
+    EXPECT_EQ(mj->m->actuator_gear[6 * k], 1.0);
+    EXPECT_EQ(bool(mj->m->actuator_ctrllimited[k]), s.robot.torque_limit[k] > 0.0) << k;
+    if (s.robot.torque_limit[k] > 0.0) {
+      EXPECT_EQ(mj->m->actuator_ctrlrange[2 * k], -s.robot.torque_limit[k]);
+      EXPECT_EQ(mj->m->actuator_ctrlrange[2 * k + 1], s.robot.torque_limit[k]);
+    }
+  }
+  // a control is the same torque on its joint as a generalized force: the same qacc
+  const double tau[3] = {3.0, -2.0, 1.5};
+  for (int k = 0; k < 3; ++k) mj->d->ctrl[k] = tau[k];
+  mj_forward(mj->m, mj->d);
+  Joints by_motor(mj->d->qacc), by_force;
+  for (int k = 0; k < 3; ++k) {
+    mj->d->ctrl[k] = 0.0;
+    mj->d->qfrc_applied[k] = tau[k];
+  }
+  mj_forward(mj->m, mj->d);
+  by_force = Joints(mj->d->qacc);
+  EXPECT_LE((by_motor - by_force).norm(), 1e-9 * by_force.norm());
+  EXPECT_GT(by_force.norm(), 0.0);
+  // a rigid wrist: the keyframe holds the three hinges there are
+  s.robot.wrist = WristKind::rigid;
+  const auto rigid = load_mjcf(export_mjcf(s));
+  ASSERT_TRUE(rigid->m);
+  ASSERT_EQ(rigid->m->nkey, 1);
+  mj_resetDataKeyframe(rigid->m, rigid->d, 0);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(rigid->d->qpos[k], q0[k]);
+}
 #else
 TEST(ExportMjcf, MassMatrixGravityAndAccelerationsAreKeyholes) { GTEST_SKIP() << "built without MuJoCo"; }
 #endif
@@ -295,10 +341,55 @@ TEST(ExportUrdf, UrdfdomReadsKeyholesRobot) {
   EXPECT_LE((urdf_frame(*rigid, "tip", q0).translation() - tip(kin, forward(kin, q0))).norm(), 1e-12);
 }
 
+TEST(ExportUrdf, LinksHaveCollisionGeometryAndTheirMeshes) {
+  const Scene s = scene_with_a_trial();
+  const KinematicModel kin = make_kinematic_model(s.robot, s.instrument);
+  const std::string meshes = std::filesystem::absolute(render::asset_dir() + "/apollo").lexically_normal().string();
+  const auto model = urdf::parseURDF(export_urdf(s, meshes));
+  ASSERT_TRUE(model);
+  int collided = 0;
+  for (int k = 0; k < 6; ++k) {
+    const auto l = model->getLink("link" + std::to_string(k + 1));
+    ASSERT_TRUE(l && l->visual && l->visual->geometry);
+    ASSERT_EQ(l->visual->geometry->type, urdf::Geometry::MESH);
+    const auto& mesh = static_cast<const urdf::Mesh&>(*l->visual->geometry);
+    EXPECT_EQ(mesh.filename, "file://" + meshes + "/link" + std::to_string(k + 1) + ".obj");
+    EXPECT_TRUE(std::filesystem::is_regular_file(mesh.filename.substr(7))) << mesh.filename;
+    // the segment to the next frame's origin, where there is one
+    if (!l->collision) continue;
+    ++collided;
+    ASSERT_EQ(l->collision->geometry->type, urdf::Geometry::CYLINDER);
+    const auto& c = static_cast<const urdf::Cylinder&>(*l->collision->geometry);
+    const Vec3 next = forward(kin, Joints::Zero()).f[k + 1].inverse() * forward(kin, Joints::Zero()).f[k + 2].translation();
+    EXPECT_NEAR(c.length, next.norm(), 1e-12) << k;
+    const urdf::Pose& o = l->collision->origin;
+    EXPECT_LE((Vec3(o.position.x, o.position.y, o.position.z) - 0.5 * next).norm(), 1e-12) << k;
+    // the cylinder's axis (its z) along the segment
+    const Mat3 R = Eigen::Quaterniond(o.rotation.w, o.rotation.x, o.rotation.y, o.rotation.z).toRotationMatrix();
+    EXPECT_LE((R.col(2) - next.normalized()).norm(), 1e-9) << k;
+  }
+  EXPECT_GE(collided, 2);  // Apollo's arm has two long segments
+  const auto ins = model->getLink("instrument");
+  ASSERT_TRUE(ins->collision && ins->collision->geometry->type == urdf::Geometry::CYLINDER);
+  const auto& shaft = static_cast<const urdf::Cylinder&>(*ins->collision->geometry);
+  EXPECT_EQ(shaft.radius, s.instrument.radius);
+  EXPECT_NEAR(shaft.length, kin.tip_local.norm(), 1e-12);
+  // without a mesh folder the visuals are the collision cylinders
+  const auto plain = urdf::parseURDF(export_urdf(s));
+  ASSERT_TRUE(plain);
+  for (int k = 0; k < 6; ++k) {
+    const auto l = plain->getLink("link" + std::to_string(k + 1));
+    EXPECT_EQ(bool(l->visual), bool(l->collision)) << k;
+  }
+}
+
 TEST(ExportUrdf, CheckUrdfAcceptsIt) {
   if (std::system("command -v check_urdf >/dev/null 2>&1") != 0) GTEST_SKIP() << "check_urdf (liburdfdom-tools) not installed";
   const std::string path = ::testing::TempDir() + "keyhole_export_test.urdf";
   std::ofstream(path) << export_urdf(scene_with_a_trial());
+  EXPECT_EQ(std::system(("check_urdf " + path + " >/dev/null").c_str()), 0);
+  const std::string meshes = std::filesystem::absolute(render::asset_dir() + "/apollo").string();
+  std::ofstream(path) << export_urdf(scene_with_a_trial(), meshes);
   EXPECT_EQ(std::system(("check_urdf " + path + " >/dev/null").c_str()), 0);
 }
 #else
