@@ -32,6 +32,16 @@ shift 2
 keyhole="$(cd "$(dirname "$keyhole")" && pwd)/$(basename "$keyhole")"
 # the scene and options are checked here, before anything is queued
 "$keyhole" validate "$scene" "$@" >/dev/null
+# a cluster to queue on, before anything is written (without a slurm.conf, sinfo
+# looks for a configless cluster in DNS for a minute: five seconds of that here)
+conf="${SLURM_CONF:-/etc/slurm/slurm.conf}"
+wait_s=20
+[ -f "$conf" ] || wait_s=5
+if ! command -v sbatch >/dev/null 2>&1 || ! timeout "$wait_s" sinfo -h >/dev/null 2>&1; then
+  echo "keyhole-submit.sh: no Slurm cluster is reachable (sinfo failed); a single-node one on this machine:" \
+    "sudo $here/local-cluster.sh up, then the export SLURM_CONF=... line it prints" >&2
+  exit 1
+fi
 shards="$out.shards"
 mkdir -p "$shards/logs"
 array="1-$n"

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# A real single-node Slurm on localhost (Debian's slurm-wlm and munge): a 4-shard job
+# A real single-node Slurm on localhost (scripts/slurm/local-cluster.sh: Debian's slurm-wlm
+# and munge): keyhole-submit.sh without a cluster first, then a 4-shard job
 # array of a small sweep through scripts/slurm/keyhole-submit.sh, its merge job, and
 # the merged outputs compared byte for byte with a local run. The daemons run in the
 # background from a folder of their own and are stopped by their PIDs on every exit.
@@ -11,14 +12,10 @@ for b in munged mungekey slurmctld slurmd sbatch squeue sinfo; do
 done
 PATH="$PATH:/usr/sbin"
 WORK="$(mktemp -d /tmp/keyhole-slurm.XXXXXX)"
-pids=()
+export KEYHOLE_SLURM_DIR="$WORK/cluster-state"
+CLUSTER="$SRC/scripts/slurm/local-cluster.sh"
 cleanup() {
-  local p
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done
-  for p in "${pids[@]}"; do
-    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
-    kill -9 "$p" 2>/dev/null
-  done
+  "$CLUSTER" down >/dev/null 2>&1
   rm -rf "$WORK"
 }
 trap cleanup EXIT
@@ -28,74 +25,36 @@ check() {
   local name="$1"; shift
   if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
 }
-die() { echo "FAIL $1"; for f in "$WORK"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
+die() { echo "FAIL $1"; for f in "$KEYHOLE_SLURM_DIR"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
 
-# munge: its own key, socket and files
-mkdir -p "$WORK/munge" && chmod 700 "$WORK/munge"
-mungekey -c -k "$WORK/munge/munge.key" >/dev/null 2>&1 || dd if=/dev/urandom of="$WORK/munge/munge.key" bs=1024 count=1 2>/dev/null
-chmod 400 "$WORK/munge/munge.key"
-munged -F --force --key-file="$WORK/munge/munge.key" --socket="$WORK/munge/munge.socket" \
-  --pid-file="$WORK/munge/munged.pid" --log-file="$WORK/munged.log" --seed-file="$WORK/munge/seed" \
-  >>"$WORK/munged.log" 2>&1 &
-pids+=($!)
+cat >"$WORK/tiny.yaml" <<'YAML'
+name: tiny
+time: {duration: 0.1}
+trials:
+  - {name: tip, delta_T: [0.002, 0, 0]}
+YAML
+# no cluster: one line saying so and how to start the local one, nothing written
+msg=$(SLURM_CONF="$WORK/no-such.conf" "$SRC/scripts/slurm/keyhole-submit.sh" -k "$KEYHOLE" "$WORK/tiny.yaml" \
+  "$WORK/nocluster" 2>&1)
+rc=$?
+check "without a cluster: exit 1" test "$rc" -eq 1
+check "without a cluster: one line naming local-cluster.sh" \
+  test "$(printf '%s\n' "$msg" | wc -l)" -eq 1 -a -n "$(printf '%s' "$msg" | grep 'local-cluster.sh up')"
+check "without a cluster: nothing written" test ! -e "$WORK/nocluster" -a ! -e "$WORK/nocluster.shards"
 
-# a port pair free on this machine
-port=$(python3 -c 'import socket
-for p in range(20000, 30000, 2):
-    ok = True
-    for q in (p, p + 1):
-        s = socket.socket()
-        try: s.bind(("127.0.0.1", q))
-        except OSError: ok = False
-        s.close()
-    if ok: print(p); break')
-host=$(hostname -s)
-cpus=$(nproc)
-mkdir -p "$WORK/state" "$WORK/spool"
-cat >"$WORK/slurm.conf" <<CONF
-ClusterName=keyhole-test
-SlurmctldHost=$host(127.0.0.1)
-SlurmctldPort=$port
-SlurmdPort=$((port + 1))
-SlurmUser=$(id -un)
-SlurmdUser=root
-AuthType=auth/munge
-AuthInfo=socket=$WORK/munge/munge.socket
-CredType=cred/munge
-ProctrackType=proctrack/linuxproc
-TaskPlugin=task/none
-JobAcctGatherType=jobacct_gather/none
-AccountingStorageType=accounting_storage/none
-SchedulerType=sched/builtin
-SelectType=select/cons_tres
-SelectTypeParameters=CR_CPU
-MpiDefault=none
-ReturnToService=2
-StateSaveLocation=$WORK/state
-SlurmdSpoolDir=$WORK/spool
-SlurmctldPidFile=$WORK/slurmctld.pid
-SlurmdPidFile=$WORK/slurmd.pid
-SlurmctldLogFile=$WORK/slurmctld.log
-SlurmdLogFile=$WORK/slurmd.log
-SlurmctldTimeout=30
-SlurmdTimeout=30
-NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus State=UNKNOWN
-PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
-CONF
-export SLURM_CONF="$WORK/slurm.conf"
-for _ in $(seq 50); do [ -S "$WORK/munge/munge.socket" ] && break; sleep 0.1; done
-[ -S "$WORK/munge/munge.socket" ] || die "munged did not start"
-slurmctld -D -i -f "$SLURM_CONF" >>"$WORK/slurmctld.log" 2>&1 &
-pids+=($!)
-slurmd -D -f "$SLURM_CONF" >>"$WORK/slurmd.log" 2>&1 &
-pids+=($!)
-up=0
-for _ in $(seq 60); do
-  if sinfo -h -o '%t' 2>/dev/null | grep -Eq '^(idle|mix|alloc)'; then up=1; break; fi
-  sleep 0.5
+# the single-node Slurm users start with scripts/slurm/local-cluster.sh
+"$CLUSTER" status >/dev/null 2>&1 && die "local-cluster.sh status says up before up"
+up_out=$("$CLUSTER" up 2>&1) || { echo "$up_out"; die "local-cluster.sh up"; }
+conf=$(printf '%s\n' "$up_out" | sed -n 's/^export SLURM_CONF=//p')
+check "local-cluster.sh up prints the SLURM_CONF line" test -f "$conf"
+export SLURM_CONF="$conf"
+check "local-cluster.sh status: up" "$CLUSTER" status
+again=$("$CLUSTER" up 2>&1)
+check "local-cluster.sh up twice: up already" test -n "$(printf '%s' "$again" | grep 'up already')"
+for d in munged slurmctld slurmd; do
+  check "$d recorded by its PID" test "$(ps -o comm= -p "$(cat "$KEYHOLE_SLURM_DIR/$d.pid")")" = "$d"
 done
-[ "$up" -eq 1 ] || die "the node did not come up"
-echo "ok   single-node Slurm up ($host, ports $port-$((port + 1)))"
+echo "ok   single-node Slurm up ($(printf '%s\n' "$up_out" | head -n 1))"
 
 # a small sweep: 2 variants x 2 trials, on the jacobian plant
 cat >"$WORK/sweep.yaml" <<'YAML'
@@ -124,5 +83,10 @@ check "merged outputs = the local run, byte for byte" diff -r -x run.json "$WORK
 check "four shards" test "$(ls -d "$WORK"/cluster.shards/shard-* | wc -l)" -eq 4
 check "Slurm's logs beside the shards" test -f "$WORK/cluster.shards/logs/shard-1.out" -a -f "$WORK/cluster.shards/logs/merge.out"
 check "no log inside an output folder" test -z "$(find "$WORK/cluster" "$WORK"/cluster.shards/shard-* -name '*.out')"
-if [ "$fail" -ne 0 ]; then for f in "$WORK"/cluster.shards/logs/*.out "$WORK"/slurm*.log; do echo "== $f"; tail -15 "$f"; done; fi
+if [ "$fail" -ne 0 ]; then for f in "$WORK"/cluster.shards/logs/*.out "$KEYHOLE_SLURM_DIR"/slurm*.log; do echo "== $f"; tail -15 "$f"; done; fi
+pids=$(cat "$KEYHOLE_SLURM_DIR"/munged.pid "$KEYHOLE_SLURM_DIR"/slurmctld.pid "$KEYHOLE_SLURM_DIR"/slurmd.pid)
+"$CLUSTER" down >/dev/null
+gone=1
+for p in $pids; do kill -0 "$p" 2>/dev/null && gone=0; done
+check "local-cluster.sh down: the daemons stopped, its folder removed" test "$gone" -eq 1 -a ! -e "$KEYHOLE_SLURM_DIR"
 exit $fail
