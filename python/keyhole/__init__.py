@@ -17,6 +17,18 @@ The C++ split of model and state, as Python objects:
 Units are SI throughout (m, s, N, rad); arrays are numpy float64 copies.
 """
 
+import os as _os
+import sys as _sys
+
+# An installed package (pip's venv, the Debian package) reads the meshes it was
+# installed with, from its environment's share/keyhole; one used from a build folder,
+# the clone's (the module's own default). $KEYHOLE_ASSET_DIR, when set, wins.
+_here = _os.path.dirname(_os.path.abspath(__file__))
+_share = _os.path.join(_sys.prefix, "share", "keyhole", "assets")
+if (not _os.environ.get("KEYHOLE_ASSET_DIR") and _os.path.isdir(_share)
+        and _os.path.commonpath([_here, _os.path.abspath(_sys.prefix)]) == _os.path.abspath(_sys.prefix)):
+    _os.environ["KEYHOLE_ASSET_DIR"] = _share
+
 from ._keyhole import RunResult, Scene, SceneError, Snapshot, State, Trial, TrialResult
 from ._keyhole import asset_dir
 from ._keyhole import controllers as _controllers

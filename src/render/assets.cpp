@@ -1,7 +1,5 @@
 #include "render/assets.hpp"
 
-#include <dlfcn.h>
-
 #include <cstdlib>
 #include <filesystem>
 
@@ -12,19 +10,13 @@
 namespace keyhole::render {
 
 std::string data_dir(const std::string& what, const std::string& source_fallback) {
-  // the file holding this code: the executable, or the Python module
-  // (for the executable itself dladdr may give the name it was started by, not a
-  // path: then /proc/self/exe)
-  Dl_info info{};
-  std::filesystem::path self;
-  if (dladdr(reinterpret_cast<void*>(&data_dir), &info) != 0 && info.dli_fname) self = info.dli_fname;
+  // the running program (the Python package sets $KEYHOLE_ASSET_DIR for its own
+  // installed share/keyhole: see python/keyhole/__init__.py)
   std::error_code ec;
-  if (self.empty() || self.is_relative()) self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (ec || self.empty()) return source_fallback;
-  std::filesystem::path at = std::filesystem::weakly_canonical(self, ec);
-  if (ec) return source_fallback;
-  // up to five levels: bin/, or lib/python3/dist-packages/keyhole/
-  for (int up = 0; up < 5 && at.has_parent_path() && at != at.parent_path(); ++up) {
+  std::filesystem::path at = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec || at.empty()) return source_fallback;
+  // up to three levels: PREFIX/bin/keyhole
+  for (int up = 0; up < 3 && at.has_parent_path() && at != at.parent_path(); ++up) {
     at = at.parent_path();
     const std::filesystem::path candidate = at / "share" / "keyhole" / what;
     if (std::filesystem::is_directory(candidate, ec)) return candidate.string();

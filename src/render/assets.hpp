@@ -7,11 +7,10 @@
 namespace keyhole::render {
 
 // keyhole's data folder `what` ("assets", "web"): an installed keyhole's
-// share/keyhole/<what> when the code runs from an installed tree (the program or
-// library holding this function lies below a prefix with that folder: /usr/bin/keyhole
-// and /usr/lib/python3/dist-packages/keyhole/_keyhole*.so both find
-// /usr/share/keyhole), else `source_fallback`, the repository's folder this build was
-// configured from. Looked up once per folder and process.
+// share/keyhole/<what> when the running program lies in PREFIX/bin of a prefix with
+// that folder (/usr/bin/keyhole finds /usr/share/keyhole), else `source_fallback`, the
+// repository's folder this build was configured from. (An installed Python package
+// points $KEYHOLE_ASSET_DIR at its own share/keyhole/assets.)
 std::string data_dir(const std::string& what, const std::string& source_fallback);
 
 // $KEYHOLE_ASSET_DIR when set and non-empty, else data_dir("assets", the repository's
