@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -25,6 +26,7 @@
 #include "io/scene_file.hpp"
 #include "plot/scene_frame.hpp"
 #include "render/assets.hpp"
+#include "render/png.hpp"
 #include "render/renderer.hpp"
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
@@ -514,6 +516,35 @@ class PyTrial {
     trial_->restore(s.snap);
   }
 
+  // a notebook's picture of the trial now: PNG bytes, or None without a renderer
+  // (IPython then shows the text repr)
+  py::object repr_png() {
+    std::vector<std::uint8_t> rgb;
+    constexpr int kW = 480, kH = 360;
+    {
+      py::gil_scoped_release nogil;
+      std::lock_guard<std::mutex> lock(mu_);
+      if (!renderer_) {
+        std::string why;
+        renderer_ = render::make_renderer(&why);
+      }
+      if (!renderer_) return py::none();
+      const sim::Capture now = trial_->capture_now();
+      const render::Frame frame = render::build_frame(*model_, trial_->result_so_far(), now);
+      renderer_->render(frame, render::scene_camera(model_->scene, frame), kW, kH, rgb);
+    }
+    const std::vector<std::uint8_t> png = render::encode_png(kW, kH, rgb);
+    return py::bytes(reinterpret_cast<const char*>(png.data()), png.size());
+  }
+
+  std::string repr() {
+    std::lock_guard<std::mutex> lock(mu_);
+    char t[32];
+    std::snprintf(t, sizeof t, "%.3f", trial_->time());
+    return "<keyhole.Trial '" + cfg_.name + "' (" + to_string(cfg_.controller.type) + ") of scene '" +
+           model_->scene.name + "': t = " + t + " s, " + (trial_->done() ? "ended" : "running") + ">";
+  }
+
   const std::string& name() const { return cfg_.name; }
   std::string controller() const { return to_string(cfg_.controller.type); }
   bool done() {
@@ -655,7 +686,13 @@ its force is gains['ki'] times it); mode ('free', 'locked', 'adjust'); done.)")
       .def_property_readonly("J_hat", [](const PyState& s) { return mat(s.J_hat); })
       .def_property_readonly("integral", [](const PyState& s) { return vec<3>(s.integral); })
       .def_readonly("mode", &PyState::mode)
-      .def_readonly("done", &PyState::done);
+      .def_readonly("done", &PyState::done)
+      .def("__repr__", [](const PyState& s) {
+        char b[200];
+        std::snprintf(b, sizeof b, "<keyhole.State t = %.3f s (%s%s): |T_d - T| %.3f mm, |F| %.3f N>", s.t,
+                      s.mode.c_str(), s.done ? ", ended" : "", (s.T_d - s.T).norm() * 1e3, s.F.norm());
+        return std::string(b);
+      });
 
   py::class_<PyTrialResult>(m, "TrialResult",
                              "One trial's result: name, status, summary (its summary.json entry, a dict) and "
@@ -671,7 +708,23 @@ its force is gains['ki'] times it); mode ('free', 'locked', 'adjust'); done.)")
                            "as a dict; None for a sweep) and out (the folder written, or None).")
       .def_readonly("trials", &PyRunResult::trials)
       .def_readonly("summary", &PyRunResult::summary)
-      .def_readonly("out", &PyRunResult::out);
+      .def_readonly("out", &PyRunResult::out)
+      .def("__repr__", [](const PyRunResult& r) {
+        // the statuses counted, in the order they first appear
+        std::vector<std::pair<std::string, int>> counts;
+        for (const PyTrialResult& t : r.trials) {
+          auto it = std::find_if(counts.begin(), counts.end(), [&](const auto& c) { return c.first == t.status; });
+          if (it == counts.end()) counts.emplace_back(t.status, 1);
+          else ++it->second;
+        }
+        std::string s = "<keyhole.RunResult: " + std::to_string(r.trials.size()) + " trial" +
+                        (r.trials.size() == 1 ? "" : "s");
+        for (std::size_t i = 0; i < counts.size(); ++i)
+          s += (i == 0 ? " (" : ", ") + std::to_string(counts[i].second) + " " + counts[i].first;
+        if (!counts.empty()) s += ")";
+        s += r.out ? ", written to '" + *r.out + "'>" : ">";
+        return s;
+      });
 
   py::class_<PySnapshot>(m, "Snapshot", "A trial's physics at an instant (Trial.snapshot(), Trial.restore()).")
       .def_property_readonly("t", [](const PySnapshot& s) { return s.t; }, "s, when it was taken")
@@ -729,7 +782,11 @@ trial has ended.)")
       .def_property_readonly("name", &PyTrial::name)
       .def_property_readonly("controller", &PyTrial::controller)
       .def_property_readonly("done", &PyTrial::done)
-      .def_property_readonly("t", &PyTrial::time);
+      .def_property_readonly("t", &PyTrial::time)
+      .def("__repr__", &PyTrial::repr)
+      .def("_repr_png_", &PyTrial::repr_png,
+           "The trial now as PNG bytes (480 x 360, the scene's camera): what a notebook shows; None without a "
+           "renderer.");
 
   m.def("run", &run, py::arg("scene"), py::arg("out") = py::none(), py::arg("threads") = py::none());
   // where the built-in meshes are read from: an installed package's share/keyhole

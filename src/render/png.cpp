@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <csetjmp>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -63,6 +64,26 @@ bool encode(std::FILE* fp, int w, int h, const std::uint8_t* rgb, int level, Png
 }
 
 }  // namespace
+
+std::vector<std::uint8_t> encode_png(int w, int h, const std::vector<std::uint8_t>& rgb, int compression_level) {
+  if (w <= 0 || h <= 0 || rgb.size() != std::size_t(w) * std::size_t(h) * 3)
+    throw std::runtime_error("png: bad size " + std::to_string(w) + "x" + std::to_string(h) + " for " +
+                             std::to_string(rgb.size()) + " bytes");
+  // the encoder writes to a stdio stream: one over a growing buffer
+  char* buf = nullptr;
+  std::size_t len = 0;
+  std::FILE* fp = open_memstream(&buf, &len);
+  if (!fp) throw std::runtime_error(std::string("png: open_memstream: ") + std::strerror(errno));
+  PngErr err;
+  const bool ok = encode(fp, w, h, rgb.data(), std::clamp(compression_level, 0, 9), &err);
+  const bool closed = std::fclose(fp) == 0;  // sets buf, len
+  std::vector<std::uint8_t> out;
+  if (ok && closed) out.assign(reinterpret_cast<std::uint8_t*>(buf), reinterpret_cast<std::uint8_t*>(buf) + len);
+  std::free(buf);
+  if (!ok) throw std::runtime_error(std::string("png: libpng: ") + err.msg);
+  if (!closed) throw std::runtime_error("png: writing to memory failed");
+  return out;
+}
 
 void write_png(const std::string& path, int w, int h, const std::vector<std::uint8_t>& rgb,
                int compression_level) {

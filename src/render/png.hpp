@@ -14,4 +14,8 @@ namespace keyhole::render {
 void write_png(const std::string& path, int w, int h, const std::vector<std::uint8_t>& rgb,
                int compression_level = 1);
 
+// The same PNG in memory (what a notebook displays: Trial._repr_png_). Throws
+// std::runtime_error for a bad size or a libpng failure.
+std::vector<std::uint8_t> encode_png(int w, int h, const std::vector<std::uint8_t>& rgb, int compression_level = 1);
+
 }  // namespace keyhole::render

@@ -318,3 +318,38 @@ def test_ctrl_c_interrupts_step_and_run_at_once(tmp_path):
     assert out["step_s"] < 1.0 and out["run_s"] < 1.0 and out["run_out_s"] < 1.0, out
     assert out["steps"] > 0 and out["same"], out
     assert out["left"] == [], out  # the output folder as it was: none
+
+
+def test_reprs_say_what_each_object_is():
+    scene = keyhole.load_scene(FIG08, {"time.duration": 0.2})
+    assert repr(scene).startswith("<keyhole.Scene 'fig08' from ") and "trials>" in repr(scene)
+    t = keyhole.Trial(scene, "tip")
+    assert repr(t) == "<keyhole.Trial 'tip' (tip) of scene 'fig08': t = 0.000 s, running>"
+    t.step(50)
+    s = t.state
+    err_mm = np.linalg.norm(s.T_d - s.T) * 1e3
+    assert repr(s) == "<keyhole.State t = %.3f s (adjust): |T_d - T| %.3f mm, |F| %.3f N>" % (
+        s.t, err_mm, np.linalg.norm(s.F))
+    t.step(10000)
+    assert repr(t).endswith("s, ended>")
+    r = keyhole.run(scene)
+    statuses = [x.status for x in r.trials]
+    assert repr(r).startswith("<keyhole.RunResult: %d trials (" % len(statuses))
+    for st in set(statuses):
+        assert "%d %s" % (statuses.count(st), st) in repr(r)
+
+
+def test_a_trial_shows_itself_in_a_notebook_as_png():
+    import io
+    t = keyhole.Trial(keyhole.load_scene(FIG08, {"time.duration": 0.2}), "tip")
+    png = t._repr_png_()
+    if png is None:  # no renderer here: the notebook shows the text repr
+        with pytest.raises(RuntimeError, match="rendering unavailable"):
+            t.render(64, 48)
+        return
+    from PIL import Image
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    img = Image.open(io.BytesIO(png))
+    assert img.size == (480, 360) and img.mode == "RGB"
+    # the same pixels as render() gives
+    assert np.array_equal(np.asarray(img), t.render(480, 360))

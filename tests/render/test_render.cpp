@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <numbers>
 #include <optional>
 
@@ -356,6 +357,20 @@ TEST(Png, WritesWhatLibpngReadsBack) {
   std::vector<std::uint8_t> back(PNG_IMAGE_SIZE(img));
   ASSERT_TRUE(png_image_finish_read(&img, nullptr, back.data(), 0, nullptr)) << img.message;
   EXPECT_TRUE(back == rgb);
+}
+
+TEST(Png, InMemoryIsTheFileByteForByte) {
+  const int w = 37, h = 23;
+  std::vector<std::uint8_t> rgb(std::size_t(w) * h * 3);
+  for (std::size_t i = 0; i < rgb.size(); ++i) rgb[i] = std::uint8_t((i * 17 + i / 5) % 256);
+  const fs::path p = temp_dir() / "memory.png";
+  write_png(p.string(), w, h, rgb);
+  std::ifstream in(p, std::ios::binary);
+  const std::vector<std::uint8_t> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<std::uint8_t> mem = encode_png(w, h, rgb);
+  EXPECT_GT(mem.size(), 8u);
+  EXPECT_TRUE(mem == file);
+  EXPECT_THROW(encode_png(w, h + 1, rgb), std::runtime_error);
 }
 
 TEST(Png, FailuresThrowNamingThePath) {
