@@ -22,7 +22,8 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   clang libclang-rt-14-dev libssl-dev slurm-wlm munge \
   chromium chromium-driver python3-selenium python3-pil \
   libboost-dev libjs-three python3-websockets \
-  python3-pip python3-venv python3-setuptools python3-wheel"
+  python3-pip python3-venv python3-setuptools python3-wheel \
+  jupyter-nbconvert python3-ipykernel"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
