@@ -66,7 +66,7 @@ install(TARGETS keyhole_physics EXPORT keyholeTargets ARCHIVE DESTINATION ${CMAK
 # ("sim/trial.hpp"); the parser's headers stay out (they are keyhole_scene's)
 foreach(layer core robot control orifice sim scene)
   install(DIRECTORY ${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/keyhole COMPONENT dev
-          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def" PATTERN "parse.hpp" EXCLUDE PATTERN "tree.hpp" EXCLUDE)
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def" PATTERN "parse*.hpp" EXCLUDE PATTERN "tree.hpp" EXCLUDE)
 endforeach()
 
 # The scene parser (yaml-cpp inside; scene/parse.hpp) on top of the physics' scene
@@ -75,6 +75,10 @@ endforeach()
 add_library(keyhole_scene STATIC
   scene/tree.cpp
   scene/parse.cpp
+  scene/parse_values.cpp
+  scene/parse_robot.cpp
+  scene/parse_control.cpp
+  scene/parse_render.cpp
   scene/resolved.cpp
 )
 target_link_libraries(keyhole_scene PUBLIC keyhole_physics PRIVATE yaml-cpp)

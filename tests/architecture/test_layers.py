@@ -32,8 +32,8 @@ rank = {f: i for i, layer in enumerate(LAYERS) for f in layer}
 
 # arrow -> the files that make it (relative to src/)
 KNOWN = {
-    ("scene", "control"): {"scene/scene.hpp", "scene/parse.cpp"},
-    ("scene", "robot"): {"scene/parse.cpp"},
+    ("scene", "control"): {"scene/scene.hpp", "scene/parse_control.cpp"},
+    ("scene", "robot"): {"scene/parse_robot.cpp"},
     ("plot", "io"): {"plot/sweep_plot.hpp", "plot/tracking_plot.hpp"},
 }
 

@@ -1,0 +1,420 @@
+// The scene reader: controllers, estimators, sensors, targets, metrics, outputs, probes, trials.
+#include "scene/parse_reader.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+
+#include "control/linalg.hpp"
+
+namespace keyhole::scene_detail {
+
+void Reader::controller(const SNode& n, const std::string& path, ControllerConfig& c) {
+  if (!open_map(n, path, {"type", "kp", "ki", "kd", "J_hat0", "broyden", "estimator", "anti_windup"})) return;
+  if (const SNode* v = n.find("anti_windup")) boolean(*v, join(path, "anti_windup"), c.anti_windup);
+  if (const SNode* t = n.find("type")) {
+    const int k = choice(*t, join(path, "type"), kControllerNames);
+    if (k >= 0) c.type = static_cast<ControllerType>(k);
+  }
+  if (const SNode* v = n.find("kp")) number(*v, join(path, "kp"), closed(0, 1e5), c.kp);
+  if (const SNode* v = n.find("ki")) number(*v, join(path, "ki"), closed(0, 1e5), c.ki);
+  if (const SNode* v = n.find("kd")) number(*v, join(path, "kd"), closed(0, 1e5), c.kd);
+  if (const SNode* j = n.find("J_hat0")) {
+    const std::string jpath = join(path, "J_hat0");
+    Mat3 m;
+    if (mat3(*j, jpath, m)) {
+      // Checked where written: that is the matrix every trial using it inverts. The
+      // ratio is invariant to scaling a row; scaled first, huge rows cannot overflow.
+      Mat3 scaled = m;
+      for (int i = 0; i < 3; ++i) {
+        const double big = scaled.row(i).cwiseAbs().maxCoeff();
+        if (big > 0) scaled.row(i) /= big;
+      }
+      const double ratio = control::hadamard_ratio(scaled);
+      if (!(ratio >= control::kSingularRatio))
+        error(j->loc, jpath,
+              "J_hat0 is singular (or nearly): the controller must invert it (Hadamard ratio " +
+                  fmt(ratio) + " < " + fmt(control::kSingularRatio) + ")");
+      else
+        c.J_hat0 = m;
+    }
+  }
+  if (const SNode* b = n.find("broyden")) {
+    const std::string bpath = join(path, "broyden");
+    if (open_map(*b, bpath, {"alpha", "r_eps", "increment"})) {
+      if (const SNode* v = b->find("alpha"))
+        number(*v, join(bpath, "alpha"), left_open(0, 1), c.broyden.alpha);
+      if (const SNode* v = b->find("r_eps"))
+        number(*v, join(bpath, "r_eps"), closed(0, 0.1), c.broyden.r_eps);
+      if (const SNode* v = b->find("increment")) {
+        const int k = choice(*v, join(bpath, "increment"), {"consecutive", "accumulated"});
+        if (k >= 0) c.broyden.increment = static_cast<Increment>(k);
+      }
+    }
+  }
+  if (const SNode* e = n.find("estimator")) estimator(*e, join(path, "estimator"), c);
+}
+
+bool Reader::covariance(const SNode& n, const std::string& path, bool definite, Mat3& out) {
+  Mat3 m;
+  if (!mat3(n, path, m)) return false;
+  if (!(m - m.transpose()).isZero(1e-12 * std::max(1.0, m.cwiseAbs().maxCoeff()))) {
+    error(n.loc, path, "must be symmetric");
+    return false;
+  }
+  const Vec3 ev = Eigen::SelfAdjointEigenSolver<Mat3>(m, Eigen::EigenvaluesOnly).eigenvalues();
+  const double tol = 1e-12 * std::max(1.0, m.cwiseAbs().maxCoeff());
+  if (definite ? !(ev.minCoeff() > 0.0) : !(ev.minCoeff() >= -tol)) {
+    error(n.loc, path, std::string("must be positive ") + (definite ? "definite" : "semidefinite") +
+                           " (smallest eigenvalue " + fmt(ev.minCoeff()) + ")");
+    return false;
+  }
+  out = m;
+  return true;
+}
+
+void Reader::estimator(const SNode& n, const std::string& path, ControllerConfig& c) {
+  if (!open_map(n, path, {"type", "lambda", "p0", "sigma0", "Q", "R"})) return;
+  if (c.type == ControllerType::wrist) {
+    error(n.loc, path, "the wrist law is open loop at the tip and estimates nothing: give the estimator to type: adaptive");
+    return;
+  }
+  EstimatorConfig& e = c.estimator;
+  if (const SNode* t = n.find("type")) {
+    const int k = choice(*t, join(path, "type"), {"fixed", "broyden", "rls", "kalman", "dynamic_broyden"});
+    if (k >= 0) e.type = static_cast<EstimatorType>(k);
+  }
+  const auto only = [&](const char* key, std::initializer_list<EstimatorType> types) -> const SNode* {
+    const SNode* v = n.find(key);
+    if (!v) return nullptr;
+    for (EstimatorType t : types)
+      if (t == e.type) return v;
+    error(v->loc, join(path, key), std::string("not used by the ") + to_string(e.type) + " estimator");
+    return nullptr;
+  };
+  using E = EstimatorType;
+  if (const SNode* v = only("lambda", {E::rls, E::dynamic_broyden}))
+    number(*v, join(path, "lambda"), left_open(0, 1), e.lambda);
+  if (const SNode* v = only("p0", {E::rls, E::dynamic_broyden}))
+    number(*v, join(path, "p0"), left_open(0, 1e20), e.p0);
+  if (const SNode* v = only("sigma0", {E::kalman})) number(*v, join(path, "sigma0"), left_open(0, 1e3), e.sigma0);
+  if (const SNode* v = only("Q", {E::kalman})) covariance(*v, join(path, "Q"), false, e.Q);
+  if (const SNode* v = only("R", {E::kalman})) covariance(*v, join(path, "R"), true, e.R);
+}
+
+bool Reader::whole_steps(const SNode& n, const std::string& path, double v, const Scene& s, const char* what) {
+  if (!dt_ok_) return true;
+  const double steps = v / s.dt;
+  if (std::abs(steps - std::round(steps)) > 1e-9 * std::max(1.0, steps)) {
+    error(n.loc, path, std::string(what) + " must be a whole number of time.dt = " + fmt(s.dt) +
+                           " (got " + clip(n.text) + ", " + fmt(steps) + " steps)");
+    return false;
+  }
+  return true;
+}
+
+void Reader::fov(const SNode& n, const std::string& path, const Scene& s, FovConfig& f) {
+  if (!open_map(n, path, {"shape", "half_size", "axis", "half_angle_rad", "range"})) return;
+  f = FovConfig{};
+  f.axis = s.instrument.axis.normalized();
+  if (const SNode* t = require(n, path, "shape")) {
+    const int k = choice(*t, join(path, "shape"), {"box", "cone"});
+    if (k >= 0) f.shape = k == 0 ? FovShape::box : FovShape::cone;
+  }
+  const auto only = [&](const char* key, FovShape shape) -> const SNode* {
+    const SNode* v = n.find(key);
+    if (v && f.shape != FovShape::none && f.shape != shape) {
+      error(v->loc, join(path, key), std::string("only a ") + (shape == FovShape::box ? "box" : "cone") +
+                                         " field of view has '" + key + "'");
+      return nullptr;
+    }
+    return v;
+  };
+  const auto needs = [&](const char* key, FovShape shape) {
+    if (f.shape == shape && !n.find(key))
+      error(n.loc, join(path, key), std::string("missing required key '") + key + "' (a " +
+                                        (shape == FovShape::box ? "box" : "cone") + " field of view)");
+  };
+  if (const SNode* v = only("half_size", FovShape::box)) {
+    Vec3 h;
+    if (vec3(*v, join(path, "half_size"), closed(0, 1), h)) {
+      if (!(h.minCoeff() > 0.0)) error(v->loc, join(path, "half_size"), "every half-width must be > 0");
+      else f.half_size = h;
+    }
+  }
+  if (const SNode* v = only("axis", FovShape::cone)) {
+    Vec3 a;
+    if (vec3(*v, join(path, "axis"), closed(-1e3, 1e3), a)) {
+      if (!(a.norm() > 1e-9)) error(v->loc, join(path, "axis"), "must not be the zero vector");
+      else f.axis = a.normalized();
+    }
+  }
+  if (const SNode* v = only("half_angle_rad", FovShape::cone))
+    number(*v, join(path, "half_angle_rad"), left_open(0, 1.5707963267948966), f.half_angle_rad);
+  if (const SNode* v = only("range", FovShape::cone)) number(*v, join(path, "range"), left_open(0, 1), f.range);
+  needs("half_size", FovShape::box);
+  needs("half_angle_rad", FovShape::cone);
+  needs("range", FovShape::cone);
+}
+
+void Reader::sensor(const SNode& n, const std::string& path, const Scene& s, SensorConfig& c) {
+  const bool image = path == "sensors.target";
+  if (!open_map(n, path, {"rate_hz", "latency_s", "noise_sd", "dropout", "frame", "fov"})) return;
+  c.enabled = true;
+  for (const char* key : {"frame", "fov"})
+    if (const SNode* v = n.find(key); v && !image)
+      error(v->loc, join(path, key), std::string("only the target's image (sensors.target) has '") + key + "'");
+  if (const SNode* v = image ? n.find("frame") : nullptr) {
+    const int k = choice(*v, join(path, "frame"), {"robot", "probe"});
+    if (k >= 0) c.frame = k == 0 ? SensorFrame::robot : SensorFrame::probe;
+  }
+  if (const SNode* v = image ? n.find("fov") : nullptr) {
+    if (c.frame != SensorFrame::probe)
+      error(v->loc, join(path, "fov"), "a field of view needs frame: probe (it is about the tip, in the probe's frame)");
+    else
+      fov(*v, join(path, "fov"), s, c.fov);
+  }
+  if (const SNode* v = n.find("rate_hz")) {
+    double r = 0;
+    const std::string rp = join(path, "rate_hz");
+    if (number(*v, rp, left_open(0, 1e6), r)) {
+      if (dt_ok_ && r * s.dt > 1.0 + 1e-12)
+        error(v->loc, rp, "must be <= the control rate 1 / time.dt = " + fmt(1.0 / s.dt) + " Hz (got " + v->text + ")");
+      else if (whole_steps(*v, rp, 1.0 / r, s, "the sample period 1 / rate_hz"))
+        c.rate_hz = r;
+    }
+  }
+  if (const SNode* v = n.find("latency_s")) {
+    double l = 0;
+    const std::string lp = join(path, "latency_s");
+    if (number(*v, lp, closed(0, 5), l) && whole_steps(*v, lp, l, s, "the latency")) c.latency_s = l;
+  }
+  if (const SNode* v = n.find("noise_sd")) number(*v, join(path, "noise_sd"), closed(0, 0.1), c.noise_sd);
+  if (const SNode* v = n.find("dropout")) number(*v, join(path, "dropout"), {0, 1, false, true}, c.dropout);
+}
+
+void Reader::sensors(const SNode& n, Scene& s) {
+  if (!open_map(n, "sensors", {"tip", "target", "encoders"})) return;
+  if (const SNode* t = n.find("tip")) sensor(*t, "sensors.tip", s, s.sensors.tip);
+  if (const SNode* t = n.find("target")) sensor(*t, "sensors.target", s, s.sensors.target);
+  // in the probe's frame the controller knows only the image error, not T
+  if (const SNode* t = n.find("tip"); t && s.sensors.target.frame == SensorFrame::probe)
+    error(t->loc, "sensors.tip", "with sensors.target.frame: probe the controller sees only the image error (target - T), not T: no tip sensor");
+  if (const SNode* e = n.find("encoders")) {
+    if (open_map(*e, "sensors.encoders", {"resolution_rad"}))
+      if (const SNode* v = e->find("resolution_rad"))
+        number(*v, "sensors.encoders.resolution_rad", left_open(0, 0.1), s.sensors.encoder_resolution);
+  }
+}
+
+bool Reader::boolean(const SNode& n, const std::string& path, bool& out) {
+  if (n.is_scalar() && n.plain && (n.text == "true" || n.text == "false")) {
+    out = n.text == "true";
+    return true;
+  }
+  error(n.loc, path, "expected true or false, got " + describe(n));
+  return false;
+}
+
+void Reader::target(const SNode& n, const std::string& path, const Scene& s, TargetConfig& g) {
+  if (!open_map(n, path, {"type", "times", "points", "interpolation", "amplitude", "frequency_hz",
+                          "phase_rad", "feed_forward", "point", "nodes"}))
+    return;
+  if (const SNode* t = n.find("type")) {
+    const int k = choice(*t, join(path, "type"), {"static", "path", "sine", "tissue"});
+    if (k >= 0) g.type = static_cast<TargetType>(k);
+    if (g.type == TargetType::tissue && s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal)
+      error(t->loc, join(path, "type"), std::string("a tissue target is a point of the spring network: orifice.type ") +
+                                            to_string(s.orifice.type) + " has none (foam or rectal have one)");
+  }
+  const auto only = [&](const char* key, TargetType type) -> const SNode* {
+    const SNode* v = n.find(key);
+    if (v && g.type != type) {
+      error(v->loc, join(path, key), std::string("only a ") + to_string(type) + " target has '" + key + "'");
+      return nullptr;
+    }
+    return v;
+  };
+  if (const SNode* v = n.find("feed_forward")) {
+    if (boolean(*v, join(path, "feed_forward"), g.feed_forward) && g.feed_forward &&
+        s.sensors.target.frame == SensorFrame::probe)
+      error(v->loc, join(path, "feed_forward"), "the target's velocity is not seen with sensors.target.frame: probe (the image gives target - T only)");
+  }
+  if (const SNode* v = only("amplitude", TargetType::sine)) vec3(*v, join(path, "amplitude"), closed(-0.05, 0.05), g.amplitude);
+  if (const SNode* v = only("phase_rad", TargetType::sine)) number(*v, join(path, "phase_rad"), closed(-100, 100), g.phase_rad);
+  if (const SNode* v = only("frequency_hz", TargetType::sine)) {
+    const double nyquist = dt_ok_ ? 0.5 / s.dt : kInf;
+    number(*v, join(path, "frequency_hz"), {0, nyquist, true, true}, g.frequency_hz);
+  } else if (g.type == TargetType::sine && !(g.frequency_hz > 0.0)) {
+    error(n.loc, join(path, "frequency_hz"), "missing required key 'frequency_hz' (a sine target)");
+  }
+  if (const SNode* v = only("point", TargetType::tissue)) vec3(*v, join(path, "point"), closed(-0.1, 0.1), g.point);
+  if (const SNode* v = only("nodes", TargetType::tissue)) {
+    double k = 0;
+    const std::string np = join(path, "nodes");
+    if (number(*v, np, closed(1, 16), k)) {
+      if (k != std::floor(k)) error(v->loc, np, "must be an integer (got " + v->text + ")");
+      else g.nodes = static_cast<int>(k);
+    }
+  }
+  if (const SNode* v = only("interpolation", TargetType::path)) {
+    const int k = choice(*v, join(path, "interpolation"), {"linear", "cubic"});
+    if (k >= 0) g.cubic = k == 1;
+  }
+  const SNode* times = only("times", TargetType::path);
+  const SNode* points = only("points", TargetType::path);
+  if (times) {
+    const std::string tp = join(path, "times");
+    if (!times->is_sequence() || times->items.empty() || times->items.size() > 10000) {
+      error(times->loc, tp, "expected a list of 1 to 10000 times (s), got " + describe(*times));
+    } else {
+      g.times.clear();
+      for (std::size_t i = 0; i < times->items.size(); ++i) {
+        double v = 0;
+        if (!number(times->items[i], join(tp, i), closed(0, 1e6), v)) continue;
+        if (!g.times.empty() && !(v > g.times.back()))
+          error(times->items[i].loc, join(tp, i), "times must increase (got " + times->items[i].text + " after " + fmt(g.times.back()) + ")");
+        g.times.push_back(v);
+      }
+    }
+  }
+  if (points) {
+    const std::string pp = join(path, "points");
+    if (!points->is_sequence() || points->items.empty() || points->items.size() > 10000) {
+      error(points->loc, pp, "expected a list of 1 to 10000 points [x, y, z] (m), got " + describe(*points));
+    } else {
+      g.points.clear();
+      for (std::size_t i = 0; i < points->items.size(); ++i) {
+        Vec3 p;
+        if (vec3(points->items[i], join(pp, i), closed(-0.2, 0.2), p)) g.points.push_back(p);
+      }
+    }
+  }
+  if (g.type == TargetType::path) {
+    if (g.times.empty() || g.points.empty())
+      error(n.loc, path, "a path target needs 'times' and 'points'");
+    else if (g.times.size() != g.points.size() && (!times || !points || (g.times.size() == times->items.size() && g.points.size() == points->items.size())))
+      error((points ? points : &n)->loc, join(path, "points"),
+            "expected one point per time: " + items(g.times.size()) + " in times, " + items(g.points.size()) + " in points");
+  }
+}
+
+void Reader::metrics(const SNode& n, MetricsConfig& m) {
+  if (!open_map(n, "metrics", {"tolerance", "divergence", "force_limit"})) return;
+  if (const SNode* f = n.find("force_limit")) number(*f, "metrics.force_limit", left_open(0, 1e4), m.force_limit);
+  bool tol_ok = true;
+  if (const SNode* t = n.find("tolerance"))
+    tol_ok = number(*t, "metrics.tolerance", left_open(0, 1), m.tolerance);
+  if (const SNode* d = n.find("divergence")) {
+    double v = 0;
+    if (number(*d, "metrics.divergence", left_open(0, 100), v)) {
+      if (tol_ok && !(v > m.tolerance))
+        error(d->loc, "metrics.divergence",
+              "must be > metrics.tolerance = " + fmt(m.tolerance) + " (got " + d->text + ")");
+      else
+        m.divergence = v;
+    }
+  }
+}
+
+void Reader::output(const SNode* n, Scene& s) {
+  const SNode* log = nullptr;
+  if (n && open_map(*n, "output", {"log_dt", "probe_dt", "probe_hold"})) {
+    log = n->find("log_dt");
+    probe(*n, s);
+  }
+  if (!log) {
+    // Unwritten: keep the default period but fit it to this run's step and length,
+    // so a short or coarse scene needs no output section.
+    if (duration_ok_ && dt_ok_) s.log_dt = std::clamp(s.log_dt, s.dt, std::max(s.dt, s.duration));
+    return;
+  }
+  double v = 0;
+  if (!number(*log, "output.log_dt", {0, kInf, true, false}, v)) return;
+  if (dt_ok_ && v < s.dt) {
+    error(log->loc, "output.log_dt", "must be >= time.dt = " + fmt(s.dt) + " (got " + log->text + ")");
+  } else if (duration_ok_ && v > s.duration) {
+    error(log->loc, "output.log_dt",
+          "must be <= time.duration = " + fmt(s.duration) + " (got " + log->text + ")");
+  } else {
+    s.log_dt = v;
+  }
+}
+
+void Reader::probe(const SNode& n, Scene& s) {
+  if (const SNode* v = n.find("probe_dt")) {
+    double x = 0;
+    if (number(*v, "output.probe_dt", {0, kInf, true, false}, x)) {
+      if (dt_ok_ && x < s.dt)
+        error(v->loc, "output.probe_dt", "must be >= time.dt = " + fmt(s.dt) + " (got " + v->text + ")");
+      else if (duration_ok_ && x > s.duration)
+        error(v->loc, "output.probe_dt",
+              "must be <= time.duration = " + fmt(s.duration) + " (got " + v->text + ")");
+      else
+        s.probe_dt = x;
+    }
+  }
+  if (const SNode* v = n.find("probe_hold")) {
+    double x = 0;
+    if (number(*v, "output.probe_hold", closed(0.01, 10), x)) {
+      if (dt_ok_ && x < 10 * s.dt)
+        error(v->loc, "output.probe_hold",
+              "must be >= 10 time.dt = " + fmt(10 * s.dt) + " to settle (got " + v->text + ")");
+      else
+        s.probe_hold = x;
+    }
+  }
+}
+
+void Reader::trials(const SNode& n, Scene& s) {
+  if (!n.is_sequence()) {
+    error(n.loc, "trials", "expected a list of trial maps, got " + describe(n));
+    return;
+  }
+  if (n.items.empty()) {
+    error(n.loc, "trials", "must list at least one trial");
+    return;
+  }
+  std::map<std::string, int> first_line;  // trial name -> line of its first use
+  for (std::size_t i = 0; i < n.items.size(); ++i) {
+    const SNode& t = n.items[i];
+    const std::string path = join("trials", i);
+    if (!open_map(t, path, {"name", "delta_T", "mode", "controller", "start_offset", "target"})) continue;
+    TrialConfig trial;
+    trial.loc = t.loc;
+    trial.controller = s.controller;
+    trial.target = s.target;
+    if (const SNode* g = t.find("target")) target(*g, join(path, "target"), s, trial.target);
+    if (const SNode* nm = require(t, path, "name")) {
+      if (name(*nm, join(path, "name"), false, trial.name)) {
+        const auto [it, fresh] = first_line.emplace(trial.name, nm->loc.line);
+        if (!fresh)
+          error(nm->loc, join(path, "name"),
+                "duplicate trial name '" + trial.name + "' (first at line " +
+                    std::to_string(it->second) + ")");
+        else
+          trial_names_.emplace(trial.name, NameAt{nm->loc, join(path, "name")});
+      }
+    }
+    if (const SNode* d = require(t, path, "delta_T")) {
+      Vec3 v;
+      if (vec3(*d, join(path, "delta_T"), any_finite(), v)) {
+        if (v.norm() > 0.2)
+          error(d->loc, join(path, "delta_T"),
+                "must have |delta_T| <= 0.2 (got " + fmt(v.norm()) + ")");
+        else
+          trial.delta_T = v;
+      }
+    }
+    if (const SNode* o = t.find("start_offset")) vec3(*o, join(path, "start_offset"), closed(-0.1, 0.1), trial.start_offset);
+    if (const SNode* m = t.find("mode")) {
+      const int k = choice(*m, join(path, "mode"), {"free", "locked", "adjust"});
+      if (k >= 0) trial.mode = static_cast<Mode>(k);
+    }
+    if (const SNode* c = t.find("controller")) controller(*c, join(path, "controller"), trial.controller);
+    s.trials.push_back(std::move(trial));
+  }
+}
+
+}  // namespace keyhole::scene_detail

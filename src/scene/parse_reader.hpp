@@ -1,0 +1,210 @@
+// The scene reader's internals, shared by the files that read each part of a scene
+// (parse_values.cpp: typed values and maps; parse_robot.cpp: time, robot, instrument,
+// orifice, campaign; parse_control.cpp: controllers, estimators, sensors, targets,
+// metrics, outputs, trials; parse_render.cpp: plots and pictures) and parse.cpp
+// (overrides, sweeps, the entry point). Not part of the parser's interface: that is
+// parse.hpp.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <initializer_list>
+#include <limits>
+#include <map>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "scene/parse.hpp"
+#include "scene/tree.hpp"
+
+namespace keyhole::scene_detail {
+
+using scene::SEntry;
+using scene::SNode;
+using scene::describe;
+using scene::flow;
+
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string join(const std::string& path, const std::string& key);
+std::string join(const std::string& path, std::size_t index);
+// Shortest text that reads back as the same double ("0.001", "1e+05").
+std::string fmt(double v);
+std::string items(std::size_t n);
+// A number as YAML writes it (YAML's own .inf/.nan spellings included).
+bool parse_number(const std::string& text, double& v);
+
+// Accepted interval of a number; the defaults mean "any finite value".
+struct Range {
+  double lo = -kInf;
+  double hi = kInf;
+  bool lo_open = false;  // lo < v instead of lo <= v
+  bool hi_open = false;
+};
+inline Range closed(double lo, double hi) { return {lo, hi, false, false}; }
+inline Range left_open(double lo, double hi) { return {lo, hi, true, false}; }  // lo < v <= hi
+inline Range at_least(double lo) { return {lo, kInf, false, false}; }
+inline Range any_finite() { return {}; }
+
+// One pass over a scene's tree into a Scene: every problem is collected as a
+// Diagnostic at its key and line.
+class Reader {
+ public:
+  Reader(std::vector<Diagnostic>& diags, const MeshCheck* meshes) : diags_(diags), meshes_(meshes) {}
+
+  void error(const SourceLoc& loc, const std::string& path, const std::string& msg);
+
+  // ---- typed values -------------------------------------------------------------
+
+  bool number(const SNode& n, const std::string& path, const Range& r, double& out);
+
+  // A list of exactly `count` items; `what` names the expected value in messages.
+  bool list_of(const SNode& n, const std::string& path, std::size_t count,
+               const std::string& what);
+
+  bool numbers(const SNode& n, const std::string& path, std::size_t count, const Range& r,
+               double* out);
+
+  // A direction given as a vector: its length must lie in [1e-6, 1e6] (scaled by
+  // its largest component first, so that no square overflows or underflows). A length
+  // past those is a slip of the pen (1e308, 1e-320), not a direction anyone meant.
+  bool direction(const SNode& n, const std::string& path, const Vec3& v, Vec3& out);
+
+  bool vec3(const SNode& n, const std::string& path, const Range& r, Vec3& out);
+
+  bool mat3(const SNode& n, const std::string& path, Mat3& out);
+
+  // Index of the name written, or -1 (with an error).
+  int choice(const SNode& n, const std::string& path, std::initializer_list<const char*> names);
+  int choice(const SNode& n, const std::string& path, std::span<const char* const> names);
+
+  // An identifier-like name; it ends up in file and folder names, hence the charset.
+  bool name(const SNode& n, const std::string& path, bool allow_dot, std::string& out);
+
+  // The scene's name when the file gives it: the same rules as `name:`, said so.
+  void derived_name(const SNode& root, const std::string& stem, Scene& s);
+
+  bool uint64(const SNode& n, const std::string& path, std::uint64_t& out);
+
+  // ---- maps -----------------------------------------------------------------------
+
+  // n must be a map whose keys are all in `keys`; unknown keys are reported at the key
+  // with the valid ones as a hint, and the known ones are still read.
+  bool open_map(const SNode& n, const std::string& path, std::initializer_list<const char*> keys);
+
+  // The one valid key (or value) a typo is close to: the fewest edits (letter case counts half,
+  // a swap of neighbours one), at most 2 and under a third of the key; "" when none or
+  // a tie.
+  static std::string closest_key(const std::string& typed, std::span<const char* const> keys);
+
+  const SNode* require(const SNode& map, const std::string& path, const char* key);
+
+  // ---- sections -------------------------------------------------------------------
+
+  void read(const SNode& root, const std::string& file, Scene& s);
+
+  // The instrument must reach a physical orifice at every trial's start, or the run
+  // is meaningless (a fulcrum beyond the tip "diverges" with a J of the wrong sign).
+  // Checked on a valid scene only, so the figures are the scene's own.
+  void orifice_reach(const SNode& root, const Scene& s);
+
+  void time(const SNode& n, Scene& s);
+
+  void robot(const SNode& n, RobotConfig& r);
+
+  void links(const SNode& n, RobotConfig& r);
+
+  void instrument(const SNode& n, InstrumentConfig& ins);
+
+  void orifice(const SNode& n, OrificeConfig& o);
+
+  void network(const SNode& n, NetworkConfig& c);
+
+  // The network itself is integrated implicitly, but its friction springs pull the
+  // instrument explicitly (Bullet's step): with every wall node stuck the shaft is a
+  // mass on n_wall k_t, and symplectic Euler is stable while dt sqrt(n_wall k_t / m) < 2
+  // (docs/orifices.md). Reported where the user can fix it.
+  void network_stability(const SNode& root, const Scene& s);
+
+  void campaign(const SNode& n, Scene& s);
+
+  // Sets only the keys present, so a trial's map overrides the scene's key by key.
+  void controller(const SNode& n, const std::string& path, ControllerConfig& c);
+
+  // A symmetric 3x3 matrix, positive definite (`definite`) or semidefinite.
+  bool covariance(const SNode& n, const std::string& path, bool definite, Mat3& out);
+
+  // The adaptive law's estimator; each key belongs to the types that read it.
+  void estimator(const SNode& n, const std::string& path, ControllerConfig& c);
+
+  // A time that must be a whole number of time.dt: refused otherwise, not rounded, so
+  // the run does what the scene says.
+  bool whole_steps(const SNode& n, const std::string& path, double v, const Scene& s, const char* what);
+
+  // The image's field of view about the tip, in the probe frame.
+  void fov(const SNode& n, const std::string& path, const Scene& s, FovConfig& f);
+
+  void sensor(const SNode& n, const std::string& path, const Scene& s, SensorConfig& c);
+
+  void sensors(const SNode& n, Scene& s);
+
+  bool boolean(const SNode& n, const std::string& path, bool& out);
+
+  // Key by key over the target it starts from (the scene's, for a trial).
+  void target(const SNode& n, const std::string& path, const Scene& s, TargetConfig& g);
+
+  void metrics(const SNode& n, MetricsConfig& m);
+
+  void output(const SNode* n, Scene& s);
+
+  // J probed during a trial: every probe_dt (rounded to whole steps, as log_dt),
+  // six settled holds of probe_hold each on a copy of the state
+  void probe(const SNode& n, Scene& s);
+
+  void trials(const SNode& n, Scene& s);
+
+  // ---- plots --------------------------------------------------------------
+
+  void plots(const SNode& n, PlotsConfig& p);
+
+  // ---- render -------------------------------------------------------------
+
+  bool pixels(const SNode& n, const std::string& path, int& out);
+
+  // A mesh path: relative to the scene file's folder, absolute as is.
+  bool mesh_path(const SNode& n, const std::string& path, const std::filesystem::path& base,
+                 std::string& out);
+
+  // The mesh must load: checked here so a bad path is a scene error at its line.
+  void check_mesh(const SourceLoc& loc, const std::string& path, const std::string& file,
+                  const std::string& note);
+
+  void render(const SNode& n, const std::string& file, Scene& s);
+
+  void video(const SNode& n, const std::string& path, Scene& s);
+
+  // What the pictures cannot show as simulated: the built-in probe is scaled to the
+  // instrument and the built-in bodies sized to the orifice, a scene's own meshes are
+  // drawn as given.
+  void geometry_warnings(const SNode& n, const SNode* instrument_node, const SNode* orifice_node,
+                         Scene& s);
+
+ private:
+  std::vector<Diagnostic>& diags_;
+  const MeshCheck* meshes_;
+  struct NameAt {
+    SourceLoc loc;
+    std::string path;
+  };
+  std::map<std::string, NameAt> trial_names_;  // explicit trial name -> its `name:`
+  const SNode* dt_node_ = nullptr;
+  const SNode* relax_node_ = nullptr;
+  const SNode* fric_k_node_ = nullptr;
+  bool settle_written_ = false;
+  bool duration_ok_ = true;  // false once a written value failed: skip cross-checks on it
+  bool dt_ok_ = true;
+};
+
+}  // namespace keyhole::scene_detail
