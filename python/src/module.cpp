@@ -65,16 +65,25 @@ std::string shape_of(const py::array& a) {
   return s + (a.ndim() == 1 ? ",)" : ")");
 }
 
-Vec3 to_vec3(const py::handle& h, const char* name) {
+// n finite numbers from an array-like of shape (n,), into out
+void to_numbers(const py::handle& h, const char* name, int n, double* out) {
+  const std::string expected = "expected " + std::to_string(n) + " numbers";
   auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
   if (!a) {
     PyErr_Clear();
-    throw py::value_error(std::string(name) + ": expected 3 numbers");
+    throw py::value_error(std::string(name) + ": " + expected);
   }
-  if (a.ndim() != 1 || a.shape(0) != 3)
-    throw py::value_error(std::string(name) + ": expected 3 numbers, got shape " + shape_of(a));
-  Vec3 v(a.at(0), a.at(1), a.at(2));
-  if (!v.allFinite()) throw py::value_error(std::string(name) + ": not finite");
+  if (a.ndim() != 1 || a.shape(0) != n)
+    throw py::value_error(std::string(name) + ": " + expected + ", got shape " + shape_of(a));
+  for (int i = 0; i < n; ++i) {
+    out[i] = a.at(i);
+    if (!std::isfinite(out[i])) throw py::value_error(std::string(name) + ": not finite");
+  }
+}
+
+Vec3 to_vec3(const py::handle& h, const char* name) {
+  Vec3 v;
+  to_numbers(h, name, 3, v.data());
   return v;
 }
 
@@ -94,16 +103,8 @@ Mat3 to_mat3(const py::handle& h, const char* name) {
 }
 
 robot::Joints to_joints(const py::handle& h, const char* name) {
-  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
-  if (!a) {
-    PyErr_Clear();
-    throw py::value_error(std::string(name) + ": expected 6 numbers");
-  }
-  if (a.ndim() != 1 || a.shape(0) != 6)
-    throw py::value_error(std::string(name) + ": expected 6 numbers, got shape " + shape_of(a));
   robot::Joints q;
-  for (int i = 0; i < 6; ++i) q[i] = a.at(i);
-  if (!q.allFinite()) throw py::value_error(std::string(name) + ": not finite");
+  to_numbers(h, name, 6, q.data());
   return q;
 }
 

@@ -692,13 +692,18 @@ void Trial::check_joint_state(const robot::Joints& q, const robot::Joints& qd) c
   }
 }
 
-void Trial::set_state(const robot::Joints& q, const robot::Joints& qd) {
-  check_joint_state(q, qd);
+// the kinematics and the encoders follow at once (measure_encoders() also sets T_m
+// from them: a tracker's next reading comes with the next step)
+void Trial::place_joints(const robot::Joints& q, const robot::Joints& qd) {
   arm_->set_state(q, qd);
   arm_->read(q_, qd_);
   kinematics();
   measure_encoders();
-  if (!model_.scene.sensors.tip.enabled) Tm_ = T_;
+}
+
+void Trial::set_state(const robot::Joints& q, const robot::Joints& qd) {
+  check_joint_state(q, qd);
+  place_joints(q, qd);
 }
 
 void Trial::restore(const Snapshot& s) {
@@ -714,11 +719,7 @@ void Trial::restore(const Snapshot& s) {
   ctrl_.integral = s.ki == params_.ki ? s.integral
                    : params_.ki > 0.0  ? Vec3(s.f_integral / params_.ki)
                                        : Vec3::Zero();
-  arm_->set_state(s.q, s.qd);
-  arm_->read(q_, qd_);
-  kinematics();
-  measure_encoders();
-  if (!model_.scene.sensors.tip.enabled) Tm_ = T_;
+  place_joints(s.q, s.qd);
 }
 
 double Trial::energy() const {

@@ -231,8 +231,9 @@ class Trial {
   bool kinematics();
   // measure()'s encoders (W_m, T_m, the probe's orientation), without the tip tracker
   void measure_encoders();
-  // set_state()'s and restore()'s checks of q and qd
-  void check_joint_state(const robot::Joints& q, const robot::Joints& qd) const;  // false when the state is unusable (non-finite, joint limit, diverged)
+  // set_state()'s and restore()'s checks of q and qd, and the joints placed there
+  void check_joint_state(const robot::Joints& q, const robot::Joints& qd) const;
+  void place_joints(const robot::Joints& q, const robot::Joints& qd);  // false when the state is unusable (non-finite, joint limit, diverged)
   void measure();  // the sensors: Wm_, Tm_ from the truth W_, T_
   void target();   // T_d from the (measured) target
   void estimate();
