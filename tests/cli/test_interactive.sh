@@ -112,8 +112,10 @@ if command -v script >/dev/null; then
   check "terminal: units, not JSON" grep -q '^t 0.000 s  locked  e 0.000 mm  T 250.00 300.00 -300.00 mm' "$WORK/tty"
   check "terminal: no JSON" test "$(grep -c '^{' "$WORK/tty")" -eq 0
   check "terminal: mode interrupts the run" grep -q '^run interrupted after [0-9]* steps$' "$WORK/tty"
-  # state answered while the run went on (at about 1 s), before the interruption
-  check "terminal: state does not" test "$(grep -n '^t 1\.[0-9]* s' "$WORK/tty" | head -1 | cut -d: -f1)" -lt "$(grep -n '^run interrupted' "$WORK/tty" | cut -d: -f1)"
+  # state answered while the run went on (t > 0; how far it got depends on the
+  # machine's start-up time), before the interruption
+  first_moving=$(grep -nE '^t [0-9]+\.[0-9]+ s' "$WORK/tty" | grep -vE '^[0-9]+:t 0\.000 s' | head -1 | cut -d: -f1)
+  check "terminal: state does not" test "${first_moving:-999999}" -lt "$(grep -n '^run interrupted' "$WORK/tty" | cut -d: -f1)"
 else
   echo "FAIL script (util-linux) not found: the terminal checks need it"; fail=1
 fi
