@@ -47,6 +47,8 @@ add_library(keyhole_physics STATIC
   orifice/band.cpp
   sim/model.cpp
   sim/trial.cpp
+  sim/stages.cpp
+  sim/observers.cpp
   sim/sensor.cpp
   sim/target.cpp
   sim/metrics.cpp
