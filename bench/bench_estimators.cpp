@@ -56,13 +56,30 @@ const Walk& walk() {
   return w;
 }
 
+// the settings both twins run with: lambda 0.98, Q = 1e-10 I, R = 2e-12 I where the
+// kind has them, the defaults otherwise (p0 1e10, sigma0 1)
+struct NaiveParams {
+  EstimatorType type;
+  control::BroydenParams broyden;
+  double lambda = 0.98, p0 = 1e10, sigma0 = 1.0;
+  Mat3 Q = 1e-10 * Mat3::Identity(), R = 2e-12 * Mat3::Identity();
+};
+
+NaiveParams naive_params(EstimatorType type) {
+  NaiveParams n;
+  n.type = type;
+  return n;
+}
+
 EstimatorParams params(EstimatorType type) {
-  EstimatorParams p;
-  p.type = type;
-  p.lambda = 0.98;
-  p.Q = 1e-10 * Mat3::Identity();
-  p.R = 2e-12 * Mat3::Identity();
-  return p;
+  const NaiveParams n = naive_params(type);
+  switch (type) {
+    case EstimatorType::rls:
+    case EstimatorType::dynamic_broyden: return control::estimator_params(type, {{"lambda", n.lambda}, {"p0", n.p0}});
+    case EstimatorType::kalman:
+      return control::estimator_params(type, {{"sigma0", n.sigma0}}, {{"Q", n.Q}, {"R", n.R}});
+    default: return control::estimator_params(type);
+  }
 }
 
 // ---- the naive twin ------------------------------------------------------------------
@@ -73,7 +90,7 @@ struct NaiveState {
   bool primed = false;
 };
 
-NaiveState naive_init(const EstimatorParams& p) {
+NaiveState naive_init(const NaiveParams& p) {
   NaiveState s;
   s.J = MatrixXd::Identity(3, 3);
   s.P = p.p0 * MatrixXd::Identity(3, 3);
@@ -81,7 +98,7 @@ NaiveState naive_init(const EstimatorParams& p) {
   return s;
 }
 
-[[gnu::noinline]] bool naive_update(const EstimatorParams& p, NaiveState& s, const VectorXd& dW,
+[[gnu::noinline]] bool naive_update(const NaiveParams& p, NaiveState& s, const VectorXd& dW,
                                     const VectorXd& dT) {
   switch (p.type) {
     case EstimatorType::broyden: {
@@ -130,7 +147,7 @@ NaiveState naive_init(const EstimatorParams& p) {
 }
 
 // consecutive increments, as in the paper's scenes
-[[gnu::noinline]] EstimateResult naive_estimate(const EstimatorParams& p, NaiveState& s,
+[[gnu::noinline]] EstimateResult naive_estimate(const NaiveParams& p, NaiveState& s,
                                                 const VectorXd& W, const VectorXd& T) {
   if (!s.primed) {
     s.W_ref = W;
@@ -152,12 +169,13 @@ NaiveState naive_init(const EstimatorParams& p) {
 bool agree(benchmark::State& state, EstimatorType type) {
   const Walk& w = walk();
   const EstimatorParams p = params(type);
+  const NaiveParams np = naive_params(type);
   EstimatorState s = control::init_estimator(p, Mat3::Identity());
-  NaiveState ns = naive_init(p);
+  NaiveState ns = naive_init(np);
   for (std::size_t i = 0; i < 2000; ++i) {
     const std::size_t k = i & kMask;
     const EstimateResult r = control::estimate(p, s, w.W[k], w.T[k]);
-    const EstimateResult nr = naive_estimate(p, ns, w.nW[k], w.nT[k]);
+    const EstimateResult nr = naive_estimate(np, ns, w.nW[k], w.nT[k]);
     const double d = (s.J_hat - ns.J).cwiseAbs().maxCoeff();
     if (r != nr || !(d <= 1e-9)) {
       char why[96];
@@ -190,7 +208,7 @@ void estimator_real(benchmark::State& state, EstimatorType type) {
 void estimator_naive(benchmark::State& state, EstimatorType type) {
   if (!agree(state, type)) return;
   const Walk& w = walk();
-  const EstimatorParams p = params(type);
+  const NaiveParams p = naive_params(type);
   NaiveState s = naive_init(p);
   naive_estimate(p, s, w.nW[kMask], w.nT[kMask]);
   std::size_t i = 0;

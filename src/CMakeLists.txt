@@ -27,6 +27,7 @@ target_compile_definitions(keyhole_render PRIVATE KEYHOLE_ASSET_DIR="${PROJECT_S
 # (tests/physics/ checks that nothing else comes with it).
 find_package(Threads REQUIRED)
 add_library(keyhole_physics STATIC
+  core/schema.cpp
   scene/scene.cpp
   scene/defaults.cpp
   scene/campaign.cpp
@@ -36,6 +37,7 @@ add_library(keyhole_physics STATIC
   control/controller.cpp
   control/laws.cpp
   control/estimator.cpp
+  control/fixed.cpp
   control/broyden.cpp
   control/rls.cpp
   control/kalman.cpp
@@ -68,20 +70,20 @@ install(TARGETS keyhole_physics EXPORT keyholeTargets ARCHIVE DESTINATION ${CMAK
 # ("sim/trial.hpp"); the parser's headers stay out (they are keyhole_scene's)
 foreach(layer core robot control orifice sim scene)
   install(DIRECTORY ${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/keyhole COMPONENT dev
-          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def" PATTERN "parse*.hpp" EXCLUDE PATTERN "tree.hpp" EXCLUDE)
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def")
 endforeach()
 
-# The scene parser (yaml-cpp inside; scene/parse.hpp) on top of the physics' scene
+# The scene parser (yaml-cpp inside; parse/parse.hpp, src/parse/) on top of the physics' scene
 # data, without render/: what the scene fuzzer links. load_scene, with the mesh
 # checks, is keyhole_core's (io/scene_file.cpp).
 add_library(keyhole_scene STATIC
-  scene/tree.cpp
-  scene/parse.cpp
-  scene/parse_values.cpp
-  scene/parse_robot.cpp
-  scene/parse_control.cpp
-  scene/parse_render.cpp
-  scene/resolved.cpp
+  parse/tree.cpp
+  parse/parse.cpp
+  parse/parse_values.cpp
+  parse/parse_robot.cpp
+  parse/parse_control.cpp
+  parse/parse_render.cpp
+  parse/resolved.cpp
 )
 target_link_libraries(keyhole_scene PUBLIC keyhole_physics PRIVATE yaml-cpp)
 

@@ -41,7 +41,7 @@
 #include "render/video.hpp"
 #include "robot/export.hpp"
 #include "scene/scene.hpp"
-#include "scene/tree.hpp"
+#include "parse/tree.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"
 #include "sim/stats.hpp"

@@ -1,5 +1,7 @@
 #include "console/command.hpp"
 
+#include <span>
+
 #include <charconv>
 #include <cmath>
 #include <vector>
@@ -34,11 +36,17 @@ std::string quoted(std::string_view tok) { return "'" + std::string(tok) + "'"; 
 
 }  // namespace
 
-const char* const kHelp =
-    "mode free|locked|adjust; target DX DY DZ (m from the start tip); move DX DY DZ (m from the tip); "
-    "push FX FY FZ (N at the tip, 0 0 0 releases); step [N]; run SECONDS [every STEPS]; stop; "
-    "pause; resume; speed X; reset; trial NAME; controller wrist|tip|adaptive; "
-    "estimator fixed|broyden|dynamic_broyden|rls|kalman; state; stats; snapshot [FILE.png]; help; quit";
+const std::string& help_text() {
+  static const std::string text = [] {
+    std::string estimators;
+    for (const char* n : kEstimatorNames) estimators += (estimators.empty() ? "" : "|") + std::string(n);
+    return "mode free|locked|adjust; target DX DY DZ (m from the start tip); move DX DY DZ (m from the tip); "
+           "push FX FY FZ (N at the tip, 0 0 0 releases); step [N]; run SECONDS [every STEPS]; stop; "
+           "pause; resume; speed X; reset; trial NAME; controller wrist|tip|adaptive; estimator " +
+           estimators + "; state; stats; snapshot [FILE.png]; help; quit";
+  }();
+  return text;
+}
 
 bool read_only(Command::Kind k) {
   using K = Command::Kind;
@@ -76,12 +84,12 @@ ParsedLine parse_command(std::string_view line) {
     no_more(0);
   };
   // one of `names` (a null-terminated list)
-  const auto one_of = [&](K k, const char* const* names, const char* what) {
+  const auto one_of = [&](K k, std::span<const char* const> names, const char* what) {
     c.kind = k;
     std::string list;
-    for (const char* const* n = names; *n; ++n) {
-      if (args >= 1 && t[1] == *n) c.name = *n;
-      list += std::string(list.empty() ? "" : ", ") + *n;
+    for (const char* n : names) {
+      if (args >= 1 && t[1] == n) c.name = n;
+      list += std::string(list.empty() ? "" : ", ") + n;
     }
     if (args == 0 || c.name.empty()) {
       c.name.clear();
@@ -112,9 +120,8 @@ ParsedLine parse_command(std::string_view line) {
       out = static_cast<std::int64_t>(n);
     return p.error.empty();
   };
-  static const char* const kModes[] = {"free", "locked", "adjust", nullptr};
-  static const char* const kLaws[] = {"wrist", "tip", "adaptive", nullptr};
-  static const char* const kEstimators[] = {"fixed", "broyden", "dynamic_broyden", "rls", "kalman", nullptr};
+  static const char* const kModes[] = {"free", "locked", "adjust"};
+  static const char* const kLaws[] = {"wrist", "tip", "adaptive"};
   if (w == "quit" || w == "exit") {
     bare(K::quit);
   } else if (w == "help") {
@@ -138,7 +145,7 @@ ParsedLine parse_command(std::string_view line) {
   } else if (w == "controller") {
     one_of(K::controller, kLaws, "a controller");
   } else if (w == "estimator") {
-    one_of(K::estimator, kEstimators, "an estimator");
+    one_of(K::estimator, kEstimatorNames, "an estimator");
   } else if (w == "trial") {
     c.kind = K::trial;
     if (args == 0) p.error = "expected a trial's name";

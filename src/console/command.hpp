@@ -44,6 +44,6 @@ struct ParsedLine {
 ParsedLine parse_command(std::string_view line);
 
 // One line per command, for `help`.
-extern const char* const kHelp;
+const std::string& help_text();
 
 }  // namespace keyhole::console

@@ -1,5 +1,7 @@
 #include "console/session.hpp"
 
+#include "control/estimator.hpp"
+
 #include <openssl/evp.h>
 #include <unistd.h>
 
@@ -195,7 +197,7 @@ void Session::submit(int caller, Order order, Right right, const Json& id, const
   }
   if (!p.error.empty()) {
     const bool unknown = p.error == "unknown command";
-    out.push_back({caller, id, error(c.word, unknown ? p.error + " (" + kHelp + ")" : p.error)});
+    out.push_back({caller, id, error(c.word, unknown ? p.error + " (" + help_text() + ")" : p.error)});
     return;
   }
   if (right == Right::watch && !read_only(c.kind)) {
@@ -227,7 +229,7 @@ void Session::execute(int caller, Right right, const Json& id, const Command& c,
   switch (c.kind) {
     case K::none: return;
     case K::quit: quit_ = true; break;
-    case K::help: r["help"] = kHelp; break;
+    case K::help: r["help"] = help_text(); break;
     case K::state: break;
     case K::stats: r["stats"] = stats_json(); break;
     case K::control: r["control"] = right == Right::control; break;
@@ -297,10 +299,10 @@ void Session::execute(int caller, Right right, const Json& id, const Command& c,
         for (int i = 0; i < 3; ++i)
           if (c.name == kControllerNames[i]) cfg.controller.type = static_cast<ControllerType>(i);
       } else if (c.kind == K::estimator) {
-        const EstimatorType types[] = {EstimatorType::fixed, EstimatorType::broyden, EstimatorType::dynamic_broyden,
-                                       EstimatorType::rls, EstimatorType::kalman};
-        for (EstimatorType e : types)
-          if (c.name == to_string(e)) cfg.controller.estimator.type = e;
+        // a new estimator starts from its kind's defaults
+        for (const control::EstimatorKind* k : control::estimator_kinds())
+          if (c.name == k->name && k->type != cfg.controller.estimator.type)
+            cfg.controller.estimator = control::estimator_config(k->type);
         if (cfg.controller.type != ControllerType::adaptive)
           r["note"] = "the estimator runs with controller adaptive only";
       }
@@ -423,7 +425,7 @@ void Session::drain(std::vector<Event>& out) {
     const ParsedLine& p = q.parsed;
     if (!p.error.empty()) {
       const bool unknown = p.error == "unknown command";
-      out.push_back({q.caller, q.id, error(p.cmd.word, unknown ? p.error + " (" + kHelp + ")" : p.error)});
+      out.push_back({q.caller, q.id, error(p.cmd.word, unknown ? p.error + " (" + help_text() + ")" : p.error)});
     } else if (q.right == Right::watch && !read_only(p.cmd.kind)) {
       out.push_back({q.caller, q.id, error(p.cmd.word, "this page is watching")});
     } else {

@@ -114,7 +114,7 @@ Json hello_json(const Session& s) {
   j["ok"] = true;
   j["ready"] = s.model().scene.name;
   j["trial"] = s.trial_name();
-  j["help"] = kHelp;
+  j["help"] = help_text();
   j["state"] = s.state_json();
   return j;
 }

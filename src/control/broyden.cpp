@@ -1,6 +1,7 @@
 // Broyden's rank-one secant update (eq. 12): the paper's estimator. It is RLS with
-// the gain fixed at alpha dW / |dW|^2 (see docs/estimators-sensors-targets.md): it corrects J only
-// along the direction it just moved in.
+// the gain fixed at alpha dW / |dW|^2 (see docs/estimators-sensors-targets.md): it
+// corrects J only along the direction it just moved in. Its gain alpha is
+// controller.broyden.alpha (the paper's name), so it has no keys of its own.
 #include "control/estimator.hpp"
 
 namespace keyhole::control {
@@ -16,6 +17,18 @@ struct Columns {
   const Vec3 r = (alpha / dW.squaredNorm()) * (dT - J * dW);
   return {{J.col(0) + r * dW[0], J.col(1) + r * dW[1], J.col(2) + r * dW[2]}};
 }
+
+bool update(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
+  const Columns n = updated_columns(s.J_hat, dW, dT, p.broyden.alpha);
+  // as all_finite, over the three columns at once
+  const double zero = (n.c[0] - n.c[0]).sum() + (n.c[1] - n.c[1]).sum() + (n.c[2] - n.c[2]).sum();
+  if (!(zero == 0.0)) return false;
+  for (int c = 0; c < 3; ++c) s.J_hat.col(c) = n.c[c];
+  return true;
+}
+
+void make(const ParamValues&, EstimatorParams&) {}
+void init(const EstimatorParams&, EstimatorState&) {}
 }  // namespace
 
 Mat3 broyden_update(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha) {
@@ -25,13 +38,6 @@ Mat3 broyden_update(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha)
   return next;
 }
 
-bool broyden_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT) {
-  const Columns n = updated_columns(s.J_hat, dW, dT, p.broyden.alpha);
-  // as all_finite, over the three columns at once
-  const double zero = (n.c[0] - n.c[0]).sum() + (n.c[1] - n.c[1]).sum() + (n.c[2] - n.c[2]).sum();
-  if (!(zero == 0.0)) return false;
-  for (int c = 0; c < 3; ++c) s.J_hat.col(c) = n.c[c];
-  return true;
-}
+extern const EstimatorKind broyden_estimator{EstimatorType::broyden, "broyden", {}, make, init, update};
 
 }  // namespace keyhole::control

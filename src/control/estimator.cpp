@@ -1,11 +1,36 @@
-// The family's shared parts: parameters, the starting state, and eq. 14's gate with
-// its increment rule around each estimator's update. `fixed` lives here too: it is
-// the gate that never opens.
+// The family's shared parts: the table of kinds (estimators.def), parameters from a
+// scene, the starting state, and eq. 14's gate with its increment rule around each
+// kind's update.
 #include "control/estimator.hpp"
 
+#include <array>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace keyhole::control {
+
+// each kind's row, a constant defined in its own file: the table below is constant
+// too (no initialisation at run time, no guard on the lookup of every update)
+#define KEYHOLE_ESTIMATOR(id, name) extern const EstimatorKind id##_estimator;
+#include "control/estimators.def"
+#undef KEYHOLE_ESTIMATOR
+
+namespace {
+const EstimatorKind* const kKinds[] = {
+#define KEYHOLE_ESTIMATOR(id, name) &id##_estimator,
+#include "control/estimators.def"
+#undef KEYHOLE_ESTIMATOR
+};
+}  // namespace
+
+std::span<const EstimatorKind* const> estimator_kinds() { return kKinds; }
+
+const EstimatorKind& estimator_kind(EstimatorType t) {
+  const auto i = static_cast<std::size_t>(t);
+  if (i >= std::size(kKinds)) throw std::invalid_argument("no estimator kind " + std::to_string(i));
+  return *kKinds[i];
+}
 
 EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e) {
   EstimatorParams p;
@@ -13,21 +38,37 @@ EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e)
   p.broyden.alpha = b.alpha;
   p.broyden.r_eps = b.r_eps;
   p.broyden.increment = b.increment;
-  p.lambda = e.lambda;
-  p.p0 = e.p0;
-  p.sigma0 = e.sigma0;
-  p.Q = e.Q;
-  p.R = e.R;
+  const EstimatorKind& kind = estimator_kind(e.type);
+  // values written for another kind's keys (a type changed in code) are not this one's
+  kind.make(e.values.of == kind.params.data() ? e.values : param_defaults(kind.params), p);
   return p;
+}
+
+EstimatorConfig estimator_config(EstimatorType type) {
+  EstimatorConfig e;
+  e.type = type;
+  e.values = param_defaults(estimator_kind(type).params);
+  return e;
+}
+
+EstimatorParams estimator_params(EstimatorType type, std::initializer_list<std::pair<const char*, double>> numbers,
+                                 std::initializer_list<std::pair<const char*, Mat3>> matrices,
+                                 const BroydenParams& gate) {
+  EstimatorConfig e = estimator_config(type);
+  const auto params = estimator_kind(type).params;
+  for (const auto& [key, v] : numbers) set_param(e.values, params, key, v);
+  for (const auto& [key, m] : matrices) set_param(e.values, params, key, m);
+  BroydenConfig b;
+  b.alpha = gate.alpha;
+  b.r_eps = gate.r_eps;
+  b.increment = gate.increment;
+  return make_estimator(b, e);
 }
 
 EstimatorState init_estimator(const EstimatorParams& p, const Mat3& J_hat0) {
   EstimatorState s;
   s.J_hat = J_hat0;
-  s.P = p.type == EstimatorType::kalman ? Mat3((p.sigma0 * p.sigma0) * Mat3::Identity())
-                                         : Mat3(p.p0 * Mat3::Identity());
-  s.Pk = (p.sigma0 * p.sigma0) * Mat9::Identity();
-  s.P4 = p.p0 * Eigen::Matrix4d::Identity();
+  estimator_kind(p.type).init(p, s);
   return s;
 }
 
@@ -46,10 +87,12 @@ bool passes_gate(const Vec3& dW, double r_eps) {
   }
   return std::sqrt(sq) > r_eps;
 }
+}  // namespace
 
-template <class Step>
-EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, const Vec3& T,
-                     const Vec3& motion, Step step) {
+EstimateResult estimate(const EstimatorParams& p, EstimatorState& s, const Vec3& W, const Vec3& T,
+                        const Vec3& motion) {
+  const auto update = kKinds[static_cast<std::size_t>(p.type)]->update;  // the type is one of the table's
+  if (!update) return EstimateResult::below_threshold;  // J_hat0 throughout
   if (!s.primed) {
     s.W_ref = W;
     s.T_ref = T;
@@ -63,8 +106,8 @@ EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, c
   const Vec3 dW = W - s.W_ref;
   const Vec3 dT = T - s.T_ref;
   EstimateResult r = EstimateResult::below_threshold;
-  if (passes_gate(dW, p.r_eps)) {
-    if (step(dW, dT)) {
+  if (passes_gate(dW, p.broyden.r_eps)) {
+    if (update(p, s, dW, dT)) {
       ++s.updates;
       r = EstimateResult::updated;
     } else {
@@ -73,7 +116,7 @@ EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, c
   }
   // consecutive: dW is always between two control iterations (the paper's rule);
   // accumulated: dW grows from the last accepted update until it passes r_eps
-  if (p.increment == Increment::consecutive || r != EstimateResult::below_threshold) {
+  if (p.broyden.increment == Increment::consecutive || r != EstimateResult::below_threshold) {
     s.W_ref = W;
     s.T_ref = T;
     s.motion.setZero();
@@ -81,29 +124,11 @@ EstimateResult gated(const BroydenParams& p, EstimatorState& s, const Vec3& W, c
   }
   return r;
 }
-}  // namespace
 
 EstimateResult estimate(const BroydenParams& p, EstimatorState& s, const Vec3& W, const Vec3& T) {
   EstimatorParams e;
   e.broyden = p;
-  return gated(p, s, W, T, Vec3::Zero(),
-               [&](const Vec3& dW, const Vec3& dT) { return broyden_step(e, s, dW, dT); });
-}
-
-EstimateResult estimate(const EstimatorParams& p, EstimatorState& s, const Vec3& W, const Vec3& T,
-                        const Vec3& motion) {
-  const auto run = [&](auto step) {
-    return gated(p.broyden, s, W, T, motion,
-                 [&](const Vec3& dW, const Vec3& dT) { return step(p, s, dW, dT); });
-  };
-  switch (p.type) {
-    case EstimatorType::fixed: return EstimateResult::below_threshold;  // J_hat0 throughout
-    case EstimatorType::broyden: return run(broyden_step);
-    case EstimatorType::rls: return run(rls_step);
-    case EstimatorType::kalman: return run(kalman_step);
-    case EstimatorType::dynamic_broyden: return run(dynamic_broyden_step);
-  }
-  return EstimateResult::below_threshold;
+  return estimate(e, s, W, T);
 }
 
 }  // namespace keyhole::control

@@ -1,17 +1,24 @@
-// The Jacobian estimators of the adaptive law: one family, one file each (broyden.cpp,
-// rls.cpp, kalman.cpp, dynamic_broyden.cpp; `fixed`, the gate that never opens, in
-// estimator.cpp with the gate itself). Each estimates J in
-// dT = J dW from measured increments; all share the increment rule of eq. 14 (an
-// update only when |dW| > r_eps, consecutive or accumulated increments). Plain,
-// fixed-size and allocation-free, like the controllers. How they relate: see
+// The Jacobian estimators of the adaptive law: one family, one file each (fixed.cpp,
+// broyden.cpp, rls.cpp, kalman.cpp, dynamic_broyden.cpp), listed in estimators.def.
+// Each estimates J in dT = J dW from measured increments; all share the increment
+// rule of eq. 14 (an update only when |dW| > r_eps, consecutive or accumulated
+// increments), which lives here with the table (estimator.cpp). Each kind's file
+// declares its keys (core/schema.hpp), its own parameters and state (kept in the
+// boxes below, so no other file knows them) and its update. Plain, fixed-size and
+// allocation-free, like the controllers. How they relate: see
 // docs/estimators-sensors-targets.md.
 #pragma once
 
 #include <cstdint>
+#include <initializer_list>
+#include <span>
+#include <utility>
 
 #include <Eigen/Core>
 
 #include "control/linalg.hpp"
+#include "core/kind_box.hpp"
+#include "core/schema.hpp"
 #include "scene/scene.hpp"
 
 namespace keyhole::control {
@@ -25,21 +32,22 @@ struct BroydenParams {
   Increment increment = Increment::consecutive;
 };
 
+// the largest kind's parameters (kalman: sigma0, Q, R) and state (kalman: its 9x9
+// covariance)
+inline constexpr std::size_t kEstimatorParamBytes = 192;
+inline constexpr std::size_t kEstimatorStateBytes = 768;
+
 struct EstimatorParams {
   EstimatorType type = EstimatorType::broyden;
   BroydenParams broyden;
-  double lambda = 1.0;                 // rls, dynamic_broyden: forgetting factor, (0, 1]
-  double p0 = 1e10;                    // m^-2, rls, dynamic_broyden: P at the start = p0 I
-  double sigma0 = 1.0;                 // kalman: initial sd of each entry of J
-  Mat3 Q = Mat3::Zero();               // kalman: per-update covariance of each row of J
-  Mat3 R = 1e-10 * Mat3::Identity();   // m^2, kalman: covariance of the increment's noise
-  // dynamic_broyden: the target-motion term is not observed (an image error in the
-  // probe's frame): it is estimated with J as a drift rate of the error, m/s
+  // What the trial tells every estimator (dynamic_broyden reads them): the target's
+  // motion is not observed (an image error in the probe's frame) and must be fitted
+  // beside J as a drift rate of the error, and the control period (the drift's
+  // regressor), s.
   bool drift = false;
-  double dt = 1e-3;                    // s, the control period (the drift's regressor)
+  double dt = 1e-3;
+  KindBox<kEstimatorParamBytes> own;  // the kind's parameters, as its file declares them
 };
-
-EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e);
 
 // Explicit estimator state. `W_ref`, `T_ref` are the previous control iteration
 // (consecutive) or the point of the last accepted update (accumulated).
@@ -49,17 +57,37 @@ struct EstimatorState {
   Vec3 T_ref = Vec3::Zero();
   bool primed = false;
   std::int64_t updates = 0;
-  // rls, dynamic_broyden: weighting over W directions, m^-2; kalman with R = r I: the
-  // covariance of each row of J (vec(J)'s is I3 (x) P, see kalman.cpp)
-  Mat3 P = Mat3::Zero();
-  Mat9 Pk = Mat9::Zero();    // kalman, any other R: covariance of vec(J), row-major (J(r, c) at 3 r + c)
-  Vec3 motion = Vec3::Zero();  // dynamic_broyden: target-motion term since W_ref, m
+  Vec3 motion = Vec3::Zero();  // the target-motion term since W_ref, m (the gate sums it)
   std::int64_t steps = 0;      // control iterations since W_ref
-  // dynamic_broyden with drift: the error's drift rate (m/s) estimated beside J, and
-  // the weighting over the regressor (dW, dt), m^-2 and s^-2
-  Vec3 drift_rate = Vec3::Zero();
-  Eigen::Matrix4d P4 = Eigen::Matrix4d::Zero();
+  KindBox<kEstimatorStateBytes> own;  // the kind's state: a weighting, a covariance
 };
+
+// One estimator kind: the table's row that its own file fills.
+struct EstimatorKind {
+  EstimatorType type;
+  const char* name;                   // controller.estimator.type
+  std::span<const ParamSpec> params;  // its keys under controller.estimator
+  // its parameters from the values in its keys' slots, into p.own
+  void (*make)(const ParamValues& v, EstimatorParams& p);
+  // its starting state (J_hat is set already), into s.own
+  void (*init)(const EstimatorParams& p, EstimatorState& s);
+  // one update with an increment (dW, dT) that passed the gate: false, leaving the
+  // state as it was, when the result is not finite. nullptr: it never updates (fixed)
+  bool (*update)(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT);
+};
+
+// every kind, in estimators.def's order (the index is the EstimatorType)
+std::span<const EstimatorKind* const> estimator_kinds();
+const EstimatorKind& estimator_kind(EstimatorType t);
+
+EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e);
+// The scene's estimator `type` with its defaults (what a parser or a console starts from).
+EstimatorConfig estimator_config(EstimatorType type);
+// An estimator's parameters from its defaults and the keys given (tests, tools):
+// std::invalid_argument for a key that the kind does not have.
+EstimatorParams estimator_params(EstimatorType type, std::initializer_list<std::pair<const char*, double>> numbers = {},
+                                 std::initializer_list<std::pair<const char*, Mat3>> matrices = {},
+                                 const BroydenParams& gate = {});
 
 // The state an estimator starts from, with J_hat0 as its estimate.
 EstimatorState init_estimator(const EstimatorParams& p, const Mat3& J_hat0);
@@ -73,31 +101,24 @@ inline bool all_finite(const Eigen::Matrix<double, R, C>& m) {
   return (m - m).sum() == 0.0;
 }
 
-// ---- the updates, one per file. Each takes the increment (dW, dT) that passed the
-// gate and returns false, leaving the state as it was, when the result is not finite.
+// ---- shared by kinds
 
 // broyden.cpp, eq. 12: J + alpha (dT - J dW) dW^T / |dW|^2. Caller guarantees |dW| > 0.
 Mat3 broyden_update(const Mat3& J, const Vec3& dW, const Vec3& dT, double alpha);
-bool broyden_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT);
+// rls.cpp: one recursive least-squares update of J and its weighting P on a residual r
+// (rls: r = dT - J dW), forgetting lambda, P bounded by its starting trace 3 p0.
+bool rls_on_residual(double lambda, double p0, Mat3& J, Mat3& P, const Vec3& dW, const Vec3& r);
+// rls.cpp: the keys of a forgetting weighting (lambda, p0), rls's and dynamic_broyden's
+extern const ParamSpec rls_keys[2];
 
-// rls.cpp: recursive least squares with forgetting lambda; P never grows past its
-// starting trace, so unexcited directions do not wind up.
-bool rls_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT);
-// the same update on a given residual r (rls: r = dT - J_hat dW)
-bool rls_on_residual(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& r);
+// ---- what kinds show of their state (tests, tools)
 
-// kalman.cpp: vec(J) a random walk (process noise Q per row), dT = J dW + v, v ~ N(0, R).
-bool kalman_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW, const Vec3& dT);
-// R = r I3: the rows of J decouple and the filter keeps one 3x3 covariance (s.P)
+// kalman.cpp: R = r I3, the rows of J decouple and the filter keeps one 3x3 covariance
 bool kalman_isotropic(const Mat3& R);
 // the covariance of vec(J) (row-major), whichever form the filter keeps it in
 Mat9 kalman_covariance(const EstimatorParams& p, const EstimatorState& s);
-
-// dynamic_broyden.cpp: rls on dT - motion, the part of dT not due to dW (Piepmeier,
-// McMurray & Lipkin 2004, the target-motion term of dynamic Broyden). With p.drift the
-// motion term is unknown and is fitted too: rls on dT = J dW + drift_rate dt.
-bool dynamic_broyden_step(const EstimatorParams& p, EstimatorState& s, const Vec3& dW,
-                          const Vec3& dT);
+// dynamic_broyden.cpp: the error's drift rate fitted beside J (p.drift), m/s
+Vec3 drift_rate(const EstimatorState& s);
 
 // One estimator iteration with the measurements W, T (m). `motion` is the change of T
 // since the last call that W did not cause (the target's motion in an image error;

@@ -15,7 +15,7 @@
 #include "io/sweep.hpp"
 #include "render/renderer.hpp"
 #include "render/video.hpp"
-#include "scene/tree.hpp"
+#include "parse/tree.hpp"
 #include "sim/model.hpp"
 
 namespace keyhole::io {

@@ -1,4 +1,4 @@
-// Scene loading with the renderer's mesh checks (render/ through scene/parse.hpp's
+// Scene loading with the renderer's mesh checks (render/ through parse/parse.hpp's
 // MeshCheck): above both the parser and the renderer, so in keyhole_core, which
 // links both; keyhole_scene and keyhole_physics stay free of render/.
 #pragma once
@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "scene/parse.hpp"
+#include "parse/parse.hpp"
 
 namespace keyhole {
 

@@ -122,14 +122,8 @@ const char* to_string(Increment i) {
 }
 
 const char* to_string(EstimatorType e) {
-  switch (e) {
-    case EstimatorType::fixed: return "fixed";
-    case EstimatorType::broyden: return "broyden";
-    case EstimatorType::rls: return "rls";
-    case EstimatorType::kalman: return "kalman";
-    case EstimatorType::dynamic_broyden: return "dynamic_broyden";
-  }
-  return "?";
+  const auto i = static_cast<std::size_t>(e);
+  return i < std::size(kEstimatorNames) ? kEstimatorNames[i] : "?";
 }
 
 bool logs_measurements(const Scene& s) {

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/schema.hpp"
 #include "core/types.hpp"
 
 namespace keyhole {
@@ -78,8 +79,19 @@ inline constexpr const char* kControllerNames[] = {
 #undef KEYHOLE_LAW
 };
 enum class Increment { consecutive, accumulated };
-// How the adaptive law estimates J (see docs/estimators-sensors-targets.md)
-enum class EstimatorType { fixed, broyden, rls, kalman, dynamic_broyden };
+// How the adaptive law estimates J (see docs/estimators-sensors-targets.md): one id
+// per line of control/estimators.def (the table of estimators)
+enum class EstimatorType {
+#define KEYHOLE_ESTIMATOR(id, name) id,
+#include "control/estimators.def"
+#undef KEYHOLE_ESTIMATOR
+};
+// every controller.estimator.type, in the table's order
+inline constexpr const char* kEstimatorNames[] = {
+#define KEYHOLE_ESTIMATOR(id, name) name,
+#include "control/estimators.def"
+#undef KEYHOLE_ESTIMATOR
+};
 // Paper §II-B: free = gravity compensation only, locked = PI at W holding W0,
 // adjust = move the tip by delta_T with the trial's controller.
 enum class Mode { free, locked, adjust };
@@ -205,14 +217,12 @@ struct BroydenConfig {
 };
 
 // The adaptive law's estimator. Every estimator but `fixed` updates only when the
-// increment passes broyden.r_eps (eq. 14), with broyden.increment's rule.
+// increment passes broyden.r_eps (eq. 14), with broyden.increment's rule. Its own
+// keys are its kind's (control/<kind>.cpp lists them: control::estimator_kind(type));
+// their values sit in the list's slots, at the kind's defaults until a scene sets them.
 struct EstimatorConfig {
   EstimatorType type = EstimatorType::broyden;
-  double lambda = 1.0;   // rls, dynamic_broyden: forgetting factor, (0, 1]
-  double p0 = 1e10;      // m^-2, rls, dynamic_broyden: initial weighting P = p0 I
-  double sigma0 = 1.0;   // kalman: initial standard deviation of each entry of J
-  Mat3 Q = Mat3::Zero(); // kalman: covariance of each row of J's random walk, per update (PSD)
-  Mat3 R = 1e-10 * Mat3::Identity();  // m^2, kalman: covariance of the increment's noise (PD)
+  ParamValues values;
 };
 
 struct ControllerConfig {

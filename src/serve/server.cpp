@@ -712,7 +712,7 @@ Json Server::hello(int caller) const {
   j["trial"] = session_.trial_name();
   j["trials"] = session_.trial_names();
   j["controllers"] = {"wrist", "tip", "adaptive"};
-  j["estimators"] = {"fixed", "broyden", "dynamic_broyden", "rls", "kalman"};
+  j["estimators"] = kEstimatorNames;
   j["controller"] = to_string(session_.config().controller.type);
   j["estimator"] = to_string(session_.config().controller.estimator.type);
   j["control"] = caller == controller_;

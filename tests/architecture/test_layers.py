@@ -21,7 +21,7 @@ LAYERS = [
     ["core"],
     ["render", "scene"],
     ["robot", "control", "orifice"],
-    ["sim"],
+    ["sim", "parse"],
     ["plot"],
     ["io"],
     ["console"],
@@ -32,8 +32,7 @@ rank = {f: i for i, layer in enumerate(LAYERS) for f in layer}
 
 # arrow -> the files that make it (relative to src/)
 KNOWN = {
-    ("scene", "control"): {"scene/scene.hpp", "scene/parse_control.cpp"},
-    ("scene", "robot"): {"scene/parse_robot.cpp"},
+    ("scene", "control"): {"scene/scene.hpp"},
     ("plot", "io"): {"plot/sweep_plot.hpp", "plot/tracking_plot.hpp"},
 }
 

@@ -50,9 +50,7 @@ EstimatorState run_walk(const EstimatorParams& p, const Walk& w, const Mat3& J,
 
 TEST(Rls, ConvergesToJOnExcitingMotion) {
   for (double lambda : {1.0, 0.95}) {
-    EstimatorParams p;
-    p.type = EstimatorType::rls;
-    p.lambda = lambda;
+    const EstimatorParams p = estimator_params(EstimatorType::rls, {{"lambda", lambda}});
     const EstimatorState s = run_walk(p, Walk{}, plant_J());
     EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3) << "lambda " << lambda;
     EXPECT_EQ(s.updates, 200);
@@ -62,8 +60,7 @@ TEST(Rls, ConvergesToJOnExcitingMotion) {
 TEST(Rls, AveragesNoiseAwayWithoutForgetting) {
   // 2 um of noise on T against 0.5 mm steps: each increment alone is 0.6 % off, the
   // least-squares fit of 2000 is within 1e-3
-  EstimatorParams p;
-  p.type = EstimatorType::rls;
+  const EstimatorParams p = estimator_params(EstimatorType::rls);
   Walk w;
   w.noise = 2e-6;
   w.n = 2000;
@@ -72,16 +69,16 @@ TEST(Rls, AveragesNoiseAwayWithoutForgetting) {
 }
 
 TEST(Kalman, ConvergesToJOnExcitingMotion) {
-  EstimatorParams p;
-  p.type = EstimatorType::kalman;
+  const EstimatorParams p = estimator_params(EstimatorType::kalman);
   Mat3 info = Mat3::Zero();
   const EstimatorState s = run_walk(p, Walk{}, plant_J(), &info);
   EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
   // with Q = 0 and R = r I each row's posterior covariance is the Bayesian
   // least-squares one, (I / sigma0^2 + sum dW dW^T / r)^-1, and the rows are
   // uncorrelated
-  const double r = p.R(0, 0);
-  const Mat3 row_cov = (Mat3::Identity() / (p.sigma0 * p.sigma0) + info / r).inverse();
+  // the defaults: R = 1e-10 I, sigma0 = 1
+  const double r = 1e-10, sigma0 = 1.0;
+  const Mat3 row_cov = (Mat3::Identity() / (sigma0 * sigma0) + info / r).inverse();
   const control::Mat9 Pk = control::kalman_covariance(p, s);
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) {
@@ -93,13 +90,13 @@ TEST(Kalman, ConvergesToJOnExcitingMotion) {
 }
 
 TEST(Kalman, WithNoiseAndProcessNoiseStillConverges) {
-  EstimatorParams p;
-  p.type = EstimatorType::kalman;
   Walk w;
   w.noise = 2e-6;
   w.n = 2000;
-  p.R = 2.0 * w.noise * w.noise * Mat3::Identity();  // an increment differences two samples
-  p.Q = 1e-12 * Mat3::Identity();
+  // an increment differences two samples
+  const EstimatorParams p = estimator_params(EstimatorType::kalman, {},
+                                             {{"R", 2.0 * w.noise * w.noise * Mat3::Identity()},
+                                              {"Q", 1e-12 * Mat3::Identity()}});
   const EstimatorState s = run_walk(p, w, plant_J());
   EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
 }
@@ -111,15 +108,15 @@ TEST(Kalman, RowFormEqualsTheFullCovariance) {
   Walk w;
   w.noise = 2e-6;
   w.n = 2000;
-  EstimatorParams rows;
-  rows.type = EstimatorType::kalman;
-  rows.R = 8e-12 * Mat3::Identity();
-  rows.Q = 1e-12 * Mat3::Identity();
-  rows.Q(0, 1) = rows.Q(1, 0) = 3e-13;  // any PSD Q keeps the shape
-  EstimatorParams full = rows;
-  full.R(1, 1) *= 1.0 + 1e-12;
-  ASSERT_TRUE(kalman_isotropic(rows.R));
-  ASSERT_FALSE(kalman_isotropic(full.R));
+  Mat3 Q = 1e-12 * Mat3::Identity();
+  Q(0, 1) = Q(1, 0) = 3e-13;  // any PSD Q keeps the shape
+  const Mat3 R_rows = 8e-12 * Mat3::Identity();
+  Mat3 R_full = R_rows;
+  R_full(1, 1) *= 1.0 + 1e-12;
+  const EstimatorParams rows = estimator_params(EstimatorType::kalman, {}, {{"R", R_rows}, {"Q", Q}});
+  const EstimatorParams full = estimator_params(EstimatorType::kalman, {}, {{"R", R_full}, {"Q", Q}});
+  ASSERT_TRUE(kalman_isotropic(R_rows));
+  ASSERT_FALSE(kalman_isotropic(R_full));
   const EstimatorState a = run_walk(rows, w, plant_J()), b = run_walk(full, w, plant_J());
   EXPECT_EQ(a.updates, b.updates);
   EXPECT_LT((a.J_hat - b.J_hat).cwiseAbs().maxCoeff(), 1e-9);
@@ -133,9 +130,8 @@ TEST(Kalman, AnisotropicNoiseConverges) {
   Walk w;
   w.noise = 2e-6;
   w.n = 2000;
-  EstimatorParams p;
-  p.type = EstimatorType::kalman;
-  p.R = Vec3(8e-12, 8e-12, 1.3e-10).asDiagonal();
+  const EstimatorParams p =
+      estimator_params(EstimatorType::kalman, {}, {{"R", Mat3(Vec3(8e-12, 8e-12, 1.3e-10).asDiagonal())}});
   const EstimatorState s = run_walk(p, w, plant_J());
   EXPECT_LT((s.J_hat - plant_J()).norm(), 1e-3);
 }
@@ -156,8 +152,7 @@ TEST(Broyden, CorrectsOnlyTheDirectionsItHasSeen) {
 }
 
 TEST(Fixed, KeepsJHat0) {
-  EstimatorParams p;
-  p.type = EstimatorType::fixed;
+  const EstimatorParams p = estimator_params(EstimatorType::fixed);
   const EstimatorState s = run_walk(p, Walk{}, plant_J());
   EXPECT_EQ(s.J_hat, Mat3::Identity());
   EXPECT_EQ(s.updates, 0);
@@ -204,14 +199,10 @@ EstimatorState run_moving_target(const EstimatorParams& p, bool give_motion = tr
 }
 
 TEST(DynamicBroyden, UnbiasedOnAMovingTargetWhereStaticEstimatorsAreNot) {
-  EstimatorParams p;
-  p.lambda = 0.99;
-  p.type = EstimatorType::dynamic_broyden;
-  const double dynamic = (run_moving_target(p).J_hat - plant_J()).norm();
-  p.type = EstimatorType::rls;
-  const double rls = (run_moving_target(p).J_hat - plant_J()).norm();
-  p.type = EstimatorType::broyden;
-  const double broyden = (run_moving_target(p).J_hat - plant_J()).norm();
+  const double dynamic =
+      (run_moving_target(estimator_params(EstimatorType::dynamic_broyden, {{"lambda", 0.99}})).J_hat - plant_J()).norm();
+  const double rls = (run_moving_target(estimator_params(EstimatorType::rls, {{"lambda", 0.99}})).J_hat - plant_J()).norm();
+  const double broyden = (run_moving_target(estimator_params(EstimatorType::broyden)).J_hat - plant_J()).norm();
   EXPECT_LT(dynamic, 1e-3);
   // the servo direction dominates dW, and along it dy is zero: the static fit takes
   // J's gain there to nearly nothing, an error of about |J J^-1 v| / |v| = 1
@@ -227,20 +218,80 @@ TEST(DynamicBroyden, UnbiasedOnAMovingTargetWhereStaticEstimatorsAreNot) {
 TEST(DynamicBroyden, FitsAnUnobservedMotionTermAsADrift) {
   // an eye-in-hand image: the motion term is not given; with drift the estimator fits
   // it beside J (dt = 1 ms a step), the static ones stay biased
-  EstimatorParams p;
-  p.lambda = 0.99;
+  EstimatorParams p = estimator_params(EstimatorType::dynamic_broyden, {{"lambda", 0.99}});
   p.dt = 1e-3;
-  p.type = EstimatorType::dynamic_broyden;
   p.drift = true;
   const EstimatorState d = run_moving_target(p, false);
   const double dynamic = (d.J_hat - plant_J()).norm();
-  p.type = EstimatorType::broyden;
-  const double broyden = (run_moving_target(p, false).J_hat - plant_J()).norm();
+  EstimatorParams b = estimator_params(EstimatorType::broyden);
+  b.drift = true;
+  const double broyden = (run_moving_target(b, false).J_hat - plant_J()).norm();
   std::printf("|J_hat - J|_F, motion not given: dynamic_broyden %.3g (drift %.3g m/s, true %.3g), broyden %.3g\n",
-              dynamic, d.drift_rate.norm(), Vec3(4e-4, -2e-4, 1e-4).norm() / 1e-3, broyden);
+              dynamic, drift_rate(d).norm(), Vec3(4e-4, -2e-4, 1e-4).norm() / 1e-3, broyden);
   EXPECT_LT(dynamic, 1e-3);
-  EXPECT_LT((d.drift_rate + Vec3(4e-4, -2e-4, 1e-4) / 1e-3).norm(), 1e-3 * Vec3(4e-4, -2e-4, 1e-4).norm() / 1e-3);
+  EXPECT_LT((drift_rate(d) + Vec3(4e-4, -2e-4, 1e-4) / 1e-3).norm(), 1e-3 * Vec3(4e-4, -2e-4, 1e-4).norm() / 1e-3);
   EXPECT_GT(broyden, 0.5);
+}
+
+}  // namespace
+}  // namespace keyhole::control
+
+namespace keyhole::control {
+namespace {
+
+TEST(EstimatorTable, EachRowIsItsKindInTheListsOrder) {
+  // estimators.def gives the enum, the names and the table: the three agree, each
+  // kind's keys are unique and fit the slots, and every default lies in its range
+  const auto kinds = estimator_kinds();
+  ASSERT_EQ(kinds.size(), std::size(kEstimatorNames));
+  for (std::size_t i = 0; i < kinds.size(); ++i) {
+    const EstimatorKind& k = *kinds[i];
+    EXPECT_EQ(static_cast<std::size_t>(k.type), i);
+    EXPECT_STREQ(k.name, kEstimatorNames[i]);
+    EXPECT_STREQ(to_string(k.type), k.name);
+    EXPECT_LE(param_slot(k.params, k.params.size()), static_cast<int>(kMaxParamSlots)) << k.name;
+    for (std::size_t a = 0; a < k.params.size(); ++a) {
+      const ParamSpec& p = k.params[a];
+      EXPECT_EQ(param_index(k.params, p.key), static_cast<int>(a)) << k.name << "." << p.key << " twice";
+      if (p.type == ParamType::number) {
+        EXPECT_TRUE(p.lo_open ? p.def[0] > p.lo : p.def[0] >= p.lo) << k.name << "." << p.key;
+        EXPECT_LE(p.def[0], p.hi) << k.name << "." << p.key;
+      }
+    }
+    // a kind with keys of another's has the same keys (the reference gives one row)
+    for (const EstimatorKind* o : kinds)
+      for (const ParamSpec& p : k.params) {
+        const int j = param_index(o->params, p.key);
+        if (j >= 0) EXPECT_EQ(&o->params[static_cast<std::size_t>(j)], &p) << k.name << " and " << o->name;
+      }
+  }
+}
+
+TEST(EstimatorTable, AScenesValuesReachTheKind) {
+  // a value set in the scene's slots changes the update (rls with strong forgetting
+  // against none), and values written for another kind's keys are not read
+  EstimatorConfig e = estimator_config(EstimatorType::rls);
+  EXPECT_EQ(param_number(e.values, estimator_kind(EstimatorType::rls).params, "lambda"), 1.0);
+  const EstimatorParams none = make_estimator(BroydenConfig{}, e);
+  set_param(e.values, estimator_kind(EstimatorType::rls).params, "lambda", 0.5);
+  const EstimatorParams strong = make_estimator(BroydenConfig{}, e);
+  EstimatorState a = init_estimator(none, Mat3::Identity()), b = init_estimator(strong, Mat3::Identity());
+  const Mat3 J = 2.0 * Mat3::Identity();
+  for (int k = 0; k < 6; ++k) {
+    const Vec3 W = 1e-3 * Vec3(k % 3 == 0, k % 3 == 1, k % 3 == 2) * (k + 1);
+    estimate(none, a, W, J * W);
+    estimate(strong, b, W, J * W);
+  }
+  EXPECT_NE(a.J_hat, b.J_hat);
+  EstimatorConfig k = estimator_config(EstimatorType::kalman);
+  k.type = EstimatorType::rls;  // kalman's values under rls: rls's defaults instead
+  const EstimatorParams from_kalman = make_estimator(BroydenConfig{}, k);
+  EstimatorState c = init_estimator(from_kalman, Mat3::Identity());
+  for (int n = 0; n < 6; ++n) {
+    const Vec3 W = 1e-3 * Vec3(n % 3 == 0, n % 3 == 1, n % 3 == 2) * (n + 1);
+    estimate(from_kalman, c, W, J * W);
+  }
+  EXPECT_EQ(c.J_hat, a.J_hat);
 }
 
 }  // namespace

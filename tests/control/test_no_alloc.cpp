@@ -236,10 +236,11 @@ TEST(NoAlloc, EstimatePriming) {
 class NoAllocEstimator : public ::testing::TestWithParam<EstimatorType> {};
 
 TEST_P(NoAllocEstimator, UpdatesWithoutTheHeap) {
-  EstimatorParams p;
-  p.type = GetParam();
-  p.lambda = 0.98;
-  p.Q = 1e-8 * Mat3::Identity();
+  const EstimatorType t = GetParam();
+  const EstimatorParams p =
+      t == EstimatorType::rls || t == EstimatorType::dynamic_broyden ? estimator_params(t, {{"lambda", 0.98}})
+      : t == EstimatorType::kalman                                  ? estimator_params(t, {}, {{"Q", 1e-8 * Mat3::Identity()}})
+                                                                    : estimator_params(t);
   EstimatorState s = init_estimator(p, plant_J());
   // fixed has nothing to prime: its gate never opens
   ASSERT_EQ(estimate(p, s, kW0, kT0),

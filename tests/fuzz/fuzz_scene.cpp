@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "scene/parse.hpp"
+#include "parse/parse.hpp"
 
 namespace {
 

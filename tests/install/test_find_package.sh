@@ -23,7 +23,7 @@ for f in keyholeConfig.cmake keyholeConfigVersion.cmake keyholeTargets.cmake; do
 done
 inc=$prefix/include/keyhole
 [[ -f $inc/sim/trial.hpp && -f $inc/control/laws.def ]] || fail "headers missing under $inc"
-[[ ! -e $inc/scene/parse.hpp && ! -e $inc/scene/tree.hpp ]] || fail "the parser's headers were installed"
+[[ ! -e $inc/parse/parse.hpp && ! -e $inc/parse/tree.hpp && ! -e $inc/scene/parse.hpp ]] || fail "the parser's headers were installed"
 # an installed header may include only the physics' own headers, the standard
 # library, Eigen and Bullet
 while IFS= read -r line; do

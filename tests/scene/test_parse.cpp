@@ -11,9 +11,10 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "control/estimator.hpp"
 #include "io/scene_file.hpp"
 #include "scene/scene.hpp"
-#include "scene/tree.hpp"
+#include "parse/tree.hpp"
 
 namespace keyhole {
 namespace {
@@ -1151,11 +1152,16 @@ trials:
 )", "s.yaml");
   const EstimatorConfig& k = s.trials[0].controller.estimator;
   EXPECT_EQ(k.type, EstimatorType::kalman);
-  EXPECT_DOUBLE_EQ(k.sigma0, 0.5);
-  EXPECT_DOUBLE_EQ(k.Q(2, 2), 0.0);  // Q = 0 along a direction is legitimate
-  EXPECT_DOUBLE_EQ(k.R(0, 1), 1e-9);
-  EXPECT_EQ(s.trials[1].controller.estimator.type, EstimatorType::rls);
-  EXPECT_DOUBLE_EQ(s.trials[1].controller.estimator.lambda, 0.9);
+  const auto kalman = control::estimator_kind(EstimatorType::kalman).params;
+  EXPECT_DOUBLE_EQ(param_number(k.values, kalman, "sigma0"), 0.5);
+  EXPECT_DOUBLE_EQ(param_matrix(k.values, kalman, "Q")(2, 2), 0.0);  // Q = 0 along a direction is legitimate
+  EXPECT_DOUBLE_EQ(param_matrix(k.values, kalman, "R")(0, 1), 1e-9);
+  EXPECT_DOUBLE_EQ(param_matrix(k.values, kalman, "R")(2, 2), 1e-8);
+  const EstimatorConfig& r = s.trials[1].controller.estimator;
+  EXPECT_EQ(r.type, EstimatorType::rls);
+  const auto rls = control::estimator_kind(EstimatorType::rls).params;
+  EXPECT_DOUBLE_EQ(param_number(r.values, rls, "lambda"), 0.9);
+  EXPECT_DOUBLE_EQ(param_number(r.values, rls, "p0"), 1e10);  // a new kind: its defaults, not the scene's
 }
 
 TEST(SceneEstimator, BadValuesAreLocated) {

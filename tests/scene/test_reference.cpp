@@ -20,8 +20,9 @@
 #include <gtest/gtest.h>
 
 #include "io/scene_file.hpp"
+#include "parse/parse.hpp"
 #include "scene/scene.hpp"
-#include "scene/tree.hpp"
+#include "parse/tree.hpp"
 
 namespace keyhole {
 namespace {
@@ -324,6 +325,21 @@ TEST(SceneReference, DefaultsAreTheParsersDefaults) {
 
 // `keyhole validate --print` writes resolved_yaml_render: it reads back to the same
 // scene, for every shipped scene and every example of the reference.
+TEST(SceneReference, EstimatorRowsAreTheKindsTables) {
+  // the estimators' rows are generated from their kinds' tables (control/<kind>.cpp):
+  // the page must hold each exactly, and no other controller.estimator.* row
+  const std::vector<std::string> rows = estimator_reference_rows();
+  ASSERT_GE(rows.size(), 6u);  // the type, lambda, p0, sigma0, Q, R
+  std::vector<std::string> page;
+  std::istringstream in(read(kDoc));
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("| `controller.estimator.", 0) == 0) page.push_back(line);
+  for (const std::string& r : rows)
+    EXPECT_NE(std::find(page.begin(), page.end(), r), page.end()) << "docs/scene-reference.md lacks the row\n" << r;
+  for (const std::string& l : page)
+    EXPECT_NE(std::find(rows.begin(), rows.end(), l), rows.end()) << "a row no estimator kind makes:\n" << l;
+}
+
 TEST(SceneReference, ResolvedSceneReadsBackToTheSameScene) {
   std::vector<std::pair<std::string, std::string>> scenes;  // file, text
   for (const char* dir : {"scenes/paper", "scenes/orifices", "scenes/tracking", "scenes/examples"})

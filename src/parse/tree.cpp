@@ -1,4 +1,4 @@
-#include "scene/tree.hpp"
+#include "parse/tree.hpp"
 
 #include <sstream>
 #include <unordered_map>

@@ -1,5 +1,5 @@
 // The scene reader: the whole pass (read), time, robot, instrument, orifice and its network, campaign.
-#include "scene/parse_reader.hpp"
+#include "parse/parse_reader.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,7 @@
 // The scene reader: controllers, estimators, sensors, targets, metrics, outputs, probes, trials.
-#include "scene/parse_reader.hpp"
+#include "parse/parse_reader.hpp"
+
+#include "control/estimator.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -75,32 +77,56 @@ bool Reader::covariance(const SNode& n, const std::string& path, bool definite, 
 }
 
 void Reader::estimator(const SNode& n, const std::string& path, ControllerConfig& c) {
-  if (!open_map(n, path, {"type", "lambda", "p0", "sigma0", "Q", "R"})) return;
+  // every kind's keys are known here: a key of another kind is "not used", not unknown
+  std::vector<const char*> keys{"type"};
+  for (const control::EstimatorKind* k : control::estimator_kinds())
+    for (const ParamSpec& p : k->params)
+      if (std::none_of(keys.begin(), keys.end(), [&](const char* s) { return std::string_view(s) == p.key; }))
+        keys.push_back(p.key);
+  if (!open_map(n, path, keys)) return;
   if (c.type == ControllerType::wrist) {
     error(n.loc, path, "the wrist law is open loop at the tip and estimates nothing: give the estimator to type: adaptive");
     return;
   }
   EstimatorConfig& e = c.estimator;
   if (const SNode* t = n.find("type")) {
-    const int k = choice(*t, join(path, "type"), {"fixed", "broyden", "rls", "kalman", "dynamic_broyden"});
-    if (k >= 0) e.type = static_cast<EstimatorType>(k);
+    const int k = choice(*t, join(path, "type"), kEstimatorNames);
+    if (k >= 0) {
+      // a kind with other keys starts from its defaults; one with the same keys keeps
+      // what an outer map set (a trial's map overrides the scene's key by key)
+      e.type = static_cast<EstimatorType>(k);
+      const auto params = control::estimator_kind(e.type).params;
+      if (e.values.of != params.data()) e.values = param_defaults(params);
+    }
   }
-  const auto only = [&](const char* key, std::initializer_list<EstimatorType> types) -> const SNode* {
-    const SNode* v = n.find(key);
-    if (!v) return nullptr;
-    for (EstimatorType t : types)
-      if (t == e.type) return v;
-    error(v->loc, join(path, key), std::string("not used by the ") + to_string(e.type) + " estimator");
-    return nullptr;
-  };
-  using E = EstimatorType;
-  if (const SNode* v = only("lambda", {E::rls, E::dynamic_broyden}))
-    number(*v, join(path, "lambda"), left_open(0, 1), e.lambda);
-  if (const SNode* v = only("p0", {E::rls, E::dynamic_broyden}))
-    number(*v, join(path, "p0"), left_open(0, 1e20), e.p0);
-  if (const SNode* v = only("sigma0", {E::kalman})) number(*v, join(path, "sigma0"), left_open(0, 1e3), e.sigma0);
-  if (const SNode* v = only("Q", {E::kalman})) covariance(*v, join(path, "Q"), false, e.Q);
-  if (const SNode* v = only("R", {E::kalman})) covariance(*v, join(path, "R"), true, e.R);
+  const control::EstimatorKind& kind = control::estimator_kind(e.type);
+  if (e.values.of != kind.params.data()) e.values = param_defaults(kind.params);
+  kind_params(n, path, kind.params, keys, std::string("not used by the ") + kind.name + " estimator", e.values);
+}
+
+void Reader::kind_params(const SNode& n, const std::string& path, std::span<const ParamSpec> params,
+                         std::span<const char* const> known, const std::string& not_used, ParamValues& out) {
+  for (const SEntry& en : n.entries) {
+    if (en.key == "type") continue;
+    const std::string kpath = join(path, en.key);
+    const int i = param_index(params, en.key);
+    if (i < 0) {
+      // an unknown key was reported by open_map already
+      if (std::any_of(known.begin(), known.end(), [&](const char* k) { return en.key == k; }))
+        error(en.value.loc, kpath, not_used);
+      continue;
+    }
+    const ParamSpec& p = params[static_cast<std::size_t>(i)];
+    const auto slot = static_cast<std::size_t>(param_slot(params, static_cast<std::size_t>(i)));
+    if (p.type == ParamType::number) {
+      number(en.value, kpath, Range{p.lo, p.hi, p.lo_open, false}, out.v[slot]);
+    } else {
+      Mat3 m;
+      if (covariance(en.value, kpath, p.type == ParamType::covariance_definite, m))
+        for (int r = 0; r < 3; ++r)
+          for (int col = 0; col < 3; ++col) out.v[slot + static_cast<std::size_t>(3 * r + col)] = m(r, col);
+    }
+  }
 }
 
 bool Reader::whole_steps(const SNode& n, const std::string& path, double v, const Scene& s, const char* what) {

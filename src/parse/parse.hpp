@@ -41,4 +41,9 @@ Scene parse_scene(const std::string& text, const std::string& file,
 // values, the same trials (a campaign's generated again from the seed).
 std::string resolved_yaml(const Scene& scene, const MeshCheck* builtins = nullptr);
 
+// The rows of docs/scene-reference.md that the estimators' tables make (the type and
+// each kind's keys, with the kinds that read each), as the page writes them; a test
+// holds the page to them, so a new kind's keys cannot go undocumented.
+std::vector<std::string> estimator_reference_rows();
+
 }  // namespace keyhole

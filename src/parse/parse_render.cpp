@@ -1,5 +1,5 @@
 // The scene reader: plots, render (cameras, meshes, lights, videos) and the geometry warnings.
-#include "scene/parse_reader.hpp"
+#include "parse/parse_reader.hpp"
 
 #include <algorithm>
 #include <cmath>

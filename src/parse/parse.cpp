@@ -17,9 +17,9 @@
 #include <tuple>
 #include <vector>
 
-#include "scene/parse.hpp"
-#include "scene/parse_reader.hpp"
-#include "scene/tree.hpp"
+#include "parse/parse.hpp"
+#include "parse/parse_reader.hpp"
+#include "parse/tree.hpp"
 
 namespace keyhole {
 namespace {

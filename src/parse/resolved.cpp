@@ -2,13 +2,17 @@
 // out, defaults included, so that reading it back gives the same Scene and a run of
 // it the same outputs. Numbers are written in their shortest round-trip form, which
 // the parser reads back to the same double.
+#include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <filesystem>
 #include <string>
 
 #include <yaml-cpp/yaml.h>
 
-#include "scene/parse.hpp"
+#include "parse/parse.hpp"
+
+#include "control/estimator.hpp"
 
 namespace keyhole {
 namespace {
@@ -76,15 +80,10 @@ void controller(Out& o, int d, const ControllerConfig& c) {
   const EstimatorConfig& e = c.estimator;
   o.key(d, "estimator");
   o.key(d + 1, "type", to_string(e.type));
-  if (e.type == EstimatorType::rls || e.type == EstimatorType::dynamic_broyden) {
-    o.key(d + 1, "lambda", num(e.lambda));
-    o.key(d + 1, "p0", num(e.p0));
-  }
-  if (e.type == EstimatorType::kalman) {
-    o.key(d + 1, "sigma0", num(e.sigma0));
-    o.key(d + 1, "Q", mat(e.Q));
-    o.key(d + 1, "R", mat(e.R));
-  }
+  const auto params = control::estimator_kind(e.type).params;
+  const ParamValues v = e.values.of == params.data() ? e.values : param_defaults(params);
+  for (const ParamSpec& p : params)
+    o.key(d + 1, p.key, p.type == ParamType::number ? num(param_number(v, params, p.key)) : mat(param_matrix(v, params, p.key)));
 }
 
 // each key the parser reads for this type (it refuses the others)
@@ -354,6 +353,77 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
     }
   }
   return o.text();
+}
+
+namespace {
+// a range's end as the reference writes it: 1000, 1e20
+std::string bound(double v) {
+  if (v == std::floor(v) && std::abs(v) < 1e6) return std::to_string(static_cast<long long>(v));
+  const int e = static_cast<int>(std::lround(std::log10(std::abs(v))));
+  if (std::pow(10.0, e) == std::abs(v)) return std::string(v < 0 ? "-" : "") + "1e" + std::to_string(e);
+  return num(v);
+}
+// a default as the reference writes it: 1.0e10 for num's 1e+10 (the YAML spelling)
+std::string doc_num(double v) {
+  std::string t = num(v);
+  const auto e = t.find('e');
+  if (e == std::string::npos) return t;
+  std::string mant = t.substr(0, e), exp = t.substr(e + 1);
+  if (mant.find('.') == std::string::npos) mant += ".0";
+  if (!exp.empty() && exp[0] == '+') exp.erase(0, 1);
+  return mant + "e" + exp;
+}
+std::string doc_mat(const Mat3& m) {
+  std::string s = "[";
+  for (int r = 0; r < 3; ++r) {
+    s += r ? ", [" : "[";
+    for (int c = 0; c < 3; ++c) s += (c ? ", " : "") + doc_num(m(r, c));
+    s += "]";
+  }
+  return s + "]";
+}
+std::string code_list(const std::vector<std::string>& names, const char* last_join) {
+  std::string s;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    s += (i == 0 ? "" : i + 1 == names.size() ? last_join : ", ") + ("`" + names[i] + "`");
+  return s;
+}
+}  // namespace
+
+std::vector<std::string> estimator_reference_rows() {
+  const auto kinds = control::estimator_kinds();
+  std::vector<std::string> names;
+  for (const control::EstimatorKind* k : kinds) names.emplace_back(k->name);
+  std::vector<std::string> rows;
+  rows.push_back("| `controller.estimator.type` | " + code_list(names, " or ") + " | – | – | `" +
+                 to_string(EstimatorConfig{}.type) + "` | the estimator |");
+  // each key once, in the order the kinds list them, with every kind that reads it
+  std::vector<std::string> done;
+  for (const control::EstimatorKind* k : kinds) {
+    for (const ParamSpec& p : k->params) {
+      if (std::find(done.begin(), done.end(), p.key) != done.end()) continue;
+      done.emplace_back(p.key);
+      std::vector<std::string> readers;
+      for (const control::EstimatorKind* o : kinds)
+        if (param_index(o->params, p.key) >= 0) readers.emplace_back(o->name);
+      std::string type, range, dflt;
+      if (p.type == ParamType::number) {
+        type = "number";
+        range = std::string(p.lo_open ? "(" : "[") + bound(p.lo) + ", " + bound(p.hi) + "]";
+        dflt = doc_num(p.def[0]);
+      } else {
+        type = "3×3 matrix";
+        range = p.type == ParamType::covariance ? "symmetric, positive semidefinite" : "symmetric, positive definite";
+        Mat3 m;
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) m(r, c) = p.def[static_cast<std::size_t>(3 * r + c)];
+        dflt = doc_mat(m);
+      }
+      rows.push_back("| `controller.estimator." + std::string(p.key) + "` | " + type + " | " + p.unit + " | " + range +
+                     "; " + code_list(readers, ", ") + " only | `" + dflt + "` | " + p.doc + " |");
+    }
+  }
+  return rows;
 }
 
 }  // namespace keyhole

@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "scene/parse.hpp"
-#include "scene/tree.hpp"
+#include "parse/parse.hpp"
+#include "parse/tree.hpp"
 
 namespace keyhole::scene_detail {
 
@@ -93,6 +93,7 @@ class Reader {
   // n must be a map whose keys are all in `keys`; unknown keys are reported at the key
   // with the valid ones as a hint, and the known ones are still read.
   bool open_map(const SNode& n, const std::string& path, std::initializer_list<const char*> keys);
+  bool open_map(const SNode& n, const std::string& path, std::span<const char* const> keys);
 
   // The one valid key (or value) a typo is close to: the fewest edits (letter case counts half,
   // a swap of neighbours one), at most 2 and under a third of the key; "" when none or
@@ -136,8 +137,14 @@ class Reader {
   // A symmetric 3x3 matrix, positive definite (`definite`) or semidefinite.
   bool covariance(const SNode& n, const std::string& path, bool definite, Mat3& out);
 
-  // The adaptive law's estimator; each key belongs to the types that read it.
+  // The adaptive law's estimator; each key belongs to the kinds that list it.
   void estimator(const SNode& n, const std::string& path, ControllerConfig& c);
+
+  // A kind's keys, as its list (core/schema.hpp) gives them, from a map that open_map
+  // checked against `known` (every kind's keys): a known key the kind lacks is
+  // `not_used`; "type" is the caller's.
+  void kind_params(const SNode& n, const std::string& path, std::span<const ParamSpec> params,
+                   std::span<const char* const> known, const std::string& not_used, ParamValues& out);
 
   // A time that must be a whole number of time.dt: refused otherwise, not rounded, so
   // the run does what the scene says.

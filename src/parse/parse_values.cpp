@@ -1,5 +1,5 @@
 // The scene reader: typed values (numbers, vectors, names, choices) and maps (unknown keys, their closest valid one).
-#include "scene/parse_reader.hpp"
+#include "parse/parse_reader.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -238,6 +238,10 @@ bool Reader::uint64(const SNode& n, const std::string& path, std::uint64_t& out)
 }
 
 bool Reader::open_map(const SNode& n, const std::string& path, std::initializer_list<const char*> keys) {
+  return open_map(n, path, std::span<const char* const>(keys.begin(), keys.size()));
+}
+
+bool Reader::open_map(const SNode& n, const std::string& path, std::span<const char* const> keys) {
   if (!n.is_map()) {
     error(n.loc, path, "expected a map, got " + describe(n));
     return false;
@@ -249,7 +253,7 @@ bool Reader::open_map(const SNode& n, const std::string& path, std::initializer_
     std::string hint;
     for (const char* k : keys) hint += (hint.empty() ? "" : ", ") + std::string(k);
     // past the first thousand errors nobody reads a guess: spare a hostile file's cost
-    const std::string close = diags_.size() < 1000 ? closest_key(e.key, std::span<const char* const>(keys.begin(), keys.size())) : "";
+    const std::string close = diags_.size() < 1000 ? closest_key(e.key, keys) : "";
     error(e.key_loc, join(path, e.key),
           "unknown key '" + clip(e.key) + "'" + (close.empty() ? "" : ": did you mean '" + close + "'?") +
               " (valid keys: " + hint + ")");

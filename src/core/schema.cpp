@@ -1,0 +1,62 @@
+#include "core/schema.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace keyhole {
+
+int param_slot(std::span<const ParamSpec> params, std::size_t i) {
+  int slot = 0;
+  for (std::size_t k = 0; k < i; ++k) slot += slot_count(params[k].type);
+  return slot;
+}
+
+int param_index(std::span<const ParamSpec> params, std::string_view key) {
+  for (std::size_t i = 0; i < params.size(); ++i)
+    if (key == params[i].key) return static_cast<int>(i);
+  return -1;
+}
+
+ParamValues param_defaults(std::span<const ParamSpec> params) {
+  ParamValues v;
+  v.of = params.data();
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const int s = param_slot(params, i);
+    for (int k = 0; k < slot_count(params[i].type); ++k) v.v[static_cast<std::size_t>(s + k)] = params[i].def[k];
+  }
+  return v;
+}
+
+namespace {
+int checked(std::span<const ParamSpec> params, std::string_view key, bool matrix) {
+  const int i = param_index(params, key);
+  if (i < 0) throw std::invalid_argument("no parameter '" + std::string(key) + "'");
+  if ((params[static_cast<std::size_t>(i)].type != ParamType::number) != matrix)
+    throw std::invalid_argument("parameter '" + std::string(key) + "' is " + (matrix ? "a number" : "a matrix"));
+  return param_slot(params, static_cast<std::size_t>(i));
+}
+}  // namespace
+
+double param_number(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key) {
+  return v.v[static_cast<std::size_t>(checked(params, key, false))];
+}
+
+Mat3 param_matrix(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key) {
+  const auto s = static_cast<std::size_t>(checked(params, key, true));
+  Mat3 m;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m(r, c) = v.v[s + static_cast<std::size_t>(3 * r + c)];
+  return m;
+}
+
+void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, double x) {
+  v.v[static_cast<std::size_t>(checked(params, key, false))] = x;
+}
+
+void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, const Mat3& m) {
+  const auto s = static_cast<std::size_t>(checked(params, key, true));
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) v.v[s + static_cast<std::size_t>(3 * r + c)] = m(r, c);
+}
+
+}  // namespace keyhole
