@@ -115,6 +115,9 @@ add_custom_target(keyhole_version_info
 add_library(keyhole_core STATIC
   io/scene_file.cpp
   plot/plot.cpp
+  plot/plot_text.cpp
+  plot/plot_trials.cpp
+  plot/plot_campaign.cpp
   plot/sweep_plot.cpp
   plot/tracking_plot.cpp
   plot/scene_frame.cpp
