@@ -39,6 +39,12 @@ find_package(PkgConfig REQUIRED)
 # together with the matching *-float64 libraries (plain find_package(Bullet) would
 # silently pick the float build).
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
+# the arm's direct step repeats what Bullet 3.24's world step does to a multibody
+# (src/robot/apollo.cpp); another Bullet may do more: ArmStep.* (tests/robot/) says so
+if(NOT BULLET_VERSION VERSION_EQUAL 3.24)
+  message(WARNING "Bullet ${BULLET_VERSION}: the arm's direct step was written against Bullet 3.24's "
+                  "world step; the test ArmStep.DirectStepIsTheWorldsStepForEveryShippedScene checks it still is")
+endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # SHA-256 of the output files (run.json)
 pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto)

@@ -12,6 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "robot/apollo.hpp"
+
 #include "io/build_info.hpp"
 #include "io/sha256.hpp"
 
@@ -62,6 +64,7 @@ void stage_run_record(Staging& staging, const RunInfo& info) {
                   {"build_type", b.build_type},
                   {"compiler", b.compiler}};
   j["libraries"] = {{"bullet", b.bullet}, {"eigen", b.eigen}};
+  j["arm_step"] = robot::arm_step_reason(robot::ApolloOptions{});  // every trial's
   j["scene_file"] = info.scene_file;
   j["overrides"] = info.overrides;
   j["trials"] = info.trials.empty() ? ordered_json(nullptr) : ordered_json(info.trials);

@@ -8,6 +8,19 @@
 
 namespace keyhole::robot {
 
+struct ApolloSim::Scratch {
+  btAlignedObjectArray<btScalar> r;
+  btAlignedObjectArray<btVector3> v;
+  btAlignedObjectArray<btMatrix3x3> m;
+  btVector3 gravity;
+};
+
+const char* arm_step_reason(const ApolloOptions& opt) {
+  return opt.world_step ? "world: btMultiBodyDynamicsWorld::stepSimulation (asked for)"
+                        : "direct: Bullet's Featherstone step without its world (the arm has no colliders and "
+                          "no constraints)";
+}
+
 namespace {
 btVector3 bt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
 Vec3 eig(const btVector3& v) { return Vec3(v.x(), v.y(), v.z()); }
@@ -21,13 +34,18 @@ btQuaternion parent_to_this(const Mat3& child_in_parent) {
 ApolloSim::ApolloSim(const KinematicModel& kin, const RobotConfig& robot,
                      const InstrumentConfig& inst, const Joints& q0, const ApolloOptions& opt)
     : tip_local_(kin.tip_local), q0_(q0), wrist_held_(opt.wrist_held), dt_(opt.dt) {
-  config_ = std::make_unique<btDefaultCollisionConfiguration>();
-  dispatcher_ = std::make_unique<btCollisionDispatcher>(config_.get());
-  broadphase_ = std::make_unique<btDbvtBroadphase>();
-  solver_ = std::make_unique<btMultiBodyConstraintSolver>();
-  world_ = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
-                                                      solver_.get(), config_.get());
-  world_->setGravity(bt(robot.gravity));
+  if (opt.world_step) {
+    config_ = std::make_unique<btDefaultCollisionConfiguration>();
+    dispatcher_ = std::make_unique<btCollisionDispatcher>(config_.get());
+    broadphase_ = std::make_unique<btDbvtBroadphase>();
+    solver_ = std::make_unique<btMultiBodyConstraintSolver>();
+    world_ = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
+                                                        solver_.get(), config_.get());
+    world_->setGravity(bt(robot.gravity));
+  } else {
+    scratch_ = std::make_unique<Scratch>();
+    scratch_->gravity = bt(robot.gravity);
+  }
 
   const bool has_instrument = inst.mass > 0.0;
   const int n_links = 6 + (has_instrument ? 1 : 0);
@@ -76,7 +94,7 @@ ApolloSim::ApolloSim(const KinematicModel& kin, const RobotConfig& robot,
       mb_->setJointVel(k, 0.0);
     }
   }
-  world_->addMultiBody(mb_.get());
+  if (world_) world_->addMultiBody(mb_.get());
 }
 
 ApolloSim::~ApolloSim() {
@@ -112,7 +130,31 @@ void ApolloSim::actuate(const Joints& tau) {
   }
 }
 
-void ApolloSim::step() { world_->stepSimulation(dt_, 0, dt_); }
+void ApolloSim::step() {
+  if (world_) world_->stepSimulation(dt_, 0, dt_);
+  else direct_step();
+}
+
+// What btMultiBodyDynamicsWorld::stepSimulation does to a multibody without colliders
+// or constraints, sleeping never, RK4 off, no joint feedback (Bullet 3.24,
+// btMultiBodyDynamicsWorld.cpp): solveExternalForces adds gravity to the base and
+// each link, computes the articulated-body accelerations and adds them times dt to
+// the velocities, and clears the forces; the constraint pass adds its (zero) delta-v;
+// integrateMultiBodyTransforms steps the positions. The rest of the world's step
+// (broadphase, narrowphase, islands, the solver's setup, the collider transforms)
+// has nothing to act on. The same calls, in the same order, give the same bits
+// (tests/robot/test_arm_step.cpp holds them to it).
+void ApolloSim::direct_step() {
+  Scratch& s = *scratch_;
+  btMultiBody& mb = *mb_;
+  mb.clearConstraintForces();
+  mb.addBaseForce(s.gravity * mb.getBaseMass());
+  for (int j = 0; j < mb.getNumLinks(); ++j) mb.addLinkForce(j, s.gravity * mb.getLinkMass(j));
+  mb.computeAccelerationsArticulatedBodyAlgorithmMultiDof(dt_, s.r, s.v, s.m, false, false, false);
+  mb.clearForcesAndTorques();
+  mb.processDeltaVeeMultiDof2();
+  mb.stepPositionsMultiDof(dt_);
+}
 
 Iso3 ApolloSim::link_frame(int i) const {
   const int k = i - 1;

@@ -1,6 +1,10 @@
 // Apollo as a double-precision Bullet btMultiBody (Featherstone): six revolute DH
-// links plus the instrument as a fixed seventh link. One instance per trial; it
-// owns its Bullet world, so trials share nothing mutable.
+// links plus the instrument as a fixed seventh link. One instance per trial, sharing
+// nothing mutable. The arm has no colliders and no constraints, so a step is
+// Bullet's own Featherstone calls in the order its world makes them (direct_step in
+// apollo.cpp), without the world's collision, island and solver passes around them;
+// the world's step stays available (ApolloOptions::world_step), and a test holds the
+// two to the same q and qdot at every step.
 #pragma once
 
 #include <memory>
@@ -19,7 +23,13 @@ namespace keyhole::robot {
 struct ApolloOptions {
   bool wrist_held = false;  // joints 4-6 built as fixed at q0 (the jacobian orifice)
   double dt = 1e-3;         // s
+  // step through btMultiBodyDynamicsWorld::stepSimulation (what a scene with colliders
+  // or constraints would need; none has them) instead of the direct Featherstone step
+  bool world_step = false;
 };
+
+// Which step an arm takes, and why (run.json's "arm_step").
+const char* arm_step_reason(const ApolloOptions& opt);
 
 class ApolloSim {
  public:
@@ -45,8 +55,11 @@ class ApolloSim {
   // kinetic energy of the arm and instrument, J (tests)
   double kinetic_energy() const;
   btMultiBody& multibody() { return *mb_; }
+  bool world_step() const { return world_ != nullptr; }
 
  private:
+  void direct_step();
+
   std::unique_ptr<btCollisionConfiguration> config_;
   std::unique_ptr<btCollisionDispatcher> dispatcher_;
   std::unique_ptr<btBroadphaseInterface> broadphase_;
@@ -59,6 +72,9 @@ class ApolloSim {
   std::array<double, 6> damping_;
   bool wrist_held_;
   double dt_;
+  // the direct step's scratch, sized once (Bullet resizes them to the same size)
+  struct Scratch;
+  std::unique_ptr<Scratch> scratch_;
 };
 
 }  // namespace keyhole::robot
