@@ -26,6 +26,16 @@ void fixed_parts(KinematicModel& m) {
 }
 }  // namespace
 
+namespace {
+// Rx(alpha) Tx(a) (fixed) Rz(theta + q) Tz(d), in that order of operations
+Iso3 dh_transform(const Iso3& fixed, const DHRow& r, double q) {
+  Iso3 t = fixed;
+  t.rotate(Eigen::AngleAxisd(r.theta + q, Vec3::UnitZ()));
+  t.translate(Vec3(0, 0, r.d));
+  return t;
+}
+}  // namespace
+
 KinematicModel make_kinematic_model(const RobotConfig& robot, const InstrumentConfig& inst) {
   KinematicModel m;
   m.dh = apollo_dh();
@@ -37,6 +47,12 @@ KinematicModel make_kinematic_model(const RobotConfig& robot, const InstrumentCo
   m.gravity = robot.gravity;
   m.gravity_scale = robot.gravity_compensation;
   fixed_parts(m);
+  // each joint's transform at q0, computed once: a held joint (the jacobian orifice
+  // holds 4-6) stays there, and a step reuses it rather than take its sine and cosine
+  for (int i = 0; i < 6; ++i) {
+    m.q_cached[i] = robot.q0[i];
+    m.dh_cached[i] = dh_transform(m.dh_fixed[i], m.dh[i], robot.q0[i]);
+  }
   return m;
 }
 
@@ -51,19 +67,10 @@ Mat3 instrument_frame(const Vec3& axis) {
   return r;
 }
 
-namespace {
-// Rx(alpha) Tx(a) (fixed) Rz(theta + q) Tz(d), in that order of operations
-Iso3 dh_transform(const Iso3& fixed, const DHRow& r, double q) {
-  Iso3 t = fixed;
-  t.rotate(Eigen::AngleAxisd(r.theta + q, Vec3::UnitZ()));
-  t.translate(Vec3(0, 0, r.d));
-  return t;
-}
-}  // namespace
-
 void forward(const KinematicModel& m, const Joints& q, Frames& out) {
   out.f[0] = Iso3::Identity();
-  for (int i = 0; i < 6; ++i) out.f[i + 1] = out.f[i] * dh_transform(m.dh_fixed[i], m.dh[i], q[i]);
+  for (int i = 0; i < 6; ++i)
+    out.f[i + 1] = out.f[i] * (q[i] == m.q_cached[i] ? m.dh_cached[i] : dh_transform(m.dh_fixed[i], m.dh[i], q[i]));
 }
 
 Frames forward(const KinematicModel& m, const Joints& q) {

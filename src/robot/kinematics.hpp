@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <limits>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -32,6 +33,10 @@ struct KinematicModel {
   // each row's part that q does not change, Rx(alpha) then Tx(a): computed once by
   // make_kinematic_model, not at every step
   std::array<Iso3, 6> dh_fixed;
+  // each joint's whole transform at q_cached (robot.q0), for the joints that sit there
+  // (held joints do): the same bits as computing it again
+  Joints q_cached = Joints::Constant(std::numeric_limits<double>::quiet_NaN());  // none, until set
+  std::array<Iso3, 6> dh_cached;
   std::array<LinkParams, 6> links;
   Vec3 tip_local;           // T in frame 6, m
   Vec3 instrument_com;      // instrument COM in frame 6, m
