@@ -38,10 +38,13 @@ EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e)
   p.broyden.alpha = b.alpha;
   p.broyden.r_eps = b.r_eps;
   p.broyden.increment = b.increment;
-  const EstimatorKind& kind = estimator_kind(e.type);
-  // values written for another kind's keys (a type changed in code) are not this one's
-  kind.make(e.values.of == kind.params.data() ? e.values : param_defaults(kind.params), p);
+  estimator_kind(e.type).make(estimator_values(e), p);
   return p;
+}
+
+ParamValues estimator_values(const EstimatorConfig& e) {
+  const auto params = estimator_kind(e.type).params;
+  return e.values.of == params.data() ? e.values : param_defaults(params);
 }
 
 EstimatorConfig estimator_config(EstimatorType type) {

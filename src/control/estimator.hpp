@@ -81,6 +81,9 @@ std::span<const EstimatorKind* const> estimator_kinds();
 const EstimatorKind& estimator_kind(EstimatorType t);
 
 EstimatorParams make_estimator(const BroydenConfig& b, const EstimatorConfig& e);
+// The values the estimator reads: the config's, or its kind's defaults where they
+// were written for another kind's keys (a type changed in code)
+ParamValues estimator_values(const EstimatorConfig& e);
 // The scene's estimator `type` with its defaults (what a parser or a console starts from).
 EstimatorConfig estimator_config(EstimatorType type);
 // An estimator's parameters from its defaults and the keys given (tests, tools):

@@ -91,16 +91,12 @@ void Reader::estimator(const SNode& n, const std::string& path, ControllerConfig
   EstimatorConfig& e = c.estimator;
   if (const SNode* t = n.find("type")) {
     const int k = choice(*t, join(path, "type"), kEstimatorNames);
-    if (k >= 0) {
-      // a kind with other keys starts from its defaults; one with the same keys keeps
-      // what an outer map set (a trial's map overrides the scene's key by key)
-      e.type = static_cast<EstimatorType>(k);
-      const auto params = control::estimator_kind(e.type).params;
-      if (e.values.of != params.data()) e.values = param_defaults(params);
-    }
+    if (k >= 0) e.type = static_cast<EstimatorType>(k);
   }
+  // a kind with other keys starts from its defaults; one with the same keys keeps
+  // what an outer map set (a trial's map overrides the scene's key by key)
   const control::EstimatorKind& kind = control::estimator_kind(e.type);
-  if (e.values.of != kind.params.data()) e.values = param_defaults(kind.params);
+  e.values = control::estimator_values(e);
   kind_params(n, path, kind.params, keys, std::string("not used by the ") + kind.name + " estimator", e.values);
 }
 

@@ -23,7 +23,10 @@ std::string num(double v) {
   return std::string(buf, r.ptr);
 }
 
-std::string vec(const Vec3& v) { return "[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + "]"; }
+// a vector or matrix with its numbers as `f` writes them (num: the resolved scene's)
+std::string vec(const Vec3& v, std::string (*f)(double) = num) {
+  return "[" + f(v[0]) + ", " + f(v[1]) + ", " + f(v[2]) + "]";
+}
 
 template <std::size_t N>
 std::string list(const std::array<double, N>& a) {
@@ -32,9 +35,9 @@ std::string list(const std::array<double, N>& a) {
   return s + "]";
 }
 
-std::string mat(const Mat3& m) {
+std::string mat(const Mat3& m, std::string (*f)(double) = num) {
   std::string s = "[";
-  for (int i = 0; i < 3; ++i) s += (i ? ", " : "") + vec(m.row(i).transpose());
+  for (int i = 0; i < 3; ++i) s += (i ? ", " : "") + vec(m.row(i).transpose(), f);
   return s + "]";
 }
 
@@ -81,7 +84,7 @@ void controller(Out& o, int d, const ControllerConfig& c) {
   o.key(d, "estimator");
   o.key(d + 1, "type", to_string(e.type));
   const auto params = control::estimator_kind(e.type).params;
-  const ParamValues v = e.values.of == params.data() ? e.values : param_defaults(params);
+  const ParamValues v = control::estimator_values(e);
   for (const ParamSpec& p : params)
     o.key(d + 1, p.key, p.type == ParamType::number ? num(param_number(v, params, p.key)) : mat(param_matrix(v, params, p.key)));
 }
@@ -373,15 +376,6 @@ std::string doc_num(double v) {
   if (!exp.empty() && exp[0] == '+') exp.erase(0, 1);
   return mant + "e" + exp;
 }
-std::string doc_mat(const Mat3& m) {
-  std::string s = "[";
-  for (int r = 0; r < 3; ++r) {
-    s += r ? ", [" : "[";
-    for (int c = 0; c < 3; ++c) s += (c ? ", " : "") + doc_num(m(r, c));
-    s += "]";
-  }
-  return s + "]";
-}
 std::string code_list(const std::vector<std::string>& names, const char* last_join) {
   std::string s;
   for (std::size_t i = 0; i < names.size(); ++i)
@@ -414,10 +408,7 @@ std::vector<std::string> estimator_reference_rows() {
       } else {
         type = "3×3 matrix";
         range = p.type == ParamType::covariance ? "symmetric, positive semidefinite" : "symmetric, positive definite";
-        Mat3 m;
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) m(r, c) = p.def[static_cast<std::size_t>(3 * r + c)];
-        dflt = doc_mat(m);
+        dflt = mat(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(p.def.data()), doc_num);
       }
       rows.push_back("| `controller.estimator." + std::string(p.key) + "` | " + type + " | " + p.unit + " | " + range +
                      "; " + code_list(readers, ", ") + " only | `" + dflt + "` | " + p.doc + " |");

@@ -11,9 +11,6 @@ namespace keyhole::sim {
 
 namespace {
 
-// free and locked trials hold the start: their target is T0 whatever delta_T says
-Vec3 commanded(const TrialConfig& cfg) { return cfg.mode == Mode::adjust ? cfg.delta_T : Vec3::Zero(); }
-
 void log_row(const WorldModel& m, TrialData& d, Observers& o) {
   const ClockData& c = d.clock;
   if (c.k % o.log_every != 0 && !c.done && c.k != c.steps) return;

@@ -20,10 +20,6 @@ const char* to_string(Status s) {
 }
 
 namespace {
-// free and locked trials hold the start: their target is T0 whatever delta_T says
-Vec3 commanded(const TrialConfig& cfg) {
-  return cfg.mode == Mode::adjust ? cfg.delta_T : Vec3::Zero();
-}
 // smooth 0 -> 1 over [0, 1] (zero velocity at both ends)
 double ramp(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -58,6 +54,17 @@ void Trial::advance() {
   stage::actuate(m, d_);
   stage::orifice(m, d_);
   stage::integrate(m, d_);
+}
+
+// one step of a settling hold: no estimate (the hold's law has none), no target
+void Trial::hold_step() {
+  const WorldModel& m = *model_ptr_;
+  stage::control(m, d_);
+  stage::actuate(m, d_);
+  stage::orifice(m, d_);
+  stage::integrate(m, d_);
+  stage::sense(m, d_);
+  stage::measure(m, d_);
 }
 
 // the stages at the new instant; false when its state cannot be used
@@ -169,12 +176,7 @@ void Trial::settle(double duration, const Vec3& offset) {
   const std::int64_t n = std::max<std::int64_t>(1, std::llround(duration / dt));
   for (std::int64_t i = 1; i <= n && !d_.clock.done; ++i) {
     c.W_d = W_start + ramp(2.0 * static_cast<double>(i) / static_cast<double>(n)) * offset;
-    stage::control(m, d_);
-    stage::actuate(m, d_);
-    stage::orifice(m, d_);
-    stage::integrate(m, d_);
-    stage::sense(m, d_);
-    stage::measure(m, d_);
+    hold_step();
   }
   c.W_d = W_start + offset;
   c.integral *= trial_params.ki > 0.0 ? d_.control.params.ki / trial_params.ki : 0.0;
@@ -208,12 +210,7 @@ void Trial::settle_to_rest(double cap, const Vec3& offset) {
   while (i < cap_n && !d_.clock.done) {
     ++i;
     c.W_d = W_start + ramp(static_cast<double>(i) / static_cast<double>(ramp_n)) * offset;
-    stage::control(m, d_);
-    stage::actuate(m, d_);
-    stage::orifice(m, d_);
-    stage::integrate(m, d_);
-    stage::sense(m, d_);
-    stage::measure(m, d_);
+    hold_step();
     if (i >= ramp_n && (i - ramp_n) % cycle_n == 0) {
       const double speed = (d_.arm.T - T_cycle).norm() / (static_cast<double>(cycle_n) * dt);
       const bool still = i > ramp_n && speed < rest.tip_speed && d_.tissue.load.node_rate < rest.network_rate;

@@ -125,6 +125,7 @@ class Trial {
   // the stages of one step before the clock ticks, and those after it
   void advance();
   bool sense_now();
+  void hold_step();
   void settle(double duration, const Vec3& offset);
   void settle_to_rest(double cap, const Vec3& offset);
   void start_clock();

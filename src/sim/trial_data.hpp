@@ -81,6 +81,10 @@ struct ControlData {
   std::optional<ExternalCommand> pending;  // for the next step only (Trial::set_command)
 };
 
+// m, the tip's commanded move: free and locked trials hold the start whatever
+// delta_T says
+inline Vec3 commanded(const TrialConfig& cfg) { return cfg.mode == Mode::adjust ? cfg.delta_T : Vec3::Zero(); }
+
 struct TrialData {
   TrialConfig cfg;
   std::uint64_t seed = 0;  // of the sensors' noise
