@@ -11,7 +11,7 @@ keyhole_test(test_scene scene/test_parse.cpp)
 keyhole_test(test_reference scene/test_reference.cpp scene/test_validation.cpp)
 keyhole_test(test_robot robot/test_kinematics.cpp robot/test_arm_step.cpp)
 keyhole_test(test_control core/test_schema.cpp control/test_controller.cpp control/test_estimators.cpp)
-keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp sim/test_log.cpp sim/test_sensors.cpp sim/test_tracking.cpp sim/test_external.cpp sim/test_limits.cpp sim/test_image.cpp sim/test_tissue_target.cpp sim/test_tracking_campaign.cpp)
+keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp sim/test_stages.cpp sim/test_log.cpp sim/test_sensors.cpp sim/test_tracking.cpp sim/test_external.cpp sim/test_limits.cpp sim/test_image.cpp sim/test_tissue_target.cpp sim/test_tracking_campaign.cpp)
 keyhole_test(test_stats sim/test_stats.cpp)
 keyhole_test(test_plot plot/test_plot.cpp)
 

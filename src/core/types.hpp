@@ -9,5 +9,6 @@ namespace keyhole {
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 using Iso3 = Eigen::Isometry3d;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 }  // namespace keyhole

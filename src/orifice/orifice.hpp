@@ -42,6 +42,12 @@ struct Load {
   double peak_pressure = 0.0;  // Pa, largest normal contact force / wall patch area
   double peak_strain = 0.0;    // largest |spring strain|
   double node_rate = 0.0;      // m/s, fastest node of the network this step
+  // d(F, M_W) = -K d(W, theta): the load's stiffness against the shaft's motion (a
+  // small displacement of W and rotation theta), for a tissue stiff enough that the
+  // arm's step must take it implicitly; none of today's kinds gives one (the damped
+  // network's high-frequency stiffness is its soft penalties)
+  bool has_stiffness = false;
+  Mat6 stiffness = Mat6::Zero();
 };
 
 struct Spring {

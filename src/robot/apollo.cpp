@@ -153,7 +153,39 @@ void ApolloSim::direct_step() {
   mb.computeAccelerationsArticulatedBodyAlgorithmMultiDof(dt_, s.r, s.v, s.m, false, false, false);
   mb.clearForcesAndTorques();
   mb.processDeltaVeeMultiDof2();
+  if (implicit_) implicit_velocities();
   mb.stepPositionsMultiDof(dt_);
+}
+
+// Out of the step's line: a scene without a stiff load pays one test for it.
+[[gnu::noinline]] void ApolloSim::implicit_velocities() {
+  Scratch& s = *scratch_;
+  btMultiBody& mb = *mb_;
+  // M^-1 column by column (the articulated-body quantities are the step's), then
+  // qdot' = (I + dt^2 M^-1 K_q)^-1 qdot
+  // (links, joints 1-6; a fixed joint has no dof: its row and column stay zero)
+  int dof[6];
+  for (int i = 0; i < 6; ++i) dof[i] = i < mb.getNumLinks() && mb.getLink(i).m_dofCount == 1 ? mb.getLink(i).m_dofOffset : -1;
+  Mat6 Minv = Mat6::Zero();
+  double force[6 + 6] = {}, out[6 + 6] = {};
+  for (int j = 0; j < 6; ++j) {
+    if (dof[j] < 0) continue;
+    force[6 + dof[j]] = 1.0;
+    mb.calcAccelerationDeltasMultiDof(force, out, s.r, s.v);
+    force[6 + dof[j]] = 0.0;
+    for (int i = 0; i < 6; ++i) Minv(i, j) = dof[i] < 0 ? 0.0 : out[6 + dof[i]];
+  }
+  Eigen::Matrix<double, 6, 1> v = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int i = 0; i < 6; ++i) v(i) = dof[i] < 0 ? 0.0 : mb.getJointVel(i);
+  const Mat6 A = Mat6::Identity() + dt_ * dt_ * Minv * load_stiffness_;
+  const Eigen::Matrix<double, 6, 1> v1 = A.partialPivLu().solve(v);
+  for (int i = 0; i < 6; ++i)
+    if (dof[i] >= 0) mb.setJointVel(i, v1(i));
+}
+
+void ApolloSim::set_load_stiffness(const Mat6* K_q) {
+  implicit_ = K_q != nullptr;
+  if (implicit_) load_stiffness_ = *K_q;
 }
 
 Iso3 ApolloSim::link_frame(int i) const {

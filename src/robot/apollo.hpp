@@ -45,6 +45,12 @@ class ApolloSim {
   void set_state(const Joints& q, const Joints& qd);
   // joint torques (N m) for this step; viscous joint damping is added here
   void actuate(const Joints& tau);
+  // The joint-space stiffness K_q of the external load for the next step (N m/rad):
+  // the step then takes the load as tau(q + dq) = tau(q) - K_q dq, linearly implicit
+  // (the velocities solve (I + dt^2 M^-1 K_q) qdot = the explicit step's), so that a
+  // stiff tissue on a light instrument does not bound dt. Direct step only; null:
+  // off (the explicit step, to the bit).
+  void set_load_stiffness(const Mat6* K_q);
   bool held(int joint) const { return wrist_held_ && joint >= 3; }
   // one physics step of dt
   void step();
@@ -59,6 +65,7 @@ class ApolloSim {
 
  private:
   void direct_step();
+  void implicit_velocities();
 
   std::unique_ptr<btCollisionConfiguration> config_;
   std::unique_ptr<btCollisionDispatcher> dispatcher_;
@@ -75,6 +82,8 @@ class ApolloSim {
   // the direct step's scratch, sized once (Bullet resizes them to the same size)
   struct Scratch;
   std::unique_ptr<Scratch> scratch_;
+  Mat6 load_stiffness_ = Mat6::Zero();
+  bool implicit_ = false;
 };
 
 }  // namespace keyhole::robot

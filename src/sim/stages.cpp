@@ -230,6 +230,16 @@ void actuate(const WorldModel& m, TrialData& d) {
   a.tau_motor.head<3>() = a.tau3;
 }
 
+Mat6 shaft_jacobian(const robot::Frames& f, const Vec3& W) {
+  // joint j turns about z_j through o_j: W moves by z_j x (W - o_j), the shaft turns by z_j
+  Mat6 J;
+  for (int j = 0; j < 6; ++j) {
+    const Vec3 z = f.f[j + 1].linear().col(2);
+    J.col(j) << z.cross(W - f.f[j + 1].translation()), z;
+  }
+  return J;
+}
+
 void orifice(const WorldModel& m, TrialData& d) {
   // the tissue's step and its push on the shaft, as joint torques:
   // tau_j = z_j . (M_W + (W - o_j) x F); the kinematic plant pushes nothing
@@ -237,12 +247,18 @@ void orifice(const WorldModel& m, TrialData& d) {
   ArmData& a = d.arm;
   t.load = orifice::step(m.orifice, t.state, t.shaft, d.clock.dt);
   a.tau_orifice.setZero();
+  a.stiff = t.load.has_stiffness;
+  if (a.stiff) {
+    const Mat6 J = shaft_jacobian(a.frames, a.W);
+    a.K_orifice.noalias() = J.transpose() * t.load.stiffness * J;
+  }
   if (t.load.F.squaredNorm() == 0.0 && t.load.M_W.squaredNorm() == 0.0) return;
   for (int j = 0; j < 6; ++j) {
     const Vec3 z = a.frames.f[j + 1].linear().col(2);
     const Vec3 o = a.frames.f[j + 1].translation();
     a.tau_orifice[j] = z.dot(t.load.M_W + (a.W - o).cross(t.load.F));
   }
+  // (shaft_jacobian(a.frames, a.W)^T (F, M_W), to rounding: written out, as before)
 }
 
 void integrate(const WorldModel&, TrialData& d) {
@@ -258,6 +274,7 @@ void integrate(const WorldModel&, TrialData& d) {
     }
   }
   a.sim->actuate(tau);
+  a.sim->set_load_stiffness(a.stiff ? &a.K_orifice : nullptr);
   a.sim->step();
 }
 

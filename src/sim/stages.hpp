@@ -39,8 +39,13 @@ void estimate(const WorldModel& m, TrialData& d);
 void control(const WorldModel& m, TrialData& d);
 // Motor torques: gravity compensation plus J_r^T f, through the drives' limits.
 void actuate(const WorldModel& m, TrialData& d);
-// The tissue's step and its push on the shaft, as joint torques.
+// The tissue's step and its push on the shaft, as joint torques (and, when the
+// tissue gives its load's stiffness, that stiffness in joint space for the arm's
+// implicit step).
 void orifice(const WorldModel& m, TrialData& d);
+// The shaft's motion per joint: column j is (dW, dtheta) / dq_j, W's velocity and
+// the shaft's angular velocity; its transpose maps the load (F, M_W) to joint torques.
+Mat6 shaft_jacobian(const robot::Frames& f, const Vec3& W);
 // The arm under motor, tissue and hand torques: one multibody step.
 void integrate(const WorldModel& m, TrialData& d);
 

@@ -85,5 +85,97 @@ TEST(ArmStep, TheReasonIsSaid) {
   EXPECT_NE(std::string(robot::arm_step_reason(o)).find("world"), std::string::npos);
 }
 
+// The linearly implicit load (ApolloSim::set_load_stiffness). A joint-space spring
+// tau = -K (q - q_ref) on every joint, given to the arm explicitly (evaluated at the
+// step's start), as a stiff tissue's push is: the semi-implicit Euler step is stable
+// only while omega dt < 2 on the lightest mode (the instrument's roll, ~1e-4 kg m^2).
+struct SpringRun {
+  double worst = 0.0;  // rad, largest |q - q_ref| over the run
+  std::vector<double> roll;  // q6 - q_ref6, every step
+  std::vector<robot::Joints> dq;  // q - q_ref, every step
+};
+
+SpringRun spring_run(double k, bool implicit, int steps) {
+  Scene s = load_scene(std::string(KEYHOLE_SOURCE_DIR) + "/scenes/examples/minimal.yaml");
+  s.render.enabled = false;
+  const auto model = sim::make_model(s);
+  robot::ApolloOptions opt;
+  opt.dt = 1e-3;
+  robot::ApolloSim arm(model->kin, s.robot, s.instrument, model->q0, opt);
+  const robot::Joints q_ref = model->q0;
+  robot::Joints q = q_ref + robot::Joints::Constant(0.01), qd = robot::Joints::Zero();
+  arm.set_state(q, qd);
+  const Mat6 K = k * Mat6::Identity();
+  SpringRun r;
+  for (int i = 0; i < steps; ++i) {
+    arm.read(q, qd);
+    arm.actuate(-K * (q - q_ref));
+    if (implicit) arm.set_load_stiffness(&K);
+    arm.step();
+    arm.read(q, qd);
+    if (!q.allFinite()) {
+      r.worst = INFINITY;
+      break;
+    }
+    r.worst = std::max(r.worst, (q - q_ref).cwiseAbs().maxCoeff());
+    r.roll.push_back(q[5] - q_ref[5]);
+    r.dq.push_back(q - q_ref);
+  }
+  return r;
+}
+
+TEST(ArmStep, AStiffLoadTakenImplicitlyStaysStable) {
+  // k = 1000 N m/rad on the roll's ~1e-4 kg m^2: omega dt ~ 3, past the explicit limit
+  const SpringRun ex = spring_run(1000.0, false, 2000), im = spring_run(1000.0, true, 2000);
+  std::printf("stiff spring, 2 s: explicit worst %.3g rad, implicit %.3g rad\n", ex.worst, im.worst);
+  EXPECT_GT(ex.worst, 1.0) << "the explicit step should have diverged (else the test proves nothing)";
+  // the implicit one swings about where the spring holds the arm against gravity
+  // (the last half second's mean) and never further from it than it started
+  ASSERT_EQ(im.dq.size(), 2000u);
+  robot::Joints rest = robot::Joints::Zero();
+  for (std::size_t i = 1500; i < 2000; ++i) rest += im.dq[i] / 500.0;
+  const double start = (robot::Joints::Constant(0.01) - rest).cwiseAbs().maxCoeff();
+  double farthest = 0.0;
+  for (const robot::Joints& d : im.dq) farthest = std::max(farthest, (d - rest).cwiseAbs().maxCoeff());
+  std::printf("implicit: %.3g rad from rest at the start, %.3g at most\n", start, farthest);
+  EXPECT_LE(farthest, 1.001 * start);
+  EXPECT_LE((im.dq.back() - rest).cwiseAbs().maxCoeff(), 0.01 * start) << "a stiff mode the step damps out";
+}
+
+TEST(ArmStep, ASoftLoadTakenImplicitlyIsTheExplicitStep) {
+  // omega dt ~ 0.03 on the roll: both steps are accurate; they agree to a few per cent
+  // of the swing (the implicit step's frequency error is O((omega dt)^2))
+  const SpringRun ex = spring_run(0.1, false, 3000), im = spring_run(0.1, true, 3000);
+  ASSERT_EQ(ex.roll.size(), im.roll.size());
+  double diff = 0.0, swing = 0.0;
+  for (std::size_t i = 0; i < ex.roll.size(); ++i) {
+    diff = std::max(diff, std::abs(ex.roll[i] - im.roll[i]));
+    swing = std::max(swing, std::abs(ex.roll[i]));
+  }
+  std::printf("soft spring, 3 s: roll swing %.3g rad, largest difference %.3g rad\n", swing, diff);
+  EXPECT_GT(swing, 0.005);
+  EXPECT_LE(diff, 0.05 * swing);
+}
+
+TEST(ArmStep, NoStiffnessIsTheExplicitStepToTheBit) {
+  Scene s = load_scene(std::string(KEYHOLE_SOURCE_DIR) + "/scenes/examples/minimal.yaml");
+  const auto model = sim::make_model(s);
+  robot::ApolloOptions opt;
+  robot::ApolloSim a(model->kin, s.robot, s.instrument, model->q0, opt), b(model->kin, s.robot, s.instrument, model->q0, opt);
+  robot::Joints qa, qda, qb, qdb;
+  for (int i = 0; i < 500; ++i) {
+    const robot::Joints tau = robot::Joints::Constant(0.01 * std::sin(0.01 * i));
+    a.actuate(tau);
+    b.actuate(tau);
+    b.set_load_stiffness(nullptr);
+    a.step();
+    b.step();
+  }
+  a.read(qa, qda);
+  b.read(qb, qdb);
+  EXPECT_EQ(qa, qb);
+  EXPECT_EQ(qda, qdb);
+}
+
 }  // namespace
 }  // namespace keyhole
