@@ -88,6 +88,9 @@ ApolloSim::ApolloSim(const KinematicModel& kin, const RobotConfig& robot,
   mb_->setUseGyroTerm(true);
   mb_->setCanSleep(false);
   mb_->finalizeMultiDof();
+  // each joint's dof (a fixed joint has none): the implicit step's rows
+  for (int i = 0; i < 6; ++i)
+    dof_[i] = i < mb_->getNumLinks() && mb_->getLink(i).m_dofCount == 1 ? mb_->getLink(i).m_dofOffset : -1;
   for (int k = 0; k < 6; ++k) {
     if (!(wrist_held_ && k >= 3)) {
       mb_->setJointPos(k, q0[k]);
@@ -163,9 +166,8 @@ void ApolloSim::direct_step() {
   btMultiBody& mb = *mb_;
   // M^-1 column by column (the articulated-body quantities are the step's), then
   // qdot' = (I + dt^2 M^-1 K_q)^-1 qdot
-  // (links, joints 1-6; a fixed joint has no dof: its row and column stay zero)
-  int dof[6];
-  for (int i = 0; i < 6; ++i) dof[i] = i < mb.getNumLinks() && mb.getLink(i).m_dofCount == 1 ? mb.getLink(i).m_dofOffset : -1;
+  // (joints 1-6; a fixed joint has no dof: its row and column stay zero)
+  const std::array<int, 6>& dof = dof_;
   Mat6 Minv = Mat6::Zero();
   double force[6 + 6] = {}, out[6 + 6] = {};
   for (int j = 0; j < 6; ++j) {

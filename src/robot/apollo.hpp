@@ -7,6 +7,7 @@
 // two to the same q and qdot at every step.
 #pragma once
 
+#include <array>
 #include <memory>
 
 #include "robot/kinematics.hpp"
@@ -84,6 +85,7 @@ class ApolloSim {
   std::unique_ptr<Scratch> scratch_;
   Mat6 load_stiffness_ = Mat6::Zero();
   bool implicit_ = false;
+  std::array<int, 6> dof_{};
 };
 
 }  // namespace keyhole::robot

@@ -247,8 +247,7 @@ void orifice(const WorldModel& m, TrialData& d) {
   ArmData& a = d.arm;
   t.load = orifice::step(m.orifice, t.state, t.shaft, d.clock.dt);
   a.tau_orifice.setZero();
-  a.stiff = t.load.has_stiffness;
-  if (a.stiff) {
+  if (t.load.has_stiffness) {
     const Mat6 J = shaft_jacobian(a.frames, a.W);
     a.K_orifice.noalias() = J.transpose() * t.load.stiffness * J;
   }
@@ -274,7 +273,7 @@ void integrate(const WorldModel&, TrialData& d) {
     }
   }
   a.sim->actuate(tau);
-  a.sim->set_load_stiffness(a.stiff ? &a.K_orifice : nullptr);
+  a.sim->set_load_stiffness(d.tissue.load.has_stiffness ? &a.K_orifice : nullptr);
   a.sim->step();
 }
 

@@ -35,8 +35,7 @@ struct ArmData {
   std::unique_ptr<robot::ApolloSim> sim;  // the multibody (robot/ keeps Bullet to itself)
   robot::Joints q, qd;                    // rad, rad/s, read after the last integration
   robot::Joints tau_motor, tau_orifice;   // N m, this step's motor and tissue torques
-  bool stiff = false;                     // the tissue gave its load's stiffness this step
-  Mat6 K_orifice = Mat6::Zero();          // N m/rad, that stiffness in joints (when stiff)
+  Mat6 K_orifice = Mat6::Zero();          // N m/rad, the load's stiffness in joints (when the tissue gave one)
   robot::Frames frames;                   // the links' frames at q
   Vec3 W, Wdot, T;                        // m, m/s: the truth at q, qd
   Mat3 J_r = Mat3::Zero();                // eq. 2 at q, for Wdot and the torques
