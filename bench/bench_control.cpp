@@ -24,6 +24,7 @@
 
 #include "control/controller.hpp"
 #include "control/linalg.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::bench {
 
@@ -150,7 +151,7 @@ const Vec3 kT0(0.25, 0.30, -0.30);
 
 // the scene defaults, which are the paper's scenes: J of eq. 8, kp 60, ki 20, kd 30,
 // Broyden alpha 0.5, r_eps 0.1 mm, consecutive; 500 Hz control
-Mat3 plant_J() { return default_scene().orifice.jacobian; }
+Mat3 plant_J() { return orifice::plant_jacobian(default_scene().orifice); }
 
 ControllerParams params(ControllerType type) {
   ControllerConfig c = default_scene().controller;

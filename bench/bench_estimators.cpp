@@ -18,6 +18,7 @@
 #include <Eigen/LU>
 
 #include "control/estimator.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::bench {
 namespace {
@@ -42,7 +43,7 @@ const Walk& walk() {
     Walk w;
     std::mt19937 rng(5);
     std::normal_distribution<double> g(0.0, 1.0);
-    const Mat3 J = default_scene().orifice.jacobian;
+    const Mat3 J = orifice::plant_jacobian(default_scene().orifice);
     Vec3 W(0.25, 0.0, -0.30);
     for (std::size_t k = 0; k <= kMask; ++k) {
       W += 5e-4 * Vec3(g(rng), g(rng), g(rng)).normalized();

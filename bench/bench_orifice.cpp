@@ -52,9 +52,9 @@ Scene orifice_scene(OrificeType type, double duration, double settle) {
   s.dt = kStepDt;
   s.duration = duration;
   s.settle = type == OrificeType::jacobian ? 0.0 : settle;
-  s.orifice = default_orifice(type);
+  s.orifice = orifice::default_config(type);
   const bool network = type == OrificeType::foam || type == OrificeType::rectal;
-  s.controller.J_hat0 = network ? diag(-1.2, 1.0, -1.2) : s.orifice.jacobian;
+  s.controller.J_hat0 = network ? diag(-1.2, 1.0, -1.2) : orifice::plant_jacobian(s.orifice);
   s.controller.broyden.increment = Increment::accumulated;
   return s;
 }
@@ -221,12 +221,11 @@ struct Network {
 };
 
 OrificeConfig network_config(const NetworkSize& n) {
-  OrificeConfig o = default_orifice(OrificeType::foam);
-  NetworkSection sec = o.network.sections.front();
-  sec.length = (n.rings - 1) * n.spacing;
-  o.network.sections = {sec};
-  o.network.spokes = n.spokes;
-  o.network.spacing = n.spacing;
+  OrificeConfig o = orifice::default_config(OrificeType::foam);
+  o.records.resize(1);
+  orifice::set_record(o, 0, "length", (n.rings - 1) * n.spacing);
+  orifice::set(o, "spokes", n.spokes);
+  orifice::set(o, "spacing", n.spacing);
   return o;
 }
 

@@ -23,6 +23,7 @@
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::bench {
 
@@ -43,7 +44,7 @@ Snapshot foam_snapshot() {
   s.dt = 0.001;
   s.duration = 0.2;
   s.settle = 0.5;
-  s.orifice = default_orifice(OrificeType::foam);
+  s.orifice = orifice::default_config(OrificeType::foam);
   s.controller.J_hat0.diagonal() << -1.2, 1.0, -1.2;
   s.render.enabled = true;
   s.render.times = {0.1};

@@ -19,6 +19,7 @@
 #include "sim/model.hpp"
 #include "sim/run.hpp"
 #include "sim/trial.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::bench {
 
@@ -36,11 +37,11 @@ Scene fig07_like(double duration) {
   s.duration = duration;
   s.dt = kDt;
   s.orifice.type = OrificeType::jacobian;
-  s.orifice.jacobian << -0.5, 0, 0, 0, 1, 0, 0, 0, -0.5;
+  orifice::set(s.orifice, "jacobian", paper_jacobian());
   s.controller.kp = 60.0;
   s.controller.ki = 20.0;
   s.controller.kd = 30.0;
-  s.controller.J_hat0 = s.orifice.jacobian;
+  s.controller.J_hat0 = orifice::plant_jacobian(s.orifice);
   return s;
 }
 

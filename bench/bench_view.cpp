@@ -13,6 +13,7 @@
 #include "serve/view.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::bench {
 
@@ -20,7 +21,7 @@ namespace {
 
 void view(benchmark::State& state, OrificeType type) {
   Scene s = default_scene();
-  s.orifice = default_orifice(type);
+  s.orifice = orifice::default_config(type);
   s.settle = 0.05;
   static std::shared_ptr<const sim::WorldModel> models[8];
   auto& model = models[static_cast<int>(type)];

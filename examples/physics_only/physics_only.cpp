@@ -8,10 +8,11 @@
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/run.hpp"
+#include "orifice/orifice.hpp"
 
 int main() {
   keyhole::Scene scene = keyhole::default_scene();
-  scene.orifice = keyhole::default_orifice(keyhole::OrificeType::jacobian);
+  scene.orifice = keyhole::orifice::default_config(keyhole::OrificeType::jacobian);
   scene.duration = 10.0;  // s
 
   keyhole::TrialConfig trial;

@@ -28,21 +28,24 @@ ParamValues param_defaults(std::span<const ParamSpec> params) {
 }
 
 namespace {
-int checked(std::span<const ParamSpec> params, std::string_view key, bool matrix) {
+// the first slot of `key`, which must hold `slots` numbers
+int checked(std::span<const ParamSpec> params, std::string_view key, int slots) {
   const int i = param_index(params, key);
   if (i < 0) throw std::invalid_argument("no parameter '" + std::string(key) + "'");
-  if ((params[static_cast<std::size_t>(i)].type != ParamType::number) != matrix)
-    throw std::invalid_argument("parameter '" + std::string(key) + "' is " + (matrix ? "a number" : "a matrix"));
+  const int has = slot_count(params[static_cast<std::size_t>(i)].type);
+  if (has != slots)
+    throw std::invalid_argument("parameter '" + std::string(key) + "' holds " + std::to_string(has) +
+                                " numbers, not " + std::to_string(slots));
   return param_slot(params, static_cast<std::size_t>(i));
 }
 }  // namespace
 
 double param_number(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key) {
-  return v.v[static_cast<std::size_t>(checked(params, key, false))];
+  return v.v[static_cast<std::size_t>(checked(params, key, 1))];
 }
 
 Mat3 param_matrix(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key) {
-  const auto s = static_cast<std::size_t>(checked(params, key, true));
+  const auto s = static_cast<std::size_t>(checked(params, key, 9));
   Mat3 m;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) m(r, c) = v.v[s + static_cast<std::size_t>(3 * r + c)];
@@ -50,13 +53,27 @@ Mat3 param_matrix(const ParamValues& v, std::span<const ParamSpec> params, std::
 }
 
 void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, double x) {
-  v.v[static_cast<std::size_t>(checked(params, key, false))] = x;
+  v.v[static_cast<std::size_t>(checked(params, key, 1))] = x;
 }
 
 void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, const Mat3& m) {
-  const auto s = static_cast<std::size_t>(checked(params, key, true));
+  const auto s = static_cast<std::size_t>(checked(params, key, 9));
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) v.v[s + static_cast<std::size_t>(3 * r + c)] = m(r, c);
+}
+
+Vec3 param_vec3(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key) {
+  const auto s = static_cast<std::size_t>(checked(params, key, 3));
+  return Vec3(v.v[s], v.v[s + 1], v.v[s + 2]);
+}
+
+void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, const Vec3& x) {
+  const auto s = static_cast<std::size_t>(checked(params, key, 3));
+  for (std::size_t k = 0; k < 3; ++k) v.v[s + k] = x[static_cast<int>(k)];
+}
+
+ParamValues values_for(const ParamValues& v, std::span<const ParamSpec> params) {
+  return v.of == params.data() ? v : param_defaults(params);
 }
 
 }  // namespace keyhole

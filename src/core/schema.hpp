@@ -9,7 +9,9 @@
 #include <array>
 #include <cstddef>
 #include <span>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "core/types.hpp"
 
@@ -17,9 +19,15 @@ namespace keyhole {
 
 enum class ParamType {
   number,
+  integer,              // a whole number
+  vec3,                 // three numbers, each in the range
+  matrix,               // a 3x3 matrix, each entry in the range
   covariance,           // a symmetric, positive semidefinite 3x3 matrix
   covariance_definite,  // a symmetric, positive definite 3x3 matrix
+  records,              // a non-empty list of maps, each with the keys `fields` lists
 };
+
+struct ParamSpec;
 
 struct ParamSpec {
   const char* key;
@@ -29,10 +37,28 @@ struct ParamSpec {
   bool lo_open;
   std::array<double, 9> def;  // the default: a number in def[0], a matrix row-major
   const char* doc;            // one line
+  // a further condition the reader checks (the reference's range column adds it)
+  const char* note = nullptr;
+  // records: each map's keys (their values sit in a list of their own, one per map)
+  const ParamSpec* fields = nullptr;
+  std::size_t field_count = 0;
+  // a key of the same list this one may not be below: written alone, that key raises
+  // this one to it (static friction follows kinetic friction)
+  const char* at_least = nullptr;
+  std::span<const ParamSpec> field_list() const { return {fields, field_count}; }
 };
 
-// a number takes one slot, a matrix nine (row-major), in the list's order
-constexpr int slot_count(ParamType t) { return t == ParamType::number ? 1 : 9; }
+// a number takes one slot, a vector three, a matrix nine (row-major), in the list's
+// order; records take none (their maps' values are a list of their own)
+constexpr int slot_count(ParamType t) {
+  switch (t) {
+    case ParamType::number:
+    case ParamType::integer: return 1;
+    case ParamType::vec3: return 3;
+    case ParamType::records: return 0;
+    default: return 9;
+  }
+}
 inline constexpr std::size_t kMaxParamSlots = 32;
 
 // A kind's values, in its list's slots, and the list they were written for (kinds
@@ -51,7 +77,20 @@ ParamValues param_defaults(std::span<const ParamSpec> params);
 // The value of `key` (which the list must hold: std::invalid_argument otherwise).
 double param_number(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key);
 Mat3 param_matrix(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key);
+Vec3 param_vec3(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key);
 void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, double x);
 void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, const Mat3& m);
+void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, const Vec3& x);
+// The values `v` holds for `params`: v itself when written for that list, else its
+// defaults (values of another kind, or none).
+ParamValues values_for(const ParamValues& v, std::span<const ParamSpec> params);
+
+// A condition across keys that a kind checks once a scene is read: reported at the
+// first of `paths` that the scene writes (none written: the last, at the scene's
+// start), each a full key path (orifice.network.friction_stiffness).
+struct KeyProblem {
+  std::vector<std::string> paths;
+  std::string message;
+};
 
 }  // namespace keyhole

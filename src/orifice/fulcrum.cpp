@@ -1,5 +1,5 @@
 // The fulcrum: a stiff soft constraint pulls the shaft's closest point to A, with
-// lateral and axial damping.
+// lateral and axial damping. Its keys: orifice.fulcrum.
 #include <cmath>
 #include <numbers>
 
@@ -20,8 +20,8 @@ Load fulcrum_step(const OrificeModel& m, const Shaft& sh) {
   const Vec3 e_lat = e - sh.u.dot(e) * sh.u;
   const Vec3 v = sh.velocity(p);
   const double va = sh.u.dot(v);
-  const Vec3 F = -m.fulcrum.stiffness * e_lat - m.fulcrum.damping * (v - va * sh.u) -
-                 m.fulcrum.axial_damping * va * sh.u;
+  const Vec3 F = -m.fulcrum_stiffness * e_lat - m.fulcrum_damping * (v - va * sh.u) -
+                 m.fulcrum_axial_damping * va * sh.u;
   load.F = F;
   load.M_W = (p - sh.W).cross(F);
   load.contacts = 1;
@@ -32,7 +32,7 @@ double fulcrum_energy(const OrificeModel& m, const Shaft& sh) {
   const Vec3 p = sh.W + sh.u.dot(m.A - sh.W) * sh.u;
   const Vec3 d = p - m.A;
   const Vec3 lat = d - sh.u.dot(d) * sh.u;
-  return 0.5 * m.fulcrum.stiffness * lat.squaredNorm();
+  return 0.5 * m.fulcrum_stiffness * lat.squaredNorm();
 }
 
 // a marker at A and a ring around the channel axis there
@@ -48,11 +48,27 @@ void fulcrum_drawing(const OrificeModel& m, Drawing& d) {
   d.points.push_back(DrawPoint{m.A, 0.004});
 }
 
+// orifice.fulcrum
+constexpr ParamSpec kKeys[] = {
+    {"stiffness", ParamType::number, "N/m", 0, 1e6, true, {5000.0},
+     "pulls the shaft's closest point to A, across the shaft"},
+    {"damping", ParamType::number, "N s/m", 0, 1e4, false, {20.0}, "damping across the shaft"},
+    {"axial_damping", ParamType::number, "N s/m", 0, 1e4, false, {5.0}, "damping of sliding along the shaft"},
+};
+
 class FulcrumKind final : public Kind {
  public:
+  const char* block() const override { return "fulcrum"; }
+  std::span<const ParamSpec> params() const override { return kKeys; }
+  const char* summary() const override { return "a fixed insertion point A, held by a stiff soft constraint on the shaft"; }
+  // A 0.10 m from the tip: the lever of eq. 7 gives J = diag(-0.5, 1, -0.5)
+  void preset(OrificeType, OrificeConfig& c) const override { c.point = Vec3(0.25, 0.20, -0.30); }
   void build(const OrificeConfig& cfg, OrificeModel& m) const override {
+    const ParamValues v = values_of(cfg);
     m.A = cfg.point;
-    m.fulcrum = cfg.fulcrum;
+    m.fulcrum_stiffness = param_number(v, kKeys, "stiffness");
+    m.fulcrum_damping = param_number(v, kKeys, "damping");
+    m.fulcrum_axial_damping = param_number(v, kKeys, "axial_damping");
   }
   Load step(const OrificeModel& m, OrificeState&, const Shaft& sh, double) const override {
     return fulcrum_step(m, sh);

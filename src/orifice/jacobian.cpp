@@ -7,8 +7,18 @@ namespace keyhole::orifice::detail {
 
 namespace {
 
+// its one key sits in the orifice map itself: orifice.jacobian
+constexpr ParamSpec kKeys[] = {
+    {"jacobian", ParamType::matrix, "–", -kMaxJacobianEntry, kMaxJacobianEntry, false,
+     {-0.5, 0, 0, 0, 1, 0, 0, 0, -0.5}, "J of the kinematic plant (the paper's eq. 8)"},
+};
+
 class JacobianKind final : public Kind {
  public:
+  const char* block() const override { return ""; }
+  std::span<const ParamSpec> params() const override { return kKeys; }
+  const char* summary() const override { return "the paper's kinematic plant T = T0 + J (W − W0)"; }
+  void preset(OrificeType, OrificeConfig& c) const override { c.point = Vec3::Zero(); }
   void build(const OrificeConfig&, OrificeModel&) const override {}
   Load step(const OrificeModel&, OrificeState&, const Shaft&, double) const override { return Load{}; }
   void relax(const OrificeModel&, OrificeState&, const Shaft&) const override {}

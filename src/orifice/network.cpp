@@ -17,8 +17,10 @@
 // point on the shaft's surface; it slips when its force passes mu_s N and slides at
 // mu_k N until it sticks again.
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include <Eigen/Geometry>
 
@@ -39,13 +41,29 @@ void channel_frame(const Vec3& axis, Vec3& e1, Vec3& e2) {
   e1 = e2.cross(axis);
 }
 
-const NetworkSection& section_at(const NetworkConfig& n, double s) {
+// The network's keys (orifice.network), as its build reads them.
+struct Section {
+  double length, wall_radius, modulus, wall_modulus, wall_thickness;
+  double anchor_lateral, anchor_anterior, anchor_posterior;
+};
+struct Config {
+  double spacing, outer_radius;
+  int spokes;
+  std::vector<Section> sections;
+};
+
+const Section& section_at(const Config& n, double s) {
   double end = 0.0;
   for (const auto& sec : n.sections) {
     end += sec.length;
     if (s <= end + 1e-12) return sec;
   }
   return n.sections.back();
+}
+
+// rings of nodes along a channel of this length: one every `spacing`, at least two
+int ring_count(double total, double spacing) {
+  return std::max(2, static_cast<int>(std::lround(total / spacing)) + 1);
 }
 
 // Lumped spring of a block of tissue: k = E A / l.
@@ -407,25 +425,91 @@ KEYHOLE_SIMD_CLONES void solve(const OrificeModel& m, OrificeState& st) {
 namespace detail {
 namespace {
 
+// orifice.network.sections[]: the defaults of a section a scene adds past the type's
+constexpr ParamSpec kSectionKeys[] = {
+    {"length", ParamType::number, "m", 0, 1, true, {0.02}, "length along the channel"},
+    {"wall_radius", ParamType::number, "m", 0, 0.5, true, {0.009},
+     "the channel wall's radius at rest (below `instrument.radius`: the tissue squeezes the probe)",
+     "< `outer_radius`"},
+    {"modulus", ParamType::number, "Pa", 0, 1e9, true, {30e3}, "Young's modulus of the tissue between the nodes"},
+    {"wall_modulus", ParamType::number, "Pa", 0, 1e9, true, {30e3}, "modulus of the channel wall's own layer"},
+    {"wall_thickness", ParamType::number, "m", 0, 0.05, true, {0.005}, "thickness of that layer"},
+    {"anchor_modulus", ParamType::vec3, "Pa", 0, 1e9, true, {30e3, 30e3, 30e3},
+     "modulus of the tissue anchoring the channel: lateral (x), anterior (+z), posterior (−z)"},
+};
+
+// orifice.network, in the order the resolved scene writes them
+constexpr ParamSpec kKeys[] = {
+    {"spacing", ParamType::number, "m", 5e-4, 0.1, false, {0.005}, "distance between rings of nodes along the channel"},
+    {"spokes", ParamType::integer, "–", 3, 64, false, {8}, "nodes per ring"},
+    {"outer_radius", ParamType::number, "m", 0, 1, true, {0.04}, "where the tissue is held (jaw, pelvis)",
+     "> every `wall_radius`"},
+    {"relaxation_time", ParamType::number, "s", 0, 10, true, {0.01},
+     "τ of the damping C = τ K: every mode of a linear network relaxes with it"},
+    {"contact_stiffness", ParamType::number, "N/m", 0, 1e6, true, {2000}, "the probe on one wall node (unilateral)"},
+    {"lateral_damping", ParamType::number, "N s/m", 0, 1e4, false, {0.5}, "per wall node in contact, across the shaft"},
+    {"friction", ParamType::number, "–", 0, 5, false, {0.1}, "μ_k, kinetic Coulomb friction"},
+    {"static_friction", ParamType::number, "–", 0, 5, false, {0.15},
+     "μ_s, breakaway; with only `friction` written, the larger of this default and `friction`", nullptr, nullptr, 0,
+     "friction"},
+    {"friction_stiffness", ParamType::number, "N/m", 0, 1e6, false, {2000}, "the stick spring of each wall node in contact",
+     "`time.dt` < 2 √(`instrument.mass` / (wall nodes × this))"},
+    {"long_term_ratio", ParamType::number, "–", 0, 1, true, {1.0},
+     "E∞ / E0 of every spring's standard linear solid (1: no creep)"},
+    {"creep_time", ParamType::number, "s", 0, 1e4, true, {1.0}, "relaxation time of the Maxwell arm"},
+    {"axial_damping", ParamType::number, "N s/m", 0, 1e4, false, {0.5}, "per wall node in contact, along the shaft"},
+    {"plateau_strain", ParamType::number, "–", 0, 0.9, false, {0.0},
+     "compressive strain where the springs soften (0: linear)"},
+    {"plateau_ratio", ParamType::number, "–", 0, 1, true, {1.0},
+     "stiffness beyond the plateau strain, as a fraction of the linear one"},
+    {"sections", ParamType::records, "–", 0, 0, false, {},
+     "stretches of the channel from the entry inwards; a key left out of a section keeps the default section at that "
+     "index (past the last one: the last one's)",
+     "at least one", kSectionKeys, std::size(kSectionKeys)},
+};
+
+Section section_of(const ParamValues& r) {
+  const ParamValues v = values_for(r, kSectionKeys);
+  const auto num = [&](const char* k) { return param_number(v, kSectionKeys, k); };
+  const Vec3 a = param_vec3(v, kSectionKeys, "anchor_modulus");
+  return Section{num("length"), num("wall_radius"), num("modulus"), num("wall_modulus"), num("wall_thickness"),
+                 a.x(), a.y(), a.z()};
+}
+
+Config config_of(const OrificeConfig& cfg) {
+  const ParamValues v = values_of(cfg);
+  Config n;
+  n.spacing = param_number(v, kKeys, "spacing");
+  n.spokes = static_cast<int>(param_number(v, kKeys, "spokes"));
+  n.outer_radius = param_number(v, kKeys, "outer_radius");
+  for (const ParamValues& r : cfg.records) n.sections.push_back(section_of(r));
+  if (n.sections.empty()) n.sections.push_back(section_of(ParamValues{}));
+  return n;
+}
+
 void build_network(const OrificeConfig& cfg, OrificeModel& m) {
-  const NetworkConfig& n = cfg.network;
-  m.contact_stiffness = n.contact_stiffness;
-  m.lateral_damping = n.lateral_damping;
-  m.friction = n.friction;
-  m.static_friction = n.static_friction;
-  m.friction_stiffness = n.friction_stiffness;
-  m.axial_damping = n.axial_damping;
-  m.relaxation_time = n.relaxation_time;
-  m.long_term_ratio = n.long_term_ratio;
-  m.creep_time = n.creep_time;
-  m.plateau_strain = n.plateau_strain;
-  m.plateau_ratio = n.plateau_ratio;
+  const Config n = config_of(cfg);
+  const ParamValues v = values_of(cfg);
+  const auto num = [&](const char* k) { return param_number(v, kKeys, k); };
+  m.contact_stiffness = num("contact_stiffness");
+  m.lateral_damping = num("lateral_damping");
+  m.friction = num("friction");
+  m.static_friction = num("static_friction");
+  m.friction_stiffness = num("friction_stiffness");
+  m.axial_damping = num("axial_damping");
+  m.relaxation_time = num("relaxation_time");
+  m.long_term_ratio = num("long_term_ratio");
+  m.creep_time = num("creep_time");
+  m.plateau_strain = num("plateau_strain");
+  m.plateau_ratio = num("plateau_ratio");
+  m.outer_radius = n.outer_radius;
+  for (const Section& sec : n.sections) m.section_extent.emplace_back(sec.length, sec.wall_radius);
   Vec3 e1, e2;
   channel_frame(m.axis, e1, e2);
   double total = 0.0;
   for (const auto& sec : n.sections) total += sec.length;
   m.channel_length = total;
-  const int rings = std::max(2, static_cast<int>(std::lround(total / n.spacing)) + 1);
+  const int rings = ring_count(total, n.spacing);
   const double dy = total / (rings - 1);
   const int sp = n.spokes;
   const double dtheta = 2.0 * std::numbers::pi / sp;
@@ -434,7 +518,7 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   m.rest.resize(static_cast<std::size_t>(rings * 2 * sp));
   for (int r = 0; r < rings; ++r) {
     const double s = r * dy;
-    const NetworkSection& sec = section_at(n, s);
+    const Section& sec = section_at(n, s);
     const double rw = sec.wall_radius;
     const double rm = 0.5 * (sec.wall_radius + n.outer_radius);
     for (int k = 0; k < sp; ++k) {
@@ -450,7 +534,7 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   };
   for (int r = 0; r < rings; ++r) {
     const double s = r * dy;
-    const NetworkSection& sec = section_at(n, s);
+    const Section& sec = section_at(n, s);
     // the ring's share of the channel's length (half at both ends)
     const double h = (r == 0 || r == rings - 1) ? 0.5 * dy : dy;
     const double rw = sec.wall_radius, ro = n.outer_radius;
@@ -466,7 +550,7 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
       add(idx(r, 1, k), idx(r, 1, k + 1), block(sec.modulus, (ro - rm) * 0.5 * h, rm * dtheta));
       // and along the channel, to the next ring
       if (r + 1 < rings) {
-        const NetworkSection& next = section_at(n, s + dy);
+        const Section& next = section_at(n, s + dy);
         const double e = 0.5 * (sec.modulus + next.modulus);
         const double ew = 0.5 * (sec.wall_modulus + next.wall_modulus);
         const double tw = 0.5 * (sec.wall_thickness + next.wall_thickness);
@@ -797,6 +881,116 @@ double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft
   return e;
 }
 
+// steel blocks of the jaw, this thick (m), beyond where the network is held
+constexpr double kJawBlock = 0.05;
+
+// The foam jaw, in the body's frame (origin at the channel's middle, +y along it): per
+// channel section a foam band on each side from the section's wall radius out to
+// outer_radius, and a steel block on each side beyond.
+void foam_jaw(const OrificeModel& m, std::vector<DrawBody::Box>& out) {
+  double total = 0.0;
+  for (const auto& [length, wall_radius] : m.section_extent) total += length;
+  const double ro = m.outer_radius;
+  auto place = [&](double x0, double x1, double y0, double y1, double half_z, bool tissue) {
+    for (double side : {-1.0, 1.0})
+      out.push_back(DrawBody::Box{Vec3(side * 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0),
+                                  Vec3(x1 - x0, y1 - y0, 2.0 * half_z), tissue});
+  };
+  double y = -0.5 * total;
+  for (const auto& [length, wall_radius] : m.section_extent) {
+    if (wall_radius < ro) place(wall_radius, ro, y, y + length, ro, true);
+    y += length;
+  }
+  place(ro, ro + kJawBlock, -0.5 * total, 0.5 * total, ro + 0.25 * kJawBlock, false);
+}
+
+// A section's values from its numbers, in kSectionKeys' order.
+ParamValues section_values(double length, double wall_radius, double modulus, double wall_modulus,
+                           double wall_thickness, const Vec3& anchor) {
+  ParamValues v = param_defaults(kSectionKeys);
+  set_param(v, kSectionKeys, "length", length);
+  set_param(v, kSectionKeys, "wall_radius", wall_radius);
+  set_param(v, kSectionKeys, "modulus", modulus);
+  set_param(v, kSectionKeys, "wall_modulus", wall_modulus);
+  set_param(v, kSectionKeys, "wall_thickness", wall_thickness);
+  set_param(v, kSectionKeys, "anchor_modulus", anchor);
+  return v;
+}
+
+// The foam and rectal types' documented defaults; the default robot holds the shaft
+// along +y from W0 = (0.25, 0, -0.30) to T0 = (0.25, 0.30, -0.30), and each channel
+// sits on it.
+void network_preset(OrificeType type, OrificeConfig& c) {
+  const auto set = [&](const char* k, double x) { set_param(c.values, kKeys, k, x); };
+  if (type == OrificeType::rectal) {
+    // the anal verge 0.13 m from the tip, the channel along the probe. Sphincter:
+    // 30 mm of relaxed muscle (E ~ 30 kPa: shear modulus ~10 kPa by supersonic shear imaging, Gennisson et al., Ultrasound Med
+    // Biol 36:789, 2010, times 3) squeezing the probe 3 mm. Rectum: a wider channel
+    // (12 mm) held by perirectal fat (3.25 kPa, Samani et al., Phys Med Biol 52:1565,
+    // 2007) laterally and posteriorly, and by the prostate anteriorly (55-63 kPa,
+    // Krouskop et al., Ultrasonic Imaging 20:260, 1998). The rectal wall itself is a
+    // 3 mm layer of 5.18 MPa (human rectal and sigmoid tissue in tension, Christensen
+    // et al., SpringerPlus 4, 2015, doi:10.1186/s40064-015-0922-x): a tube that moves
+    // as a whole in the soft fat.
+    c.point = Vec3(0.25, 0.17, -0.30);
+    // the kind's defaults but for a coarser, wider channel
+    set("spacing", 0.01);
+    set("outer_radius", 0.05);
+    // quasi-linear viscoelastic wall (see docs/orifices.md): relaxes to half its
+    // instantaneous stiffness in ~5 s; lubricated stiction above sliding
+    set("long_term_ratio", 0.5);
+    set("creep_time", 5.0);
+    c.records = {section_values(0.03, 0.008, 30e3, 30e3, 0.005, Vec3(30e3, 30e3, 30e3)),
+                 section_values(0.10, 0.012, 10e3, 5.18e6, 0.003, Vec3(3.25e3, 60e3, 3.25e3))};
+    return;
+  }
+  // foam, paper §V: a clamping jaw covered with ~2 cm of foam; its near face 0.10 m
+  // from the tip. Flexible polyurethane foam: E of order 10-100 kPa (Gibson & Ashby,
+  // Cellular Solids, 2nd ed., 1997); 30 kPa here. The jaw lightly squeezes the foam,
+  // 0.5 mm onto the 11 mm probe (wall at 10.5 mm). The kind's defaults: rings every
+  // 5 mm, 8 spokes, held at 40 mm, 10 ms relaxation, 2000 N/m contacts, a
+  // gel-lubricated probe (friction 0.1).
+  c.point = Vec3(0.25, 0.20, -0.30);
+  // flexible PU foam is linear to ~5 % compression, then follows a plateau of roughly
+  // a tenth of its initial stiffness (Gibson & Ashby, ch. 5)
+  set("plateau_strain", 0.05);
+  set("plateau_ratio", 0.1);
+  // creep and stiction: see docs/orifices.md (values not checked against a
+  // measurement of this foam)
+  set("long_term_ratio", 0.8);
+  set("creep_time", 2.0);
+  // the wall layer: half the foam between the channel and the middle ring
+  c.records = {section_values(0.02, 0.0105, 30e3, 30e3, 0.00775, Vec3(30e3, 30e3, 30e3))};
+}
+
+std::string fmt(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+// Every section inside the outer radius; and the friction springs, which pull the
+// instrument explicitly (the arm's step): with every wall node stuck the shaft is a
+// mass on n_wall k_t, stable while dt sqrt(n_wall k_t / m) < 2 (docs/orifices.md).
+void network_check(const Scene& s, std::vector<KeyProblem>& out) {
+  const Config n = config_of(s.orifice);
+  for (std::size_t i = 0; i < n.sections.size(); ++i)
+    if (!(n.sections[i].wall_radius < n.outer_radius))
+      out.push_back({{"orifice.network.sections." + std::to_string(i) + ".wall_radius", "orifice.network.outer_radius"},
+                     "must be < orifice.network.outer_radius = " + fmt(n.outer_radius)});
+  const ParamValues v = values_of(s.orifice);
+  if (param_number(v, kKeys, "static_friction") <= 0.0) return;
+  double total = 0.0;
+  for (const auto& sec : n.sections) total += sec.length;
+  const double k = ring_count(total, n.spacing) * n.spokes * param_number(v, kKeys, "friction_stiffness");
+  const double limit = 2.0 * std::sqrt(s.instrument.mass / k);
+  if (s.dt < limit) return;
+  out.push_back({{"orifice.network.friction_stiffness", "time.dt"},
+                 "the friction springs are unstable at this step: time.dt = " + fmt(s.dt) +
+                     " must be < 2 sqrt(instrument.mass / (wall nodes x friction_stiffness)) = " + fmt(limit) +
+                     " s"});
+}
+
 // the springs coloured by strain, the anchors by their stretch from rest
 void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) {
   // the body the channel runs through: the foam jaw centred on its band, the
@@ -806,6 +1000,8 @@ void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing&
   d.body.pose = Iso3::Identity();
   d.body.pose.linear() = Eigen::Quaterniond::FromTwoVectors(y, m.axis).toRotationMatrix();
   d.body.pose.translation() = m.type == OrificeType::rectal ? m.entry : Vec3(m.entry + 0.5 * m.channel_length * m.axis);
+  d.body.holding_radius = m.outer_radius;
+  if (m.type != OrificeType::rectal) foam_jaw(m, d.body.boxes);
   if (m.springs.empty() || x.size() != m.rest.size()) return;
   d.segments.reserve(m.springs.size() + m.anchors.size());
   for (const Spring& sp : m.springs) {
@@ -823,6 +1019,11 @@ void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing&
 
 class NetworkKind final : public Kind {
  public:
+  const char* block() const override { return "network"; }
+  std::span<const ParamSpec> params() const override { return kKeys; }
+  const char* summary() const override { return "a spring network around the channel (see [orifices](orifices.md))"; }
+  void preset(OrificeType type, OrificeConfig& c) const override { network_preset(type, c); }
+  void check(const Scene& s, std::vector<KeyProblem>& out) const override { network_check(s, out); }
   void build(const OrificeConfig& cfg, OrificeModel& m) const override { build_network(cfg, m); }
   Load step(const OrificeModel& m, OrificeState& s, const Shaft& sh, double dt) const override {
     return network_step(m, s, sh, dt);
@@ -835,6 +1036,7 @@ class NetworkKind final : public Kind {
     network_drawing(m, x, d);
   }
   bool holds_wrist() const override { return false; }
+  bool has_body() const override { return true; }
 };
 
 }  // namespace

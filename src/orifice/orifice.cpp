@@ -1,18 +1,72 @@
 // The orifice stage: picks the kind, builds the model, and forwards to the kind.
 #include "orifice/orifice.hpp"
 
+#include <stdexcept>
+#include <string>
+
 #include "orifice/kinds.hpp"
 
 namespace keyhole::orifice {
 
 const Kind& kind_of(OrificeType type) {
   switch (type) {
-    case OrificeType::jacobian: return detail::jacobian_kind();
-    case OrificeType::fulcrum: return detail::fulcrum_kind();
-    case OrificeType::foam:
-    case OrificeType::rectal: return detail::network_kind();
+#define KEYHOLE_ORIFICE(id, name, kind) \
+  case OrificeType::id: return detail::kind();
+#include "scene/orifices.def"
+#undef KEYHOLE_ORIFICE
   }
   return detail::jacobian_kind();
+}
+
+OrificeConfig default_config(OrificeType type) {
+  OrificeConfig c;
+  c.type = type;
+  c.axis = Vec3(0, 1, 0);
+  const Kind& k = kind_of(type);
+  c.values = param_defaults(k.params());
+  k.preset(type, c);
+  return c;
+}
+
+ParamValues values_of(const OrificeConfig& c) { return values_for(c.values, kind_of(c.type).params()); }
+
+double number(const OrificeConfig& c, std::string_view key) {
+  return param_number(values_of(c), kind_of(c.type).params(), key);
+}
+
+void set(OrificeConfig& c, std::string_view key, double v) {
+  c.values = values_of(c);
+  set_param(c.values, kind_of(c.type).params(), key, v);
+}
+
+void set(OrificeConfig& c, std::string_view key, const Mat3& m) {
+  c.values = values_of(c);
+  set_param(c.values, kind_of(c.type).params(), key, m);
+}
+
+namespace {
+std::span<const ParamSpec> record_fields(const OrificeConfig& c) {
+  for (const ParamSpec& p : kind_of(c.type).params())
+    if (p.type == ParamType::records) return p.field_list();
+  throw std::invalid_argument(std::string("orifice type '") + to_string(c.type) + "' has no list of maps");
+}
+}  // namespace
+
+double record_number(const OrificeConfig& c, std::size_t i, std::string_view key) {
+  const auto f = record_fields(c);
+  return param_number(values_for(c.records.at(i), f), f, key);
+}
+
+void set_record(OrificeConfig& c, std::size_t i, std::string_view key, double v) {
+  const auto f = record_fields(c);
+  ParamValues& r = c.records.at(i);
+  r = values_for(r, f);
+  set_param(r, f, key, v);
+}
+
+Mat3 plant_jacobian(const OrificeConfig& c) {
+  return c.type == OrificeType::jacobian ? param_matrix(values_of(c), kind_of(c.type).params(), "jacobian")
+                                         : paper_jacobian();
 }
 
 OrificeModel build_orifice(const OrificeConfig& cfg) {

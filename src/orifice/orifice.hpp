@@ -14,7 +14,10 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "scene/scene.hpp"
@@ -84,6 +87,15 @@ struct DrawPoint {
 struct DrawBody {
   std::string mesh;  // "foam", "pelvis"; empty: none
   Iso3 pose = Iso3::Identity();
+  // the built-in body's shape: the radius it holds the tissue at (the pelvis's ring is
+  // scaled to it) and, for a body built of boxes (the foam jaw), each box in the
+  // body's frame, tissue (foam) or not (the jaw's steel)
+  double holding_radius = 0.0;  // m
+  struct Box {
+    Vec3 centre, size;  // m
+    bool tissue;
+  };
+  std::vector<Box> boxes;
 };
 struct Drawing {
   std::vector<DrawSegment> segments;
@@ -94,12 +106,25 @@ struct OrificeModel;
 struct OrificeState;
 
 // What each orifice kind provides, one file each: jacobian.cpp (the paper's
-// kinematic plant), fulcrum.cpp, network.cpp (foam, rectal). kind_of (orifice.cpp)
-// maps a scene's orifice type to its kind; a new orifice is a new file, its accessor
-// in kinds.hpp, a case in kind_of, and its scene keys.
+// kinematic plant), fulcrum.cpp, network.cpp (foam, rectal): its keys, each type's
+// defaults, its model, its step and its drawing. scene/orifices.def lists the types
+// and the kind each is; a new kind is its file, a line there and one in CMake.
 class Kind {
  public:
   virtual ~Kind() = default;
+  // ---- its keys: the parser, the resolved scene and the reference walk them
+  // the map under `orifice` that holds its keys ("": they sit in `orifice` itself)
+  virtual const char* block() const = 0;
+  virtual std::span<const ParamSpec> params() const = 0;
+  // what it is, in a few words (the reference's rows for orifice.type and its map)
+  virtual const char* summary() const = 0;
+  // the documented defaults of `type` (one of this kind's lines in orifices.def): its
+  // point and every key's value
+  virtual void preset(OrificeType type, OrificeConfig& c) const = 0;
+  // what the keys must satisfy together or with the rest of the scene (beyond each
+  // key's range), on a scene read without errors
+  virtual void check(const Scene&, std::vector<KeyProblem>&) const {}
+  // ---- the physics
   // fills the kind's part of the model
   virtual void build(const OrificeConfig& cfg, OrificeModel& m) const = 0;
   // the load on the shaft for the current state, then one step of the tissue
@@ -108,6 +133,8 @@ class Kind {
   virtual void relax(const OrificeModel& m, OrificeState& s, const Shaft& shaft) const = 0;
   virtual double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft) const = 0;
   virtual void drawing(const OrificeModel& m, const std::vector<Vec3>& nodes, Drawing& d) const = 0;
+  // whether it draws a body (Drawing::body: the foam jaw, the pelvis)
+  virtual bool has_body() const { return false; }
   // a kinematic plant holds the wrist (it exerts no force to turn it); a physical
   // orifice leaves the wrist free and pushes on the shaft
   virtual bool holds_wrist() const = 0;
@@ -115,13 +142,30 @@ class Kind {
 
 const Kind& kind_of(OrificeType type);
 
+// `type`'s documented defaults (the kind's preset), placed for the default robot.
+OrificeConfig default_config(OrificeType type);
+// The values the kind reads: the config's, or its defaults where they were written for
+// another list (a type changed in code).
+ParamValues values_of(const OrificeConfig& c);
+// One key of the kind's list, by name (tests, tools): std::invalid_argument for a key
+// the kind does not have.
+double number(const OrificeConfig& c, std::string_view key);
+void set(OrificeConfig& c, std::string_view key, double v);
+void set(OrificeConfig& c, std::string_view key, const Mat3& m);
+// a key of the kind's list of maps (the network's sections), in map i
+double record_number(const OrificeConfig& c, std::size_t i, std::string_view key);
+void set_record(OrificeConfig& c, std::size_t i, std::string_view key, double v);
+// The jacobian orifice's J (the paper's when the type is another).
+Mat3 plant_jacobian(const OrificeConfig& c);
+
+
 // The immutable description, built once from the scene.
 struct OrificeModel {
   OrificeType type = OrificeType::jacobian;
   const Kind* kind = &kind_of(OrificeType::jacobian);
   // fulcrum
   Vec3 A = Vec3::Zero();
-  FulcrumConfig fulcrum;
+  double fulcrum_stiffness = 0.0, fulcrum_damping = 0.0, fulcrum_axial_damping = 0.0;
   // network
   std::vector<Vec3> rest;          // node rest positions
   std::vector<Spring> springs;     // node to node
@@ -142,6 +186,8 @@ struct OrificeModel {
   Vec3 entry = Vec3::Zero();       // channel entry, m
   Vec3 axis = Vec3::UnitY();
   double channel_length = 0.0;     // m
+  double outer_radius = 0.0;       // m, where the tissue is held (drawing)
+  std::vector<std::pair<double, double>> section_extent;  // m, each section's length and wall radius (drawing)
   int band = 0;                    // half-bandwidth of K in scalar unknowns
   // per spring, from the rest positions (finish_network): the rest vector x_j - x_i,
   // its direction u0 and the projector I - u0 u0^T across it, which the shear uses

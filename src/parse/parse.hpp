@@ -45,5 +45,7 @@ std::string resolved_yaml(const Scene& scene, const MeshCheck* builtins = nullpt
 // each kind's keys, with the kinds that read each), as the page writes them; a test
 // holds the page to them, so a new kind's keys cannot go undocumented.
 std::vector<std::string> estimator_reference_rows();
+// The orifice's rows of docs/scene-reference.md, from its kinds' tables (orifice/<kind>.cpp).
+std::vector<std::string> orifice_reference_rows();
 
 }  // namespace keyhole

@@ -112,16 +112,7 @@ void Reader::kind_params(const SNode& n, const std::string& path, std::span<cons
         error(en.value.loc, kpath, not_used);
       continue;
     }
-    const ParamSpec& p = params[static_cast<std::size_t>(i)];
-    const auto slot = static_cast<std::size_t>(param_slot(params, static_cast<std::size_t>(i)));
-    if (p.type == ParamType::number) {
-      number(en.value, kpath, Range{p.lo, p.hi, p.lo_open, false}, out.v[slot]);
-    } else {
-      Mat3 m;
-      if (covariance(en.value, kpath, p.type == ParamType::covariance_definite, m))
-        for (int r = 0; r < 3; ++r)
-          for (int col = 0; col < 3; ++col) out.v[slot + static_cast<std::size_t>(3 * r + col)] = m(r, col);
-    }
+    param_value(en.value, kpath, params, static_cast<std::size_t>(i), out, nullptr);
   }
 }
 

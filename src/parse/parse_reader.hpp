@@ -119,15 +119,25 @@ class Reader {
 
   void instrument(const SNode& n, InstrumentConfig& ins);
 
+  // The type, where it sits, and its kind's keys (orifice/<kind>.cpp lists them).
   void orifice(const SNode& n, OrificeConfig& o);
+  static OrificeType orifice_type(const std::string& name);
 
-  void network(const SNode& n, NetworkConfig& c);
+  // What each kind checks across its keys and the scene (orifice::Kind::check), on a
+  // scene read without errors, reported at the first key path the scene writes.
+  void kind_checks(const SNode& root, const Scene& s);
+  // The node at a dotted key path (list items by index), or null.
+  static const SNode* at_path(const SNode& root, const std::string& dotted);
 
-  // The network itself is integrated implicitly, but its friction springs pull the
-  // instrument explicitly (Bullet's step): with every wall node stuck the shaft is a
-  // mass on n_wall k_t, and symplectic Euler is stable while dt sqrt(n_wall k_t / m) < 2
-  // (docs/orifices.md). Reported where the user can fix it.
-  void network_stability(const SNode& root, const Scene& s);
+  // A kind's map of keys (as its list gives them): each key's value into its slots,
+  // a list of maps into `records` (each map starting from the record at its index,
+  // past the last from the last one, none from the list's defaults); then each key's
+  // `at_least`.
+  void param_map(const SNode& n, const std::string& path, std::span<const ParamSpec> params, ParamValues& v,
+                 std::vector<ParamValues>* records);
+  // One key's value: false (with an error) when it is not valid.
+  bool param_value(const SNode& n, const std::string& path, std::span<const ParamSpec> params, std::size_t i,
+                   ParamValues& v, std::vector<ParamValues>* records);
 
   void campaign(const SNode& n, Scene& s);
 
@@ -206,9 +216,6 @@ class Reader {
     std::string path;
   };
   std::map<std::string, NameAt> trial_names_;  // explicit trial name -> its `name:`
-  const SNode* dt_node_ = nullptr;
-  const SNode* relax_node_ = nullptr;
-  const SNode* fric_k_node_ = nullptr;
   bool settle_written_ = false;
   bool duration_ok_ = true;  // false once a written value failed: skip cross-checks on it
   bool dt_ok_ = true;

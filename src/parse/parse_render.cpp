@@ -1,6 +1,8 @@
 // The scene reader: plots, render (cameras, meshes, lights, videos) and the geometry warnings.
 #include "parse/parse_reader.hpp"
 
+#include "orifice/orifice.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -239,7 +241,7 @@ void Reader::geometry_warnings(const SNode& n, const SNode* instrument_node, con
   if (orifice_node && !(meshes_ && normal(s.render.orifice_mesh) ==
                                         normal(meshes_->builtin_orifice(s.orifice.type)))) {
     const OrificeType t = s.orifice.type;
-    if (t == OrificeType::jacobian || t == OrificeType::fulcrum)
+    if (!orifice::kind_of(t).has_body())
       warn(orifice_node->loc, "render.meshes.orifice",
            std::string("a ") + to_string(t) + " orifice has no body to draw: this mesh is not drawn");
     else

@@ -1,10 +1,11 @@
-// The scene reader: the whole pass (read), time, robot, instrument, orifice and its network, campaign.
+// The scene reader: the whole pass (read), time, robot, instrument, the orifice (by its kind's keys), campaign.
 #include "parse/parse_reader.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 
+#include "orifice/orifice.hpp"
 #include "robot/kinematics.hpp"
 
 namespace keyhole::scene_detail {
@@ -34,8 +35,7 @@ void Reader::read(const SNode& root, const std::string& file, Scene& s) {
   if (const SNode* n = root.find("instrument")) instrument(*n, s.instrument);
   if (const SNode* n = root.find("orifice")) orifice(*n, s.orifice);
   // physical orifices settle the probe in the tissue before t = 0 unless told
-  if (!settle_written_ && s.orifice.type != OrificeType::jacobian) s.settle = 5.0;
-  network_stability(root, s);
+  if (!settle_written_ && !orifice::kind_of(s.orifice.type).holds_wrist()) s.settle = 5.0;
   if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
   if (const SNode* n = root.find("metrics")) metrics(*n, s.metrics);
   if (const SNode* n = root.find("sensors")) sensors(*n, s);
@@ -62,6 +62,7 @@ void Reader::read(const SNode& root, const std::string& file, Scene& s) {
     }
   }
   if (diags_.empty()) orifice_reach(root, s);
+  if (diags_.empty()) kind_checks(root, s);
 }
 
 void Reader::orifice_reach(const SNode& root, const Scene& s) {
@@ -113,7 +114,6 @@ void Reader::time(const SNode& n, Scene& s) {
   duration_ok_ = dur && number(*dur, "time.duration", left_open(0, 1e5), s.duration);
   const SNode* dt = n.find("dt");
   if (dt) dt_ok_ = number(*dt, "time.dt", closed(1e-5, 0.05), s.dt);
-  dt_node_ = dt;
   if (const SNode* st = n.find("settle")) {
     settle_written_ = true;
     if (st->is_map()) {
@@ -253,19 +253,30 @@ void Reader::instrument(const SNode& n, InstrumentConfig& ins) {
 }
 
 void Reader::orifice(const SNode& n, OrificeConfig& o) {
-  if (!open_map(n, "orifice", {"type", "jacobian", "point", "axis", "fulcrum", "network"})) return;
+  // every kind's map of keys (or its keys, for a kind whose keys sit in this map), and
+  // the types whose kind has each
+  std::vector<const char*> keys{"type", "point", "axis"};
+  std::vector<std::vector<std::string>> owners;
+  const auto own = [&](const char* key, const char* type) {
+    const auto at = std::find_if(keys.begin(), keys.end(), [&](const char* k) { return std::string_view(k) == key; });
+    const std::size_t i = static_cast<std::size_t>(at - keys.begin());
+    if (at == keys.end()) keys.push_back(key);
+    if (owners.size() < keys.size()) owners.resize(keys.size());
+    owners[i].emplace_back(type);
+  };
+  for (std::size_t t = 0; t < std::size(kOrificeNames); ++t) {
+    const orifice::Kind& k = orifice::kind_of(static_cast<OrificeType>(t));
+    if (*k.block()) own(k.block(), kOrificeNames[t]);
+    else
+      for (const ParamSpec& p : k.params()) own(p.key, kOrificeNames[t]);
+  }
+  if (!open_map(n, "orifice", keys)) return;
   bool type_ok = true;
   if (const SNode* t = n.find("type")) {
-    const int k = choice(*t, "orifice.type", {"jacobian", "fulcrum", "foam", "rectal"});
+    const int k = choice(*t, "orifice.type", kOrificeNames);
     type_ok = k >= 0;
     // each type starts from its own documented defaults; the keys below refine them
-    if (type_ok) o = default_orifice(static_cast<OrificeType>(k));
-  }
-  if (const SNode* j = n.find("jacobian")) {
-    if (type_ok && o.type != OrificeType::jacobian)  // a J means nothing to other types
-      error(j->loc, "orifice.jacobian", "only allowed with orifice type 'jacobian'");
-    else
-      mat3(*j, "orifice.jacobian", o.jacobian);
+    if (type_ok) o = orifice::default_config(static_cast<OrificeType>(k));
   }
   if (const SNode* p = n.find("point")) {
     Vec3 v;
@@ -278,128 +289,74 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
     Vec3 v;
     if (vec3(*a, "orifice.axis", any_finite(), v)) direction(*a, "orifice.axis", v, o.axis);
   }
-  if (const SNode* f = n.find("fulcrum")) {
-    if (type_ok && o.type != OrificeType::fulcrum) {
-      error(f->loc, "orifice.fulcrum", "only allowed with orifice type 'fulcrum'");
-    } else if (open_map(*f, "orifice.fulcrum", {"stiffness", "damping", "axial_damping"})) {
-      if (const SNode* v = f->find("stiffness")) number(*v, "orifice.fulcrum.stiffness", left_open(0, 1e6), o.fulcrum.stiffness);
-      if (const SNode* v = f->find("damping")) number(*v, "orifice.fulcrum.damping", closed(0, 1e4), o.fulcrum.damping);
-      if (const SNode* v = f->find("axial_damping")) number(*v, "orifice.fulcrum.axial_damping", closed(0, 1e4), o.fulcrum.axial_damping);
+  const orifice::Kind& kind = orifice::kind_of(o.type);
+  const std::span<const ParamSpec> params = kind.params();
+  if (*kind.block() == '\0') o.values = values_for(o.values, params);
+  for (const SEntry& en : n.entries) {
+    const auto at = std::find_if(keys.begin() + 3, keys.end(), [&](const char* k) { return en.key == k; });
+    if (at == keys.end()) continue;  // type, point, axis, or unknown (reported)
+    const std::vector<std::string>& types = owners[static_cast<std::size_t>(at - keys.begin())];
+    const std::string path = join("orifice", en.key);
+    if (type_ok && std::find(types.begin(), types.end(), to_string(o.type)) == types.end()) {
+      std::string list;
+      for (std::size_t i = 0; i < types.size(); ++i)
+        list += (i == 0 ? "" : i + 1 == types.size() ? " and " : ", ") + ("'" + types[i] + "'");
+      error(en.value.loc, path, std::string("only allowed with orifice type") + (types.size() > 1 ? "s " : " ") + list);
+      continue;
     }
-  }
-  if (const SNode* nw = n.find("network")) {
-    if (type_ok && o.type != OrificeType::foam && o.type != OrificeType::rectal)
-      error(nw->loc, "orifice.network", "only allowed with orifice types 'foam' and 'rectal'");
-    else
-      network(*nw, o.network);
+    // with a type that failed, the keys are still checked, against their first kind
+    OrificeConfig scratch = orifice::default_config(orifice_type(types.front()));
+    OrificeConfig& into = type_ok ? o : scratch;
+    const orifice::Kind& k = orifice::kind_of(into.type);
+    if (*k.block()) {
+      param_map(en.value, path, k.params(), into.values, &into.records);
+    } else {
+      const int i = param_index(k.params(), en.key);
+      into.values = values_for(into.values, k.params());
+      param_value(en.value, path, k.params(), static_cast<std::size_t>(i), into.values, nullptr);
+    }
   }
 }
 
-void Reader::network(const SNode& n, NetworkConfig& c) {
-  const std::string path = "orifice.network";
-  if (!open_map(n, path, {"spacing", "spokes", "outer_radius", "relaxation_time", "contact_stiffness",
-                          "lateral_damping", "friction", "static_friction", "friction_stiffness",
-                          "axial_damping", "plateau_strain", "plateau_ratio", "long_term_ratio",
-                          "creep_time", "sections"}))
-    return;
-  if (const SNode* v = n.find("long_term_ratio")) {
-    double r = 0;
-    if (number(*v, join(path, "long_term_ratio"), left_open(0, 1e9), r)) {
-      if (r > 1.0)
-        error(v->loc, join(path, "long_term_ratio"),
-              "the long-term modulus E_inf may not exceed the instantaneous E0: E_inf / E0 must be <= 1 (got " +
-                  v->text + ")");
-      else
-        c.long_term_ratio = r;
-    }
-  }
-  if (const SNode* v = n.find("creep_time")) number(*v, join(path, "creep_time"), left_open(0, 1e4), c.creep_time);
-  if (const SNode* v = n.find("friction_stiffness")) {
-    fric_k_node_ = v;
-    number(*v, join(path, "friction_stiffness"), closed(0, 1e6), c.friction_stiffness);
-  }
-  if (const SNode* v = n.find("plateau_strain")) number(*v, join(path, "plateau_strain"), closed(0, 0.9), c.plateau_strain);
-  if (const SNode* v = n.find("plateau_ratio")) number(*v, join(path, "plateau_ratio"), left_open(0, 1), c.plateau_ratio);
-  if (const SNode* v = n.find("spacing")) number(*v, join(path, "spacing"), closed(5e-4, 0.1), c.spacing);
-  if (const SNode* v = n.find("spokes")) {
-    double k = 0;
-    if (number(*v, join(path, "spokes"), closed(3, 64), k)) {
-      if (k != std::floor(k)) error(v->loc, join(path, "spokes"), "must be an integer (got " + v->text + ")");
-      else c.spokes = static_cast<int>(k);
-    }
-  }
-  if (const SNode* v = n.find("outer_radius")) number(*v, join(path, "outer_radius"), left_open(0, 1), c.outer_radius);
-  if (const SNode* v = n.find("relaxation_time")) {
-    relax_node_ = v;
-    number(*v, join(path, "relaxation_time"), left_open(0, 10), c.relaxation_time);
-  }
-  if (const SNode* v = n.find("contact_stiffness")) number(*v, join(path, "contact_stiffness"), left_open(0, 1e6), c.contact_stiffness);
-  if (const SNode* v = n.find("lateral_damping")) number(*v, join(path, "lateral_damping"), closed(0, 1e4), c.lateral_damping);
-  const SNode* mu_k = n.find("friction");
-  const SNode* mu_s = n.find("static_friction");
-  bool mu_ok = true;
-  if (mu_k) mu_ok = number(*mu_k, join(path, "friction"), closed(0, 5), c.friction);
-  if (mu_s) mu_ok = number(*mu_s, join(path, "static_friction"), closed(0, 5), c.static_friction) && mu_ok;
-  // only mu_k written: static as kinetic unless the default's stiction is above it
-  if (mu_k && !mu_s && mu_ok) c.static_friction = std::max(c.static_friction, c.friction);
-  if (mu_ok && c.static_friction < c.friction) {
-    const SNode& at = mu_s ? *mu_s : *mu_k;
-    error(at.loc, join(path, mu_s ? "static_friction" : "friction"),
-          "static friction mu_s = " + fmt(c.static_friction) + " must be >= kinetic friction mu_k = " +
-              fmt(c.friction));
-  }
-  if (const SNode* v = n.find("axial_damping")) number(*v, join(path, "axial_damping"), closed(0, 1e4), c.axial_damping);
-  if (const SNode* ss = n.find("sections")) {
-    const std::string sp = join(path, "sections");
-    if (!ss->is_sequence() || ss->items.empty()) {
-      error(ss->loc, sp, "expected a non-empty list of section maps, got " + describe(*ss));
-      return;
-    }
-    std::vector<NetworkSection> out;
-    for (std::size_t i = 0; i < ss->items.size(); ++i) {
-      const SNode& m = ss->items[i];
-      const std::string ip = join(sp, i);
-      NetworkSection sec = i < c.sections.size() ? c.sections[i] : (c.sections.empty() ? NetworkSection{} : c.sections.back());
-      if (open_map(m, ip, {"length", "wall_radius", "modulus", "wall_modulus", "wall_thickness",
-                           "anchor_modulus"})) {
-        if (const SNode* v = m.find("wall_modulus")) number(*v, join(ip, "wall_modulus"), left_open(0, 1e9), sec.wall_modulus);
-        if (const SNode* v = m.find("wall_thickness")) number(*v, join(ip, "wall_thickness"), left_open(0, 0.05), sec.wall_thickness);
-        if (const SNode* v = m.find("length")) number(*v, join(ip, "length"), left_open(0, 1), sec.length);
-        if (const SNode* v = m.find("wall_radius")) number(*v, join(ip, "wall_radius"), left_open(0, 0.5), sec.wall_radius);
-        if (const SNode* v = m.find("modulus")) number(*v, join(ip, "modulus"), left_open(0, 1e9), sec.modulus);
-        if (const SNode* v = m.find("anchor_modulus")) {
-          double a[3];
-          if (numbers(*v, join(ip, "anchor_modulus"), 3, left_open(0, 1e9), a)) {
-            sec.anchor_lateral = a[0];
-            sec.anchor_anterior = a[1];
-            sec.anchor_posterior = a[2];
-          }
-        }
-        if (!(sec.wall_radius < c.outer_radius))
-          error(m.loc, join(ip, "wall_radius"), "must be < orifice.network.outer_radius = " + fmt(c.outer_radius));
+OrificeType Reader::orifice_type(const std::string& name) {
+  for (std::size_t t = 0; t < std::size(kOrificeNames); ++t)
+    if (name == kOrificeNames[t]) return static_cast<OrificeType>(t);
+  return OrificeType::jacobian;
+}
+
+void Reader::kind_checks(const SNode& root, const Scene& s) {
+  std::vector<KeyProblem> problems;
+  orifice::kind_of(s.orifice.type).check(s, problems);
+  for (const KeyProblem& p : problems) {
+    const SNode* at = nullptr;
+    std::string path = p.paths.empty() ? "" : p.paths.back();
+    for (const std::string& q : p.paths)
+      if ((at = at_path(root, q))) {
+        path = q;
+        break;
       }
-      out.push_back(sec);
-    }
-    c.sections = out;
+    error(at ? at->loc : root.loc, path, p.message);
   }
 }
 
-void Reader::network_stability(const SNode& root, const Scene& s) {
-  if (s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal) return;
-  const NetworkConfig& n = s.orifice.network;
-  if (!dt_ok_ || n.sections.empty() || n.static_friction <= 0.0) return;
-  double total = 0.0;
-  for (const auto& sec : n.sections) total += sec.length;
-  const double rings = std::max(2.0, std::round(total / n.spacing) + 1.0);
-  const double k = rings * n.spokes * n.friction_stiffness;
-  const double limit = 2.0 * std::sqrt(s.instrument.mass / k);
-  if (s.dt < limit) return;
-  const std::string msg = "the friction springs are unstable at this step: time.dt = " + fmt(s.dt) +
-                          " must be < 2 sqrt(instrument.mass / (wall nodes x friction_stiffness)) = " +
-                          fmt(limit) + " s";
-  if (fric_k_node_) error(fric_k_node_->loc, "orifice.network.friction_stiffness", msg);
-  else if (dt_node_) error(dt_node_->loc, "time.dt", msg);
-  else error(root.loc, "time.dt", msg);
+const SNode* Reader::at_path(const SNode& root, const std::string& dotted) {
+  const SNode* n = &root;
+  std::size_t from = 0;
+  while (n && from <= dotted.size()) {
+    const std::size_t dot = std::min(dotted.find('.', from), dotted.size());
+    const std::string key = dotted.substr(from, dot - from);
+    if (n->is_map()) {
+      n = n->find(key);
+    } else if (n->is_sequence() && !key.empty() && key.find_first_not_of("0123456789") == std::string::npos &&
+               key.size() < 9) {
+      const std::size_t i = std::stoul(key);
+      n = i < n->items.size() ? &n->items[i] : nullptr;
+    } else {
+      n = nullptr;
+    }
+    from = dot + 1;
+  }
+  return n;
 }
 
 void Reader::campaign(const SNode& n, Scene& s) {

@@ -302,4 +302,83 @@ const SNode* Reader::require(const SNode& map, const std::string& path, const ch
   return n;
 }
 
+bool Reader::param_value(const SNode& n, const std::string& path, std::span<const ParamSpec> params,
+                         std::size_t i, ParamValues& v, std::vector<ParamValues>* records) {
+  const ParamSpec& p = params[i];
+  const auto slot = static_cast<std::size_t>(param_slot(params, i));
+  const Range range{p.lo, p.hi, p.lo_open, false};
+  switch (p.type) {
+    case ParamType::number: return number(n, path, range, v.v[slot]);
+    case ParamType::integer: {
+      double k = 0;
+      if (!number(n, path, range, k)) return false;
+      if (k != std::floor(k)) {
+        error(n.loc, path, "must be an integer (got " + n.text + ")");
+        return false;
+      }
+      v.v[slot] = k;
+      return true;
+    }
+    case ParamType::vec3: return numbers(n, path, 3, range, &v.v[slot]);
+    case ParamType::matrix:
+    case ParamType::covariance:
+    case ParamType::covariance_definite: {
+      Mat3 m;
+      const bool ok = p.type == ParamType::matrix ? mat3(n, path, m)
+                                                  : covariance(n, path, p.type == ParamType::covariance_definite, m);
+      if (ok)
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) v.v[slot + static_cast<std::size_t>(3 * r + c)] = m(r, c);
+      return ok;
+    }
+    case ParamType::records: {
+      if (!n.is_sequence() || n.items.empty()) {
+        error(n.loc, path, "expected a non-empty list of maps, got " + describe(n));
+        return false;
+      }
+      const std::span<const ParamSpec> fields = p.field_list();
+      std::vector<ParamValues> out;
+      for (std::size_t k = 0; k < n.items.size(); ++k) {
+        const std::vector<ParamValues>& from = *records;
+        ParamValues r = k < from.size() ? from[k] : from.empty() ? param_defaults(fields) : from.back();
+        r = values_for(r, fields);
+        param_map(n.items[k], join(path, k), fields, r, nullptr);
+        out.push_back(r);
+      }
+      *records = out;
+      return true;
+    }
+  }
+  return false;
+}
+
+void Reader::param_map(const SNode& n, const std::string& path, std::span<const ParamSpec> params, ParamValues& v,
+                       std::vector<ParamValues>* records) {
+  std::vector<const char*> keys;
+  for (const ParamSpec& p : params) keys.push_back(p.key);
+  if (!open_map(n, path, keys)) return;
+  v = values_for(v, params);
+  std::vector<char> ok(params.size(), 1);
+  for (const SEntry& en : n.entries) {
+    const int i = param_index(params, en.key);
+    if (i < 0) continue;  // reported by open_map
+    ok[static_cast<std::size_t>(i)] = param_value(en.value, join(path, en.key), params, static_cast<std::size_t>(i), v, records);
+  }
+  // a key that may not be below another: written alone, the other raises it
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const ParamSpec& p = params[i];
+    if (!p.at_least) continue;
+    const int j = param_index(params, p.at_least);
+    const SNode* mine = n.find(p.key);
+    const SNode* other = n.find(p.at_least);
+    if (!ok[i] || !ok[static_cast<std::size_t>(j)] || (!mine && !other)) continue;
+    double& x = v.v[static_cast<std::size_t>(param_slot(params, i))];
+    const double y = v.v[static_cast<std::size_t>(param_slot(params, static_cast<std::size_t>(j)))];
+    if (!mine) x = std::max(x, y);
+    if (x < y)
+      error((mine ? mine : other)->loc, join(path, mine ? p.key : p.at_least),
+            std::string(p.key) + " = " + fmt(x) + " must be >= " + p.at_least + " = " + fmt(y));
+  }
+}
+
 }  // namespace keyhole::scene_detail

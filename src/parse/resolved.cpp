@@ -13,6 +13,7 @@
 #include "parse/parse.hpp"
 
 #include "control/estimator.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole {
 namespace {
@@ -66,6 +67,41 @@ class Out {
  private:
   std::string text_;
 };
+
+// one key's value, as its type writes it
+std::string value_text(std::span<const ParamSpec> params, std::size_t i, const ParamValues& v,
+                       std::string (*f)(double) = num) {
+  const auto s = static_cast<std::size_t>(param_slot(params, i));
+  switch (params[i].type) {
+    case ParamType::number: return f(v.v[s]);
+    case ParamType::integer: return std::to_string(static_cast<long long>(v.v[s]));
+    case ParamType::vec3: return vec(Vec3(v.v[s], v.v[s + 1], v.v[s + 2]), f);
+    case ParamType::records: return "";
+    default: return mat(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&v.v[s]), f);
+  }
+}
+
+// a kind's keys in its list's order; its list of maps as block items
+void kind_keys(Out& o, int d, std::span<const ParamSpec> params, const ParamValues& v,
+               const std::vector<ParamValues>& records) {
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const ParamSpec& p = params[i];
+    if (p.type != ParamType::records) {
+      o.key(d, p.key, value_text(params, i, v));
+      continue;
+    }
+    if (records.empty()) continue;
+    o.key(d, p.key);
+    const std::span<const ParamSpec> fields = p.field_list();
+    for (const ParamValues& r : records) {
+      const ParamValues rv = values_for(r, fields);
+      for (std::size_t k = 0; k < fields.size(); ++k) {
+        if (k == 0) o.item(d + 1, fields[k].key, value_text(fields, k, rv));
+        else o.key(d + 2, fields[k].key, value_text(fields, k, rv));
+      }
+    }
+  }
+}
 
 void controller(Out& o, int d, const ControllerConfig& c) {
   o.key(d, "type", to_string(c.type));
@@ -211,43 +247,9 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   o.key(1, "type", to_string(of.type));
   o.key(1, "point", vec(of.point));
   o.key(1, "axis", vec(of.axis));
-  if (of.type == OrificeType::jacobian) o.key(1, "jacobian", mat(of.jacobian));
-  if (of.type == OrificeType::fulcrum) {
-    o.key(1, "fulcrum");
-    o.key(2, "stiffness", num(of.fulcrum.stiffness));
-    o.key(2, "damping", num(of.fulcrum.damping));
-    o.key(2, "axial_damping", num(of.fulcrum.axial_damping));
-  }
-  if (of.type == OrificeType::foam || of.type == OrificeType::rectal) {
-    const NetworkConfig& n = of.network;
-    o.key(1, "network");
-    o.key(2, "spacing", num(n.spacing));
-    o.key(2, "spokes", std::to_string(n.spokes));
-    o.key(2, "outer_radius", num(n.outer_radius));
-    o.key(2, "relaxation_time", num(n.relaxation_time));
-    o.key(2, "contact_stiffness", num(n.contact_stiffness));
-    o.key(2, "lateral_damping", num(n.lateral_damping));
-    o.key(2, "friction", num(n.friction));
-    o.key(2, "static_friction", num(n.static_friction));
-    o.key(2, "friction_stiffness", num(n.friction_stiffness));
-    o.key(2, "long_term_ratio", num(n.long_term_ratio));
-    o.key(2, "creep_time", num(n.creep_time));
-    o.key(2, "axial_damping", num(n.axial_damping));
-    o.key(2, "plateau_strain", num(n.plateau_strain));
-    o.key(2, "plateau_ratio", num(n.plateau_ratio));
-    if (!n.sections.empty()) {
-      o.key(2, "sections");
-      for (const NetworkSection& sec : n.sections) {
-        o.item(3, "length", num(sec.length));
-        o.key(4, "wall_radius", num(sec.wall_radius));
-        o.key(4, "modulus", num(sec.modulus));
-        o.key(4, "wall_modulus", num(sec.wall_modulus));
-        o.key(4, "wall_thickness", num(sec.wall_thickness));
-        o.key(4, "anchor_modulus",
-              vec(Vec3(sec.anchor_lateral, sec.anchor_anterior, sec.anchor_posterior)));
-      }
-    }
-  }
+  const orifice::Kind& ok = orifice::kind_of(of.type);
+  if (*ok.block()) o.key(1, ok.block());
+  kind_keys(o, *ok.block() ? 2 : 1, ok.params(), orifice::values_of(of), of.records);
 
   o.key(0, "controller");
   controller(o, 1, s.controller);
@@ -359,12 +361,15 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
 }
 
 namespace {
-// a range's end as the reference writes it: 1000, 1e20
+// a range's end as the reference writes it: 1000, 1e4, 1e20, 5e-4, 0.05
 std::string bound(double v) {
-  if (v == std::floor(v) && std::abs(v) < 1e6) return std::to_string(static_cast<long long>(v));
+  if (v == std::floor(v) && std::abs(v) < 1e4) return std::to_string(static_cast<long long>(v));
   const int e = static_cast<int>(std::lround(std::log10(std::abs(v))));
-  if (std::pow(10.0, e) == std::abs(v)) return std::string(v < 0 ? "-" : "") + "1e" + std::to_string(e);
-  return num(v);
+  if (std::pow(10.0, e) == std::abs(v) && (e >= 4 || e <= -4)) return std::string(v < 0 ? "-" : "") + "1e" + std::to_string(e);
+  std::string t = num(v);
+  for (const char* z : {"e-0", "e+0", "e+"})
+    if (const auto at = t.find(z); at != std::string::npos) t.replace(at, std::string(z).size(), z[1] == '-' ? "e-" : "e");
+  return t;
 }
 // a default as the reference writes it: 1.0e10 for num's 1e+10 (the YAML spelling)
 std::string doc_num(double v) {
@@ -412,6 +417,122 @@ std::vector<std::string> estimator_reference_rows() {
       }
       rows.push_back("| `controller.estimator." + std::string(p.key) + "` | " + type + " | " + p.unit + " | " + range +
                      "; " + code_list(readers, ", ") + " only | `" + dflt + "` | " + p.doc + " |");
+    }
+  }
+  return rows;
+}
+
+namespace {
+std::string range_text(const ParamSpec& p) {
+  const std::string r = std::string(p.lo_open ? "(" : "[") + bound(p.lo) + ", " + bound(p.hi) + "]";
+  std::string t;
+  switch (p.type) {
+    case ParamType::number:
+    case ParamType::integer: t = r; break;
+    case ParamType::vec3: t = "each " + r; break;
+    case ParamType::matrix: t = "entries in " + r; break;
+    case ParamType::covariance: t = "symmetric, positive semidefinite"; break;
+    case ParamType::covariance_definite: t = "symmetric, positive definite"; break;
+    case ParamType::records: break;
+  }
+  const auto add = [&](const std::string& more) { t += (t.empty() ? "" : ", ") + more; };
+  if (p.at_least) add(std::string(">= `") + p.at_least + "`");
+  if (p.note) add(p.note);
+  return t;
+}
+const char* type_text(ParamType t) {
+  switch (t) {
+    case ParamType::number: return "number";
+    case ParamType::integer: return "integer";
+    case ParamType::vec3: return "3 numbers";
+    case ParamType::records: return "list of maps";
+    default: return "3×3 matrix";
+  }
+}
+// a list of maps in flow style, as the reference writes a default
+std::string records_text(std::span<const ParamSpec> fields, const std::vector<ParamValues>& records) {
+  std::string t = "[";
+  for (std::size_t r = 0; r < records.size(); ++r) {
+    const ParamValues v = values_for(records[r], fields);
+    t += r ? ", {" : "{";
+    for (std::size_t k = 0; k < fields.size(); ++k)
+      t += (k ? ", " : "") + std::string(fields[k].key) + ": " + value_text(fields, k, v, doc_num);
+    t += "}";
+  }
+  return t + "]";
+}
+// each type's value, or the one value they share: `v` or foam `a`; rectal `b`
+std::string per_type(const std::vector<std::pair<std::string, std::string>>& values) {
+  bool same = true;
+  for (const auto& [t, v] : values) same &= v == values.front().second;
+  if (same) return "`" + values.front().second + "`";
+  std::string s;
+  for (std::size_t i = 0; i < values.size(); ++i) s += (i ? "; " : "") + values[i].first + " `" + values[i].second + "`";
+  return s;
+}
+}  // namespace
+
+std::vector<std::string> orifice_reference_rows() {
+  // the types of each kind, in orifices.def's order
+  std::vector<const orifice::Kind*> kinds;
+  std::vector<std::vector<OrificeType>> types;
+  std::vector<std::string> names;
+  for (std::size_t t = 0; t < std::size(kOrificeNames); ++t) {
+    const auto type = static_cast<OrificeType>(t);
+    names.emplace_back(kOrificeNames[t]);
+    const orifice::Kind* k = &orifice::kind_of(type);
+    const auto at = std::find(kinds.begin(), kinds.end(), k);
+    if (at == kinds.end()) {
+      kinds.push_back(k);
+      types.push_back({type});
+    } else {
+      types[static_cast<std::size_t>(at - kinds.begin())].push_back(type);
+    }
+  }
+  const auto type_names = [&](const std::vector<OrificeType>& ts, const char* last) {
+    std::vector<std::string> n;
+    for (OrificeType t : ts) n.emplace_back(to_string(t));
+    return code_list(n, last);
+  };
+  std::vector<std::string> rows;
+  std::string what;
+  for (std::size_t k = 0; k < kinds.size(); ++k)
+    what += (k ? "; " : "") + type_names(types[k], ", ") + ": " + kinds[k]->summary();
+  rows.push_back("| `orifice.type` | " + code_list(names, " or ") + " | – | – | `" + to_string(OrificeConfig{}.type) +
+                 "` | " + what + " |");
+  std::vector<std::pair<std::string, std::string>> points;
+  for (std::size_t t = 0; t < std::size(kOrificeNames); ++t)
+    points.emplace_back(kOrificeNames[t], vec(orifice::default_config(static_cast<OrificeType>(t)).point, doc_num));
+  rows.push_back("| `orifice.point` | 3 numbers | m | \\|point\\| <= 5 | " + per_type(points) +
+                 " | the fulcrum A, or the channel's entry (foam: the band's near face; rectal: the anal verge), "
+                 "robot frame |");
+  rows.push_back("| `orifice.axis` | 3 numbers | – | non-zero (normalised) | `" + vec(OrificeConfig{}.axis, doc_num) +
+                 "` | the channel's direction into the body; also the axis the CSV's `e_axial` is taken along |");
+  for (std::size_t k = 0; k < kinds.size(); ++k) {
+    const orifice::Kind& kind = *kinds[k];
+    const std::string only = type_names(types[k], " and ") + " only";
+    std::string base = "orifice.";
+    if (*kind.block()) {
+      base += std::string(kind.block()) + ".";
+      rows.push_back("| `orifice." + std::string(kind.block()) + "` | map | – | " + only + " | – | " + kind.summary() +
+                     " |");
+    }
+    const std::span<const ParamSpec> params = kind.params();
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      const ParamSpec& p = params[i];
+      std::vector<std::pair<std::string, std::string>> dflt;
+      for (OrificeType t : types[k]) {
+        const OrificeConfig c = orifice::default_config(t);
+        dflt.emplace_back(to_string(t), p.type == ParamType::records ? records_text(p.field_list(), c.records)
+                                                                     : value_text(params, i, orifice::values_of(c), doc_num));
+      }
+      std::string range = range_text(p);
+      if (!*kind.block()) range += (range.empty() ? "" : "; ") + only;
+      rows.push_back("| `" + base + p.key + "` | " + type_text(p.type) + " | " + p.unit + " | " + range + " | " +
+                     per_type(dflt) + " | " + p.doc + " |");
+      for (const ParamSpec& f : p.field_list())
+        rows.push_back("| `" + base + p.key + "[]." + f.key + "` | " + type_text(f.type) + " | " + f.unit + " | " +
+                       range_text(f) + " | that map's | " + f.doc + " |");
     }
   }
   return rows;

@@ -1,5 +1,7 @@
 #include "plot/plot_detail.hpp"
 
+#include "orifice/orifice.hpp"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -215,7 +217,7 @@ Files jhat_plot(const Scene& scene, const sim::TrialResult& r) {
   // the plant's true J, drawn dashed when the scene's orifice is the linear one
   std::optional<Mat3> truth;
   if (r.orifice == OrificeType::jacobian && scene.orifice.type == OrificeType::jacobian)
-    truth = scene.orifice.jacobian;
+    truth = orifice::plant_jacobian(scene.orifice);
 
   // nine distinguishable colours; diagonal entries drawn heavier
   static const char* colours[9] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",

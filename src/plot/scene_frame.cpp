@@ -31,32 +31,6 @@ Eigen::Matrix3d align(const Vec3& a, const Vec3& b) {
   return Eigen::Quaterniond::FromTwoVectors(a, b).toRotationMatrix();
 }
 
-// steel blocks of the jaw, this thick (m), beyond where the network is held
-constexpr double kJawBlock = 0.05;
-
-// The built-in foam jaw from one unit cube, in the body's frame (origin at the
-// channel's middle, +y along it): per channel section a foam band on each side from
-// the section's wall radius out to outer_radius, and a block on each side beyond.
-void foam_jaw(const NetworkConfig& n, const Iso3& body, const std::string& cube,
-              std::vector<MeshInstance>& out) {
-  double total = 0.0;
-  for (const NetworkSection& sec : n.sections) total += sec.length;
-  const double ro = n.outer_radius;
-  auto place = [&](double x0, double x1, double y0, double y1, double half_z, const Rgb& c) {
-    for (double side : {-1.0, 1.0}) {
-      MeshInstance mi{cube, body, c};
-      mi.pose.translation() = body * Vec3(side * 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0);
-      mi.scale = Vec3(x1 - x0, y1 - y0, 2.0 * half_z);
-      out.push_back(mi);
-    }
-  };
-  double y = -0.5 * total;
-  for (const NetworkSection& sec : n.sections) {
-    if (sec.wall_radius < ro) place(sec.wall_radius, ro, y, y + sec.length, ro, kFoam);
-    y += sec.length;
-  }
-  place(ro, ro + kJawBlock, -0.5 * total, 0.5 * total, ro + 0.25 * kJawBlock, kJaw);
-}
 }  // namespace
 
 SceneMeshes scene_meshes(const Scene& s) {
@@ -111,10 +85,16 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
     } else if (pelvis) {
       // the pelvis holds the tissue: its ring grows with where the network is held
       MeshInstance mi{paths.orifice, d.body.pose, kPelvis};
-      mi.scale = Vec3::Constant(s.orifice.network.outer_radius / kPelvisMeshOuterRadius);
+      mi.scale = Vec3::Constant(d.body.holding_radius / kPelvisMeshOuterRadius);
       f.meshes.push_back(mi);
     } else {
-      foam_jaw(s.orifice.network, d.body.pose, paths.orifice, f.meshes);
+      // the foam jaw: the built-in cube placed and sized as each of the body's boxes
+      for (const orifice::DrawBody::Box& b : d.body.boxes) {
+        MeshInstance mi{paths.orifice, d.body.pose, b.tissue ? kFoam : kJaw};
+        mi.pose.translation() = d.body.pose * b.centre;
+        mi.scale = b.size;
+        f.meshes.push_back(mi);
+      }
     }
   }
   f.lines.reserve(f.lines.size() + d.segments.size());

@@ -99,13 +99,8 @@ SceneError::SceneError(std::vector<Diagnostic> diags)
     : std::runtime_error(format_diagnostics(diags)), diags_(std::move(diags)) {}
 
 const char* to_string(OrificeType t) {
-  switch (t) {
-    case OrificeType::jacobian: return "jacobian";
-    case OrificeType::fulcrum: return "fulcrum";
-    case OrificeType::foam: return "foam";
-    case OrificeType::rectal: return "rectal";
-  }
-  return "?";
+  const auto i = static_cast<std::size_t>(t);
+  return i < std::size(kOrificeNames) ? kOrificeNames[i] : "?";
 }
 
 const char* to_string(ControllerType t) {

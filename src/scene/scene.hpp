@@ -65,7 +65,18 @@ class SceneError : public std::runtime_error {
   std::vector<Diagnostic> diags_;
 };
 
-enum class OrificeType { jacobian, fulcrum, foam, rectal };
+// one id per line of scene/orifices.def (the table of orifice types)
+enum class OrificeType {
+#define KEYHOLE_ORIFICE(id, name, kind) id,
+#include "scene/orifices.def"
+#undef KEYHOLE_ORIFICE
+};
+// every orifice.type, in the table's order
+inline constexpr const char* kOrificeNames[] = {
+#define KEYHOLE_ORIFICE(id, name, kind) name,
+#include "scene/orifices.def"
+#undef KEYHOLE_ORIFICE
+};
 // one id per line of control/laws.def (the table of controllers)
 enum class ControllerType {
 #define KEYHOLE_LAW(id, name, law, estimates) id,
@@ -145,67 +156,20 @@ struct InstrumentConfig {
   double radius = 0.011;         // m, shaft radius (a transrectal probe is ~22 mm across)
 };
 
-// A fixed insertion point A held by a stiff soft constraint on the shaft.
-struct FulcrumConfig {
-  double stiffness = 5000.0;     // N/m, lateral, shaft to A
-  double damping = 20.0;         // N s/m, lateral
-  double axial_damping = 5.0;    // N s/m, sliding along the shaft
-};
-
-// One stretch of a channel spring network, from the entry along the channel axis.
-struct NetworkSection {
-  double length = 0.02;          // m
-  double wall_radius = 0.009;    // m, channel wall at rest; < probe radius = preload
-  double modulus = 30e3;         // Pa, Young's modulus of the tissue between nodes
-  // the channel wall itself (ring and axial springs of the wall nodes), a layer of
-  // this modulus and thickness: foam for the phantom, the rectal wall's muscle layers
-  double wall_modulus = 30e3;    // Pa
-  double wall_thickness = 0.005; // m
-  // Pa, modulus of the tissue that anchors the channel, by direction across it:
-  // lateral (x), anterior (+z side), posterior (-z side)
-  double anchor_lateral = 30e3;
-  double anchor_anterior = 30e3;
-  double anchor_posterior = 30e3;
-};
-
-// Spring network around a channel: rings of nodes (a wall ring touching the probe and
-// a middle ring) every `spacing` along the axis, springs to neighbours and to fixed
-// anchors at `outer_radius`. Nodes are overdamped with C = relaxation_time x K; springs
-// and anchors are standard linear solids; friction sticks (see docs/orifices.md).
-struct NetworkConfig {
-  double spacing = 0.005;          // m between rings along the channel
-  int spokes = 8;                  // nodes per ring
-  double outer_radius = 0.04;      // m, where the tissue is held (jaw, pelvis)
-  double relaxation_time = 0.01;   // s, damping C = this x the tangent stiffness K
-  double contact_stiffness = 2000; // N/m, probe on one wall node
-  double lateral_damping = 0.5;    // N s/m per wall node in contact
-  double friction = 0.1;           // mu_k, kinetic Coulomb coefficient, gel-lubricated probe on tissue
-  double static_friction = 0.1;    // mu_s >= mu_k: breakaway
-  double friction_stiffness = 2000;// N/m, tangential stick spring per wall node in contact
-  // standard linear solid of every spring and anchor: E_inf / E0 (1 = no creep) and the
-  // Maxwell arm's relaxation time tau_s; under a constant load it creeps with tau_s / ratio
-  double long_term_ratio = 1.0;
-  double creep_time = 1.0;         // s
-  double axial_damping = 0.5;      // N s/m per wall node in contact, along the shaft
-  // Compression plateau of the tissue springs (0 = linear): beyond this compressive
-  // strain a spring's stiffness drops to `plateau_ratio` of its linear value, as a
-  // flexible foam's cell edges buckle (Gibson & Ashby, Cellular Solids, ch. 5)
-  double plateau_strain = 0.0;
-  double plateau_ratio = 1.0;
-  std::vector<NetworkSection> sections;
-};
-
+// The orifice: its type (a line of scene/orifices.def), where it sits, and its kind's
+// keys (orifice::kind_of(type).params(): the fulcrum's constraint, the network's
+// tissue), their values in the list's slots, at the type's defaults until a scene sets
+// them (orifice::default_config), and its one list of maps (the network's sections).
 struct OrificeConfig {
   OrificeType type = OrificeType::jacobian;
-  Mat3 jacobian = Mat3::Identity();  // jacobian orifice: T = T0 + J (W - W0)
   Vec3 point = Vec3::Zero();         // m: fulcrum A, or the channel's entry (robot frame)
   Vec3 axis = Vec3(0, 1, 0);         // channel direction into the body (unit)
-  FulcrumConfig fulcrum;
-  NetworkConfig network;
+  ParamValues values;                // written for another list (or none): the kind's defaults
+  std::vector<ParamValues> records;  // one per map of the kind's list-of-maps key
 };
 
-// The documented defaults of each orifice type, placed for the default robot.
-OrificeConfig default_orifice(OrificeType type);
+// The paper's J (eq. 8), the jacobian orifice's default and J_hat0's.
+Mat3 paper_jacobian();
 
 // controller.broyden: eq. 12's gain (the broyden estimator's) and eq. 14's gate,
 // which every estimator but `fixed` passes its increments through (the key's name is

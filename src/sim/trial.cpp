@@ -41,7 +41,7 @@ void Trial::build(const robot::Joints& q) {
   d_.tissue.state = orifice::initial_state(m.orifice);
   d_.arm.tau_motor.setZero();
   d_.arm.tau_orifice.setZero();
-  d_.tissue.plant.J = sc.orifice.jacobian;
+  d_.tissue.plant.J = orifice::plant_jacobian(sc.orifice);
   d_.tissue.plant.W0 = m.W0;
   d_.tissue.plant.T0 = m.T0;
 }

@@ -11,12 +11,13 @@
 
 #include "control/estimator.hpp"
 #include "scene/scene.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::control {
 namespace {
 
 // The paper's J (eq. 8) as the plant; estimates start from the identity.
-Mat3 plant_J() { return default_scene().orifice.jacobian; }
+Mat3 plant_J() { return orifice::plant_jacobian(default_scene().orifice); }
 
 const Vec3 kW0(0.25, 0.0, -0.30);
 

@@ -95,7 +95,7 @@ void keep(const T& v) {
 
 // the scene defaults, which are the paper's scenes: J of eq. 8, kp 60, ki 20, kd 30,
 // Broyden alpha 0.5, r_eps 0.1 mm, consecutive; 500 Hz control
-Mat3 plant_J() { return default_scene().orifice.jacobian; }
+Mat3 plant_J() { return orifice::plant_jacobian(default_scene().orifice); }
 
 ControllerParams params(ControllerType type) {
   ControllerConfig c = default_scene().controller;
@@ -132,7 +132,7 @@ TEST(NoAlloc, ControlLocked) {
 TEST(NoAlloc, TissueNetworkStep) {
   // the rectal network (creep, friction) with the probe moving: contacts made and
   // lost, factor refreshes, slips; the first step sizes nothing either
-  const orifice::OrificeModel m = orifice::build_orifice(default_orifice(OrificeType::rectal));
+  const orifice::OrificeModel m = orifice::build_orifice(orifice::default_config(OrificeType::rectal));
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh;
   sh.u = m.axis;

@@ -31,7 +31,7 @@ TEST(Schema, DefaultsAndTypedValues) {
   EXPECT_EQ(M(0, 1), 2.0);  // row-major
   EXPECT_EQ(M(1, 0), 4.0);
   set_param(v, kList, "b", 0.75);
-  set_param(v, kList, "M", Mat3::Identity());
+  set_param(v, kList, "M", Mat3(Mat3::Identity()));
   EXPECT_EQ(param_number(v, kList, "b"), 0.75);
   EXPECT_EQ(param_matrix(v, kList, "M"), Mat3::Identity());
   EXPECT_EQ(param_number(v, kList, "a"), 0.25);  // its neighbours untouched

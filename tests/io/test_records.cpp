@@ -180,7 +180,7 @@ TEST(ResolvedScene, ReadsBackToTheSameScene) {
     EXPECT_EQ(back.log_dt, s.log_dt);
     EXPECT_EQ(back.orifice.axis, s.orifice.axis);
     EXPECT_EQ(back.instrument.axis, s.instrument.axis);
-    EXPECT_EQ(back.orifice.network.sections.size(), s.orifice.network.sections.size());
+    EXPECT_EQ(back.orifice.records.size(), s.orifice.records.size());
     ASSERT_EQ(back.trials.size(), s.trials.size());
     for (std::size_t i = 0; i < s.trials.size(); ++i) {
       EXPECT_EQ(back.trials[i].name, s.trials[i].name);

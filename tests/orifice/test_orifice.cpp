@@ -87,7 +87,7 @@ TEST(Foam, PivotMovesWithTheLoadWithinTheBand) {
       hi = std::max(hi, along);
     }
   }
-  const double band = s.orifice.network.sections[0].length;  // 20 mm
+  const double band = orifice::record_number(s.orifice, 0, "length");  // 20 mm
   std::printf("foam pivot along the channel: %.2f .. %.2f mm (band 0 .. %.0f mm)\n", lo * 1e3,
               hi * 1e3, band * 1e3);
   // With the wall-to-middle blocks' shear stiffness (G = E / 3) the wall can no longer
@@ -143,9 +143,10 @@ struct EnergyRun {
 EnergyRun run_actuators_off(OrificeType type, bool tissue) {
   Scene s = default_scene();
   s.name = "energy";
-  s.orifice = default_orifice(type);
+  s.orifice = orifice::default_config(type);
   if (!tissue) {
-    if (type == OrificeType::fulcrum) s.orifice.fulcrum = FulcrumConfig{0.0, 0.0, 0.0};
+    if (type == OrificeType::fulcrum)
+      for (const char* k : {"stiffness", "damping", "axial_damping"}) orifice::set(s.orifice, k, 0.0);
     else s.orifice.point += Vec3(1.0, 0.0, 0.0);
   }
   s.robot.gravity_compensation = 0.0;  // actuators off: no torque at all
@@ -198,7 +199,7 @@ TEST(Energy, RectalNeverGainsEnergy) { expect_no_energy_gain(OrificeType::rectal
 TEST(Energy, NetworkRelaxesMonotonicallyEvenBeyondTheRelaxationTime) {
   // the implicit step has no stability limit: at 5 relaxation times a step, a shaft
   // pressed off-centre and held, the network relaxes monotonically to rest
-  const orifice::OrificeModel m = orifice::build_orifice(default_orifice(OrificeType::foam));
+  const orifice::OrificeModel m = orifice::build_orifice(orifice::default_config(OrificeType::foam));
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh;
   sh.W = m.entry - 0.2 * m.axis + Vec3(0.003, 0, 0);
@@ -216,7 +217,7 @@ TEST(Energy, NetworkRelaxesMonotonicallyEvenBeyondTheRelaxationTime) {
 TEST(Snapshot, ACopyOfTheTissueStateRestartsItExactly) {
   // creep arms, stick points and nodes all live in the state: a copy mid-run steps
   // bit-identically to the original
-  const orifice::OrificeModel m = orifice::build_orifice(default_orifice(OrificeType::rectal));
+  const orifice::OrificeModel m = orifice::build_orifice(orifice::default_config(OrificeType::rectal));
   orifice::OrificeState a = orifice::initial_state(m);
   orifice::Shaft sh;
   sh.W = m.entry - 0.2 * m.axis;
@@ -345,8 +346,8 @@ double fit_time_constant(const std::vector<double>& t, const std::vector<double>
 TEST(Relaxation, ProbeReactionDecaysWithTheRelaxationTime) {
   // creep off: the probe steps 0.3 mm sideways in the foam and is held; the reaction
   // relaxes from the contacts' instantaneous push to the network's equilibrium
-  OrificeConfig cfg = default_orifice(OrificeType::foam);
-  cfg.network.long_term_ratio = 1.0;
+  OrificeConfig cfg = orifice::default_config(OrificeType::foam);
+  orifice::set(cfg, "long_term_ratio", 1.0);
   const orifice::OrificeModel m = orifice::build_orifice(cfg);
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::relax(m, st, channel_shaft(m, 0.0));
@@ -421,12 +422,13 @@ TEST(Creep, NetworkReactionFollowsTheAnalyticSlsCurve) {
   // the foam with stiff contacts (the probe imposes the wall's displacement): every
   // spring and anchor shares E_inf / E0 and tau_s, so the reaction to a held 0.3 mm
   // step relaxes as one SLS: R(t) = R_inf + (R0 - R_inf) exp(-t / tau_s), R_inf = r R0
-  OrificeConfig cfg = default_orifice(OrificeType::foam);
-  cfg.network.contact_stiffness = 1e5;
-  cfg.network.plateau_strain = 0.0;
-  cfg.network.static_friction = cfg.network.friction = 0.0;
-  cfg.network.long_term_ratio = 0.5;
-  cfg.network.creep_time = 1.0;
+  OrificeConfig cfg = orifice::default_config(OrificeType::foam);
+  orifice::set(cfg, "contact_stiffness", 1e5);
+  orifice::set(cfg, "plateau_strain", 0.0);
+  orifice::set(cfg, "static_friction", 0.0);
+  orifice::set(cfg, "friction", 0.0);
+  orifice::set(cfg, "long_term_ratio", 0.5);
+  orifice::set(cfg, "creep_time", 1.0);
   const orifice::OrificeModel m = orifice::build_orifice(cfg);
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::relax(m, st, channel_shaft(m, 0.0));
@@ -434,7 +436,7 @@ TEST(Creep, NetworkReactionFollowsTheAnalyticSlsCurve) {
   orifice::relax(m, st, channel_shaft(m, 0.0));
   // the network's instantaneous (E0) reaction to the step: a creep-free twin
   OrificeConfig elastic = cfg;
-  elastic.network.long_term_ratio = 1.0;
+  orifice::set(elastic, "long_term_ratio", 1.0);
   const orifice::OrificeModel m0 = orifice::build_orifice(elastic);
   orifice::OrificeState s0 = orifice::initial_state(m0);
   const orifice::Shaft sh = channel_shaft(m, 3e-4);
@@ -499,7 +501,7 @@ TEST(Friction, PulledBlockBreaksAwayAtStaticFriction) {
 TEST(Friction, WallIsDraggedAlongBySlowInsertionThenHeld) {
   // the probe slides 4 mm into the foam at 2 mm/s, then stops: the wall nodes it
   // touches are dragged along (the tissue shears), as far as mu_s allows, and stay
-  OrificeConfig cfg = default_orifice(OrificeType::foam);
+  OrificeConfig cfg = orifice::default_config(OrificeType::foam);
   const orifice::OrificeModel m = orifice::build_orifice(cfg);
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh = channel_shaft(m, 0.0);
@@ -536,9 +538,9 @@ TEST(Friction, DraggedWallFollowsTheInsertionThenItsShearRelaxes) {
   // ones), to a fraction of its force between r and 1 (above r by the part the
   // springs' compliance and the wall's pre-stress hold elastically), whatever the
   // stiffnesses: the test checks both bounds. Nothing slides back.
-  OrificeConfig cfg = default_orifice(OrificeType::foam);
-  cfg.network.long_term_ratio = 0.5;
-  cfg.network.creep_time = 1.0;
+  OrificeConfig cfg = orifice::default_config(OrificeType::foam);
+  orifice::set(cfg, "long_term_ratio", 0.5);
+  orifice::set(cfg, "creep_time", 1.0);
   const orifice::OrificeModel m = orifice::build_orifice(cfg);
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh = channel_shaft(m, 0.0);

@@ -21,7 +21,7 @@ struct Coverage {
 // steps, compares the blocks the step wrote with the reference ones at the state it
 // started from.
 Coverage compare_tangents(OrificeType type, double sweep) {
-  const orifice::OrificeModel m = orifice::build_orifice(default_orifice(type));
+  const orifice::OrificeModel m = orifice::build_orifice(orifice::default_config(type));
   orifice::OrificeState st = orifice::initial_state(m);
   const double dt = 1e-3, a = orifice::detail::arm_factor_of(m, dt);
   orifice::Shaft sh;

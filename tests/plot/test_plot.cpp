@@ -16,6 +16,7 @@
 
 #include "io/outputs.hpp"
 #include "plot/plot.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole {
 namespace {
@@ -97,7 +98,7 @@ sim::TrialResult first_order(const std::string& name, ControllerType c, const Ve
 Scene test_scene() {
   Scene s = default_scene();
   s.name = "plot's test";  // a quote, to exercise the script's string quoting
-  s.orifice.jacobian = Vec3(-0.5, 1.0, -0.5).asDiagonal();
+  orifice::set(s.orifice, "jacobian", Mat3(Vec3(-0.5, 1.0, -0.5).asDiagonal()));
   TrialConfig a;
   a.name = "slow";
   a.delta_T = Vec3(0.010, 0, 0);

@@ -17,6 +17,7 @@
 #include "scene/scene.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"
+#include "orifice/orifice.hpp"
 
 namespace {
 
@@ -96,7 +97,7 @@ TEST(SceneFrame, SpringsColouredByStrain) {
   EXPECT_EQ(rd.g, 0.0f);
 
   Scene s = small_scene();
-  s.orifice = default_orifice(OrificeType::foam);
+  s.orifice = orifice::default_config(OrificeType::foam);
   s.settle = 0.3;  // the probe pushes the channel wall out while it settles
   s.render.times = {0.0};
   const sim::WorldModel m = sim::build_model(s);
@@ -106,7 +107,9 @@ TEST(SceneFrame, SpringsColouredByStrain) {
   EXPECT_EQ(f.meshes.size(), 11u);  // and the foam jaw: two foam bands and two blocks
   // the bands run from the channel wall out to where the network is held, along the
   // channel; the blocks lie beyond (the unit cube's corners, placed)
-  const auto& n = s.orifice.network;
+  const double outer = orifice::number(s.orifice, "outer_radius");
+  const double wall = orifice::record_number(s.orifice, 0, "wall_radius");
+  const double length = orifice::record_number(s.orifice, 0, "length");
   for (std::size_t i = 7; i < 11; ++i) {
     const auto& mi = f.meshes[i];
     double r_lo = 1e9, r_hi = 0, a_lo = 1e9, a_hi = -1e9;
@@ -120,10 +123,10 @@ TEST(SceneFrame, SpringsColouredByStrain) {
       a_lo = std::min(a_lo, along), a_hi = std::max(a_hi, along);
     }
     const bool band = i < 9;
-    EXPECT_NEAR(r_lo, band ? n.sections[0].wall_radius : n.outer_radius, 1e-12) << i;
-    EXPECT_NEAR(r_hi, band ? n.outer_radius : n.outer_radius + 0.05, 1e-12) << i;
+    EXPECT_NEAR(r_lo, band ? wall : outer, 1e-12) << i;
+    EXPECT_NEAR(r_hi, band ? outer : outer + 0.05, 1e-12) << i;
     EXPECT_NEAR(a_lo, 0.0, 1e-12) << i;
-    EXPECT_NEAR(a_hi, n.sections[0].length, 1e-12) << i;
+    EXPECT_NEAR(a_hi, length, 1e-12) << i;
   }
   EXPECT_EQ(f.lines.size(), m.orifice.springs.size() + m.orifice.anchors.size() + 5);  // + the target's and W's crosses
   // the probe (11 mm) in a 9 mm channel: some springs are not white
@@ -136,8 +139,8 @@ TEST(SceneFrame, SpringsColouredByStrain) {
 TEST(SceneFrame, PelvisSizedAndPlacedFromTheOrifice) {
   for (double outer : {0.05, 0.08}) {
     Scene s = small_scene();
-    s.orifice = default_orifice(OrificeType::rectal);
-    s.orifice.network.outer_radius = outer;
+    s.orifice = orifice::default_config(OrificeType::rectal);
+    orifice::set(s.orifice, "outer_radius", outer);
     s.settle = 0.0;
     s.render.times = {0.0};
     const sim::WorldModel m = sim::build_model(s);
@@ -235,7 +238,7 @@ TEST(SceneFrame, DrawnProbeEndsAtTheSimulatedTip) {
     Scene s = small_scene();
     s.instrument.length = k.length;
     s.instrument.radius = k.radius;
-    s.orifice = default_orifice(OrificeType::fulcrum);  // T is the shaft's end, and moves
+    s.orifice = orifice::default_config(OrificeType::fulcrum);  // T is the shaft's end, and moves
     s.settle = 0.05;
     s.render.times = {0.04};
     s.render.width = 640;

@@ -15,6 +15,7 @@
 #include "io/scene_file.hpp"
 #include "scene/scene.hpp"
 #include "parse/tree.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole {
 namespace {
@@ -176,7 +177,7 @@ TEST(SceneParse, FullSceneReadsEveryField) {
 
   const Mat3 flip = Vec3(-1, -1, 1).asDiagonal();
   EXPECT_EQ(s.orifice.type, OrificeType::jacobian);
-  EXPECT_TRUE(s.orifice.jacobian.isApprox(flip));
+  EXPECT_TRUE(orifice::plant_jacobian(s.orifice).isApprox(flip));
 
   EXPECT_EQ(s.controller.type, ControllerType::adaptive);
   EXPECT_DOUBLE_EQ(s.controller.kp, 50);
@@ -241,7 +242,7 @@ TEST(SceneParse, MinimalSceneKeepsDefaults) {
   EXPECT_EQ(s.instrument.axis, d.instrument.axis);
   EXPECT_DOUBLE_EQ(s.instrument.length, d.instrument.length);
   EXPECT_EQ(s.orifice.type, d.orifice.type);
-  EXPECT_EQ(s.orifice.jacobian, d.orifice.jacobian);
+  EXPECT_EQ(orifice::plant_jacobian(s.orifice), orifice::plant_jacobian(d.orifice));
   EXPECT_EQ(s.controller.type, d.controller.type);
   EXPECT_EQ(s.controller.J_hat0, d.controller.J_hat0);
   EXPECT_DOUBLE_EQ(s.controller.broyden.alpha, d.controller.broyden.alpha);
@@ -630,7 +631,7 @@ orifice:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {6, 22, "orifice.network.long_term_ratio", "may not exceed the instantaneous E0"}));
+)", {6, 22, "orifice.network.long_term_ratio", "must be <= 1"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
 orifice:
@@ -639,7 +640,7 @@ orifice:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {5, 45, "orifice.network.static_friction", "must be >= kinetic friction mu_k = 0.3"}));
+)", {5, 45, "orifice.network.static_friction", "static_friction = 0.2 must be >= friction = 0.3"}));
   EXPECT_TRUE(one_error(R"(time:
   duration: 1
   settle: {max: 5, tip_speed: -1}

@@ -340,6 +340,24 @@ TEST(SceneReference, EstimatorRowsAreTheKindsTables) {
     EXPECT_NE(std::find(rows.begin(), rows.end(), l), rows.end()) << "a row no estimator kind makes:\n" << l;
 }
 
+TEST(SceneReference, OrificeRowsAreTheKindsTables) {
+  // the orifice's rows (its type, point, axis, and each kind's keys) are generated from
+  // the kinds' tables (orifice/<kind>.cpp): the page holds each, in that order, and no
+  // other orifice.* row
+  const std::vector<std::string> rows = orifice_reference_rows();
+  ASSERT_GE(rows.size(), 30u);
+  std::vector<std::string> page;
+  std::istringstream in(read(kDoc));
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("| `orifice.", 0) == 0) page.push_back(line);
+  EXPECT_EQ(page, rows) << "docs/scene-reference.md's orifice rows are not the kinds' tables; they are:\n"
+                        << [&] {
+                             std::string all;
+                             for (const std::string& r : rows) all += r + "\n";
+                             return all;
+                           }();
+}
+
 TEST(SceneReference, ResolvedSceneReadsBackToTheSameScene) {
   std::vector<std::pair<std::string, std::string>> scenes;  // file, text
   for (const char* dir : {"scenes/paper", "scenes/orifices", "scenes/tracking", "scenes/examples"})

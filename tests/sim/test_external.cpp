@@ -11,6 +11,7 @@
 #include "paper_util.hpp"
 #include "io/execute.hpp"
 #include "sim/trial.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole {
 namespace {
@@ -106,7 +107,7 @@ TEST(External, AJHatFromOutsideIsTheOneTheTipLawUses) {
   double gap = 0.0, apart = 0.0;
   while (!reference.done()) {
     sim::ExternalCommand c;
-    c.J_hat = s.orifice.jacobian;
+    c.J_hat = orifice::plant_jacobian(s.orifice);
     given.set_command(c);
     given.step();
     reference.step();
@@ -116,7 +117,7 @@ TEST(External, AJHatFromOutsideIsTheOneTheTipLawUses) {
   }
   EXPECT_EQ(gap, 0.0);
   EXPECT_GT(apart, 1e-4);  // the scene's own J_hat0 is wrong by 2x: another transient
-  EXPECT_EQ(given.J_hat(), s.orifice.jacobian);
+  EXPECT_EQ(given.J_hat(), orifice::plant_jacobian(s.orifice));
 }
 
 TEST(External, BadCommandsChangeNothing) {

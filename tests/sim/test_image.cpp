@@ -12,6 +12,7 @@
 #include "sim/sensor.hpp"
 #include "sim/trial.hpp"
 #include "loop_theory.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -59,7 +60,7 @@ TEST(Image, StaticBroydenOnTheImageErrorIsBiasedDynamicBroydenIsNot) {
   // Chasing a moving target, W moves by J^-1 v dt while the image error stays: a
   // static fit of de to dW learns J_hat J^-1 v -> 0. Dynamic Broyden fits the drift
   // beside J. From J_hat0 = J: the static estimators leave J, dynamic Broyden stays.
-  const Mat3 J = default_scene().orifice.jacobian;
+  const Mat3 J = orifice::plant_jacobian(default_scene().orifice);
   const auto error = [&](EstimatorType e, const Mat3& J0) { return (run(chase(e, J0)).final_J_hat - J).norm(); };
   const double broyden = error(EstimatorType::broyden, J), rls = error(EstimatorType::rls, J);
   const double dynamic = error(EstimatorType::dynamic_broyden, J);

@@ -15,6 +15,7 @@
 #include "sim/target.hpp"
 #include "sim/trial.hpp"
 #include "loop_theory.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -32,7 +33,7 @@ Scene loop_scene(double ki, double duration) {
 
 // the steady tip error of a ramp at v through damping C at W: J C J^-1 v / kp
 Vec3 ramp_lag(const sim::WorldModel& m, const Mat3& C) {
-  const Mat3& J = m.scene.orifice.jacobian;
+  const Mat3& J = orifice::plant_jacobian(m.scene.orifice);
   return J * C * J.inverse() * Vec3(kV, 0, 0) / kKp;
 }
 

@@ -25,6 +25,7 @@
 #include "sim/run.hpp"
 #include "sim/sensor.hpp"
 #include "sim/stats.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -224,7 +225,7 @@ TEST(EstimatorComparison, LeastSquaresEstimatorsBeatAWrongFixedEstimate) {
     std::printf("%-16s RMS %.4g mm [%.4g, %.4g], max %.4g mm, within %.3g, lag %.4g s, final |J_hat - J| %.3g\n",
                 names[v], 1e3 * rms(v).rms_mean, 1e3 * rms(v).rms_lo, 1e3 * rms(v).rms_hi, 1e3 * rms(v).max_error,
                 rms(v).within_tolerance, rms(v).mean_lag.value_or(-1),
-                (c.results[v][0].final_J_hat - m.scene.orifice.jacobian).norm());
+                (c.results[v][0].final_J_hat - orifice::plant_jacobian(m.scene.orifice)).norm());
   for (std::size_t v : {3u, 4u}) {
     // disjoint intervals: better over the seeds, not by chance
     EXPECT_LT(rms(v).rms_hi, rms(0).rms_lo) << names[v];
@@ -233,7 +234,7 @@ TEST(EstimatorComparison, LeastSquaresEstimatorsBeatAWrongFixedEstimate) {
     EXPECT_NEAR(ratio, want, 0.2 * want) << names[v];
     // the estimate itself: the entries the motion excites (across the shaft) learned
     for (const sim::TrialResult& r : c.results[v]) {
-      const Mat3 d = r.final_J_hat - m.scene.orifice.jacobian;
+      const Mat3 d = r.final_J_hat - orifice::plant_jacobian(m.scene.orifice);
       EXPECT_LT(std::hypot(d(0, 0), d(2, 2)), 0.05) << names[v] << " " << r.name;
     }
   }
@@ -255,9 +256,9 @@ TEST(TimeOutOfView, CountsTheTrueTargetOutsideTheBox) {
   // axis, a fraction 1 - (2 / pi) asin(h / (a max_i |u_i|)) of whole periods.
   Scene s = loop_scene_base(0.0);
   s.duration = 8.0;
-  s.orifice.jacobian = Vec3(-0.5, 1.0, -0.5).asDiagonal();
+  orifice::set(s.orifice, "jacobian", Mat3(Vec3(-0.5, 1.0, -0.5).asDiagonal()));
   s.trials[0].controller.type = ControllerType::wrist;
-  s.trials[0].controller.J_hat0 = s.orifice.jacobian;
+  s.trials[0].controller.J_hat0 = orifice::plant_jacobian(s.orifice);
   const double a = 4e-3, h = 2e-3;
   TargetConfig g;
   g.type = TargetType::sine;

@@ -5,6 +5,7 @@
 #include "io/scene_file.hpp"
 #include "paper_util.hpp"
 #include "sim/metrics.hpp"
+#include "orifice/orifice.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -102,7 +103,7 @@ TEST(Metrics, DefinitionsOfSpecSection7) {
 // diverged before any non-finite value reaches the log or the metrics.
 TEST(Stopping, OverflowingPlantStopsAsDivergedWithNothingNonFinite) {
   Scene s = base_scene(Mode::adjust);
-  s.orifice.jacobian = 1e300 * Mat3::Identity();
+  orifice::set(s.orifice, "jacobian", Mat3(1e300 * Mat3::Identity()));
   const auto r = sim::run_trial(sim::build_model(s), s.trials[0]);
   EXPECT_EQ(r.status, sim::Status::diverged);
   EXPECT_FALSE(r.stop_reason.empty());
@@ -137,7 +138,7 @@ TEST(Probing, LeavesTheTrialUndisturbedAndFindsThePlantJ) {
   s.duration = 1.0;
   s.trials[0].controller.type = ControllerType::adaptive;
   s.trials[0].controller.J_hat0 = Vec3(-1.0, 1.0, -1.0).asDiagonal();
-  s.orifice.jacobian = Vec3(-0.5, 1.0, -0.5).asDiagonal();
+  orifice::set(s.orifice, "jacobian", Mat3(Vec3(-0.5, 1.0, -0.5).asDiagonal()));
   const auto off = sim::run_trial(sim::build_model(s), s.trials[0]);
   s.probe_dt = 0.25;
   s.probe_hold = 0.2;
@@ -149,8 +150,8 @@ TEST(Probing, LeavesTheTrialUndisturbedAndFindsThePlantJ) {
   ASSERT_TRUE(on.probe_final);
   EXPECT_EQ(on.probe_final_t, on.end_time);  // the last sample is probed
   // the linear plant: every probe gives its J (central differences are exact)
-  EXPECT_LT((on.probe_final->J - s.orifice.jacobian).norm(), 1e-9);
-  for (const auto& smp : on.log) EXPECT_LT((smp.J_p - s.orifice.jacobian).norm(), 1e-9) << smp.t;
+  EXPECT_LT((on.probe_final->J - orifice::plant_jacobian(s.orifice)).norm(), 1e-9);
+  for (const auto& smp : on.log) EXPECT_LT((smp.J_p - orifice::plant_jacobian(s.orifice)).norm(), 1e-9) << smp.t;
   // the summary compares the final estimate with it
   const std::string json = io::summary_json(s, {on});
   EXPECT_NE(json.find("\"J_hat_error_final_F\""), std::string::npos);
