@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "orifice/network.hpp"
 #include "orifice/orifice.hpp"
 #include "robot/apollo.hpp"
 #include "robot/kinematics.hpp"
@@ -105,8 +106,13 @@ void sim_step(benchmark::State& state, OrificeType type) {
   // the tissue solver's work, summed over the trials the benchmark ran (the settle's
   // steps left out)
   double factorizations = 0, iterations = 0, updates = 0;
-  const orifice::OrificeState at_start = t->snapshot().tissue;
-  const auto add_work = [&](const orifice::OrificeState& s) {
+  const bool network = model->orifice.has_nodes();
+  const orifice::OrificeState at_start_state = t->snapshot().tissue;
+  const orifice::NetworkState none;
+  const orifice::NetworkState& at_start = network ? orifice::network_of(at_start_state) : none;
+  const auto add_work = [&](const orifice::OrificeState& os) {
+    if (!network) return;
+    const orifice::NetworkState& s = orifice::network_of(os);
     factorizations += static_cast<double>(s.factorizations - at_start.factorizations);
     iterations += static_cast<double>(s.iterations - at_start.iterations);
     updates += static_cast<double>(s.updates - at_start.updates);
@@ -128,7 +134,7 @@ void sim_step(benchmark::State& state, OrificeType type) {
   state.counters["rtf"] = benchmark::Counter(kStepDt * static_cast<double>(state.iterations()),
                                              benchmark::Counter::kIsRate);
   state.counters["restarts"] = static_cast<double>(restarts);
-  if (model->orifice.network()) {
+  if (network) {
     add_work(t->snapshot().tissue);
     const double steps = static_cast<double>(state.iterations());
     state.counters["factor_per_step"] = factorizations / steps;
@@ -265,17 +271,21 @@ void BM_network_step(benchmark::State& state) {
     return;
   }
   const orifice::OrificeModel& m = net->model;
-  orifice::OrificeState s = orifice::initial_state(m);
+  const orifice::NetworkModel& nm = orifice::network_of(m);
+  orifice::OrificeState os = orifice::initial_state(m);
+  orifice::NetworkState* sp = &orifice::network_of(os);
   // the probe is through the channel: at rest it presses on every wall node
-  if (orifice::step(m, s, net->shafts[0], kStepDt).contacts != static_cast<int>(m.wall.size())) {
+  if (orifice::step(m, os, net->shafts[0], kStepDt).contacts != static_cast<int>(nm.wall.size())) {
     fail(state, "the probe does not touch every wall node at rest");
     return;
   }
-  s = orifice::initial_state(m);
+  os = orifice::initial_state(m);
+  sp = &orifice::network_of(os);
+  const orifice::NetworkState& s = *sp;
   const std::size_t period = net->shafts.size();
   std::size_t i = 0;
   for (auto _ : state) {
-    const orifice::Load load = orifice::step(m, s, net->shafts[i], kStepDt);
+    const orifice::Load load = orifice::step(m, os, net->shafts[i], kStepDt);
     if (++i == period) i = 0;
     benchmark::DoNotOptimize(load);
     benchmark::ClobberMemory();
@@ -283,8 +293,8 @@ void BM_network_step(benchmark::State& state) {
   if (!s.x.front().allFinite() || !s.x.back().allFinite()) {
     fail(state, "the network went non-finite");
   }
-  const double springs = static_cast<double>(m.springs.size());
-  state.counters["nodes"] = static_cast<double>(m.rest.size());
+  const double springs = static_cast<double>(nm.springs.size());
+  state.counters["nodes"] = static_cast<double>(nm.rest.size());
   state.counters["factorizations"] = static_cast<double>(s.factorizations);
   state.counters["cg_iterations"] = static_cast<double>(s.iterations);
   state.counters["springs"] = springs;

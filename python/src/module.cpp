@@ -732,7 +732,7 @@ its force is gains['ki'] times it); mode ('free', 'locked', 'adjust'); done.)")
       .def_property_readonly("q", [](const PySnapshot& s) { return vec<6>(s.snap.q); })
       .def_property_readonly("qdot", [](const PySnapshot& s) { return vec<6>(s.snap.qd); })
       .def("__repr__", [](const PySnapshot& s) {
-        return "<keyhole.Snapshot at t = " + std::to_string(s.t) + " s, " + std::to_string(s.snap.tissue.x.size()) +
+        return "<keyhole.Snapshot at t = " + std::to_string(s.t) + " s, " + std::to_string(keyhole::orifice::nodes(s.model->orifice, s.snap.tissue).size()) +
                " tissue nodes>";
       });
 

@@ -11,7 +11,13 @@ namespace keyhole::orifice::detail {
 
 namespace {
 
-Load fulcrum_step(const OrificeModel& m, const Shaft& sh) {
+struct Model {
+  Vec3 A;                                // m
+  double stiffness, damping, axial_damping;  // N/m, N s/m, N s/m
+  Vec3 axis;                             // the ring's normal (drawing)
+};
+
+Load fulcrum_step(const Model& m, const Shaft& sh) {
   Load load;
   // closest point of the shaft's line to A
   const double s = sh.u.dot(m.A - sh.W);
@@ -20,23 +26,23 @@ Load fulcrum_step(const OrificeModel& m, const Shaft& sh) {
   const Vec3 e_lat = e - sh.u.dot(e) * sh.u;
   const Vec3 v = sh.velocity(p);
   const double va = sh.u.dot(v);
-  const Vec3 F = -m.fulcrum_stiffness * e_lat - m.fulcrum_damping * (v - va * sh.u) -
-                 m.fulcrum_axial_damping * va * sh.u;
+  const Vec3 F = -m.stiffness * e_lat - m.damping * (v - va * sh.u) -
+                 m.axial_damping * va * sh.u;
   load.F = F;
   load.M_W = (p - sh.W).cross(F);
   load.contacts = 1;
   return load;
 }
 
-double fulcrum_energy(const OrificeModel& m, const Shaft& sh) {
+double fulcrum_energy(const Model& m, const Shaft& sh) {
   const Vec3 p = sh.W + sh.u.dot(m.A - sh.W) * sh.u;
   const Vec3 d = p - m.A;
   const Vec3 lat = d - sh.u.dot(d) * sh.u;
-  return 0.5 * m.fulcrum_stiffness * lat.squaredNorm();
+  return 0.5 * m.stiffness * lat.squaredNorm();
 }
 
 // a marker at A and a ring around the channel axis there
-void fulcrum_drawing(const OrificeModel& m, Drawing& d) {
+void fulcrum_drawing(const Model& m, Drawing& d) {
   const Vec3 u = m.axis.unitOrthogonal(), w = m.axis.cross(u);
   constexpr int n = 32;
   constexpr double r = 0.022;
@@ -56,6 +62,8 @@ constexpr ParamSpec kKeys[] = {
     {"axial_damping", ParamType::number, "N s/m", 0, 1e4, false, {5.0}, "damping of sliding along the shaft"},
 };
 
+const Model& own(const OrificeModel& m) { return std::any_cast<const Model&>(m.own); }
+
 class FulcrumKind final : public Kind {
  public:
   const char* block() const override { return "fulcrum"; }
@@ -65,20 +73,20 @@ class FulcrumKind final : public Kind {
   void preset(OrificeType, OrificeConfig& c) const override { c.point = Vec3(0.25, 0.20, -0.30); }
   void build(const OrificeConfig& cfg, OrificeModel& m) const override {
     const ParamValues v = values_of(cfg);
-    m.A = cfg.point;
-    m.fulcrum_stiffness = param_number(v, kKeys, "stiffness");
-    m.fulcrum_damping = param_number(v, kKeys, "damping");
-    m.fulcrum_axial_damping = param_number(v, kKeys, "axial_damping");
+    m.own = Model{cfg.point, param_number(v, kKeys, "stiffness"), param_number(v, kKeys, "damping"),
+                  param_number(v, kKeys, "axial_damping"), m.axis};
   }
+  void init(const OrificeModel&, OrificeState&) const override {}  // no state
+  bool fits(const OrificeModel&, const OrificeState& s) const override { return !s.own.has_value(); }
   Load step(const OrificeModel& m, OrificeState&, const Shaft& sh, double) const override {
-    return fulcrum_step(m, sh);
+    return fulcrum_step(own(m), sh);
   }
   void relax(const OrificeModel&, OrificeState&, const Shaft&) const override {}  // no state
   double energy(const OrificeModel& m, const OrificeState&, const Shaft& sh) const override {
-    return fulcrum_energy(m, sh);
+    return fulcrum_energy(own(m), sh);
   }
   void drawing(const OrificeModel& m, const std::vector<Vec3>&, Drawing& d) const override {
-    fulcrum_drawing(m, d);
+    fulcrum_drawing(own(m), d);
   }
   bool holds_wrist() const override { return false; }
 };

@@ -17,6 +17,8 @@
 // point on the shaft's surface; it slips when its force passes mu_s N and slides at
 // mu_k N until it sticks again.
 #include <algorithm>
+#include <any>
+#include <cstdlib>
 #include <charconv>
 #include <cmath>
 #include <numbers>
@@ -26,6 +28,7 @@
 
 #include "orifice/band.hpp"
 #include "orifice/kinds.hpp"
+#include "orifice/network.hpp"
 #include "orifice/network_detail.hpp"
 
 namespace keyhole::orifice {
@@ -71,15 +74,15 @@ double block(double modulus, double area, double length) { return modulus * area
 
 // Tension of a spring stretched by dl (negative: compressed), with the compression
 // plateau: linear to -plateau_strain * rest, then `plateau_ratio` as stiff.
-inline bool on_plateau(const OrificeModel& m, const Spring& sp, double dl) {
+inline bool on_plateau(const NetworkModel& m, const Spring& sp, double dl) {
   return m.plateau_strain > 0.0 && dl < -m.plateau_strain * sp.rest;
 }
-inline double spring_force(const OrificeModel& m, const Spring& sp, double dl) {
+inline double spring_force(const NetworkModel& m, const Spring& sp, double dl) {
   if (!on_plateau(m, sp, dl)) return sp.k * dl;
   const double knee = -m.plateau_strain * sp.rest;
   return sp.k * (knee + m.plateau_ratio * (dl - knee));
 }
-inline double spring_energy(const OrificeModel& m, const Spring& sp, double dl) {
+inline double spring_energy(const NetworkModel& m, const Spring& sp, double dl) {
   if (!on_plateau(m, sp, dl)) return 0.5 * sp.k * dl * dl;
   const double knee = -m.plateau_strain * sp.rest;
   const double past = dl - knee;
@@ -89,11 +92,11 @@ inline double spring_energy(const OrificeModel& m, const Spring& sp, double dl) 
 // Shear of a block spring on node j: the relative displacement normal to the block's
 // rest direction (small strain: linear and conservative), long-term part and
 // Maxwell arm.
-inline Vec3 rest_normal_part(const OrificeModel& m, std::size_t k, const Vec3& v) {
+inline Vec3 rest_normal_part(const NetworkModel& m, std::size_t k, const Vec3& v) {
   const Vec3& u0 = m.spring_u0[k];
   return v - u0.dot(v) * u0;
 }
-inline Vec3 shear_force(const OrificeModel& m, const OrificeState& st, std::size_t k, const Vec3& d, double a) {
+inline Vec3 shear_force(const NetworkModel& m, const NetworkState& st, std::size_t k, const Vec3& d, double a) {
   const Spring& sp = m.springs[k];
   const Vec3 et = rest_normal_part(m, k, d - m.spring_d0[k]);
   return -(m.long_term_ratio * sp.shear) * et - a * st.q_shear[k];
@@ -150,14 +153,14 @@ inline bool touch(const Shaft& sh, const Vec3& x, Vec3& n, double& pen, Vec3& at
   return true;
 }
 
-inline Vec3 stick_point(const OrificeState& st, std::size_t wi, const Shaft& sh) {
+inline Vec3 stick_point(const NetworkState& st, std::size_t wi, const Shaft& sh) {
   return sh.W + sh.R * st.stick[wi];
 }
 
-bool has_friction(const OrificeModel& m) { return m.friction_stiffness > 0.0 && m.static_friction > 0.0; }
+bool has_friction(const NetworkModel& m) { return m.friction_stiffness > 0.0 && m.static_friction > 0.0; }
 
 // Maxwell-arm factor of the backward-Euler SLS step: q' = a (q + (1 - r) k d(dl))
-double arm_factor(const OrificeModel& m, double dt) {
+double arm_factor(const NetworkModel& m, double dt) {
   return m.long_term_ratio < 1.0 ? 1.0 / (1.0 + dt / m.creep_time) : 0.0;
 }
 
@@ -165,7 +168,7 @@ double arm_factor(const OrificeModel& m, double dt) {
 // the Maxwell-arm factor (0: long-term stiffness alone, the quasi-static solve).
 // (d = x_j - x_i, len = |d| > 0: the caller has them)
 // Returns the spring's tension, long-term part and Maxwell arm.
-inline double spring_tangent(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, const Vec3& d,
+inline double spring_tangent(const NetworkModel& m, const NetworkState& st, std::size_t k, double a, const Vec3& d,
                              double len, Mat3& B, bool& plat) {
   const Spring& sp = m.springs[k];
   const Vec3 u = d / len;
@@ -183,7 +186,7 @@ inline double spring_tangent(const OrificeModel& m, const OrificeState& st, std:
   return tension;
 }
 
-inline bool spring_block(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, Mat3& B,
+inline bool spring_block(const NetworkModel& m, const NetworkState& st, std::size_t k, double a, Mat3& B,
                          bool& plat) {
   const Spring& sp = m.springs[k];
   const Vec3 d = st.x[sp.j] - st.x[sp.i];
@@ -193,7 +196,7 @@ inline bool spring_block(const OrificeModel& m, const OrificeState& st, std::siz
   return true;
 }
 
-inline bool contact_block(const OrificeModel& m, const OrificeState& st, const Shaft& sh, std::size_t wi,
+inline bool contact_block(const NetworkModel& m, const NetworkState& st, const Shaft& sh, std::size_t wi,
                           bool with_friction, Mat3& B, Vec3& nrm) {
   if (!st.touching[wi]) return false;
   Vec3 at = Vec3::Zero();
@@ -208,7 +211,7 @@ inline bool contact_block(const OrificeModel& m, const OrificeState& st, const S
 
 // The tangent K at the current state, block by block (springs, wall contacts), once
 // per step: the solve's products and a refreshed factor both read these blocks.
-void tangent(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a, bool with_friction) {
+void tangent(const NetworkModel& m, NetworkState& st, const Shaft& sh, double a, bool with_friction) {
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
     bool plat = false;
     if (!spring_block(m, st, k, a, st.t_spring[k], plat)) st.t_spring[k].setZero();
@@ -223,7 +226,7 @@ void tangent(const OrificeModel& m, OrificeState& st, const Shaft& sh, double a,
 }
 
 // Assembles and factors the current tangent (tangent() has run).
-void factor(const OrificeModel& m, OrificeState& st) {
+void factor(const NetworkModel& m, NetworkState& st) {
   const int n = static_cast<int>(3 * m.rest.size()), b = m.band;
   std::fill(st.band.begin(), st.band.end(), 0.0);
   for (std::size_t k = 0; k < m.springs.size(); ++k)
@@ -247,7 +250,7 @@ void factor(const OrificeModel& m, OrificeState& st) {
 
 // Adds (sign +1) or removes (-1) wall node wi's contact block, about `normal`, from
 // the factor: rank one along the normal, two across it with friction.
-bool contact_rank(const OrificeModel& m, OrificeState& st, std::size_t wi, const Vec3& normal, double sign,
+bool contact_rank(const NetworkModel& m, NetworkState& st, std::size_t wi, const Vec3& normal, double sign,
                   bool with_friction) {
   const int n = static_cast<int>(3 * m.rest.size()), p = 3 * m.wall[wi];
   Vec3 dirs[3];
@@ -275,7 +278,7 @@ bool contact_rank(const OrificeModel& m, OrificeState& st, std::size_t wi, const
 
 // Brings the factor's contact set to this step's: a contact made or lost is a
 // rank-3 change of K (a full refactor costs a band's width times more).
-void sync_contacts(const OrificeModel& m, OrificeState& st, bool with_friction) {
+void sync_contacts(const NetworkModel& m, NetworkState& st, bool with_friction) {
   // the updates' cost, 3 (n - p) b each (its strided column walk measured about 4x
   // slower per term than the factor's), against a refactor's n b^2 / 2
   const double n = 3.0 * static_cast<double>(m.rest.size());
@@ -312,7 +315,7 @@ inline void add3(std::vector<double>& v, int i, const Vec3& x) {
 }
 
 // out = K p with the tangent blocks of this step
-KEYHOLE_SIMD_CLONES void tangent_times(const OrificeModel& m, const OrificeState& st, const std::vector<double>& p,
+KEYHOLE_SIMD_CLONES void tangent_times(const NetworkModel& m, const NetworkState& st, const std::vector<double>& p,
                    std::vector<double>& out) {
   std::fill(out.begin(), out.end(), 0.0);
   const double* P = p.data();
@@ -357,7 +360,7 @@ inline double dot(const std::vector<double>& a, const std::vector<double>& b) {
 constexpr double kSolveTolerance = 1e-2;  // relative residual |F - K y| / |F|
 constexpr int kMaxIterations = 6;
 
-KEYHOLE_SIMD_CLONES void solve(const OrificeModel& m, OrificeState& st) {
+KEYHOLE_SIMD_CLONES void solve(const NetworkModel& m, NetworkState& st) {
   auto& res = st.cg_r;
   auto& z = st.cg_z;
   auto& p = st.cg_p;
@@ -487,7 +490,7 @@ Config config_of(const OrificeConfig& cfg) {
   return n;
 }
 
-void build_network(const OrificeConfig& cfg, OrificeModel& m) {
+void build_network(const OrificeConfig& cfg, NetworkModel& m) {
   const Config n = config_of(cfg);
   const ParamValues v = values_of(cfg);
   const auto num = [&](const char* k) { return param_number(v, kKeys, k); };
@@ -572,7 +575,7 @@ void build_network(const OrificeConfig& cfg, OrificeModel& m) {
   finish_network(m);
 }
 
-KEYHOLE_SIMD_CLONES Load network_step(const OrificeModel& m, OrificeState& st, const Shaft& sh,
+KEYHOLE_SIMD_CLONES Load network_step(const NetworkModel& m, NetworkState& st, const Shaft& sh,
                                       double dt) {
   Load load;
   const double r = m.long_term_ratio;
@@ -780,7 +783,7 @@ KEYHOLE_SIMD_CLONES Load network_step(const OrificeModel& m, OrificeState& st, c
   return load;
 }
 
-void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
+void network_relax(const NetworkModel& m, NetworkState& st, const Shaft& sh) {
   // Newton on the long-term equilibrium: creep arms relaxed (q = 0); the friction
   // springs keep their stick points (a new contact sticks where it lands), so what
   // friction holds stays held
@@ -844,7 +847,7 @@ void network_relax(const OrificeModel& m, OrificeState& st, const Shaft& sh) {
   std::fill(st.cg_y.begin(), st.cg_y.end(), 0.0);  // nothing left to relax
 }
 
-double network_energy(const OrificeModel& m, const OrificeState& st, const Shaft& sh) {
+double network_energy(const NetworkModel& m, const NetworkState& st, const Shaft& sh) {
   double e = 0.0;
   const double r = m.long_term_ratio;
   for (std::size_t k = 0; k < m.springs.size(); ++k) {
@@ -887,7 +890,7 @@ constexpr double kJawBlock = 0.05;
 // The foam jaw, in the body's frame (origin at the channel's middle, +y along it): per
 // channel section a foam band on each side from the section's wall radius out to
 // outer_radius, and a steel block on each side beyond.
-void foam_jaw(const OrificeModel& m, std::vector<DrawBody::Box>& out) {
+void foam_jaw(const NetworkModel& m, std::vector<DrawBody::Box>& out) {
   double total = 0.0;
   for (const auto& [length, wall_radius] : m.section_extent) total += length;
   const double ro = m.outer_radius;
@@ -992,7 +995,7 @@ void network_check(const Scene& s, std::vector<KeyProblem>& out) {
 }
 
 // the springs coloured by strain, the anchors by their stretch from rest
-void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) {
+void network_drawing(const NetworkModel& m, const std::vector<Vec3>& x, Drawing& d) {
   // the body the channel runs through: the foam jaw centred on its band, the
   // pelvis's ring at the entry (the anal verge)
   const Vec3 y = Vec3::UnitY();
@@ -1017,6 +1020,36 @@ void network_drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing&
   }
 }
 
+// the network's trial state at its model's rest
+NetworkState network_state(const NetworkModel& m) {
+  NetworkState s;
+  const std::size_t nodes = m.rest.size(), walls = m.wall.size();
+  s.x = m.rest;
+  s.q_spring.assign(m.springs.size(), 0.0);
+  s.q_shear.assign(m.springs.size(), Vec3::Zero());
+  s.q_anchor.assign(m.anchors.size(), Vec3::Zero());
+  s.touching.assign(walls, 0);
+  s.stuck.assign(walls, 0);
+  s.stick.assign(walls, Vec3::Zero());
+  s.t_spring.assign(m.springs.size(), Mat3::Zero());
+  s.t_contact.assign(walls, Mat3::Zero());
+  s.t_plateau.assign(m.springs.size(), 0);
+  s.t_normal.assign(walls, Vec3::Zero());
+  s.t_dir.assign(m.springs.size(), Vec3::Zero());
+  s.t_len.assign(m.springs.size(), 0.0);
+  s.t_inv.assign(m.springs.size(), 0.0);
+  s.t_tension.assign(m.springs.size(), 0.0);
+  s.t_axial.assign(m.springs.size(), 0.0);
+  s.m_touch.assign(walls, 0);
+  s.m_normal.assign(walls, Vec3::Zero());
+  s.force.assign(nodes, Vec3::Zero());
+  s.band.assign(3 * nodes * static_cast<std::size_t>(m.band + 1), 0.0);
+  s.rhs.assign(3 * nodes, 0.0);
+  for (auto* v : {&s.cg_r, &s.cg_z, &s.cg_p, &s.cg_q, &s.cg_y, &s.inv_diag}) v->assign(3 * nodes, 0.0);
+  s.rank_v.assign(9 * nodes, 0.0);  // three vectors
+  return s;
+}
+
 class NetworkKind final : public Kind {
  public:
   const char* block() const override { return "network"; }
@@ -1024,16 +1057,44 @@ class NetworkKind final : public Kind {
   const char* summary() const override { return "a spring network around the channel (see [orifices](orifices.md))"; }
   void preset(OrificeType type, OrificeConfig& c) const override { network_preset(type, c); }
   void check(const Scene& s, std::vector<KeyProblem>& out) const override { network_check(s, out); }
-  void build(const OrificeConfig& cfg, OrificeModel& m) const override { build_network(cfg, m); }
-  Load step(const OrificeModel& m, OrificeState& s, const Shaft& sh, double dt) const override {
-    return network_step(m, s, sh, dt);
+  void build(const OrificeConfig& cfg, OrificeModel& m) const override {
+    NetworkModel n;
+    n.type = m.type;
+    n.entry = m.entry;
+    n.axis = m.axis;
+    build_network(cfg, n);
+    m.own = std::move(n);
   }
-  void relax(const OrificeModel& m, OrificeState& s, const Shaft& sh) const override { network_relax(m, s, sh); }
+  void init(const OrificeModel& m, OrificeState& s) const override { s.own = network_state(network_of(m)); }
+  bool fits(const OrificeModel& m, const OrificeState& s) const override {
+    const NetworkState* st = std::any_cast<NetworkState>(&s.own);
+    const NetworkModel& n = network_of(m);
+    return st && st->x.size() == n.rest.size() && st->touching.size() == n.wall.size() &&
+           st->q_spring.size() == n.springs.size();
+  }
+  std::span<const Vec3> rest_nodes(const OrificeModel& m) const override { return network_of(m).rest; }
+  std::span<const Vec3> nodes(const OrificeState& s) const override { return network_of(s).x; }
+  Load step(const OrificeModel& m, OrificeState& s, const Shaft& sh, double dt) const override {
+    return network_step(network_of(m), network_of(s), sh, dt);
+  }
+  void relax(const OrificeModel& m, OrificeState& s, const Shaft& sh) const override {
+    network_relax(network_of(m), network_of(s), sh);
+  }
   double energy(const OrificeModel& m, const OrificeState& s, const Shaft& sh) const override {
-    return network_energy(m, s, sh);
+    return network_energy(network_of(m), network_of(s), sh);
   }
   void drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) const override {
-    network_drawing(m, x, d);
+    network_drawing(network_of(m), x, d);
+  }
+  // the springs, then the anchors to their fixed points: the drawing's segments
+  void wireframe(const OrificeModel& m, Wireframe& w) const override {
+    const NetworkModel& n = network_of(m);
+    w.nodes = n.rest.size();
+    for (const Spring& sp : n.springs) w.lines.emplace_back(sp.i, sp.j);
+    for (std::size_t k = 0; k < n.anchors.size(); ++k) {
+      w.fixed.push_back(n.anchors[k].point);
+      w.lines.emplace_back(n.anchors[k].i, static_cast<std::int32_t>(n.rest.size() + k));
+    }
   }
   bool holds_wrist() const override { return false; }
   bool has_body() const override { return true; }
@@ -1041,14 +1102,14 @@ class NetworkKind final : public Kind {
 
 }  // namespace
 
-double arm_factor_of(const OrificeModel& m, double dt) { return arm_factor(m, dt); }
+double arm_factor_of(const NetworkModel& m, double dt) { return arm_factor(m, dt); }
 
-bool reference_spring_block(const OrificeModel& m, const OrificeState& st, std::size_t k, double a, Mat3& B,
+bool reference_spring_block(const NetworkModel& m, const NetworkState& st, std::size_t k, double a, Mat3& B,
                             bool& plateau) {
   return spring_block(m, st, k, a, B, plateau);
 }
 
-bool reference_contact_block(const OrificeModel& m, const OrificeState& st, const Shaft& sh, std::size_t wi,
+bool reference_contact_block(const NetworkModel& m, const NetworkState& st, const Shaft& sh, std::size_t wi,
                              Mat3& B, Vec3& normal) {
   return contact_block(m, st, sh, wi, has_friction(m), B, normal);
 }
@@ -1060,8 +1121,34 @@ const Kind& network_kind() {
 
 }  // namespace detail
 
-void finish_network(OrificeModel& m) {
+const NetworkModel& network_of(const OrificeModel& m) {
+  const NetworkModel* n = std::any_cast<NetworkModel>(&m.own);
+  if (!n) std::abort();
+  return *n;
+}
+const NetworkState& network_of(const OrificeState& s) {
+  const NetworkState* n = std::any_cast<NetworkState>(&s.own);
+  if (!n) std::abort();
+  return *n;
+}
+NetworkState& network_of(OrificeState& s) {
+  NetworkState* n = std::any_cast<NetworkState>(&s.own);
+  if (!n) std::abort();
+  return *n;
+}
+
+OrificeModel network_orifice(NetworkModel n) {
+  finish_network(n);
+  OrificeModel m;
+  m.type = n.type;
   m.kind = &detail::network_kind();
+  m.entry = n.entry;
+  m.axis = n.axis;
+  m.own = std::move(n);
+  return m;
+}
+
+void finish_network(NetworkModel& m) {
   int reach = 0;
   for (const Spring& sp : m.springs) reach = std::max(reach, std::abs(sp.i - sp.j));
   // rounded up to whole four-lane vectors: the band kernels then run without a

@@ -81,31 +81,27 @@ OrificeModel build_orifice(const OrificeConfig& cfg) {
 
 OrificeState initial_state(const OrificeModel& m) {
   OrificeState s;
-  const std::size_t nodes = m.rest.size(), walls = m.wall.size();
-  s.x = m.rest;
-  s.q_spring.assign(m.springs.size(), 0.0);
-  s.q_shear.assign(m.springs.size(), Vec3::Zero());
-  s.q_anchor.assign(m.anchors.size(), Vec3::Zero());
-  s.touching.assign(walls, 0);
-  s.stuck.assign(walls, 0);
-  s.stick.assign(walls, Vec3::Zero());
-  s.t_spring.assign(m.springs.size(), Mat3::Zero());
-  s.t_contact.assign(walls, Mat3::Zero());
-  s.t_plateau.assign(m.springs.size(), 0);
-  s.t_normal.assign(walls, Vec3::Zero());
-  s.t_dir.assign(m.springs.size(), Vec3::Zero());
-  s.t_len.assign(m.springs.size(), 0.0);
-  s.t_inv.assign(m.springs.size(), 0.0);
-  s.t_tension.assign(m.springs.size(), 0.0);
-  s.t_axial.assign(m.springs.size(), 0.0);
-  s.m_touch.assign(walls, 0);
-  s.m_normal.assign(walls, Vec3::Zero());
-  s.force.assign(nodes, Vec3::Zero());
-  s.band.assign(3 * nodes * static_cast<std::size_t>(m.band + 1), 0.0);
-  s.rhs.assign(3 * nodes, 0.0);
-  for (auto* v : {&s.cg_r, &s.cg_z, &s.cg_p, &s.cg_q, &s.cg_y, &s.inv_diag}) v->assign(3 * nodes, 0.0);
-  s.rank_v.assign(9 * nodes, 0.0);  // three vectors
+  m.kind->init(m, s);
   return s;
+}
+
+bool OrificeModel::has_nodes() const { return !kind->rest_nodes(*this).empty(); }
+
+std::span<const Vec3> rest_nodes(const OrificeModel& m) { return m.kind->rest_nodes(m); }
+std::span<const Vec3> nodes(const OrificeModel& m, const OrificeState& s) { return m.kind->nodes(s); }
+
+Vec3 tip(const OrificeModel& m, const OrificeState& s, const Vec3& W, const Vec3& shaft_tip) {
+  return m.kind->tip(m, s, W, shaft_tip);
+}
+
+void start(const OrificeModel& m, OrificeState& s, const Vec3& W, const Vec3& T) { m.kind->start(m, s, W, T); }
+
+bool fits(const OrificeModel& m, const OrificeState& s) { return m.kind->fits(m, s); }
+
+Wireframe wireframe(const OrificeModel& m) {
+  Wireframe w;
+  m.kind->wireframe(m, w);
+  return w;
 }
 
 Load step(const OrificeModel& m, OrificeState& s, const Shaft& shaft, double dt) {

@@ -13,6 +13,7 @@
 //    stiction). See docs/orifices.md.
 #pragma once
 
+#include <any>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -102,6 +103,14 @@ struct Drawing {
   std::vector<DrawPoint> points;
   DrawBody body;
 };
+// The drawing's strained segments as lines between the tissue's points: each end an
+// index into its nodes (< nodes) or, past them, into `fixed` (nodes + k).
+struct Wireframe {
+  std::size_t nodes = 0;
+  std::vector<Vec3> fixed;  // m
+  std::vector<std::pair<std::int32_t, std::int32_t>> lines;
+};
+
 struct OrificeModel;
 struct OrificeState;
 
@@ -125,8 +134,17 @@ class Kind {
   // key's range), on a scene read without errors
   virtual void check(const Scene&, std::vector<KeyProblem>&) const {}
   // ---- the physics
-  // fills the kind's part of the model
+  // fills the kind's part of the model (m.own)
   virtual void build(const OrificeConfig& cfg, OrificeModel& m) const = 0;
+  // a trial's state at the model's rest (s.own)
+  virtual void init(const OrificeModel& m, OrificeState& s) const = 0;
+  virtual bool fits(const OrificeModel& m, const OrificeState& s) const = 0;
+  virtual std::span<const Vec3> rest_nodes(const OrificeModel&) const { return {}; }
+  virtual std::span<const Vec3> nodes(const OrificeState&) const { return {}; }
+  virtual Vec3 tip(const OrificeModel&, const OrificeState&, const Vec3&, const Vec3& shaft_tip) const {
+    return shaft_tip;
+  }
+  virtual void start(const OrificeModel&, OrificeState&, const Vec3&, const Vec3&) const {}
   // the load on the shaft for the current state, then one step of the tissue
   virtual Load step(const OrificeModel& m, OrificeState& s, const Shaft& shaft, double dt) const = 0;
   // the tissue's relaxed rest for a shaft held where it is
@@ -135,6 +153,7 @@ class Kind {
   virtual void drawing(const OrificeModel& m, const std::vector<Vec3>& nodes, Drawing& d) const = 0;
   // whether it draws a body (Drawing::body: the foam jaw, the pelvis)
   virtual bool has_body() const { return false; }
+  virtual void wireframe(const OrificeModel&, Wireframe&) const {}
   // a kinematic plant holds the wrist (it exerts no force to turn it); a physical
   // orifice leaves the wrist free and pushes on the shaft
   virtual bool holds_wrist() const = 0;
@@ -159,88 +178,44 @@ void set_record(OrificeConfig& c, std::size_t i, std::string_view key, double v)
 Mat3 plant_jacobian(const OrificeConfig& c);
 
 
-// The immutable description, built once from the scene.
+// The immutable description, built once from the scene: where the orifice sits and
+// its kind's own model (the struct its file declares: a fulcrum's constraint, a
+// network's springs), reached through the kind.
 struct OrificeModel {
   OrificeType type = OrificeType::jacobian;
   const Kind* kind = &kind_of(OrificeType::jacobian);
-  // fulcrum
-  Vec3 A = Vec3::Zero();
-  double fulcrum_stiffness = 0.0, fulcrum_damping = 0.0, fulcrum_axial_damping = 0.0;
-  // network
-  std::vector<Vec3> rest;          // node rest positions
-  std::vector<Spring> springs;     // node to node
-  std::vector<Anchor> anchors;     // node to the fixed frame
-  std::vector<std::int32_t> wall;  // nodes that can touch the shaft
-  std::vector<double> wall_area;   // m^2, each wall node's patch of the channel wall
-  double contact_stiffness = 0.0;
-  double lateral_damping = 0.0;
-  double friction = 0.0;           // mu_k
-  double static_friction = 0.0;    // mu_s >= mu_k
-  double friction_stiffness = 0.0; // N/m, tangential stick spring per contact node
-  double axial_damping = 0.0;
-  double relaxation_time = 0.0;
-  double long_term_ratio = 1.0;    // E_inf / E0 of every spring and anchor (1 = no creep)
-  double creep_time = 0.0;         // s, SLS relaxation time tau_s (its Maxwell arm)
-  double plateau_strain = 0.0;     // compression beyond which springs soften (0 = never)
-  double plateau_ratio = 1.0;
-  Vec3 entry = Vec3::Zero();       // channel entry, m
+  Vec3 entry = Vec3::Zero();  // m, the fulcrum A or the channel's entry
   Vec3 axis = Vec3::UnitY();
-  double channel_length = 0.0;     // m
-  double outer_radius = 0.0;       // m, where the tissue is held (drawing)
-  std::vector<std::pair<double, double>> section_extent;  // m, each section's length and wall radius (drawing)
-  int band = 0;                    // half-bandwidth of K in scalar unknowns
-  // per spring, from the rest positions (finish_network): the rest vector x_j - x_i,
-  // its direction u0 and the projector I - u0 u0^T across it, which the shear uses
-  std::vector<Vec3> spring_d0, spring_u0;
-  std::vector<Mat3> spring_across;
+  std::any own;               // the kind's model
   bool physical() const { return !kind->holds_wrist(); }
-  bool network() const { return !rest.empty(); }
+  // whether the tissue has material points (the network's nodes): what a tissue
+  // target follows and a capture keeps
+  bool has_nodes() const;
 };
 
-// Per-trial state: everything needed to restart the tissue exactly (positions, the
-// creep arms, the friction anchors), plus scratch sized once.
+// Per-trial state: the kind's own (everything needed to restart the tissue exactly,
+// and its scratch), copied whole with the state.
 struct OrificeState {
-  std::vector<Vec3> x;               // node positions, m
-  std::vector<double> q_spring;      // N, Maxwell-arm tension of each spring
-  std::vector<Vec3> q_shear;         // N, Maxwell-arm shear force of each spring (on j)
-  std::vector<Vec3> q_anchor;        // N, Maxwell-arm force of each anchor (on the node: -q)
-  // friction per wall node: the stick point on the shaft, in the instrument's frame
-  // about W (it moves with the shaft)
-  std::vector<std::uint8_t> touching, stuck;
-  std::vector<Vec3> stick;
-  // this step's tangent stiffness, block by block, and the factor of an earlier one
-  // (the solve's preconditioner, refreshed when a contact is made or lost or when
-  // the solve stops converging quickly)
-  std::vector<Mat3> t_spring, t_contact;
-  std::vector<Vec3> t_normal;
-  std::vector<Vec3> t_dir;     // each spring's unit direction at the step's start
-  std::vector<double> t_len;   // and its length
-  std::vector<double> t_inv;   // 1 / length (inf for a degenerate spring: not read)
-  std::vector<double> t_tension;  // N, its tension
-  std::vector<double> t_axial;    // N/m, the axial part of its tangent stiffness
-  std::vector<std::uint8_t> t_plateau;
-  double t_anchor = 1.0;
-  // the contacts in the factor, with the normals they entered with
-  std::vector<std::uint8_t> m_touch;
-  std::vector<Vec3> m_normal;
-  bool factored = false;
-  std::int64_t updates = 0;  // contacts made or lost, folded into the factor
-  std::int64_t factorizations = 0;
-  // scratch
-  std::vector<Vec3> force;
-  std::vector<double> band, rhs;
-  std::vector<double> inv_diag;  // 1 / the factor's diagonal
-  std::vector<double> cg_r, cg_z, cg_p, cg_q;
-  std::vector<double> rank_v;    // a contact's rank updates' three vectors, zero between updates
-  std::vector<double> cg_y;     // the last step's solve, the next one's start
-  std::int64_t iterations = 0;  // conjugate-gradient iterations, all steps
+  std::any own;
 };
+
 
 OrificeModel build_orifice(const OrificeConfig& cfg);
-// Derived data of a network model (its bandwidth); build_orifice calls it, tests that
-// assemble a model by hand call it too.
-void finish_network(OrificeModel& m);
 OrificeState initial_state(const OrificeModel& m);
+
+// The tissue's material points at rest and now (the network's nodes; none for the
+// other kinds): what a tissue target follows, a capture keeps and a view draws.
+std::span<const Vec3> rest_nodes(const OrificeModel& m);
+std::span<const Vec3> nodes(const OrificeModel& m, const OrificeState& s);
+
+// The tip the trial sees with the wrist at W: the shaft's own end (`shaft_tip`) for a
+// physical orifice, the plant's T0 + J (W - W0) for the jacobian kind.
+Vec3 tip(const OrificeModel& m, const OrificeState& s, const Vec3& W, const Vec3& shaft_tip);
+// The trial starts (or restarts after settling) with the wrist at W and the tip at T:
+// the jacobian plant takes them as its W0, T0.
+void start(const OrificeModel& m, OrificeState& s, const Vec3& W, const Vec3& T);
+// Whether `s` is a state of this model (a snapshot restored into a trial).
+bool fits(const OrificeModel& m, const OrificeState& s);
 
 // Forces of the orifice on the shaft for the current state, then one step of the
 // network. Allocation-free.
@@ -256,6 +231,9 @@ double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft);
 
 // `nodes`: the network's node positions (ignored by the other kinds)
 Drawing drawing(const OrificeModel& m, const std::vector<Vec3>& nodes);
+// The lines between its points that the drawing's first segments are, for a view that
+// keeps the points and moves them (the page).
+Wireframe wireframe(const OrificeModel& m);
 
 // Whether the orifice holds the wrist (the kinematic plant) or leaves it free.
 inline bool holds_wrist(const OrificeModel& m) { return m.kind->holds_wrist(); }

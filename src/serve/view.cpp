@@ -82,10 +82,9 @@ void floats(std::string& out, const std::vector<T>& v) {
 
 // the frame's first lines are the network's springs then its anchors (the orifice's
 // drawing); zero when the orifice has no network or the capture has no nodes
-std::size_t network_lines(const sim::WorldModel& model, const sim::Capture& c) {
-  const orifice::OrificeModel& o = model.orifice;
-  if (!o.network() || o.springs.empty() || c.nodes.size() != o.rest.size()) return 0;
-  return o.springs.size() + o.anchors.size();
+std::size_t network_lines(const orifice::Wireframe& w, const sim::Capture& c) {
+  if (w.nodes == 0 || c.nodes.size() != w.nodes) return 0;
+  return w.lines.size();
 }
 
 // strain per mille, rounded: the page colours it as render::strain_colour does,
@@ -169,28 +168,22 @@ std::string scene_json(const sim::WorldModel& model, const render::Frame& frame,
 
   // the network: segment ends index the nodes (< nodes) or the anchors' fixed
   // points (nodes + k)
-  const std::size_t nl = network_lines(model, c);
+  const orifice::Wireframe w = orifice::wireframe(model.orifice);
+  const std::size_t nl = network_lines(w, c);
   if (nl > 0) {
-    const orifice::OrificeModel& o = model.orifice;
     out += R"(,"network":{"nodes":)";
-    integer(out, static_cast<long long>(o.rest.size()));
+    integer(out, static_cast<long long>(w.nodes));
     out += R"(,"fixed":[)";
-    for (std::size_t k = 0; k < o.anchors.size(); ++k) {
+    for (std::size_t k = 0; k < w.fixed.size(); ++k) {
       if (k) out += ',';
-      vec(out, o.anchors[k].point);
+      vec(out, w.fixed[k]);
     }
     out += R"(],"segments":[)";
-    for (std::size_t k = 0; k < o.springs.size(); ++k) {
+    for (std::size_t k = 0; k < w.lines.size(); ++k) {
       if (k) out += ',';
-      integer(out, o.springs[k].i);
+      integer(out, w.lines[k].first);
       out += ',';
-      integer(out, o.springs[k].j);
-    }
-    for (std::size_t k = 0; k < o.anchors.size(); ++k) {
-      out += ',';
-      integer(out, o.anchors[k].i);
-      out += ',';
-      integer(out, static_cast<long long>(o.rest.size() + k));
+      integer(out, w.lines[k].second);
     }
     out += "]}";
   } else {
@@ -268,7 +261,7 @@ void append_view(const sim::WorldModel& model, const render::Frame& frame, const
     }
   }
   out += ']';
-  const std::size_t nl = network_lines(model, c);
+  const std::size_t nl = network_lines(orifice::wireframe(model.orifice), c);
   if (nl > 0) {
     out += R"(,"nodes":[)";
     for (std::size_t k = 0; k < c.nodes.size(); ++k) {

@@ -70,10 +70,10 @@ void log_row(const WorldModel& m, TrialData& d, Observers& o) {
   ++o.rows;
 }
 
-void capture(TrialData& d, Observers& o) {
+void capture(const WorldModel& m, TrialData& d, Observers& o) {
   const std::int64_t k = d.clock.k;
   while (o.next_capture < o.capture_steps.size() && o.capture_steps[o.next_capture] <= k) {
-    if (o.capture_steps[o.next_capture] == k) d.result.captures.push_back(capture_now(d));
+    if (o.capture_steps[o.next_capture] == k) d.result.captures.push_back(capture_now(m, d));
     ++o.next_capture;
   }
 }
@@ -122,7 +122,7 @@ void observe_start(const std::shared_ptr<const WorldModel>& m, TrialData& d, Obs
   add_errors(d, o);
   if (o.probe_every) probe_now(m, d, o);
   log_row(*m, d, o);
-  capture(d, o);
+  capture(*m, d, o);
 }
 
 void observe_step(const std::shared_ptr<const WorldModel>& mp, TrialData& d, Observers& o, bool valid) {
@@ -145,14 +145,15 @@ void observe_step(const std::shared_ptr<const WorldModel>& mp, TrialData& d, Obs
   const ClockData& c = d.clock;
   if (o.probe_every && (c.k % o.probe_every == 0 || c.k >= c.steps || c.done)) probe_now(mp, d, o);
   log_row(m, d, o);
-  capture(d, o);
+  capture(m, d, o);
 }
 
-Capture capture_now(const TrialData& d) {
+Capture capture_now(const WorldModel& m, const TrialData& d) {
   Capture c;
   c.t = d.time();
   c.q = d.arm.q;
-  c.nodes = d.tissue.state.x;
+  const std::span<const Vec3> nodes = orifice::nodes(m.orifice, d.tissue.state);
+  c.nodes.assign(nodes.begin(), nodes.end());
   c.W = d.arm.W;
   c.T = d.arm.T;
   c.T_d = d.control.state.T_d;

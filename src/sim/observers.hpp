@@ -43,7 +43,7 @@ void observe_start(const std::shared_ptr<const WorldModel>& m, TrialData& d, Obs
 void observe_step(const std::shared_ptr<const WorldModel>& m, TrialData& d, Observers& o, bool valid);
 
 // The current state as a capture (for drawing).
-Capture capture_now(const TrialData& d);
+Capture capture_now(const WorldModel& m, const TrialData& d);
 // The physics at this instant, for a restart or a probe.
 Snapshot snapshot(const TrialData& d);
 // The finishing touches of a result: the last row, the metrics, J_hat, the status.

@@ -32,7 +32,7 @@ bool sense(const WorldModel& m, TrialData& d) {
   if (g.tracked) {
     // the target's truth at this instant: what the metrics judge the tip against
     const Vec3 before = g.truth;
-    g.truth = g.center + target_offset(d);
+    g.truth = g.center + target_offset(m, d);
     // a tissue target's velocity from its last step (the network has no velocities)
     g.velocity = d.cfg.target.type == TargetType::tissue ? Vec3((g.truth - before) / d.clock.dt)
                                                          : g.motion.velocity(d.time());
@@ -60,7 +60,7 @@ bool kinematics(const WorldModel& m, TrialData& d) {
   // the tip as the passive-joint encoders give it; with the jacobian orifice the
   // plant defines it from W
   const Vec3 tip_phys = robot::tip(m.kin, a.frames);
-  const Vec3 T = m.orifice.physical() ? tip_phys : d.tissue.plant.tip(W);
+  const Vec3 T = orifice::tip(m.orifice, d.tissue.state, W, tip_phys);
   if (!W.allFinite() || !T.allFinite()) {
     stop(d, "non-finite wrist or tip position");
     return false;
@@ -103,7 +103,7 @@ void measure_encoders(const WorldModel& m, TrialData& d) {
     robot::Frames fm;
     robot::forward(m.kin, qm, fm);
     s.W_m = fm.wrist();
-    s.T_m = m.orifice.physical() ? robot::tip(m.kin, fm) : d.tissue.plant.tip(s.W_m);
+    s.T_m = orifice::tip(m.orifice, d.tissue.state, s.W_m, robot::tip(m.kin, fm));
     s.R_m = fm.f[6].linear();
   }
 }
@@ -139,8 +139,9 @@ void target(const WorldModel& m, TrialData& d) {
   c.T_d = seen;
 }
 
-Vec3 target_offset(const TrialData& d) {
-  if (d.cfg.target.type == TargetType::tissue) return d.target.tissue_point.displacement(d.tissue.state.x);
+Vec3 target_offset(const WorldModel& m, const TrialData& d) {
+  if (d.cfg.target.type == TargetType::tissue)
+    return d.target.tissue_point.displacement(orifice::nodes(m.orifice, d.tissue.state));
   return d.target.motion.offset(d.time());
 }
 

@@ -52,6 +52,6 @@ void integrate(const WorldModel& m, TrialData& d);
 // m, the target - T in the probe's frame (truth)
 Vec3 image_truth(const TrialData& d);
 // m, the true target's offset from T0 + delta_T at the current instant
-Vec3 target_offset(const TrialData& d);
+Vec3 target_offset(const WorldModel& m, const TrialData& d);
 
 }  // namespace keyhole::sim::stage

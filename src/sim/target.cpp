@@ -67,7 +67,7 @@ Vec3 TargetMotion::velocity(double t) const {
   return Vec3::Zero();
 }
 
-TissuePoint::TissuePoint(const std::vector<Vec3>& x, const Vec3& p, int k) {
+TissuePoint::TissuePoint(std::span<const Vec3> x, const Vec3& p, int k) {
   // the k nearest nodes, by a partial selection (k is small), ties to the lower index
   n_ = std::clamp(k, 0, std::min<int>(kMaxNodes, static_cast<int>(x.size())));
   std::array<double, kMaxNodes> d{};
@@ -95,7 +95,7 @@ TissuePoint::TissuePoint(const std::vector<Vec3>& x, const Vec3& p, int k) {
   for (int i = 0; i < n_; ++i) weight_[static_cast<std::size_t>(i)] /= sum;
 }
 
-Vec3 TissuePoint::displacement(const std::vector<Vec3>& x) const {
+Vec3 TissuePoint::displacement(std::span<const Vec3> x) const {
   Vec3 u = Vec3::Zero();
   for (int i = 0; i < n_; ++i) {
     const auto k = static_cast<std::size_t>(i);

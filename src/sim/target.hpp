@@ -4,6 +4,7 @@
 
 #include <array>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "scene/scene.hpp"
@@ -30,8 +31,8 @@ class TissuePoint {
   static constexpr int kMaxNodes = 16;
   TissuePoint() = default;
   // ties the point p (m) to the k nodes nearest to it at the positions x (m)
-  TissuePoint(const std::vector<Vec3>& x, const Vec3& p, int k);
-  Vec3 displacement(const std::vector<Vec3>& x) const;  // m, since tied
+  TissuePoint(std::span<const Vec3> x, const Vec3& p, int k);
+  Vec3 displacement(std::span<const Vec3> x) const;  // m, since tied
   int count() const { return n_; }
   int node(int i) const { return index_[static_cast<std::size_t>(i)]; }
   double weight(int i) const { return weight_[static_cast<std::size_t>(i)]; }

@@ -41,9 +41,7 @@ void Trial::build(const robot::Joints& q) {
   d_.tissue.state = orifice::initial_state(m.orifice);
   d_.arm.tau_motor.setZero();
   d_.arm.tau_orifice.setZero();
-  d_.tissue.plant.J = orifice::plant_jacobian(sc.orifice);
-  d_.tissue.plant.W0 = m.W0;
-  d_.tissue.plant.T0 = m.T0;
+  orifice::start(m.orifice, d_.tissue.state, m.W0, m.T0);
 }
 
 // the stages before the clock ticks
@@ -117,7 +115,7 @@ Trial::Trial(std::shared_ptr<const WorldModel> model_ptr, TrialConfig cfg_in, co
   stage::sense(model, d_);
   stage::measure(model, d_);
   if (!d_.clock.done && (sc.settle > 0.0 || cfg.start_offset.squaredNorm() > 0.0)) {
-    if (model.orifice.network()) settle_to_rest(sc.settle, cfg.start_offset);
+    if (model.orifice.has_nodes()) settle_to_rest(sc.settle, cfg.start_offset);
     else settle(sc.settle, cfg.start_offset);
   }
   d_.clock.settling = false;
@@ -135,6 +133,9 @@ Trial::Trial(std::shared_ptr<const WorldModel> model_ptr, TrialConfig cfg_in, co
   build(from.q);
   d_.arm.sim->set_state(from.q, from.qd);
   d_.tissue.state = from.tissue;
+  // a hold measures the plant about the model's start pose, as the build placed it
+  // (the jacobian plant is linear: its reference moves no J, only the last bits)
+  orifice::start(model.orifice, d_.tissue.state, model.W0, model.T0);
   control::ControllerParams& params = d_.control.params;
   params = gains;
   params.dt = d_.clock.dt;
@@ -238,8 +239,7 @@ void Trial::start_clock() {
   d_.clock.k = 0;
   d_.clock.mode = cfg.mode;
   // t = 0 is wherever settling left the arm: the plant and the targets start there
-  d_.tissue.plant.W0 = d_.arm.W;
-  d_.tissue.plant.T0 = d_.arm.T;
+  orifice::start(m.orifice, d_.tissue.state, d_.arm.W, d_.arm.T);
   control::ControllerParams p = d_.control.params;
   if (cfg.mode != Mode::adjust) p.type = ControllerType::tip;  // W_d = W0
   const Vec3 integral = d_.control.state.integral;
@@ -252,8 +252,8 @@ void Trial::start_clock() {
   g.tracked = cfg.mode == Mode::adjust && (g.motion.moves() || sc.sensors.target.enabled);
   // a tissue target is tied to the network as it lies at t = 0
   if (cfg.target.type == TargetType::tissue)
-    g.tissue_point = TissuePoint(d_.tissue.state.x, g.center + cfg.target.point, cfg.target.nodes);
-  g.truth = g.center + stage::target_offset(d_);
+    g.tissue_point = TissuePoint(orifice::nodes(m.orifice, d_.tissue.state), g.center + cfg.target.point, cfg.target.nodes);
+  g.truth = g.center + stage::target_offset(m, d_);
   g.velocity = g.motion.velocity(0.0);
   if (g.tracked) {
     if (sc.sensors.target.enabled) {
@@ -339,7 +339,7 @@ bool Trial::step() {
   return !clk.done;
 }
 
-Capture Trial::capture_now() const { return sim::capture_now(d_); }
+Capture Trial::capture_now() const { return sim::capture_now(*model_ptr_, d_); }
 
 Snapshot Trial::snapshot() const { return sim::snapshot(d_); }
 
@@ -382,12 +382,12 @@ void Trial::set_state(const robot::Joints& q, const robot::Joints& qd) {
 
 void Trial::restore(const Snapshot& s) {
   check_joint_state(s.q, s.qd);
+  const WorldModel& model = *model_ptr_;
   const orifice::OrificeState& t = s.tissue;
-  const orifice::OrificeState& mine = d_.tissue.state;
-  if (t.x.size() != mine.x.size() || t.touching.size() != mine.touching.size() ||
-      t.q_spring.size() != mine.q_spring.size())
-    throw std::invalid_argument("snapshot: its tissue is not this model's (" + std::to_string(t.x.size()) +
-                                " nodes, this one has " + std::to_string(mine.x.size()) + ")");
+  if (!orifice::fits(model.orifice, t))
+    throw std::invalid_argument("snapshot: its tissue is not this model's (" +
+                                std::to_string(orifice::nodes(model.orifice, t).size()) + " nodes, this one has " +
+                                std::to_string(orifice::rest_nodes(model.orifice).size()) + ")");
   if (!s.f_integral.allFinite() || !s.integral.allFinite())
     throw std::invalid_argument("snapshot: its integral is not finite");
   d_.tissue.state = t;

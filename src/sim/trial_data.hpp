@@ -9,7 +9,6 @@
 #include <optional>
 
 #include "control/controller.hpp"
-#include "orifice/jacobian.hpp"
 #include "orifice/orifice.hpp"
 #include "robot/apollo.hpp"
 #include "sim/model.hpp"
@@ -45,8 +44,7 @@ struct ArmData {
 
 // The orifice: the tissue's state and its push on the shaft.
 struct TissueData {
-  orifice::JacobianPlant plant;   // the jacobian kind's tip from W
-  orifice::OrificeState state;    // nodes, creep arms, stick points
+  orifice::OrificeState state;    // the kind's: nodes, creep arms, stick points; the plant's W0, T0
   orifice::Shaft shaft;           // the instrument as the tissue sees it
   orifice::Load load;             // the last step's force and moment on the shaft
 };

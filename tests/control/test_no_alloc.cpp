@@ -15,8 +15,11 @@
 #include "orifice/orifice.hpp"
 #include "sim/sensor.hpp"
 #include "sim/target.hpp"
+#include "orifice/network.hpp"
 
 namespace {
+
+
 
 thread_local bool t_counting = false;
 thread_local long t_allocations = 0;
@@ -147,7 +150,7 @@ TEST(NoAlloc, TissueNetworkStep) {
       keep(l);
     }
     n = c.count();
-    refreshed = st.factorizations;
+    refreshed = orifice::network_of(st).factorizations;
   }
   EXPECT_EQ(n, 0);
   EXPECT_GT(refreshed, 1);  // the factor was really refreshed inside the counted steps

@@ -11,9 +11,16 @@
 #include "io/outputs.hpp"
 #include "sim/paper_util.hpp"
 #include "sim/stats.hpp"
+#include "orifice/network.hpp"
 
 namespace keyhole::testing {
 namespace {
+
+// the network kind's own model and state (orifice/network.hpp)
+[[maybe_unused]] const orifice::NetworkModel& net(const orifice::OrificeModel& m) { return orifice::network_of(m); }
+[[maybe_unused]] orifice::NetworkState& net(orifice::OrificeState& s) { return orifice::network_of(s); }
+[[maybe_unused]] const orifice::NetworkState& net(const orifice::OrificeState& s) { return orifice::network_of(s); }
+
 
 constexpr double kMm = 1e-3;
 
@@ -207,7 +214,7 @@ TEST(Energy, NetworkRelaxesMonotonicallyEvenBeyondTheRelaxationTime) {
   sh.length = 0.3;
   double prev = orifice::energy(m, st, sh);
   for (int k = 0; k < 2000; ++k) {
-    orifice::step(m, st, sh, 5.0 * m.relaxation_time);
+    orifice::step(m, st, sh, 5.0 * net(m).relaxation_time);
     const double e = orifice::energy(m, st, sh);
     EXPECT_LE(e, prev + 1e-12) << "step " << k;
     prev = e;
@@ -234,9 +241,9 @@ TEST(Snapshot, ACopyOfTheTissueStateRestartsItExactly) {
     const orifice::Load la = orifice::step(m, a, at(k), 1e-3), lb = orifice::step(m, b, at(k), 1e-3);
     ASSERT_EQ(la.F, lb.F) << k;
   }
-  EXPECT_EQ(a.x, b.x);
-  EXPECT_EQ(a.q_spring, b.q_spring);
-  EXPECT_EQ(a.stick, b.stick);
+  EXPECT_EQ(net(a).x, net(b).x);
+  EXPECT_EQ(net(a).q_spring, net(b).q_spring);
+  EXPECT_EQ(net(a).stick, net(b).stick);
 }
 
 TEST(PassiveWrist, LowersTheOrificeForceAgainstARigidHolder) {
@@ -358,14 +365,14 @@ TEST(Relaxation, ProbeReactionDecaysWithTheRelaxationTime) {
   const double f_inf = fx.back();
   std::vector<double> t, y;
   // the load of step k is that of the state after k steps
-  for (int k = 1; k <= static_cast<int>(3 * m.relaxation_time / dt); ++k) {
+  for (int k = 1; k <= static_cast<int>(3 * net(m).relaxation_time / dt); ++k) {
     t.push_back(k * dt);
     y.push_back(std::abs(fx[k] - f_inf));
   }
   const double tau = fit_time_constant(t, y);
   std::printf("relaxation: fitted %.3f ms against relaxation_time %.3f ms (reaction %.3f -> %.3f N)\n",
-              tau * 1e3, m.relaxation_time * 1e3, fx[0], f_inf);
-  EXPECT_NEAR(tau, m.relaxation_time, 0.10 * m.relaxation_time);
+              tau * 1e3, net(m).relaxation_time * 1e3, fx[0], f_inf);
+  EXPECT_NEAR(tau, net(m).relaxation_time, 0.10 * net(m).relaxation_time);
   EXPECT_GT(std::abs(fx[0] - f_inf), 0.1 * std::abs(f_inf));  // a real transient
 }
 
@@ -374,34 +381,34 @@ TEST(Relaxation, ProbeReactionDecaysWithTheRelaxationTime) {
 // creeps with a single time constant tau_s (k_c + k) / (k_c + r k), from
 // x0 = k_c p / (k_c + k) to x_inf = k_c p / (k_c + r k) (tau_s / r as k_c -> 0).
 TEST(Creep, OneElementFollowsTheAnalyticSlsCurve) {
-  orifice::OrificeModel m;
-  m.type = OrificeType::foam;
+  orifice::NetworkModel n;
+  n.type = OrificeType::foam;
   const double radius = 0.011, p = 0.01, k = 1000.0, kc = 20.0;
-  m.rest = {Vec3(radius - p, 0.1, 0.0)};
-  m.anchors = {orifice::Anchor{0, m.rest[0], k}};
-  m.wall = {0};
-  m.wall_area = {1e-4};
-  m.contact_stiffness = kc;
-  m.relaxation_time = 0.01;
-  m.long_term_ratio = 0.4;
-  m.creep_time = 1.0;
-  orifice::finish_network(m);
+  n.rest = {Vec3(radius - p, 0.1, 0.0)};
+  n.anchors = {orifice::Anchor{0, n.rest[0], k}};
+  n.wall = {0};
+  n.wall_area = {1e-4};
+  n.contact_stiffness = kc;
+  n.relaxation_time = 0.01;
+  n.long_term_ratio = 0.4;
+  n.creep_time = 1.0;
+  const orifice::OrificeModel m = orifice::network_orifice(n);
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh;
   sh.W = Vec3(0, 0, 0);
   sh.u = Vec3::UnitY();
   sh.radius = radius;
-  const double r = m.long_term_ratio;
+  const double r = net(m).long_term_ratio;
   const double x0 = kc * p / (kc + k), x_inf = kc * p / (kc + r * k);
-  const double tau_c = m.creep_time * (kc + k) / (kc + r * k);
+  const double tau_c = net(m).creep_time * (kc + k) / (kc + r * k);
   const double dt = 1e-3;
   double worst = 0.0;
   std::vector<double> ts, ys;
   for (int i = 1; i <= 8000; ++i) {
     orifice::step(m, st, sh, dt);
     const double t = i * dt;
-    const double x = st.x[0].x() - m.rest[0].x();
-    if (t < 10 * m.relaxation_time) continue;  // the node's own fast relaxation
+    const double x = net(st).x[0].x() - net(m).rest[0].x();
+    if (t < 10 * net(m).relaxation_time) continue;  // the node's own fast relaxation
     const double analytic = x_inf - (x_inf - x0) * std::exp(-t / tau_c);
     worst = std::max(worst, std::abs(x - analytic) / (x_inf - x0));
     if (t > 0.5 && t < 6.0) {
@@ -413,7 +420,7 @@ TEST(Creep, OneElementFollowsTheAnalyticSlsCurve) {
   const double tau_fit = fit_time_constant(ts, ys);
   std::printf("SLS element: fitted creep time %.3f s against %.3f s analytic (tau_s / r = %.3f s), worst "
               "deviation %.2f %% of the creep\n",
-              tau_fit, tau_c, m.creep_time / r, 100 * worst);
+              tau_fit, tau_c, net(m).creep_time / r, 100 * worst);
   EXPECT_LT(worst, 0.05);
   EXPECT_NEAR(tau_fit, tau_c, 0.02 * tau_c);
 }
@@ -443,7 +450,7 @@ TEST(Creep, NetworkReactionFollowsTheAnalyticSlsCurve) {
   orifice::relax(m0, s0, channel_shaft(m, 0.0));
   double R0 = 0.0;
   for (int i = 0; i < 300; ++i) R0 = orifice::step(m0, s0, sh, 1e-3).F.x() - base;  // 30 relaxation times
-  const double r = m.long_term_ratio, tau_s = m.creep_time;
+  const double r = net(m).long_term_ratio, tau_s = net(m).creep_time;
   const double dt = 1e-3;
   double worst = 0.0, R_end = 0.0;
   for (int i = 1; i <= 4000; ++i) {
@@ -462,19 +469,19 @@ TEST(Creep, NetworkReactionFollowsTheAnalyticSlsCurve) {
 TEST(Friction, PulledBlockBreaksAwayAtStaticFriction) {
   // one wall node on an anchor, pressed by the shaft, the shaft pulled slowly along
   // its axis: the friction force grows (stick) to mu_s N, then drops to mu_k N (slip)
-  orifice::OrificeModel m;
-  m.type = OrificeType::foam;
+  orifice::NetworkModel n;
+  n.type = OrificeType::foam;
   const double radius = 0.011;
-  m.rest = {Vec3(radius - 1e-3, 0.1, 0.0)};
-  m.anchors = {orifice::Anchor{0, m.rest[0], 200.0}};
-  m.wall = {0};
-  m.wall_area = {1e-4};
-  m.contact_stiffness = 2000.0;
-  m.static_friction = 0.3;
-  m.friction = 0.2;
-  m.friction_stiffness = 2000.0;
-  m.relaxation_time = 0.01;
-  orifice::finish_network(m);
+  n.rest = {Vec3(radius - 1e-3, 0.1, 0.0)};
+  n.anchors = {orifice::Anchor{0, n.rest[0], 200.0}};
+  n.wall = {0};
+  n.wall_area = {1e-4};
+  n.contact_stiffness = 2000.0;
+  n.static_friction = 0.3;
+  n.friction = 0.2;
+  n.friction_stiffness = 2000.0;
+  n.relaxation_time = 0.01;
+  const orifice::OrificeModel m = orifice::network_orifice(n);
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh;
   sh.u = Vec3::UnitY();
@@ -493,9 +500,9 @@ TEST(Friction, PulledBlockBreaksAwayAtStaticFriction) {
     last_ratio = axial / N;
   }
   std::printf("pulled block: peak friction %.4f N at N = %.4f N (mu_s N = %.4f N), sliding mu %.4f\n", peak,
-              N_at_peak, m.static_friction * N_at_peak, last_ratio);
-  EXPECT_NEAR(peak, m.static_friction * N_at_peak, 0.02 * m.static_friction * N_at_peak);
-  EXPECT_NEAR(last_ratio, m.friction, 0.02 * m.friction);
+              N_at_peak, net(m).static_friction * N_at_peak, last_ratio);
+  EXPECT_NEAR(peak, net(m).static_friction * N_at_peak, 0.02 * net(m).static_friction * N_at_peak);
+  EXPECT_NEAR(last_ratio, net(m).friction, 0.02 * net(m).friction);
 }
 
 TEST(Friction, WallIsDraggedAlongBySlowInsertionThenHeld) {
@@ -509,8 +516,8 @@ TEST(Friction, WallIsDraggedAlongBySlowInsertionThenHeld) {
   orifice::relax(m, st, sh);
   auto mean_axial = [&] {
     double s = 0;
-    for (auto w : m.wall) s += (st.x[w] - m.rest[w]).dot(m.axis);
-    return s / static_cast<double>(m.wall.size());
+    for (auto w : net(m).wall) s += (net(st).x[w] - net(m).rest[w]).dot(m.axis);
+    return s / static_cast<double>(net(m).wall.size());
   };
   const double v = 2e-3, dt = 1e-3;
   std::vector<double> along;
@@ -550,8 +557,8 @@ TEST(Friction, DraggedWallFollowsTheInsertionThenItsShearRelaxes) {
   orifice::relax(m, st, sh);
   auto mean_axial = [&] {
     double s = 0;
-    for (auto w : m.wall) s += (st.x[w] - m.rest[w]).dot(m.axis);
-    return s / static_cast<double>(m.wall.size());
+    for (auto w : net(m).wall) s += (net(st).x[w] - net(m).rest[w]).dot(m.axis);
+    return s / static_cast<double>(net(m).wall.size());
   };
   const double v = 1e-3, dt = 1e-3, travel = 1e-3;
   const int moving_steps = static_cast<int>(travel / v / dt), hold_steps = 10000;
@@ -581,7 +588,7 @@ TEST(Friction, DraggedWallFollowsTheInsertionThenItsShearRelaxes) {
   // the creep's own start: its curve from kSkip on, extrapolated back to the stop
   const std::size_t at = static_cast<std::size_t>(std::lround(kSkip / dt)) - 1;
   const double F0 = F_inf + (F[at] - F_inf) * std::exp(t[at] / tau);
-  const double r = m.long_term_ratio, tau_s = m.creep_time;
+  const double r = net(m).long_term_ratio, tau_s = net(m).creep_time;
   std::printf("dragged wall: %.4f mm along at the stop (probe 1 mm), %.4f mm after 10 s; axial force %.4f -> "
               "%.4f N (%.3f), decay %.3f s (tau_s %.2f s, tau_s / r %.2f s), r tau / tau_s = %.3f\n",
               along[moving_steps - 1] * 1e3, along.back() * 1e3, F0, F_inf, F_inf / F0, tau, tau_s, tau_s / r,

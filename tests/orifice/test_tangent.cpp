@@ -7,9 +7,16 @@
 
 #include "orifice/network_detail.hpp"
 #include "orifice/orifice.hpp"
+#include "orifice/network.hpp"
 
 namespace keyhole::testing {
 namespace {
+
+// the network kind's own model and state (orifice/network.hpp)
+[[maybe_unused]] const orifice::NetworkModel& net(const orifice::OrificeModel& m) { return orifice::network_of(m); }
+[[maybe_unused]] orifice::NetworkState& net(orifice::OrificeState& s) { return orifice::network_of(s); }
+[[maybe_unused]] const orifice::NetworkState& net(const orifice::OrificeState& s) { return orifice::network_of(s); }
+
 
 // What the comparison reached: the branches of the spring block it went through.
 struct Coverage {
@@ -23,7 +30,7 @@ struct Coverage {
 Coverage compare_tangents(OrificeType type, double sweep) {
   const orifice::OrificeModel m = orifice::build_orifice(orifice::default_config(type));
   orifice::OrificeState st = orifice::initial_state(m);
-  const double dt = 1e-3, a = orifice::detail::arm_factor_of(m, dt);
+  const double dt = 1e-3, a = orifice::detail::arm_factor_of(net(m), dt);
   orifice::Shaft sh;
   sh.W = m.entry - 0.2 * m.axis;
   sh.u = m.axis;
@@ -39,37 +46,37 @@ Coverage compare_tangents(OrificeType type, double sweep) {
     const orifice::OrificeState before = st;
     orifice::step(m, st, s, dt);
     ++c.steps;
-    for (std::size_t j = 0; j < m.springs.size(); ++j) {
+    for (std::size_t j = 0; j < net(m).springs.size(); ++j) {
       Mat3 B;
       bool plat = false;
-      EXPECT_TRUE(orifice::detail::reference_spring_block(m, before, j, a, B, plat)) << j;
+      EXPECT_TRUE(orifice::detail::reference_spring_block(net(m), net(before), j, a, B, plat)) << j;
       // the same operations up to the order of a few products (u = d / |d| against
       // d * (1 / |d|), c u_x u_x against c (u_x u_x)): a few roundings of each entry
-      EXPECT_LE((st.t_spring[j] - B).norm(), 1e-14 * B.norm()) << to_string(type) << " step " << k << " spring " << j;
-      EXPECT_EQ(st.t_spring[j], st.t_spring[j].transpose()) << j;
-      EXPECT_EQ(bool(st.t_plateau[j]), plat) << j;
+      EXPECT_LE((net(st).t_spring[j] - B).norm(), 1e-14 * B.norm()) << to_string(type) << " step " << k << " spring " << j;
+      EXPECT_EQ(net(st).t_spring[j], net(st).t_spring[j].transpose()) << j;
+      EXPECT_EQ(bool(net(st).t_plateau[j]), plat) << j;
       ++c.springs;
       c.plateau += plat;
-      c.tensed += st.t_tension[j] > 0.0;
-      c.sheared += m.springs[j].shear > 0.0;
-      c.creeping += before.q_spring[j] != 0.0;
+      c.tensed += net(st).t_tension[j] > 0.0;
+      c.sheared += net(m).springs[j].shear > 0.0;
+      c.creeping += net(before).q_spring[j] != 0.0;
     }
     orifice::OrificeState probe = before;
-    std::fill(probe.touching.begin(), probe.touching.end(), 1);
-    for (std::size_t w = 0; w < m.wall.size(); ++w) {
+    std::fill(net(probe).touching.begin(), net(probe).touching.end(), 1);
+    for (std::size_t w = 0; w < net(m).wall.size(); ++w) {
       Mat3 B;
       Vec3 n;
-      if (!orifice::detail::reference_contact_block(m, probe, s, w, B, n)) {
-        EXPECT_EQ(st.t_contact[w], Mat3::Zero()) << w;
+      if (!orifice::detail::reference_contact_block(net(m), net(probe), s, w, B, n)) {
+        EXPECT_EQ(net(st).t_contact[w], Mat3::Zero()) << w;
         continue;
       }
       // not always the same bits: Eigen folds the stiffness into the outer product,
       // (k n_x) n_z where the step takes k (n_x n_z), and kc - kf cancels to 0 or to
       // that rounding
-      EXPECT_LE((st.t_contact[w] - B).norm(), 1e-14 * B.norm())
+      EXPECT_LE((net(st).t_contact[w] - B).norm(), 1e-14 * B.norm())
           << to_string(type) << " step " << k << " wall node " << w;
-      EXPECT_EQ(st.t_contact[w], st.t_contact[w].transpose()) << w;
-      EXPECT_EQ(st.t_normal[w], n) << w;
+      EXPECT_EQ(net(st).t_contact[w], net(st).t_contact[w].transpose()) << w;
+      EXPECT_EQ(net(st).t_normal[w], n) << w;
       ++c.contacts;
     }
   }

@@ -128,7 +128,7 @@ TEST(SceneFrame, SpringsColouredByStrain) {
     EXPECT_NEAR(a_lo, 0.0, 1e-12) << i;
     EXPECT_NEAR(a_hi, length, 1e-12) << i;
   }
-  EXPECT_EQ(f.lines.size(), m.orifice.springs.size() + m.orifice.anchors.size() + 5);  // + the target's and W's crosses
+  EXPECT_EQ(f.lines.size(), orifice::wireframe(m.orifice).lines.size() + 5);  // + the target's and W's crosses
   // the probe (11 mm) in a 9 mm channel: some springs are not white
   int coloured = 0;
   for (const auto& l : f.lines) coloured += (l.colour.r < 0.99f || l.colour.b < 0.99f || l.colour.g < 0.99f);

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/scene_file.hpp"
+#include "orifice/network.hpp"
 #include "orifice/orifice.hpp"
 #include "plot/scene_frame.hpp"
 #include "render/mesh.hpp"
@@ -101,8 +102,7 @@ void check_view(const sim::Trial& trial, const json& v, const render::Frame& f, 
     for (int a = 0; a < 3; ++a) near6(v["markers"][3 * k + a], f.markers[k].p[a]);
   // the tip is the last marker
   for (int a = 0; a < 3; ++a) near6(v["markers"][3 * (f.markers.size() - 1) + a], trial.tip()[a]);
-  const orifice::OrificeModel& o = trial.model().orifice;
-  const std::size_t nl = o.network() ? o.springs.size() + o.anchors.size() : 0;
+  const std::size_t nl = orifice::wireframe(trial.model().orifice).lines.size();
   ASSERT_EQ(v.at("lines").size(), 6 * (f.lines.size() - nl));
   if (nl > 0) {
     ASSERT_EQ(v.at("nodes").size(), 3 * c.nodes.size());
@@ -151,7 +151,8 @@ TEST(View, NetworkTopologyIsTheModelsSpringsAndAnchors) {
   const sim::Capture c = l.trial->capture_now();
   const render::Frame f = render::build_frame(*l.model, l.trial->result_so_far(), c);
   const json net = json::parse(serve::scene_json(*l.model, f, c)).at("network");
-  const orifice::OrificeModel& o = l.model->orifice;
+  // the network's own springs and anchors (orifice/network.hpp)
+  const orifice::NetworkModel& o = orifice::network_of(l.model->orifice);
   ASSERT_EQ(net.at("nodes"), o.rest.size());
   ASSERT_EQ(net.at("segments").size(), 2 * (o.springs.size() + o.anchors.size()));
   ASSERT_EQ(net.at("fixed").size(), 3 * o.anchors.size());
