@@ -20,6 +20,7 @@
 #include "sim/run.hpp"
 #include "sim/trial.hpp"
 #include "orifice/orifice.hpp"
+#include "target/target.hpp"
 
 namespace keyhole::bench {
 
@@ -70,8 +71,8 @@ void sim_step(benchmark::State& state, ControllerType type, bool tracking = fals
     s.sensors.target = {true, 20.0, 0.05, 3e-4, 0.0};
     TargetConfig& g = s.trials.back().target;
     g.type = TargetType::sine;
-    g.amplitude = Vec3(3e-4, 2e-4, 0.0);
-    g.frequency_hz = 0.25;
+    target::set(g, "amplitude", Vec3(Vec3(3e-4, 2e-4, 0.0)));
+    target::set(g, "frequency_hz", 0.25);
     g.feed_forward = true;
   }
   const auto model = sim::make_model(s);

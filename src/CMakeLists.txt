@@ -47,6 +47,11 @@ add_library(keyhole_physics STATIC
   orifice/fulcrum.cpp
   orifice/network.cpp
   orifice/band.cpp
+  target/target.cpp
+  target/static.cpp
+  target/path.cpp
+  target/sine.cpp
+  target/tissue.cpp
   sim/model.cpp
   sim/trial.cpp
   sim/stages.cpp
@@ -68,7 +73,7 @@ install(TARGETS keyhole_physics EXPORT keyholeTargets ARCHIVE DESTINATION ${CMAK
         COMPONENT dev)
 # its headers: the layers it is built from, as the sources include them
 # ("sim/trial.hpp"); the parser's headers stay out (they are keyhole_scene's)
-foreach(layer core robot control orifice sim scene)
+foreach(layer core robot control orifice target sim scene)
   install(DIRECTORY ${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/keyhole COMPONENT dev
           FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def")
 endforeach()

@@ -72,6 +72,22 @@ void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_vi
   for (std::size_t k = 0; k < 3; ++k) v.v[s + k] = x[static_cast<int>(k)];
 }
 
+int list_index(std::span<const ParamSpec> params, std::string_view key) {
+  int n = 0;
+  for (const ParamSpec& p : params) {
+    const bool list = p.type == ParamType::number_list || p.type == ParamType::vec3_list;
+    if (key == p.key) return list ? n : -1;
+    n += list;
+  }
+  return -1;
+}
+
+std::vector<std::vector<double>> empty_lists(std::span<const ParamSpec> params) {
+  std::size_t n = 0;
+  for (const ParamSpec& p : params) n += p.type == ParamType::number_list || p.type == ParamType::vec3_list;
+  return std::vector<std::vector<double>>(n);
+}
+
 ParamValues values_for(const ParamValues& v, std::span<const ParamSpec> params) {
   return v.of == params.data() ? v : param_defaults(params);
 }

@@ -25,6 +25,9 @@ enum class ParamType {
   covariance,           // a symmetric, positive semidefinite 3x3 matrix
   covariance_definite,  // a symmetric, positive definite 3x3 matrix
   records,              // a non-empty list of maps, each with the keys `fields` lists
+  choice,               // one of `choices` (its value: the index)
+  number_list,          // a non-empty list of numbers, each in the range
+  vec3_list,            // a non-empty list of 3-number lists, each coordinate in the range
 };
 
 struct ParamSpec;
@@ -45,17 +48,29 @@ struct ParamSpec {
   // a key of the same list this one may not be below: written alone, that key raises
   // this one to it (static friction follows kinetic friction)
   const char* at_least = nullptr;
+  // choice: the names written (the default's index in def[0])
+  const char* const* choices = nullptr;
+  std::size_t choice_count = 0;
+  // lists: at most this many items; a number list's items increasing
+  std::size_t max_items = 10000;
+  bool increasing = false;
+  // no default: the kind needs it written (the kind's check says so)
+  bool required = false;
   std::span<const ParamSpec> field_list() const { return {fields, field_count}; }
+  std::span<const char* const> choice_list() const { return {choices, choice_count}; }
 };
 
-// a number takes one slot, a vector three, a matrix nine (row-major), in the list's
-// order; records take none (their maps' values are a list of their own)
+// a number (or a choice) takes one slot, a vector three, a matrix nine (row-major), in
+// the list's order; records and lists take none (their items are lists of their own)
 constexpr int slot_count(ParamType t) {
   switch (t) {
     case ParamType::number:
-    case ParamType::integer: return 1;
+    case ParamType::integer:
+    case ParamType::choice: return 1;
     case ParamType::vec3: return 3;
-    case ParamType::records: return 0;
+    case ParamType::records:
+    case ParamType::number_list:
+    case ParamType::vec3_list: return 0;
     default: return 9;
   }
 }
@@ -81,6 +96,12 @@ Vec3 param_vec3(const ParamValues& v, std::span<const ParamSpec> params, std::st
 void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, double x);
 void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, const Mat3& m);
 void set_param(ParamValues& v, std::span<const ParamSpec> params, std::string_view key, const Vec3& x);
+// Where list key `key`'s items sit among a kind's lists (one per number_list or
+// vec3_list key, in the table's order), or -1.
+int list_index(std::span<const ParamSpec> params, std::string_view key);
+// Every list key empty: a kind's lists before anything is written.
+std::vector<std::vector<double>> empty_lists(std::span<const ParamSpec> params);
+
 // The values `v` holds for `params`: v itself when written for that list, else its
 // defaults (values of another kind, or none).
 ParamValues values_for(const ParamValues& v, std::span<const ParamSpec> params);
@@ -91,6 +112,7 @@ ParamValues values_for(const ParamValues& v, std::span<const ParamSpec> params);
 struct KeyProblem {
   std::vector<std::string> paths;
   std::string message;
+  std::string report_as;  // the key path named (empty: the one the location came from)
 };
 
 }  // namespace keyhole

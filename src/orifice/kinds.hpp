@@ -1,13 +1,14 @@
-// The orifice kinds behind the Kind interface of orifice.hpp, one file each:
-// jacobian.cpp, fulcrum.cpp, network.cpp. kind_of (orifice.cpp) picks one by type.
+// The orifice kinds behind the Kind interface of orifice.hpp, one file each; their
+// accessors, one per kind named in scene/orifices.def (kind_of, orifice.cpp, picks
+// one by type).
 #pragma once
 
 #include "orifice/orifice.hpp"
 
 namespace keyhole::orifice::detail {
 
-const Kind& jacobian_kind();
-const Kind& fulcrum_kind();
-const Kind& network_kind();
+#define KEYHOLE_ORIFICE(id, name, kind) const Kind& kind();
+#include "scene/orifices.def"
+#undef KEYHOLE_ORIFICE
 
 }  // namespace keyhole::orifice::detail

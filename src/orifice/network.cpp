@@ -1072,6 +1072,7 @@ class NetworkKind final : public Kind {
     return st && st->x.size() == n.rest.size() && st->touching.size() == n.wall.size() &&
            st->q_spring.size() == n.springs.size();
   }
+  bool has_nodes() const override { return true; }
   std::span<const Vec3> rest_nodes(const OrificeModel& m) const override { return network_of(m).rest; }
   std::span<const Vec3> nodes(const OrificeState& s) const override { return network_of(s).x; }
   Load step(const OrificeModel& m, OrificeState& s, const Shaft& sh, double dt) const override {

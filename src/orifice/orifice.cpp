@@ -85,7 +85,7 @@ OrificeState initial_state(const OrificeModel& m) {
   return s;
 }
 
-bool OrificeModel::has_nodes() const { return !kind->rest_nodes(*this).empty(); }
+bool OrificeModel::has_nodes() const { return kind->has_nodes(); }
 
 std::span<const Vec3> rest_nodes(const OrificeModel& m) { return m.kind->rest_nodes(m); }
 std::span<const Vec3> nodes(const OrificeModel& m, const OrificeState& s) { return m.kind->nodes(s); }

@@ -139,6 +139,8 @@ class Kind {
   // a trial's state at the model's rest (s.own)
   virtual void init(const OrificeModel& m, OrificeState& s) const = 0;
   virtual bool fits(const OrificeModel& m, const OrificeState& s) const = 0;
+  // whether it has material points (nodes): what a tissue target follows
+  virtual bool has_nodes() const { return false; }
   virtual std::span<const Vec3> rest_nodes(const OrificeModel&) const { return {}; }
   virtual std::span<const Vec3> nodes(const OrificeState&) const { return {}; }
   virtual Vec3 tip(const OrificeModel&, const OrificeState&, const Vec3&, const Vec3& shaft_tip) const {

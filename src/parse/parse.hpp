@@ -47,5 +47,7 @@ std::string resolved_yaml(const Scene& scene, const MeshCheck* builtins = nullpt
 std::vector<std::string> estimator_reference_rows();
 // The orifice's rows of docs/scene-reference.md, from its kinds' tables (orifice/<kind>.cpp).
 std::vector<std::string> orifice_reference_rows();
+// The target's rows, from its kinds' tables (target/<kind>.cpp).
+std::vector<std::string> target_reference_rows();
 
 }  // namespace keyhole

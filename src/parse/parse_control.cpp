@@ -2,6 +2,7 @@
 #include "parse/parse_reader.hpp"
 
 #include "control/estimator.hpp"
+#include "target/target.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -231,86 +232,62 @@ bool Reader::boolean(const SNode& n, const std::string& path, bool& out) {
 }
 
 void Reader::target(const SNode& n, const std::string& path, const Scene& s, TargetConfig& g) {
-  if (!open_map(n, path, {"type", "times", "points", "interpolation", "amplitude", "frequency_hz",
-                          "phase_rad", "feed_forward", "point", "nodes"}))
-    return;
-  if (const SNode* t = n.find("type")) {
-    const int k = choice(*t, join(path, "type"), {"static", "path", "sine", "tissue"});
-    if (k >= 0) g.type = static_cast<TargetType>(k);
-    if (g.type == TargetType::tissue && s.orifice.type != OrificeType::foam && s.orifice.type != OrificeType::rectal)
-      error(t->loc, join(path, "type"), std::string("a tissue target is a point of the spring network: orifice.type ") +
-                                            to_string(s.orifice.type) + " has none (foam or rectal have one)");
-  }
-  const auto only = [&](const char* key, TargetType type) -> const SNode* {
-    const SNode* v = n.find(key);
-    if (v && g.type != type) {
-      error(v->loc, join(path, key), std::string("only a ") + to_string(type) + " target has '" + key + "'");
-      return nullptr;
+  // every kind's keys, and the types that have each
+  std::vector<const char*> keys{"type", "feed_forward"};
+  std::vector<std::vector<std::string>> owners(2);
+  for (std::size_t t = 0; t < std::size(kTargetNames); ++t)
+    for (const ParamSpec& p : target::kind_of(static_cast<TargetType>(t)).params()) {
+      const auto at = std::find_if(keys.begin(), keys.end(), [&](const char* k) { return std::string_view(k) == p.key; });
+      if (at == keys.end()) {
+        keys.push_back(p.key);
+        owners.emplace_back();
+      }
+      owners[static_cast<std::size_t>(std::find_if(keys.begin(), keys.end(), [&](const char* k) {
+                                        return std::string_view(k) == p.key;
+                                      }) - keys.begin())]
+          .emplace_back(kTargetNames[t]);
     }
-    return v;
-  };
+  if (!open_map(n, path, keys)) return;
+  if (const SNode* t = n.find("type")) {
+    const int k = choice(*t, join(path, "type"), kTargetNames);
+    // another kind starts from its own defaults; the same kind keeps what an outer map set
+    if (k >= 0 && static_cast<TargetType>(k) != g.type) {
+      const bool ff = g.feed_forward;
+      g = target::config(static_cast<TargetType>(k));
+      g.feed_forward = ff;
+    }
+  }
   if (const SNode* v = n.find("feed_forward")) {
     if (boolean(*v, join(path, "feed_forward"), g.feed_forward) && g.feed_forward &&
         s.sensors.target.frame == SensorFrame::probe)
       error(v->loc, join(path, "feed_forward"), "the target's velocity is not seen with sensors.target.frame: probe (the image gives target - T only)");
   }
-  if (const SNode* v = only("amplitude", TargetType::sine)) vec3(*v, join(path, "amplitude"), closed(-0.05, 0.05), g.amplitude);
-  if (const SNode* v = only("phase_rad", TargetType::sine)) number(*v, join(path, "phase_rad"), closed(-100, 100), g.phase_rad);
-  if (const SNode* v = only("frequency_hz", TargetType::sine)) {
-    const double nyquist = dt_ok_ ? 0.5 / s.dt : kInf;
-    number(*v, join(path, "frequency_hz"), {0, nyquist, true, true}, g.frequency_hz);
-  } else if (g.type == TargetType::sine && !(g.frequency_hz > 0.0)) {
-    error(n.loc, join(path, "frequency_hz"), "missing required key 'frequency_hz' (a sine target)");
-  }
-  if (const SNode* v = only("point", TargetType::tissue)) vec3(*v, join(path, "point"), closed(-0.1, 0.1), g.point);
-  if (const SNode* v = only("nodes", TargetType::tissue)) {
-    double k = 0;
-    const std::string np = join(path, "nodes");
-    if (number(*v, np, closed(1, 16), k)) {
-      if (k != std::floor(k)) error(v->loc, np, "must be an integer (got " + v->text + ")");
-      else g.nodes = static_cast<int>(k);
+  const std::span<const ParamSpec> params = target::kind_of(g.type).params();
+  g.values = values_for(g.values, params);
+  if (g.lists.size() != empty_lists(params).size()) g.lists = empty_lists(params);
+  for (const SEntry& en : n.entries) {
+    const auto at = std::find_if(keys.begin() + 2, keys.end(), [&](const char* k) { return en.key == k; });
+    if (at == keys.end()) continue;  // type, feed_forward, or unknown (reported)
+    const int i = param_index(params, en.key);
+    if (i < 0) {
+      const std::vector<std::string>& types = owners[static_cast<std::size_t>(at - keys.begin())];
+      std::string list;
+      for (std::size_t k = 0; k < types.size(); ++k) list += (k ? " or " : "") + types[k];
+      error(en.value.loc, join(path, en.key), "only a " + list + " target has '" + en.key + "'");
+      continue;
     }
+    param_value(en.value, join(path, en.key), params, static_cast<std::size_t>(i), g.values, nullptr, &g.lists);
   }
-  if (const SNode* v = only("interpolation", TargetType::path)) {
-    const int k = choice(*v, join(path, "interpolation"), {"linear", "cubic"});
-    if (k >= 0) g.cubic = k == 1;
+}
+
+void Reader::target_checks(const SNode& root, const Scene& s) {
+  std::vector<KeyProblem> problems;
+  target::kind_of(s.target.type).check(s, s.target, "target", problems);
+  for (std::size_t i = 0; i < s.trials.size(); ++i) {
+    const std::string at = "trials." + std::to_string(i) + ".target";
+    if (at_path(root, at)) target::kind_of(s.trials[i].target.type).check(s, s.trials[i].target, at, problems);
   }
-  const SNode* times = only("times", TargetType::path);
-  const SNode* points = only("points", TargetType::path);
-  if (times) {
-    const std::string tp = join(path, "times");
-    if (!times->is_sequence() || times->items.empty() || times->items.size() > 10000) {
-      error(times->loc, tp, "expected a list of 1 to 10000 times (s), got " + describe(*times));
-    } else {
-      g.times.clear();
-      for (std::size_t i = 0; i < times->items.size(); ++i) {
-        double v = 0;
-        if (!number(times->items[i], join(tp, i), closed(0, 1e6), v)) continue;
-        if (!g.times.empty() && !(v > g.times.back()))
-          error(times->items[i].loc, join(tp, i), "times must increase (got " + times->items[i].text + " after " + fmt(g.times.back()) + ")");
-        g.times.push_back(v);
-      }
-    }
-  }
-  if (points) {
-    const std::string pp = join(path, "points");
-    if (!points->is_sequence() || points->items.empty() || points->items.size() > 10000) {
-      error(points->loc, pp, "expected a list of 1 to 10000 points [x, y, z] (m), got " + describe(*points));
-    } else {
-      g.points.clear();
-      for (std::size_t i = 0; i < points->items.size(); ++i) {
-        Vec3 p;
-        if (vec3(points->items[i], join(pp, i), closed(-0.2, 0.2), p)) g.points.push_back(p);
-      }
-    }
-  }
-  if (g.type == TargetType::path) {
-    if (g.times.empty() || g.points.empty())
-      error(n.loc, path, "a path target needs 'times' and 'points'");
-    else if (g.times.size() != g.points.size() && (!times || !points || (g.times.size() == times->items.size() && g.points.size() == points->items.size())))
-      error((points ? points : &n)->loc, join(path, "points"),
-            "expected one point per time: " + items(g.times.size()) + " in times, " + items(g.points.size()) + " in points");
-  }
+  report(root, problems);
 }
 
 void Reader::metrics(const SNode& n, MetricsConfig& m) {

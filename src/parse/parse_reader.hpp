@@ -134,10 +134,15 @@ class Reader {
   // past the last from the last one, none from the list's defaults); then each key's
   // `at_least`.
   void param_map(const SNode& n, const std::string& path, std::span<const ParamSpec> params, ParamValues& v,
-                 std::vector<ParamValues>* records);
-  // One key's value: false (with an error) when it is not valid.
+                 std::vector<ParamValues>* records, std::vector<std::vector<double>>* lists = nullptr);
+  // One key's value (a list's items into `lists`, at the key's list_index): false
+  // (with an error) when it is not valid.
   bool param_value(const SNode& n, const std::string& path, std::span<const ParamSpec> params, std::size_t i,
-                   ParamValues& v, std::vector<ParamValues>* records);
+                   ParamValues& v, std::vector<ParamValues>* records, std::vector<std::vector<double>>* lists = nullptr);
+  // What each target in the scene checks (target::Kind::check), with kind_checks.
+  void target_checks(const SNode& root, const Scene& s);
+  // each problem at the first of its paths the scene writes
+  void report(const SNode& root, const std::vector<KeyProblem>& problems);
 
   void campaign(const SNode& n, Scene& s);
 

@@ -327,6 +327,11 @@ OrificeType Reader::orifice_type(const std::string& name) {
 void Reader::kind_checks(const SNode& root, const Scene& s) {
   std::vector<KeyProblem> problems;
   orifice::kind_of(s.orifice.type).check(s, problems);
+  report(root, problems);
+  target_checks(root, s);
+}
+
+void Reader::report(const SNode& root, const std::vector<KeyProblem>& problems) {
   for (const KeyProblem& p : problems) {
     const SNode* at = nullptr;
     std::string path = p.paths.empty() ? "" : p.paths.back();
@@ -335,7 +340,7 @@ void Reader::kind_checks(const SNode& root, const Scene& s) {
         path = q;
         break;
       }
-    error(at ? at->loc : root.loc, path, p.message);
+    error(at ? at->loc : root.loc, p.report_as.empty() ? path : p.report_as, p.message);
   }
 }
 

@@ -303,7 +303,8 @@ const SNode* Reader::require(const SNode& map, const std::string& path, const ch
 }
 
 bool Reader::param_value(const SNode& n, const std::string& path, std::span<const ParamSpec> params,
-                         std::size_t i, ParamValues& v, std::vector<ParamValues>* records) {
+                         std::size_t i, ParamValues& v, std::vector<ParamValues>* records,
+                         std::vector<std::vector<double>>* lists) {
   const ParamSpec& p = params[i];
   const auto slot = static_cast<std::size_t>(param_slot(params, i));
   const Range range{p.lo, p.hi, p.lo_open, false};
@@ -331,6 +332,48 @@ bool Reader::param_value(const SNode& n, const std::string& path, std::span<cons
           for (int c = 0; c < 3; ++c) v.v[slot + static_cast<std::size_t>(3 * r + c)] = m(r, c);
       return ok;
     }
+    case ParamType::choice: {
+      const int k = choice(n, path, p.choice_list());
+      if (k >= 0) v.v[slot] = k;
+      return k >= 0;
+    }
+    case ParamType::number_list:
+    case ParamType::vec3_list: {
+      const bool points = p.type == ParamType::vec3_list;
+      if (!n.is_sequence() || n.items.empty() || n.items.size() > p.max_items) {
+        error(n.loc, path, "expected a list of 1 to " + std::to_string(p.max_items) + " " +
+                               (points ? "points [x, y, z]" : std::string(p.key)) + " (" + p.unit + "), got " +
+                               describe(n));
+        return false;
+      }
+      std::vector<double> items;
+      bool ok = true;
+      for (std::size_t k = 0; k < n.items.size(); ++k) {
+        if (points) {
+          Vec3 x;
+          if (vec3(n.items[k], join(path, k), range, x)) items.insert(items.end(), {x.x(), x.y(), x.z()});
+          else ok = false;
+          continue;
+        }
+        double x = 0;
+        if (!number(n.items[k], join(path, k), range, x)) {
+          ok = false;
+          continue;
+        }
+        if (p.increasing && !items.empty() && !(x > items.back())) {
+          error(n.items[k].loc, join(path, k), std::string(p.key) + " must increase (got " + n.items[k].text +
+                                                   " after " + fmt(items.back()) + ")");
+          ok = false;
+        }
+        items.push_back(x);
+      }
+      const int at = list_index(params, p.key);
+      if (lists && at >= 0) {
+        if (lists->size() <= static_cast<std::size_t>(at)) lists->resize(empty_lists(params).size());
+        (*lists)[static_cast<std::size_t>(at)] = items;
+      }
+      return ok;
+    }
     case ParamType::records: {
       if (!n.is_sequence() || n.items.empty()) {
         error(n.loc, path, "expected a non-empty list of maps, got " + describe(n));
@@ -353,7 +396,7 @@ bool Reader::param_value(const SNode& n, const std::string& path, std::span<cons
 }
 
 void Reader::param_map(const SNode& n, const std::string& path, std::span<const ParamSpec> params, ParamValues& v,
-                       std::vector<ParamValues>* records) {
+                       std::vector<ParamValues>* records, std::vector<std::vector<double>>* lists) {
   std::vector<const char*> keys;
   for (const ParamSpec& p : params) keys.push_back(p.key);
   if (!open_map(n, path, keys)) return;
@@ -362,7 +405,8 @@ void Reader::param_map(const SNode& n, const std::string& path, std::span<const 
   for (const SEntry& en : n.entries) {
     const int i = param_index(params, en.key);
     if (i < 0) continue;  // reported by open_map
-    ok[static_cast<std::size_t>(i)] = param_value(en.value, join(path, en.key), params, static_cast<std::size_t>(i), v, records);
+    ok[static_cast<std::size_t>(i)] =
+        param_value(en.value, join(path, en.key), params, static_cast<std::size_t>(i), v, records, lists);
   }
   // a key that may not be below another: written alone, the other raises it
   for (std::size_t i = 0; i < params.size(); ++i) {

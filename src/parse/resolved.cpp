@@ -14,6 +14,7 @@
 
 #include "control/estimator.hpp"
 #include "orifice/orifice.hpp"
+#include "target/target.hpp"
 
 namespace keyhole {
 namespace {
@@ -76,16 +77,38 @@ std::string value_text(std::span<const ParamSpec> params, std::size_t i, const P
     case ParamType::number: return f(v.v[s]);
     case ParamType::integer: return std::to_string(static_cast<long long>(v.v[s]));
     case ParamType::vec3: return vec(Vec3(v.v[s], v.v[s + 1], v.v[s + 2]), f);
-    case ParamType::records: return "";
+    case ParamType::choice: return params[i].choices[static_cast<std::size_t>(v.v[s])];
+    case ParamType::records:
+    case ParamType::number_list:
+    case ParamType::vec3_list: return "";
     default: return mat(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&v.v[s]), f);
   }
 }
 
 // a kind's keys in its list's order; its list of maps as block items
+// a kind's list as the resolved scene writes it: [1, 2], [[0, 0, 0], [1, 0, 0]]
+std::string list_text(const ParamSpec& p, const std::vector<double>& items, std::string (*f)(double) = num) {
+  std::string t = "[";
+  const std::size_t step = p.type == ParamType::vec3_list ? 3 : 1;
+  for (std::size_t k = 0; k + step <= items.size(); k += step) {
+    t += k ? ", " : "";
+    t += step == 3 ? vec(Vec3(items[k], items[k + 1], items[k + 2]), f) : f(items[k]);
+  }
+  return t + "]";
+}
+
 void kind_keys(Out& o, int d, std::span<const ParamSpec> params, const ParamValues& v,
-               const std::vector<ParamValues>& records) {
+               const std::vector<ParamValues>& records, const std::vector<std::vector<double>>* lists = nullptr) {
   for (std::size_t i = 0; i < params.size(); ++i) {
     const ParamSpec& p = params[i];
+    if (p.type == ParamType::number_list || p.type == ParamType::vec3_list) {
+      const int at = list_index(params, p.key);
+      static const std::vector<double> none;
+      const std::vector<double>& items =
+          lists && at >= 0 && static_cast<std::size_t>(at) < lists->size() ? (*lists)[static_cast<std::size_t>(at)] : none;
+      o.key(d, p.key, list_text(p, items));
+      continue;
+    }
     if (p.type != ParamType::records) {
       o.key(d, p.key, value_text(params, i, v));
       continue;
@@ -126,26 +149,10 @@ void controller(Out& o, int d, const ControllerConfig& c) {
 }
 
 // each key the parser reads for this type (it refuses the others)
-void target(Out& o, int d, const TargetConfig& g) {
+void target_keys(Out& o, int d, const TargetConfig& g) {
   o.key(d, "type", to_string(g.type));
   o.key(d, "feed_forward", g.feed_forward ? "true" : "false");
-  if (g.type == TargetType::path) {
-    std::string t = "[", p = "[";
-    for (std::size_t i = 0; i < g.times.size(); ++i) t += (i ? ", " : "") + num(g.times[i]);
-    for (std::size_t i = 0; i < g.points.size(); ++i) p += (i ? ", " : "") + vec(g.points[i]);
-    o.key(d, "times", t + "]");
-    o.key(d, "points", p + "]");
-    o.key(d, "interpolation", g.cubic ? "cubic" : "linear");
-  }
-  if (g.type == TargetType::sine) {
-    o.key(d, "amplitude", vec(g.amplitude));
-    o.key(d, "frequency_hz", num(g.frequency_hz));
-    o.key(d, "phase_rad", num(g.phase_rad));
-  }
-  if (g.type == TargetType::tissue) {
-    o.key(d, "point", vec(g.point));
-    o.key(d, "nodes", std::to_string(g.nodes));
-  }
+  kind_keys(o, d, target::kind_of(g.type).params(), target::values_of(g), {}, &g.lists);
 }
 
 bool moving(const TargetConfig& g) { return g.type != TargetType::static_target || g.feed_forward; }
@@ -270,7 +277,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   }
   if (moving(s.target)) {
     o.key(0, "target");
-    target(o, 1, s.target);
+    target_keys(o, 1, s.target);
   }
 
   o.key(0, "output");
@@ -354,7 +361,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
     controller(o, 3, t.controller);
     if (moving(t.target) || moving(s.target)) {
       o.key(2, "target");
-      target(o, 3, t.target);
+      target_keys(o, 3, t.target);
     }
   }
   return o.text();
@@ -424,9 +431,15 @@ std::vector<std::string> estimator_reference_rows() {
 
 namespace {
 std::string range_text(const ParamSpec& p) {
-  const std::string r = std::string(p.lo_open ? "(" : "[") + bound(p.lo) + ", " + bound(p.hi) + "]";
+  const std::string r = std::isinf(p.hi) ? std::string(p.lo_open ? "> " : ">= ") + bound(p.lo)
+                                         : std::string(p.lo_open ? "(" : "[") + bound(p.lo) + ", " + bound(p.hi) + "]";
   std::string t;
   switch (p.type) {
+    case ParamType::choice: break;
+    case ParamType::number_list:
+      t = "1 to " + std::to_string(p.max_items) + ", each " + r + (p.increasing ? ", increasing" : "");
+      break;
+    case ParamType::vec3_list: t = "1 to " + std::to_string(p.max_items) + ", each coordinate " + r; break;
     case ParamType::number:
     case ParamType::integer: t = r; break;
     case ParamType::vec3: t = "each " + r; break;
@@ -440,8 +453,14 @@ std::string range_text(const ParamSpec& p) {
   if (p.note) add(p.note);
   return t;
 }
-const char* type_text(ParamType t) {
-  switch (t) {
+std::string type_text(const ParamSpec& p) {
+  if (p.type == ParamType::choice) {
+    std::vector<std::string> n(p.choices, p.choices + p.choice_count);
+    return code_list(n, " or ");
+  }
+  switch (p.type) {
+    case ParamType::number_list: return "list of numbers";
+    case ParamType::vec3_list: return "list of 3-number lists";
     case ParamType::number: return "number";
     case ParamType::integer: return "integer";
     case ParamType::vec3: return "3 numbers";
@@ -528,13 +547,49 @@ std::vector<std::string> orifice_reference_rows() {
       }
       std::string range = range_text(p);
       if (!*kind.block()) range += (range.empty() ? "" : "; ") + only;
-      rows.push_back("| `" + base + p.key + "` | " + type_text(p.type) + " | " + p.unit + " | " + range + " | " +
+      rows.push_back("| `" + base + p.key + "` | " + type_text(p) + " | " + p.unit + " | " + range + " | " +
                      per_type(dflt) + " | " + p.doc + " |");
       for (const ParamSpec& f : p.field_list())
-        rows.push_back("| `" + base + p.key + "[]." + f.key + "` | " + type_text(f.type) + " | " + f.unit + " | " +
+        rows.push_back("| `" + base + p.key + "[]." + f.key + "` | " + type_text(f) + " | " + f.unit + " | " +
                        range_text(f) + " | that map's | " + f.doc + " |");
     }
   }
+  return rows;
+}
+
+std::vector<std::string> target_reference_rows() {
+  std::vector<std::string> names, what;
+  for (std::size_t t = 0; t < std::size(kTargetNames); ++t) {
+    names.emplace_back(kTargetNames[t]);
+    what.push_back("`" + names.back() + "`: " + target::kind_of(static_cast<TargetType>(t)).summary());
+  }
+  std::string all;
+  for (std::size_t i = 0; i < what.size(); ++i) all += (i ? "; " : "") + what[i];
+  std::vector<std::string> rows;
+  rows.push_back("| `target.type` | " + code_list(names, " or ") + " | – | – | `" + to_string(TargetConfig{}.type) +
+                 "` | " + all + " |");
+  std::vector<std::string> done;
+  for (std::size_t t = 0; t < std::size(kTargetNames); ++t) {
+    const std::span<const ParamSpec> params = target::kind_of(static_cast<TargetType>(t)).params();
+    const ParamValues dv = param_defaults(params);
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      const ParamSpec& p = params[i];
+      if (std::find(done.begin(), done.end(), p.key) != done.end()) continue;
+      done.emplace_back(p.key);
+      std::vector<std::string> readers;
+      for (std::size_t u = 0; u < std::size(kTargetNames); ++u)
+        if (param_index(target::kind_of(static_cast<TargetType>(u)).params(), p.key) >= 0)
+          readers.emplace_back(kTargetNames[u]);
+      const std::string only = code_list(readers, ", ") + " only";
+      const std::string range = range_text(p);
+      const std::string dflt = p.required ? "required for " + code_list(readers, ", ")
+                                          : "`" + value_text(params, i, dv, doc_num) + "`";
+      rows.push_back("| `target." + std::string(p.key) + "` | " + type_text(p) + " | " + p.unit + " | " +
+                     (range.empty() ? only : range + "; " + only) + " | " + dflt + " | " + p.doc + " |");
+    }
+  }
+  rows.push_back("| `target.feed_forward` | true or false | – | – | `false` | the tip law adds the target's velocity, "
+                 "brought to W through Ĵ, times `kd` |");
   return rows;
 }
 

@@ -129,13 +129,8 @@ bool logs_measurements(const Scene& s) {
 }
 
 const char* to_string(TargetType t) {
-  switch (t) {
-    case TargetType::static_target: return "static";
-    case TargetType::path: return "path";
-    case TargetType::sine: return "sine";
-    case TargetType::tissue: return "tissue";
-  }
-  return "?";
+  const auto i = static_cast<std::size_t>(t);
+  return i < std::size(kTargetNames) ? kTargetNames[i] : "?";
 }
 
 const char* to_string(Mode m) {

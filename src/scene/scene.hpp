@@ -90,6 +90,18 @@ inline constexpr const char* kControllerNames[] = {
 #undef KEYHOLE_LAW
 };
 enum class Increment { consecutive, accumulated };
+// one id per line of scene/targets.def (the table of target motions)
+enum class TargetType {
+#define KEYHOLE_TARGET(id, name, kind) id,
+#include "scene/targets.def"
+#undef KEYHOLE_TARGET
+};
+// every target.type, in the table's order
+inline constexpr const char* kTargetNames[] = {
+#define KEYHOLE_TARGET(id, name, kind) name,
+#include "scene/targets.def"
+#undef KEYHOLE_TARGET
+};
 // How the adaptive law estimates J (see docs/estimators-sensors-targets.md): one id
 // per line of control/estimators.def (the table of estimators)
 enum class EstimatorType {
@@ -209,25 +221,15 @@ struct CampaignSlot {
   int index = 0;
 };
 
-// The target's motion about T0 + delta_T (m, robot frame): static (today's target),
-// a path through waypoints (offsets at times, held before the first and after the
-// last), a sine A sin(2 pi f t + phase) per axis, or a material point of the spring
-// network (tissue): it moves by the displacement of `point` in the tissue since t = 0.
-enum class TargetType { static_target, path, sine, tissue };
+// The target's motion about T0 + delta_T (m, robot frame): its type (a line of
+// scene/targets.def: static, a path through waypoints, a sine per axis, a material
+// point of the tissue) and its kind's keys (target/<kind>.cpp lists them), their
+// numbers in the list's slots and their lists (a path's times and points).
 const char* to_string(TargetType t);
 struct TargetConfig {
   TargetType type = TargetType::static_target;
-  std::vector<double> times;   // s, ascending (path)
-  std::vector<Vec3> points;    // m, offsets at those times (path)
-  bool cubic = false;          // path: Catmull-Rom through the points, else linear
-  Vec3 amplitude = Vec3::Zero();  // m (sine)
-  double frequency_hz = 0.0;      // Hz (sine)
-  double phase_rad = 0.0;         // rad (sine)
-  // tissue: the material point, relative to T0 + delta_T (m, robot frame), whose
-  // displacement the target follows, and how many network nodes nearest to it carry it
-  // (inverse-distance weights of their displacements)
-  Vec3 point = Vec3::Zero();
-  int nodes = 4;
+  ParamValues values;                      // written for another list (or none): the kind's defaults
+  std::vector<std::vector<double>> lists;  // per list key, in the kind's order (a point list: 3 numbers a point)
   // the tip law adds the target's velocity brought to W through J_hat, times kd, to
   // the PI's force: the damping then acts on the error of W's velocity, not on W's
   bool feed_forward = false;

@@ -34,7 +34,7 @@ bool sense(const WorldModel& m, TrialData& d) {
     const Vec3 before = g.truth;
     g.truth = g.center + target_offset(m, d);
     // a tissue target's velocity from its last step (the network has no velocities)
-    g.velocity = d.cfg.target.type == TargetType::tissue ? Vec3((g.truth - before) / d.clock.dt)
+    g.velocity = target::kind_of(d.cfg.target.type).follows_tissue() ? Vec3((g.truth - before) / d.clock.dt)
                                                          : g.motion.velocity(d.time());
   }
   const auto& rb = m.scene.robot;
@@ -140,7 +140,7 @@ void target(const WorldModel& m, TrialData& d) {
 }
 
 Vec3 target_offset(const WorldModel& m, const TrialData& d) {
-  if (d.cfg.target.type == TargetType::tissue)
+  if (target::kind_of(d.cfg.target.type).follows_tissue())
     return d.target.tissue_point.displacement(orifice::nodes(m.orifice, d.tissue.state));
   return d.target.motion.offset(d.time());
 }

@@ -1,5 +1,5 @@
-// A target that moves (about T0 + delta_T), and the tracking metrics of a trial that
-// follows it.
+// The tracking metrics of a trial that follows a moving target (target/target.hpp
+// moves it).
 #pragma once
 
 #include <array>
@@ -10,39 +10,6 @@
 #include "scene/scene.hpp"
 
 namespace keyhole::sim {
-
-class TargetMotion {
- public:
-  TargetMotion() = default;
-  explicit TargetMotion(const TargetConfig& c) : c_(c) {}
-  bool moves() const { return c_.type != TargetType::static_target; }
-  Vec3 offset(double t) const;    // m, from T0 + delta_T
-  Vec3 velocity(double t) const;  // m/s
-
- private:
-  TargetConfig c_;
-};
-
-// A material point of the spring network (a tissue target): tied to the `nodes`
-// network nodes nearest to it, it moves by the inverse-distance weighted mean of their
-// displacements since it was tied. Fixed-size: reading it allocates nothing.
-class TissuePoint {
- public:
-  static constexpr int kMaxNodes = 16;
-  TissuePoint() = default;
-  // ties the point p (m) to the k nodes nearest to it at the positions x (m)
-  TissuePoint(std::span<const Vec3> x, const Vec3& p, int k);
-  Vec3 displacement(std::span<const Vec3> x) const;  // m, since tied
-  int count() const { return n_; }
-  int node(int i) const { return index_[static_cast<std::size_t>(i)]; }
-  double weight(int i) const { return weight_[static_cast<std::size_t>(i)]; }
-
- private:
-  int n_ = 0;
-  std::array<int, kMaxNodes> index_{};
-  std::array<double, kMaxNodes> weight_{};
-  std::array<Vec3, kMaxNodes> x0_{};
-};
 
 struct TrackingResult {
   // s: the window starts at the first time the error is within metrics.tolerance

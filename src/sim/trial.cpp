@@ -247,12 +247,12 @@ void Trial::start_clock() {
   d_.result.measured = logs_measurements(sc);
   TargetData& g = d_.target;
   SensedData& s = d_.sensed;
-  g.motion = TargetMotion(cfg.target);
+  g.motion = target::TargetMotion(cfg.target);
   g.center = d_.control.state.T_d;
   g.tracked = cfg.mode == Mode::adjust && (g.motion.moves() || sc.sensors.target.enabled);
   // a tissue target is tied to the network as it lies at t = 0
-  if (cfg.target.type == TargetType::tissue)
-    g.tissue_point = TissuePoint(orifice::nodes(m.orifice, d_.tissue.state), g.center + cfg.target.point, cfg.target.nodes);
+  const target::Kind& motion = target::kind_of(cfg.target.type);
+  if (motion.follows_tissue()) g.tissue_point = motion.tie(cfg.target, orifice::nodes(m.orifice, d_.tissue.state), g.center);
   g.truth = g.center + stage::target_offset(m, d_);
   g.velocity = g.motion.velocity(0.0);
   if (g.tracked) {

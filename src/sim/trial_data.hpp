@@ -15,6 +15,7 @@
 #include "sim/result.hpp"
 #include "sim/sensor.hpp"
 #include "sim/target.hpp"
+#include "target/target.hpp"
 
 namespace keyhole::sim {
 
@@ -63,13 +64,13 @@ struct SensedData {
 
 // The target: where it truly is, and how it moves.
 struct TargetData {
-  TargetMotion motion;
+  target::TargetMotion motion;
   bool tracked = false;                 // the target moves or is measured
   Vec3 center = Vec3::Zero();           // m, T0 + delta_T
   Vec3 truth = Vec3::Zero();            // m, at the current instant
   Vec3 held = Vec3::Zero();             // m, the last measured target (for its velocity)
   Vec3 velocity = Vec3::Zero();         // m/s, the true target's
-  TissuePoint tissue_point;             // a tissue target's tie to the network
+  target::TissuePoint tissue_point;             // a tissue target's tie to the network
 };
 
 // The law, its state and this step's command.

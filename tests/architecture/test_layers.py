@@ -21,6 +21,7 @@ LAYERS = [
     ["core"],
     ["render", "scene"],
     ["robot", "control", "orifice"],
+    ["target"],
     ["sim", "parse"],
     ["plot"],
     ["io"],

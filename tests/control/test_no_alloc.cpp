@@ -16,6 +16,7 @@
 #include "sim/sensor.hpp"
 #include "sim/target.hpp"
 #include "orifice/network.hpp"
+#include "target/target.hpp"
 
 namespace {
 
@@ -280,10 +281,10 @@ TEST(NoAlloc, SensorReadAndTargetMotion) {
   sensor.start(0, kT0);
   TargetConfig g;
   g.type = TargetType::path;
-  g.cubic = true;
-  g.times = {0.0, 0.1, 0.3};
-  g.points = {Vec3::Zero(), Vec3(1e-3, 0, 0), Vec3(1e-3, 1e-3, 0)};
-  const sim::TargetMotion target(g);
+  target::set(g, "interpolation", 1.0);
+  target::set_list(g, "times", {0.0, 0.1, 0.3});
+  target::set_points(g, "points", {Vec3::Zero(), Vec3(1e-3, 0, 0), Vec3(1e-3, 1e-3, 0)});
+  const target::TargetMotion target(g);
   long n = 0;
   {
     CountAllocations count;

@@ -16,6 +16,7 @@
 #include "scene/scene.hpp"
 #include "parse/tree.hpp"
 #include "orifice/orifice.hpp"
+#include "target/target.hpp"
 
 namespace keyhole {
 namespace {
@@ -1282,11 +1283,11 @@ trials:
     target: {type: path, times: [0, 1], points: [[0, 0, 0], [0.001, 0, 0]], interpolation: cubic}
 )", "s.yaml");
   EXPECT_EQ(s.trials[0].target.type, TargetType::sine);
-  EXPECT_DOUBLE_EQ(s.trials[0].target.frequency_hz, 0.25);
+  EXPECT_DOUBLE_EQ(target::number(s.trials[0].target, "frequency_hz"), 0.25);
   EXPECT_TRUE(s.trials[0].target.feed_forward);
   EXPECT_EQ(s.trials[1].target.type, TargetType::path);
-  EXPECT_TRUE(s.trials[1].target.cubic);
-  EXPECT_EQ(s.trials[1].target.points.size(), 2u);
+  EXPECT_TRUE((target::number(s.trials[1].target, "interpolation") == 1));
+  EXPECT_EQ(target::points(s.trials[1].target, "points").size(), 2u);
 }
 
 TEST(SceneTarget, BadValuesAreLocated) {

@@ -21,6 +21,7 @@
 
 #include "io/scene_file.hpp"
 #include "parse/parse.hpp"
+#include "target/target.hpp"
 #include "scene/scene.hpp"
 #include "parse/tree.hpp"
 
@@ -340,22 +341,33 @@ TEST(SceneReference, EstimatorRowsAreTheKindsTables) {
     EXPECT_NE(std::find(rows.begin(), rows.end(), l), rows.end()) << "a row no estimator kind makes:\n" << l;
 }
 
+// the page's rows under `prefix`, which must be `rows` (the kinds' tables), in order
+void expect_rows(const std::string& prefix, const std::vector<std::string>& rows) {
+  std::vector<std::string> page;
+  std::istringstream in(read(kDoc));
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("| `" + prefix, 0) == 0) page.push_back(line);
+  std::string all;
+  for (const std::string& r : rows) all += r + "\n";
+  EXPECT_EQ(page, rows) << "docs/scene-reference.md's " << prefix << "* rows are not the kinds' tables; they are:\n"
+                        << all;
+}
+
 TEST(SceneReference, OrificeRowsAreTheKindsTables) {
   // the orifice's rows (its type, point, axis, and each kind's keys) are generated from
   // the kinds' tables (orifice/<kind>.cpp): the page holds each, in that order, and no
   // other orifice.* row
   const std::vector<std::string> rows = orifice_reference_rows();
   ASSERT_GE(rows.size(), 30u);
-  std::vector<std::string> page;
-  std::istringstream in(read(kDoc));
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("| `orifice.", 0) == 0) page.push_back(line);
-  EXPECT_EQ(page, rows) << "docs/scene-reference.md's orifice rows are not the kinds' tables; they are:\n"
-                        << [&] {
-                             std::string all;
-                             for (const std::string& r : rows) all += r + "\n";
-                             return all;
-                           }();
+  expect_rows("orifice.", rows);
+}
+
+TEST(SceneReference, TargetRowsAreTheKindsTables) {
+  // the target's rows (its type, each kind's keys once, feed_forward), from
+  // target/<kind>.cpp
+  const std::vector<std::string> rows = target_reference_rows();
+  ASSERT_GE(rows.size(), 10u);
+  expect_rows("target.", rows);
 }
 
 TEST(SceneReference, ResolvedSceneReadsBackToTheSameScene) {
@@ -378,9 +390,9 @@ TEST(SceneReference, ResolvedSceneReadsBackToTheSameScene) {
       EXPECT_EQ(u.name, t.name);
       EXPECT_EQ(u.controller.estimator.type, t.controller.estimator.type);
       EXPECT_EQ(u.target.type, t.target.type);
-      EXPECT_EQ(u.target.amplitude, t.target.amplitude);
+      EXPECT_EQ(target::values_of(u.target).v, target::values_of(t.target).v);
       EXPECT_EQ(u.target.feed_forward, t.target.feed_forward);
-      EXPECT_EQ(u.target.times, t.target.times);
+      EXPECT_EQ(u.target.lists, t.target.lists);
     }
     EXPECT_EQ(back.sensors.tip.enabled, s.sensors.tip.enabled);
     EXPECT_EQ(back.sensors.target.rate_hz, s.sensors.target.rate_hz);

@@ -13,6 +13,7 @@
 #include "sim/trial.hpp"
 #include "loop_theory.hpp"
 #include "orifice/orifice.hpp"
+#include "target/target.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -35,8 +36,8 @@ Scene image_scene(EstimatorType est, double duration) {
 TargetConfig path(std::vector<double> times, std::vector<Vec3> points) {
   TargetConfig g;
   g.type = TargetType::path;
-  g.times = std::move(times);
-  g.points = std::move(points);
+  target::set_list(g, "times", std::move(times));
+  target::set_points(g, "points", std::move(points));
   return g;
 }
 

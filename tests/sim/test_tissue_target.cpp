@@ -9,6 +9,7 @@
 #include "io/scene_file.hpp"
 #include "sim/target.hpp"
 #include "sim/trial.hpp"
+#include "target/target.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -27,7 +28,7 @@ trials:
 )", "tissue_target.yaml");
   s.duration = duration;
   s.trials[0].delta_T = Vec3(0, 0, push);
-  s.trials[0].target.point = Vec3(0, -0.01, depth) - s.trials[0].delta_T;  // the point stays where it is
+  target::set(s.trials[0].target, "point", Vec3(Vec3(0, -0.01, depth) - s.trials[0].delta_T));  // the point stays where it is
   return s;
 }
 
@@ -52,7 +53,7 @@ Moved run(const Scene& s) {
 
 TEST(TissueTarget, TiedToItsNearestNodesByInverseDistance) {
   const std::vector<Vec3> x{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 2, 0), Vec3(5, 5, 5)};
-  const sim::TissuePoint p(x, Vec3(0.5, 0, 0), 2);
+  const target::TissuePoint p(x, Vec3(0.5, 0, 0), 2);
   ASSERT_EQ(p.count(), 2);
   EXPECT_DOUBLE_EQ(p.weight(0), 0.5);
   // moving the two nearest nodes by u moves the point by u; the others do nothing
@@ -62,7 +63,7 @@ TEST(TissueTarget, TiedToItsNearestNodesByInverseDistance) {
   y[3] += Vec3(9, 9, 9);
   EXPECT_NEAR((p.displacement(y) - Vec3(0, 0, 1)).norm(), 0.0, 1e-15);
   // on a node it follows that node alone
-  const sim::TissuePoint q(x, x[2], 3);
+  const target::TissuePoint q(x, x[2], 3);
   y[2] += Vec3(0.1, 0, 0);
   EXPECT_NEAR((q.displacement(y) - Vec3(0.1, 0, 0)).norm(), 0.0, 1e-15);
 }

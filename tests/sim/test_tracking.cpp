@@ -16,6 +16,7 @@
 #include "sim/trial.hpp"
 #include "loop_theory.hpp"
 #include "orifice/orifice.hpp"
+#include "target/target.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -41,8 +42,8 @@ Vec3 ramp_lag(const sim::WorldModel& m, const Mat3& C) {
 TargetConfig ramp() {
   TargetConfig g;
   g.type = TargetType::path;
-  g.times = {0.0, 100.0};
-  g.points = {Vec3::Zero(), Vec3(100.0 * kV, 0, 0)};
+  target::set_list(g, "times", {0.0, 100.0});
+  target::set_points(g, "points", {Vec3::Zero(), Vec3(100.0 * kV, 0, 0)});
   return g;
 }
 
@@ -122,11 +123,11 @@ TEST(Tracking, MeanLagOfASineIsTheLoopsPhaseDelay) {
   Scene s = loop_scene(0.0, 20.0);
   TargetConfig g;
   g.type = TargetType::sine;
-  g.amplitude = Vec3(2e-3, 1e-3, 0.0);
-  g.frequency_hz = 0.1;
+  target::set(g, "amplitude", Vec3(Vec3(2e-3, 1e-3, 0.0)));
+  target::set(g, "frequency_hz", 0.1);
   const LoopRun a = run(s, g);
   ASSERT_TRUE(a.r.tracking);
-  const double tau = a.c / kKp, w = 2.0 * std::numbers::pi * g.frequency_hz;
+  const double tau = a.c / kKp, w = 2.0 * std::numbers::pi * target::number(g, "frequency_hz");
   const double want = tau / (1.0 + w * w * tau * tau);
   std::printf("sine: mean lag %.4g s, predicted %.4g s; RMS %.4g mm, within tolerance %.3g\n",
               a.r.tracking->mean_lag.value_or(-1), want, 1e3 * a.r.tracking->rms_error,
@@ -134,7 +135,7 @@ TEST(Tracking, MeanLagOfASineIsTheLoopsPhaseDelay) {
   ASSERT_TRUE(a.r.tracking->mean_lag);
   EXPECT_NEAR(*a.r.tracking->mean_lag, want, 0.1 * want);
   // the error's amplitude: |X| w tau / sqrt(1 + (w tau)^2), RMS over a sine = amp / sqrt 2
-  const double rms = g.amplitude.norm() * w * tau / std::sqrt(1.0 + w * w * tau * tau) / std::sqrt(2.0);
+  const double rms = target::vec3(g, "amplitude").norm() * w * tau / std::sqrt(1.0 + w * w * tau * tau) / std::sqrt(2.0);
   EXPECT_NEAR(a.r.tracking->rms_error, rms, 0.15 * rms);
 }
 
@@ -164,17 +165,17 @@ TEST(Tracking, TheTargetsImageIsSampledDelayedAndNoisy) {
 TEST(TargetMotion, PathsInterpolateAndHold) {
   TargetConfig g;
   g.type = TargetType::path;
-  g.times = {1.0, 2.0, 4.0};
-  g.points = {Vec3(0, 0, 0), Vec3(1e-3, 0, 0), Vec3(1e-3, 2e-3, 0)};
-  const sim::TargetMotion lin(g);
+  target::set_list(g, "times", {1.0, 2.0, 4.0});
+  target::set_points(g, "points", {Vec3(0, 0, 0), Vec3(1e-3, 0, 0), Vec3(1e-3, 2e-3, 0)});
+  const target::TargetMotion lin(g);
   EXPECT_EQ(lin.offset(0.5), Vec3::Zero());
   EXPECT_TRUE(lin.offset(1.5).isApprox(Vec3(0.5e-3, 0, 0)));
   EXPECT_TRUE(lin.velocity(3.0).isApprox(Vec3(0, 1e-3, 0)));
-  EXPECT_EQ(lin.offset(9.0), g.points.back());
-  g.cubic = true;
-  const sim::TargetMotion cub(g);
+  EXPECT_EQ(lin.offset(9.0), target::points(g, "points").back());
+  target::set(g, "interpolation", 1.0);
+  const target::TargetMotion cub(g);
   // through every point, and its velocity the derivative of its position
-  for (std::size_t i = 0; i < 3; ++i) EXPECT_LT((cub.offset(g.times[i]) - g.points[i]).norm(), 1e-15);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_LT((cub.offset(target::list(g, "times")[i]) - target::points(g, "points")[i]).norm(), 1e-15);
   for (double t : {1.3, 2.5, 3.7}) {
     const Vec3 fd = (cub.offset(t + 1e-6) - cub.offset(t - 1e-6)) / 2e-6;
     EXPECT_LT((fd - cub.velocity(t)).norm(), 1e-8);
@@ -185,8 +186,8 @@ TEST(Tracking, CsvCarriesTheTrueTargetAndTheSummaryTheMetrics) {
   Scene s = loop_scene(0.0, 1.0);
   TargetConfig g;
   g.type = TargetType::sine;
-  g.amplitude = Vec3(1e-3, 0, 0);
-  g.frequency_hz = 0.5;
+  target::set(g, "amplitude", Vec3(Vec3(1e-3, 0, 0)));
+  target::set(g, "frequency_hz", 0.5);
   s.trials[0].target = g;
   const sim::TrialResult r = sim::run_trial(sim::build_model(s), s.trials[0]);
   ASSERT_TRUE(r.measured);

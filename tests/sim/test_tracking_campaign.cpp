@@ -26,6 +26,7 @@
 #include "sim/sensor.hpp"
 #include "sim/stats.hpp"
 #include "orifice/orifice.hpp"
+#include "target/target.hpp"
 
 namespace keyhole::testing {
 namespace {
@@ -262,8 +263,8 @@ TEST(TimeOutOfView, CountsTheTrueTargetOutsideTheBox) {
   const double a = 4e-3, h = 2e-3;
   TargetConfig g;
   g.type = TargetType::sine;
-  g.amplitude = Vec3(a, 0, 0);
-  g.frequency_hz = 0.5;
+  target::set(g, "amplitude", Vec3(Vec3(a, 0, 0)));
+  target::set(g, "frequency_hz", 0.5);
   s.trials[0].target = g;
   s.sensors.target.enabled = true;
   s.sensors.target.frame = SensorFrame::probe;
@@ -297,8 +298,8 @@ TEST(TrackingPlot, WrittenForMeasuredTrialsOnly) {
 
   TargetConfig g;
   g.type = TargetType::sine;
-  g.amplitude = Vec3(1e-3, 0, 0);
-  g.frequency_hz = 1.0;
+  target::set(g, "amplitude", Vec3(Vec3(1e-3, 0, 0)));
+  target::set(g, "frequency_hz", 1.0);
   s.trials[0].target = g;
   s.sensors.target.enabled = true;
   s.sensors.target.rate_hz = 20.0;

@@ -1,0 +1,47 @@
+// A target that is a material point of the tissue: tied at t = 0 to the nodes nearest
+// to it, it moves by their displacement (the trial reads it through the TissuePoint).
+#include <string>
+
+#include "orifice/orifice.hpp"
+#include "target/kinds.hpp"
+
+namespace keyhole::target::detail {
+
+namespace {
+
+constexpr ParamSpec kKeys[] = {
+    {"point", ParamType::vec3, "m", -0.1, 0.1, false, {0, 0, 0},
+     "the material point, relative to T0 + `delta_T`, robot frame"},
+    {"nodes", ParamType::integer, "–", 1, 16, false, {4},
+     "how many network nodes nearest the point carry it (inverse-distance weights of their displacements)"},
+};
+
+class TissueKind final : public Kind {
+ public:
+  std::span<const ParamSpec> params() const override { return kKeys; }
+  const char* summary() const override { return "a material point of the tissue, moving with it"; }
+  void check(const Scene& s, const TargetConfig&, const std::string& at, std::vector<KeyProblem>& out) const override {
+    if (orifice::kind_of(s.orifice.type).has_nodes()) return;
+    std::string with;
+    for (std::size_t t = 0; t < std::size(kOrificeNames); ++t)
+      if (orifice::kind_of(static_cast<OrificeType>(t)).has_nodes())
+        with += std::string(with.empty() ? "" : " or ") + kOrificeNames[t];
+    out.push_back({{at + ".type", at},
+                   std::string("a tissue target is a point of the spring network: orifice.type ") +
+                       to_string(s.orifice.type) + " has none (" + with + " have one)",
+                   at + ".type"});
+  }
+  bool follows_tissue() const override { return true; }
+  TissuePoint tie(const TargetConfig& g, std::span<const Vec3> nodes, const Vec3& center) const override {
+    return TissuePoint(nodes, center + vec3(g, "point"), static_cast<int>(number(g, "nodes")));
+  }
+};
+
+}  // namespace
+
+const Kind& tissue_kind() {
+  static const TissueKind kind;
+  return kind;
+}
+
+}  // namespace keyhole::target::detail
