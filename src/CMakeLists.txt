@@ -60,6 +60,7 @@ add_library(keyhole_physics STATIC
   sim/target.cpp
   sim/metrics.cpp
   sim/stats.cpp
+  sim/sweep_table.cpp
   sim/run.cpp
   sim/units.cpp
 )

@@ -63,7 +63,7 @@ void hold_integral(const ControllerParams& p, ControllerState& s, const Command&
 Command control_locked(const ControllerParams& p, ControllerState& s, const Vec3& W,
                        const Vec3& Wdot);
 
-// Adjust mode with the trial's law, from the table of control/laws.def: wrist (eq. 3
+// Adjust mode with the trial's law, from the table of scene/laws.def: wrist (eq. 3
 // with eq. 5), tip and adaptive (eq. 6; the adaptive estimate must have run first, see
 // estimate()). An external controller's law is outside: this returns no force.
 Command control_adjust(const ControllerParams& p, ControllerState& s, const Vec3& W,

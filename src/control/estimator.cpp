@@ -13,13 +13,13 @@ namespace keyhole::control {
 // each kind's row, a constant defined in its own file: the table below is constant
 // too (no initialisation at run time, no guard on the lookup of every update)
 #define KEYHOLE_ESTIMATOR(id, name) extern const EstimatorKind id##_estimator;
-#include "control/estimators.def"
+#include "scene/estimators.def"
 #undef KEYHOLE_ESTIMATOR
 
 namespace {
 const EstimatorKind* const kKinds[] = {
 #define KEYHOLE_ESTIMATOR(id, name) &id##_estimator,
-#include "control/estimators.def"
+#include "scene/estimators.def"
 #undef KEYHOLE_ESTIMATOR
 };
 }  // namespace

@@ -4,8 +4,8 @@ namespace keyhole::control {
 
 namespace {
 constexpr Law kLaws[] = {
-#define KEYHOLE_LAW(id, name, law, estimates) {ControllerType::id, name, law, estimates},
-#include "control/laws.def"
+#define KEYHOLE_LAW(id, name, law, estimates, caption, colour) {ControllerType::id, name, law, estimates, caption, colour},
+#include "scene/laws.def"
 #undef KEYHOLE_LAW
 };
 }  // namespace

@@ -1,4 +1,4 @@
-// The controllers' table (control/laws.def): each adjust-mode law as a plain function
+// The controllers' table (scene/laws.def): each adjust-mode law as a plain function
 // of the measured state, looked up by the scene's controller.type. No registry, no
 // static initialisers: the table is a constant array built from the .def lines.
 #pragma once
@@ -19,6 +19,8 @@ struct Law {
   const char* name;     // controller.type in a scene
   AdjustLaw adjust;     // nullptr: the command comes from outside (see Trial::set_command)
   bool estimates;       // runs the scene's estimator (controller.estimator) online
+  const char* caption;  // in the plots' keys
+  const char* colour;   // its line and dots in every plot, #rrggbb
 };
 
 std::span<const Law> laws();

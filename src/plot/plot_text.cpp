@@ -1,5 +1,7 @@
 #include "plot/plot_detail.hpp"
 
+#include "control/laws.hpp"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -83,26 +85,10 @@ std::optional<int> campaign_index(const Scene& scene, const sim::TrialResult& r)
   return r.campaign->index;
 }
 
-// one colour per controller, the same in every plot
-const char* controller_colour(ControllerType c) {
-  switch (c) {
-    case ControllerType::tip: return "#1f77b4";
-    case ControllerType::adaptive: return "#d62728";
-    case ControllerType::wrist: return "#2ca02c";
-    default: break;  // a law added to control/laws.def
-  }
-  return "#404040";
-}
+// one colour per controller, the same in every plot (the law's table)
+const char* controller_colour(ControllerType c) { return control::law(c).colour; }
 
-std::string controller_caption(ControllerType c) {
-  switch (c) {
-    case ControllerType::tip: return "tip (fixed J_hat)";
-    case ControllerType::adaptive: return "adaptive (Broyden)";
-    case ControllerType::wrist: return "wrist (W impedance)";
-    default: break;
-  }
-  return to_string(c);
-}
+std::string controller_caption(ControllerType c) { return control::law(c).caption; }
 
 // "14.2 s" with 3 significant digits
 std::string seconds(double s) {

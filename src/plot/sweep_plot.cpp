@@ -54,7 +54,7 @@ void write(const fs::path& p, const std::string& text) {
 
 }  // namespace
 
-PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const std::string& gnuplot,
+PlotReport write_sweep_plots(const fs::path& dir, const sim::SweepTable& t, const std::string& gnuplot,
                              const std::vector<std::string>& formats) {
   PlotReport report;
   const fs::path plots = dir / "plots";
@@ -77,14 +77,14 @@ PlotReport write_sweep_plots(const fs::path& dir, const io::SweepTable& t, const
     for (std::size_t g = 0; g < t.groups.size(); ++g) {
       dat += (g ? "\n\n" : "") + std::string("# ") + to_string(t.groups[g]) + "\n";
       for (const auto& [x, r] : xs) {
-        const auto y = io::sweep_metric(t, t.rows[r].groups[g]);
+        const auto y = sim::sweep_metric(t, t.rows[r].groups[g]);
         dat += num(x) + " " + (y ? num(*y) : std::string(kMissingValue)) + "\n";
       }
     }
     // the axes set, so that a plot with no value yet (every median censored) still draws
     bool any_y = false;
     for (std::size_t g = 0; g < t.groups.size(); ++g)
-      for (const auto& [x, r] : xs) any_y = any_y || io::sweep_metric(t, t.rows[r].groups[g]).has_value();
+      for (const auto& [x, r] : xs) any_y = any_y || sim::sweep_metric(t, t.rows[r].groups[g]).has_value();
     const double lo = xs.front().first, hi = xs.back().first;
     const double pad = hi > lo ? 0.05 * (hi - lo) : (lo != 0.0 ? 0.05 * std::abs(lo) : 1.0);
     std::string ranges = "set xrange [" + num(lo - pad) + ":" + num(hi + pad) + "]\n";

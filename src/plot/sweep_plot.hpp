@@ -7,13 +7,13 @@
 #include <string>
 #include <vector>
 
-#include "io/sweep.hpp"
+#include "sim/sweep_table.hpp"
 #include "plot/plot.hpp"
 
 namespace keyhole::plot {
 
 // Each plot in every format of `formats` (png, pdf, svg) from its one script.
-PlotReport write_sweep_plots(const std::filesystem::path& dir, const io::SweepTable& table,
+PlotReport write_sweep_plots(const std::filesystem::path& dir, const sim::SweepTable& table,
                              const std::string& gnuplot = "gnuplot",
                              const std::vector<std::string>& formats = {"png"});
 

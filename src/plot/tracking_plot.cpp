@@ -96,7 +96,7 @@ PlotScript trial_tracking_plot(const Scene& scene, const sim::TrialResult& r) {
   return f;
 }
 
-PlotReport write_sweep_tracking_plot(const fs::path& dir, const io::SweepTable& t, const std::string& gnuplot,
+PlotReport write_sweep_tracking_plot(const fs::path& dir, const sim::SweepTable& t, const std::string& gnuplot,
                                      const std::vector<std::string>& formats) {
   PlotReport report;
   std::vector<std::size_t> groups;

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "io/sweep.hpp"
+#include "sim/sweep_table.hpp"
 #include "plot/plot.hpp"
 
 namespace keyhole::plot {
@@ -27,7 +27,7 @@ PlotScript trial_tracking_plot(const Scene& scene, const sim::TrialResult& r);
 
 // plots/sweep_tracking.dat/.gp/.<format> when some group of the table has tracking
 // metrics (nothing otherwise), each format of `formats` from its one script.
-PlotReport write_sweep_tracking_plot(const std::filesystem::path& dir, const io::SweepTable& table,
+PlotReport write_sweep_tracking_plot(const std::filesystem::path& dir, const sim::SweepTable& table,
                                      const std::string& gnuplot = "gnuplot",
                                      const std::vector<std::string>& formats = {"png"});
 

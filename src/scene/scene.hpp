@@ -77,16 +77,16 @@ inline constexpr const char* kOrificeNames[] = {
 #include "scene/orifices.def"
 #undef KEYHOLE_ORIFICE
 };
-// one id per line of control/laws.def (the table of controllers)
+// one id per line of scene/laws.def (the table of controllers)
 enum class ControllerType {
-#define KEYHOLE_LAW(id, name, law, estimates) id,
-#include "control/laws.def"
+#define KEYHOLE_LAW(id, name, law, estimates, caption, colour) id,
+#include "scene/laws.def"
 #undef KEYHOLE_LAW
 };
 // every controller.type, in the table's order
 inline constexpr const char* kControllerNames[] = {
-#define KEYHOLE_LAW(id, name, law, estimates) name,
-#include "control/laws.def"
+#define KEYHOLE_LAW(id, name, law, estimates, caption, colour) name,
+#include "scene/laws.def"
 #undef KEYHOLE_LAW
 };
 enum class Increment { consecutive, accumulated };
@@ -103,16 +103,16 @@ inline constexpr const char* kTargetNames[] = {
 #undef KEYHOLE_TARGET
 };
 // How the adaptive law estimates J (see docs/estimators-sensors-targets.md): one id
-// per line of control/estimators.def (the table of estimators)
+// per line of scene/estimators.def (the table of estimators)
 enum class EstimatorType {
 #define KEYHOLE_ESTIMATOR(id, name) id,
-#include "control/estimators.def"
+#include "scene/estimators.def"
 #undef KEYHOLE_ESTIMATOR
 };
 // every controller.estimator.type, in the table's order
 inline constexpr const char* kEstimatorNames[] = {
 #define KEYHOLE_ESTIMATOR(id, name) name,
-#include "control/estimators.def"
+#include "scene/estimators.def"
 #undef KEYHOLE_ESTIMATOR
 };
 // Paper §II-B: free = gravity compensation only, locked = PI at W holding W0,

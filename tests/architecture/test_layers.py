@@ -33,8 +33,6 @@ rank = {f: i for i, layer in enumerate(LAYERS) for f in layer}
 
 # arrow -> the files that make it (relative to src/)
 KNOWN = {
-    ("scene", "control"): {"scene/scene.hpp"},
-    ("plot", "io"): {"plot/sweep_plot.hpp", "plot/tracking_plot.hpp"},
 }
 
 failures = []

@@ -22,7 +22,7 @@ for f in keyholeConfig.cmake keyholeConfigVersion.cmake keyholeTargets.cmake; do
   [[ -n $(find "$prefix" -name "$f") ]] || fail "no $f installed"
 done
 inc=$prefix/include/keyhole
-[[ -f $inc/sim/trial.hpp && -f $inc/control/laws.def ]] || fail "headers missing under $inc"
+[[ -f $inc/sim/trial.hpp && -f $inc/scene/laws.def ]] || fail "headers missing under $inc"
 [[ ! -e $inc/parse/parse.hpp && ! -e $inc/parse/tree.hpp && ! -e $inc/scene/parse.hpp ]] || fail "the parser's headers were installed"
 # an installed header may include only the physics' own headers, the standard
 # library, Eigen and Bullet
