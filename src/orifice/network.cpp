@@ -979,8 +979,11 @@ void network_check(const Scene& s, std::vector<KeyProblem>& out) {
   const Config n = config_of(s.orifice);
   for (std::size_t i = 0; i < n.sections.size(); ++i)
     if (!(n.sections[i].wall_radius < n.outer_radius))
-      out.push_back({{"orifice.network.sections." + std::to_string(i) + ".wall_radius", "orifice.network.outer_radius"},
-                     "must be < orifice.network.outer_radius = " + fmt(n.outer_radius)});
+    {
+      const std::string at = "orifice.network.sections." + std::to_string(i);
+      out.push_back({{at + ".wall_radius", at, "orifice.network.outer_radius"},
+                     "must be < orifice.network.outer_radius = " + fmt(n.outer_radius), at + ".wall_radius"});
+    }
   const ParamValues v = values_of(s.orifice);
   if (param_number(v, kKeys, "static_friction") <= 0.0) return;
   double total = 0.0;
