@@ -1,11 +1,13 @@
 #include "plot/scene_frame.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 
 #include "render/assets.hpp"
+#include "render/mesh.hpp"
 #include "render/snapshot.hpp"
 #include "render/video.hpp"
 #include "robot/kinematics.hpp"
@@ -126,6 +128,53 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
   return f;
 }
 
+namespace {
+using Triangle = std::array<Vec3, 3>;
+
+// The orifice's body in the robot frame: the triangles of the meshes the orifice
+// draws (the frame's meshes past the arm's six and the probe), posed and scaled.
+std::vector<Triangle> body_triangles(const Frame& frame) {
+  std::vector<Triangle> out;
+  for (std::size_t i = 7; i < frame.meshes.size(); ++i) {
+    const MeshInstance& mi = frame.meshes[i];
+    Mesh mesh;
+    try {
+      mesh = load_mesh(mi.mesh);
+    } catch (const std::exception&) {
+      continue;  // a mesh that does not load is not drawn either
+    }
+    const auto at = [&](std::uint32_t v) {
+      const Vec3 p(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
+      return Vec3(mi.pose * Vec3(mi.scale.cwiseProduct(p)));
+    };
+    for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+      out.push_back({at(mesh.indices[t]), at(mesh.indices[t + 1]), at(mesh.indices[t + 2])});
+  }
+  return out;
+}
+
+// Whether a triangle crosses the segment from the eye to p, short of p
+// (Moller-Trumbore on the segment's parameter in (0, 1)).
+bool blocked(const std::vector<Triangle>& tris, const Vec3& eye, const Vec3& p) {
+  const Vec3 d = p - eye;
+  for (const Triangle& t : tris) {
+    const Vec3 e1 = t[1] - t[0], e2 = t[2] - t[0];
+    const Vec3 h = d.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-18) continue;
+    const Vec3 s = eye - t[0];
+    const double u = s.dot(h) / det;
+    if (u < 0.0 || u > 1.0) continue;
+    const Vec3 q = s.cross(e1);
+    const double v = d.dot(q) / det;
+    if (v < 0.0 || u + v > 1.0) continue;
+    const double along = e2.dot(q) / det;
+    if (along > 1e-9 && along < 1.0 - 1e-9) return true;
+  }
+  return false;
+}
+}  // namespace
+
 Camera scene_camera(const Scene& scene, const Frame& frame) {
   if (scene.render.camera) {
     Camera cam;
@@ -139,7 +188,29 @@ Camera scene_camera(const Scene& scene, const Frame& frame) {
   Frame fit = frame;
   fit.meshes.clear();
   for (std::size_t i = 6; i < frame.meshes.size(); ++i) fit.meshes.push_back(frame.meshes[i]);
-  return default_camera(fit);
+  // from the fixed oblique view unless the orifice's body (the jaw, the pelvis) hides
+  // the target or the tip from it; then from the first direction around the scene
+  // that sees both (none does: the fixed view)
+  const Camera first = default_camera(fit);
+  const std::vector<Triangle> body = body_triangles(frame);
+  if (body.empty() || frame.markers.size() < 3) return first;
+  const Vec3& target = frame.markers[frame.markers.size() - 3].p;
+  const Vec3& tip = frame.markers.back().p;
+  const auto sees = [&](const Camera& c) { return !blocked(body, c.position, target) && !blocked(body, c.position, tip); };
+  if (sees(first)) return first;
+  const Vec3 d0 = default_view_direction();
+  for (double elevation : {0.0, 0.35, -0.35, 0.7})
+    for (int k : {1, -1, 2, -2, 3, -3, 4, 0}) {
+      if (k == 0 && elevation == 0.0) continue;  // the fixed view, tried
+      const double a = k * std::numbers::pi / 4.0;
+      Vec3 d = Eigen::AngleAxisd(a, Vec3::UnitZ()) * d0;
+      const double horizontal = std::hypot(d.x(), d.y());
+      const double lift = std::clamp(std::atan2(d.z(), horizontal) + elevation, -1.2, 1.2);
+      d = Vec3(d.x() / horizontal * std::cos(lift), d.y() / horizontal * std::cos(lift), std::sin(lift));
+      const Camera c = default_camera(fit, d);
+      if (sees(c)) return c;
+    }
+  return first;
 }
 
 std::string snapshot_name(const std::string& trial, double t, double duration) {

@@ -19,7 +19,11 @@ std::unique_ptr<Renderer> make_renderer(std::string* why_not) {
   return detail::make_backend(why_not);
 }
 
-Camera default_camera(const Frame& frame) {
+Vec3 default_view_direction() { return Vec3(0.62, -0.62, 0.48).normalized(); }
+
+Camera default_camera(const Frame& frame) { return default_camera(frame, default_view_direction()); }
+
+Camera default_camera(const Frame& frame, const Vec3& dir) {
   Camera cam;
   Eigen::AlignedBox3d box;
   for (const Marker& m : frame.markers) {
@@ -34,10 +38,10 @@ Camera default_camera(const Frame& frame) {
   for (const MeshInstance& mi : frame.meshes) box.extend(mi.pose.translation());
   if (box.isEmpty()) return cam;
 
-  // a fixed oblique view (front-right, from above) so snapshots of every trial
-  // compare; the distance fits the box's bounding sphere in the vertical field of
-  // view (the narrower one for landscape images), with a margin for mesh extents
-  const Vec3 dir = Vec3(0.62, -0.62, 0.48).normalized();
+  // from `dir` (by default a fixed oblique view, front-right, from above, so that
+  // snapshots of every trial compare); the distance fits the box's bounding sphere in
+  // the vertical field of view (the narrower one for landscape images), with a margin
+  // for mesh extents
   const Vec3 centre = box.center();
   const double radius = std::max(0.5 * box.diagonal().norm(), 0.02) + 0.03;
   const double half_fov = 0.5 * cam.fov_deg * std::numbers::pi / 180.0;

@@ -33,6 +33,10 @@ std::unique_ptr<Renderer> make_renderer(std::string* why_not = nullptr);
 // A camera from a fixed oblique direction that fits the markers, the trail, the
 // segments and the mesh origins of `frame` (the instrument and the orifice).
 Camera default_camera(const Frame& frame);
+// The same framing seen from the unit direction `dir` (from the scene towards the
+// camera); default_view_direction() is the fixed oblique view.
+Camera default_camera(const Frame& frame, const Vec3& dir);
+Vec3 default_view_direction();
 
 // The camera's matrices as the backends use them (double precision; the GL backend
 // uploads them as float). Eye coordinates look down -z; depth range near..far.

@@ -319,6 +319,67 @@ TEST(SceneFrame, DefaultCameraSeesTheInstrument) {
   EXPECT_EQ(given.fov_deg, 55);
 }
 
+// The default camera sees the target past the orifice's body (the foam jaw, the
+// pelvis): in every snapshot of the shipped tissue scenes, and of foam scenes whose
+// orifice is moved and turned, the pixels where the target is drawn are the same
+// with and without the body drawn. Without the choice of a view the fixed one looks
+// at some of them through the jaw's steel block.
+TEST(SceneFrame, DefaultCameraSeesTheTargetPastTheOrificesBody) {
+  std::string why;
+  auto renderer = render::make_renderer(&why);
+  if (!renderer) GTEST_SKIP() << why;
+  const std::string dir = std::string(KEYHOLE_SOURCE_DIR) + "/scenes/";
+  const std::vector<std::string> shortly = {"time.duration=0.5", "time.settle=0.2", "render.times=[0, 0.5]",
+                                            "render.width=320", "render.height=240"};
+  struct Case {
+    std::string scene;
+    std::vector<std::string> set;
+  };
+  const std::vector<Case> cases = {
+      {"orifices/foam.yaml", {}},
+      {"orifices/rectal.yaml", {}},
+      {"tracking/rectal_prostate.yaml", {}},
+      // the jaw moved towards the tip, then towards the wrist; then turned about the shaft
+      {"orifices/foam.yaml", {"orifice.point=[0.25, 0.235, -0.3]"}},
+      {"orifices/foam.yaml", {"orifice.point=[0.25, 0.27, -0.3]"}},
+      {"orifices/foam.yaml", {"orifice.point=[0.25, 0.27, -0.3]", "orifice.axis=[0.3, 1, 0.3]"}},
+      {"orifices/foam.yaml", {"orifice.point=[0.25, 0.12, -0.3]"}},
+      {"orifices/foam.yaml", {"orifice.point=[0.25, 0.2, -0.3]", "orifice.axis=[0.25, 1, 0.2]"}},
+      {"orifices/foam.yaml", {"orifice.point=[0.25, 0.2, -0.3]", "orifice.axis=[-0.3, 1, -0.25]"}},
+  };
+  int checked = 0;
+  for (const Case& k : cases) {
+    std::vector<std::string> set = shortly;
+    set.insert(set.end(), k.set.begin(), k.set.end());
+    Scene s = load_scene(dir + k.scene, set);
+    s.trials.resize(1);
+    const sim::WorldModel m = sim::build_model(s);
+    const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
+    ASSERT_FALSE(r.captures.empty()) << k.scene;
+    for (const sim::Capture& c : r.captures) {
+      const Frame f = render::build_frame(m, r, c);
+      ASSERT_GT(f.meshes.size(), 7u) << k.scene << ": the orifice draws a body";
+      Frame bare = f;
+      bare.meshes.resize(7);  // the arm and the probe only
+      const Camera cam = render::scene_camera(s, f);
+      const int w = s.render.width, h = s.render.height;
+      std::vector<std::uint8_t> a, b;
+      renderer->render(f, cam, w, h, a);
+      renderer->render(bare, cam, w, h, b);
+      const Eigen::Vector2d q = render::project(cam, w, h, c.T_d);
+      ASSERT_TRUE(q.x() > 2 && q.x() < w - 3 && q.y() > 2 && q.y() < h - 3) << k.scene << ": the target is in view";
+      int differ = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          differ += px(a, w, int(q.x()) + dx, int(q.y()) + dy) != px(b, w, int(q.x()) + dx, int(q.y()) + dy);
+      EXPECT_EQ(differ, 0) << k.scene << (k.set.empty() ? "" : " with " + k.set.back()) << " at t = " << c.t
+                           << ": the orifice's body covers the target";
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 2 * static_cast<int>(cases.size()));
+}
+
 // ---- the scene's render: section -------------------------------------------------
 
 const std::string kScene = std::string(KEYHOLE_SOURCE_DIR) + "/scenes/scene_render_test.yaml";
