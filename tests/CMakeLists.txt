@@ -56,6 +56,11 @@ endif()
 add_test(NAME outputs.identical
   COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_outputs.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 
+# docs/images made again and compared byte for byte (the Release pass: ~40 s)
+add_test(NAME docs.images
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_images.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.images PROPERTIES LABELS release TIMEOUT 300)
+
 add_test(NAME cli.end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:keyhole> ${PROJECT_SOURCE_DIR})
 
