@@ -547,6 +547,7 @@ std::vector<std::string> orifice_reference_rows() {
       }
       std::string range = range_text(p);
       if (!*kind.block()) range += (range.empty() ? "" : "; ") + only;
+      if (range.empty()) range = "–";
       rows.push_back("| `" + base + p.key + "` | " + type_text(p) + " | " + p.unit + " | " + range + " | " +
                      per_type(dflt) + " | " + p.doc + " |");
       for (const ParamSpec& f : p.field_list())
