@@ -732,8 +732,8 @@ its force is gains['ki'] times it); mode ('free', 'locked', 'adjust'); done.)")
       .def_property_readonly("q", [](const PySnapshot& s) { return vec<6>(s.snap.q); })
       .def_property_readonly("qdot", [](const PySnapshot& s) { return vec<6>(s.snap.qd); })
       .def("__repr__", [](const PySnapshot& s) {
-        return "<keyhole.Snapshot at t = " + std::to_string(s.t) + " s, " + std::to_string(keyhole::orifice::nodes(s.model->orifice, s.snap.tissue).size()) +
-               " tissue nodes>";
+        const std::size_t nodes = keyhole::orifice::nodes(s.model->orifice, s.snap.tissue).size();
+        return "<keyhole.Snapshot at t = " + std::to_string(s.t) + " s, " + std::to_string(nodes) + " tissue nodes>";
       });
 
   py::class_<PyTrial>(m, "Trial", R"(One trial of a scene: its own state, stepped from Python.

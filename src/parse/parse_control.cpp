@@ -237,15 +237,13 @@ void Reader::target(const SNode& n, const std::string& path, const Scene& s, Tar
   std::vector<std::vector<std::string>> owners(2);
   for (std::size_t t = 0; t < std::size(kTargetNames); ++t)
     for (const ParamSpec& p : target::kind_of(static_cast<TargetType>(t)).params()) {
-      const auto at = std::find_if(keys.begin(), keys.end(), [&](const char* k) { return std::string_view(k) == p.key; });
+      auto at = std::find_if(keys.begin(), keys.end(), [&](const char* k) { return std::string_view(k) == p.key; });
       if (at == keys.end()) {
         keys.push_back(p.key);
         owners.emplace_back();
+        at = keys.end() - 1;
       }
-      owners[static_cast<std::size_t>(std::find_if(keys.begin(), keys.end(), [&](const char* k) {
-                                        return std::string_view(k) == p.key;
-                                      }) - keys.begin())]
-          .emplace_back(kTargetNames[t]);
+      owners[static_cast<std::size_t>(at - keys.begin())].emplace_back(kTargetNames[t]);
     }
   if (!open_map(n, path, keys)) return;
   if (const SNode* t = n.find("type")) {
