@@ -32,7 +32,7 @@ void check_scene(const keyhole::Scene& s) {
     require(!t.name.empty() && t.name.size() <= keyhole::kMaxNameLength);
     require(t.delta_T.allFinite() && t.controller.J_hat0.allFinite());
   }
-  require(orifice::plant_jacobian(s.orifice).allFinite());
+  require(keyhole::orifice::plant_jacobian(s.orifice).allFinite());
 }
 
 }  // namespace
