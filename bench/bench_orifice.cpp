@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <utility>
 #include <memory>
 #include <numbers>
 #include <string>
@@ -76,19 +77,20 @@ TrialConfig adjust_trial(const Scene& s, const std::string& name, ControllerType
 // 10 s, settled 0.5 s in the locked mode before t = 0 (physical orifices). The trial
 // is rebuilt (timer paused) when it ends, so every timed iteration is one step.
 
-const std::shared_ptr<const sim::WorldModel>& orifice_model(OrificeType type) {
-  static std::map<OrificeType, std::shared_ptr<const sim::WorldModel>> models;
-  auto& m = models[type];
+const std::shared_ptr<const sim::WorldModel>& orifice_model(OrificeType type, bool quasi_static = false) {
+  static std::map<std::pair<OrificeType, bool>, std::shared_ptr<const sim::WorldModel>> models;
+  auto& m = models[{type, quasi_static}];
   if (!m) {
     Scene s = orifice_scene(type, 10.0, 0.5);
+    if (quasi_static) orifice::set(s.orifice, "solver", 1.0);
     s.trials.push_back(adjust_trial(s, "step", ControllerType::adaptive, Vec3(0.010, 0.0, 0.0)));
     m = sim::make_model(s);
   }
   return m;
 }
 
-void sim_step(benchmark::State& state, OrificeType type) {
-  const auto& model = orifice_model(type);
+void sim_step(benchmark::State& state, OrificeType type, bool quasi_static = false) {
+  const auto& model = orifice_model(type, quasi_static);
   const TrialConfig& cfg = model->scene.trials.front();
   const auto diverged = [&](sim::Trial& trial) {
     const sim::TrialResult r = trial.finish();
@@ -166,6 +168,8 @@ void BM_sim_step_jacobian(benchmark::State& st) { sim_step(st, OrificeType::jaco
 void BM_sim_step_fulcrum(benchmark::State& st) { sim_step(st, OrificeType::fulcrum); }
 void BM_sim_step_foam(benchmark::State& st) { sim_step(st, OrificeType::foam); }
 void BM_sim_step_rectal(benchmark::State& st) { sim_step(st, OrificeType::rectal); }
+// the network's quasi-static solver (orifice.network.solver: quasi_static)
+void BM_sim_step_foam_quasi_static(benchmark::State& st) { sim_step(st, OrificeType::foam, true); }
 
 // ---------------------------------------------------------------------------------
 // Bullet alone, the arm with its wrist free (as with every physical orifice): the
@@ -345,6 +349,7 @@ BENCHMARK(BM_sim_step_jacobian)->UseRealTime();
 BENCHMARK(BM_sim_step_fulcrum)->UseRealTime();
 BENCHMARK(BM_sim_step_foam)->UseRealTime();
 BENCHMARK(BM_sim_step_rectal)->UseRealTime();
+BENCHMARK(BM_sim_step_foam_quasi_static)->UseRealTime();
 BENCHMARK(BM_bullet_step_free_wrist)->UseRealTime();
 BENCHMARK(BM_network_step)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000)->Arg(10000);
 // process CPU time (all threads): CPU / wall time is how many cores the run kept busy

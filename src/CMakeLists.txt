@@ -46,6 +46,8 @@ add_library(keyhole_physics STATIC
   orifice/jacobian.cpp
   orifice/fulcrum.cpp
   orifice/network.cpp
+  orifice/contact.cpp
+  orifice/network_static.cpp
   orifice/band.cpp
   target/target.cpp
   target/static.cpp
@@ -142,7 +144,7 @@ add_library(keyhole_core STATIC
 # a fused multiply-add, so its AVX2 and baseline builds give the same bits. The band
 # solver's kernels (band.cpp) are cloned the same way and need the same flags.
 # tests/CMakeLists.txt builds both once more without the clones (orifice.no_clones).
-set(KEYHOLE_NETWORK_SOURCES orifice/network.cpp orifice/band.cpp)
+set(KEYHOLE_NETWORK_SOURCES orifice/network.cpp orifice/band.cpp orifice/network_static.cpp orifice/contact.cpp)
 set(KEYHOLE_NETWORK_OPTIONS "")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set(KEYHOLE_NETWORK_OPTIONS "-fno-math-errno;-ffp-contract=off")

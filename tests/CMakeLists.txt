@@ -77,7 +77,7 @@ add_test(NAME cli.render
 add_test(NAME cli.video
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_video.sh $<TARGET_FILE:keyhole>)
 
-keyhole_test(test_orifice orifice/test_orifice.cpp orifice/test_band.cpp orifice/test_tangent.cpp orifice/test_kinds.cpp)
+keyhole_test(test_orifice orifice/test_orifice.cpp orifice/test_band.cpp orifice/test_tangent.cpp orifice/test_kinds.cpp orifice/test_quasi_static.cpp)
 target_include_directories(test_orifice PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # The network's AVX2 and baseline clones give the same bits: a short foam run by the

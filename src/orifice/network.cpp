@@ -30,10 +30,14 @@
 #include "orifice/kinds.hpp"
 #include "orifice/network.hpp"
 #include "orifice/network_detail.hpp"
+#include "orifice/network_springs.hpp"
+#include "orifice/network_static.hpp"
 
 namespace keyhole::orifice {
 
 namespace {
+
+using namespace springs;
 
 // Lateral directions of the channel: e1 across (x for a channel along y), e2 the
 // anterior side (+z).
@@ -72,30 +76,9 @@ int ring_count(double total, double spacing) {
 // Lumped spring of a block of tissue: k = E A / l.
 double block(double modulus, double area, double length) { return modulus * area / length; }
 
-// Tension of a spring stretched by dl (negative: compressed), with the compression
-// plateau: linear to -plateau_strain * rest, then `plateau_ratio` as stiff.
-inline bool on_plateau(const NetworkModel& m, const Spring& sp, double dl) {
-  return m.plateau_strain > 0.0 && dl < -m.plateau_strain * sp.rest;
-}
-inline double spring_force(const NetworkModel& m, const Spring& sp, double dl) {
-  if (!on_plateau(m, sp, dl)) return sp.k * dl;
-  const double knee = -m.plateau_strain * sp.rest;
-  return sp.k * (knee + m.plateau_ratio * (dl - knee));
-}
-inline double spring_energy(const NetworkModel& m, const Spring& sp, double dl) {
-  if (!on_plateau(m, sp, dl)) return 0.5 * sp.k * dl * dl;
-  const double knee = -m.plateau_strain * sp.rest;
-  const double past = dl - knee;
-  return 0.5 * sp.k * knee * knee + sp.k * knee * past + 0.5 * m.plateau_ratio * sp.k * past * past;
-}
-
 // Shear of a block spring on node j: the relative displacement normal to the block's
 // rest direction (small strain: linear and conservative), long-term part and
 // Maxwell arm.
-inline Vec3 rest_normal_part(const NetworkModel& m, std::size_t k, const Vec3& v) {
-  const Vec3& u0 = m.spring_u0[k];
-  return v - u0.dot(v) * u0;
-}
 inline Vec3 shear_force(const NetworkModel& m, const NetworkState& st, std::size_t k, const Vec3& d, double a) {
   const Spring& sp = m.springs[k];
   const Vec3 et = rest_normal_part(m, k, d - m.spring_d0[k]);
@@ -110,30 +93,6 @@ KEYHOLE_SIMD_CLONES void lengths_and_reciprocals(double* __restrict len, double*
   for (int k = 0; k < n; ++k) {
     len[k] = std::sqrt(len[k]);
     inv[k] = 1.0 / len[k];
-  }
-}
-
-// adds the 3x3 block B (symmetric) between nodes i and j (K_ii += B, K_jj += B,
-// K_ij = K_ji -= B), to the upper triangle
-void add_pair(std::vector<double>& band, int b, int i, int j, const Mat3& B) {
-  if (i < j) std::swap(i, j);
-  for (int r = 0; r < 3; ++r) {
-    double* Ui = band::row(band, b, 3 * i + r);
-    double* Uj = band::row(band, b, 3 * j + r);
-    for (int c = 0; c < 3; ++c) {
-      if (c >= r) {
-        Ui[3 * i + c] += B(r, c);
-        Uj[3 * j + c] += B(r, c);
-      }
-      Uj[3 * i + c] -= B(r, c);
-    }
-  }
-}
-
-void add_node(std::vector<double>& band, int b, int i, const Mat3& B) {
-  for (int r = 0; r < 3; ++r) {
-    double* Ui = band::row(band, b, 3 * i + r);
-    for (int c = r; c < 3; ++c) Ui[3 * i + c] += B(r, c);
   }
 }
 
@@ -441,8 +400,15 @@ constexpr ParamSpec kSectionKeys[] = {
      "modulus of the tissue anchoring the channel: lateral (x), anterior (+z), posterior (−z)"},
 };
 
+constexpr const char* kSolvers[] = {"damped", "quasi_static"};
+
 // orifice.network, in the order the resolved scene writes them
 constexpr ParamSpec kKeys[] = {
+    {.key = "solver", .type = ParamType::choice, .unit = "–", .lo = 0, .hi = 1, .lo_open = false, .def = {0},
+     .doc = "`damped`: overdamped nodes (C = `relaxation_time` K) with penalty contact and friction springs; "
+            "`quasi_static`: no damping, linear viscoelastic about the preloaded rest, contact and friction as "
+            "constraints (see [orifices](orifices.md))",
+     .choices = kSolvers, .choice_count = 2},
     {"spacing", ParamType::number, "m", 5e-4, 0.1, false, {0.005}, "distance between rings of nodes along the channel"},
     {"spokes", ParamType::integer, "–", 3, 64, false, {8}, "nodes per ring"},
     {"outer_radius", ParamType::number, "m", 0, 1, true, {0.04}, "where the tissue is held (jaw, pelvis)",
@@ -505,6 +471,13 @@ void build_network(const OrificeConfig& cfg, NetworkModel& m) {
   m.creep_time = num("creep_time");
   m.plateau_strain = num("plateau_strain");
   m.plateau_ratio = num("plateau_ratio");
+  m.quasi_static = num("solver") == 1;
+  m.relaxation = Relaxation{};
+  m.relaxation.g_inf = m.long_term_ratio;
+  if (m.long_term_ratio < 1.0) {
+    m.relaxation.g = {1.0 - m.long_term_ratio};
+    m.relaxation.tau = {m.creep_time};
+  }
   m.outer_radius = n.outer_radius;
   for (const Section& sec : n.sections) m.section_extent.emplace_back(sec.length, sec.wall_radius);
   Vec3 e1, e2;
@@ -985,7 +958,8 @@ void network_check(const Scene& s, std::vector<KeyProblem>& out) {
                      "must be < orifice.network.outer_radius = " + fmt(n.outer_radius), at + ".wall_radius"});
     }
   const ParamValues v = values_of(s.orifice);
-  if (param_number(v, kKeys, "static_friction") <= 0.0) return;
+  // (the quasi-static solver has no friction springs: its contacts are constraints)
+  if (param_number(v, kKeys, "static_friction") <= 0.0 || param_number(v, kKeys, "solver") == 1) return;
   double total = 0.0;
   for (const auto& sec : n.sections) total += sec.length;
   const double k = ring_count(total, n.spacing) * n.spokes * param_number(v, kKeys, "friction_stiffness");
@@ -1050,6 +1024,11 @@ NetworkState network_state(const NetworkModel& m) {
   s.rhs.assign(3 * nodes, 0.0);
   for (auto* v : {&s.cg_r, &s.cg_z, &s.cg_p, &s.cg_q, &s.cg_y, &s.inv_diag}) v->assign(3 * nodes, 0.0);
   s.rank_v.assign(9 * nodes, 0.0);  // three vectors
+  if (m.quasi_static) {
+    s.xp = m.rest;
+    s.fixed.assign(nodes, 0);
+    wall_begin(s.wall, static_cast<int>(walls), m.relaxation.arms());
+  }
   return s;
 }
 
@@ -1079,13 +1058,24 @@ class NetworkKind final : public Kind {
   std::span<const Vec3> rest_nodes(const OrificeModel& m) const override { return network_of(m).rest; }
   std::span<const Vec3> nodes(const OrificeState& s) const override { return network_of(s).x; }
   Load step(const OrificeModel& m, OrificeState& s, const Shaft& sh, double dt) const override {
-    return network_step(network_of(m), network_of(s), sh, dt);
+    const NetworkModel& n = network_of(m);
+    return n.quasi_static ? static_step(n, network_of(s), sh, dt) : network_step(n, network_of(s), sh, dt);
   }
   void relax(const OrificeModel& m, OrificeState& s, const Shaft& sh) const override {
-    network_relax(network_of(m), network_of(s), sh);
+    const NetworkModel& n = network_of(m);
+    if (n.quasi_static) static_relax(n, network_of(s), sh);
+    else network_relax(n, network_of(s), sh);
   }
   double energy(const OrificeModel& m, const OrificeState& s, const Shaft& sh) const override {
-    return network_energy(network_of(m), network_of(s), sh);
+    const NetworkModel& n = network_of(m);
+    return n.quasi_static ? static_energy(n, network_of(s)) : network_energy(n, network_of(s), sh);
+  }
+  // the damped solver's damping and penalties mean nothing to the quasi-static one
+  bool uses(const OrificeConfig& c, std::string_view key) const override {
+    if (number(c, "solver") != 1) return true;
+    for (const char* k : {"relaxation_time", "contact_stiffness", "lateral_damping", "friction_stiffness", "axial_damping"})
+      if (key == k) return false;
+    return true;
   }
   void drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) const override {
     network_drawing(network_of(m), x, d);

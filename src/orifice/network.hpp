@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "orifice/contact.hpp"
 #include "orifice/orifice.hpp"
 
 namespace keyhole::orifice {
@@ -31,6 +32,10 @@ struct NetworkModel {
   double relaxation_time = 0.0;
   double long_term_ratio = 1.0;    // E_inf / E0 of every spring and anchor (1 = no creep)
   double creep_time = 0.0;         // s, SLS relaxation time tau_s (its Maxwell arm)
+  // the quasi-static solver (network_static.cpp) and its relaxation function (from
+  // long_term_ratio and creep_time: g_inf = the ratio, one arm of 1 - ratio)
+  bool quasi_static = false;
+  Relaxation relaxation;
   double plateau_strain = 0.0;     // compression beyond which springs soften (0 = never)
   double plateau_ratio = 1.0;
   double channel_length = 0.0;     // m
@@ -80,6 +85,15 @@ struct NetworkState {
   std::vector<double> rank_v;    // a contact's rank updates' three vectors, zero between updates
   std::vector<double> cg_y;     // the last step's solve, the next one's start
   std::int64_t iterations = 0;  // conjugate-gradient iterations, all steps
+  // the quasi-static solver's (network_static.cpp): the preloaded rest it is linear
+  // about, the condensed wall (its arms and bonds); band and inv_diag then hold the
+  // factor of the tangent at the preload
+  std::vector<Vec3> xp;
+  bool linear = false;
+  double preload_energy = 0.0;  // J, the long-term springs' energy at xp
+  Wall wall;
+  std::int64_t preloads = 0;
+  std::vector<std::uint8_t> fixed;
 };
 
 // A network orifice's model and state (std::abort for another kind's: a programming

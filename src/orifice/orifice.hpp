@@ -133,6 +133,9 @@ class Kind {
   // what the keys must satisfy together or with the rest of the scene (beyond each
   // key's range), on a scene read without errors
   virtual void check(const Scene&, std::vector<KeyProblem>&) const {}
+  // whether `key` means anything with the other values of `c` (the parser refuses it
+  // written where it does not, the resolved scene leaves it out)
+  virtual bool uses(const OrificeConfig&, std::string_view) const { return true; }
   // ---- the physics
   // fills the kind's part of the model (m.own)
   virtual void build(const OrificeConfig& cfg, OrificeModel& m) const = 0;

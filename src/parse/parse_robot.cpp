@@ -310,6 +310,13 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
     const orifice::Kind& k = orifice::kind_of(into.type);
     if (*k.block()) {
       param_map(en.value, path, k.params(), into.values, &into.records);
+      // keys that mean nothing with the values read (the network's damping under the
+      // quasi-static solver) would silently do nothing: refused
+      if (en.value.is_map())
+        for (const SEntry& e : en.value.entries)
+          if (param_index(k.params(), e.key) >= 0 && !k.uses(into, e.key))
+            error(e.value.loc, join(path, e.key),
+                  "does not apply with the other keys of " + path + " (see docs/scene-reference.md)");
     } else {
       const int i = param_index(k.params(), en.key);
       into.values = values_for(into.values, k.params());

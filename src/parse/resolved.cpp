@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include <yaml-cpp/yaml.h>
@@ -98,9 +99,11 @@ std::string list_text(const ParamSpec& p, const std::vector<double>& items, std:
 }
 
 void kind_keys(Out& o, int d, std::span<const ParamSpec> params, const ParamValues& v,
-               const std::vector<ParamValues>& records, const std::vector<std::vector<double>>* lists = nullptr) {
+               const std::vector<ParamValues>& records, const std::vector<std::vector<double>>* lists = nullptr,
+               const std::function<bool(const char*)>& used = nullptr) {
   for (std::size_t i = 0; i < params.size(); ++i) {
     const ParamSpec& p = params[i];
+    if (used && !used(p.key)) continue;
     if (p.type == ParamType::number_list || p.type == ParamType::vec3_list) {
       const int at = list_index(params, p.key);
       static const std::vector<double> none;
@@ -256,7 +259,8 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   o.key(1, "axis", vec(of.axis));
   const orifice::Kind& ok = orifice::kind_of(of.type);
   if (*ok.block()) o.key(1, ok.block());
-  kind_keys(o, *ok.block() ? 2 : 1, ok.params(), orifice::values_of(of), of.records);
+  kind_keys(o, *ok.block() ? 2 : 1, ok.params(), orifice::values_of(of), of.records, nullptr,
+            [&](const char* key) { return ok.uses(of, key); });
 
   o.key(0, "controller");
   controller(o, 1, s.controller);
