@@ -4,6 +4,7 @@
 // thread that opened it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdlib>
@@ -155,6 +156,36 @@ TEST(NoAlloc, TissueNetworkStep) {
   }
   EXPECT_EQ(n, 0);
   EXPECT_GT(refreshed, 1);  // the factor was really refreshed inside the counted steps
+}
+
+TEST(NoAlloc, QuasiStaticNetworkStep) {
+  // the foam's quasi-static wall with the probe swinging across and along the channel:
+  // contacts bound and let go, sliders, the bound set's updates and refactors
+  OrificeConfig cfg = orifice::default_config(OrificeType::foam);
+  orifice::set(cfg, "solver", 1.0);
+  const orifice::OrificeModel m = orifice::build_orifice(cfg);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::Shaft sh;
+  sh.u = m.axis;
+  sh.length = 0.30;
+  sh.radius = 0.011;
+  sh.W = m.entry - 0.2 * m.axis;
+  orifice::relax(m, st, sh);
+  long n = 0;
+  int contacts = 0;
+  {
+    CountAllocations c;
+    for (int k = 0; k < 300; ++k) {
+      sh.W = m.entry - 0.2 * m.axis + Vec3(0.002 * std::sin(0.02 * k), 0.003 * std::sin(0.01 * k), 0.0);
+      sh.v_W = Vec3(0.04 * std::cos(0.02 * k), 0.03 * std::cos(0.01 * k), 0.0);
+      const orifice::Load l = orifice::step(m, st, sh, 1e-3);
+      contacts = std::max(contacts, l.contacts);
+      keep(l);
+    }
+    n = c.count();
+  }
+  EXPECT_EQ(n, 0);
+  EXPECT_GT(contacts, 0);  // the probe really touched the wall inside the counted steps
 }
 
 class NoAllocAdjust : public ::testing::TestWithParam<ControllerType> {};

@@ -147,10 +147,11 @@ struct EnergyRun {
   double t_end = 0.0;
 };
 
-EnergyRun run_actuators_off(OrificeType type, bool tissue) {
+EnergyRun run_actuators_off(OrificeType type, bool tissue, bool quasi_static = false) {
   Scene s = default_scene();
   s.name = "energy";
   s.orifice = orifice::default_config(type);
+  if (quasi_static) orifice::set(s.orifice, "solver", 1.0);
   if (!tissue) {
     if (type == OrificeType::fulcrum)
       for (const char* k : {"stiffness", "damping", "axial_damping"}) orifice::set(s.orifice, k, 0.0);
@@ -174,6 +175,13 @@ EnergyRun run_actuators_off(OrificeType type, bool tissue) {
   sim::Trial trial(m, s.trials[0]);
   EnergyRun r;
   r.e0 = r.lowest = trial.energy();
+  // the default scene starts with the probe 0.5 mm into the foam's wall: the
+  // quasi-static wall, whose contacts are constraints, pushes it out in its first step
+  // (the damped one stores that overlap in its contact springs from the start)
+  if (quasi_static && trial.step()) {
+    ++r.steps;
+    r.e0 = r.lowest = trial.energy();
+  }
   while (trial.step()) {
     ++r.steps;
     const double e = trial.energy();
@@ -188,9 +196,10 @@ EnergyRun run_actuators_off(OrificeType type, bool tissue) {
   return r;
 }
 
-void expect_no_energy_gain(OrificeType type) {
-  const EnergyRun arm = run_actuators_off(type, false), with = run_actuators_off(type, true);
-  std::printf("%s: energy %.3f J -> %.3f J, worst rise %.2e J; arm alone: worst rise %.2e J\n", to_string(type),
+void expect_no_energy_gain(OrificeType type, bool quasi_static = false) {
+  const EnergyRun arm = run_actuators_off(type, false), with = run_actuators_off(type, true, quasi_static);
+  std::printf("%s%s: energy %.3f J -> %.3f J, worst rise %.2e J; arm alone: worst rise %.2e J\n", to_string(type),
+              quasi_static ? " (quasi_static)" : "",
               with.e0, with.lowest, with.worst_rise, arm.worst_rise);
   // the arm's own drift, plus 1e-12 J of round-off in summing ~100 energy terms
   EXPECT_LE(with.worst_rise, arm.worst_rise + 1e-12) << to_string(type);
@@ -202,6 +211,9 @@ void expect_no_energy_gain(OrificeType type) {
 TEST(Energy, FulcrumNeverGainsEnergy) { expect_no_energy_gain(OrificeType::fulcrum); }
 TEST(Energy, FoamNeverGainsEnergy) { expect_no_energy_gain(OrificeType::foam); }
 TEST(Energy, RectalNeverGainsEnergy) { expect_no_energy_gain(OrificeType::rectal); }
+// the massless quasi-static wall: what the probe does to it is stored in its springs
+// and arms or lost in friction and relaxation, never made
+TEST(Energy, FoamQuasiStaticNeverGainsEnergy) { expect_no_energy_gain(OrificeType::foam, true); }
 
 TEST(Energy, NetworkRelaxesMonotonicallyEvenBeyondTheRelaxationTime) {
   // the implicit step has no stability limit: at 5 relaxation times a step, a shaft
