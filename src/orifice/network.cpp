@@ -1077,6 +1077,11 @@ class NetworkKind final : public Kind {
       if (key == k) return false;
     return true;
   }
+  const char* unused_why(const OrificeConfig& c, std::string_view key) const override {
+    return uses(c, key) ? nullptr
+                        : "does not apply with orifice.network.solver = quasi_static (no damping, no penalty "
+                          "springs: its contacts and friction are constraints; see docs/orifices.md)";
+  }
   void drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) const override {
     network_drawing(network_of(m), x, d);
   }

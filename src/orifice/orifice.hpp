@@ -136,6 +136,9 @@ class Kind {
   // whether `key` means anything with the other values of `c` (the parser refuses it
   // written where it does not, the resolved scene leaves it out)
   virtual bool uses(const OrificeConfig&, std::string_view) const { return true; }
+  // why a key uses() refuses means nothing there, for the parser's message (null: the
+  // parser says it does not apply with the block's other keys)
+  virtual const char* unused_why(const OrificeConfig&, std::string_view) const { return nullptr; }
   // ---- the physics
   // fills the kind's part of the model (m.own)
   virtual void build(const OrificeConfig& cfg, OrificeModel& m) const = 0;

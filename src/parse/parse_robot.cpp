@@ -314,9 +314,12 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
       // quasi-static solver) would silently do nothing: refused
       if (en.value.is_map())
         for (const SEntry& e : en.value.entries)
-          if (param_index(k.params(), e.key) >= 0 && !k.uses(into, e.key))
+          if (param_index(k.params(), e.key) >= 0 && !k.uses(into, e.key)) {
+            const char* why = k.unused_why(into, e.key);
             error(e.value.loc, join(path, e.key),
-                  "does not apply with the other keys of " + path + " (see docs/scene-reference.md)");
+                  why ? std::string(why)
+                      : "does not apply with the other keys of " + path + " (see docs/scene-reference.md)");
+          }
     } else {
       const int i = param_index(k.params(), en.key);
       into.values = values_for(into.values, k.params());

@@ -227,4 +227,22 @@ TEST(OrificeReach, EveryShippedScenePasses) {
 }
 
 }  // namespace
+// ---- keys a kind does not use with the others --------------------------------------
+
+TEST(UnusedKeys, TheDampedSolversKeysAreRefusedWithTheQuasiStaticOne) {
+  const std::string trials = "trials:\n  - {name: a, delta_T: [0.01, 0, 0]}\n";
+  const auto e = errors(kHead + "orifice:\n  type: foam\n  network:\n    solver: quasi_static\n"
+                                "    contact_stiffness: 4000\n    friction: 0.2\n" + trials);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].path, "orifice.network.contact_stiffness");
+  EXPECT_EQ(e[0].loc.line, 6);
+  EXPECT_NE(e[0].message.find("solver = quasi_static"), std::string::npos) << e[0].message;
+  // the same key with the damped solver, and with an override that picks the solver
+  EXPECT_TRUE(errors(kHead + "orifice:\n  type: foam\n  network: {contact_stiffness: 4000}\n" + trials).empty());
+  const auto o = errors(kHead + "orifice:\n  type: foam\n  network: {contact_stiffness: 4000}\n" + trials,
+                        {"orifice.network.solver=quasi_static"});
+  ASSERT_EQ(o.size(), 1u);
+  EXPECT_EQ(o[0].path, "orifice.network.contact_stiffness");
+}
+
 }  // namespace keyhole
