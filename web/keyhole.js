@@ -269,6 +269,8 @@
     const m = v.markers, nm = w.markers.length;
     w.markers.forEach((o, k) => o.position.set(m[3 * k], m[3 * k + 1], m[3 * k + 2]));
     if (nm >= 3) w.markers[nm - 3].visible = hasTarget;
+    // a click's target waiting to apply is drawn where it would go
+    if (aim && nm >= 3) { w.markers[nm - 3].position.copy(aim.p); w.markers[nm - 3].visible = true; }
     const tip = w.markers[nm - 1].position;
     addTrail(w, tip.x, tip.y, tip.z);
     if (w.fov) {
@@ -408,7 +410,8 @@
     $('r-J').textContent = s.J_hat ? s.J_hat.map((j) => j.toFixed(2)).join(' ') : '–';
     $('r-speed').textContent = (s.speed !== undefined ? s.speed + '×' : '–');
     document.querySelectorAll('button.mode').forEach((b) => b.classList.toggle('active', b.dataset.mode === s.mode));
-    $('pause').textContent = s.paused ? 'Resume' : 'Pause';
+    // the session starts paused at t = 0: Run starts its clock
+    $('pause').textContent = s.paused ? (s.t === 0 ? 'Run' : 'Resume') : 'Pause';
     const st = $('status');
     st.classList.toggle('stopped', !!s.stopped);
     st.dataset.converged = String(!!s.converged && !s.stopped);
@@ -539,6 +542,46 @@
   const kHandDamping = 8;      // N s/m, on the tip's velocity
   const kHandMax = 20;         // N
   let drag = null;  // {kind: 'push'|'target', x0, y0, moved, ...}
+  // a click's target before it applies: {p, ok} (the server's rule: hello.aim)
+  let aim = null;
+  // why the server would refuse a target at p (Session::aim_refusal's rule), or ''
+  function aimRefusal(p) {
+    const rule = hello && hello.aim, tip = tipPosition();
+    if (!rule || !tip) return '';
+    const d = p.distanceTo(tip);
+    if (!(d <= rule.reach)) return `beyond the reach: ${mm(d)} mm from the tip (at most ${mm(rule.reach)} mm)`;
+    const g = rule.region;
+    if (!g) return '';
+    const r = p.clone().sub(new THREE.Vector3(...g.entry)), ax = new THREE.Vector3(...g.axis);
+    const along = r.dot(ax);
+    if (along < 0) return `before the orifice's entry by ${mm(-along)} mm`;
+    const across = r.addScaledVector(ax, -along).length();
+    if (g.radius > 0 && across > g.radius) return `outside the orifice's region: ${mm(across)} mm from its axis (at most ${mm(g.radius)} mm)`;
+    return '';
+  }
+  function targetMarker() { return world ? world.markers[world.markers.length - 3] : null; }
+  function showAim(p) {
+    const why = aimRefusal(p), tip = tipPosition();
+    aim = { p: p.clone(), ok: why === '' };
+    const m = targetMarker();
+    if (m) { m.position.copy(p); m.visible = true; dirty = true; }
+    $('aim').hidden = false;
+    $('aim').dataset.ok = String(aim.ok);
+    $('aim-text').textContent = aim.ok ? `target ${mm(p.distanceTo(tip))} mm from the tip` : `refused: ${why}`;
+    $('aim-apply').disabled = !aim.ok || !haveControl;
+  }
+  function hideAim() {
+    aim = null;
+    $('aim').hidden = true;
+    if (world && state && state.view) applyView(world, state.view, state);
+    dirty = true;
+  }
+  function applyAim() {
+    if (!aim || !aim.ok) return;
+    const p = aim.p;
+    hideAim();
+    moveTip(p.clone().sub(tipPosition()));
+  }
   let lastPush = 0;
 
   // the shaft's end: the physical tip (the kinematic plant's T moves apart from it)
@@ -604,7 +647,7 @@
       updatePush();
     } else if (drag.kind === 'target' && drag.shift) {
       const p = onTipPlane(ev);
-      if (p && world) { world.markers[world.markers.length - 3].position.copy(p); world.markers[world.markers.length - 3].visible = true; dirty = true; }
+      if (p) showAim(p);
     }
   });
   function endDrag(ev) {
@@ -616,8 +659,9 @@
       send('push 0 0 0');
       if (world) { world.arrow.visible = false; dirty = true; }
     } else if (d.kind === 'target' && (!d.moved || d.shift)) {
-      const p = onTipPlane(ev), tip = tipPosition();
-      if (p) moveTip(p.sub(tip));
+      // shown first, applied by the button (or Enter), dropped by Cancel (or Escape)
+      const p = onTipPlane(ev);
+      if (p) showAim(p);
     }
   }
   canvas.addEventListener('pointerup', endDrag);
@@ -651,6 +695,14 @@
     else go();
   });
   $('pause').addEventListener('click', () => send(state && state.paused ? 'resume' : 'pause'));
+  $('undo').addEventListener('click', () => send('undo'));
+  $('aim-apply').addEventListener('click', applyAim);
+  $('aim-cancel').addEventListener('click', hideAim);
+  window.addEventListener('keydown', (ev) => {
+    if (!aim || ev.target.tagName === 'INPUT') return;
+    if (ev.key === 'Enter') { ev.preventDefault(); applyAim(); }
+    else if (ev.key === 'Escape') { ev.preventDefault(); hideAim(); }
+  });
   $('step').addEventListener('click', () => send('step ' + Math.max(1, Math.floor(Number($('step-n').value) || 1))));
   $('speed').addEventListener('change', () => send('speed ' + $('speed').value));
   const reset = () => send('reset', (r) => { if (r.ok && world) { world.trail.n = 0; world.trail.g.setDrawRange(0, 0); } });
@@ -737,6 +789,8 @@
     hello: () => hello,
     scene: () => world && world.msg,
     lastSnapshot: () => lastSnapshot,
+    // the click's target waiting to apply: {p, ok, text} or null
+    aim: () => aim && { p: aim.p.toArray(), ok: aim.ok, text: $('aim-text').textContent },
     webgl: () => !!renderer,
     framesDrawn: () => framesDrawn,
   };

@@ -614,6 +614,8 @@ int main(int argc, char** argv) {
   srv->add_option("--host", serve_opt.host, "IP address to listen on (anything but loopback warns)")->capture_default_str();
   srv->add_option("--speed", serve_opt.speed, "real-time factor, 0.01 to 100")->capture_default_str();
   srv->add_option("--rate", serve_opt.rate_hz, "state messages per second, 30 to 60")->capture_default_str();
+  srv->add_option("--reach", serve_opt.reach, "how far from the tip a new target may lie, m (0 to 0.2)")->capture_default_str();
+  srv->add_flag("--running", serve_opt.running, "start the clock at once (default: paused at t = 0 until the page runs it)");
   srv->add_option("--web-dir", serve_opt.web_dir, "the page's files (default: an installed keyhole's share/keyhole/web, else the source tree's web/)");
   srv->add_option("--latency-log", serve_opt.latency_log, "write the state-to-screen latency figures here at exit (JSON)");
 

@@ -41,7 +41,7 @@ const std::string& help_text() {
     std::string estimators;
     for (const char* n : kEstimatorNames) estimators += (estimators.empty() ? "" : "|") + std::string(n);
     return "mode free|locked|adjust; target DX DY DZ (m from the start tip); move DX DY DZ (m from the tip); "
-           "push FX FY FZ (N at the tip, 0 0 0 releases); step [N]; run SECONDS [every STEPS]; stop; "
+           "undo (the target before the last move or target); push FX FY FZ (N at the tip, 0 0 0 releases); step [N]; run SECONDS [every STEPS]; stop; "
            "pause; resume; speed X; reset; trial NAME; controller wrist|tip|adaptive; estimator " +
            estimators + "; state; stats; snapshot [FILE.png]; help; quit";
   }();
@@ -140,6 +140,8 @@ ParsedLine parse_command(std::string_view line) {
     bare(K::control);
   } else if (w == "stats") {
     bare(K::stats);
+  } else if (w == "undo") {
+    bare(K::undo);
   } else if (w == "mode") {
     one_of(K::mode, kModes, "a mode");
   } else if (w == "controller") {

@@ -20,7 +20,7 @@ inline constexpr double kMinSpeed = 0.01;
 struct Command {
   enum class Kind {
     none, quit, help, state, mode, move, target, push, step, run, stop, reset, pause, resume,
-    speed, trial, controller, estimator, snapshot, control, stats
+    speed, trial, controller, estimator, snapshot, control, stats, undo
   };
   Kind kind = Kind::none;  // none: a blank line or a comment, nothing to answer
   std::string word;        // the command as written (valid UTF-8), for the reply

@@ -65,9 +65,19 @@ std::string base64(const std::string& bytes) {
 
 }  // namespace
 
-Session::Session(std::shared_ptr<const sim::WorldModel> model, const std::string& trial, bool paused)
-    : model_(std::move(model)), paused_(paused) {
+Session::Session(std::shared_ptr<const sim::WorldModel> model, const std::string& trial, bool paused, Aim aim)
+    : model_(std::move(model)), paused_(paused), aim_(aim) {
   const Scene& s = model_->scene;
+  // a physical orifice's region: past its entry (where the tip works), within the
+  // radius its body holds the tissue at
+  const orifice::OrificeModel& om = model_->orifice;
+  if (aim_.region && om.physical()) {
+    region_ = true;
+    region_entry_ = om.entry;
+    region_axis_ = om.axis.normalized();
+    const std::span<const Vec3> rest = orifice::rest_nodes(om);
+    region_radius_ = orifice::drawing(om, std::vector<Vec3>(rest.begin(), rest.end())).body.holding_radius;
+  }
   TrialConfig cfg = start_pose(s);
   if (!trial.empty() && trial != "session") {
     bool found = false;
@@ -114,8 +124,40 @@ void Session::rebuild(TrialConfig cfg) {
   trial_ = std::move(t);
   cfg_ = std::move(cfg);
   T_start_ = trial_->tip();
+  undo_.clear();  // a new trial: the old targets are another trial's
   owed_ = 0.0;
   ++generation_;
+}
+
+std::string Session::aim_refusal(const Vec3& T) const {
+  const auto mm = [](double m) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f mm", 1e3 * m);
+    return std::string(b);
+  };
+  const double d = (T - trial_->tip()).norm();
+  if (!(d <= aim_.reach))
+    return "the target must lie within " + mm(aim_.reach) + " of the tip (it is " + mm(d) + " away)";
+  if (!region_) return "";
+  const Vec3 r = T - region_entry_;
+  const double along = r.dot(region_axis_);
+  if (along < 0.0) return "the target must lie past the orifice's entry, where the tip works (it is " + mm(-along) + " before it)";
+  const double across = (r - along * region_axis_).norm();
+  if (region_radius_ > 0.0 && across > region_radius_)
+    return "the target must lie within the orifice's region, " + mm(region_radius_) + " of its axis (it is " +
+           mm(across) + " from it)";
+  return "";
+}
+
+Json Session::aim_json() const {
+  Json j;
+  j["reach"] = aim_.reach;
+  if (region_) {
+    j["region"] = {{"entry", vec(region_entry_)}, {"axis", vec(region_axis_)}, {"radius", region_radius_}};
+  } else {
+    j["region"] = nullptr;
+  }
+  return j;
 }
 
 bool Session::converged() const {
@@ -222,7 +264,8 @@ void Session::execute(int caller, Right right, const Json& id, const Command& c,
   const auto reply = [&](Json j) { out.push_back({caller, id, std::move(j)}); };
   const sim::Trial& t = *trial_;
   // commands that need a running trial
-  const bool moves = c.kind == K::mode || c.kind == K::move || c.kind == K::target || c.kind == K::push ||
+  const bool moves = c.kind == K::mode || c.kind == K::move || c.kind == K::target || c.kind == K::undo ||
+                     c.kind == K::push ||
                      c.kind == K::step || c.kind == K::run || c.kind == K::resume;
   if (moves && t.done()) return reply(error(w, stopped_error()));
   Json r = ok(w);
@@ -254,7 +297,24 @@ void Session::execute(int caller, Right right, const Json& id, const Command& c,
       const Vec3 d(c.v[0], c.v[1], c.v[2]);
       if (!(d.norm() <= kMaxMove)) return reply(error(w, "|dT| must be <= 0.2 m"));
       // target: relative to the tip at t = 0; move: to the tip now
-      trial_->command(c.kind == K::target ? Vec3(T_start_ + d - t.tip()) : d);
+      const Vec3 T = c.kind == K::target ? Vec3(T_start_ + d) : Vec3(t.tip() + d);
+      if (const std::string why = aim_refusal(T); !why.empty()) return reply(error(w, why));
+      // the target this one replaces, for undo (in adjust mode: the others have none)
+      if (t.mode() == Mode::adjust) {
+        if (undo_.size() == kUndoDepth) undo_.erase(undo_.begin());
+        undo_.push_back(t.tip_target());
+      }
+      trial_->command(T - t.tip());
+      r["T_d"] = vec(T);
+      break;
+    }
+    case K::undo: {
+      if (undo_.empty()) return reply(error(w, "nothing to undo: no move or target since the trial began"));
+      if (t.mode() != Mode::adjust) return reply(error(w, "undo returns to an earlier target: in adjust mode only"));
+      const Vec3 T = undo_.back();
+      undo_.pop_back();
+      trial_->command(T - t.tip());
+      r["T_d"] = vec(T);
       break;
     }
     case K::push: {

@@ -42,12 +42,20 @@ enum class Order { ordered, interrupting };
 // Who may change the trial: the transport decides (a page that watches may not).
 enum class Right { control, watch };
 
+// Where the console's `move` and `target` may put the tip's target. A terminal's or a
+// pipe's console takes any target within kMaxMove of the tip; the page (`keyhole
+// serve`) keeps a click's target near the tip and inside the orifice's region.
+struct Aim {
+  double reach = 0.2;   // m, the most a new target may lie from the tip
+  bool region = false;  // a physical orifice's target past its entry and within its holding radius
+};
+
 class Session {
  public:
   // `trial`: a trial of the scene, or "" / "session" for the scene's start pose
   // (locked at W0). Throws std::invalid_argument naming the scene's trials for an
   // unknown one or a trial with an external controller.
-  Session(std::shared_ptr<const sim::WorldModel> model, const std::string& trial, bool paused);
+  Session(std::shared_ptr<const sim::WorldModel> model, const std::string& trial, bool paused, Aim aim = {});
   ~Session();
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
@@ -89,6 +97,14 @@ class Session {
   // counts the trial's rebuilds (reset, trial, controller, estimator): a transport
   // resends the scene when it changes
   std::uint64_t generation() const { return generation_; }
+  // the aim's rule for the page: {"reach": m, "region": {"entry", "axis", "radius"} or null}
+  Json aim_json() const;
+  // why a target at T (robot frame) is refused, or "" (reach, then region)
+  std::string aim_refusal(const Vec3& T) const;
+  // targets `undo` returns to, the latest last
+  std::size_t undo_depth() const { return undo_.size(); }
+  static constexpr std::size_t kUndoDepth = 64;
+
   // the console's state object (SI units, J_hat as rows)
   Json state_json() const;
   // the clock's figures: simulated / wall time while it ran, compute per simulated second
@@ -127,6 +143,13 @@ class Session {
   std::unique_ptr<sim::Trial> trial_;
   std::unique_ptr<render::Renderer> renderer_;  // started on the first snapshot
   Vec3 T_start_ = Vec3::Zero();  // m, the tip at t = 0 (`target` is relative to it)
+  Aim aim_;
+  // the orifice's region for the aim: the channel's entry and axis and the radius it
+  // is held at (0: no radius; region_ false: a kinematic plant, no region)
+  bool region_ = false;
+  Vec3 region_entry_ = Vec3::Zero(), region_axis_ = Vec3::UnitY();
+  double region_radius_ = 0.0;
+  std::vector<Vec3> undo_;  // the targets before each move or target, the latest last
   bool paused_ = true;
   double speed_ = 1.0;
   double owed_ = 0.0;  // steps the clock owes (fractional)

@@ -542,7 +542,7 @@ void HttpSession::respond(http::response<http::string_body>&& r) {
 Server::Server(const std::shared_ptr<const sim::WorldModel>& model, const ServeOptions& o, std::ostream& out)
     : model_(model), opt_(o), out_(out), token_(make_token()),
       web_dir_(o.web_dir.empty() ? render::data_dir("web", KEYHOLE_WEB_DIR) : o.web_dir), three_dir_(o.three_dir),
-      session_(model, o.trial, false) {
+      session_(model, o.trial, !o.running, console::Aim{o.reach, true}) {
   session_.set_speed(o.speed);
 }
 
@@ -718,6 +718,7 @@ Json Server::hello(int caller) const {
   j["control"] = caller == controller_;
   j["rate_hz"] = opt_.rate_hz;
   j["dt"] = model_->scene.dt;
+  j["aim"] = session_.aim_json();
   return j;
 }
 
@@ -1024,6 +1025,7 @@ int serve(const std::shared_ptr<const sim::WorldModel>& model, const ServeOption
   if (!(o.speed >= console::kMinSpeed && o.speed <= console::kMaxSpeed))
     throw ServeArgumentError("--speed: expected a real-time factor in [0.01, 100]");
   if (o.port < 0 || o.port > 65535) throw ServeArgumentError("--port: expected 0 to 65535");
+  if (!(o.reach > 0.0 && o.reach <= 0.2)) throw ServeArgumentError("--reach: expected a distance in (0, 0.2] m");
   Server server(model, o, out);
   server.start();
   server.run_until_signal();

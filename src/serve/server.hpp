@@ -23,6 +23,8 @@ struct ServeOptions {
   std::string three_dir = "/usr/share/javascript/three";  // Debian's libjs-three
   std::string latency_log;         // "" : none; else the state-to-screen figures, written at exit
   int stdin_fd = 0;                // the console's input (-1: none)
+  double reach = 0.02;             // m, how far from the tip a new target may lie, (0, 0.2]
+  bool running = false;            // start the clock at once (default: paused at t = 0)
 };
 
 // Bad options (host not an IP address, rate or speed out of range): a message for

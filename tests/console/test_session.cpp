@@ -240,4 +240,61 @@ TEST(Session, ControllerAndEstimatorRebuildTheTrial) {
 }
 
 }  // namespace
+// ---- the page's aim: a target near the tip, inside the orifice's region, undone ----
+
+const std::string kFoam = std::string(KEYHOLE_SOURCE_DIR) + "/scenes/orifices/foam.yaml";
+
+TEST(Session, ThePagesAimKeepsATargetNearTheTipAndInsideTheOrifice) {
+  // the foam scene's start pose: the tip 0.10 m past the band's near face, on its axis
+  const auto m = sim::make_model(load_scene(kFoam, {}));
+  Session s(m, "", true, Aim{0.02, true});
+  const Json aim = s.aim_json();
+  EXPECT_DOUBLE_EQ(aim.at("reach").get<double>(), 0.02);
+  EXPECT_DOUBLE_EQ(aim.at("region").at("radius").get<double>(), 0.04);  // the foam's outer radius
+  const Vec3 T0 = s.trial().tip();
+  // 25 mm away: beyond the reach, refused, and the target stays as it was
+  Json r = last(run(s, "move 0.025 0 0"));
+  EXPECT_FALSE(r.at("ok").get<bool>());
+  EXPECT_NE(r.at("error").get<std::string>().find("within 20.0 mm of the tip"), std::string::npos) << r.dump();
+  EXPECT_EQ(s.trial().mode(), Mode::locked);
+  // within reach: taken, and the reply says where
+  r = last(run(s, "move 0.01 0 0"));
+  ASSERT_TRUE(r.at("ok").get<bool>()) << r.dump();
+  EXPECT_NEAR((s.trial().tip_target() - (T0 + Vec3(0.01, 0, 0))).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(r.at("T_d").at(0).get<double>(), T0.x() + 0.01, 1e-12);
+  EXPECT_EQ(s.undo_depth(), 0u);  // from locked: no earlier target to return to
+  run(s, "run 2");
+  // a second move, then undo: back to the first target
+  const Vec3 first = s.trial().tip_target();
+  ASSERT_TRUE(last(run(s, "move 0 0 0.01")).at("ok").get<bool>());
+  EXPECT_EQ(s.undo_depth(), 1u);
+  r = last(run(s, "undo"));
+  ASSERT_TRUE(r.at("ok").get<bool>()) << r.dump();
+  EXPECT_NEAR((s.trial().tip_target() - first).norm(), 0.0, 1e-12);
+  r = last(run(s, "undo"));
+  EXPECT_FALSE(r.at("ok").get<bool>());
+  EXPECT_NE(r.at("error").get<std::string>().find("nothing to undo"), std::string::npos);
+}
+
+TEST(Session, ThePagesAimRefusesATargetOutsideTheOrificesRegion) {
+  // the orifice moved so that the tip sits 5 mm past the band's near face: a target
+  // 10 mm back along the channel lies before the entry; with the reach at its most, a
+  // target 45 mm off the axis lies outside the radius the jaw holds the foam at
+  const auto m = sim::make_model(load_scene(kFoam, {"orifice.point=[0.25, 0.295, -0.30]"}));
+  Session s(m, "", true, Aim{0.2, true});
+  Json r = last(run(s, "move 0 -0.01 0"));
+  EXPECT_FALSE(r.at("ok").get<bool>());
+  EXPECT_NE(r.at("error").get<std::string>().find("past the orifice's entry"), std::string::npos) << r.dump();
+  r = last(run(s, "move 0.045 0 0"));
+  EXPECT_FALSE(r.at("ok").get<bool>());
+  EXPECT_NE(r.at("error").get<std::string>().find("within the orifice's region, 40.0 mm of its axis"),
+            std::string::npos)
+      << r.dump();
+  EXPECT_TRUE(last(run(s, "move 0.035 0 0")).at("ok").get<bool>());
+  // the terminal's console keeps its own rule: any target within 0.2 m
+  Session t(m, "", true);
+  EXPECT_TRUE(t.aim_json().at("region").is_null());
+  EXPECT_TRUE(last(run(t, "move 0 -0.01 0")).at("ok").get<bool>());
+}
+
 }  // namespace keyhole::console

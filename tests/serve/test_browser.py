@@ -4,13 +4,15 @@ chromium-driver through selenium), against the real server.
 
     test_browser.py KEYHOLE SOURCE_DIR [--scene SCENE] [--measure SECONDS]
 
-Opens the page; pauses at the start pose, takes the renderer's snapshot through the
+Opens the page, which must find the session paused at t = 0 with a *Run* button; takes the renderer's snapshot through the
 page's button, sizes the view to it and takes a screenshot, which must draw what the
 snapshot draws: not blank, and at the pixels where the page's own geometry puts the
 arm's links, the arm's colour, the snapshot's pixels there. Then it clicks adjust,
 types a 10 mm displacement and presses Move, waits (bounded) for the page to show
-"converged" with the target where it was sent, clicks in the view to set a target
-5 mm above the tip and waits again, and takes a screenshot that must show the arm.
+"converged" with the target where it was sent, clicks in the view 5 mm above the tip
+(the target is shown and must not apply until *Apply target*), applies it and waits
+again; a click 30 mm away must show refused (beyond the reach) with *Apply* disabled,
+and *Undo* must return to the typed target; then a screenshot that must show the arm.
 Last, in free mode, it drags the probe up the screen, and the tip must follow.
 With --measure it then streams for SECONDS and prints the server's state-to-screen
 latency (the page's echoes) and the
@@ -220,6 +222,11 @@ def run(keyhole, src, scene, measure):
                  lambda: js(d, "return !!(window.keyhole && keyhole.state() && keyhole.scene());"), 30)
         check(js(d, "return keyhole.webgl();"), "the page has no WebGL")
         wait_for("control of the trial", lambda: d.find_element(By.ID, "mode-adjust").is_enabled(), 10)
+        # the session starts paused at t = 0, and the page offers to run it
+        s = state(d)
+        check(s["paused"] is True and s["t"] == 0, "the session did not start paused at t = 0: %s" % s)
+        check(d.find_element(By.ID, "pause").text == "Run", "the pause button reads %r at t = 0"
+              % d.find_element(By.ID, "pause").text)
 
         # the page against the renderer: paused at the start pose (where the snapshot's
         # fitted camera is the page's), the snapshot through the page's button, the
@@ -257,10 +264,34 @@ def run(keyhole, src, scene, measure):
         canvas = d.find_element(By.ID, "view")
         w, h = canvas.size["width"], canvas.size["height"]
         ActionChains(d).move_to_element_with_offset(canvas, x - w / 2, y - h / 2).click().perform()
+        # the click previews its target; nothing moves until it is applied
+        aim = wait_for("the clicked target's preview", lambda: js(d, "return keyhole.aim();"), 10)
+        check(aim["ok"], "a target 5 mm from the tip was refused: %s" % aim)
+        time.sleep(0.3)
+        check(dist(state(d)["T_d"], target) < 1e-6, "the clicked target applied before Apply")
+        d.find_element(By.ID, "aim-apply").click()
         # one CSS pixel is under 1 mm at this distance
         s = wait_converged_at(d, above, 1.5e-3, 60, "converged at the target clicked in the view")
         print("test_browser: converged at t = %.2f s at the clicked target (%.2f mm from where clicked)"
               % (s["t"], 1e3 * dist(s["T_d"], above)))
+        clicked = s["T_d"]
+
+        # a click beyond the reach (30 mm from the tip) is shown refused and cannot apply
+        far = js(d, "return keyhole.aboveTip(0.030);")
+        x, y = js(d, "return keyhole.project(arguments[0]);", far)
+        ActionChains(d).move_to_element_with_offset(canvas, x - w / 2, y - h / 2).click().perform()
+        aim = wait_for("the far target's preview", lambda: js(d, "return keyhole.aim();"), 10)
+        check(not aim["ok"] and "reach" in aim["text"], "a target 30 mm from the tip was not refused: %s" % aim)
+        check(not d.find_element(By.ID, "aim-apply").is_enabled(), "Apply is enabled for a refused target")
+        d.find_element(By.ID, "aim-cancel").click()
+        wait_for("the preview gone", lambda: js(d, "return keyhole.aim();") is None, 10)
+        check(dist(state(d)["T_d"], clicked) < 1e-6, "a refused click moved the target")
+
+        # undo: back to the typed target
+        d.find_element(By.ID, "undo").click()
+        wait_for("the typed target again after undo", lambda: dist(state(d)["T_d"], target) < 1e-6, 10)
+        s = wait_converged_at(d, target, 2e-4, 60, "converged at the typed target after undo")
+        print("test_browser: undo returned to the typed target; converged at t = %.2f s" % s["t"])
 
         # converged: the screenshot shows the arm
         shot = screenshot(d, tmp, "page_converged.png")

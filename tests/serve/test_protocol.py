@@ -131,6 +131,21 @@ async def protocol(p, base, token):
           and hello["dt"] == 0.001 and "session" in hello["trials"]
           and hello["controllers"] == ["wrist", "tip", "adaptive"] and "rls" in hello["estimators"], hello)
     check("then the scene", scene["type"] == "scene", scene)
+    aim = hello.get("aim") or {}
+    region = aim.get("region") or {}
+    check("the aim's rule in the hello: 20 mm of reach, the foam's channel from its entry, 40 mm across",
+          aim.get("reach") == 0.02 and region.get("entry") == [0.25, 0.2, -0.3] and region.get("axis") == [0, 1, 0]
+          and region.get("radius") == 0.04, hello)
+    # the session starts paused at t = 0 and stays there until a page runs it
+    await asyncio.sleep(0.5)
+    s0 = a.state
+    check("starts paused at t = 0", s0 is not None and s0["paused"] is True and s0["t"] == 0.0, s0)
+    r = await a.cmd(90, "move 0.03 0 0")
+    check("a target beyond the reach: refused", r["ok"] is False and "within 20.0 mm" in r["error"], r)
+    r = await a.cmd(91, "undo")
+    check("nothing to undo", r["ok"] is False and "nothing to undo" in r["error"], r)
+    r = await a.cmd(92, "resume")
+    check("resume", r["ok"] is True, r)
     await asyncio.sleep(0.5)
     s1 = a.state
     await asyncio.sleep(0.3)
@@ -333,6 +348,8 @@ def main():
         r = subprocess.run([KEYHOLE, "serve", SCENE, "--host", "localhost:80"], capture_output=True, text=True,
                            timeout=30)
         check("--host not an IP: exit 2", r.returncode == 2 and "--host" in r.stderr, r.stderr)
+        r = subprocess.run([KEYHOLE, "serve", SCENE, "--reach", "0.5"], capture_output=True, text=True, timeout=30)
+        check("--reach 0.5: exit 2", r.returncode == 2 and "--reach" in r.stderr, r.stderr)
     sys.exit(1 if failures else 0)
 
 
