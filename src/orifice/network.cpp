@@ -426,6 +426,14 @@ constexpr ParamSpec kKeys[] = {
     {"long_term_ratio", ParamType::number, "–", 0, 1, true, {1.0},
      "E∞ / E0 of every spring's standard linear solid (1: no creep)"},
     {"creep_time", ParamType::number, "s", 0, 1e4, true, {1.0}, "relaxation time of the Maxwell arm"},
+    {.key = "relaxation_weights", .type = ParamType::number_list, .unit = "–", .lo = 0, .hi = 1, .lo_open = true,
+     .def = {},
+     .doc = "`quasi_static`: the Prony series' arms, each g_i = E_i / E0 (E(t) = E0 (g∞ + Σ g_i exp(−t / τ_i)), "
+            "g∞ = 1 − Σ g_i); written, it replaces `long_term_ratio` and `creep_time`",
+     .note = "sum < 1; one per time", .max_items = 8},
+    {.key = "relaxation_times", .type = ParamType::number_list, .unit = "s", .lo = 0, .hi = 1e4, .lo_open = true,
+     .def = {}, .doc = "`quasi_static`: the arms' relaxation times τ_i", .note = "one per weight", .max_items = 8,
+     .increasing = true},
     {"axial_damping", ParamType::number, "N s/m", 0, 1e4, false, {0.5}, "per wall node in contact, along the shaft"},
     {"plateau_strain", ParamType::number, "–", 0, 0.9, false, {0.0},
      "compressive strain where the springs soften (0: linear)"},
@@ -474,7 +482,15 @@ void build_network(const OrificeConfig& cfg, NetworkModel& m) {
   m.quasi_static = num("solver") == 1;
   m.relaxation = Relaxation{};
   m.relaxation.g_inf = m.long_term_ratio;
-  if (m.long_term_ratio < 1.0) {
+  const std::vector<double>& weights = list(cfg, "relaxation_weights");
+  if (!weights.empty()) {
+    // a Prony series of the scene's (the quasi-static solver's only)
+    m.relaxation.g = weights;
+    m.relaxation.tau = list(cfg, "relaxation_times");
+    m.relaxation.g_inf = 1.0;
+    for (double g : weights) m.relaxation.g_inf -= g;
+    m.long_term_ratio = m.relaxation.g_inf;
+  } else if (m.long_term_ratio < 1.0) {
     m.relaxation.g = {1.0 - m.long_term_ratio};
     m.relaxation.tau = {m.creep_time};
   }
@@ -950,6 +966,21 @@ std::string fmt(double v) {
 // mass on n_wall k_t, stable while dt sqrt(n_wall k_t / m) < 2 (docs/orifices.md).
 void network_check(const Scene& s, std::vector<KeyProblem>& out) {
   const Config n = config_of(s.orifice);
+  // a Prony series: a time per weight, and some long-term stiffness left
+  const std::vector<double>& g = list(s.orifice, "relaxation_weights");
+  const std::vector<double>& tau = list(s.orifice, "relaxation_times");
+  if (!g.empty() || !tau.empty()) {
+    if (g.size() != tau.size())
+      out.push_back({{"orifice.network.relaxation_times", "orifice.network.relaxation_weights"},
+                     "needs one time per weight: " + std::to_string(tau.size()) + " times for " +
+                         std::to_string(g.size()) + " weights"});
+    double sum = 0.0;
+    for (double x : g) sum += x;
+    if (!(sum < 1.0))
+      out.push_back({{"orifice.network.relaxation_weights"},
+                     "the weights must sum to less than 1 (g_inf = 1 - their sum is the long-term stiffness), got " +
+                         fmt(sum)});
+  }
   for (std::size_t i = 0; i < n.sections.size(); ++i)
     if (!(n.sections[i].wall_radius < n.outer_radius))
     {
@@ -1071,16 +1102,27 @@ class NetworkKind final : public Kind {
     return n.quasi_static ? static_energy(n, network_of(s)) : network_energy(n, network_of(s), sh);
   }
   // the damped solver's damping and penalties mean nothing to the quasi-static one
-  bool uses(const OrificeConfig& c, std::string_view key) const override {
-    if (number(c, "solver") != 1) return true;
-    for (const char* k : {"relaxation_time", "contact_stiffness", "lateral_damping", "friction_stiffness", "axial_damping"})
-      if (key == k) return false;
-    return true;
-  }
+  // and its Prony series to the damped one's standard linear solids; a written series
+  // replaces the one arm of long_term_ratio and creep_time
+  bool uses(const OrificeConfig& c, std::string_view key) const override { return unused_why(c, key) == nullptr; }
   const char* unused_why(const OrificeConfig& c, std::string_view key) const override {
-    return uses(c, key) ? nullptr
-                        : "does not apply with orifice.network.solver = quasi_static (no damping, no penalty "
-                          "springs: its contacts and friction are constraints; see docs/orifices.md)";
+    const bool series = key == "relaxation_weights" || key == "relaxation_times";
+    if (number(c, "solver") != 1) {
+      if (series && !list(c, key).empty())
+        return "applies with orifice.network.solver = quasi_static only (the damped solver's springs are standard "
+               "linear solids: long_term_ratio and creep_time)";
+      return series ? "" : nullptr;
+    }
+    for (const char* k : {"relaxation_time", "contact_stiffness", "lateral_damping", "friction_stiffness", "axial_damping"})
+      if (key == k)
+        return "does not apply with orifice.network.solver = quasi_static (no damping, no penalty springs: its "
+               "contacts and friction are constraints; see docs/orifices.md)";
+    const bool written = !list(c, "relaxation_weights").empty() || !list(c, "relaxation_times").empty();
+    if (series && !written) return "";  // not written: the one arm below
+    if (written && (key == "long_term_ratio" || key == "creep_time"))
+      return "does not apply with orifice.network.relaxation_weights and relaxation_times (the Prony series "
+             "replaces the one arm of long_term_ratio and creep_time)";
+    return nullptr;
   }
   void drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) const override {
     network_drawing(network_of(m), x, d);

@@ -24,6 +24,7 @@ OrificeConfig default_config(OrificeType type) {
   c.axis = Vec3(0, 1, 0);
   const Kind& k = kind_of(type);
   c.values = param_defaults(k.params());
+  c.lists = empty_lists(k.params());
   k.preset(type, c);
   return c;
 }
@@ -42,6 +43,19 @@ void set(OrificeConfig& c, std::string_view key, double v) {
 void set(OrificeConfig& c, std::string_view key, const Mat3& m) {
   c.values = values_of(c);
   set_param(c.values, kind_of(c.type).params(), key, m);
+}
+
+const std::vector<double>& list(const OrificeConfig& c, std::string_view key) {
+  static const std::vector<double> kNone;
+  const int i = list_index(kind_of(c.type).params(), key);
+  return i >= 0 && static_cast<std::size_t>(i) < c.lists.size() ? c.lists[std::size_t(i)] : kNone;
+}
+
+void set_list(OrificeConfig& c, std::string_view key, const std::vector<double>& items) {
+  const int i = list_index(kind_of(c.type).params(), key);
+  if (i < 0) throw std::invalid_argument("orifice type '" + std::string(to_string(c.type)) + "' has no list '" + std::string(key) + "'");
+  if (c.lists.size() <= static_cast<std::size_t>(i)) c.lists.resize(empty_lists(kind_of(c.type).params()).size());
+  c.lists[std::size_t(i)] = items;
 }
 
 namespace {

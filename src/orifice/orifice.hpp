@@ -137,7 +137,8 @@ class Kind {
   // written where it does not, the resolved scene leaves it out)
   virtual bool uses(const OrificeConfig&, std::string_view) const { return true; }
   // why a key uses() refuses means nothing there, for the parser's message (null: the
-  // parser says it does not apply with the block's other keys)
+  // parser says it does not apply with the block's other keys; "": nothing to say, a
+  // key left out, such as a list that was not written)
   virtual const char* unused_why(const OrificeConfig&, std::string_view) const { return nullptr; }
   // ---- the physics
   // fills the kind's part of the model (m.own)
@@ -181,6 +182,9 @@ void set(OrificeConfig& c, std::string_view key, double v);
 void set(OrificeConfig& c, std::string_view key, const Mat3& m);
 // a key of the kind's list of maps (the network's sections), in map i
 double record_number(const OrificeConfig& c, std::size_t i, std::string_view key);
+// a list key's items (empty: not written), and setting them
+const std::vector<double>& list(const OrificeConfig& c, std::string_view key);
+void set_list(OrificeConfig& c, std::string_view key, const std::vector<double>& items);
 void set_record(OrificeConfig& c, std::size_t i, std::string_view key, double v);
 // The jacobian orifice's J (the paper's when the type is another).
 Mat3 plant_jacobian(const OrificeConfig& c);

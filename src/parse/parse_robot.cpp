@@ -309,13 +309,14 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
     OrificeConfig& into = type_ok ? o : scratch;
     const orifice::Kind& k = orifice::kind_of(into.type);
     if (*k.block()) {
-      param_map(en.value, path, k.params(), into.values, &into.records);
+      param_map(en.value, path, k.params(), into.values, &into.records, &into.lists);
       // keys that mean nothing with the values read (the network's damping under the
       // quasi-static solver) would silently do nothing: refused
       if (en.value.is_map())
         for (const SEntry& e : en.value.entries)
           if (param_index(k.params(), e.key) >= 0 && !k.uses(into, e.key)) {
             const char* why = k.unused_why(into, e.key);
+            if (why && !*why) continue;  // the kind says nothing more (its value was refused already)
             error(e.value.loc, join(path, e.key),
                   why ? std::string(why)
                       : "does not apply with the other keys of " + path + " (see docs/scene-reference.md)");

@@ -259,7 +259,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   o.key(1, "axis", vec(of.axis));
   const orifice::Kind& ok = orifice::kind_of(of.type);
   if (*ok.block()) o.key(1, ok.block());
-  kind_keys(o, *ok.block() ? 2 : 1, ok.params(), orifice::values_of(of), of.records, nullptr,
+  kind_keys(o, *ok.block() ? 2 : 1, ok.params(), orifice::values_of(of), of.records, &of.lists,
             [&](const char* key) { return ok.uses(of, key); });
 
   o.key(0, "controller");
@@ -546,14 +546,20 @@ std::vector<std::string> orifice_reference_rows() {
       std::vector<std::pair<std::string, std::string>> dflt;
       for (OrificeType t : types[k]) {
         const OrificeConfig c = orifice::default_config(t);
+        const bool listed = p.type == ParamType::number_list || p.type == ParamType::vec3_list;
         dflt.emplace_back(to_string(t), p.type == ParamType::records ? records_text(p.field_list(), c.records)
-                                                                     : value_text(params, i, orifice::values_of(c), doc_num));
+                                        : listed ? (orifice::list(c, p.key).empty() ? std::string("none")
+                                                                                    : list_text(p, orifice::list(c, p.key), doc_num))
+                                                 : value_text(params, i, orifice::values_of(c), doc_num));
       }
       std::string range = range_text(p);
       if (!*kind.block()) range += (range.empty() ? "" : "; ") + only;
       if (range.empty()) range = "–";
+      // a list no type writes has no default value: it is simply left out
+      bool unwritten = p.type == ParamType::number_list || p.type == ParamType::vec3_list;
+      for (const auto& [t, v] : dflt) unwritten = unwritten && v == "none";
       rows.push_back("| `" + base + p.key + "` | " + type_text(p) + " | " + p.unit + " | " + range + " | " +
-                     per_type(dflt) + " | " + p.doc + " |");
+                     (unwritten ? std::string("none") : per_type(dflt)) + " | " + p.doc + " |");
       for (const ParamSpec& f : p.field_list())
         rows.push_back("| `" + base + p.key + "[]." + f.key + "` | " + type_text(f) + " | " + f.unit + " | " +
                        range_text(f) + " | that map's | " + f.doc + " |");

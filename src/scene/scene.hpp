@@ -178,6 +178,7 @@ struct OrificeConfig {
   Vec3 axis = Vec3(0, 1, 0);         // channel direction into the body (unit)
   ParamValues values;                // written for another list (or none): the kind's defaults
   std::vector<ParamValues> records;  // one per map of the kind's list-of-maps key
+  std::vector<std::vector<double>> lists;  // per list key, in the kind's order (empty: not written)
 };
 
 // The paper's J (eq. 8), the jacobian orifice's default and J_hat0's.

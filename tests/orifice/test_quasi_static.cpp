@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
@@ -31,9 +33,14 @@ struct Probe {
   orifice::Shaft sh;
 };
 
-Probe inserted(double spacing = 0.0, int spokes = 0) {
+Probe inserted(double spacing = 0.0, int spokes = 0, const std::vector<double>& weights = {},
+               const std::vector<double>& times = {}) {
   OrificeConfig cfg = orifice::default_config(OrificeType::foam);
   orifice::set(cfg, "solver", 1.0);
+  if (!weights.empty()) {
+    orifice::set_list(cfg, "relaxation_weights", weights);
+    orifice::set_list(cfg, "relaxation_times", times);
+  }
   if (spacing > 0.0) orifice::set(cfg, "spacing", spacing);
   if (spokes > 0) orifice::set(cfg, "spokes", spokes);
   Probe p{orifice::build_orifice(cfg), {}, {}};
@@ -63,8 +70,9 @@ struct Pull {
   double peak = 0.0, slide = 0.0, normal = 0.0;  // N
 };
 
-TEST(QuasiStatic, HeldOffsetRelaxesAsTheMaterial) {
-  Probe p = inserted();
+// A 0.1 mm lateral offset held from one step on: the force, over its value at once,
+// follows the material's relaxation function E(t) / E0 = g_inf + sum g_i exp(-t / tau_i)
+void expect_held_offset_relaxes_as_the_material(Probe p) {
   const orifice::Load l0 = orifice::step(p.m, p.st, p.sh, kDt);
   orifice::Shaft off = p.sh;
   off.W.x() += 1e-4;  // 0.1 mm across
@@ -72,19 +80,33 @@ TEST(QuasiStatic, HeldOffsetRelaxesAsTheMaterial) {
   const double f0 = l.F.x() - l0.F.x();
   ASSERT_LT(f0, 0.0) << "the tissue pushes back";
   std::printf("lateral stiffness at once: %.1f N/m\n", -f0 / 1e-4);
-  // the SLS of the foam's defaults: E(t)/E0 = g_inf + (1 - g_inf) exp(-t / tau)
-  const double g = net(p.m).relaxation.g_inf, tau = net(p.m).relaxation.tau.at(0);
-  ASSERT_LT(g, 1.0);
+  const orifice::Relaxation& rel = net(p.m).relaxation;
+  ASSERT_LT(rel.g_inf, 1.0);
+  ASSERT_GE(rel.arms(), 1);
   double t = kDt;
   for (double at : {0.5, 1.0, 2.0, 5.0, 10.0, 30.0}) {
     while (t < at - 1e-9) {
       l = orifice::step(p.m, p.st, off, kDt);
       t += kDt;
     }
-    const double ratio = (l.F.x() - l0.F.x()) / f0, law = g + (1.0 - g) * std::exp(-at / tau);
+    double law = rel.g_inf;
+    for (int i = 0; i < rel.arms(); ++i) law += rel.g[std::size_t(i)] * std::exp(-at / rel.tau[std::size_t(i)]);
+    const double ratio = (l.F.x() - l0.F.x()) / f0;
     std::printf("t %.1f s: F/F(0+) %.5f, the material's %.5f\n", at, ratio, law);
     EXPECT_NEAR(ratio, law, 1e-3) << "at " << at << " s";
   }
+}
+
+// the foam's defaults: one arm (long_term_ratio 0.8, creep_time 2 s)
+TEST(QuasiStatic, HeldOffsetRelaxesAsTheMaterial) { expect_held_offset_relaxes_as_the_material(inserted()); }
+
+// a Prony series from the scene's keys: two arms and a constant, the form of the rectal
+// wall's relaxation over a minute (a fast and a slow arm)
+TEST(QuasiStatic, HeldOffsetRelaxesAsATwoArmPronySeries) {
+  Probe p = inserted(0.0, 0, {0.25, 0.25}, {1.0, 10.0});
+  ASSERT_EQ(net(p.m).relaxation.arms(), 2);
+  EXPECT_DOUBLE_EQ(net(p.m).relaxation.g_inf, 0.5);
+  expect_held_offset_relaxes_as_the_material(std::move(p));
 }
 
 // a slow axial pull (1 mm/s for 8 mm, the channel's probe pulled deeper): the largest

@@ -245,4 +245,32 @@ TEST(UnusedKeys, TheDampedSolversKeysAreRefusedWithTheQuasiStaticOne) {
   EXPECT_EQ(o[0].path, "orifice.network.contact_stiffness");
 }
 
+TEST(UnusedKeys, APronySeriesIsTheQuasiStaticSolversAndReplacesTheOneArm) {
+  const std::string head = kHead + "orifice:\n  type: foam\n  network:\n";
+  const std::string trials = "trials:\n  - {name: a, delta_T: [0.01, 0, 0]}\n";
+  const auto path_of = [](const std::vector<Diagnostic>& e) { return e.empty() ? std::string("(none)") : e[0].path; };
+  // the damped solver's springs are standard linear solids
+  auto e = errors(head + "    relaxation_weights: [0.2]\n    relaxation_times: [2]\n" + trials);
+  ASSERT_EQ(e.size(), 2u);
+  EXPECT_EQ(path_of(e), "orifice.network.relaxation_weights");
+  EXPECT_NE(e[0].message.find("quasi_static only"), std::string::npos) << e[0].message;
+  // with the quasi-static one: taken, and the one arm's keys refused beside it
+  const std::string qs = head + "    solver: quasi_static\n";
+  EXPECT_TRUE(errors(qs + "    relaxation_weights: [0.2, 0.3]\n    relaxation_times: [2, 20]\n" + trials).empty());
+  e = errors(qs + "    relaxation_weights: [0.2]\n    relaxation_times: [2]\n    creep_time: 3\n" + trials);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].path, "orifice.network.creep_time");
+  EXPECT_EQ(e[0].loc.line, 8);
+  // a time per weight, weights summing below 1, times increasing
+  e = errors(qs + "    relaxation_weights: [0.2, 0.3]\n    relaxation_times: [2]\n" + trials);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].message.find("one time per weight"), std::string::npos) << e[0].message;
+  e = errors(qs + "    relaxation_weights: [0.6, 0.5]\n    relaxation_times: [2, 20]\n" + trials);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].message.find("sum to less than 1"), std::string::npos) << e[0].message;
+  e = errors(qs + "    relaxation_weights: [0.2, 0.3]\n    relaxation_times: [20, 2]\n" + trials);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].path, "orifice.network.relaxation_times.1");
+}
+
 }  // namespace keyhole
