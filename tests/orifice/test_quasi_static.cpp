@@ -34,9 +34,13 @@ struct Probe {
 };
 
 Probe inserted(double spacing = 0.0, int spokes = 0, const std::vector<double>& weights = {},
-               const std::vector<double>& times = {}) {
+               const std::vector<double>& times = {}, bool frictionless = false) {
   OrificeConfig cfg = orifice::default_config(OrificeType::foam);
   orifice::set(cfg, "solver", 1.0);
+  if (frictionless) {
+    orifice::set(cfg, "friction", 0.0);
+    orifice::set(cfg, "static_friction", 0.0);
+  }
   if (!weights.empty()) {
     orifice::set_list(cfg, "relaxation_weights", weights);
     orifice::set_list(cfg, "relaxation_times", times);
@@ -107,6 +111,89 @@ TEST(QuasiStatic, HeldOffsetRelaxesAsATwoArmPronySeries) {
   ASSERT_EQ(net(p.m).relaxation.arms(), 2);
   EXPECT_DOUBLE_EQ(net(p.m).relaxation.g_inf, 0.5);
   expect_held_offset_relaxes_as_the_material(std::move(p));
+}
+
+// A constant lateral load on the probe, from one step on: a force-controlled probe,
+// the shaft moved each step by the secant stiffness of the last (the load's own
+// stiffness the first time) so that the tissue's push back holds at the load. How far
+// it has gone at each time, over how far at kCreepFrom (the loop has converged there:
+// sliding nodes make the first steps' stiffness the stuck one's).
+struct Creep {
+  double x_ref = 0.0;         // m, at kCreepFrom
+  std::vector<double> ratio;  // x(t) / x_ref at kCreepTimes
+};
+constexpr double kCreepFrom = 0.02;  // s
+constexpr double kCreepTimes[] = {0.5, 1.0, 2.5, 5.0, 10.0, 20.0};
+
+Creep creep_under(Probe p, double load) {
+  const orifice::Load l0 = orifice::step(p.m, p.st, p.sh, kDt);
+  orifice::Shaft s = p.sh;
+  double x = 0.0, t = 0.0, x_last = 0.0, f_last = 0.0;
+  orifice::Load l = l0;
+  Creep c;
+  double k = 0.0;
+  for (double at : kCreepTimes) {
+    while (t < at - 1e-9) {
+      const double f = l.F.x() - l0.F.x();  // the push back, N (negative)
+      if (x != x_last) k = -(f - f_last) / (x - x_last);
+      else if (k == 0.0) k = l.stiffness(0, 0);
+      x_last = x;
+      f_last = f;
+      x += (f + load) / k;
+      s.W.x() = p.sh.W.x() + x;
+      l = orifice::step(p.m, p.st, s, kDt);
+      t += kDt;
+      if (c.x_ref == 0.0 && t >= kCreepFrom - 1e-9) c.x_ref = x;
+    }
+    c.ratio.push_back(x / c.x_ref);
+  }
+  return c;
+}
+
+// the creep function of E(t) = E0 (g_inf + (1 - g_inf) exp(-t / tau)): under a constant
+// load the strain grows from 1 to 1 / g_inf with the time tau / g_inf
+double sls_creep(double g_inf, double tau, double t) {
+  return 1.0 / g_inf - (1.0 / g_inf - 1.0) * std::exp(-g_inf * t / tau);
+}
+
+// the probe's offset a step late: the law at t - dt, over the law at kCreepFrom - dt
+double creep_law(const orifice::Relaxation& rel, double t) {
+  return sls_creep(rel.g_inf, rel.tau[0], t - kDt) / sls_creep(rel.g_inf, rel.tau[0], kCreepFrom - kDt);
+}
+
+TEST(QuasiStatic, CreepUnderAConstantLoadIsTheMaterialsWithoutFriction) {
+  // 0.1 N across the foam at its defaults, friction off: the whole network creeps as
+  // its material (one relaxation function for every spring: the correspondence
+  // principle holds node by node)
+  Probe p = inserted(0.0, 0, {}, {}, true);
+  const orifice::Relaxation rel = net(p.m).relaxation;
+  ASSERT_EQ(rel.arms(), 1);
+  const Creep c = creep_under(std::move(p), 0.1);
+  std::printf("x at %.2f s: %.2f um (0.1 N, no friction)\n", kCreepFrom, 1e6 * c.x_ref);
+  EXPECT_GT(c.x_ref, 0.0);
+  for (std::size_t i = 0; i < std::size(kCreepTimes); ++i) {
+    const double law = creep_law(rel, kCreepTimes[i]);
+    std::printf("t %.1f s: x/x_ref %.5f, the material's %.5f\n", kCreepTimes[i], c.ratio[i], law);
+    EXPECT_NEAR(c.ratio[i] / law, 1.0, 0.01) << "at " << kCreepTimes[i] << " s";
+  }
+}
+
+TEST(QuasiStatic, CreepUnderAConstantLoadWithFriction) {
+  // the same load at the foam's defaults, friction on: the wall nodes stay stuck to the
+  // probe (0.1 N is far below breakaway), the contact does not slide, and the creep is
+  // the material's again; what friction changes is the offset, stiffer by the stuck
+  // nodes' tangential hold
+  Probe p = inserted();
+  const orifice::Relaxation rel = net(p.m).relaxation;
+  const Creep c = creep_under(std::move(p), 0.1);
+  const Creep free = creep_under(inserted(0.0, 0, {}, {}, true), 0.1);
+  std::printf("x at %.2f s: %.2f um with friction, %.2f um without\n", kCreepFrom, 1e6 * c.x_ref, 1e6 * free.x_ref);
+  for (std::size_t i = 0; i < std::size(kCreepTimes); ++i) {
+    const double law = creep_law(rel, kCreepTimes[i]);
+    std::printf("t %.1f s: x/x_ref %.5f with friction, the material's %.5f\n", kCreepTimes[i], c.ratio[i], law);
+    EXPECT_NEAR(c.ratio[i] / law, 1.0, 0.01) << "at " << kCreepTimes[i] << " s";
+  }
+  EXPECT_LT(c.x_ref, free.x_ref);  // friction holds the probe: less offset for the load
 }
 
 // a slow axial pull (1 mm/s for 8 mm, the channel's probe pulled deeper): the largest
