@@ -66,7 +66,7 @@ std::string base64(const std::string& bytes) {
 }  // namespace
 
 Session::Session(std::shared_ptr<const sim::WorldModel> model, const std::string& trial, bool paused, Aim aim)
-    : model_(std::move(model)), paused_(paused), aim_(aim) {
+    : model_(std::move(model)), aim_(aim), paused_(paused) {
   const Scene& s = model_->scene;
   // a physical orifice's region: past its entry (where the tip works), within the
   // radius its body holds the tissue at

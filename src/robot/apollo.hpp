@@ -1,10 +1,13 @@
 // Apollo as a double-precision Bullet btMultiBody (Featherstone): six revolute DH
-// links plus the instrument as a fixed seventh link. One instance per trial, sharing
+// links and the instrument fixed to the sixth. One instance per trial, sharing
 // nothing mutable. The arm has no colliders and no constraints, so a step is
 // Bullet's own Featherstone calls in the order its world makes them (direct_step in
 // apollo.cpp), without the world's collision, island and solver passes around them;
-// the world's step stays available (ApolloOptions::world_step), and a test holds the
-// two to the same q and qdot at every step.
+// and the bodies on fixed joints (the instrument; the jacobian orifice's held wrist)
+// are lumped into the link they hang from, one rigid body, so the articulated-body
+// pass walks fewer links (three instead of seven with a held wrist). The world's step
+// and the unlumped chain stay available (ApolloOptions), and a test holds the trials'
+// arm to them at every step.
 #pragma once
 
 #include <array>
@@ -27,6 +30,10 @@ struct ApolloOptions {
   // step through btMultiBodyDynamicsWorld::stepSimulation (what a scene with colliders
   // or constraints would need; none has them) instead of the direct Featherstone step
   bool world_step = false;
+  // bodies on fixed joints (the instrument; a held wrist) lumped into the link they
+  // hang from: the same rigid bodies, fewer links to step. Off: one Bullet link per
+  // DH link and the instrument (the tests' reference chain).
+  bool lump_fixed_links = true;
 };
 
 // Which step an arm takes, and why (run.json's "arm_step").
@@ -62,6 +69,7 @@ class ApolloSim {
   // kinetic energy of the arm and instrument, J (tests)
   double kinetic_energy() const;
   btMultiBody& multibody() { return *mb_; }
+  int multibody_links() const;
   bool world_step() const { return world_ != nullptr; }
 
  private:
@@ -74,7 +82,13 @@ class ApolloSim {
   std::unique_ptr<btMultiBodyConstraintSolver> solver_;
   std::unique_ptr<btMultiBodyDynamicsWorld> world_;
   std::unique_ptr<btMultiBody> mb_;
-  std::array<Vec3, 6> com_;
+  // DH frame k+1 in Bullet's link `link` (its centre of mass, its axes)
+  struct Frame {
+    int link = 0;
+    Mat3 R;
+    Vec3 p;
+  };
+  std::array<Frame, 6> frame_;
   Vec3 tip_local_;
   Joints q0_;
   std::array<double, 6> damping_;

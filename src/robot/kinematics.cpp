@@ -27,11 +27,17 @@ void fixed_parts(KinematicModel& m) {
 }  // namespace
 
 namespace {
-// Rx(alpha) Tx(a) (fixed) Rz(theta + q) Tz(d), in that order of operations
+// Rx(alpha) Tx(a) (fixed) Rz(theta + q) Tz(d), in that order of operations: Rz
+// written out on the fixed part's columns (x' = c x + s y, y' = c y - s x, z' = z)
 Iso3 dh_transform(const Iso3& fixed, const DHRow& r, double q) {
-  Iso3 t = fixed;
-  t.rotate(Eigen::AngleAxisd(r.theta + q, Vec3::UnitZ()));
-  t.translate(Vec3(0, 0, r.d));
+  const double c = std::cos(r.theta + q), s = std::sin(r.theta + q);
+  const auto F = fixed.linear();
+  Iso3 t;
+  t.linear().col(0) = c * F.col(0) + s * F.col(1);
+  t.linear().col(1) = c * F.col(1) - s * F.col(0);
+  t.linear().col(2) = F.col(2);
+  t.translation() = fixed.translation() + r.d * F.col(2);
+  t.makeAffine();
   return t;
 }
 }  // namespace
@@ -107,13 +113,18 @@ Joints gravity_torque_full(const KinematicModel& m, const Frames& fr) {
 }
 
 Vec3 gravity_compensation(const KinematicModel& m, const Frames& fr) {
-  Vec3 tau = Vec3::Zero();
-  for (int k = 0; k < 3; ++k) {
-    const Vec3 c = fr.f[k + 1] * m.links[k].com;
-    tau -= point_jacobian(fr, c, k + 1).leftCols<3>().transpose() * (m.links[k].mass * m.gravity);
+  // tau_j = -z_j . (sum over the bodies joint j carries of m_i (c_i - o_j) x g): the
+  // masses and first moments summed from the wrist down, one cross product a joint
+  // (gravity_torque_full is the Jacobian-transpose form; a test holds them together)
+  double mass = m.links[3].mass + m.links[4].mass + m.links[5].mass + m.instrument_mass;
+  Vec3 moment = mass * fr.wrist();
+  Vec3 tau;
+  for (int k = 2; k >= 0; --k) {
+    mass += m.links[k].mass;
+    moment += m.links[k].mass * (fr.f[k + 1] * m.links[k].com);
+    const Iso3& f = fr.f[k + 1];
+    tau[k] = -f.linear().col(2).dot((moment - mass * f.translation()).cross(m.gravity));
   }
-  const double load = m.links[3].mass + m.links[4].mass + m.links[5].mass + m.instrument_mass;
-  tau -= wrist_jacobian(fr).transpose() * (load * m.gravity);
   return m.gravity_scale * tau;
 }
 

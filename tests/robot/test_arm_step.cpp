@@ -1,8 +1,15 @@
 // The arm's direct Featherstone step (robot/apollo.cpp) against Bullet's world step:
-// every shipped scene's trial runs 10 s on the direct step while a second arm, on
-// btMultiBodyDynamicsWorld::stepSimulation, is given the same torques at every step;
-// q and qdot must agree to 1e-12 (relative) at every step. A Bullet whose world step
-// does more (or other) to a multibody than the direct step repeats fails here.
+// every shipped scene's trial runs 10 s on the direct step, its fixed bodies lumped
+// into the links they hang from (the trials' arm). At every step two arms of the
+// unlumped chain (one Bullet link per DH link and the instrument) are put in the
+// trial arm's state and given its torques: one steps on
+// btMultiBodyDynamicsWorld::stepSimulation, one on the direct step. The trial arm's
+// q and qdot after the step must be the world's to 1e-12 (relative): the same rigid
+// bodies, rounding apart. The unlumped direct step must be the world's to the bit: the
+// same calls in the same order; a Bullet whose world step does more, or other, to a
+// multibody than the direct step repeats fails here. (Each step from the trial's
+// state: left to run open loop beside the trial, a free wrist's rounding grows, as a
+// pendulum held up by the tissue lets it, past 1e-12 in a few seconds.)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -52,24 +59,37 @@ TEST(ArmStep, DirectStepIsTheWorldsStepForEveryShippedScene) {
     sim::Trial trial(model, s.trials[pick]);
     const sim::TrialData& d = trial.data();
     ASSERT_FALSE(d.arm.sim->world_step()) << path << ": trials take the direct step";
+    ASSERT_LT(d.arm.sim->multibody_links(), 6 + (s.instrument.mass > 0.0 ? 1 : 0)) << path << ": lumped";
     robot::ApolloOptions opt;
     opt.wrist_held = model->wrist_held;
     opt.dt = s.dt;
+    opt.lump_fixed_links = false;
+    robot::ApolloSim direct(model->kin, s.robot, s.instrument, model->q0, opt);
     opt.world_step = true;
     robot::ApolloSim world(model->kin, s.robot, s.instrument, model->q0, opt);
-    world.set_state(d.arm.q, d.arm.qd);  // where settling left the trial's arm
+    ASSERT_EQ(world.multibody_links(), 6 + (s.instrument.mass > 0.0 ? 1 : 0));
     double worst = 0.0;
+    bool same_bits = true;
     std::int64_t steps = 0;
-    while (trial.step()) {
-      world.actuate(d.arm.tau_motor + d.arm.tau_orifice);  // what the trial's arm was given
+    for (;;) {
+      world.set_state(d.arm.q, d.arm.qd);  // the trial arm's state before its step
+      direct.set_state(d.arm.q, d.arm.qd);
+      if (!trial.step()) break;
+      const robot::Joints tau = d.arm.tau_motor + d.arm.tau_orifice;  // what the trial's arm was given
+      world.actuate(tau);
       world.step();
-      robot::Joints q, qd;
+      direct.actuate(tau);
+      direct.step();
+      robot::Joints q, qd, q_direct, qd_direct;
       world.read(q, qd);
+      direct.read(q_direct, qd_direct);
+      same_bits = same_bits && q_direct == q && qd_direct == qd;
       for (int j = 0; j < 6; ++j) worst = std::max({worst, rel(q[j], d.arm.q[j]), rel(qd[j], d.arm.qd[j])});
       ++steps;
-      if (worst > 1e-12) break;
+      if (worst > 1e-12 || !same_bits) break;
     }
     EXPECT_LE(worst, 1e-12) << path << " after " << steps << " steps";
+    EXPECT_TRUE(same_bits) << path << ": the unlumped direct step left the world's after " << steps << " steps";
     // the whole 10 s, or as far as a trial that diverges by design goes (fig09)
     if (trial.result_so_far().status != sim::Status::diverged)
       EXPECT_GE(steps, std::llround(0.99 * s.duration / s.dt)) << path;

@@ -138,6 +138,27 @@ TEST(Kinematics, CompensationEqualsFullGravityWhenTheLoadSitsAtW) {
   EXPECT_LT((gravity_compensation(scaled, fr) - 0.9 * gravity_compensation(a.kin, fr)).norm(), 1e-12);
 }
 
+TEST(Kinematics, CompensationIsTheJacobianTransposeOfItsPointLoads) {
+  // the step's recursion (masses and first moments summed from the wrist down) against
+  // eq. 3 as written: tau = -sum J_c^T m g over links 1-3 at their COMs and the load at W
+  Arm a;
+  a.scene.robot.gravity_compensation = 0.95;
+  a.kin = make_kinematic_model(a.scene.robot, a.scene.instrument);
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Frames fr = forward(a.kin, random_q(rng));
+    Vec3 ref = Vec3::Zero();
+    for (int k = 0; k < 3; ++k)
+      ref -= point_jacobian(fr, fr.f[k + 1] * a.kin.links[k].com, k + 1).leftCols<3>().transpose() *
+             (a.kin.links[k].mass * a.kin.gravity);
+    const double load = a.kin.links[3].mass + a.kin.links[4].mass + a.kin.links[5].mass + a.kin.instrument_mass;
+    ref -= wrist_jacobian(fr).transpose() * (load * a.kin.gravity);
+    ref *= 0.95;
+    EXPECT_LT((gravity_compensation(a.kin, fr) - ref).norm(), 1e-12 * ref.norm());
+    EXPECT_GT(ref.norm(), 1.0);  // N m: a real load
+  }
+}
+
 TEST(Kinematics, PassiveWristSwingsWithoutGainingEnergy) {
   // no torque, no damping: Bullet's semi-implicit Euler may lose a little energy,
   // it must not gain more than its tolerance
