@@ -308,7 +308,7 @@ Load wall_step(const Relaxation& rel, const WallFriction& fr, const std::vector<
     s.N[std::size_t(wi)] = normal_at(sh, s.P[std::size_t(wi)]);
   }
   for (int round = 0; round < kMaxRounds; ++round) {
-    const int nb = static_cast<int>(s.bound.size()), m = 3 * nb;
+    const int nb = static_cast<int>(s.bound.size());
     bound_forces(s);
     double fmax = 0.0;
     for (int b = 0; b < nb; ++b) fmax = std::max(fmax, s.lam_b.segment<3>(3 * b).dot(s.N[std::size_t(s.bound[std::size_t(b)])]));

@@ -784,18 +784,7 @@ void network_relax(const NetworkModel& m, NetworkState& st, const Shaft& sh) {
   const bool fric = has_friction(m);
   for (int it = 0; it < 50; ++it) {
     auto& f = st.force;
-    std::fill(f.begin(), f.end(), Vec3::Zero());
-    for (std::size_t k = 0; k < m.springs.size(); ++k) {
-      const Spring& sp = m.springs[k];
-      const Vec3 d = st.x[sp.j] - st.x[sp.i];
-      const double len = d.norm();
-      if (len <= 0.0) continue;
-      Vec3 fs = (r * spring_force(m, sp, len - sp.rest) / len) * d;
-      if (sp.shear > 0.0) fs -= shear_force(m, st, k, d, 0.0);
-      f[sp.i] += fs;
-      f[sp.j] -= fs;
-    }
-    for (const Anchor& an : m.anchors) f[an.i] -= r * an.k * (st.x[an.i] - m.rest[an.i]);
+    long_term_forces(m, st.x, r, f);
     for (std::size_t wi = 0; wi < m.wall.size(); ++wi) {
       Vec3 nrm = Vec3::Zero(), at = Vec3::Zero();
       double pen = 0.0, s = 0.0;
@@ -1104,25 +1093,28 @@ class NetworkKind final : public Kind {
   // the damped solver's damping and penalties mean nothing to the quasi-static one
   // and its Prony series to the damped one's standard linear solids; a written series
   // replaces the one arm of long_term_ratio and creep_time
-  bool uses(const OrificeConfig& c, std::string_view key) const override { return unused_why(c, key) == nullptr; }
-  const char* unused_why(const OrificeConfig& c, std::string_view key) const override {
+  KeyUse key_use(const OrificeConfig& c, std::string_view key) const override {
+    using Is = KeyUse::Is;
     const bool series = key == "relaxation_weights" || key == "relaxation_times";
     if (number(c, "solver") != 1) {
       if (series && !list(c, key).empty())
-        return "applies with orifice.network.solver = quasi_static only (the damped solver's springs are standard "
-               "linear solids: long_term_ratio and creep_time)";
-      return series ? "" : nullptr;
+        return {Is::refused,
+                "applies with orifice.network.solver = quasi_static only (the damped solver's springs are standard "
+                "linear solids: long_term_ratio and creep_time)"};
+      return series ? KeyUse{Is::left_out} : KeyUse{};
     }
     for (const char* k : {"relaxation_time", "contact_stiffness", "lateral_damping", "friction_stiffness", "axial_damping"})
       if (key == k)
-        return "does not apply with orifice.network.solver = quasi_static (no damping, no penalty springs: its "
-               "contacts and friction are constraints; see docs/orifices.md)";
+        return {Is::refused,
+                "does not apply with orifice.network.solver = quasi_static (no damping, no penalty springs: its "
+                "contacts and friction are constraints; see docs/orifices.md)"};
     const bool written = !list(c, "relaxation_weights").empty() || !list(c, "relaxation_times").empty();
-    if (series && !written) return "";  // not written: the one arm below
+    if (series && !written) return {Is::left_out};  // not written: the one arm below
     if (written && (key == "long_term_ratio" || key == "creep_time"))
-      return "does not apply with orifice.network.relaxation_weights and relaxation_times (the Prony series "
-             "replaces the one arm of long_term_ratio and creep_time)";
-    return nullptr;
+      return {Is::refused,
+              "does not apply with orifice.network.relaxation_weights and relaxation_times (the Prony series "
+              "replaces the one arm of long_term_ratio and creep_time)"};
+    return {};
   }
   void drawing(const OrificeModel& m, const std::vector<Vec3>& x, Drawing& d) const override {
     network_drawing(network_of(m), x, d);

@@ -3,6 +3,7 @@
 // shear's rest projection, and the band assembly of 3x3 blocks.
 #pragma once
 
+#include <algorithm>
 #include <utility>
 #include <vector>
 
@@ -32,6 +33,24 @@ inline Vec3 rest_normal_part(const NetworkModel& m, std::size_t k, const Vec3& v
   const Vec3& u0 = m.spring_u0[k];
   return v - u0.dot(v) * u0;
 }
+// The springs' and anchors' forces on every node at x with their creep arms relaxed,
+// the material scaled by `scale` (its long-term part: the damped solver's
+// long_term_ratio, the quasi-static one's g_inf), into f (overwritten).
+inline void long_term_forces(const NetworkModel& m, const std::vector<Vec3>& x, double scale, std::vector<Vec3>& f) {
+  std::fill(f.begin(), f.end(), Vec3::Zero());
+  for (std::size_t k = 0; k < m.springs.size(); ++k) {
+    const Spring& sp = m.springs[k];
+    const Vec3 d = x[sp.j] - x[sp.i];
+    const double len = d.norm();
+    if (len <= 0.0) continue;
+    Vec3 fs = (scale * spring_force(m, sp, len - sp.rest) / len) * d;
+    if (sp.shear > 0.0) fs -= -(scale * sp.shear) * rest_normal_part(m, k, d - m.spring_d0[k]);
+    f[sp.i] += fs;
+    f[sp.j] -= fs;
+  }
+  for (const Anchor& an : m.anchors) f[an.i] -= scale * an.k * (x[an.i] - m.rest[an.i]);
+}
+
 // adds the 3x3 block B (symmetric) between nodes i and j (K_ii += B, K_jj += B,
 // K_ij = K_ji -= B), to the upper triangle
 inline void add_pair(std::vector<double>& band, int b, int i, int j, const Mat3& B) {

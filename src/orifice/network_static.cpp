@@ -26,11 +26,6 @@ namespace {
 
 using namespace springs;
 
-// the block's shear force on node j at separation d, its long-term part (g_inf)
-inline Vec3 shear_of(const NetworkModel& m, std::size_t k, const Vec3& d, double scale) {
-  return -(scale * m.springs[k].shear) * rest_normal_part(m, k, d - m.spring_d0[k]);
-}
-
 inline Vec3 at3(const std::vector<double>& v, int i) { return Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]); }
 
 // Spring k's tangent block at separation d (|d| = len > 0): its material stiffness
@@ -50,23 +45,6 @@ double spring_tangent(const NetworkModel& m, std::size_t k, const Vec3& d, doubl
   B.diagonal().array() += g;
   if (sp.shear > 0.0) B += sp.shear * scale * m.spring_across[k];
   return tension;
-}
-
-// The long-term forces on every node at st.x (arms relaxed), in st.force.
-void long_term_forces(const NetworkModel& m, NetworkState& st) {
-  const double g_inf = m.relaxation.g_inf;
-  std::fill(st.force.begin(), st.force.end(), Vec3::Zero());
-  for (std::size_t k = 0; k < m.springs.size(); ++k) {
-    const Spring& sp = m.springs[k];
-    const Vec3 d = st.x[sp.j] - st.x[sp.i];
-    const double len = d.norm();
-    if (len <= 0.0) continue;
-    Vec3 fs = (g_inf * spring_force(m, sp, len - sp.rest) / len) * d;
-    if (sp.shear > 0.0) fs -= shear_of(m, k, d, g_inf);
-    st.force[sp.i] += fs;
-    st.force[sp.j] -= fs;
-  }
-  for (const Anchor& an : m.anchors) st.force[an.i] -= g_inf * an.k * (st.x[an.i] - m.rest[an.i]);
 }
 
 // Assembles and factors the tangent at st.x with the material scaled by `scale`;
@@ -161,7 +139,7 @@ void static_relax_impl(const NetworkModel& m, NetworkState& st, const Shaft& sh)
     }
     // Newton on the free nodes
     for (int it = 0; it < 50; ++it) {
-      long_term_forces(m, st);
+      long_term_forces(m, st.x, m.relaxation.g_inf, st.force);
       if (!factor_tangent(m, st, m.relaxation.g_inf)) break;
       for (std::size_t i = 0; i < m.rest.size(); ++i) {
         const Vec3 f = st.fixed[i] ? Vec3::Zero() : st.force[i];
@@ -177,7 +155,7 @@ void static_relax_impl(const NetworkModel& m, NetworkState& st, const Shaft& sh)
       if (largest < 1e-12) break;  // m
     }
     // what holds the bound nodes; a node the shaft would have to pull goes free
-    long_term_forces(m, st);
+    long_term_forces(m, st.x, m.relaxation.g_inf, st.force);
     bool changed = false;
     for (int a = 0; a < w; ++a) {
       const int i = m.wall[std::size_t(a)];

@@ -133,13 +133,16 @@ class Kind {
   // what the keys must satisfy together or with the rest of the scene (beyond each
   // key's range), on a scene read without errors
   virtual void check(const Scene&, std::vector<KeyProblem>&) const {}
-  // whether `key` means anything with the other values of `c` (the parser refuses it
-  // written where it does not, the resolved scene leaves it out)
-  virtual bool uses(const OrificeConfig&, std::string_view) const { return true; }
-  // why a key uses() refuses means nothing there, for the parser's message (null: the
-  // parser says it does not apply with the block's other keys; "": nothing to say, a
-  // key left out, such as a list that was not written)
-  virtual const char* unused_why(const OrificeConfig&, std::string_view) const { return nullptr; }
+  // whether `key` means anything with the other values of `c`: used; refused (the
+  // parser refuses it written there, with `why` or, null, a general message; the
+  // resolved scene leaves it out); or left out silently (a list not written, or one
+  // whose value was refused already)
+  struct KeyUse {
+    enum class Is { used, refused, left_out } is = Is::used;
+    const char* why = nullptr;
+  };
+  virtual KeyUse key_use(const OrificeConfig&, std::string_view) const { return {}; }
+  bool uses(const OrificeConfig& c, std::string_view key) const { return key_use(c, key).is == KeyUse::Is::used; }
   // ---- the physics
   // fills the kind's part of the model (m.own)
   virtual void build(const OrificeConfig& cfg, OrificeModel& m) const = 0;

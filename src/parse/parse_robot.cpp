@@ -314,12 +314,12 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
       // quasi-static solver) would silently do nothing: refused
       if (en.value.is_map())
         for (const SEntry& e : en.value.entries)
-          if (param_index(k.params(), e.key) >= 0 && !k.uses(into, e.key)) {
-            const char* why = k.unused_why(into, e.key);
-            if (why && !*why) continue;  // the kind says nothing more (its value was refused already)
+          if (param_index(k.params(), e.key) >= 0) {
+            const orifice::Kind::KeyUse u = k.key_use(into, e.key);
+            if (u.is != orifice::Kind::KeyUse::Is::refused) continue;
             error(e.value.loc, join(path, e.key),
-                  why ? std::string(why)
-                      : "does not apply with the other keys of " + path + " (see docs/scene-reference.md)");
+                  u.why ? std::string(u.why)
+                        : "does not apply with the other keys of " + path + " (see docs/scene-reference.md)");
           }
     } else {
       const int i = param_index(k.params(), en.key);
