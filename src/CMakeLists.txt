@@ -28,6 +28,7 @@ target_compile_definitions(keyhole_render PRIVATE KEYHOLE_ASSET_DIR="${PROJECT_S
 find_package(Threads REQUIRED)
 add_library(keyhole_physics STATIC
   core/schema.cpp
+  core/text.cpp
   scene/scene.cpp
   scene/defaults.cpp
   scene/campaign.cpp

@@ -18,6 +18,7 @@
 #include "render/renderer.hpp"
 #include "sim/model.hpp"
 #include "sim/stats.hpp"
+#include "core/text.hpp"
 
 namespace keyhole::io {
 
@@ -32,12 +33,6 @@ ordered_json mat_json(const Mat3& m) {
 }
 ordered_json vec_json(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
-// shortest text that reads back to the same double: deterministic and exact
-void put(std::string& out, double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out.append(buf, r.ptr);
-}
 }  // namespace
 
 namespace {
@@ -219,14 +214,14 @@ void append_csv_row(std::string& out, const sim::Sample& s, bool probed, bool me
   auto vec = [&](const Vec3& v) {
     for (int i = 0; i < 3; ++i) {
       out += ',';
-      put(out, v[i]);
+      append_shortest(out, v[i]);
     }
   };
   auto one = [&](double v) {
     out += ',';
-    put(out, v);
+    append_shortest(out, v);
   };
-  put(out, s.t);
+  append_shortest(out, s.t);
   vec(s.W);
   vec(s.W_d);
   vec(s.T);

@@ -1,6 +1,7 @@
 #include "io/sweep.hpp"
 
 #include "io/tracking_json.hpp"
+#include "core/text.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -12,12 +13,6 @@ namespace keyhole::io {
 using nlohmann::ordered_json;
 
 namespace {
-
-std::string num(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
 
 // a CSV field: quoted when it holds a separator, a quote or a line break
 std::string field(const std::string& s) {
@@ -68,11 +63,11 @@ std::string sweep_csv(const SweepTable& t) {
     for (std::size_t k = 0; k < r.groups.size(); ++k) {
       const SweepCell& c = r.groups[k];
       out += "," + std::to_string(c.trials) + "," + std::to_string(c.converged) + ",";
-      if (c.convergence.value) out += num(*c.convergence.value);
+      if (c.convergence.value) out += shortest(*c.convergence.value);
       out += ",";
-      if (c.convergence.lower_bound) out += num(*c.convergence.lower_bound);
+      if (c.convergence.lower_bound) out += shortest(*c.convergence.lower_bound);
       out += ",";
-      if (c.final_error.value) out += num(*c.final_error.value * 1e3);
+      if (c.final_error.value) out += shortest(*c.final_error.value * 1e3);
       if (!t.tracked[k]) continue;
       if (!c.tracking) {
         out += ",,,,,,,,,";  // this variant's trials of the group have no tracking metrics
@@ -80,9 +75,9 @@ std::string sweep_csv(const SweepTable& t) {
       }
       const sim::TrackingStats& m = *c.tracking;
       out += "," + std::to_string(m.trials) + "," + std::to_string(m.reached);
-      for (double v : {m.rms_mean, m.rms_sd, m.rms_lo, m.rms_hi, m.max_error}) out += "," + num(v * 1e3);
-      out += "," + num(m.within_tolerance) + ",";
-      if (m.mean_lag) out += num(*m.mean_lag);
+      for (double v : {m.rms_mean, m.rms_sd, m.rms_lo, m.rms_hi, m.max_error}) out += "," + shortest(v * 1e3);
+      out += "," + shortest(m.within_tolerance) + ",";
+      if (m.mean_lag) out += shortest(*m.mean_lag);
     }
     out += "\n";
   }

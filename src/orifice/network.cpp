@@ -32,6 +32,7 @@
 #include "orifice/network_detail.hpp"
 #include "orifice/network_springs.hpp"
 #include "orifice/network_static.hpp"
+#include "core/text.hpp"
 
 namespace keyhole::orifice {
 
@@ -944,12 +945,6 @@ void network_preset(OrificeType type, OrificeConfig& c) {
   c.records = {section_values(0.02, 0.0105, 30e3, 30e3, 0.00775, Vec3(30e3, 30e3, 30e3))};
 }
 
-std::string fmt(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
 // Every section inside the outer radius; and the friction springs, which pull the
 // instrument explicitly (the arm's step): with every wall node stuck the shaft is a
 // mass on n_wall k_t, stable while dt sqrt(n_wall k_t / m) < 2 (docs/orifices.md).
@@ -968,14 +963,14 @@ void network_check(const Scene& s, std::vector<KeyProblem>& out) {
     if (!(sum < 1.0))
       out.push_back({{"orifice.network.relaxation_weights"},
                      "the weights must sum to less than 1 (g_inf = 1 - their sum is the long-term stiffness), got " +
-                         fmt(sum)});
+                         shortest(sum)});
   }
   for (std::size_t i = 0; i < n.sections.size(); ++i)
     if (!(n.sections[i].wall_radius < n.outer_radius))
     {
       const std::string at = "orifice.network.sections." + std::to_string(i);
       out.push_back({{at + ".wall_radius", at, "orifice.network.outer_radius"},
-                     "must be < orifice.network.outer_radius = " + fmt(n.outer_radius), at + ".wall_radius"});
+                     "must be < orifice.network.outer_radius = " + shortest(n.outer_radius), at + ".wall_radius"});
     }
   const ParamValues v = values_of(s.orifice);
   // (the quasi-static solver has no friction springs: its contacts are constraints)
@@ -986,8 +981,8 @@ void network_check(const Scene& s, std::vector<KeyProblem>& out) {
   const double limit = 2.0 * std::sqrt(s.instrument.mass / k);
   if (s.dt < limit) return;
   out.push_back({{"orifice.network.friction_stiffness", "time.dt"},
-                 "the friction springs are unstable at this step: time.dt = " + fmt(s.dt) +
-                     " must be < 2 sqrt(instrument.mass / (wall nodes x friction_stiffness)) = " + fmt(limit) +
+                 "the friction springs are unstable at this step: time.dt = " + shortest(s.dt) +
+                     " must be < 2 sqrt(instrument.mass / (wall nodes x friction_stiffness)) = " + shortest(limit) +
                      " s"});
 }
 

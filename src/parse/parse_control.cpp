@@ -38,7 +38,7 @@ void Reader::controller(const SNode& n, const std::string& path, ControllerConfi
       if (!(ratio >= control::kSingularRatio))
         error(j->loc, jpath,
               "J_hat0 is singular (or nearly): the controller must invert it (Hadamard ratio " +
-                  fmt(ratio) + " < " + fmt(control::kSingularRatio) + ")");
+                  shortest(ratio) + " < " + shortest(control::kSingularRatio) + ")");
       else
         c.J_hat0 = m;
     }
@@ -70,7 +70,7 @@ bool Reader::covariance(const SNode& n, const std::string& path, bool definite, 
   const double tol = 1e-12 * std::max(1.0, m.cwiseAbs().maxCoeff());
   if (definite ? !(ev.minCoeff() > 0.0) : !(ev.minCoeff() >= -tol)) {
     error(n.loc, path, std::string("must be positive ") + (definite ? "definite" : "semidefinite") +
-                           " (smallest eigenvalue " + fmt(ev.minCoeff()) + ")");
+                           " (smallest eigenvalue " + shortest(ev.minCoeff()) + ")");
     return false;
   }
   out = m;
@@ -121,8 +121,8 @@ bool Reader::whole_steps(const SNode& n, const std::string& path, double v, cons
   if (!dt_ok_) return true;
   const double steps = v / s.dt;
   if (std::abs(steps - std::round(steps)) > 1e-9 * std::max(1.0, steps)) {
-    error(n.loc, path, std::string(what) + " must be a whole number of time.dt = " + fmt(s.dt) +
-                           " (got " + clip(n.text) + ", " + fmt(steps) + " steps)");
+    error(n.loc, path, std::string(what) + " must be a whole number of time.dt = " + shortest(s.dt) +
+                           " (got " + clip(n.text) + ", " + shortest(steps) + " steps)");
     return false;
   }
   return true;
@@ -194,7 +194,7 @@ void Reader::sensor(const SNode& n, const std::string& path, const Scene& s, Sen
     const std::string rp = join(path, "rate_hz");
     if (number(*v, rp, left_open(0, 1e6), r)) {
       if (dt_ok_ && r * s.dt > 1.0 + 1e-12)
-        error(v->loc, rp, "must be <= the control rate 1 / time.dt = " + fmt(1.0 / s.dt) + " Hz (got " + v->text + ")");
+        error(v->loc, rp, "must be <= the control rate 1 / time.dt = " + shortest(1.0 / s.dt) + " Hz (got " + v->text + ")");
       else if (whole_steps(*v, rp, 1.0 / r, s, "the sample period 1 / rate_hz"))
         c.rate_hz = r;
     }
@@ -299,7 +299,7 @@ void Reader::metrics(const SNode& n, MetricsConfig& m) {
     if (number(*d, "metrics.divergence", left_open(0, 100), v)) {
       if (tol_ok && !(v > m.tolerance))
         error(d->loc, "metrics.divergence",
-              "must be > metrics.tolerance = " + fmt(m.tolerance) + " (got " + d->text + ")");
+              "must be > metrics.tolerance = " + shortest(m.tolerance) + " (got " + d->text + ")");
       else
         m.divergence = v;
     }
@@ -321,10 +321,10 @@ void Reader::output(const SNode* n, Scene& s) {
   double v = 0;
   if (!number(*log, "output.log_dt", {0, kInf, true, false}, v)) return;
   if (dt_ok_ && v < s.dt) {
-    error(log->loc, "output.log_dt", "must be >= time.dt = " + fmt(s.dt) + " (got " + log->text + ")");
+    error(log->loc, "output.log_dt", "must be >= time.dt = " + shortest(s.dt) + " (got " + log->text + ")");
   } else if (duration_ok_ && v > s.duration) {
     error(log->loc, "output.log_dt",
-          "must be <= time.duration = " + fmt(s.duration) + " (got " + log->text + ")");
+          "must be <= time.duration = " + shortest(s.duration) + " (got " + log->text + ")");
   } else {
     s.log_dt = v;
   }
@@ -335,10 +335,10 @@ void Reader::probe(const SNode& n, Scene& s) {
     double x = 0;
     if (number(*v, "output.probe_dt", {0, kInf, true, false}, x)) {
       if (dt_ok_ && x < s.dt)
-        error(v->loc, "output.probe_dt", "must be >= time.dt = " + fmt(s.dt) + " (got " + v->text + ")");
+        error(v->loc, "output.probe_dt", "must be >= time.dt = " + shortest(s.dt) + " (got " + v->text + ")");
       else if (duration_ok_ && x > s.duration)
         error(v->loc, "output.probe_dt",
-              "must be <= time.duration = " + fmt(s.duration) + " (got " + v->text + ")");
+              "must be <= time.duration = " + shortest(s.duration) + " (got " + v->text + ")");
       else
         s.probe_dt = x;
     }
@@ -348,7 +348,7 @@ void Reader::probe(const SNode& n, Scene& s) {
     if (number(*v, "output.probe_hold", closed(0.01, 10), x)) {
       if (dt_ok_ && x < 10 * s.dt)
         error(v->loc, "output.probe_hold",
-              "must be >= 10 time.dt = " + fmt(10 * s.dt) + " to settle (got " + v->text + ")");
+              "must be >= 10 time.dt = " + shortest(10 * s.dt) + " to settle (got " + v->text + ")");
       else
         s.probe_hold = x;
     }
@@ -390,7 +390,7 @@ void Reader::trials(const SNode& n, Scene& s) {
       if (vec3(*d, join(path, "delta_T"), any_finite(), v)) {
         if (v.norm() > 0.2)
           error(d->loc, join(path, "delta_T"),
-                "must have |delta_T| <= 0.2 (got " + fmt(v.norm()) + ")");
+                "must have |delta_T| <= 0.2 (got " + shortest(v.norm()) + ")");
         else
           trial.delta_T = v;
       }

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "core/text.hpp"
 #include "parse/parse.hpp"
 #include "parse/tree.hpp"
 
@@ -31,7 +32,6 @@ inline constexpr double kInf = std::numeric_limits<double>::infinity();
 std::string join(const std::string& path, const std::string& key);
 std::string join(const std::string& path, std::size_t index);
 // Shortest text that reads back as the same double ("0.001", "1e+05").
-std::string fmt(double v);
 std::string items(std::size_t n);
 // A number as YAML writes it (YAML's own .inf/.nan spellings included).
 bool parse_number(const std::string& text, double& v);

@@ -133,14 +133,14 @@ void Reader::time(const SNode& n, Scene& s) {
   }
   if (duration_ok_ && dt_ok_ && s.duration < s.dt) {  // not even one step
     error(dur->loc, "time.duration",
-          "must be >= time.dt = " + fmt(s.dt) + " (got " + dur->text + ")");
+          "must be >= time.dt = " + shortest(s.dt) + " (got " + dur->text + ")");
     duration_ok_ = false;
   }
   // Bounds the step count (and so run time and memory) whatever the two values are.
   if (duration_ok_ && dt_ok_ && s.duration / s.dt > 1e8) {
     const SNode& at = dt ? *dt : *dur;
     error(at.loc, dt ? "time.dt" : "time.duration",
-          "duration/dt must be <= 1e8 steps (got " + fmt(s.duration / s.dt) + ")");
+          "duration/dt must be <= 1e8 steps (got " + shortest(s.duration / s.dt) + ")");
   }
 }
 
@@ -167,7 +167,7 @@ void Reader::robot(const SNode& n, RobotConfig& r) {
     Vec3 v;
     if (vec3(*g, "robot.gravity", any_finite(), v)) {
       if (v.norm() > 100)
-        error(g->loc, "robot.gravity", "must have |g| <= 100 (got |g| = " + fmt(v.norm()) + ")");
+        error(g->loc, "robot.gravity", "must have |g| <= 100 (got |g| = " + shortest(v.norm()) + ")");
       else
         r.gravity = v;
     }
@@ -187,21 +187,21 @@ void Reader::robot(const SNode& n, RobotConfig& r) {
       const bool at_max = qmax != nullptr;
       const SNode& at = at_max ? qmax->items[i] : qmin->items[i];
       error(at.loc, join(at_max ? "robot.q_max" : "robot.q_min", i),
-            "q_min must be < q_max for joint " + j + " (q_min = " + fmt(r.q_min[i]) +
-                ", q_max = " + fmt(r.q_max[i]) + ")");
+            "q_min must be < q_max for joint " + j + " (q_min = " + shortest(r.q_min[i]) +
+                ", q_max = " + shortest(r.q_max[i]) + ")");
       continue;
     }
     if (!q0_ok || (r.q0[i] >= r.q_min[i] && r.q0[i] <= r.q_max[i])) continue;
     if (q0) {
       error(q0->items[i].loc, join("robot.q0", i),
-            "must be within [q_min, q_max] = [" + fmt(r.q_min[i]) + ", " + fmt(r.q_max[i]) +
+            "must be within [q_min, q_max] = [" + shortest(r.q_min[i]) + ", " + shortest(r.q_max[i]) +
                 "] (got " + q0->items[i].text + ")");
     } else {
       const bool low = r.q0[i] < r.q_min[i];
       const SNode* lim = low ? qmin : qmax;
       if (!lim) continue;  // the default limit excludes the default q0
       error(lim->items[i].loc, join(lim == qmin ? "robot.q_min" : "robot.q_max", i),
-            "excludes the default q0 of joint " + j + " (" + fmt(r.q0[i]) + ")");
+            "excludes the default q0 of joint " + j + " (" + shortest(r.q0[i]) + ")");
     }
   }
 }
@@ -218,7 +218,7 @@ void Reader::links(const SNode& n, RobotConfig& r) {
       Vec3 v;
       if (vec3(*c, join(path, "com"), any_finite(), v)) {
         if (v.norm() > 5)
-          error(c->loc, join(path, "com"), "must have |com| <= 5 (got " + fmt(v.norm()) + ")");
+          error(c->loc, join(path, "com"), "must have |com| <= 5 (got " + shortest(v.norm()) + ")");
         else
           p.com = v;
       }
@@ -244,10 +244,10 @@ void Reader::instrument(const SNode& n, InstrumentConfig& ins) {
   if (len_ok && cd_ok && ins.com_distance > ins.length) {
     if (cd)
       error(cd->loc, "instrument.com_distance",
-            "must be <= instrument.length = " + fmt(ins.length) + " (got " + cd->text + ")");
+            "must be <= instrument.length = " + shortest(ins.length) + " (got " + cd->text + ")");
     else if (len)
       error(len->loc, "instrument.length",
-            "must be >= the default com_distance " + fmt(ins.com_distance) + " (got " +
+            "must be >= the default com_distance " + shortest(ins.com_distance) + " (got " +
                 len->text + ")");
   }
 }
@@ -281,7 +281,7 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
   if (const SNode* p = n.find("point")) {
     Vec3 v;
     if (vec3(*p, "orifice.point", any_finite(), v)) {
-      if (v.norm() > 5) error(p->loc, "orifice.point", "must have |point| <= 5 (got " + fmt(v.norm()) + ")");
+      if (v.norm() > 5) error(p->loc, "orifice.point", "must have |point| <= 5 (got " + shortest(v.norm()) + ")");
       else o.point = v;
     }
   }

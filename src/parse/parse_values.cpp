@@ -16,13 +16,6 @@ std::string join(const std::string& path, std::size_t index) {
   return join(path, std::to_string(index));
 }
 
-// Shortest text that reads back as the same double ("0.001", "1e+05").
-std::string fmt(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
 std::string items(std::size_t n) {
   return std::to_string(n) + (n == 1 ? " item" : " items");
 }
@@ -72,12 +65,12 @@ bool Reader::number(const SNode& n, const std::string& path, const Range& r, dou
     return false;
   }
   if (r.lo_open ? !(v > r.lo) : !(v >= r.lo)) {
-    error(n.loc, path, std::string(r.lo_open ? "must be > " : "must be >= ") + fmt(r.lo) +
+    error(n.loc, path, std::string(r.lo_open ? "must be > " : "must be >= ") + shortest(r.lo) +
                            " (got " + clip(n.text) + ")");
     return false;
   }
   if (r.hi_open ? !(v < r.hi) : !(v <= r.hi)) {
-    error(n.loc, path, std::string(r.hi_open ? "must be < " : "must be <= ") + fmt(r.hi) +
+    error(n.loc, path, std::string(r.hi_open ? "must be < " : "must be <= ") + shortest(r.hi) +
                            " (got " + clip(n.text) + ")");
     return false;
   }
@@ -110,7 +103,7 @@ bool Reader::direction(const SNode& n, const std::string& path, const Vec3& v, V
   const double big = v.cwiseAbs().maxCoeff();
   const double norm = big > 0.0 ? big * (v / big).norm() : 0.0;
   if (!(norm >= 1e-6 && norm <= 1e6)) {
-    error(n.loc, path, "must be a non-zero direction, of length within [1e-6, 1e6] (got length " + fmt(norm) + ")");
+    error(n.loc, path, "must be a non-zero direction, of length within [1e-6, 1e6] (got length " + shortest(norm) + ")");
     return false;
   }
   out = v / v.stableNorm();  // as before the range check: the same bits
@@ -362,7 +355,7 @@ bool Reader::param_value(const SNode& n, const std::string& path, std::span<cons
         }
         if (p.increasing && !items.empty() && !(x > items.back())) {
           error(n.items[k].loc, join(path, k), std::string(p.key) + " must increase (got " + n.items[k].text +
-                                                   " after " + fmt(items.back()) + ")");
+                                                   " after " + shortest(items.back()) + ")");
           ok = false;
         }
         items.push_back(x);
@@ -421,7 +414,7 @@ void Reader::param_map(const SNode& n, const std::string& path, std::span<const 
     if (!mine) x = std::max(x, y);
     if (x < y)
       error((mine ? mine : other)->loc, join(path, mine ? p.key : p.at_least),
-            std::string(p.key) + " = " + fmt(x) + " must be >= " + p.at_least + " = " + fmt(y));
+            std::string(p.key) + " = " + shortest(x) + " must be >= " + p.at_least + " = " + shortest(y));
   }
 }
 

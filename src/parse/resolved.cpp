@@ -16,29 +16,24 @@
 #include "control/estimator.hpp"
 #include "orifice/orifice.hpp"
 #include "target/target.hpp"
+#include "core/text.hpp"
 
 namespace keyhole {
 namespace {
 
-std::string num(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
-// a vector or matrix with its numbers as `f` writes them (num: the resolved scene's)
-std::string vec(const Vec3& v, std::string (*f)(double) = num) {
+// a vector or matrix with its numbers as `f` writes them (shortest: the resolved scene's)
+std::string vec(const Vec3& v, std::string (*f)(double) = shortest) {
   return "[" + f(v[0]) + ", " + f(v[1]) + ", " + f(v[2]) + "]";
 }
 
 template <std::size_t N>
 std::string list(const std::array<double, N>& a) {
   std::string s = "[";
-  for (std::size_t i = 0; i < N; ++i) s += (i ? ", " : "") + num(a[i]);
+  for (std::size_t i = 0; i < N; ++i) s += (i ? ", " : "") + shortest(a[i]);
   return s + "]";
 }
 
-std::string mat(const Mat3& m, std::string (*f)(double) = num) {
+std::string mat(const Mat3& m, std::string (*f)(double) = shortest) {
   std::string s = "[";
   for (int i = 0; i < 3; ++i) s += (i ? ", " : "") + vec(m.row(i).transpose(), f);
   return s + "]";
@@ -72,7 +67,7 @@ class Out {
 
 // one key's value, as its type writes it
 std::string value_text(std::span<const ParamSpec> params, std::size_t i, const ParamValues& v,
-                       std::string (*f)(double) = num) {
+                       std::string (*f)(double) = shortest) {
   const auto s = static_cast<std::size_t>(param_slot(params, i));
   switch (params[i].type) {
     case ParamType::number: return f(v.v[s]);
@@ -88,7 +83,7 @@ std::string value_text(std::span<const ParamSpec> params, std::size_t i, const P
 
 // a kind's keys in its list's order; its list of maps as block items
 // a kind's list as the resolved scene writes it: [1, 2], [[0, 0, 0], [1, 0, 0]]
-std::string list_text(const ParamSpec& p, const std::vector<double>& items, std::string (*f)(double) = num) {
+std::string list_text(const ParamSpec& p, const std::vector<double>& items, std::string (*f)(double) = shortest) {
   std::string t = "[";
   const std::size_t step = p.type == ParamType::vec3_list ? 3 : 1;
   for (std::size_t k = 0; k + step <= items.size(); k += step) {
@@ -131,13 +126,13 @@ void kind_keys(Out& o, int d, std::span<const ParamSpec> params, const ParamValu
 
 void controller(Out& o, int d, const ControllerConfig& c) {
   o.key(d, "type", to_string(c.type));
-  o.key(d, "kp", num(c.kp));
-  o.key(d, "ki", num(c.ki));
-  o.key(d, "kd", num(c.kd));
+  o.key(d, "kp", shortest(c.kp));
+  o.key(d, "ki", shortest(c.ki));
+  o.key(d, "kd", shortest(c.kd));
   o.key(d, "J_hat0", mat(c.J_hat0));
   o.key(d, "broyden");
-  o.key(d + 1, "alpha", num(c.broyden.alpha));
-  o.key(d + 1, "r_eps", num(c.broyden.r_eps));
+  o.key(d + 1, "alpha", shortest(c.broyden.alpha));
+  o.key(d + 1, "r_eps", shortest(c.broyden.r_eps));
   o.key(d + 1, "increment", to_string(c.broyden.increment));
   if (!c.anti_windup) o.key(d, "anti_windup", "false");  // the default (true) stays implicit
   // the wrist law estimates nothing: the parser refuses an estimator there
@@ -148,7 +143,7 @@ void controller(Out& o, int d, const ControllerConfig& c) {
   const auto params = control::estimator_kind(e.type).params;
   const ParamValues v = control::estimator_values(e);
   for (const ParamSpec& p : params)
-    o.key(d + 1, p.key, p.type == ParamType::number ? num(param_number(v, params, p.key)) : mat(param_matrix(v, params, p.key)));
+    o.key(d + 1, p.key, p.type == ParamType::number ? shortest(param_number(v, params, p.key)) : mat(param_matrix(v, params, p.key)));
 }
 
 // each key the parser reads for this type (it refuses the others)
@@ -163,10 +158,10 @@ bool moving(const TargetConfig& g) { return g.type != TargetType::static_target 
 void sensor(Out& o, int d, const char* name, const SensorConfig& c) {
   if (!c.enabled) return;
   o.key(d, name);
-  if (c.rate_hz > 0.0) o.key(d + 1, "rate_hz", num(c.rate_hz));  // 0 (every step) is unwritable
-  o.key(d + 1, "latency_s", num(c.latency_s));
-  o.key(d + 1, "noise_sd", num(c.noise_sd));
-  o.key(d + 1, "dropout", num(c.dropout));
+  if (c.rate_hz > 0.0) o.key(d + 1, "rate_hz", shortest(c.rate_hz));  // 0 (every step) is unwritable
+  o.key(d + 1, "latency_s", shortest(c.latency_s));
+  o.key(d + 1, "noise_sd", shortest(c.noise_sd));
+  o.key(d + 1, "dropout", shortest(c.dropout));
   if (c.frame != SensorFrame::probe) return;  // robot, the default, stays implicit
   o.key(d + 1, "frame", "probe");
   if (c.fov.shape == FovShape::none) return;
@@ -177,8 +172,8 @@ void sensor(Out& o, int d, const char* name, const SensorConfig& c) {
   } else {
     o.key(d + 2, "shape", "cone");
     o.key(d + 2, "axis", vec(c.fov.axis));
-    o.key(d + 2, "half_angle_rad", num(c.fov.half_angle_rad));
-    o.key(d + 2, "range", num(c.fov.range));
+    o.key(d + 2, "half_angle_rad", shortest(c.fov.half_angle_rad));
+    o.key(d + 2, "range", shortest(c.fov.range));
   }
 }
 
@@ -215,13 +210,13 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   o.key(0, "name", str(s.name));
   o.key(0, "seed", std::to_string(s.seed));
   o.key(0, "time");
-  o.key(1, "duration", num(s.duration));
-  o.key(1, "dt", num(s.dt));
+  o.key(1, "duration", shortest(s.duration));
+  o.key(1, "dt", shortest(s.dt));
   o.key(1, "settle");
-  o.key(2, "max", num(s.settle));
-  o.key(2, "tip_speed", num(s.settle_rest.tip_speed));
-  o.key(2, "network_rate", num(s.settle_rest.network_rate));
-  o.key(2, "hold", num(s.settle_rest.hold));
+  o.key(2, "max", shortest(s.settle));
+  o.key(2, "tip_speed", shortest(s.settle_rest.tip_speed));
+  o.key(2, "network_rate", shortest(s.settle_rest.network_rate));
+  o.key(2, "hold", shortest(s.settle_rest.hold));
 
   const RobotConfig& r = s.robot;
   o.key(0, "robot");
@@ -229,7 +224,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   o.key(1, "joint_damping", list(r.joint_damping));
   o.key(1, "q_min", list(r.q_min));
   o.key(1, "q_max", list(r.q_max));
-  o.key(1, "gravity_compensation", num(r.gravity_compensation));
+  o.key(1, "gravity_compensation", shortest(r.gravity_compensation));
   o.key(1, "gravity", vec(r.gravity));
   o.key(1, "wrist", to_string(r.wrist));
   if (r.limited()) {  // off by default: absent, so older resolved scenes read the same
@@ -238,19 +233,19 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   }
   o.key(1, "links");
   for (const LinkParams& l : r.links) {
-    o.item(2, "mass", num(l.mass));
+    o.item(2, "mass", shortest(l.mass));
     o.key(3, "com", vec(l.com));
     o.key(3, "inertia", vec(l.inertia));
   }
 
   const InstrumentConfig& ins = s.instrument;
   o.key(0, "instrument");
-  o.key(1, "length", num(ins.length));
+  o.key(1, "length", shortest(ins.length));
   o.key(1, "axis", vec(ins.axis));
-  o.key(1, "mass", num(ins.mass));
-  o.key(1, "com_distance", num(ins.com_distance));
+  o.key(1, "mass", shortest(ins.mass));
+  o.key(1, "com_distance", shortest(ins.com_distance));
   o.key(1, "inertia", vec(ins.inertia));
-  o.key(1, "radius", num(ins.radius));
+  o.key(1, "radius", shortest(ins.radius));
 
   const OrificeConfig& of = s.orifice;
   o.key(0, "orifice");
@@ -266,9 +261,9 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   controller(o, 1, s.controller);
 
   o.key(0, "metrics");
-  o.key(1, "tolerance", num(s.metrics.tolerance));
-  o.key(1, "force_limit", num(s.metrics.force_limit));
-  if (s.metrics.divergence) o.key(1, "divergence", num(*s.metrics.divergence));
+  o.key(1, "tolerance", shortest(s.metrics.tolerance));
+  o.key(1, "force_limit", shortest(s.metrics.force_limit));
+  if (s.metrics.divergence) o.key(1, "divergence", shortest(*s.metrics.divergence));
 
   if (s.sensors.any()) {
     o.key(0, "sensors");
@@ -276,7 +271,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
     sensor(o, 1, "target", s.sensors.target);
     if (s.sensors.encoder_resolution > 0.0) {
       o.key(1, "encoders");
-      o.key(2, "resolution_rad", num(s.sensors.encoder_resolution));
+      o.key(2, "resolution_rad", shortest(s.sensors.encoder_resolution));
     }
   }
   if (moving(s.target)) {
@@ -285,22 +280,22 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   }
 
   o.key(0, "output");
-  o.key(1, "log_dt", num(s.log_dt));
-  if (s.probe_dt > 0.0) o.key(1, "probe_dt", num(s.probe_dt));
-  o.key(1, "probe_hold", num(s.probe_hold));
+  o.key(1, "log_dt", shortest(s.log_dt));
+  if (s.probe_dt > 0.0) o.key(1, "probe_dt", shortest(s.probe_dt));
+  o.key(1, "probe_hold", shortest(s.probe_hold));
 
   if (s.render.enabled) {
     const RenderConfig& rc = s.render;
     o.key(0, "render");
     std::string times = "[";
-    for (std::size_t i = 0; i < rc.times.size(); ++i) times += (i ? ", " : "") + num(rc.times[i]);
+    for (std::size_t i = 0; i < rc.times.size(); ++i) times += (i ? ", " : "") + shortest(rc.times[i]);
     if (!rc.times.empty() || !rc.video) o.key(1, "times", times + "]");
     o.key(1, "width", std::to_string(rc.width));
     o.key(1, "height", std::to_string(rc.height));
     if (rc.video) {
       o.key(1, "video");
-      o.key(2, "fps", num(rc.video->fps));
-      o.key(2, "speed", num(rc.video->speed));
+      o.key(2, "fps", shortest(rc.video->fps));
+      o.key(2, "speed", shortest(rc.video->speed));
       o.key(2, "width", std::to_string(rc.video->width));
       o.key(2, "height", std::to_string(rc.video->height));
       o.key(2, "format", to_string(rc.video->format));
@@ -309,7 +304,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
       o.key(1, "camera");
       o.key(2, "position", vec(rc.camera->position));
       o.key(2, "look_at", vec(rc.camera->look_at));
-      o.key(2, "fov", num(rc.camera->fov_deg));
+      o.key(2, "fov", shortest(rc.camera->fov_deg));
     }
     // the scene's own meshes, absolute; built-in ones stay built-in
     std::array<std::string, 6> links;
@@ -347,7 +342,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
     std::string ctrls = "[";
     for (std::size_t i = 0; i < c.controllers.size(); ++i) ctrls += (i ? ", " : "") + std::string(to_string(c.controllers[i]));
     o.key(1, "controllers", ctrls + "]");
-    o.key(1, "distance", num(c.distance));
+    o.key(1, "distance", shortest(c.distance));
     o.key(1, "start_box", vec(c.start_box));
   }
 
@@ -377,14 +372,14 @@ std::string bound(double v) {
   if (v == std::floor(v) && std::abs(v) < 1e4) return std::to_string(static_cast<long long>(v));
   const int e = static_cast<int>(std::lround(std::log10(std::abs(v))));
   if (std::pow(10.0, e) == std::abs(v) && (e >= 4 || e <= -4)) return std::string(v < 0 ? "-" : "") + "1e" + std::to_string(e);
-  std::string t = num(v);
+  std::string t = shortest(v);
   for (const char* z : {"e-0", "e+0", "e+"})
     if (const auto at = t.find(z); at != std::string::npos) t.replace(at, std::string(z).size(), z[1] == '-' ? "e-" : "e");
   return t;
 }
-// a default as the reference writes it: 1.0e10 for num's 1e+10 (the YAML spelling)
+// a default as the reference writes it: 1.0e10 for shortest's 1e+10 (the YAML spelling)
 std::string doc_num(double v) {
-  std::string t = num(v);
+  std::string t = shortest(v);
   const auto e = t.find('e');
   if (e == std::string::npos) return t;
   std::string mant = t.substr(0, e), exp = t.substr(e + 1);

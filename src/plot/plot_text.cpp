@@ -23,6 +23,7 @@
 
 #include "plot/tracking_plot.hpp"
 #include "sim/stats.hpp"
+#include "core/text.hpp"
 
 extern char** environ;
 
@@ -39,9 +40,7 @@ void put(std::string& out, double v) {
     return;
   }
   if (v == 0.0) v = 0.0;  // no "-0"
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out.append(buf, r.ptr);
+  append_shortest(out, v);
 }
 
 std::string num(double v) {

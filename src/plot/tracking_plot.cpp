@@ -1,4 +1,5 @@
 #include "plot/tracking_plot.hpp"
+#include "plot/plot_detail.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -13,13 +14,7 @@ namespace fs = std::filesystem;
 namespace {
 
 // shortest round-trip text; gnuplot's missing-data marker for non-finite values
-std::string num(double v) {
-  if (!std::isfinite(v)) return kMissingValue;
-  if (v == 0.0) v = 0.0;  // no "-0"
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+using detail::num;
 
 std::string quote(const std::string& s) {
   std::string out = "'";

@@ -168,7 +168,7 @@ std::string scene_json(const sim::WorldModel& model, const render::Frame& frame,
 
   // the network: segment ends index the nodes (< nodes) or the anchors' fixed
   // points (nodes + k)
-  const orifice::Wireframe w = orifice::wireframe(model.orifice);
+  const orifice::Wireframe& w = model.wireframe;
   const std::size_t nl = network_lines(w, c);
   if (nl > 0) {
     out += R"(,"network":{"nodes":)";
@@ -261,7 +261,7 @@ void append_view(const sim::WorldModel& model, const render::Frame& frame, const
     }
   }
   out += ']';
-  const std::size_t nl = network_lines(orifice::wireframe(model.orifice), c);
+  const std::size_t nl = network_lines(model.wireframe, c);
   if (nl > 0) {
     out += R"(,"nodes":[)";
     for (std::size_t k = 0; k < c.nodes.size(); ++k) {

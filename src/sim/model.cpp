@@ -18,6 +18,7 @@ WorldModel build_model(const Scene& scene) {
                                  "the arm is singular at q0 (J_r cannot be inverted)"}});
   }
   m.orifice = orifice::build_orifice(scene.orifice);
+  m.wireframe = orifice::wireframe(m.orifice);
   m.wrist_held = orifice::holds_wrist(m.orifice) || scene.robot.wrist == WristKind::rigid;
   return m;
 }

@@ -19,6 +19,7 @@ struct WorldModel {
   Vec3 T0 = Vec3::Zero();  // m, instrument tip at q0 (the plant's T0 too)
   Mat3 J_r0 = Mat3::Zero();
   orifice::OrificeModel orifice;
+  orifice::Wireframe wireframe;  // the orifice's lines, once (the page draws them)
   // joints 4-6 built fixed: the jacobian plant holds them, and a rigid holder too
   bool wrist_held = true;
 };

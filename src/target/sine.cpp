@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "target/kinds.hpp"
+#include "core/text.hpp"
 
 namespace keyhole::target::detail {
 
@@ -25,12 +26,6 @@ struct Sine {
   double frequency_hz, phase_rad;
 };
 
-std::string fmt(double v) {
-  char b[32];
-  const auto r = std::to_chars(b, b + sizeof b, v);
-  return std::string(b, r.ptr);
-}
-
 class SineKind final : public Kind {
  public:
   std::span<const ParamSpec> params() const override { return kKeys; }
@@ -40,7 +35,7 @@ class SineKind final : public Kind {
     if (!(f > 0.0))
       out.push_back({{at}, "missing required key 'frequency_hz' (a sine target)", at + ".frequency_hz"});
     else if (!(f < nyquist))
-      out.push_back({{at + ".frequency_hz", at}, "must be < " + fmt(nyquist) + " (got " + fmt(f) + ")",
+      out.push_back({{at + ".frequency_hz", at}, "must be < " + shortest(nyquist) + " (got " + shortest(f) + ")",
                      at + ".frequency_hz"});
   }
   std::any build(const TargetConfig& g) const override {
