@@ -399,7 +399,7 @@ Json Session::snapshot(const Command& c) {
   const render::Frame frame = render::build_frame(model, trial_->result_so_far(), cap);
   const int w = model.scene.render.enabled ? model.scene.render.width : 640;
   const int h = model.scene.render.enabled ? model.scene.render.height : 480;
-  const render::Camera camera = render::scene_camera(model.scene, frame);
+  const render::Camera camera = render::scene_camera(model.scene, frame, meshes_);
   Json r;
   if (!c.file.empty()) {
     render::render_png(*renderer_, frame, camera, w, h, c.file);

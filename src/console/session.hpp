@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "console/command.hpp"
+#include "render/mesh.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"
 
@@ -142,6 +143,7 @@ class Session {
   TrialConfig cfg_;
   std::unique_ptr<sim::Trial> trial_;
   std::unique_ptr<render::Renderer> renderer_;  // started on the first snapshot
+  render::MeshCache meshes_;                     // the orifice's body, for the camera
   Vec3 T_start_ = Vec3::Zero();  // m, the tip at t = 0 (`target` is relative to it)
   Aim aim_;
   // the orifice's region for the aim: the channel's entry and axis and the radius it

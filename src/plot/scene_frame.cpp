@@ -133,16 +133,17 @@ using Triangle = std::array<Vec3, 3>;
 
 // The orifice's body in the robot frame: the triangles of the meshes the orifice
 // draws (the frame's meshes past the arm's six and the probe), posed and scaled.
-std::vector<Triangle> body_triangles(const Frame& frame) {
+std::vector<Triangle> body_triangles(const Frame& frame, MeshCache& meshes) {
   std::vector<Triangle> out;
   for (std::size_t i = 7; i < frame.meshes.size(); ++i) {
     const MeshInstance& mi = frame.meshes[i];
-    Mesh mesh;
+    const Mesh* found = nullptr;
     try {
-      mesh = load_mesh(mi.mesh);
+      found = &meshes.get(mi.mesh);
     } catch (const std::exception&) {
       continue;  // a mesh that does not load is not drawn either
     }
+    const Mesh& mesh = *found;
     const auto at = [&](std::uint32_t v) {
       const Vec3 p(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
       return Vec3(mi.pose * Vec3(mi.scale.cwiseProduct(p)));
@@ -176,6 +177,11 @@ bool blocked(const std::vector<Triangle>& tris, const Vec3& eye, const Vec3& p) 
 }  // namespace
 
 Camera scene_camera(const Scene& scene, const Frame& frame) {
+  MeshCache meshes;
+  return scene_camera(scene, frame, meshes);
+}
+
+Camera scene_camera(const Scene& scene, const Frame& frame, MeshCache& meshes) {
   if (scene.render.camera) {
     Camera cam;
     cam.position = scene.render.camera->position;
@@ -192,7 +198,7 @@ Camera scene_camera(const Scene& scene, const Frame& frame) {
   // the target or the tip from it; then from the first direction around the scene
   // that sees both (none does: the fixed view)
   const Camera first = default_camera(fit);
-  const std::vector<Triangle> body = body_triangles(frame);
+  const std::vector<Triangle> body = body_triangles(frame, meshes);
   if (body.empty() || frame.markers.size() < 3) return first;
   const Vec3& target = frame.markers[frame.markers.size() - 3].p;
   const Vec3& tip = frame.markers.back().p;
@@ -245,10 +251,11 @@ std::size_t write_snapshots(Renderer& renderer, const sim::WorldModel& model,
   if (!s.render.enabled) return 0;
   std::filesystem::create_directories(dir / "snapshots");
   std::size_t n = 0;
+  MeshCache meshes;  // the orifice's body, read once for every snapshot
   for (const sim::TrialResult& r : results) {
     for (const auto& [t, c] : snapshot_captures(s, r)) {
       const Frame frame = build_frame(model, r, *c);
-      render_png(renderer, frame, scene_camera(s, frame), s.render.width, s.render.height,
+      render_png(renderer, frame, scene_camera(s, frame, meshes), s.render.width, s.render.height,
                  (dir / "snapshots" / snapshot_name(r.name, t, s.duration)).string());
       ++n;
     }

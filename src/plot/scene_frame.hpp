@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "render/frame.hpp"
+#include "render/mesh.hpp"
 #include "render/renderer.hpp"
 #include "sim/model.hpp"
 #include "sim/trial.hpp"
@@ -39,7 +40,10 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
                   const sim::Capture& capture);
 
 // The scene's render.camera, or default_camera() fitted to the instrument, the
-// orifice and the markers of `frame` (the arm's links left out of the fit).
+// orifice and the markers of `frame` (the arm's links left out of the fit). The
+// orifice's body meshes (what may hide the target) come through `meshes`: keep one
+// for a run's frames.
+Camera scene_camera(const Scene& scene, const Frame& frame, MeshCache& meshes);
 Camera scene_camera(const Scene& scene, const Frame& frame);
 
 // "adaptive_02.50s.png": the trial's name and the time with 2 decimals, zero-padded

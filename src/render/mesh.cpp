@@ -62,4 +62,9 @@ Mesh load_mesh(const std::string& path) {
   return out;
 }
 
+const Mesh& MeshCache::get(const std::string& path) {
+  if (const auto it = meshes_.find(path); it != meshes_.end()) return it->second;
+  return meshes_.emplace(path, load_mesh(path)).first->second;
+}
+
 }  // namespace keyhole::render

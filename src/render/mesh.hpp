@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -22,5 +23,16 @@ struct Mesh {
 // triangles, and at once for anything but a regular file of at most kMaxMeshBytes.
 inline constexpr long long kMaxMeshBytes = 256LL << 20;
 Mesh load_mesh(const std::string& path);
+
+// Meshes loaded once per path for whoever keeps it (a run's snapshots, a console
+// session), rather than read again for every frame. get() throws as load_mesh does
+// (a failed path is not kept).
+class MeshCache {
+ public:
+  const Mesh& get(const std::string& path);
+
+ private:
+  std::map<std::string, Mesh> meshes_;
+};
 
 }  // namespace keyhole::render

@@ -246,6 +246,21 @@ TEST(Mesh, EveryAssetLoads) {
   }
 }
 
+TEST(Mesh, TheCacheReadsEachFileOnceAndKeepsNoFailure) {
+  keyhole::render::MeshCache cache;
+  const std::string pelvis = kAssets + "/orifice/pelvis.obj";
+  const Mesh& a = cache.get(pelvis);
+  const Mesh& b = cache.get(pelvis);
+  EXPECT_EQ(&a, &b);  // the one kept, not read again
+  const Mesh fresh = load_mesh(pelvis);
+  EXPECT_EQ(a.positions, fresh.positions);
+  EXPECT_EQ(a.indices, fresh.indices);
+  const std::string missing = kAssets + "/orifice/no_such_mesh.obj";
+  EXPECT_THROW(cache.get(missing), std::runtime_error);
+  EXPECT_THROW(cache.get(missing), std::runtime_error);  // still a failure: none was kept
+  EXPECT_EQ(&cache.get(pelvis), &a);
+}
+
 TEST(Mesh, LinksLieAlongTheirDhFrames) {
   const Bounds l1 = bounds(load_mesh(kAssets + "/apollo/link1.obj"));
   EXPECT_LT(l1.mean.head<2>().norm(), 0.01);  // around the z1 axis
