@@ -957,13 +957,15 @@ void network_check(const Scene& s, std::vector<KeyProblem>& out) {
     if (g.size() != tau.size())
       out.push_back({{"orifice.network.relaxation_times", "orifice.network.relaxation_weights"},
                      "needs one time per weight: " + std::to_string(tau.size()) + " times for " +
-                         std::to_string(g.size()) + " weights"});
+                         std::to_string(g.size()) + " weights",
+                     {}});
     double sum = 0.0;
     for (double x : g) sum += x;
     if (!(sum < 1.0))
       out.push_back({{"orifice.network.relaxation_weights"},
                      "the weights must sum to less than 1 (g_inf = 1 - their sum is the long-term stiffness), got " +
-                         shortest(sum)});
+                         shortest(sum),
+                     {}});
   }
   for (std::size_t i = 0; i < n.sections.size(); ++i)
     if (!(n.sections[i].wall_radius < n.outer_radius))
@@ -983,7 +985,8 @@ void network_check(const Scene& s, std::vector<KeyProblem>& out) {
   out.push_back({{"orifice.network.friction_stiffness", "time.dt"},
                  "the friction springs are unstable at this step: time.dt = " + shortest(s.dt) +
                      " must be < 2 sqrt(instrument.mass / (wall nodes x friction_stiffness)) = " + shortest(limit) +
-                     " s"});
+                     " s",
+                 {}});
 }
 
 // the springs coloured by strain, the anchors by their stretch from rest

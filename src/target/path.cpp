@@ -67,7 +67,7 @@ class PathKind final : public Kind {
   void check(const Scene&, const TargetConfig& g, const std::string& at, std::vector<KeyProblem>& out) const override {
     const std::size_t t = list(g, "times").size(), p = points(g, "points").size();
     if (t == 0 || p == 0) {
-      out.push_back({{at}, "a path target needs 'times' and 'points'"});
+      out.push_back({{at}, "a path target needs 'times' and 'points'", {}});
     } else if (t != p) {
       out.push_back({{at + ".points", at},
                      "expected one point per time: " + std::to_string(t) + (t == 1 ? " item" : " items") +

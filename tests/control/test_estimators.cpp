@@ -263,7 +263,9 @@ TEST(EstimatorTable, EachRowIsItsKindInTheListsOrder) {
     for (const EstimatorKind* o : kinds)
       for (const ParamSpec& p : k.params) {
         const int j = param_index(o->params, p.key);
-        if (j >= 0) EXPECT_EQ(&o->params[static_cast<std::size_t>(j)], &p) << k.name << " and " << o->name;
+        if (j >= 0) {
+          EXPECT_EQ(&o->params[static_cast<std::size_t>(j)], &p) << k.name << " and " << o->name;
+        }
       }
   }
 }

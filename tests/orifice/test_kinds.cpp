@@ -57,8 +57,9 @@ void expect_in_range(std::span<const ParamSpec> params, const ParamValues& v, co
       case ParamType::vec3_list: {
         const int li = list_index(params, p.key);
         ASSERT_GE(li, 0) << at;
-        if (static_cast<std::size_t>(li) < lists.size())
+        if (static_cast<std::size_t>(li) < lists.size()) {
           for (double x : lists[static_cast<std::size_t>(li)]) EXPECT_TRUE(in_range(p, x)) << at;
+        }
         break;
       }
       default: break;

@@ -22,7 +22,6 @@ namespace {
 
 // the network kind's own model and state (orifice/network.hpp)
 const orifice::NetworkModel& net(const orifice::OrificeModel& m) { return orifice::network_of(m); }
-orifice::NetworkState& net(orifice::OrificeState& s) { return orifice::network_of(s); }
 const orifice::NetworkState& net(const orifice::OrificeState& s) { return orifice::network_of(s); }
 
 constexpr double kDt = 1e-3;

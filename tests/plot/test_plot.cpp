@@ -587,7 +587,9 @@ TEST_F(PlotTest, CampaignDataHoldsOnlyFiniteNumbers) {
   const bool render = plot::gnuplot_available();
   const fs::path dir = root_ / "out";
   const auto rep = plot::write_plots(dir, scene, results, render ? "gnuplot" : "/nonexistent/gnuplot");
-  if (render) EXPECT_TRUE(rep.warnings.empty()) << rep.warnings.front();
+  if (render) {
+    EXPECT_TRUE(rep.warnings.empty()) << rep.warnings.front();
+  }
   int dats = 0, missing = 0;
   for (const auto& e : fs::directory_iterator(dir / "plots")) {
     if (e.path().extension() != ".dat") continue;

@@ -91,8 +91,9 @@ TEST(ArmStep, DirectStepIsTheWorldsStepForEveryShippedScene) {
     EXPECT_LE(worst, 1e-12) << path << " after " << steps << " steps";
     EXPECT_TRUE(same_bits) << path << ": the unlumped direct step left the world's after " << steps << " steps";
     // the whole 10 s, or as far as a trial that diverges by design goes (fig09)
-    if (trial.result_so_far().status != sim::Status::diverged)
+    if (trial.result_so_far().status != sim::Status::diverged) {
       EXPECT_GE(steps, std::llround(0.99 * s.duration / s.dt)) << path;
+    }
     std::printf("%s: %lld steps, worst relative difference %.3g\n", fs::path(path).filename().c_str(),
                 static_cast<long long>(steps), worst);
   }

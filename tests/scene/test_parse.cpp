@@ -1013,7 +1013,7 @@ TEST(SceneHostile, AliasBombHitsTheNodeCap) {
 
 TEST(SceneHostile, LongOverridePathsAreRefusedBeforeAnyCopy) {
   std::string path = "a";
-  for (int i = 0; i < kMaxOverrideDepth; ++i) path += ".a";  // one key too many
+  for (std::size_t i = 0; i < kMaxOverrideDepth; ++i) path += ".a";  // one key too many
   const auto ds = errors_of(kMinimal, {path + "=1"});
   ASSERT_EQ(ds.size(), 1u) << dump(ds);
   EXPECT_NE(ds[0].message.find("override path deeper than 16 keys"), std::string::npos);

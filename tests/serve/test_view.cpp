@@ -84,7 +84,9 @@ void check_scene(const sim::Trial& trial, const json& j, const render::Frame& f)
   const Vec3 local(inst["tip_local"][0], inst["tip_local"][1], inst["tip_local"][2]);
   const Vec3 end = f.meshes[5].pose * local;
   EXPECT_LT((end - robot::tip(trial.model().kin, trial.frames())).norm(), 1e-5);
-  if (trial.model().orifice.physical()) EXPECT_LT((end - trial.tip()).norm(), 1e-5);
+  if (trial.model().orifice.physical()) {
+    EXPECT_LT((end - trial.tip()).norm(), 1e-5);
+  }
 }
 
 void check_view(const sim::Trial& trial, const json& v, const render::Frame& f, const sim::Capture& c) {
