@@ -19,6 +19,7 @@
 #include "sim/model.hpp"
 #include "sim/run.hpp"
 #include "sim/trial.hpp"
+#include "sensor/sensor.hpp"
 #include "orifice/orifice.hpp"
 #include "target/target.hpp"
 
@@ -67,8 +68,14 @@ void sim_step(benchmark::State& state, ControllerType type, bool tracking = fals
   if (tracking) {
     // the measure and target stages at work: a noisy, late tip tracker, a noisy,
     // late 20 Hz image of a breathing-like target, fed forward
-    s.sensors.tip = {true, 100.0, 0.02, 1e-4, 0.0};
-    s.sensors.target = {true, 20.0, 0.05, 3e-4, 0.0};
+    s.sensors.tip = sensor::config(SensorType::sampled);
+    sensor::set(s.sensors.tip, "rate_hz", 100.0);
+    sensor::set(s.sensors.tip, "latency_s", 0.02);
+    sensor::set(s.sensors.tip, "noise_sd", 1e-4);
+    s.sensors.target = sensor::config(SensorType::sampled);
+    sensor::set(s.sensors.target, "rate_hz", 20.0);
+    sensor::set(s.sensors.target, "latency_s", 0.05);
+    sensor::set(s.sensors.target, "noise_sd", 3e-4);
     TargetConfig& g = s.trials.back().target;
     g.type = TargetType::sine;
     target::set(g, "amplitude", Vec3(Vec3(3e-4, 2e-4, 0.0)));

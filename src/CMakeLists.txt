@@ -55,11 +55,13 @@ add_library(keyhole_physics STATIC
   target/path.cpp
   target/sine.cpp
   target/tissue.cpp
+  sensor/sensor.cpp
+  sensor/sampled.cpp
+  sensor/quantized.cpp
   sim/model.cpp
   sim/trial.cpp
   sim/stages.cpp
   sim/observers.cpp
-  sim/sensor.cpp
   sim/target.cpp
   sim/metrics.cpp
   sim/stats.cpp
@@ -77,7 +79,7 @@ install(TARGETS keyhole_physics EXPORT keyholeTargets ARCHIVE DESTINATION ${CMAK
         COMPONENT dev)
 # its headers: the layers it is built from, as the sources include them
 # ("sim/trial.hpp"); the parser's headers stay out (they are keyhole_scene's)
-foreach(layer core robot control orifice target sim scene)
+foreach(layer core robot control orifice target sensor sim scene)
   install(DIRECTORY ${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/keyhole COMPONENT dev
           FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def")
 endforeach()

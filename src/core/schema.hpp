@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
@@ -28,6 +29,8 @@ enum class ParamType {
   choice,               // one of `choices` (its value: the index)
   number_list,          // a non-empty list of numbers, each in the range
   vec3_list,            // a non-empty list of 3-number lists, each coordinate in the range
+  map,                  // one map with the keys `fields` lists, its values in the list's own
+                        // slots (the fields' in order); its keys are named `key.field`
 };
 
 struct ParamSpec;
@@ -56,12 +59,17 @@ struct ParamSpec {
   bool increasing = false;
   // no default: the kind needs it written (the kind's check says so)
   bool required = false;
+  // a number's interval closed at hi unless this is set (v < hi)
+  bool hi_open = false;
+  // the default in words, where it is not a value (the reference writes it)
+  const char* default_doc = nullptr;
   std::span<const ParamSpec> field_list() const { return {fields, field_count}; }
   std::span<const char* const> choice_list() const { return {choices, choice_count}; }
 };
 
 // a number (or a choice) takes one slot, a vector three, a matrix nine (row-major), in
-// the list's order; records and lists take none (their items are lists of their own)
+// the list's order; records and lists take none (their items are lists of their own);
+// a map its fields' (param_slots)
 constexpr int slot_count(ParamType t) {
   switch (t) {
     case ParamType::number:
@@ -70,10 +78,13 @@ constexpr int slot_count(ParamType t) {
     case ParamType::vec3: return 3;
     case ParamType::records:
     case ParamType::number_list:
-    case ParamType::vec3_list: return 0;
+    case ParamType::vec3_list:
+    case ParamType::map: return 0;
     default: return 9;
   }
 }
+// the slots key p takes: slot_count of its type, or for a map the sum of its fields'
+int param_slots(const ParamSpec& p);
 inline constexpr std::size_t kMaxParamSlots = 32;
 
 // A kind's values, in its list's slots, and the list they were written for (kinds
@@ -81,12 +92,22 @@ inline constexpr std::size_t kMaxParamSlots = 32;
 struct ParamValues {
   std::array<double, kMaxParamSlots> v{};
   const ParamSpec* of = nullptr;
+  // bit s: slot s was written by the scene (the parser sets it; a kind's checks read it
+  // through param_written, for keys that are required together or only with others)
+  std::uint32_t written = 0;
 };
+static_assert(kMaxParamSlots <= 32, "ParamValues::written holds a bit per slot");
 
 // The first slot of params[i].
 int param_slot(std::span<const ParamSpec> params, std::size_t i);
 // The index of `key` in params, or -1.
 int param_index(std::span<const ParamSpec> params, std::string_view key);
+// A key's spec and first slot, a map's field named `map.field` (nullptr: no such key).
+const ParamSpec* param_find(std::span<const ParamSpec> params, std::string_view key, int& slot);
+// Whether the scene wrote `key` (`map.field` for a map's; a map: any of its fields).
+bool param_written(const ParamValues& v, std::span<const ParamSpec> params, std::string_view key);
+// Marks `key`'s slots written (the parser).
+void mark_written(ParamValues& v, std::span<const ParamSpec> params, std::string_view key);
 // Every key at its default.
 ParamValues param_defaults(std::span<const ParamSpec> params);
 // The value of `key` (which the list must hold: std::invalid_argument otherwise).

@@ -49,5 +49,7 @@ std::vector<std::string> estimator_reference_rows();
 std::vector<std::string> orifice_reference_rows();
 // The target's rows, from its kinds' tables (target/<kind>.cpp).
 std::vector<std::string> target_reference_rows();
+// docs/scene-reference.md's sensors.* rows, from the roles and the sensor kinds' tables
+std::vector<std::string> sensor_reference_rows();
 
 }  // namespace keyhole

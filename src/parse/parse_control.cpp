@@ -128,98 +128,53 @@ bool Reader::whole_steps(const SNode& n, const std::string& path, double v, cons
   return true;
 }
 
-void Reader::fov(const SNode& n, const std::string& path, const Scene& s, FovConfig& f) {
-  if (!open_map(n, path, {"shape", "half_size", "axis", "half_angle_rad", "range"})) return;
-  f = FovConfig{};
-  f.axis = s.instrument.axis.normalized();
-  if (const SNode* t = require(n, path, "shape")) {
-    const int k = choice(*t, join(path, "shape"), {"box", "cone"});
-    if (k >= 0) f.shape = k == 0 ? FovShape::box : FovShape::cone;
+void Reader::sensor(const SNode& n, sensor::Role role, const Scene& s, SensorConfig& c) {
+  const std::string path = std::string("sensors.") + sensor::to_string(role);
+  // the kinds that can fill the role, and every key of theirs
+  std::vector<const char*> names, keys{"type"};
+  for (std::size_t t = 0; t < std::size(kSensorNames); ++t) {
+    const sensor::Kind& k = sensor::kind_of(static_cast<SensorType>(t));
+    if (!k.fills(role)) continue;
+    names.push_back(kSensorNames[t]);
+    for (const ParamSpec& p : k.params())
+      if (std::find_if(keys.begin(), keys.end(), [&](const char* q) { return std::string_view(q) == p.key; }) ==
+          keys.end())
+        keys.push_back(p.key);
   }
-  const auto only = [&](const char* key, FovShape shape) -> const SNode* {
-    const SNode* v = n.find(key);
-    if (v && f.shape != FovShape::none && f.shape != shape) {
-      error(v->loc, join(path, key), std::string("only a ") + (shape == FovShape::box ? "box" : "cone") +
-                                         " field of view has '" + key + "'");
-      return nullptr;
+  if (!open_map(n, path, keys)) return;
+  // another kind starts from its own defaults; the same kind keeps what an outer map set
+  SensorType type = c.enabled ? c.type : sensor::default_type(role);
+  if (const SNode* t = n.find("type")) {
+    const int k = choice(*t, join(path, "type"), names);
+    if (k >= 0) type = static_cast<SensorType>(std::find(std::begin(kSensorNames), std::end(kSensorNames),
+                                                         std::string_view(names[static_cast<std::size_t>(k)])) -
+                                               std::begin(kSensorNames));
+  }
+  if (!c.enabled || type != c.type) c = sensor::config(type);
+  const sensor::Kind& kind = sensor::kind_of(c.type);
+  const std::span<const ParamSpec> params = kind.params();
+  c.values = values_for(c.values, params);
+  for (const SEntry& en : n.entries) {
+    if (en.key == "type") continue;
+    const int i = param_index(params, en.key);
+    if (i < 0) {
+      if (std::find_if(keys.begin(), keys.end(), [&](const char* q) { return en.key == q; }) != keys.end())
+        error(en.value.loc, join(path, en.key), "a " + std::string(to_string(c.type)) + " sensor has no '" + en.key + "'");
+      continue;  // unknown: reported by open_map
     }
-    return v;
-  };
-  const auto needs = [&](const char* key, FovShape shape) {
-    if (f.shape == shape && !n.find(key))
-      error(n.loc, join(path, key), std::string("missing required key '") + key + "' (a " +
-                                        (shape == FovShape::box ? "box" : "cone") + " field of view)");
-  };
-  if (const SNode* v = only("half_size", FovShape::box)) {
-    Vec3 h;
-    if (vec3(*v, join(path, "half_size"), closed(0, 1), h)) {
-      if (!(h.minCoeff() > 0.0)) error(v->loc, join(path, "half_size"), "every half-width must be > 0");
-      else f.half_size = h;
+    if (const char* why = kind.refuses(role, en.key)) {
+      error(en.value.loc, join(path, en.key), why);
+      continue;
     }
+    param_value(en.value, join(path, en.key), params, static_cast<std::size_t>(i), c.values, nullptr);
   }
-  if (const SNode* v = only("axis", FovShape::cone)) {
-    Vec3 a;
-    if (vec3(*v, join(path, "axis"), closed(-1e3, 1e3), a)) {
-      if (!(a.norm() > 1e-9)) error(v->loc, join(path, "axis"), "must not be the zero vector");
-      else f.axis = a.normalized();
-    }
-  }
-  if (const SNode* v = only("half_angle_rad", FovShape::cone))
-    number(*v, join(path, "half_angle_rad"), left_open(0, 1.5707963267948966), f.half_angle_rad);
-  if (const SNode* v = only("range", FovShape::cone)) number(*v, join(path, "range"), left_open(0, 1), f.range);
-  needs("half_size", FovShape::box);
-  needs("half_angle_rad", FovShape::cone);
-  needs("range", FovShape::cone);
-}
-
-void Reader::sensor(const SNode& n, const std::string& path, const Scene& s, SensorConfig& c) {
-  const bool image = path == "sensors.target";
-  if (!open_map(n, path, {"rate_hz", "latency_s", "noise_sd", "dropout", "frame", "fov"})) return;
-  c.enabled = true;
-  for (const char* key : {"frame", "fov"})
-    if (const SNode* v = n.find(key); v && !image)
-      error(v->loc, join(path, key), std::string("only the target's image (sensors.target) has '") + key + "'");
-  if (const SNode* v = image ? n.find("frame") : nullptr) {
-    const int k = choice(*v, join(path, "frame"), {"robot", "probe"});
-    if (k >= 0) c.frame = k == 0 ? SensorFrame::robot : SensorFrame::probe;
-  }
-  if (const SNode* v = image ? n.find("fov") : nullptr) {
-    if (c.frame != SensorFrame::probe)
-      error(v->loc, join(path, "fov"), "a field of view needs frame: probe (it is about the tip, in the probe's frame)");
-    else
-      fov(*v, join(path, "fov"), s, c.fov);
-  }
-  if (const SNode* v = n.find("rate_hz")) {
-    double r = 0;
-    const std::string rp = join(path, "rate_hz");
-    if (number(*v, rp, left_open(0, 1e6), r)) {
-      if (dt_ok_ && r * s.dt > 1.0 + 1e-12)
-        error(v->loc, rp, "must be <= the control rate 1 / time.dt = " + shortest(1.0 / s.dt) + " Hz (got " + v->text + ")");
-      else if (whole_steps(*v, rp, 1.0 / r, s, "the sample period 1 / rate_hz"))
-        c.rate_hz = r;
-    }
-  }
-  if (const SNode* v = n.find("latency_s")) {
-    double l = 0;
-    const std::string lp = join(path, "latency_s");
-    if (number(*v, lp, closed(0, 5), l) && whole_steps(*v, lp, l, s, "the latency")) c.latency_s = l;
-  }
-  if (const SNode* v = n.find("noise_sd")) number(*v, join(path, "noise_sd"), closed(0, 0.1), c.noise_sd);
-  if (const SNode* v = n.find("dropout")) number(*v, join(path, "dropout"), {0, 1, false, true}, c.dropout);
+  kind.finish(s, c);
 }
 
 void Reader::sensors(const SNode& n, Scene& s) {
   if (!open_map(n, "sensors", {"tip", "target", "encoders"})) return;
-  if (const SNode* t = n.find("tip")) sensor(*t, "sensors.tip", s, s.sensors.tip);
-  if (const SNode* t = n.find("target")) sensor(*t, "sensors.target", s, s.sensors.target);
-  // in the probe's frame the controller knows only the image error, not T
-  if (const SNode* t = n.find("tip"); t && s.sensors.target.frame == SensorFrame::probe)
-    error(t->loc, "sensors.tip", "with sensors.target.frame: probe the controller sees only the image error (target - T), not T: no tip sensor");
-  if (const SNode* e = n.find("encoders")) {
-    if (open_map(*e, "sensors.encoders", {"resolution_rad"}))
-      if (const SNode* v = e->find("resolution_rad"))
-        number(*v, "sensors.encoders.resolution_rad", left_open(0, 0.1), s.sensors.encoder_resolution);
-  }
+  for (sensor::Role r : sensor::kRoles)
+    if (const SNode* t = n.find(sensor::to_string(r))) sensor(*t, r, s, sensor::of(s.sensors, r));
 }
 
 bool Reader::boolean(const SNode& n, const std::string& path, bool& out) {
@@ -257,7 +212,7 @@ void Reader::target(const SNode& n, const std::string& path, const Scene& s, Tar
   }
   if (const SNode* v = n.find("feed_forward")) {
     if (boolean(*v, join(path, "feed_forward"), g.feed_forward) && g.feed_forward &&
-        s.sensors.target.frame == SensorFrame::probe)
+        sensor::probe_image(s.sensors))
       error(v->loc, join(path, "feed_forward"), "the target's velocity is not seen with sensors.target.frame: probe (the image gives target - T only)");
   }
   const std::span<const ParamSpec> params = target::kind_of(g.type).params();

@@ -19,6 +19,7 @@
 #include "core/text.hpp"
 #include "parse/parse.hpp"
 #include "parse/tree.hpp"
+#include "sensor/sensor.hpp"
 
 namespace keyhole::scene_detail {
 
@@ -139,6 +140,9 @@ class Reader {
   // (with an error) when it is not valid.
   bool param_value(const SNode& n, const std::string& path, std::span<const ParamSpec> params, std::size_t i,
                    ParamValues& v, std::vector<ParamValues>* records, std::vector<std::vector<double>>* lists = nullptr);
+  // param_value without marking the key written
+  bool read_param(const SNode& n, const std::string& path, std::span<const ParamSpec> params, std::size_t i,
+                  ParamValues& v, std::vector<ParamValues>* records, std::vector<std::vector<double>>* lists);
   // What each target in the scene checks (target::Kind::check), with kind_checks.
   void target_checks(const SNode& root, const Scene& s);
   // each problem at the first of its paths the scene writes
@@ -166,10 +170,9 @@ class Reader {
   bool whole_steps(const SNode& n, const std::string& path, double v, const Scene& s, const char* what);
 
   // The image's field of view about the tip, in the probe frame.
-  void fov(const SNode& n, const std::string& path, const Scene& s, FovConfig& f);
-
-  void sensor(const SNode& n, const std::string& path, const Scene& s, SensorConfig& c);
-
+  // one role's sensor: its type (the role's default kind when not written) and that
+  // kind's keys; the rules across keys and roles come with the kinds' checks
+  void sensor(const SNode& n, sensor::Role role, const Scene& s, SensorConfig& c);
   void sensors(const SNode& n, Scene& s);
 
   bool boolean(const SNode& n, const std::string& path, bool& out);

@@ -338,6 +338,7 @@ OrificeType Reader::orifice_type(const std::string& name) {
 void Reader::kind_checks(const SNode& root, const Scene& s) {
   std::vector<KeyProblem> problems;
   orifice::kind_of(s.orifice.type).check(s, problems);
+  sensor::check(s, problems);
   report(root, problems);
   target_checks(root, s);
 }

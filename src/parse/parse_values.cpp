@@ -298,9 +298,18 @@ const SNode* Reader::require(const SNode& map, const std::string& path, const ch
 bool Reader::param_value(const SNode& n, const std::string& path, std::span<const ParamSpec> params,
                          std::size_t i, ParamValues& v, std::vector<ParamValues>* records,
                          std::vector<std::vector<double>>* lists) {
+  const bool ok = read_param(n, path, params, i, v, records, lists);
+  // a map's fields mark themselves (param_map of the fields)
+  if (ok && params[i].type != ParamType::map) mark_written(v, params, params[i].key);
+  return ok;
+}
+
+bool Reader::read_param(const SNode& n, const std::string& path, std::span<const ParamSpec> params,
+                        std::size_t i, ParamValues& v, std::vector<ParamValues>* records,
+                        std::vector<std::vector<double>>* lists) {
   const ParamSpec& p = params[i];
   const auto slot = static_cast<std::size_t>(param_slot(params, i));
-  const Range range{p.lo, p.hi, p.lo_open, false};
+  const Range range{p.lo, p.hi, p.lo_open, p.hi_open};
   switch (p.type) {
     case ParamType::number: return number(n, path, range, v.v[slot]);
     case ParamType::integer: {
@@ -382,6 +391,26 @@ bool Reader::param_value(const SNode& n, const std::string& path, std::span<cons
         out.push_back(r);
       }
       *records = out;
+      return true;
+    }
+    case ParamType::map: {
+      if (!n.is_map()) {
+        error(n.loc, path, "expected a map, got " + describe(n));
+        return false;
+      }
+      // the fields read as a list of their own, in the map's slots
+      const std::span<const ParamSpec> fields = p.field_list();
+      const int count = param_slots(p);
+      ParamValues inner = param_defaults(fields);
+      for (int k = 0; k < count; ++k) {
+        inner.v[static_cast<std::size_t>(k)] = v.v[slot + static_cast<std::size_t>(k)];
+        if (v.written & (std::uint32_t{1} << (slot + static_cast<std::size_t>(k)))) inner.written |= std::uint32_t{1} << k;
+      }
+      param_map(n, path, fields, inner, nullptr);
+      for (int k = 0; k < count; ++k) {
+        v.v[slot + static_cast<std::size_t>(k)] = inner.v[static_cast<std::size_t>(k)];
+        if (inner.written & (std::uint32_t{1} << k)) v.written |= std::uint32_t{1} << (slot + static_cast<std::size_t>(k));
+      }
       return true;
     }
   }

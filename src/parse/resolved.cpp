@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <numbers>
 #include <string>
 
 #include <yaml-cpp/yaml.h>
@@ -15,6 +16,7 @@
 
 #include "control/estimator.hpp"
 #include "orifice/orifice.hpp"
+#include "sensor/sensor.hpp"
 #include "target/target.hpp"
 #include "core/text.hpp"
 
@@ -76,7 +78,8 @@ std::string value_text(std::span<const ParamSpec> params, std::size_t i, const P
     case ParamType::choice: return params[i].choices[static_cast<std::size_t>(v.v[s])];
     case ParamType::records:
     case ParamType::number_list:
-    case ParamType::vec3_list: return "";
+    case ParamType::vec3_list:
+    case ParamType::map: return "";
     default: return mat(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&v.v[s]), f);
   }
 }
@@ -105,6 +108,19 @@ void kind_keys(Out& o, int d, std::span<const ParamSpec> params, const ParamValu
       const std::vector<double>& items =
           lists && at >= 0 && static_cast<std::size_t>(at) < lists->size() ? (*lists)[static_cast<std::size_t>(at)] : none;
       o.key(d, p.key, list_text(p, items));
+      continue;
+    }
+    if (p.type == ParamType::map) {
+      // its fields, named map.field to the filter, in the map's slots
+      const std::span<const ParamSpec> fields = p.field_list();
+      ParamValues inner = param_defaults(fields);
+      const int at = param_slot(params, i);
+      for (int k = 0; k < param_slots(p); ++k)
+        inner.v[static_cast<std::size_t>(k)] = v.v[static_cast<std::size_t>(at + k)];
+      o.key(d, p.key);
+      for (std::size_t k = 0; k < fields.size(); ++k)
+        if (!used || used((std::string(p.key) + "." + fields[k].key).c_str()))
+          o.key(d + 1, fields[k].key, value_text(fields, k, inner));
       continue;
     }
     if (p.type != ParamType::records) {
@@ -155,26 +171,10 @@ void target_keys(Out& o, int d, const TargetConfig& g) {
 
 bool moving(const TargetConfig& g) { return g.type != TargetType::static_target || g.feed_forward; }
 
-void sensor(Out& o, int d, const char* name, const SensorConfig& c) {
-  if (!c.enabled) return;
-  o.key(d, name);
-  if (c.rate_hz > 0.0) o.key(d + 1, "rate_hz", shortest(c.rate_hz));  // 0 (every step) is unwritable
-  o.key(d + 1, "latency_s", shortest(c.latency_s));
-  o.key(d + 1, "noise_sd", shortest(c.noise_sd));
-  o.key(d + 1, "dropout", shortest(c.dropout));
-  if (c.frame != SensorFrame::probe) return;  // robot, the default, stays implicit
-  o.key(d + 1, "frame", "probe");
-  if (c.fov.shape == FovShape::none) return;
-  o.key(d + 1, "fov");
-  if (c.fov.shape == FovShape::box) {
-    o.key(d + 2, "shape", "box");
-    o.key(d + 2, "half_size", vec(c.fov.half_size));
-  } else {
-    o.key(d + 2, "shape", "cone");
-    o.key(d + 2, "axis", vec(c.fov.axis));
-    o.key(d + 2, "half_angle_rad", shortest(c.fov.half_angle_rad));
-    o.key(d + 2, "range", shortest(c.fov.range));
-  }
+void sensor_keys(Out& o, int d, const SensorConfig& c) {
+  const sensor::Kind& k = sensor::kind_of(c.type);
+  o.key(d, "type", to_string(c.type));
+  kind_keys(o, d, k.params(), sensor::values_of(c), {}, nullptr, [&](const char* key) { return k.writes(c, key); });
 }
 
 // a mesh path as it resolves from anywhere: absolute; empty for a built-in one
@@ -267,11 +267,11 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
 
   if (s.sensors.any()) {
     o.key(0, "sensors");
-    sensor(o, 1, "tip", s.sensors.tip);
-    sensor(o, 1, "target", s.sensors.target);
-    if (s.sensors.encoder_resolution > 0.0) {
-      o.key(1, "encoders");
-      o.key(2, "resolution_rad", shortest(s.sensors.encoder_resolution));
+    for (sensor::Role r : sensor::kRoles) {
+      const SensorConfig& c = sensor::of(s.sensors, r);
+      if (!c.enabled) continue;
+      o.key(1, sensor::to_string(r));
+      sensor_keys(o, 2, c);
     }
   }
   if (moving(s.target)) {
@@ -370,6 +370,7 @@ namespace {
 // a range's end as the reference writes it: 1000, 1e4, 1e20, 5e-4, 0.05
 std::string bound(double v) {
   if (v == std::floor(v) && std::abs(v) < 1e4) return std::to_string(static_cast<long long>(v));
+  if (v == std::numbers::pi / 2) return "π/2";
   const int e = static_cast<int>(std::lround(std::log10(std::abs(v))));
   if (std::pow(10.0, e) == std::abs(v) && (e >= 4 || e <= -4)) return std::string(v < 0 ? "-" : "") + "1e" + std::to_string(e);
   std::string t = shortest(v);
@@ -431,7 +432,8 @@ std::vector<std::string> estimator_reference_rows() {
 namespace {
 std::string range_text(const ParamSpec& p) {
   const std::string r = std::isinf(p.hi) ? std::string(p.lo_open ? "> " : ">= ") + bound(p.lo)
-                                         : std::string(p.lo_open ? "(" : "[") + bound(p.lo) + ", " + bound(p.hi) + "]";
+                                         : std::string(p.lo_open ? "(" : "[") + bound(p.lo) + ", " + bound(p.hi) +
+                                               (p.hi_open ? ")" : "]");
   std::string t;
   switch (p.type) {
     case ParamType::choice: break;
@@ -445,7 +447,8 @@ std::string range_text(const ParamSpec& p) {
     case ParamType::matrix: t = "entries in " + r; break;
     case ParamType::covariance: t = "symmetric, positive semidefinite"; break;
     case ParamType::covariance_definite: t = "symmetric, positive definite"; break;
-    case ParamType::records: break;
+    case ParamType::records:
+    case ParamType::map: break;
   }
   const auto add = [&](const std::string& more) { t += (t.empty() ? "" : ", ") + more; };
   if (p.at_least) add(std::string(">= `") + p.at_least + "`");
@@ -464,6 +467,7 @@ std::string type_text(const ParamSpec& p) {
     case ParamType::integer: return "integer";
     case ParamType::vec3: return "3 numbers";
     case ParamType::records: return "list of maps";
+    case ParamType::map: return "map";
     default: return "3×3 matrix";
   }
 }
@@ -558,6 +562,79 @@ std::vector<std::string> orifice_reference_rows() {
       for (const ParamSpec& f : p.field_list())
         rows.push_back("| `" + base + p.key + "[]." + f.key + "` | " + type_text(f) + " | " + f.unit + " | " +
                        range_text(f) + " | that map's | " + f.doc + " |");
+    }
+  }
+  return rows;
+}
+
+std::vector<std::string> sensor_reference_rows() {
+  struct RoleDoc {
+    sensor::Role role;
+    const char* unwritten;
+    const char* what;
+  };
+  constexpr RoleDoc kRoleDocs[] = {
+      {sensor::Role::tip, "perfect", "a tracker on the tip, robot frame"},
+      {sensor::Role::target, "perfect", "the image of the target"},
+      {sensor::Role::encoders, "exact", "the joint encoders"},
+  };
+  std::vector<std::string> rows;
+  for (const RoleDoc& rd : kRoleDocs) {
+    const std::string base = std::string("sensors.") + sensor::to_string(rd.role);
+    std::vector<SensorType> kinds;
+    std::vector<std::string> names, what;
+    for (std::size_t t = 0; t < std::size(kSensorNames); ++t)
+      if (sensor::kind_of(static_cast<SensorType>(t)).fills(rd.role)) {
+        kinds.push_back(static_cast<SensorType>(t));
+        names.emplace_back(kSensorNames[t]);
+        what.push_back("`" + names.back() + "`: " + sensor::kind_of(kinds.back()).summary());
+      }
+    std::string all;
+    for (std::size_t i = 0; i < what.size(); ++i) all += (i ? "; " : "") + what[i];
+    rows.push_back("| `" + base + "` | map | – | – | " + rd.unwritten + " | " + rd.what + " |");
+    rows.push_back("| `" + base + ".type` | " + code_list(names, " or ") + " | – | – | `" +
+                   to_string(sensor::default_type(rd.role)) + "` | " + all + " |");
+    // each key once, with its kinds when the role has several
+    std::vector<std::string> done;
+    const auto row = [&](const std::string& key, const ParamSpec& p, const std::string& only, const std::string& dv) {
+      std::string range = range_text(p);
+      if (!only.empty()) range += (range.empty() ? "" : "; ") + only;
+      if (range.empty()) range = "–";
+      rows.push_back("| `" + base + "." + key + "` | " + type_text(p) + " | " + p.unit + " | " + range + " | " + dv +
+                     " | " + p.doc + " |");
+    };
+    const auto default_text = [](const ParamSpec& p, std::span<const ParamSpec> params, std::size_t i,
+                                 const ParamValues& dv) -> std::string {
+      if (p.required) return "required";
+      if (p.default_doc) return p.default_doc;
+      if (p.type == ParamType::map) return "–";
+      return "`" + value_text(params, i, dv, doc_num) + "`";
+    };
+    for (SensorType t : kinds) {
+      const sensor::Kind& kind = sensor::kind_of(t);
+      const std::span<const ParamSpec> params = kind.params();
+      const ParamValues dv = param_defaults(params);
+      for (std::size_t i = 0; i < params.size(); ++i) {
+        const ParamSpec& p = params[i];
+        if (std::find(done.begin(), done.end(), p.key) != done.end()) continue;
+        done.emplace_back(p.key);
+        // a key the role refuses: the parser says why (its row says so too)
+        if (const char* why = kind.refuses(rd.role, p.key)) {
+          rows.push_back("| `" + base + "." + p.key + "` | – | – | – | – | not for the " + sensor::to_string(rd.role) +
+                         ": " + why + " (an error here) |");
+          continue;
+        }
+        std::vector<std::string> readers;
+        for (SensorType u : kinds)
+          if (param_index(sensor::kind_of(u).params(), p.key) >= 0) readers.emplace_back(to_string(u));
+        const std::string only = kinds.size() > 1 ? code_list(readers, ", ") + " only" : "";
+        row(p.key, p, only, default_text(p, params, i, dv));
+        const std::span<const ParamSpec> fields = p.field_list();
+        if (p.type != ParamType::map) continue;
+        const ParamValues fv = param_defaults(fields);
+        for (std::size_t k = 0; k < fields.size(); ++k)
+          row(std::string(p.key) + "." + fields[k].key, fields[k], "", default_text(fields[k], fields, k, fv));
+      }
     }
   }
   return rows;

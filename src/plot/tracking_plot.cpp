@@ -45,7 +45,7 @@ PlotScript trial_tracking_plot(const Scene& scene, const sim::TrialResult& r) {
   PlotScript f;
   f.stem = r.name + "_tracking";
   // the measured tip differs from the truth only with a tip tracker or quantized encoders
-  const bool tip_measured = scene.sensors.tip.enabled || scene.sensors.encoder_resolution > 0.0;
+  const bool tip_measured = scene.sensors.tip.enabled || scene.sensors.encoders.enabled;
   const Vec3 ref = r.log.empty() ? Vec3::Zero() : r.log.front().X;
   std::string& d = f.dat;
   d += "# keyhole tracking, scene " + scene.name + ", trial " + r.name + " (" + to_string(r.controller) + ")\n";

@@ -116,6 +116,11 @@ const char* to_string(Increment i) {
   return "?";
 }
 
+const char* to_string(SensorType t) {
+  const auto i = static_cast<std::size_t>(t);
+  return i < std::size(kSensorNames) ? kSensorNames[i] : "?";
+}
+
 const char* to_string(EstimatorType e) {
   const auto i = static_cast<std::size_t>(e);
   return i < std::size(kEstimatorNames) ? kEstimatorNames[i] : "?";

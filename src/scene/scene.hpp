@@ -102,6 +102,19 @@ inline constexpr const char* kTargetNames[] = {
 #include "scene/targets.def"
 #undef KEYHOLE_TARGET
 };
+// one id per line of scene/sensors.def (the table of sensor kinds)
+enum class SensorType {
+#define KEYHOLE_SENSOR(id, name, kind) id,
+#include "scene/sensors.def"
+#undef KEYHOLE_SENSOR
+};
+// every sensors.<role>.type, in the table's order
+inline constexpr const char* kSensorNames[] = {
+#define KEYHOLE_SENSOR(id, name, kind) name,
+#include "scene/sensors.def"
+#undef KEYHOLE_SENSOR
+};
+const char* to_string(SensorType t);
 // How the adaptive law estimates J (see docs/estimators-sensors-targets.md): one id
 // per line of scene/estimators.def (the table of estimators)
 enum class EstimatorType {
@@ -266,38 +279,22 @@ struct SettleConfig {
   double hold = 0.2;           // s
 };
 
-// A sampled position sensor: the controller sees the truth `latency_s` old, every
-// 1 / rate_hz, with Gaussian noise, some samples lost, held in between. The defaults
-// are a perfect sensor read every control step.
-// Where the target's image reports it: in the robot frame (a tracked target), or as
-// an ultrasound probe does, relative to the tip in the probe's (link 6's) frame.
-enum class SensorFrame { robot, probe };
-// The image's field of view about the tip, in the probe frame: a box of half-widths,
-// or a cone with its apex at the tip. Outside it the image reports nothing.
-enum class FovShape { none, box, cone };
-struct FovConfig {
-  FovShape shape = FovShape::none;
-  Vec3 half_size = Vec3::Zero();  // m, box half-widths along the probe frame's axes
-  Vec3 axis = Vec3(0, 0, 1);      // unit, cone axis in the probe frame (default: the instrument's axis)
-  double half_angle_rad = 0.0;    // cone, (0, pi/2]
-  double range = 0.0;             // m, cone: the farthest depth seen along the axis
-};
-
+// What the controller is told, by role: `sensors.tip` (a tracker on the tip, robot
+// frame), `sensors.target` (the target's image), `sensors.encoders` (the joints). A
+// role the scene writes names its kind (`type`, a line of scene/sensors.def; the kind's
+// file in sensor/ lists its keys) and holds its keys' numbers in the kind's slots. A
+// role not written tells the truth, every control step.
 struct SensorConfig {
-  bool enabled = false;
-  double rate_hz = 0.0;    // Hz; 0 = every control step; 1 / (rate_hz time.dt) a whole number
-  double latency_s = 0.0;  // s, a whole number of time.dt
-  double noise_sd = 0.0;   // m, per axis
-  double dropout = 0.0;    // probability that a sample is lost, [0, 1)
-  SensorFrame frame = SensorFrame::robot;  // sensors.target only
-  FovConfig fov;                           // frame: probe only
+  bool enabled = false;                   // the role is written
+  SensorType type = SensorType::sampled;
+  ParamValues values;                     // written for another kind (or none): the kind's defaults
 };
 
 struct SensorsConfig {
-  SensorConfig tip;                 // a tracker on the tip, in the robot frame
-  SensorConfig target;              // the image of the target (robot or probe frame)
-  double encoder_resolution = 0.0;  // rad, quantum of every joint encoder (0 = exact)
-  bool any() const { return tip.enabled || target.enabled || encoder_resolution > 0.0; }
+  SensorConfig tip;                       // sampled
+  SensorConfig target;                    // sampled
+  SensorConfig encoders{false, SensorType::quantized, {}};
+  bool any() const { return tip.enabled || target.enabled || encoders.enabled; }
 };
 
 struct MetricsConfig {

@@ -11,6 +11,7 @@
 #include "orifice/orifice.hpp"
 #include "plot/scene_frame.hpp"
 #include "render/mesh.hpp"
+#include "sensor/sensor.hpp"
 
 namespace keyhole::serve {
 
@@ -224,10 +225,10 @@ std::string scene_json(const sim::WorldModel& model, const render::Frame& frame,
 
   // the image's field of view about the tip, in the probe's frame (DH frame 6, the
   // sixth instance's pose)
-  const FovConfig& fov = s.sensors.target.fov;
-  if (s.sensors.target.enabled && s.sensors.target.frame == SensorFrame::probe && fov.shape != FovShape::none) {
+  const sensor::FieldOfView fov = sensor::field_of_view(s.sensors);
+  if (fov.shape != sensor::FovShape::none) {
     out += R"(,"fov":{"frame_instance":5,)";
-    if (fov.shape == FovShape::box) {
+    if (fov.shape == sensor::FovShape::box) {
       out += R"("shape":"box","half_size":[)";
       vec(out, fov.half_size);
       out += "]}";

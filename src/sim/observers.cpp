@@ -138,7 +138,7 @@ void observe_step(const std::shared_ptr<const WorldModel>& mp, TrialData& d, Obs
   // the true target outside the field of view at the step's end (what the image
   // would see without latency): the step counts
   // (counted in steps, so that 6.22 s reads 6.22, not a sum of 6220 roundings)
-  if (valid && r.time_out_of_view && !in_view(m.scene.sensors.target.fov, stage::image_truth(d)))
+  if (valid && r.time_out_of_view && !sensor::in_view(d.sensed.fov, stage::image_truth(d)))
     *r.time_out_of_view = static_cast<double>(++o.out_of_view_steps) * d.clock.dt;
   if (!valid) return;
   // the last sample is probed too, so the final J_hat has a J to compare with

@@ -90,16 +90,14 @@ void measure(const WorldModel& m, TrialData& d) {
 }
 
 void measure_encoders(const WorldModel& m, TrialData& d) {
-  const SensorsConfig& sn = m.scene.sensors;
   SensedData& s = d.sensed;
   const ArmData& a = d.arm;
   s.W_m = a.W;
   s.T_m = a.T;
   s.R_m = a.frames.f[6].linear();
-  if (sn.encoder_resolution > 0.0) {
-    const double r = sn.encoder_resolution;
-    robot::Joints qm;
-    for (int j = 0; j < 6; ++j) qm[j] = r * std::round(a.q[j] / r);
+  if (m.scene.sensors.encoders.enabled) {
+    robot::Joints qm = a.q;
+    s.encoders.joints({qm.data(), 6});
     robot::Frames fm;
     robot::forward(m.kin, qm, fm);
     s.W_m = fm.wrist();
@@ -115,7 +113,6 @@ void target(const WorldModel& m, TrialData& d) {
   if (!g.tracked) return;
   SensedData& s = d.sensed;
   control::ControllerState& c = d.control.state;
-  const SensorConfig& img = m.scene.sensors.target;
   if (s.probe_image) {
     // the image error in the probe's frame, brought to the robot frame through the
     // encoders' orientation of the probe: T_d - T_m is all the tip laws use, so they
@@ -128,7 +125,7 @@ void target(const WorldModel& m, TrialData& d) {
     else if (was) s.W_hold = s.W_m;
     return;
   }
-  if (!img.enabled) {
+  if (!m.scene.sensors.target.enabled) {
     c.T_d = g.truth;
     if (d.cfg.target.feed_forward) c.T_d_dot = g.velocity;
     return;

@@ -88,12 +88,15 @@ Trial::Trial(std::shared_ptr<const WorldModel> model_ptr, TrialConfig cfg_in, co
   obs_.policy = log;
   d_.result.limited = sc.robot.limited();
   const TrialConfig& cfg = d_.cfg;
+  // the encoders read from the first kinematics on (settling included)
+  if (sc.sensors.encoders.enabled) d_.sensed.encoders = sensor::Reader(sc.sensors.encoders, sc.dt, {});
   build(model.q0);
   control::ControllerParams& params = d_.control.params;
   params = control::make_params(cfg.controller, d_.clock.dt);
   // an image in the probe's frame gives the error alone: dynamic Broyden must fit the
   // target's motion itself
-  d_.sensed.probe_image = sc.sensors.target.enabled && sc.sensors.target.frame == SensorFrame::probe;
+  d_.sensed.probe_image = sensor::probe_image(sc.sensors);
+  d_.sensed.fov = sensor::field_of_view(sc.sensors);
   params.estimator.drift = d_.sensed.probe_image;
   // Start from the locked mode's steady state: the integral already balances what
   // gravity compensation misses (the held wrist's moment, a scaled model), so t = 0
@@ -257,16 +260,16 @@ void Trial::start_clock() {
   g.velocity = g.motion.velocity(0.0);
   if (g.tracked) {
     if (sc.sensors.target.enabled) {
-      s.target = PositionSensor(sc.sensors.target, dt, {d_.seed, noise_trial_id(cfg), kStreamTarget});
+      s.target = sensor::Reader(sc.sensors.target, dt, {d_.seed, sensor::noise_trial_id(cfg), sensor::kStreamTarget});
       s.target.start(0, s.probe_image ? stage::image_truth(d_) : g.truth);
       s.in_view = s.target.seen();
       s.W_hold = s.W_m;
-      if (s.probe_image && sc.sensors.target.fov.shape != FovShape::none) d_.result.time_out_of_view = 0.0;
+      if (s.fov.shape != sensor::FovShape::none) d_.result.time_out_of_view = 0.0;
     }
     g.held = sc.sensors.target.enabled ? s.target.held() : g.truth;
   }
   if (sc.sensors.tip.enabled) {
-    s.tip = PositionSensor(sc.sensors.tip, dt, {d_.seed, noise_trial_id(cfg), kStreamTip});
+    s.tip = sensor::Reader(sc.sensors.tip, dt, {d_.seed, sensor::noise_trial_id(cfg), sensor::kStreamTip});
     s.tip.start(0, d_.arm.T);
   }
   stage::measure(m, d_);

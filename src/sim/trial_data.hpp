@@ -13,7 +13,7 @@
 #include "robot/apollo.hpp"
 #include "sim/model.hpp"
 #include "sim/result.hpp"
-#include "sim/sensor.hpp"
+#include "sensor/sensor.hpp"
 #include "sim/target.hpp"
 #include "target/target.hpp"
 
@@ -54,10 +54,13 @@ struct TissueData {
 struct SensedData {
   Vec3 W_m = Vec3::Zero(), T_m = Vec3::Zero();  // m, as measured (the truth without sensors)
   Mat3 R_m = Mat3::Identity();                  // the probe's orientation from the encoders
-  PositionSensor tip;
-  PositionSensor target;
-  // sensors.target.frame: probe: the image gives target - T in the probe's frame
+  sensor::Reader tip;
+  sensor::Reader target;
+  sensor::Reader encoders;
+  // sensors.target.frame: probe: the image gives target - T in the probe's frame,
+  // seen within its field of view
   bool probe_image = false;
+  sensor::FieldOfView fov;
   bool in_view = true;          // the image's last sample saw the target (fov)
   Vec3 W_hold = Vec3::Zero();   // m, where the tip laws hold while it is out of view
 };

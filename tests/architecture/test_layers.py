@@ -21,7 +21,7 @@ LAYERS = [
     ["core"],
     ["render", "scene"],
     ["robot", "control", "orifice"],
-    ["target"],
+    ["target", "sensor"],
     ["sim", "parse"],
     ["plot"],
     ["io"],

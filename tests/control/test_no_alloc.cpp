@@ -14,7 +14,7 @@
 #include "control/controller.hpp"
 #include "control/linalg.hpp"
 #include "orifice/orifice.hpp"
-#include "sim/sensor.hpp"
+#include "sensor/sensor.hpp"
 #include "sim/target.hpp"
 #include "orifice/network.hpp"
 #include "target/target.hpp"
@@ -302,13 +302,12 @@ INSTANTIATE_TEST_SUITE_P(Family, NoAllocEstimator,
 
 TEST(NoAlloc, SensorReadAndTargetMotion) {
   // the measure and target stages: a delayed, noisy, dropping sensor and a cubic path
-  SensorConfig c;
-  c.enabled = true;
-  c.rate_hz = 100.0;
-  c.latency_s = 0.05;
-  c.noise_sd = 1e-4;
-  c.dropout = 0.1;
-  sim::PositionSensor sensor(c, 1e-3, {1, 2, 3});
+  SensorConfig c = sensor::config(SensorType::sampled);
+  sensor::set(c, "rate_hz", 100.0);
+  sensor::set(c, "latency_s", 0.05);
+  sensor::set(c, "noise_sd", 1e-4);
+  sensor::set(c, "dropout", 0.1);
+  sensor::Reader sensor(c, 1e-3, {1, 2, 3});
   sensor.start(0, kT0);
   TargetConfig g;
   g.type = TargetType::path;

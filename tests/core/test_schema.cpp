@@ -2,6 +2,8 @@
 // the list's order, defaults, typed reads and writes, and a box that keeps its kind.
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+
 #include "core/kind_box.hpp"
 #include "core/schema.hpp"
 
@@ -46,6 +48,47 @@ struct One {
 struct Other {
   double y;
 };
+
+// a list with a nested map between two numbers: the map's fields take the list's own
+// slots, in order, and are named `map.field`
+constexpr ParamSpec kInner[] = {
+    {"a", ParamType::number, "m", 0, 1, false, {0.25}, "a"},
+    {"b", ParamType::vec3, "m", -1, 1, false, {1, 2, 3}, "b"},
+};
+constexpr ParamSpec kOuter[] = {
+    {"first", ParamType::number, "s", 0, 1, false, {0.5}, "first"},
+    {.key = "m", .type = ParamType::map, .unit = "–", .lo = 0, .hi = 0, .lo_open = false, .def = {}, .doc = "m",
+     .fields = kInner, .field_count = 2},
+    {"last", ParamType::number, "s", 0, 1, false, {0.75}, "last"},
+};
+
+TEST(Schema, AMapsFieldsSitInTheListsSlots) {
+  EXPECT_EQ(param_slots(kOuter[1]), 4);
+  EXPECT_EQ(param_slot(kOuter, 2), 5);
+  const ParamValues d = param_defaults(kOuter);
+  EXPECT_EQ(param_number(d, kOuter, "first"), 0.5);
+  EXPECT_EQ(param_number(d, kOuter, "m.a"), 0.25);
+  EXPECT_EQ(param_vec3(d, kOuter, "m.b"), Vec3(1, 2, 3));
+  EXPECT_EQ(param_number(d, kOuter, "last"), 0.75);
+  EXPECT_EQ(d.v[1], 0.25);  // the map's first field, right after `first`
+  int slot = -1;
+  EXPECT_EQ(param_find(kOuter, "m.b", slot), &kInner[1]);
+  EXPECT_EQ(slot, 2);
+  EXPECT_EQ(param_find(kOuter, "m.c", slot), nullptr);
+  EXPECT_EQ(param_find(kOuter, "first.a", slot), nullptr);  // a number has no fields
+  EXPECT_THROW(param_number(d, kOuter, "m"), std::invalid_argument);  // a map is no number
+  // written: per key, a map when any of its fields is
+  ParamValues v = d;
+  EXPECT_FALSE(param_written(v, kOuter, "m"));
+  mark_written(v, kOuter, "m.b");
+  EXPECT_TRUE(param_written(v, kOuter, "m.b"));
+  EXPECT_TRUE(param_written(v, kOuter, "m"));
+  EXPECT_FALSE(param_written(v, kOuter, "m.a"));
+  EXPECT_FALSE(param_written(v, kOuter, "last"));
+  set_param(v, kOuter, "m.a", 0.125);
+  EXPECT_EQ(param_number(v, kOuter, "m.a"), 0.125);
+  EXPECT_EQ(param_number(v, kOuter, "last"), 0.75);
+}
 
 TEST(KindBox, HoldsItsKindAndCopiesIt) {
   KindBox<128> b;

@@ -16,6 +16,7 @@
 #include "scene/scene.hpp"
 #include "parse/tree.hpp"
 #include "orifice/orifice.hpp"
+#include "sensor/sensor.hpp"
 #include "target/target.hpp"
 
 namespace keyhole {
@@ -1204,11 +1205,14 @@ TEST(SceneSensors, KeysAreReadAndDefaultsArePerfect) {
                                   " encoders: {resolution_rad: 1e-4}}\n",
                               "s.yaml");
   EXPECT_TRUE(s.sensors.tip.enabled);
-  EXPECT_DOUBLE_EQ(s.sensors.tip.rate_hz, 20);
-  EXPECT_DOUBLE_EQ(s.sensors.tip.latency_s, 0.05);
-  EXPECT_DOUBLE_EQ(s.sensors.tip.noise_sd, 3e-4);
-  EXPECT_DOUBLE_EQ(s.sensors.tip.dropout, 0.1);
-  EXPECT_DOUBLE_EQ(s.sensors.encoder_resolution, 1e-4);
+  EXPECT_EQ(s.sensors.tip.type, SensorType::sampled);  // the role's kind, not written
+  EXPECT_DOUBLE_EQ(sensor::number(s.sensors.tip, "rate_hz"), 20);
+  EXPECT_DOUBLE_EQ(sensor::number(s.sensors.tip, "latency_s"), 0.05);
+  EXPECT_DOUBLE_EQ(sensor::number(s.sensors.tip, "noise_sd"), 3e-4);
+  EXPECT_DOUBLE_EQ(sensor::number(s.sensors.tip, "dropout"), 0.1);
+  EXPECT_EQ(s.sensors.encoders.type, SensorType::quantized);
+  EXPECT_DOUBLE_EQ(sensor::number(s.sensors.encoders, "resolution_rad"), 1e-4);
+  EXPECT_FALSE(s.sensors.target.enabled);
 }
 
 TEST(SceneSensors, BadValuesAreLocated) {
@@ -1229,21 +1233,73 @@ TEST(SceneSensors, BadValuesAreLocated) {
                         {"sensors.tip.noise_sd=-0.001"}));
 }
 
+TEST(SceneSensors, EachRoleTakesTheKindsThatFillIt) {
+  // every role has a default kind that fills it, and only the kinds that fill a role
+  // are named for it
+  for (sensor::Role r : sensor::kRoles) EXPECT_TRUE(sensor::kind_of(sensor::default_type(r)).fills(r));
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors:\n  tip: {type: quantized}\n",
+                        {7, 15, "sensors.tip.type", "expected one of sampled"}));
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors:\n  encoders: {type: sampled}\n",
+                        {7, 20, "sensors.encoders.type", "expected one of quantized"}));
+  // written encoders quantize: their resolution is required
+  EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors:\n  encoders: {}\n",
+                        {7, 13, "sensors.encoders.resolution_rad", "missing required key 'resolution_rad'"}));
+  // the type written is the role's default: the same scene
+  const Scene a = parse_scene(std::string(kMinimal) + "sensors: {tip: {type: sampled, rate_hz: 50}}\n", "s.yaml");
+  const Scene b = parse_scene(std::string(kMinimal) + "sensors: {tip: {rate_hz: 50}}\n", "s.yaml");
+  EXPECT_EQ(sensor::values_of(a.sensors.tip).v, sensor::values_of(b.sensors.tip).v);
+  // an override of one key keeps the others the scene wrote
+  const Scene c = parse_scene(std::string(kMinimal) + "sensors: {tip: {rate_hz: 50, noise_sd: 1e-4}}\n", "s.yaml",
+                              {"sensors.tip.latency_s=0.02"});
+  EXPECT_DOUBLE_EQ(sensor::number(c.sensors.tip, "rate_hz"), 50);
+  EXPECT_DOUBLE_EQ(sensor::number(c.sensors.tip, "noise_sd"), 1e-4);
+  EXPECT_DOUBLE_EQ(sensor::number(c.sensors.tip, "latency_s"), 0.02);
+}
+
+TEST(SceneSensors, EveryKindsDefaultsAreInItsRanges) {
+  // a key's default is a value it accepts, unless the kind says in words what it is
+  // (rate_hz: every control step) or that it is required
+  for (std::size_t t = 0; t < std::size(kSensorNames); ++t) {
+    const sensor::Kind& k = sensor::kind_of(static_cast<SensorType>(t));
+    const auto in_range = [](const ParamSpec& p) {
+      if (p.required || p.default_doc || p.type == ParamType::map) return;
+      const int n = p.type == ParamType::vec3 ? 3 : 1;
+      for (int i = 0; i < n; ++i) {
+        const double v = p.def[static_cast<std::size_t>(i)];
+        EXPECT_TRUE(p.lo_open ? v > p.lo : v >= p.lo) << p.key;
+        EXPECT_TRUE(p.hi_open ? v < p.hi : v <= p.hi) << p.key;
+      }
+    };
+    for (const ParamSpec& p : k.params()) {
+      in_range(p);
+      for (const ParamSpec& f : p.field_list()) in_range(f);
+    }
+  }
+}
+
 TEST(SceneSensors, ProbeFrameAndFieldOfView) {
   const Scene c = parse_scene(std::string(kMinimal) +
                                   "sensors: {target: {rate_hz: 20, frame: probe, fov: {shape: cone, half_angle_rad: 0.5, range: 0.06}}}\n",
                               "s.yaml");
-  EXPECT_EQ(c.sensors.target.frame, SensorFrame::probe);
-  EXPECT_EQ(c.sensors.target.fov.shape, FovShape::cone);
-  EXPECT_DOUBLE_EQ(c.sensors.target.fov.range, 0.06);
-  EXPECT_EQ(c.sensors.target.fov.axis, c.instrument.axis.normalized());  // the probe's own axis by default
+  EXPECT_TRUE(sensor::probe_image(c.sensors));
+  const sensor::FieldOfView cf = sensor::field_of_view(c.sensors);
+  EXPECT_EQ(cf.shape, sensor::FovShape::cone);
+  EXPECT_DOUBLE_EQ(cf.range, 0.06);
+  EXPECT_DOUBLE_EQ(cf.half_angle_rad, 0.5);
+  EXPECT_EQ(cf.axis, c.instrument.axis.normalized());  // the probe's own axis by default
   const Scene b = parse_scene(std::string(kMinimal) +
                                   "sensors: {target: {frame: probe, fov: {shape: box, half_size: [0.02, 0.01, 0.03]}}}\n",
                               "s.yaml");
-  EXPECT_EQ(b.sensors.target.fov.shape, FovShape::box);
-  EXPECT_DOUBLE_EQ(b.sensors.target.fov.half_size.z(), 0.03);
-  EXPECT_EQ(parse_scene(std::string(kMinimal) + "sensors: {target: {rate_hz: 20}}\n", "s.yaml").sensors.target.frame,
-            SensorFrame::robot);
+  EXPECT_EQ(sensor::field_of_view(b.sensors).shape, sensor::FovShape::box);
+  EXPECT_DOUBLE_EQ(sensor::field_of_view(b.sensors).half_size.z(), 0.03);
+  const Scene r = parse_scene(std::string(kMinimal) + "sensors: {target: {rate_hz: 20}}\n", "s.yaml");
+  EXPECT_FALSE(sensor::probe_image(r.sensors));
+  EXPECT_EQ(sensor::field_of_view(r.sensors).shape, sensor::FovShape::none);
+  // a written axis is normalised
+  const Scene a = parse_scene(std::string(kMinimal) + "sensors: {target: {frame: probe, fov: {shape: cone, axis: [0, 0, 2], "
+                                                    "half_angle_rad: 0.5, range: 0.06}}}\n",
+                              "s.yaml");
+  EXPECT_EQ(sensor::field_of_view(a.sensors).axis, Vec3(0, 0, 1));
 }
 
 TEST(SceneSensors, ProbeFrameBadInputIsLocated) {
@@ -1258,9 +1314,9 @@ TEST(SceneSensors, ProbeFrameBadInputIsLocated) {
   EXPECT_TRUE(one_error(head + "    frame: probe\n    fov: {shape: box, half_size: [0.01, 0.01, 0.01], range: 0.1}\n",
                         {9, 61, "sensors.target.fov.range", "only a cone field of view has 'range'"}));
   EXPECT_TRUE(one_error(head + "    frame: probe\n    fov: {shape: box, half_size: [0.01, 0, 0.01]}\n",
-                        {9, 34, "sensors.target.fov.half_size", "every half-width must be > 0"}));
+                        {9, 41, "sensors.target.fov.half_size.1", "must be > 0 (got 0)"}));
   EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors:\n  tip: {frame: probe}\n",
-                        {7, 16, "sensors.tip.frame", "only the target's image (sensors.target) has 'frame'"}));
+                        {7, 16, "sensors.tip.frame", "only the target's image (sensors.target) has a frame"}));
   // the controller knows only the image error: no tip tracker beside it
   EXPECT_TRUE(one_error(std::string(kMinimal) + "sensors:\n  tip: {rate_hz: 100}\n  target: {frame: probe}\n",
                         {7, 8, "sensors.tip", "sees only the image error"}));

@@ -21,6 +21,7 @@
 
 #include "io/scene_file.hpp"
 #include "parse/parse.hpp"
+#include "sensor/sensor.hpp"
 #include "target/target.hpp"
 #include "scene/scene.hpp"
 #include "parse/tree.hpp"
@@ -370,6 +371,14 @@ TEST(SceneReference, TargetRowsAreTheKindsTables) {
   expect_rows("target.", rows);
 }
 
+TEST(SceneReference, SensorRowsAreTheKindsTables) {
+  // the sensors' rows (each role, its type, the keys of the kinds that can fill it,
+  // a map's fields), from sensor/<kind>.cpp
+  const std::vector<std::string> rows = sensor_reference_rows();
+  ASSERT_GE(rows.size(), 15u);
+  expect_rows("sensors.", rows);
+}
+
 TEST(SceneReference, ResolvedSceneReadsBackToTheSameScene) {
   std::vector<std::pair<std::string, std::string>> scenes;  // file, text
   for (const char* dir : {"scenes/paper", "scenes/orifices", "scenes/tracking", "scenes/examples"})
@@ -395,10 +404,12 @@ TEST(SceneReference, ResolvedSceneReadsBackToTheSameScene) {
       EXPECT_EQ(u.target.lists, t.target.lists);
     }
     EXPECT_EQ(back.sensors.tip.enabled, s.sensors.tip.enabled);
-    EXPECT_EQ(back.sensors.target.rate_hz, s.sensors.target.rate_hz);
-    EXPECT_EQ(back.sensors.target.latency_s, s.sensors.target.latency_s);
-    EXPECT_EQ(back.sensors.target.noise_sd, s.sensors.target.noise_sd);
-    EXPECT_EQ(back.sensors.encoder_resolution, s.sensors.encoder_resolution);
+    for (sensor::Role r : sensor::kRoles) {
+      const SensorConfig &u = sensor::of(back.sensors, r), &t = sensor::of(s.sensors, r);
+      EXPECT_EQ(u.enabled, t.enabled);
+      EXPECT_EQ(u.type, t.type);
+      if (t.enabled) EXPECT_EQ(sensor::values_of(u).v, sensor::values_of(t).v);
+    }
   }
 }
 

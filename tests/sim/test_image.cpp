@@ -9,7 +9,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "sim/sensor.hpp"
+#include "sensor/sensor.hpp"
 #include "sim/trial.hpp"
 #include "loop_theory.hpp"
 #include "orifice/orifice.hpp"
@@ -24,8 +24,8 @@ Scene image_scene(EstimatorType est, double duration) {
   s.name = "image";
   s.duration = duration;
   s.log_dt = 0.01;
-  s.sensors.target.enabled = true;
-  s.sensors.target.frame = SensorFrame::probe;
+  s.sensors.target = sensor::config(SensorType::sampled);
+  sensor::set(s.sensors.target, "frame", "probe");
   s.controller.type = ControllerType::adaptive;
   s.controller.estimator.type = est;
   s.controller.broyden.increment = Increment::accumulated;
@@ -90,7 +90,7 @@ TEST(Image, InTheProbeFrameTheTipLawSeesTheSameError) {
   s.trials[0].controller = s.controller;
   s.trials[0].delta_T = Vec3(0.004, 0, 0.002);
   const sim::TrialResult probe = run(s);
-  s.sensors.target.frame = SensorFrame::robot;
+  sensor::set(s.sensors.target, "frame", "robot");
   const sim::TrialResult robot = run(s);
   ASSERT_EQ(probe.log.size(), robot.log.size());
   double worst = 0.0;
@@ -106,8 +106,8 @@ TEST(Image, OutOfTheFieldOfViewTheArmHolds) {
   Scene s = image_scene(EstimatorType::fixed, 9.0);
   s.controller.type = ControllerType::tip;
   s.trials[0].controller = s.controller;
-  s.sensors.target.fov.shape = FovShape::box;
-  s.sensors.target.fov.half_size = Vec3(0.005, 0.005, 0.005);
+  sensor::set(s.sensors.target, "fov.shape", "box");
+  sensor::set(s.sensors.target, "fov.half_size", Vec3(0.005, 0.005, 0.005));
   s.trials[0].delta_T = Vec3(0.002, 0, 0);
   s.trials[0].target = path({0, 1, 1.05, 4, 4.05}, {Vec3::Zero(), Vec3::Zero(), Vec3(0.02, 0, 0), Vec3(0.02, 0, 0), Vec3::Zero()});
   const sim::TrialResult r = run(s);

@@ -11,7 +11,7 @@
 #include "io/outputs.hpp"
 #include "paper_util.hpp"
 #include "robot/kinematics.hpp"
-#include "sim/sensor.hpp"
+#include "sensor/sensor.hpp"
 #include "sim/trial.hpp"
 #include "loop_theory.hpp"
 
@@ -19,16 +19,16 @@ namespace keyhole::testing {
 namespace {
 
 TEST(Noise, IsAPureFunctionOfItsKeyWithUnitVariance) {
-  const sim::NoiseKey a{3, 7, 1}, b{3, 8, 1};
-  EXPECT_EQ(sim::noise_normal(a, 12, 0), sim::noise_normal(a, 12, 0));
-  EXPECT_NE(sim::noise_normal(a, 12, 0), sim::noise_normal(b, 12, 0));
+  const sensor::NoiseKey a{3, 7, 1}, b{3, 8, 1};
+  EXPECT_EQ(sensor::noise_normal(a, 12, 0), sensor::noise_normal(a, 12, 0));
+  EXPECT_NE(sensor::noise_normal(a, 12, 0), sensor::noise_normal(b, 12, 0));
   // 3 x 20000 draws: mean within 4 sd of the mean's spread, variance within 4 sd of
   // its own (sd of s^2 = sqrt(2 / n))
   double sum = 0.0, sq = 0.0;
   const int n = 60000;
   for (int i = 0; i < n / 3; ++i) {
     for (std::uint64_t ax = 0; ax < 3; ++ax) {
-      const double x = sim::noise_normal(a, static_cast<std::uint64_t>(i), ax);
+      const double x = sensor::noise_normal(a, static_cast<std::uint64_t>(i), ax);
       sum += x;
       sq += x * x;
     }
@@ -38,11 +38,10 @@ TEST(Noise, IsAPureFunctionOfItsKeyWithUnitVariance) {
 }
 
 TEST(PositionSensor, DelaysHoldsAndDrops) {
-  SensorConfig c;
-  c.enabled = true;
-  c.rate_hz = 100.0;   // every 10 steps of 1 ms
-  c.latency_s = 0.05;  // 50 steps
-  sim::PositionSensor s(c, 1e-3, {1, 2, 3});
+  SensorConfig c = sensor::config(SensorType::sampled);
+  sensor::set(c, "rate_hz", 100.0);   // every 10 steps of 1 ms
+  sensor::set(c, "latency_s", 0.05);  // 50 steps
+  sensor::Reader s(c, 1e-3, {1, 2, 3});
   const auto truth = [](std::int64_t k) { return Vec3(1e-3 * static_cast<double>(k), 0, 0); };
   s.start(0, truth(0));
   for (std::int64_t k = 1; k <= 200; ++k) {
@@ -53,9 +52,9 @@ TEST(PositionSensor, DelaysHoldsAndDrops) {
     EXPECT_EQ(m, want) << "k = " << k;
   }
   // dropout: a Bernoulli fraction of the samples is lost
-  c.dropout = 0.3;
-  c.latency_s = 0.0;
-  sim::PositionSensor d(c, 1e-3, {1, 2, 3});
+  sensor::set(c, "dropout", 0.3);
+  sensor::set(c, "latency_s", 0.0);
+  sensor::Reader d(c, 1e-3, {1, 2, 3});
   d.start(0, Vec3::Zero());
   const int samples = 20000;
   for (std::int64_t k = 1; k <= 10 * samples; ++k) d.read(k, truth(k));
@@ -88,10 +87,10 @@ TEST(SensorNoise, FinalErrorSpreadIsTheNoiseTheLoopLetsThrough) {
   s.duration = 4.0;  // 8 loop time constants c / kp
   s.log_dt = s.duration;
   s.trials[0].delta_T = Vec3::Zero();  // a static target at T0
-  s.sensors.tip.enabled = true;
-  s.sensors.tip.rate_hz = 100.0;
-  s.sensors.tip.noise_sd = 5e-4;
-  const double Ts = 1.0 / s.sensors.tip.rate_hz;
+  s.sensors.tip = sensor::config(SensorType::sampled);
+  sensor::set(s.sensors.tip, "rate_hz", 100.0);
+  sensor::set(s.sensors.tip, "noise_sd", 5e-4);
+  const double Ts = 1.0 / sensor::number(s.sensors.tip, "rate_hz");
   const int seeds = 20;
   std::vector<Vec3> finals;
   double c = 0.0;
@@ -110,7 +109,7 @@ TEST(SensorNoise, FinalErrorSpreadIsTheNoiseTheLoopLetsThrough) {
   double ss = 0.0;
   for (const Vec3& e : finals) ss += (e - mean).squaredNorm();
   const double dof = 3.0 * (seeds - 1);
-  const double var = s.sensors.tip.noise_sd * s.sensors.tip.noise_sd * Ts * kKp / (2.0 * c);
+  const double var = sensor::number(s.sensors.tip, "noise_sd") * sensor::number(s.sensors.tip, "noise_sd") * Ts * kKp / (2.0 * c);
   const double stat = ss / var;
   std::printf("final error sd %.3g um, predicted %.3g um; chi2 %.1f in [%.1f, %.1f]\n",
               1e6 * std::sqrt(ss / dof), 1e6 * std::sqrt(var), stat, chi2_quantile(dof, -2.5758),
@@ -126,14 +125,14 @@ TEST(SensorLatency, StableBelowTheDelayMarginUnstableAbove) {
   // The mass only lowers it, by atan(m w_c / c) / w_c (m = a few kg: < 5 %).
   Scene s = loop_scene();
   s.trials[0].delta_T = Vec3(0.01, 0, 0);
-  s.sensors.tip.enabled = true;
+  s.sensors.tip = sensor::config(SensorType::sampled);
   const sim::WorldModel m0 = sim::build_model(s);
   const double tau_star = std::numbers::pi * w_damping(m0) / (2.0 * kKp);
   const auto run = [&](double factor, double duration) {
     Scene d = s;
     d.duration = duration;
     d.log_dt = 0.01;
-    d.sensors.tip.latency_s = std::round(factor * tau_star / d.dt) * d.dt;
+    sensor::set(d.sensors.tip, "latency_s", std::round(factor * tau_star / d.dt) * d.dt);
     return sim::run_trial(sim::build_model(d), d.trials[0]);
   };
   const sim::TrialResult stable = run(0.8, 25.0);
@@ -150,8 +149,8 @@ TEST(SensorCsv, LogsTheMeasurementBesideTheTruth) {
   s.duration = 0.2;
   s.log_dt = 0.01;
   s.trials[0].delta_T = Vec3(0.001, 0, 0);
-  s.sensors.tip.enabled = true;
-  s.sensors.tip.latency_s = 0.05;
+  s.sensors.tip = sensor::config(SensorType::sampled);
+  sensor::set(s.sensors.tip, "latency_s", 0.05);
   const sim::TrialResult r = sim::run_trial(sim::build_model(s), s.trials[0]);
   ASSERT_TRUE(r.measured);
   const std::string csv = io::trial_csv(r);
@@ -167,10 +166,10 @@ TEST(SensorNoise, SameBytesForAnyThreadCount) {
   s.duration = 0.5;
   s.log_dt = 0.01;
   s.seed = 42;
-  s.sensors.tip.enabled = true;
-  s.sensors.tip.rate_hz = 50.0;
-  s.sensors.tip.noise_sd = 3e-4;
-  s.sensors.tip.dropout = 0.2;
+  s.sensors.tip = sensor::config(SensorType::sampled);
+  sensor::set(s.sensors.tip, "rate_hz", 50.0);
+  sensor::set(s.sensors.tip, "noise_sd", 3e-4);
+  sensor::set(s.sensors.tip, "dropout", 0.2);
   s.trials.clear();
   for (int i = 0; i < 4; ++i) {
     TrialConfig t;
@@ -195,7 +194,8 @@ TEST(Encoders, ResolutionQuantizesWhatTheControllerSees) {
   s.duration = 0.5;
   s.log_dt = 0.01;
   s.trials[0].delta_T = Vec3(0.001, 0, 0);
-  s.sensors.encoder_resolution = 1e-3;  // rad
+  s.sensors.encoders = sensor::config(SensorType::quantized);
+  sensor::set(s.sensors.encoders, "resolution_rad", 1e-3);  // rad
   const sim::WorldModel m = sim::build_model(s);
   const sim::TrialResult r = sim::run_trial(m, s.trials[0]);
   for (const auto& row : r.log) {

@@ -14,6 +14,7 @@
 #include "paper_util.hpp"
 #include "sim/target.hpp"
 #include "sim/trial.hpp"
+#include "sensor/sensor.hpp"
 #include "loop_theory.hpp"
 #include "orifice/orifice.hpp"
 #include "target/target.hpp"
@@ -144,16 +145,16 @@ TEST(Tracking, TheTargetsImageIsSampledDelayedAndNoisy) {
   // last image, held for 50 ms; with noise, T_d strays from it by about sigma
   Scene s = loop_scene(0.0, 2.0);
   s.log_dt = 0.001;
-  s.sensors.target.enabled = true;
-  s.sensors.target.rate_hz = 20.0;
-  s.sensors.target.latency_s = 0.05;
+  s.sensors.target = sensor::config(SensorType::sampled);
+  sensor::set(s.sensors.target, "rate_hz", 20.0);
+  sensor::set(s.sensors.target, "latency_s", 0.05);
   s.trials[0].target = ramp();
   sim::TrialResult r = run(s, ramp()).r;
   for (std::size_t i = 100; i < r.log.size(); ++i) {
     const std::size_t image = i / 50 * 50;  // rows are 1 ms apart: the last image
     EXPECT_LT((r.log[i].T_d - r.log[image - 50].X).norm(), 1e-12) << "row " << i;
   }
-  s.sensors.target.noise_sd = 3e-4;
+  sensor::set(s.sensors.target, "noise_sd", 3e-4);
   r = run(s, ramp()).r;
   double sq = 0.0;
   int n = 0;

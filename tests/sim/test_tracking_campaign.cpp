@@ -23,7 +23,7 @@
 #include "plot/plot.hpp"
 #include "plot/tracking_plot.hpp"
 #include "sim/run.hpp"
-#include "sim/sensor.hpp"
+#include "sensor/sensor.hpp"
 #include "sim/stats.hpp"
 #include "orifice/orifice.hpp"
 #include "target/target.hpp"
@@ -266,14 +266,14 @@ TEST(TimeOutOfView, CountsTheTrueTargetOutsideTheBox) {
   target::set(g, "amplitude", Vec3(Vec3(a, 0, 0)));
   target::set(g, "frequency_hz", 0.5);
   s.trials[0].target = g;
-  s.sensors.target.enabled = true;
-  s.sensors.target.frame = SensorFrame::probe;
+  s.sensors.target = sensor::config(SensorType::sampled);
+  sensor::set(s.sensors.target, "frame", "probe");
   sim::TrialResult r = sim::run_trial(sim::build_model(s), s.trials[0]);
   EXPECT_FALSE(r.time_out_of_view);  // no field of view: nothing to be out of
   EXPECT_EQ(io::summary_json(s, {r}).find("time_out_of_view_s"), std::string::npos);
 
-  s.sensors.target.fov.shape = FovShape::box;
-  s.sensors.target.fov.half_size = Vec3(h, h, h);
+  sensor::set(s.sensors.target, "fov.shape", "box");
+  sensor::set(s.sensors.target, "fov.half_size", Vec3(h, h, h));
   const sim::WorldModel m = sim::build_model(s);
   r = sim::run_trial(m, s.trials[0]);
   ASSERT_TRUE(r.time_out_of_view);
@@ -301,9 +301,9 @@ TEST(TrackingPlot, WrittenForMeasuredTrialsOnly) {
   target::set(g, "amplitude", Vec3(Vec3(1e-3, 0, 0)));
   target::set(g, "frequency_hz", 1.0);
   s.trials[0].target = g;
-  s.sensors.target.enabled = true;
-  s.sensors.target.rate_hz = 20.0;
-  s.sensors.target.noise_sd = 1e-4;
+  s.sensors.target = sensor::config(SensorType::sampled);
+  sensor::set(s.sensors.target, "rate_hz", 20.0);
+  sensor::set(s.sensors.target, "noise_sd", 1e-4);
   const sim::TrialResult moving = sim::run_trial(sim::build_model(s), s.trials[0]);
   ASSERT_TRUE(moving.measured);
   rep = plot::write_plots(root / "b", s, {moving}, "");
