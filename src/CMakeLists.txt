@@ -50,6 +50,8 @@ add_library(keyhole_physics STATIC
   orifice/contact.cpp
   orifice/network_static.cpp
   orifice/band.cpp
+  fem/tet.cpp
+  fem/linear.cpp
   target/target.cpp
   target/static.cpp
   target/path.cpp
@@ -79,7 +81,7 @@ install(TARGETS keyhole_physics EXPORT keyholeTargets ARCHIVE DESTINATION ${CMAK
         COMPONENT dev)
 # its headers: the layers it is built from, as the sources include them
 # ("sim/trial.hpp"); the parser's headers stay out (they are keyhole_scene's)
-foreach(layer core robot control orifice target sensor sim scene)
+foreach(layer core robot control orifice fem target sensor sim scene)
   install(DIRECTORY ${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/keyhole COMPONENT dev
           FILES_MATCHING PATTERN "*.hpp" PATTERN "*.def")
 endforeach()

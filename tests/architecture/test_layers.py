@@ -20,7 +20,7 @@ src = os.path.join(os.path.abspath(sys.argv[1]), "src")
 LAYERS = [
     ["core"],
     ["render", "scene"],
-    ["robot", "control", "orifice"],
+    ["robot", "control", "orifice", "fem"],
     ["target", "sensor"],
     ["sim", "parse"],
     ["plot"],

@@ -1,0 +1,101 @@
+#include "fem/tet.hpp"
+
+#include <cmath>
+#include <utility>
+
+#include <Eigen/LU>
+
+namespace keyhole::fem {
+
+namespace {
+
+// The six tetrahedra of a hexahedron whose corners c[i] are numbered by their bits
+// (i = x + 2 y + 4 z), all about the diagonal 0-7: each is the corner path 0 -> a -> b
+// -> 7 along the edges, one per order of the three axes (the Kuhn split). Every face
+// of the grid is cut by the diagonal from its lowest to its highest corner, so
+// neighbouring hexahedra agree on their shared faces.
+constexpr int kKuhn[6][4] = {{0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7}, {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7}};
+
+void split(TetMesh& m, const std::array<std::int32_t, 8>& c) {
+  for (const auto& t : kKuhn) {
+    std::array<std::int32_t, 4> e{c[t[0]], c[t[1]], c[t[2]], c[t[3]]};
+    // half of the six are left-handed in the grid's axes: turn them
+    if (six_volume(m.x[e[0]], m.x[e[1]], m.x[e[2]], m.x[e[3]]) < 0.0) std::swap(e[2], e[3]);
+    m.tets.push_back(e);
+    m.region.push_back(0);
+  }
+}
+
+}  // namespace
+
+double six_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  return (b - a).cross(c - a).dot(d - a);
+}
+
+TetMesh box_mesh(const Vec3& size, const Eigen::Vector3i& n) {
+  TetMesh m;
+  const auto at = [&](int i, int j, int k) { return (k * (n.y() + 1) + j) * (n.x() + 1) + i; };
+  for (int k = 0; k <= n.z(); ++k)
+    for (int j = 0; j <= n.y(); ++j)
+      for (int i = 0; i <= n.x(); ++i)
+        m.x.emplace_back(size.x() * i / n.x(), size.y() * j / n.y(), size.z() * k / n.z());
+  for (int k = 0; k < n.z(); ++k)
+    for (int j = 0; j < n.y(); ++j)
+      for (int i = 0; i < n.x(); ++i) {
+        std::array<std::int32_t, 8> c;
+        for (int b = 0; b < 8; ++b) c[static_cast<std::size_t>(b)] = at(i + (b & 1), j + ((b >> 1) & 1), k + ((b >> 2) & 1));
+        split(m, c);
+      }
+  return m;
+}
+
+TetMesh tube_mesh(double r_in, double r_out, double angle, double length, int n_r, int n_theta, int n_z) {
+  TetMesh m;
+  const bool closed = std::abs(angle - 2.0 * 3.141592653589793) < 1e-12;
+  const int n_t = closed ? n_theta : n_theta + 1;  // distinct angles
+  const auto at = [&](int i, int j, int k) { return (k * n_t + (closed ? j % n_theta : j)) * (n_r + 1) + i; };
+  for (int k = 0; k <= n_z; ++k)
+    for (int j = 0; j < n_t; ++j)
+      for (int i = 0; i <= n_r; ++i) {
+        const double r = r_in + (r_out - r_in) * i / n_r, th = angle * j / n_theta;
+        m.x.emplace_back(r * std::cos(th), r * std::sin(th), length * k / n_z);
+      }
+  for (int k = 0; k < n_z; ++k)
+    for (int j = 0; j < n_theta; ++j)
+      for (int i = 0; i < n_r; ++i) {
+        std::array<std::int32_t, 8> c;
+        for (int b = 0; b < 8; ++b) c[static_cast<std::size_t>(b)] = at(i + (b & 1), j + ((b >> 1) & 1), k + ((b >> 2) & 1));
+        split(m, c);
+      }
+  return m;
+}
+
+Mat12 tet_stiffness(const std::array<Vec3, 4>& X, const Material& mat) {
+  // shape-function gradients: [1 x]ᵀ of the corners inverted
+  Eigen::Matrix4d P;
+  for (int a = 0; a < 4; ++a) P.row(a) << 1.0, X[static_cast<std::size_t>(a)].transpose();
+  const Eigen::Matrix4d C = P.inverse();  // column a: the coefficients of N_a
+  const double V = std::abs(P.determinant()) / 6.0;
+  // B (6 × 12): strains (xx, yy, zz, 2yz, 2xz, 2xy) from the nodal displacements
+  Eigen::Matrix<double, 6, 12> B = Eigen::Matrix<double, 6, 12>::Zero();
+  for (int a = 0; a < 4; ++a) {
+    const double gx = C(1, a), gy = C(2, a), gz = C(3, a);
+    const int c = 3 * a;
+    B(0, c) = gx;
+    B(1, c + 1) = gy;
+    B(2, c + 2) = gz;
+    B(3, c + 1) = gz, B(3, c + 2) = gy;
+    B(4, c) = gz, B(4, c + 2) = gx;
+    B(5, c) = gy, B(5, c + 1) = gx;
+  }
+  // isotropic D from the Lamé parameters
+  const double lambda = mat.E * mat.nu / ((1.0 + mat.nu) * (1.0 - 2.0 * mat.nu));
+  const double mu = mat.E / (2.0 * (1.0 + mat.nu));
+  Eigen::Matrix<double, 6, 6> D = Eigen::Matrix<double, 6, 6>::Zero();
+  D.topLeftCorner<3, 3>().setConstant(lambda);
+  D.topLeftCorner<3, 3>().diagonal().array() += 2.0 * mu;
+  D.bottomRightCorner<3, 3>().diagonal().setConstant(mu);
+  return V * B.transpose() * D * B;
+}
+
+}  // namespace keyhole::fem

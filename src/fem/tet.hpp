@@ -1,0 +1,48 @@
+// Linear tetrahedra for small-strain elasticity: a mesh as plain arrays, structured
+// meshes of a box and of a thick-walled tube (each hexahedron of the grid split into
+// six tetrahedra about one diagonal, so neighbouring hexahedra share their faces'
+// triangles), and one element's volume and stiffness. Pure Eigen, allocation-free per
+// element. The continuum tissue builds on it (see docs/architecture.md).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/types.hpp"
+
+namespace keyhole::fem {
+
+using Mat12 = Eigen::Matrix<double, 12, 12>;
+
+struct TetMesh {
+  std::vector<Vec3> x;                            // m, node positions at rest
+  std::vector<std::array<std::int32_t, 4>> tets;  // node indices, positive volume
+  std::vector<std::int32_t> region;               // per tetrahedron
+};
+
+// An isotropic linear-elastic material: Young's modulus and Poisson's ratio (< 0.5).
+struct Material {
+  double E = 1.0;   // Pa
+  double nu = 0.3;  // –
+};
+
+// The box [0, size] meshed n.x × n.y × n.z hexahedra (six tetrahedra each), region 0.
+TetMesh box_mesh(const Vec3& size, const Eigen::Vector3i& n);
+
+// A thick-walled tube about the z axis: radii r_in < r_out, the angle from 0 to `angle`
+// (2π: closed round, the seam's nodes shared), z from 0 to length; n_r × n_theta × n_z
+// hexahedra in (r, θ, z), six tetrahedra each, region 0.
+TetMesh tube_mesh(double r_in, double r_out, double angle, double length, int n_r, int n_theta, int n_z);
+
+// Six times the signed volume of the tetrahedron (a, b, c, d): positive when d lies on
+// the side of the triangle (a, b, c) its right-hand normal points to.
+double six_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
+
+// The constant-strain tetrahedron's 12×12 stiffness K_e = V Bᵀ D B (u ordered node by
+// node, x y z), for its rest positions X (positive volume).
+Mat12 tet_stiffness(const std::array<Vec3, 4>& X, const Material& m);
+
+}  // namespace keyhole::fem

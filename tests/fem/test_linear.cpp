@@ -1,0 +1,211 @@
+// Linear tetrahedral elasticity against the exact solutions of elasticity: the patch
+// test, Lamé's thick-walled cylinder, a cantilever against beam theory; and what an
+// element must be (symmetric, its rigid motions free of force).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include <Eigen/Eigenvalues>
+
+#include "fem/linear.hpp"
+
+namespace keyhole::fem {
+namespace {
+
+TEST(Tet, StiffnessIsSymmetricAndRigidMotionsCostNothing) {
+  const std::array<Vec3, 4> X{Vec3(0, 0, 0), Vec3(0.011, 0.001, -0.002), Vec3(0.002, 0.009, 0.001),
+                              Vec3(-0.001, 0.002, 0.012)};
+  ASSERT_GT(six_volume(X[0], X[1], X[2], X[3]), 0.0);
+  const Mat12 K = tet_stiffness(X, {3e4, 0.45});
+  EXPECT_LT((K - K.transpose()).norm(), 1e-12 * K.norm());
+  // a translation and a small rotation (linearised: w × x) move no node against another
+  const Vec3 t(1e-3, -2e-3, 5e-4), w(0.3, -0.1, 0.2);
+  Eigen::Matrix<double, 12, 1> ut, ur;
+  for (int a = 0; a < 4; ++a) {
+    ut.segment<3>(3 * a) = t;
+    ur.segment<3>(3 * a) = w.cross(X[static_cast<std::size_t>(a)]);
+  }
+  EXPECT_LT((K * ut).norm(), 1e-12 * K.norm() * ut.norm());
+  EXPECT_LT((K * ur).norm(), 1e-12 * K.norm() * ur.norm());
+  // six zero eigenvalues (the rigid motions), six positive (the strains)
+  const Eigen::SelfAdjointEigenSolver<Mat12> es(K);
+  const double top = es.eigenvalues().maxCoeff();
+  int zero = 0, positive = 0;
+  for (int i = 0; i < 12; ++i) (std::abs(es.eigenvalues()[i]) < 1e-10 * top ? zero : positive) += 1;
+  EXPECT_EQ(zero, 6);
+  EXPECT_EQ(positive, 6);
+}
+
+TEST(Mesh, BoxAndTubeTetrahedraArePositiveAndFillTheirVolume) {
+  const TetMesh box = box_mesh(Vec3(0.02, 0.01, 0.03), Eigen::Vector3i(3, 2, 4));
+  EXPECT_EQ(box.tets.size(), 6u * 3 * 2 * 4);
+  double v = 0.0;
+  for (const auto& t : box.tets) {
+    const double s = six_volume(box.x[t[0]], box.x[t[1]], box.x[t[2]], box.x[t[3]]);
+    EXPECT_GT(s, 0.0);
+    v += s / 6.0;
+  }
+  EXPECT_NEAR(v, 0.02 * 0.01 * 0.03, 1e-15);
+  // a conforming mesh: its boundary is the box's six faces, 2 triangles per grid square
+  EXPECT_EQ(boundary(box).size(), 2u * 2 * (3 * 2 + 2 * 4 + 3 * 4));
+  // the closed tube shares its seam: its boundary is the inner and outer walls and the
+  // two ends only
+  const TetMesh tube = tube_mesh(0.01, 0.02, 2 * std::numbers::pi, 0.05, 2, 24, 5);
+  EXPECT_EQ(tube.x.size(), 3u * 24 * 6);
+  EXPECT_EQ(boundary(tube).size(), 2u * (2 * 24 * 5 + 2 * 2 * 24));
+  double vt = 0.0;
+  for (const auto& t : tube.tets) vt += six_volume(tube.x[t[0]], tube.x[t[1]], tube.x[t[2]], tube.x[t[3]]) / 6.0;
+  // the polygonal annulus's area (24 sides) times the length
+  const double poly = 0.5 * 24 * std::sin(2 * std::numbers::pi / 24) * (0.02 * 0.02 - 0.01 * 0.01);
+  EXPECT_NEAR(vt, poly * 0.05, 1e-12 * vt);
+}
+
+TEST(Linear, PatchTestReproducesALinearFieldExactly) {
+  // an irregular mesh (the interior nodes moved by up to 30 % of a cell), the boundary
+  // given u = A x + c: every interior node must take the same linear field, since a
+  // constant-strain element represents it exactly
+  TetMesh m = box_mesh(Vec3(0.03, 0.02, 0.025), Eigen::Vector3i(5, 4, 5));
+  const auto on_boundary = [](const Vec3& x) {
+    return x.x() < 1e-12 || x.y() < 1e-12 || x.z() < 1e-12 || x.x() > 0.03 - 1e-12 || x.y() > 0.02 - 1e-12 ||
+           x.z() > 0.025 - 1e-12;
+  };
+  std::uint64_t h = 12345;
+  const auto jitter = [&] {
+    h = h * 6364136223846793005ULL + 1442695040888963407ULL;
+    return (static_cast<double>(h >> 11) * 0x1.0p-53 - 0.5) * 0.6;
+  };
+  for (Vec3& x : m.x)
+    if (!on_boundary(x)) x += Vec3(0.006 * jitter(), 0.005 * jitter(), 0.005 * jitter());
+  for (const auto& t : m.tets) ASSERT_GT(six_volume(m.x[t[0]], m.x[t[1]], m.x[t[2]], m.x[t[3]]), 0.0);
+  Eigen::Matrix3d A;
+  A << 1e-3, 2e-4, -3e-4, 5e-4, -8e-4, 1e-4, -2e-4, 3e-4, 6e-4;
+  const Vec3 c(1e-5, -2e-5, 3e-5);
+  LinearProblem p = linear_problem(m, {3e4, 0.4});
+  int interior = 0;
+  for (std::size_t i = 0; i < m.x.size(); ++i) {
+    if (!on_boundary(m.x[i])) {
+      ++interior;
+      continue;
+    }
+    const Vec3 u = A * m.x[i] + c;
+    for (int a = 0; a < 3; ++a) fix(p, static_cast<std::int32_t>(i), a, u[a]);
+  }
+  ASSERT_EQ(interior, 4 * 3 * 4);
+  const LinearSolution s = solve(p);
+  ASSERT_TRUE(s.ok);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < m.x.size(); ++i) worst = std::max(worst, (s.u[i] - (A * m.x[i] + c)).norm());
+  EXPECT_LT(worst, 1e-10 * (A * Vec3(0.03, 0.02, 0.025)).norm());
+}
+
+// the radial displacement of a thick-walled cylinder (radii a < b) under internal
+// pressure p in plane strain (Lamé)
+double lame_ur(double r, double a, double b, double p, const Material& m) {
+  return (1.0 + m.nu) * p * a * a / (m.E * (b * b - a * a)) * ((1.0 - 2.0 * m.nu) * r + b * b / r);
+}
+
+// a quarter of the cylinder, plane strain (u_z = 0 on both ends), symmetric about
+// x = 0 and y = 0; the largest error of u_r at the nodes against Lamé's, relative to
+// u_r at the bore
+double lame_error(int n_r, int n_theta) {
+  const double a = 0.01, b = 0.02, p = 1e3;
+  const Material mat{3e4, 0.3};
+  const TetMesh m = tube_mesh(a, b, 0.5 * std::numbers::pi, 0.002, n_r, n_theta, 1);
+  LinearProblem pr = linear_problem(m, mat);
+  for (std::size_t i = 0; i < m.x.size(); ++i) {
+    const auto k = static_cast<std::int32_t>(i);
+    fix(pr, k, 2, 0.0);
+    if (std::abs(m.x[i].x()) < 1e-12) fix(pr, k, 0, 0.0);
+    if (std::abs(m.x[i].y()) < 1e-12) fix(pr, k, 1, 0.0);
+  }
+  std::vector<std::array<std::int32_t, 3>> bore;
+  for (const auto& t : boundary(m)) {
+    bool in = true;
+    for (std::int32_t i : t) in = in && std::abs(m.x[i].head<2>().norm() - a) < 1e-12;
+    if (in) bore.push_back(t);
+  }
+  add_pressure(pr.force, m.x, bore, p);
+  const LinearSolution s = solve(pr);
+  if (!s.ok) return 1.0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < m.x.size(); ++i) {
+    const Eigen::Vector2d x = m.x[i].head<2>();
+    const double ur = s.u[i].head<2>().dot(x.normalized());
+    worst = std::max(worst, std::abs(ur - lame_ur(x.norm(), a, b, p, mat)));
+  }
+  return worst / lame_ur(a, a, b, p, mat);
+}
+
+TEST(Linear, ThickCylinderUnderPressureIsLames) {
+  // a = 10 mm, b = 20 mm, E = 30 kPa, nu = 0.3, p = 1 kPa; the error is the mesh's,
+  // polygonal bore included, and falls as h^2
+  const double coarse = lame_error(8, 16), fine = lame_error(16, 32);
+  std::printf("Lamé cylinder, largest error of u_r relative to the bore's: %.3f %% (8 x 16), %.3f %% (16 x 32)\n",
+              100 * coarse, 100 * fine);
+  // within 1 % at 16 x 32 elements (radial x quarter circumference: h = 0.63 mm radially,
+  // 2.8 degrees around), second order
+  EXPECT_LT(fine, 0.01);
+  EXPECT_GT(coarse / fine, 2.5);
+}
+
+// a cantilever along z clamped at z = 0, a load P along -y spread over its free end by
+// area; the end's mean deflection
+double cantilever_tip(const Vec3& size, const Eigen::Vector3i& n, const Material& mat, double P) {
+  const TetMesh m = box_mesh(size, n);
+  LinearProblem pr = linear_problem(m, mat);
+  for (std::size_t i = 0; i < m.x.size(); ++i)
+    if (m.x[i].z() < 1e-12)
+      for (int a = 0; a < 3; ++a) fix(pr, static_cast<std::int32_t>(i), a, 0.0);
+  std::vector<std::array<std::int32_t, 3>> end;
+  for (const auto& t : boundary(m)) {
+    bool at = true;
+    for (std::int32_t i : t) at = at && m.x[i].z() > size.z() - 1e-12;
+    if (at) end.push_back(t);
+  }
+  // a unit pressure on the end gives each node its area share along -z: the same
+  // shares, turned to -y and scaled to P
+  std::vector<double> share(3 * m.x.size(), 0.0);
+  add_pressure(share, m.x, end, 1.0 / (size.x() * size.y()));
+  double mean = 0.0;
+  int count = 0;
+  for (std::size_t i = 0; i < m.x.size(); ++i) {
+    pr.force[3 * i + 1] = P * share[3 * i + 2];  // the share is along -z
+    if (m.x[i].z() > size.z() - 1e-12) ++count;
+  }
+  const LinearSolution s = solve(pr);
+  for (std::size_t i = 0; i < m.x.size(); ++i)
+    if (m.x[i].z() > size.z() - 1e-12) mean += s.u[i].y() / count;
+  return -mean;
+}
+
+TEST(Linear, CantileverDeflectsAsBeamTheory) {
+  // 10 x 10 x 100 mm, E = 30 kPa, nu = 0, 1 mN at the end: Timoshenko's deflection
+  // P L^3 / (3 E I) + P L / (kappa G A), kappa = 5/6 (a rectangle, nu = 0)
+  const Vec3 size(0.01, 0.01, 0.1);
+  const Material mat{3e4, 0.0};
+  const double P = 1e-3, I = size.x() * std::pow(size.y(), 3) / 12.0, A = size.x() * size.y();
+  const double G = mat.E / (2.0 * (1.0 + mat.nu));
+  const double exact = P * std::pow(size.z(), 3) / (3.0 * mat.E * I) + P * size.z() / (5.0 / 6.0 * G * A);
+  const double coarse = cantilever_tip(size, {2, 2, 20}, mat, P), fine = cantilever_tip(size, {4, 4, 40}, mat, P),
+               finer = cantilever_tip(size, {6, 6, 60}, mat, P);
+  std::printf("cantilever end deflection / beam theory: %.4f (2 x 2 x 20), %.4f (4 x 4 x 40), %.4f (6 x 6 x 60)\n",
+              coarse / exact, fine / exact, finer / exact);
+  // Linear tetrahedra are too stiff in bending (shear locking): they approach beam
+  // theory from below, at second order once the section has a few elements. Measured
+  // further (too slow for a test): 0.9486 at 8 x 8 x 80, 0.9664 at 10 x 10 x 100,
+  // 0.9764 at 12 x 12 x 120 (104 k tetrahedra), whose Richardson limit from 6 and 12 is
+  // 0.998. Within 2 % of beam theory takes ~14 elements across the section; the
+  // continuum tissue's bending (thin walls) wants quadratic elements or that fineness.
+  EXPECT_LT(coarse, fine);
+  EXPECT_LT(fine, finer);
+  EXPECT_LT(finer, exact);
+  const double order = std::log((exact - fine) / (exact - finer)) / std::log(6.0 / 4.0);
+  std::printf("observed order from 4 to 6 elements across: %.2f\n", order);
+  EXPECT_GT(order, 1.5);
+  EXPECT_LT(std::abs(finer / exact - 1.0), 0.1);
+}
+
+}  // namespace
+}  // namespace keyhole::fem
