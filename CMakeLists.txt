@@ -51,6 +51,9 @@ pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+# Gmsh's C++ API (cmake/FindGmsh.cmake: Debian's package has no config file)
+find_package(Gmsh REQUIRED)
 # Off-screen rendering (see docs/pictures.md): meshes through assimp, PNG through libpng, and
 # EGL + OpenGL (glvnd) when present; without them the null backend is built and
 # scenes with `render:` fail with a clear message.

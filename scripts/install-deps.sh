@@ -9,7 +9,8 @@
 # package (for Debian's /usr/bin/python3); chromium, chromium-driver and
 # python3-selenium drive the page of `keyhole serve` in a real browser, python3-pil
 # reads its screenshots; libboost-dev (Beast, Asio) serves it, libjs-three is its
-# three.js, python3-websockets tests its protocol.
+# three.js, python3-websockets tests its protocol; libgmsh-dev meshes the continuum
+# tissue (src/meshing/).
 set -eu
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -23,7 +24,7 @@ PKGS="build-essential cmake ninja-build pkg-config ccache \
   chromium chromium-driver python3-selenium python3-pil \
   libboost-dev libjs-three python3-websockets \
   python3-pip python3-venv python3-setuptools python3-wheel \
-  jupyter-nbconvert python3-ipykernel"
+  jupyter-nbconvert python3-ipykernel libgmsh-dev"
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

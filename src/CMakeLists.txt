@@ -89,6 +89,11 @@ endforeach()
 # The scene parser (yaml-cpp inside; parse/parse.hpp, src/parse/) on top of the physics' scene
 # data, without render/: what the scene fuzzer links. load_scene, with the mesh
 # checks, is keyhole_core's (io/scene_file.cpp).
+# Gmsh's meshes (the continuum tissue's): outside keyhole_physics, which stays Eigen and
+# Bullet only
+add_library(keyhole_meshing STATIC meshing/gmsh_mesh.cpp)
+target_link_libraries(keyhole_meshing PUBLIC keyhole_physics PRIVATE Gmsh::Gmsh)
+
 add_library(keyhole_scene STATIC
   parse/tree.cpp
   parse/parse.cpp

@@ -11,6 +11,11 @@ keyhole_test(test_scene scene/test_parse.cpp)
 keyhole_test(test_reference scene/test_reference.cpp scene/test_validation.cpp)
 keyhole_test(test_robot robot/test_kinematics.cpp robot/test_arm_step.cpp)
 keyhole_test(test_fem fem/test_linear.cpp)
+# Gmsh is real in its tests, so they run in the Release pass only (label release): the
+# library is not built for the sanitizers, and keeps its own allocations at exit
+add_executable(test_meshing meshing/test_gmsh.cpp)
+target_link_libraries(test_meshing PRIVATE keyhole_meshing GTest::gtest_main)
+gtest_discover_tests(test_meshing DISCOVERY_TIMEOUT 60 PROPERTIES LABELS release)
 keyhole_test(test_control core/test_schema.cpp control/test_controller.cpp control/test_estimators.cpp)
 keyhole_test(test_sim sim/test_paper.cpp sim/test_trial.cpp sim/test_stages.cpp sim/test_log.cpp sim/test_sensors.cpp sim/test_tracking.cpp sim/test_external.cpp sim/test_limits.cpp sim/test_image.cpp sim/test_tissue_target.cpp sim/test_tracking_campaign.cpp)
 keyhole_test(test_stats sim/test_stats.cpp)

@@ -22,7 +22,7 @@ LAYERS = [
     ["render", "scene"],
     ["robot", "control", "orifice", "fem"],
     ["target", "sensor"],
-    ["sim", "parse"],
+    ["sim", "parse", "meshing"],
     ["plot"],
     ["io"],
     ["console"],

@@ -1,0 +1,198 @@
+#include "meshing/gmsh_mesh.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <numbers>
+
+#include <gmsh.h>
+
+namespace keyhole::meshing {
+
+namespace {
+
+constexpr int kTet4 = 4;  // Gmsh's element type of the 4-node tetrahedron
+
+// Gmsh is one model per process: a session holds it from initialise to finalise, one at
+// a time (the lock is the library's constraint, not keyhole's state)
+class Session {
+ public:
+  Session() : lock_(mutex()) {
+    gmsh::initialize(0, nullptr, false);
+    gmsh::option::setNumber("General.Terminal", 0);
+    gmsh::option::setNumber("General.Verbosity", 0);
+    gmsh::option::setNumber("General.NumThreads", 1);
+  }
+  ~Session() { gmsh::finalize(); }
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+};
+
+std::string quality_text(double q) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", q);
+  return b;
+}
+
+// The current model's linear tetrahedra: every node (tags to indices), each volume's
+// tetrahedra in the region of its first physical group (in tag order), or region 0
+// with no physical group at all.
+fem::TetMesh extract(bool need_groups) {
+  fem::TetMesh m;
+  std::vector<std::size_t> tags;
+  std::vector<double> xyz, par;
+  gmsh::model::mesh::getNodes(tags, xyz, par, -1, -1, false, false);  // every node once
+  std::map<std::size_t, std::int32_t> index;
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    index[tags[i]] = static_cast<std::int32_t>(i);
+    m.x.emplace_back(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  }
+  gmsh::vectorpair groups;
+  gmsh::model::getPhysicalGroups(groups, 3);
+  std::vector<int> group_tags;
+  for (const auto& [d, t] : groups) group_tags.push_back(t);
+  std::sort(group_tags.begin(), group_tags.end());
+  gmsh::vectorpair volumes;
+  gmsh::model::getEntities(volumes, 3);
+  for (const auto& [dim, tag] : volumes) {
+    std::vector<int> phys;
+    gmsh::model::getPhysicalGroupsForEntity(dim, tag, phys);
+    int region = 0;
+    if (!phys.empty()) {
+      region = static_cast<int>(std::find(group_tags.begin(), group_tags.end(), phys.front()) - group_tags.begin());
+    } else if (need_groups && !group_tags.empty()) {
+      throw MeshError("volume " + std::to_string(tag) + " is in no physical group: its tissue has no region");
+    }
+    std::vector<std::size_t> elems, nodes;
+    gmsh::model::mesh::getElementsByType(kTet4, elems, nodes, tag);
+    for (std::size_t e = 0; e < elems.size(); ++e) {
+      std::array<std::int32_t, 4> t{};
+      for (int a = 0; a < 4; ++a) t[static_cast<std::size_t>(a)] = index.at(nodes[4 * e + static_cast<std::size_t>(a)]);
+      m.tets.push_back(t);
+      m.region.push_back(region);
+    }
+  }
+  if (m.tets.empty()) throw MeshError("no linear tetrahedra (Gmsh element type 4) in the mesh");
+  return m;
+}
+
+void check(const fem::TetMesh& m) {
+  const Quality q = worst_quality(m);
+  if (q.worst <= 1e-6)
+    throw MeshError(std::string(q.worst < 0 ? "inverted" : "degenerate") + " tetrahedron " + std::to_string(q.at) +
+                    " (quality " + quality_text(q.worst) + ", nodes " +
+                    std::to_string(m.tets[static_cast<std::size_t>(q.at)][0]) + ", " +
+                    std::to_string(m.tets[static_cast<std::size_t>(q.at)][1]) + ", " +
+                    std::to_string(m.tets[static_cast<std::size_t>(q.at)][2]) + ", " +
+                    std::to_string(m.tets[static_cast<std::size_t>(q.at)][3]) + ")");
+}
+
+}  // namespace
+
+Quality worst_quality(const fem::TetMesh& m) {
+  Quality q;
+  for (std::size_t e = 0; e < m.tets.size(); ++e) {
+    const auto& t = m.tets[e];
+    const Vec3 p[4] = {m.x[t[0]], m.x[t[1]], m.x[t[2]], m.x[t[3]]};
+    double lmax = 0.0;
+    for (int a = 0; a < 4; ++a)
+      for (int b = a + 1; b < 4; ++b) lmax = std::max(lmax, (p[a] - p[b]).norm());
+    const double v = fem::six_volume(p[0], p[1], p[2], p[3]) / 6.0;
+    const double s = lmax > 0.0 ? 6.0 * std::numbers::sqrt2 * v / (lmax * lmax * lmax) : 0.0;
+    if (s < q.worst) q = {s, static_cast<std::int64_t>(e)};
+  }
+  return q;
+}
+
+TubeMesh tube(double r_in, double r_out, double length, double angle, double h) {
+  if (!(0.0 < r_in && r_in < r_out && length > 0.0 && h > 0.0 && angle > 0.0 && angle <= 2.0 * std::numbers::pi))
+    throw MeshError("a tube needs 0 < r_in < r_out, length > 0, 0 < angle <= 2 pi and h > 0");
+  Session gmsh_session;
+  gmsh::model::add("tube");
+  const int outer = gmsh::model::occ::addCylinder(0, 0, 0, 0, 0, length, r_out, -1, angle);
+  const int inner = gmsh::model::occ::addCylinder(0, 0, 0, 0, 0, length, r_in, -1, angle);
+  gmsh::vectorpair out;
+  std::vector<gmsh::vectorpair> map;
+  gmsh::model::occ::cut({{3, outer}}, {{3, inner}}, out, map);
+  gmsh::model::occ::synchronize();
+  gmsh::option::setNumber("Mesh.MeshSizeMax", h);
+  gmsh::option::setNumber("Mesh.MeshSizeMin", 0.5 * h);
+  gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeExtendFromBoundary", 1);
+  gmsh::model::mesh::generate(3);
+  TubeMesh t;
+  t.mesh = extract(false);
+  check(t.mesh);
+  // the walls' nodes lie on their cylinders (to the geometry's rounding)
+  const double tol = 1e-9 * r_out;
+  for (std::size_t i = 0; i < t.mesh.x.size(); ++i) {
+    const double r = t.mesh.x[i].head<2>().norm();
+    if (std::abs(r - r_in) < tol) t.bore.push_back(static_cast<std::int32_t>(i));
+    if (std::abs(r - r_out) < tol) t.outer.push_back(static_cast<std::int32_t>(i));
+  }
+  return t;
+}
+
+fem::TetMesh read_msh(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": no such file");
+  Session gmsh_session;
+  try {
+    gmsh::open(path);
+  } catch (const std::exception& e) {
+    throw MeshError(path + ": Gmsh cannot read it (" + e.what() + ")");
+  } catch (...) {
+    throw MeshError(path + ": Gmsh cannot read it");
+  }
+  fem::TetMesh m;
+  try {
+    m = extract(true);
+  } catch (const MeshError& e) {
+    throw MeshError(path + ": " + e.what());
+  }
+  try {
+    check(m);
+  } catch (const MeshError& e) {
+    throw MeshError(path + ": " + e.what());
+  }
+  return m;
+}
+
+void write_msh(const fem::TetMesh& mesh, const std::string& path) {
+  Session gmsh_session;
+  gmsh::model::add("keyhole");
+  int regions = 1;
+  for (std::int32_t r : mesh.region) regions = std::max(regions, r + 1);
+  std::vector<std::size_t> node_tags(mesh.x.size());
+  std::vector<double> xyz;
+  for (std::size_t i = 0; i < mesh.x.size(); ++i) {
+    node_tags[i] = i + 1;
+    xyz.insert(xyz.end(), {mesh.x[i].x(), mesh.x[i].y(), mesh.x[i].z()});
+  }
+  std::size_t next = 1;
+  for (int r = 0; r < regions; ++r) {
+    const int v = gmsh::model::addDiscreteEntity(3);
+    if (r == 0) gmsh::model::mesh::addNodes(3, v, node_tags, xyz);
+    std::vector<std::size_t> elems, nodes;
+    for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
+      if (mesh.region[e] != r) continue;
+      elems.push_back(next++);
+      for (std::int32_t i : mesh.tets[e]) nodes.push_back(static_cast<std::size_t>(i) + 1);
+    }
+    gmsh::model::mesh::addElementsByType(v, kTet4, elems, nodes);
+    gmsh::model::addPhysicalGroup(3, {v}, r + 1);
+  }
+  gmsh::option::setNumber("Mesh.MshFileVersion", 4.1);
+  gmsh::write(path);
+}
+
+}  // namespace keyhole::meshing

@@ -1,0 +1,48 @@
+// Tetrahedral meshes from Gmsh's C++ API (libgmsh-dev): the channel's tissue, a
+// thick-walled tube, meshed at an element size h; a user's .msh file (its volumes'
+// physical groups as regions). Gmsh keeps one model per process, so every call here
+// runs under one lock, from initialise to finalise. Outside keyhole_physics: the
+// physics stays Eigen and Bullet only.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "fem/tet.hpp"
+
+namespace keyhole::meshing {
+
+// A mesh that cannot be used: what and where (a tetrahedron's index, its quality).
+struct MeshError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct TubeMesh {
+  fem::TetMesh mesh;
+  std::vector<std::int32_t> bore, outer;  // the nodes on the inner and the outer wall
+};
+
+// The tube r_in < r < r_out about z, 0 <= z <= length, from angle 0 to `angle` (2π:
+// closed), linear tetrahedra of size h (Gmsh's Delaunay, one thread: the same mesh
+// every call), region 0.
+TubeMesh tube(double r_in, double r_out, double length, double angle, double h);
+
+// The linear tetrahedra of a Gmsh .msh file; region r is the r-th 3-D physical group
+// (in tag order; tetrahedra in none: MeshError). An inverted or degenerate
+// tetrahedron is an error naming its index and quality.
+fem::TetMesh read_msh(const std::string& path);
+
+// Writes a mesh as .msh v4 (its regions as physical groups 1, 2, ...).
+void write_msh(const fem::TetMesh& mesh, const std::string& path);
+
+// The smallest of a tetrahedron's quality, 6√2 V / l_max³ (1 for the regular one, 0
+// when flat; negative when inverted), and where it is.
+struct Quality {
+  double worst = 1.0;
+  std::int64_t at = -1;
+};
+Quality worst_quality(const fem::TetMesh& mesh);
+
+}  // namespace keyhole::meshing
