@@ -1,9 +1,11 @@
 #include "fem/tet.hpp"
 
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include <Eigen/LU>
+#include <Eigen/SVD>
 
 namespace keyhole::fem {
 
@@ -96,6 +98,117 @@ Mat12 tet_stiffness(const std::array<Vec3, 4>& X, const Material& mat) {
   D.topLeftCorner<3, 3>().diagonal().array() += 2.0 * mu;
   D.bottomRightCorner<3, 3>().diagonal().setConstant(mu);
   return V * B.transpose() * D * B;
+}
+
+namespace {
+
+// the rest shape's matrix Dm (edges from node 0 as columns), its inverse, and the
+// rest volume
+struct Rest {
+  Mat3 Dm_inv;
+  double V;
+};
+Rest rest_of(const std::array<Vec3, 4>& X) {
+  Mat3 Dm;
+  for (int c = 0; c < 3; ++c) Dm.col(c) = X[static_cast<std::size_t>(c + 1)] - X[0];
+  return {Dm.inverse(), std::abs(Dm.determinant()) / 6.0};
+}
+
+// the gradients of the shape functions in the rest frame, as the rows of G (4 × 3):
+// row a is grad N_a (row 0 = -(sum of the others))
+Eigen::Matrix<double, 4, 3> shape_gradients(const Mat3& Dm_inv) {
+  Eigen::Matrix<double, 4, 3> G;
+  G.bottomRows<3>() = Dm_inv;
+  G.row(0) = -Dm_inv.colwise().sum();
+  return G;
+}
+
+Mat3 current_edges(const std::array<Vec3, 4>& x) {
+  Mat3 Ds;
+  for (int c = 0; c < 3; ++c) Ds.col(c) = x[static_cast<std::size_t>(c + 1)] - x[0];
+  return Ds;
+}
+
+void lame(const Material& m, double& mu, double& lambda) {
+  mu = m.E / (2.0 * (1.0 + m.nu));
+  lambda = m.E * m.nu / ((1.0 + m.nu) * (1.0 - 2.0 * m.nu));
+}
+
+}  // namespace
+
+Mat3 deformation_gradient(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x) {
+  return current_edges(x) * rest_of(X).Dm_inv;
+}
+
+Eigen::Matrix<double, 12, 1> corotational_forces(const std::array<Vec3, 4>& X, const Mat12& K,
+                                                 const std::array<Vec3, 4>& x, Mat3* rotation) {
+  const Mat3 F = deformation_gradient(X, x);
+  const Eigen::JacobiSVD<Mat3> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 U = svd.matrixU();
+  const Mat3 V = svd.matrixV();
+  if ((U * V.transpose()).determinant() < 0.0) U.col(2) = -U.col(2);  // a rotation, not a reflection
+  const Mat3 R = U * V.transpose();
+  if (rotation) *rotation = R;
+  Eigen::Matrix<double, 12, 1> d;  // R^T x - X, node by node
+  for (int a = 0; a < 4; ++a)
+    d.segment<3>(3 * a) = R.transpose() * x[static_cast<std::size_t>(a)] - X[static_cast<std::size_t>(a)];
+  const Eigen::Matrix<double, 12, 1> local = K * d;
+  Eigen::Matrix<double, 12, 1> f;
+  for (int a = 0; a < 4; ++a) f.segment<3>(3 * a) = -R * local.segment<3>(3 * a);
+  return f;
+}
+
+double neo_hookean_energy(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x, const Material& m) {
+  const Rest r = rest_of(X);
+  const Mat3 F = current_edges(x) * r.Dm_inv;
+  const double J = F.determinant();
+  if (!(J > 0.0)) return std::numeric_limits<double>::infinity();
+  double mu, lambda;
+  lame(m, mu, lambda);
+  const double lnJ = std::log(J);
+  return r.V * (0.5 * mu * ((F.transpose() * F).trace() - 3.0) - mu * lnJ + 0.5 * lambda * lnJ * lnJ);
+}
+
+Eigen::Matrix<double, 12, 1> neo_hookean_forces(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x,
+                                                const Material& m) {
+  const Rest r = rest_of(X);
+  const Mat3 F = current_edges(x) * r.Dm_inv;
+  const double J = F.determinant();
+  Eigen::Matrix<double, 12, 1> f = Eigen::Matrix<double, 12, 1>::Zero();
+  if (!(J > 0.0)) return f;
+  double mu, lambda;
+  lame(m, mu, lambda);
+  const Mat3 Finv_T = F.inverse().transpose();
+  const Mat3 P = mu * (F - Finv_T) + lambda * std::log(J) * Finv_T;  // first Piola-Kirchhoff
+  const Eigen::Matrix<double, 4, 3> G = shape_gradients(r.Dm_inv);
+  for (int a = 0; a < 4; ++a) f.segment<3>(3 * a) = -r.V * P * G.row(a).transpose();
+  return f;
+}
+
+Mat12 neo_hookean_tangent(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x, const Material& m) {
+  const Rest r = rest_of(X);
+  const Mat3 F = current_edges(x) * r.Dm_inv;
+  const double J = F.determinant();
+  Mat12 K = Mat12::Zero();
+  if (!(J > 0.0)) return K;
+  double mu, lambda;
+  lame(m, mu, lambda);
+  const Mat3 Fi = F.inverse();  // Fi(J, i) = F^-1_Ji
+  const double c = mu - lambda * std::log(J);
+  const Eigen::Matrix<double, 4, 3> G = shape_gradients(r.Dm_inv);
+  // dP_iJ / dF_kL = mu d_ik d_JL + c Fi_Li Fi_Jk + lambda Fi_Ji Fi_Lk; the stiffness
+  // K(a i, b k) = V sum_JL G_aJ (dP_iJ / dF_kL) G_bL (the tangent of -f)
+  for (int a = 0; a < 4; ++a)
+    for (int b = 0; b < 4; ++b) {
+      const Vec3 ga = G.row(a).transpose(), gb = G.row(b).transpose();
+      const double gab = ga.dot(gb);
+      // sum_JL G_aJ Fi_Li Fi_Jk G_bL = (Fi^T g_b)_i (Fi^T g_a)_k
+      // sum_JL G_aJ Fi_Ji Fi_Lk G_bL = (Fi^T g_a)_i (Fi^T g_b)_k
+      const Vec3 ha = Fi.transpose() * ga, hb = Fi.transpose() * gb;
+      const Mat3 blk = mu * gab * Mat3::Identity() + c * hb * ha.transpose() + lambda * ha * hb.transpose();
+      K.block<3, 3>(3 * a, 3 * b) = r.V * blk;
+    }
+  return K;
 }
 
 }  // namespace keyhole::fem

@@ -45,4 +45,25 @@ double six_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 // node, x y z), for its rest positions X (positive volume).
 Mat12 tet_stiffness(const std::array<Vec3, 4>& X, const Material& m);
 
+// The deformation gradient F = dx/dX of the element (rest X, now x).
+Mat3 deformation_gradient(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x);
+
+// Corotational linear elasticity: the element's rotation R, the rotation of F's polar
+// decomposition (det R = +1), takes the linear element to the current frame, so a
+// rigid motion costs nothing while small strains stay Hooke's. The nodal forces on the
+// element's nodes (12, node by node), f = -R K (Rᵀ x - X) with K = tet_stiffness(X).
+Eigen::Matrix<double, 12, 1> corotational_forces(const std::array<Vec3, 4>& X, const Mat12& K,
+                                                 const std::array<Vec3, 4>& x, Mat3* rotation = nullptr);
+
+// Compressible neo-Hookean (Bonet & Wood's form): W = μ/2 (I₁ - 3) - μ ln J + λ/2 (ln J)²
+// per unit rest volume, μ and λ the Lamé parameters of (E, ν), so that small strains
+// are Hooke's. Its energy (J), the nodal forces -∂(V W)/∂x and their tangent ∂f/∂x
+// as a stiffness, ∂(-f)/∂x (12 × 12), at the element's current positions; an inverted
+// element (J <= 0) has infinite energy, no forces and no tangent (the caller refuses
+// the state).
+double neo_hookean_energy(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x, const Material& m);
+Eigen::Matrix<double, 12, 1> neo_hookean_forces(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x,
+                                                const Material& m);
+Mat12 neo_hookean_tangent(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x, const Material& m);
+
 }  // namespace keyhole::fem

@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 #include "fem/linear.hpp"
 
@@ -36,6 +37,79 @@ TEST(Tet, StiffnessIsSymmetricAndRigidMotionsCostNothing) {
   for (int i = 0; i < 12; ++i) (std::abs(es.eigenvalues()[i]) < 1e-10 * top ? zero : positive) += 1;
   EXPECT_EQ(zero, 6);
   EXPECT_EQ(positive, 6);
+}
+
+// a deformed element: a stretch and shear of a few per cent, then a rotation of 50°
+std::array<Vec3, 4> deformed(const std::array<Vec3, 4>& X, const Mat3& R, double strain) {
+  Mat3 F = Mat3::Identity();
+  F(0, 0) += strain, F(1, 1) -= 0.5 * strain, F(0, 2) += 0.7 * strain, F(2, 1) += 0.3 * strain;
+  std::array<Vec3, 4> x;
+  for (int a = 0; a < 4; ++a) x[a] = R * F * X[a] + Vec3(1e-3, -2e-3, 4e-3);
+  return x;
+}
+
+const std::array<Vec3, 4> kRestTet{Vec3(0, 0, 0), Vec3(0.011, 0.001, -0.002), Vec3(0.002, 0.009, 0.001),
+                                   Vec3(-0.001, 0.002, 0.012)};
+
+TEST(Tet, RigidRotationsCostNothingForTheNonlinearMaterials) {
+  // 50° about a skew axis: the linear element resists it, the corotational and the
+  // neo-Hookean ones do not
+  const Mat3 R = Eigen::AngleAxisd(0.87, Vec3(1, 2, -1).normalized()).toRotationMatrix();
+  const Material mat{3e4, 0.45};
+  const Mat12 K = tet_stiffness(kRestTet, mat);
+  const std::array<Vec3, 4> x = deformed(kRestTet, R, 0.0);
+  Eigen::Matrix<double, 12, 1> u;
+  for (int a = 0; a < 4; ++a) u.segment<3>(3 * a) = x[a] - kRestTet[a];
+  const double scale = (K * u).norm();
+  EXPECT_GT(scale, 1e-3);  // Hooke's element pushes back on a rotation
+  Mat3 Rc;
+  EXPECT_LT(corotational_forces(kRestTet, K, x, &Rc).norm(), 1e-12 * scale);
+  EXPECT_LT((Rc - R).norm(), 1e-12);
+  EXPECT_LT(neo_hookean_forces(kRestTet, x, mat).norm(), 1e-12 * scale);
+  EXPECT_NEAR(neo_hookean_energy(kRestTet, x, mat), 0.0, 1e-18);
+}
+
+TEST(Tet, SmallStrainsAreHookesForEveryMaterial) {
+  const Material mat{3e4, 0.3};
+  const Mat12 K = tet_stiffness(kRestTet, mat);
+  // at rest the neo-Hookean tangent is Hooke's stiffness
+  EXPECT_LT((neo_hookean_tangent(kRestTet, kRestTet, mat) - K).norm(), 1e-10 * K.norm());
+  // a 1e-6 strain: the forces are Hooke's to second order
+  for (double strain : {1e-4, 1e-6}) {
+    const std::array<Vec3, 4> x = deformed(kRestTet, Mat3::Identity(), strain);
+    Eigen::Matrix<double, 12, 1> u;
+    for (int a = 0; a < 4; ++a) u.segment<3>(3 * a) = x[a] - kRestTet[a];
+    const Eigen::Matrix<double, 12, 1> hooke = -K * u;
+    EXPECT_LT((corotational_forces(kRestTet, K, x) - hooke).norm(), 10 * strain * hooke.norm()) << strain;
+    EXPECT_LT((neo_hookean_forces(kRestTet, x, mat) - hooke).norm(), 10 * strain * hooke.norm()) << strain;
+  }
+}
+
+TEST(Tet, NeoHookeanForcesAreTheEnergysGradientAndTheTangentTheirs) {
+  // central differences at a large, rotated deformation (20 % strain)
+  const Mat3 R = Eigen::AngleAxisd(0.4, Vec3(0, 1, 1).normalized()).toRotationMatrix();
+  const Material mat{3e4, 0.45};
+  const std::array<Vec3, 4> x = deformed(kRestTet, R, 0.2);
+  const Eigen::Matrix<double, 12, 1> f = neo_hookean_forces(kRestTet, x, mat);
+  const Mat12 Kt = neo_hookean_tangent(kRestTet, x, mat);
+  const double h = 1e-7;
+  Eigen::Matrix<double, 12, 1> grad;
+  Mat12 dfdx;
+  for (int j = 0; j < 12; ++j) {
+    std::array<Vec3, 4> p = x, q = x;
+    p[j / 3][j % 3] += h;
+    q[j / 3][j % 3] -= h;
+    grad[j] = (neo_hookean_energy(kRestTet, p, mat) - neo_hookean_energy(kRestTet, q, mat)) / (2 * h);
+    dfdx.col(j) = (neo_hookean_forces(kRestTet, p, mat) - neo_hookean_forces(kRestTet, q, mat)) / (2 * h);
+  }
+  EXPECT_LT((f + grad).norm(), 1e-6 * f.norm());
+  EXPECT_LT((Kt + dfdx).norm(), 1e-6 * Kt.norm());
+  EXPECT_LT((Kt - Kt.transpose()).norm(), 1e-10 * Kt.norm());  // a potential's: symmetric
+  // an inverted element is refused: no forces, infinite energy
+  std::array<Vec3, 4> flat = kRestTet;
+  flat[3] = Vec3(0.003, 0.003, -0.004);
+  EXPECT_TRUE(std::isinf(neo_hookean_energy(kRestTet, flat, mat)));
+  EXPECT_EQ(neo_hookean_forces(kRestTet, flat, mat).norm(), 0.0);
 }
 
 TEST(Mesh, BoxAndTubeTetrahedraArePositiveAndFillTheirVolume) {
