@@ -26,6 +26,60 @@ void fix(LinearProblem& p, std::int32_t i, int axis, double value) {
   p.fixed[static_cast<std::size_t>(3 * i + axis)] = value;
 }
 
+namespace {
+
+using Factor = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>>;
+
+// K on the free unknowns (numbered in order in `free`, -1 for a prescribed one)
+Eigen::SparseMatrix<double> free_stiffness(const LinearProblem& p, const std::vector<int>& free, int nf) {
+  const TetMesh& mesh = *p.mesh;
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(mesh.tets.size() * 144);
+  for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
+    const auto& t = mesh.tets[e];
+    const std::array<Vec3, 4> X{mesh.x[t[0]], mesh.x[t[1]], mesh.x[t[2]], mesh.x[t[3]]};
+    const Mat12 ke = tet_stiffness(X, p.materials[static_cast<std::size_t>(mesh.region[e])]);
+    for (int a = 0; a < 12; ++a) {
+      const int fa = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3)];
+      if (fa < 0) continue;
+      for (int b = 0; b < 12; ++b) {
+        const int fb = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(b / 3)] + b % 3)];
+        if (fb >= 0) entries.emplace_back(fa, fb, ke(a, b));
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> K(nf, nf);
+  K.setFromTriplets(entries.begin(), entries.end());
+  return K;
+}
+
+}  // namespace
+
+Eigen::MatrixXd wall_compliance(const LinearProblem& p, const std::vector<std::int32_t>& wall) {
+  const int n = static_cast<int>(3 * p.mesh->x.size());
+  std::vector<int> free(static_cast<std::size_t>(n), -1);
+  int nf = 0;
+  for (int d = 0; d < n; ++d)
+    if (std::isnan(p.fixed[static_cast<std::size_t>(d)])) free[static_cast<std::size_t>(d)] = nf++;
+  const Factor ldlt(free_stiffness(p, free, nf));
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return {};
+  const int w = static_cast<int>(wall.size());
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(3 * w, 3 * w);
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(nf);
+  for (int j = 0; j < 3 * w; ++j) {
+    const int fj = free[static_cast<std::size_t>(3 * wall[static_cast<std::size_t>(j / 3)] + j % 3)];
+    if (fj < 0) continue;  // a held coordinate does not move
+    e.setZero();
+    e[fj] = 1.0;
+    const Eigen::VectorXd y = ldlt.solve(e);
+    for (int i = 0; i < 3 * w; ++i) {
+      const int fi = free[static_cast<std::size_t>(3 * wall[static_cast<std::size_t>(i / 3)] + i % 3)];
+      C(i, j) = fi >= 0 ? y[fi] : 0.0;
+    }
+  }
+  return C;
+}
+
 LinearSolution solve(const LinearProblem& p) {
   const TetMesh& mesh = *p.mesh;
   const int n = static_cast<int>(3 * mesh.x.size());
@@ -78,6 +132,102 @@ LinearSolution solve(const LinearProblem& p) {
   for (int d = 0; d < n; ++d)
     if (free[static_cast<std::size_t>(d)] < 0)
       s.reaction[static_cast<std::size_t>(d / 3)][d % 3] = full[static_cast<std::size_t>(d)] - p.force[static_cast<std::size_t>(d)];
+  s.ok = true;
+  return s;
+}
+
+LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double tolerance) {
+  const TetMesh& mesh = *p.mesh;
+  const int n = static_cast<int>(3 * mesh.x.size());
+  std::vector<int> free(static_cast<std::size_t>(n), -1);
+  int nf = 0;
+  for (int d = 0; d < n; ++d)
+    if (std::isnan(p.fixed[static_cast<std::size_t>(d)])) free[static_cast<std::size_t>(d)] = nf++;
+  std::vector<Vec3> x = mesh.x;
+  const auto corners = [&](const std::array<std::int32_t, 4>& t, const std::vector<Vec3>& at) {
+    return std::array<Vec3, 4>{at[t[0]], at[t[1]], at[t[2]], at[t[3]]};
+  };
+  const auto material = [&](std::size_t e) { return p.materials[static_cast<std::size_t>(mesh.region[e])]; };
+  // the internal forces at x, 3 per node; false when an element is inverted
+  const auto internal = [&](const std::vector<Vec3>& at, std::vector<double>& f) {
+    std::fill(f.begin(), f.end(), 0.0);
+    for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
+      const auto& t = mesh.tets[e];
+      const std::array<Vec3, 4> xe = corners(t, at);
+      if (!(six_volume(xe[0], xe[1], xe[2], xe[3]) > 0.0)) return false;
+      const Eigen::Matrix<double, 12, 1> fe = neo_hookean_forces(corners(t, mesh.x), xe, material(e));
+      for (int a = 0; a < 12; ++a) f[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3)] += fe[a];
+    }
+    return true;
+  };
+  LinearSolution s;
+  std::vector<double> f(static_cast<std::size_t>(n));
+  double scale = 0.0;
+  for (double v : p.force) scale = std::max(scale, std::abs(v));
+  for (int step = 1; step <= steps; ++step) {
+    const double load = static_cast<double>(step) / steps;
+    for (int d = 0; d < n; ++d)
+      if (free[static_cast<std::size_t>(d)] < 0)
+        x[static_cast<std::size_t>(d / 3)][d % 3] = mesh.x[static_cast<std::size_t>(d / 3)][d % 3] + load * p.fixed[static_cast<std::size_t>(d)];
+    bool converged = false;
+    for (int it = 0; it < 40 && !converged; ++it) {
+      if (!internal(x, f)) return s;
+      Eigen::VectorXd r(nf);
+      double worst = 0.0;
+      for (int d = 0; d < n; ++d) {
+        const int fd = free[static_cast<std::size_t>(d)];
+        if (fd < 0) continue;
+        r[fd] = f[static_cast<std::size_t>(d)] + load * p.force[static_cast<std::size_t>(d)];
+        worst = std::max(worst, std::abs(r[fd]));
+      }
+      for (int d = 0; d < n; ++d) scale = std::max(scale, std::abs(f[static_cast<std::size_t>(d)]));
+      if (worst <= tolerance * std::max(scale, 1e-300)) {
+        converged = true;
+        break;
+      }
+      std::vector<Eigen::Triplet<double>> entries;
+      entries.reserve(mesh.tets.size() * 144);
+      for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
+        const auto& t = mesh.tets[e];
+        const Mat12 ke = neo_hookean_tangent(corners(t, mesh.x), corners(t, x), material(e));
+        for (int a = 0; a < 12; ++a) {
+          const int fa = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3)];
+          if (fa < 0) continue;
+          for (int b = 0; b < 12; ++b) {
+            const int fb = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(b / 3)] + b % 3)];
+            if (fb >= 0) entries.emplace_back(fa, fb, ke(a, b));
+          }
+        }
+      }
+      Eigen::SparseMatrix<double> K(nf, nf);
+      K.setFromTriplets(entries.begin(), entries.end());
+      const Factor ldlt(K);
+      if (ldlt.info() != Eigen::Success) return s;
+      const Eigen::VectorXd du = ldlt.solve(r);
+      // K du = r (r the out-of-balance force): step along du, halved while an element
+      // would invert
+      for (double a = 1.0; a > 1e-3; a *= 0.5) {
+        std::vector<Vec3> trial = x;
+        for (int d = 0; d < n; ++d) {
+          const int fd = free[static_cast<std::size_t>(d)];
+          if (fd >= 0) trial[static_cast<std::size_t>(d / 3)][d % 3] += a * du[fd];
+        }
+        if (internal(trial, f)) {
+          x = trial;
+          break;
+        }
+      }
+    }
+    if (!converged) return s;
+  }
+  s.u.resize(mesh.x.size());
+  s.reaction.assign(mesh.x.size(), Vec3::Zero());
+  for (std::size_t i = 0; i < mesh.x.size(); ++i) s.u[i] = x[i] - mesh.x[i];
+  internal(x, f);
+  // the reaction: what holds a prescribed coordinate, -(internal + applied)
+  for (int d = 0; d < n; ++d)
+    if (free[static_cast<std::size_t>(d)] < 0)
+      s.reaction[static_cast<std::size_t>(d / 3)][d % 3] = -(f[static_cast<std::size_t>(d)] + p.force[static_cast<std::size_t>(d)]);
   s.ok = true;
   return s;
 }

@@ -33,6 +33,20 @@ void fix(LinearProblem& p, std::int32_t i, int axis, double value);
 
 LinearSolution solve(const LinearProblem& p);
 
+// The same problem with a compressible neo-Hookean material (large deformations):
+// static equilibrium by Newton's method on the tangent, the prescribed displacements
+// and the forces applied in `steps` equal load steps, each step's Newton stopped when
+// the free forces' residual falls below `tolerance` times the largest force seen
+// (a step that would invert an element is halved). `ok` false: not converged.
+LinearSolution solve_neo_hookean(const LinearProblem& p, int steps = 4, double tolerance = 1e-10);
+
+// The compliance of a set of nodes (the wall a tool touches): C (3w × 3w, m/N), the
+// displacements of those nodes under unit forces on them, the problem's prescribed
+// displacements held at zero and its forces ignored: the condensation of the tissue
+// onto its wall that a contact solve on the wall takes (orifice::Wall). One sparse
+// factorisation, then one solve per wall coordinate. Empty when K is singular.
+Eigen::MatrixXd wall_compliance(const LinearProblem& p, const std::vector<std::int32_t>& wall);
+
 // The nodal forces of a uniform pressure p (Pa) on boundary triangles (a, b, c) of the
 // solid, outward ((b - a) × (c - a) points out of it): the traction -p n, a third of
 // each triangle's force to each corner, into `force` (3 per node).

@@ -174,6 +174,104 @@ TEST(Linear, PatchTestReproducesALinearFieldExactly) {
   EXPECT_LT(worst, 1e-10 * (A * Vec3(0.03, 0.02, 0.025)).norm());
 }
 
+TEST(Linear, WallComplianceIsTheCondensedTissue) {
+  // the foam's channel in miniature (a tube held at its outer radius): the wall's
+  // compliance times a force on the wall is what the whole tissue's solve gives there
+  const TetMesh m = tube_mesh(0.009, 0.02, 2 * std::numbers::pi, 0.01, 3, 16, 3);
+  LinearProblem p = linear_problem(m, {3e4, 0.45});
+  std::vector<std::int32_t> wall;
+  for (std::size_t i = 0; i < m.x.size(); ++i) {
+    const double r = m.x[i].head<2>().norm();
+    if (std::abs(r - 0.02) < 1e-12)
+      for (int a = 0; a < 3; ++a) fix(p, static_cast<std::int32_t>(i), a, 0.0);
+    if (std::abs(r - 0.009) < 1e-12) wall.push_back(static_cast<std::int32_t>(i));
+  }
+  ASSERT_EQ(wall.size(), 16u * 4);
+  const Eigen::MatrixXd C = wall_compliance(p, wall);
+  ASSERT_EQ(C.rows(), 3 * 64);
+  EXPECT_LT((C - C.transpose()).norm(), 1e-10 * C.norm());  // Maxwell-Betti
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(C).eigenvalues().minCoeff(), 0.0);
+  // a push on a few wall nodes
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * 64);
+  f.segment<3>(3 * 5) = Vec3(0.01, -0.002, 0.003);
+  f.segment<3>(3 * 20) = Vec3(-0.004, 0.006, 0.0);
+  f.segment<3>(3 * 41) = Vec3(0.0, 0.0, -0.005);
+  for (std::size_t k = 0; k < wall.size(); ++k)
+    for (int a = 0; a < 3; ++a) p.force[3 * static_cast<std::size_t>(wall[k]) + static_cast<std::size_t>(a)] = f[3 * static_cast<Eigen::Index>(k) + a];
+  const LinearSolution s = solve(p);
+  ASSERT_TRUE(s.ok);
+  const Eigen::VectorXd u = C * f;
+  double worst = 0.0;
+  for (std::size_t k = 0; k < wall.size(); ++k)
+    worst = std::max(worst, (s.u[static_cast<std::size_t>(wall[k])] - Vec3(u.segment<3>(3 * static_cast<Eigen::Index>(k)))).norm());
+  EXPECT_LT(worst, 1e-10 * u.norm());
+}
+
+TEST(NeoHookean, AUniaxialStretchIsTheMaterialsLaw) {
+  // a cube stretched 40 % along x between rollers (u_x = 0 at x = 0, the x = L face
+  // moved), symmetric about y = 0 and z = 0, its other faces free: the state is the
+  // homogeneous F = diag(s, t, t) with the lateral stress zero,
+  //   mu (t - 1/t) + lambda ln(s t^2) / t = 0,
+  // and the end carries P11 A0 = (mu (s - 1/s) + lambda ln(s t^2) / s) L^2
+  const double L = 0.01, s = 1.4;
+  const Material mat{3e4, 0.4};
+  const double mu = mat.E / (2 * (1 + mat.nu)), lambda = mat.E * mat.nu / ((1 + mat.nu) * (1 - 2 * mat.nu));
+  double t = 1.0;
+  for (int i = 0; i < 50; ++i) {
+    const double g = mu * (t - 1 / t) + lambda * std::log(s * t * t) / t;
+    const double dg = mu * (1 + 1 / (t * t)) + lambda * (2 - std::log(s * t * t)) / (t * t);
+    t -= g / dg;
+  }
+  const TetMesh m = box_mesh(Vec3(L, L, L), Eigen::Vector3i(3, 3, 3));
+  LinearProblem p = linear_problem(m, mat);
+  for (std::size_t i = 0; i < m.x.size(); ++i) {
+    const auto k = static_cast<std::int32_t>(i);
+    if (m.x[i].x() < 1e-12) fix(p, k, 0, 0.0);
+    if (m.x[i].x() > L - 1e-12) fix(p, k, 0, (s - 1) * L);
+    if (m.x[i].y() < 1e-12) fix(p, k, 1, 0.0);
+    if (m.x[i].z() < 1e-12) fix(p, k, 2, 0.0);
+  }
+  const LinearSolution r = solve_neo_hookean(p, 4);
+  ASSERT_TRUE(r.ok);
+  double end = 0.0, worst = 0.0;
+  for (std::size_t i = 0; i < m.x.size(); ++i) {
+    if (m.x[i].x() > L - 1e-12) end += r.reaction[i].x();
+    const Vec3 want(s * m.x[i].x(), t * m.x[i].y(), t * m.x[i].z());
+    worst = std::max(worst, (m.x[i] + r.u[i] - want).norm());
+  }
+  const double P11 = mu * (s - 1 / s) + lambda * std::log(s * t * t) / s;
+  std::printf("uniaxial 40 %%: lateral stretch %.6f, end force %.6g N (law %.6g N)\n", t, end, P11 * L * L);
+  EXPECT_LT(worst, 1e-9 * L);
+  EXPECT_NEAR(end, P11 * L * L, 1e-8 * P11 * L * L);
+  // large: Hooke's law would give E (s - 1) L^2, and a lateral stretch of 1 - nu (s - 1)
+  EXPECT_GT(std::abs(end / (mat.E * (s - 1) * L * L) - 1), 0.05);
+}
+
+TEST(NeoHookean, PatchTestAtLargeStrainReproducesAHomogeneousDeformation) {
+  // the jittered mesh's boundary given x = F X with 30 % stretch and shear: every
+  // interior node must land on F X (a homogeneous state balances itself)
+  TetMesh m = box_mesh(Vec3(0.02, 0.02, 0.02), Eigen::Vector3i(4, 4, 4));
+  std::uint64_t h = 99;
+  const auto jitter = [&] {
+    h = h * 6364136223846793005ULL + 1442695040888963407ULL;
+    return (static_cast<double>(h >> 11) * 0x1.0p-53 - 0.5) * 0.5;
+  };
+  const auto inside = [](const Vec3& x) { return (x.array() > 1e-12).all() && (x.array() < 0.02 - 1e-12).all(); };
+  for (Vec3& x : m.x)
+    if (inside(x)) x += 0.005 * Vec3(jitter(), jitter(), jitter());
+  Mat3 F;
+  F << 1.3, 0.2, 0.0, -0.1, 0.9, 0.15, 0.05, 0.0, 1.1;
+  LinearProblem p = linear_problem(m, {3e4, 0.45});
+  for (std::size_t i = 0; i < m.x.size(); ++i)
+    if (!inside(m.x[i]))
+      for (int a = 0; a < 3; ++a) fix(p, static_cast<std::int32_t>(i), a, ((F - Mat3::Identity()) * m.x[i])[a]);
+  const LinearSolution r = solve_neo_hookean(p, 3);
+  ASSERT_TRUE(r.ok);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < m.x.size(); ++i) worst = std::max(worst, (m.x[i] + r.u[i] - F * m.x[i]).norm());
+  EXPECT_LT(worst, 1e-9 * 0.02);
+}
+
 // the radial displacement of a thick-walled cylinder (radii a < b) under internal
 // pressure p in plane strain (Lamé)
 double lame_ur(double r, double a, double b, double p, const Material& m) {
