@@ -30,22 +30,33 @@ namespace {
 
 using Factor = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>>;
 
-// K on the free unknowns (numbered in order in `free`, -1 for a prescribed one)
-Eigen::SparseMatrix<double> free_stiffness(const LinearProblem& p, const std::vector<int>& free, int nf) {
-  const TetMesh& mesh = *p.mesh;
+// The free unknowns numbered in order (-1: prescribed); their count in nf.
+std::vector<int> free_unknowns(const LinearProblem& p, int& nf) {
+  std::vector<int> free(p.fixed.size(), -1);
+  nf = 0;
+  for (std::size_t d = 0; d < p.fixed.size(); ++d)
+    if (std::isnan(p.fixed[d])) free[d] = nf++;
+  return free;
+}
+
+// unknown a (0..11) of tetrahedron t
+inline std::size_t unknown(const std::array<std::int32_t, 4>& t, int a) {
+  return static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3);
+}
+
+// The element matrices ke(e) summed on the free unknowns.
+template <class ElementMatrix>
+Eigen::SparseMatrix<double> assemble_free(const TetMesh& mesh, const std::vector<int>& free, int nf, ElementMatrix ke) {
   std::vector<Eigen::Triplet<double>> entries;
   entries.reserve(mesh.tets.size() * 144);
   for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
+    const Mat12 k = ke(e);
     const auto& t = mesh.tets[e];
-    const std::array<Vec3, 4> X{mesh.x[t[0]], mesh.x[t[1]], mesh.x[t[2]], mesh.x[t[3]]};
-    const Mat12 ke = tet_stiffness(X, p.materials[static_cast<std::size_t>(mesh.region[e])]);
     for (int a = 0; a < 12; ++a) {
-      const int fa = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3)];
+      const int fa = free[unknown(t, a)];
       if (fa < 0) continue;
-      for (int b = 0; b < 12; ++b) {
-        const int fb = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(b / 3)] + b % 3)];
-        if (fb >= 0) entries.emplace_back(fa, fb, ke(a, b));
-      }
+      for (int b = 0; b < 12; ++b)
+        if (const int fb = free[unknown(t, b)]; fb >= 0) entries.emplace_back(fa, fb, k(a, b));
     }
   }
   Eigen::SparseMatrix<double> K(nf, nf);
@@ -53,27 +64,49 @@ Eigen::SparseMatrix<double> free_stiffness(const LinearProblem& p, const std::ve
   return K;
 }
 
+// K v over every unknown, element by element
+std::vector<double> apply(const TetMesh& mesh, const std::vector<Mat12>& ke, const std::vector<double>& v) {
+  std::vector<double> out(v.size(), 0.0);
+  for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
+    const auto& t = mesh.tets[e];
+    Eigen::Matrix<double, 12, 1> ve;
+    for (int a = 0; a < 12; ++a) ve[a] = v[unknown(t, a)];
+    const Eigen::Matrix<double, 12, 1> fe = ke[e] * ve;
+    for (int a = 0; a < 12; ++a) out[unknown(t, a)] += fe[a];
+  }
+  return out;
+}
+
+std::vector<Mat12> hooke_elements(const LinearProblem& p) {
+  const TetMesh& mesh = *p.mesh;
+  std::vector<Mat12> ke(mesh.tets.size());
+  for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
+    const auto& t = mesh.tets[e];
+    ke[e] = tet_stiffness({mesh.x[t[0]], mesh.x[t[1]], mesh.x[t[2]], mesh.x[t[3]]},
+                          p.materials[static_cast<std::size_t>(mesh.region[e])]);
+  }
+  return ke;
+}
+
 }  // namespace
 
 Eigen::MatrixXd wall_compliance(const LinearProblem& p, const std::vector<std::int32_t>& wall) {
-  const int n = static_cast<int>(3 * p.mesh->x.size());
-  std::vector<int> free(static_cast<std::size_t>(n), -1);
   int nf = 0;
-  for (int d = 0; d < n; ++d)
-    if (std::isnan(p.fixed[static_cast<std::size_t>(d)])) free[static_cast<std::size_t>(d)] = nf++;
-  const Factor ldlt(free_stiffness(p, free, nf));
+  const std::vector<int> free = free_unknowns(p, nf);
+  const std::vector<Mat12> ke = hooke_elements(p);
+  const Factor ldlt(assemble_free(*p.mesh, free, nf, [&](std::size_t e) { return ke[e]; }));
   if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return {};
   const int w = static_cast<int>(wall.size());
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(3 * w, 3 * w);
   Eigen::VectorXd e = Eigen::VectorXd::Zero(nf);
   for (int j = 0; j < 3 * w; ++j) {
-    const int fj = free[static_cast<std::size_t>(3 * wall[static_cast<std::size_t>(j / 3)] + j % 3)];
+    const int fj = free[3 * static_cast<std::size_t>(wall[static_cast<std::size_t>(j / 3)]) + static_cast<std::size_t>(j % 3)];
     if (fj < 0) continue;  // a held coordinate does not move
     e.setZero();
     e[fj] = 1.0;
     const Eigen::VectorXd y = ldlt.solve(e);
     for (int i = 0; i < 3 * w; ++i) {
-      const int fi = free[static_cast<std::size_t>(3 * wall[static_cast<std::size_t>(i / 3)] + i % 3)];
+      const int fi = free[3 * static_cast<std::size_t>(wall[static_cast<std::size_t>(i / 3)]) + static_cast<std::size_t>(i % 3)];
       C(i, j) = fi >= 0 ? y[fi] : 0.0;
     }
   }
@@ -82,56 +115,31 @@ Eigen::MatrixXd wall_compliance(const LinearProblem& p, const std::vector<std::i
 
 LinearSolution solve(const LinearProblem& p) {
   const TetMesh& mesh = *p.mesh;
-  const int n = static_cast<int>(3 * mesh.x.size());
-  // the free unknowns numbered in order; a prescribed one moves to the right-hand side
-  std::vector<int> free(static_cast<std::size_t>(n), -1);
   int nf = 0;
-  for (int d = 0; d < n; ++d)
-    if (std::isnan(p.fixed[static_cast<std::size_t>(d)])) free[static_cast<std::size_t>(d)] = nf++;
-  std::vector<Eigen::Triplet<double>> entries;
-  entries.reserve(mesh.tets.size() * 144);
-  Eigen::VectorXd rhs(nf);
-  for (int d = 0; d < n; ++d)
-    if (free[static_cast<std::size_t>(d)] >= 0) rhs[free[static_cast<std::size_t>(d)]] = p.force[static_cast<std::size_t>(d)];
-  std::vector<double> full(static_cast<std::size_t>(n), 0.0);  // K u over every unknown, for the reactions
-  std::vector<Mat12> ke(mesh.tets.size());
-  for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
-    const auto& t = mesh.tets[e];
-    const std::array<Vec3, 4> X{mesh.x[t[0]], mesh.x[t[1]], mesh.x[t[2]], mesh.x[t[3]]};
-    ke[e] = tet_stiffness(X, p.materials[static_cast<std::size_t>(mesh.region[e])]);
-    for (int a = 0; a < 12; ++a) {
-      const int ga = 3 * t[static_cast<std::size_t>(a / 3)] + a % 3, fa = free[static_cast<std::size_t>(ga)];
-      if (fa < 0) continue;
-      for (int b = 0; b < 12; ++b) {
-        const int gb = 3 * t[static_cast<std::size_t>(b / 3)] + b % 3, fb = free[static_cast<std::size_t>(gb)];
-        if (fb >= 0) entries.emplace_back(fa, fb, ke[e](a, b));
-        else rhs[fa] -= ke[e](a, b) * p.fixed[static_cast<std::size_t>(gb)];
-      }
-    }
-  }
-  Eigen::SparseMatrix<double> K(nf, nf);
-  K.setFromTriplets(entries.begin(), entries.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt(K);
+  const std::vector<int> free = free_unknowns(p, nf);
+  const std::vector<Mat12> ke = hooke_elements(p);
+  const Factor ldlt(assemble_free(mesh, free, nf, [&](std::size_t e) { return ke[e]; }));
   LinearSolution s;
   s.u.assign(mesh.x.size(), Vec3::Zero());
   s.reaction.assign(mesh.x.size(), Vec3::Zero());
   if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return s;
+  // the prescribed displacements move to the right-hand side: f - K u_p
+  std::vector<double> u(p.fixed.size(), 0.0);
+  for (std::size_t d = 0; d < u.size(); ++d)
+    if (free[d] < 0) u[d] = p.fixed[d];
+  const std::vector<double> Kup = apply(mesh, ke, u);
+  Eigen::VectorXd rhs(nf);
+  for (std::size_t d = 0; d < u.size(); ++d)
+    if (free[d] >= 0) rhs[free[d]] = p.force[d] - Kup[d];
   const Eigen::VectorXd y = ldlt.solve(rhs);
-  for (int d = 0; d < n; ++d) {
-    const int f = free[static_cast<std::size_t>(d)];
-    s.u[static_cast<std::size_t>(d / 3)][d % 3] = f >= 0 ? y[f] : p.fixed[static_cast<std::size_t>(d)];
-  }
+  for (std::size_t d = 0; d < u.size(); ++d)
+    if (free[d] >= 0) u[d] = y[free[d]];
   // reactions: K u - f at the prescribed unknowns
-  for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
-    const auto& t = mesh.tets[e];
-    Eigen::Matrix<double, 12, 1> ue;
-    for (int a = 0; a < 4; ++a) ue.segment<3>(3 * a) = s.u[static_cast<std::size_t>(t[static_cast<std::size_t>(a)])];
-    const Eigen::Matrix<double, 12, 1> fe = ke[e] * ue;
-    for (int a = 0; a < 12; ++a) full[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3)] += fe[a];
+  const std::vector<double> Ku = apply(mesh, ke, u);
+  for (std::size_t d = 0; d < u.size(); ++d) {
+    s.u[d / 3][static_cast<int>(d % 3)] = u[d];
+    if (free[d] < 0) s.reaction[d / 3][static_cast<int>(d % 3)] = Ku[d] - p.force[d];
   }
-  for (int d = 0; d < n; ++d)
-    if (free[static_cast<std::size_t>(d)] < 0)
-      s.reaction[static_cast<std::size_t>(d / 3)][d % 3] = full[static_cast<std::size_t>(d)] - p.force[static_cast<std::size_t>(d)];
   s.ok = true;
   return s;
 }
@@ -139,10 +147,8 @@ LinearSolution solve(const LinearProblem& p) {
 LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double tolerance) {
   const TetMesh& mesh = *p.mesh;
   const int n = static_cast<int>(3 * mesh.x.size());
-  std::vector<int> free(static_cast<std::size_t>(n), -1);
   int nf = 0;
-  for (int d = 0; d < n; ++d)
-    if (std::isnan(p.fixed[static_cast<std::size_t>(d)])) free[static_cast<std::size_t>(d)] = nf++;
+  const std::vector<int> free = free_unknowns(p, nf);
   std::vector<Vec3> x = mesh.x;
   const auto corners = [&](const std::array<std::int32_t, 4>& t, const std::vector<Vec3>& at) {
     return std::array<Vec3, 4>{at[t[0]], at[t[1]], at[t[2]], at[t[3]]};
@@ -156,7 +162,7 @@ LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double toler
       const std::array<Vec3, 4> xe = corners(t, at);
       if (!(six_volume(xe[0], xe[1], xe[2], xe[3]) > 0.0)) return false;
       const Eigen::Matrix<double, 12, 1> fe = neo_hookean_forces(corners(t, mesh.x), xe, material(e));
-      for (int a = 0; a < 12; ++a) f[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3)] += fe[a];
+      for (int a = 0; a < 12; ++a) f[unknown(t, a)] += fe[a];
     }
     return true;
   };
@@ -185,22 +191,9 @@ LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double toler
         converged = true;
         break;
       }
-      std::vector<Eigen::Triplet<double>> entries;
-      entries.reserve(mesh.tets.size() * 144);
-      for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
-        const auto& t = mesh.tets[e];
-        const Mat12 ke = neo_hookean_tangent(corners(t, mesh.x), corners(t, x), material(e));
-        for (int a = 0; a < 12; ++a) {
-          const int fa = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(a / 3)] + a % 3)];
-          if (fa < 0) continue;
-          for (int b = 0; b < 12; ++b) {
-            const int fb = free[static_cast<std::size_t>(3 * t[static_cast<std::size_t>(b / 3)] + b % 3)];
-            if (fb >= 0) entries.emplace_back(fa, fb, ke(a, b));
-          }
-        }
-      }
-      Eigen::SparseMatrix<double> K(nf, nf);
-      K.setFromTriplets(entries.begin(), entries.end());
+      const Eigen::SparseMatrix<double> K = assemble_free(mesh, free, nf, [&](std::size_t e) {
+        return neo_hookean_tangent(corners(mesh.tets[e], mesh.x), corners(mesh.tets[e], x), material(e));
+      });
       const Factor ldlt(K);
       if (ldlt.info() != Eigen::Success) return s;
       const Eigen::VectorXd du = ldlt.solve(r);

@@ -119,8 +119,6 @@ void set(SensorConfig& c, std::string_view key, std::string_view choice);
 bool probe_image(const SensorsConfig& s);
 // The image's field of view (none unless it is in the probe's frame).
 FieldOfView field_of_view(const SensorsConfig& s);
-// The encoders quantize (the measured tip differs from the truth).
-inline bool encoders_read(const SensorsConfig& s) { return s.encoders.enabled; }
 
 // Each written role's kind's checks, and the rules across roles.
 void check(const Scene& s, std::vector<KeyProblem>& out);
