@@ -1,5 +1,5 @@
 // Simulation cost per orifice model: one 1 kHz step of a trial with each
-// orifice (jacobian, fulcrum, foam, rectal) and its real-time factor, beside
+// orifice (jacobian, fulcrum, foam, rectal, fem) and its real-time factor, beside
 // Bullet's bare step of the same arm with the wrist free (what the orifice and
 // keyhole's stages add); the spring network alone against its node count; and the
 // throughput of a foam campaign (the paper's experiment, shortened) on 1 and 2
@@ -12,6 +12,7 @@
 
 #include "bench_common.hpp"
 
+#include <any>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -55,7 +56,7 @@ Scene orifice_scene(OrificeType type, double duration, double settle) {
   s.duration = duration;
   s.settle = type == OrificeType::jacobian ? 0.0 : settle;
   s.orifice = orifice::default_config(type);
-  const bool network = type == OrificeType::foam || type == OrificeType::rectal;
+  const bool network = type == OrificeType::foam || type == OrificeType::rectal || type == OrificeType::fem;
   s.controller.J_hat0 = network ? diag(-1.2, 1.0, -1.2) : orifice::plant_jacobian(s.orifice);
   s.controller.broyden.increment = Increment::accumulated;
   return s;
@@ -108,8 +109,8 @@ void sim_step(benchmark::State& state, OrificeType type, bool quasi_static = fal
   // the tissue solver's work, summed over the trials the benchmark ran (the settle's
   // steps left out)
   double factorizations = 0, iterations = 0, updates = 0;
-  const bool network = model->orifice.has_nodes();
   const orifice::OrificeState at_start_state = t->snapshot().tissue;
+  const bool network = std::any_cast<orifice::NetworkState>(&at_start_state.own) != nullptr;
   const orifice::NetworkState none;
   const orifice::NetworkState& at_start = network ? orifice::network_of(at_start_state) : none;
   const auto add_work = [&](const orifice::OrificeState& os) {
@@ -170,6 +171,8 @@ void BM_sim_step_foam(benchmark::State& st) { sim_step(st, OrificeType::foam); }
 void BM_sim_step_rectal(benchmark::State& st) { sim_step(st, OrificeType::rectal); }
 // the network's quasi-static solver (orifice.network.solver: quasi_static)
 void BM_sim_step_foam_quasi_static(benchmark::State& st) { sim_step(st, OrificeType::foam, true); }
+// the foam as finite elements (orifice.type: fem) at its shipped element size
+void BM_sim_step_fem(benchmark::State& st) { sim_step(st, OrificeType::fem); }
 
 // ---------------------------------------------------------------------------------
 // Bullet alone, the arm with its wrist free (as with every physical orifice): the
@@ -350,6 +353,7 @@ BENCHMARK(BM_sim_step_fulcrum)->UseRealTime();
 BENCHMARK(BM_sim_step_foam)->UseRealTime();
 BENCHMARK(BM_sim_step_rectal)->UseRealTime();
 BENCHMARK(BM_sim_step_foam_quasi_static)->UseRealTime();
+BENCHMARK(BM_sim_step_fem)->UseRealTime();
 BENCHMARK(BM_bullet_step_free_wrist)->UseRealTime();
 BENCHMARK(BM_network_step)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000)->Arg(10000);
 // process CPU time (all threads): CPU / wall time is how many cores the run kept busy

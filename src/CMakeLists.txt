@@ -49,6 +49,7 @@ add_library(keyhole_physics STATIC
   orifice/network.cpp
   orifice/contact.cpp
   orifice/network_static.cpp
+  orifice/fem.cpp
   orifice/band.cpp
   fem/tet.cpp
   fem/linear.cpp

@@ -5,6 +5,7 @@
 #include <limits>
 #include <map>
 
+#include <Eigen/Cholesky>
 #include <Eigen/OrderingMethods>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
@@ -90,29 +91,6 @@ std::vector<Mat12> hooke_elements(const LinearProblem& p) {
 
 }  // namespace
 
-Eigen::MatrixXd wall_compliance(const LinearProblem& p, const std::vector<std::int32_t>& wall) {
-  int nf = 0;
-  const std::vector<int> free = free_unknowns(p, nf);
-  const std::vector<Mat12> ke = hooke_elements(p);
-  const Factor ldlt(assemble_free(*p.mesh, free, nf, [&](std::size_t e) { return ke[e]; }));
-  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return {};
-  const int w = static_cast<int>(wall.size());
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(3 * w, 3 * w);
-  Eigen::VectorXd e = Eigen::VectorXd::Zero(nf);
-  for (int j = 0; j < 3 * w; ++j) {
-    const int fj = free[3 * static_cast<std::size_t>(wall[static_cast<std::size_t>(j / 3)]) + static_cast<std::size_t>(j % 3)];
-    if (fj < 0) continue;  // a held coordinate does not move
-    e.setZero();
-    e[fj] = 1.0;
-    const Eigen::VectorXd y = ldlt.solve(e);
-    for (int i = 0; i < 3 * w; ++i) {
-      const int fi = free[3 * static_cast<std::size_t>(wall[static_cast<std::size_t>(i / 3)]) + static_cast<std::size_t>(i % 3)];
-      C(i, j) = fi >= 0 ? y[fi] : 0.0;
-    }
-  }
-  return C;
-}
-
 LinearSolution solve(const LinearProblem& p) {
   const TetMesh& mesh = *p.mesh;
   int nf = 0;
@@ -144,24 +122,80 @@ LinearSolution solve(const LinearProblem& p) {
   return s;
 }
 
+bool element_forces(Law law, const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x,
+                    const Material& m, Eigen::Matrix<double, 12, 1>& f) {
+  if (!(six_volume(x[0], x[1], x[2], x[3]) > 0.0)) return false;
+  f = law == Law::neo_hookean ? neo_hookean_forces(X, x, m) : corotational_forces(X, K0, x);
+  return true;
+}
+
+namespace {
+// the element's rotation: F's polar decomposition's (corotational_forces gives it)
+Mat3 rotation_of(const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x) {
+  Mat3 R;
+  corotational_forces(X, K0, x, &R);
+  return R;
+}
+}  // namespace
+
+Mat12 element_tangent(Law law, const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x,
+                      const Material& m) {
+  if (law == Law::neo_hookean) return neo_hookean_tangent(X, x, m);
+  const Mat3 R = rotation_of(X, K0, x);
+  Mat12 K;
+  for (int a = 0; a < 4; ++a)
+    for (int b = 0; b < 4; ++b) K.block<3, 3>(3 * a, 3 * b) = R * K0.block<3, 3>(3 * a, 3 * b) * R.transpose();
+  return K;
+}
+
+double element_energy(Law law, const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x,
+                      const Material& m) {
+  if (!(six_volume(x[0], x[1], x[2], x[3]) > 0.0)) return std::numeric_limits<double>::infinity();
+  if (law == Law::neo_hookean) return neo_hookean_energy(X, x, m);
+  const Mat3 R = rotation_of(X, K0, x);
+  Eigen::Matrix<double, 12, 1> d;
+  for (int a = 0; a < 4; ++a)
+    d.segment<3>(3 * a) = R.transpose() * x[static_cast<std::size_t>(a)] - X[static_cast<std::size_t>(a)];
+  return 0.5 * d.dot(K0 * d);
+}
+
+std::vector<Mat12> rest_stiffness(const LinearProblem& p) { return hooke_elements(p); }
+
+namespace {
+std::array<Vec3, 4> corners(const std::array<std::int32_t, 4>& t, const std::vector<Vec3>& at) {
+  return std::array<Vec3, 4>{at[t[0]], at[t[1]], at[t[2]], at[t[3]]};
+}
+}  // namespace
+
+double strain_energy(const LinearProblem& p, Law law, const std::vector<Mat12>& ke, const std::vector<Vec3>& x) {
+  const TetMesh& mesh = *p.mesh;
+  double e = 0.0;
+  for (std::size_t k = 0; k < mesh.tets.size(); ++k)
+    e += element_energy(law, corners(mesh.tets[k], mesh.x), ke[k], corners(mesh.tets[k], x),
+                        p.materials[static_cast<std::size_t>(mesh.region[k])]);
+  return e;
+}
+
 LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double tolerance) {
+  return solve_static(p, Law::neo_hookean, std::vector<Mat12>(p.mesh->tets.size(), Mat12::Zero()), steps, tolerance);
+}
+
+LinearSolution solve_static(const LinearProblem& p, Law law, const std::vector<Mat12>& ke, int steps,
+                            double tolerance, const std::vector<Vec3>* start) {
   const TetMesh& mesh = *p.mesh;
   const int n = static_cast<int>(3 * mesh.x.size());
   int nf = 0;
   const std::vector<int> free = free_unknowns(p, nf);
-  std::vector<Vec3> x = mesh.x;
-  const auto corners = [&](const std::array<std::int32_t, 4>& t, const std::vector<Vec3>& at) {
-    return std::array<Vec3, 4>{at[t[0]], at[t[1]], at[t[2]], at[t[3]]};
-  };
+  std::vector<Vec3> x = start ? *start : mesh.x;
+  if (start) steps = 1;
   const auto material = [&](std::size_t e) { return p.materials[static_cast<std::size_t>(mesh.region[e])]; };
   // the internal forces at x, 3 per node; false when an element is inverted
   const auto internal = [&](const std::vector<Vec3>& at, std::vector<double>& f) {
     std::fill(f.begin(), f.end(), 0.0);
+    Eigen::Matrix<double, 12, 1> fe;
     for (std::size_t e = 0; e < mesh.tets.size(); ++e) {
       const auto& t = mesh.tets[e];
-      const std::array<Vec3, 4> xe = corners(t, at);
-      if (!(six_volume(xe[0], xe[1], xe[2], xe[3]) > 0.0)) return false;
-      const Eigen::Matrix<double, 12, 1> fe = neo_hookean_forces(corners(t, mesh.x), xe, material(e));
+      if (!element_forces(law, corners(t, mesh.x), ke[e], corners(t, at), material(e), fe)) return false;
       for (int a = 0; a < 12; ++a) f[unknown(t, a)] += fe[a];
     }
     return true;
@@ -170,13 +204,15 @@ LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double toler
   std::vector<double> f(static_cast<std::size_t>(n));
   double scale = 0.0;
   for (double v : p.force) scale = std::max(scale, std::abs(v));
+  // the corotational tangent leaves the rotation's variation out: more iterations
+  const int iterations = law == Law::neo_hookean ? 40 : 200;
   for (int step = 1; step <= steps; ++step) {
     const double load = static_cast<double>(step) / steps;
     for (int d = 0; d < n; ++d)
       if (free[static_cast<std::size_t>(d)] < 0)
         x[static_cast<std::size_t>(d / 3)][d % 3] = mesh.x[static_cast<std::size_t>(d / 3)][d % 3] + load * p.fixed[static_cast<std::size_t>(d)];
     bool converged = false;
-    for (int it = 0; it < 40 && !converged; ++it) {
+    for (int it = 0; it < iterations && !converged; ++it) {
       if (!internal(x, f)) return s;
       Eigen::VectorXd r(nf);
       double worst = 0.0;
@@ -192,7 +228,7 @@ LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double toler
         break;
       }
       const Eigen::SparseMatrix<double> K = assemble_free(mesh, free, nf, [&](std::size_t e) {
-        return neo_hookean_tangent(corners(mesh.tets[e], mesh.x), corners(mesh.tets[e], x), material(e));
+        return element_tangent(law, corners(mesh.tets[e], mesh.x), ke[e], corners(mesh.tets[e], x), material(e));
       });
       const Factor ldlt(K);
       if (ldlt.info() != Eigen::Success) return s;
@@ -223,6 +259,124 @@ LinearSolution solve_neo_hookean(const LinearProblem& p, int steps, double toler
       s.reaction[static_cast<std::size_t>(d / 3)][d % 3] = -(f[static_cast<std::size_t>(d)] + p.force[static_cast<std::size_t>(d)]);
   s.ok = true;
   return s;
+}
+
+// The factor orders the wall's unknowns last, the rest by AMD: the factor's trailing
+// block is then the Schur complement of the rest (K_ww - K_wr K_rr^-1 K_rw = L_ww D_w
+// L_wwᵀ), whose inverse is the wall's compliance: one dense inverse of the wall's
+// size instead of a solve per wall coordinate.
+struct Tangent::Impl {
+  std::vector<int> free;
+  int nf = 0;
+  std::vector<std::int32_t> wall;
+  std::vector<int> pos;  // free unknown -> its place in the factor's order
+  int n_rest = 0;        // the factor's unknowns before the wall's
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::NaturalOrdering<int>> ldlt;
+  bool ok = false;
+};
+
+Tangent::Tangent(const LinearProblem& p, Law law, const std::vector<Mat12>& ke, const std::vector<Vec3>& x,
+                 const std::vector<std::int32_t>& wall)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  const TetMesh& mesh = *p.mesh;
+  m.free = free_unknowns(p, m.nf);
+  m.wall = wall;
+  const Eigen::SparseMatrix<double> K = assemble_free(mesh, m.free, m.nf, [&](std::size_t e) {
+    return element_tangent(law, corners(mesh.tets[e], mesh.x), ke[e], corners(mesh.tets[e], x),
+                           p.materials[static_cast<std::size_t>(mesh.region[e])]);
+  });
+  // the wall's free unknowns, in the wall's order, go last
+  std::vector<int> last(static_cast<std::size_t>(m.nf), -1);
+  int nw = 0;
+  for (std::int32_t i : wall)
+    for (int r = 0; r < 3; ++r)
+      if (const int f = m.free[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(r)]; f >= 0 && last[f] < 0)
+        last[static_cast<std::size_t>(f)] = nw++;
+  m.n_rest = m.nf - nw;
+  std::vector<int> rest_index(static_cast<std::size_t>(m.nf), -1), rest_of;
+  for (int f = 0; f < m.nf; ++f)
+    if (last[static_cast<std::size_t>(f)] < 0) {
+      rest_index[static_cast<std::size_t>(f)] = static_cast<int>(rest_of.size());
+      rest_of.push_back(f);
+    }
+  // AMD on the rest's block
+  std::vector<Eigen::Triplet<double>> t;
+  for (int c = 0; c < K.outerSize(); ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(K, c); it; ++it) {
+      const int a = rest_index[static_cast<std::size_t>(it.row())], b = rest_index[static_cast<std::size_t>(c)];
+      if (a >= 0 && b >= 0) t.emplace_back(a, b, it.value());
+    }
+  Eigen::SparseMatrix<double> Krr(m.n_rest, m.n_rest);
+  Krr.setFromTriplets(t.begin(), t.end());
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> amd_inv;
+  Eigen::AMDOrdering<int>()(Krr, amd_inv);
+  const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> amd = amd_inv.inverse();
+  m.pos.assign(static_cast<std::size_t>(m.nf), 0);
+  for (int f = 0; f < m.nf; ++f)
+    m.pos[static_cast<std::size_t>(f)] = last[static_cast<std::size_t>(f)] >= 0
+                                             ? m.n_rest + last[static_cast<std::size_t>(f)]
+                                             : (m.n_rest > 0 ? amd.indices()[rest_index[static_cast<std::size_t>(f)]] : 0);
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> P(m.nf);
+  for (int f = 0; f < m.nf; ++f) P.indices()[f] = m.pos[static_cast<std::size_t>(f)];
+  Eigen::SparseMatrix<double> Kp(m.nf, m.nf);
+  Kp = K.selfadjointView<Eigen::Lower>().twistedBy(P);
+  m.ldlt.compute(Kp);
+  m.ok = m.ldlt.info() == Eigen::Success && m.nf > 0 && m.ldlt.vectorD().minCoeff() > 0.0;
+}
+
+Tangent::~Tangent() = default;
+
+bool Tangent::ok() const { return impl_->ok; }
+
+Eigen::Index Tangent::scratch() const { return 2 * static_cast<Eigen::Index>(impl_->nf); }
+
+void Tangent::solve(const std::vector<double>& f, std::vector<double>& u, Eigen::VectorXd& work) const {
+  // Eigen's own solve permutes in place through a temporary: the order by hand, the
+  // triangular solves Eigen's (in place, no allocation)
+  const Impl& m = *impl_;
+  const int nf = m.nf;
+  auto a = work.head(nf);
+  for (std::size_t d = 0; d < f.size(); ++d)
+    if (const int fd = m.free[d]; fd >= 0) a[m.pos[static_cast<std::size_t>(fd)]] = f[d];
+  m.ldlt.matrixL().solveInPlace(a);
+  a.array() /= m.ldlt.vectorD().array();
+  m.ldlt.matrixU().solveInPlace(a);
+  for (std::size_t d = 0; d < f.size(); ++d) {
+    const int fd = m.free[d];
+    u[d] = fd >= 0 ? a[m.pos[static_cast<std::size_t>(fd)]] : 0.0;
+  }
+}
+
+Eigen::MatrixXd Tangent::compliance() const {
+  const Impl& m = *impl_;
+  const int w = static_cast<int>(m.wall.size());
+  if (!m.ok) return {};
+  const int nw = m.nf - m.n_rest;
+  // the trailing block of the unit-lower factor, and the Schur complement from it
+  const Eigen::SparseMatrix<double>& L = m.ldlt.matrixL().nestedExpression();
+  Eigen::MatrixXd Lw = Eigen::MatrixXd::Identity(nw, nw);
+  for (int c = m.n_rest; c < m.nf; ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(L, c); it; ++it)
+      if (it.row() > c) Lw(it.row() - m.n_rest, c - m.n_rest) = it.value();
+  const Eigen::MatrixXd S = Lw * m.ldlt.vectorD().tail(nw).asDiagonal() * Lw.transpose();
+  const Eigen::MatrixXd Sinv = S.llt().solve(Eigen::MatrixXd::Identity(nw, nw));
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(3 * w, 3 * w);
+  for (int i = 0; i < 3 * w; ++i) {
+    const int fi = m.free[3 * static_cast<std::size_t>(m.wall[static_cast<std::size_t>(i / 3)]) + static_cast<std::size_t>(i % 3)];
+    if (fi < 0) continue;  // a held coordinate does not move
+    for (int j = 0; j < 3 * w; ++j) {
+      const int fj = m.free[3 * static_cast<std::size_t>(m.wall[static_cast<std::size_t>(j / 3)]) + static_cast<std::size_t>(j % 3)];
+      if (fj >= 0) C(i, j) = Sinv(m.pos[static_cast<std::size_t>(fi)] - m.n_rest, m.pos[static_cast<std::size_t>(fj)] - m.n_rest);
+    }
+  }
+  return 0.5 * (C + C.transpose());  // symmetric to the bit
+}
+
+Eigen::MatrixXd wall_compliance(const LinearProblem& p, const std::vector<std::int32_t>& wall) {
+  // at rest the corotational tangent is Hooke's stiffness
+  const Tangent t(p, Law::corotational, hooke_elements(p), p.mesh->x, wall);
+  return t.ok() ? t.compliance() : Eigen::MatrixXd{};
 }
 
 void add_pressure(std::vector<double>& force, const std::vector<Vec3>& x,

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -39,6 +40,60 @@ LinearSolution solve(const LinearProblem& p);
 // the free forces' residual falls below `tolerance` times the largest force seen
 // (a step that would invert an element is halved). `ok` false: not converged.
 LinearSolution solve_neo_hookean(const LinearProblem& p, int steps = 4, double tolerance = 1e-10);
+
+// The large-deformation laws: corotational linear elasticity (Hooke's element turned
+// with each element's rotation: rigid motions cost nothing, strains are small-strain
+// Hooke's) and compressible neo-Hookean (fem/tet.hpp).
+enum class Law : std::uint8_t { corotational, neo_hookean };
+
+// The element's nodal forces and stiffness (the tangent of -f; for the corotational
+// law R K Rᵀ, the rotation's own variation left out: symmetric, and exact at rest)
+// under `law`: X the rest corners, K0 Hooke's stiffness there (the corotational law's;
+// the neo-Hookean law ignores it). False when the element is inverted.
+bool element_forces(Law law, const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x,
+                    const Material& m, Eigen::Matrix<double, 12, 1>& f);
+Mat12 element_tangent(Law law, const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x,
+                      const Material& m);
+double element_energy(Law law, const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x,
+                      const Material& m);
+
+// Hooke's stiffness of every element of p's mesh at rest, with its region's material.
+std::vector<Mat12> rest_stiffness(const LinearProblem& p);
+
+// Static equilibrium under `law` from the rest (as solve_neo_hookean, which is this with
+// the neo-Hookean law); `ke`: rest_stiffness(p) (the corotational law's). With `start`
+// (positions near the answer: the last equilibrium of a slightly different problem),
+// Newton starts there with the prescribed displacements applied at once, and `steps`
+// is ignored.
+LinearSolution solve_static(const LinearProblem& p, Law law, const std::vector<Mat12>& ke, int steps = 4,
+                            double tolerance = 1e-10, const std::vector<Vec3>* start = nullptr);
+
+// The stored energy of the mesh at x under `law`, J (inf: an element inverted).
+double strain_energy(const LinearProblem& p, Law law, const std::vector<Mat12>& ke, const std::vector<Vec3>& x);
+
+// The factor of the tangent stiffness at x under `law` on p's free unknowns (those p
+// does not prescribe; the prescribed ones held): the tissue linearised about a
+// preload, with `wall` the nodes a tool touches. Solves with it allocate nothing, so a
+// step may take them.
+class Tangent {
+ public:
+  Tangent(const LinearProblem& p, Law law, const std::vector<Mat12>& ke, const std::vector<Vec3>& x,
+          const std::vector<std::int32_t>& wall);
+  ~Tangent();
+  Tangent(const Tangent&) = delete;
+  Tangent& operator=(const Tangent&) = delete;
+  bool ok() const;  // false: singular (or not positive definite)
+  // the compliance of the wall (as wall_compliance, at this tangent)
+  Eigen::MatrixXd compliance() const;
+  // u = K⁻¹ f over every unknown (3 per node; the held ones 0). `work`: two vectors of
+  // the free unknowns' size (scratch()'s), so the solve allocates nothing.
+  void solve(const std::vector<double>& f, std::vector<double>& u, Eigen::VectorXd& work) const;
+  Eigen::Index scratch() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 // The compliance of a set of nodes (the wall a tool touches): C (3w × 3w, m/N), the
 // displacements of those nodes under unit forces on them, the problem's prescribed

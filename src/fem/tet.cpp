@@ -1,5 +1,6 @@
 #include "fem/tet.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -51,15 +52,16 @@ TetMesh box_mesh(const Vec3& size, const Eigen::Vector3i& n) {
   return m;
 }
 
-TetMesh tube_mesh(double r_in, double r_out, double angle, double length, int n_r, int n_theta, int n_z) {
+TetMesh tube_mesh(const std::vector<double>& radii, double angle, double length, int n_theta, int n_z) {
   TetMesh m;
+  const int n_r = static_cast<int>(radii.size()) - 1;
   const bool closed = std::abs(angle - 2.0 * 3.141592653589793) < 1e-12;
   const int n_t = closed ? n_theta : n_theta + 1;  // distinct angles
   const auto at = [&](int i, int j, int k) { return (k * n_t + (closed ? j % n_theta : j)) * (n_r + 1) + i; };
   for (int k = 0; k <= n_z; ++k)
     for (int j = 0; j < n_t; ++j)
       for (int i = 0; i <= n_r; ++i) {
-        const double r = r_in + (r_out - r_in) * i / n_r, th = angle * j / n_theta;
+        const double r = radii[static_cast<std::size_t>(i)], th = angle * j / n_theta;
         m.x.emplace_back(r * std::cos(th), r * std::sin(th), length * k / n_z);
       }
   for (int k = 0; k < n_z; ++k)
@@ -70,6 +72,24 @@ TetMesh tube_mesh(double r_in, double r_out, double angle, double length, int n_
         split(m, c);
       }
   return m;
+}
+
+TetMesh tube_mesh(double r_in, double r_out, double angle, double length, int n_r, int n_theta, int n_z) {
+  std::vector<double> radii;
+  for (int i = 0; i <= n_r; ++i) radii.push_back(r_in + (r_out - r_in) * i / n_r);
+  return tube_mesh(radii, angle, length, n_theta, n_z);
+}
+
+TetMesh channel_mesh(double r_in, double r_out, double length, double h) {
+  const int n_theta = std::max(8, static_cast<int>(std::ceil(2.0 * 3.141592653589793 * r_in / h - 1e-9)));
+  const double dtheta = 2.0 * 3.141592653589793 / n_theta;
+  // cells as deep as they are wide: the radii grow geometrically by (1 + dθ)
+  const int n_r = std::max(1, static_cast<int>(std::ceil(std::log(r_out / r_in) / std::log1p(dtheta) - 1e-9)));
+  std::vector<double> radii;
+  for (int i = 0; i <= n_r; ++i) radii.push_back(r_in * std::pow(r_out / r_in, static_cast<double>(i) / n_r));
+  radii.back() = r_out;
+  const int n_z = std::max(1, static_cast<int>(std::ceil(length / h - 1e-9)));
+  return tube_mesh(radii, 2.0 * 3.141592653589793, length, n_theta, n_z);
 }
 
 Mat12 tet_stiffness(const std::array<Vec3, 4>& X, const Material& mat) {

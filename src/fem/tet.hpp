@@ -37,6 +37,15 @@ TetMesh box_mesh(const Vec3& size, const Eigen::Vector3i& n);
 // hexahedra in (r, θ, z), six tetrahedra each, region 0.
 TetMesh tube_mesh(double r_in, double r_out, double angle, double length, int n_r, int n_theta, int n_z);
 
+// The same with the radii given (increasing, n_r + 1 of them).
+TetMesh tube_mesh(const std::vector<double>& radii, double angle, double length, int n_theta, int n_z);
+
+// A closed tube (a channel through tissue) meshed at element size h at its inner wall:
+// ⌈2π r_in / h⌉ cells round (at least 8), ⌈length / h⌉ along, and radially cells as deep
+// as they are wide (radii growing geometrically to r_out), so the mesh is fine where a
+// tool touches and coarse where the tissue is held.
+TetMesh channel_mesh(double r_in, double r_out, double length, double h);
+
 // Six times the signed volume of the tetrahedron (a, b, c, d): positive when d lies on
 // the side of the triangle (a, b, c) its right-hand normal points to.
 double six_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);

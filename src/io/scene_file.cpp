@@ -2,6 +2,7 @@
 // that it (and the parser fuzzer) links without render/.
 #include "io/scene_file.hpp"
 
+#include "orifice/orifice.hpp"
 #include "render/assets.hpp"
 #include "render/mesh.hpp"
 
@@ -13,7 +14,7 @@ class RenderMeshes : public MeshCheck {
   std::string builtin_link(int link) const override { return render::builtin_link_mesh(link); }
   std::string builtin_instrument() const override { return render::builtin_instrument_mesh(); }
   std::string builtin_orifice(OrificeType type) const override {
-    return render::builtin_orifice_mesh(to_string(type));
+    return render::builtin_orifice_mesh(orifice::kind_of(type).body_mesh(type));
   }
   void load(const std::string& file) const override { (void)render::load_mesh(file); }
   Eigen::AlignedBox3d bounds(const std::string& file) const override {

@@ -3,6 +3,8 @@
 // and lost between passes.
 #include "orifice/contact.hpp"
 
+#include "core/text.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -11,6 +13,39 @@
 #include "orifice/orifice.hpp"
 
 namespace keyhole::orifice {
+
+Relaxation prony_series(double long_term_ratio, double creep_time, const std::vector<double>& weights,
+                        const std::vector<double>& times) {
+  Relaxation r;
+  r.g_inf = long_term_ratio;
+  if (!weights.empty()) {
+    r.g = weights;
+    r.tau = times;
+    r.g_inf = 1.0;
+    for (double g : weights) r.g_inf -= g;
+  } else if (long_term_ratio < 1.0) {
+    r.g = {1.0 - long_term_ratio};
+    r.tau = {creep_time};
+  }
+  return r;
+}
+
+void prony_check(const std::string& block, const std::vector<double>& g, const std::vector<double>& tau,
+                 std::vector<KeyProblem>& out) {
+  if (g.empty() && tau.empty()) return;
+  if (g.size() != tau.size())
+    out.push_back({{block + ".relaxation_times", block + ".relaxation_weights"},
+                   "needs one time per weight: " + std::to_string(tau.size()) + " times for " +
+                       std::to_string(g.size()) + " weights",
+                   {}});
+  double sum = 0.0;
+  for (double x : g) sum += x;
+  if (!(sum < 1.0))
+    out.push_back({{block + ".relaxation_weights"},
+                   "the weights must sum to less than 1 (g_inf = 1 - their sum is the long-term stiffness), got " +
+                       shortest(sum),
+                   {}});
+}
 
 namespace {
 

@@ -19,10 +19,12 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "core/schema.hpp"
 #include "core/types.hpp"
 
 namespace keyhole::orifice {
@@ -37,6 +39,16 @@ struct Relaxation {
   int arms() const { return static_cast<int>(g.size()); }
 };
 inline constexpr int kMaxArms = 8;  // Maxwell arms a Prony series may have
+
+// A tissue kind's series from its keys: `weights` and `times` where written (they
+// replace the one arm), else one arm of 1 - long_term_ratio relaxing in creep_time
+// (none at a ratio of 1).
+Relaxation prony_series(double long_term_ratio, double creep_time, const std::vector<double>& weights,
+                        const std::vector<double>& times);
+// What a written series must satisfy: a time per weight, and some long-term stiffness
+// left (its keys under `block`, "orifice.network").
+void prony_check(const std::string& block, const std::vector<double>& weights, const std::vector<double>& times,
+                 std::vector<KeyProblem>& out);
 
 enum class Bond : std::uint8_t { open, stuck, sliding };
 

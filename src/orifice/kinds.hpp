@@ -11,4 +11,10 @@ namespace keyhole::orifice::detail {
 #include "scene/orifices.def"
 #undef KEYHOLE_ORIFICE
 
+// The foam jaw the foam's kinds draw (network.cpp): per section (its length and wall
+// radius, from the entry inwards) a foam band on each side out to outer_radius, and a
+// steel block beyond, in the body's frame (origin mid-channel, +y along it).
+void foam_jaw(const std::vector<std::pair<double, double>>& sections, double outer_radius,
+              std::vector<DrawBody::Box>& out);
+
 }  // namespace keyhole::orifice::detail

@@ -481,20 +481,10 @@ void build_network(const OrificeConfig& cfg, NetworkModel& m) {
   m.plateau_strain = num("plateau_strain");
   m.plateau_ratio = num("plateau_ratio");
   m.quasi_static = num("solver") == 1;
-  m.relaxation = Relaxation{};
-  m.relaxation.g_inf = m.long_term_ratio;
-  const std::vector<double>& weights = list(cfg, "relaxation_weights");
-  if (!weights.empty()) {
-    // a Prony series of the scene's (the quasi-static solver's only)
-    m.relaxation.g = weights;
-    m.relaxation.tau = list(cfg, "relaxation_times");
-    m.relaxation.g_inf = 1.0;
-    for (double g : weights) m.relaxation.g_inf -= g;
-    m.long_term_ratio = m.relaxation.g_inf;
-  } else if (m.long_term_ratio < 1.0) {
-    m.relaxation.g = {1.0 - m.long_term_ratio};
-    m.relaxation.tau = {m.creep_time};
-  }
+  // a Prony series of the scene's replaces the one arm (the quasi-static solver's only)
+  m.relaxation = prony_series(m.long_term_ratio, m.creep_time, list(cfg, "relaxation_weights"),
+                              list(cfg, "relaxation_times"));
+  m.long_term_ratio = m.relaxation.g_inf;
   m.outer_radius = n.outer_radius;
   for (const Section& sec : n.sections) m.section_extent.emplace_back(sec.length, sec.wall_radius);
   Vec3 e1, e2;
@@ -866,26 +856,6 @@ double network_energy(const NetworkModel& m, const NetworkState& st, const Shaft
 // steel blocks of the jaw, this thick (m), beyond where the network is held
 constexpr double kJawBlock = 0.05;
 
-// The foam jaw, in the body's frame (origin at the channel's middle, +y along it): per
-// channel section a foam band on each side from the section's wall radius out to
-// outer_radius, and a steel block on each side beyond.
-void foam_jaw(const NetworkModel& m, std::vector<DrawBody::Box>& out) {
-  double total = 0.0;
-  for (const auto& [length, wall_radius] : m.section_extent) total += length;
-  const double ro = m.outer_radius;
-  auto place = [&](double x0, double x1, double y0, double y1, double half_z, bool tissue) {
-    for (double side : {-1.0, 1.0})
-      out.push_back(DrawBody::Box{Vec3(side * 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0),
-                                  Vec3(x1 - x0, y1 - y0, 2.0 * half_z), tissue});
-  };
-  double y = -0.5 * total;
-  for (const auto& [length, wall_radius] : m.section_extent) {
-    if (wall_radius < ro) place(wall_radius, ro, y, y + length, ro, true);
-    y += length;
-  }
-  place(ro, ro + kJawBlock, -0.5 * total, 0.5 * total, ro + 0.25 * kJawBlock, false);
-}
-
 // A section's values from its numbers, in kSectionKeys' order.
 ParamValues section_values(double length, double wall_radius, double modulus, double wall_modulus,
                            double wall_thickness, const Vec3& anchor) {
@@ -950,23 +920,7 @@ void network_preset(OrificeType type, OrificeConfig& c) {
 // mass on n_wall k_t, stable while dt sqrt(n_wall k_t / m) < 2 (docs/orifices.md).
 void network_check(const Scene& s, std::vector<KeyProblem>& out) {
   const Config n = config_of(s.orifice);
-  // a Prony series: a time per weight, and some long-term stiffness left
-  const std::vector<double>& g = list(s.orifice, "relaxation_weights");
-  const std::vector<double>& tau = list(s.orifice, "relaxation_times");
-  if (!g.empty() || !tau.empty()) {
-    if (g.size() != tau.size())
-      out.push_back({{"orifice.network.relaxation_times", "orifice.network.relaxation_weights"},
-                     "needs one time per weight: " + std::to_string(tau.size()) + " times for " +
-                         std::to_string(g.size()) + " weights",
-                     {}});
-    double sum = 0.0;
-    for (double x : g) sum += x;
-    if (!(sum < 1.0))
-      out.push_back({{"orifice.network.relaxation_weights"},
-                     "the weights must sum to less than 1 (g_inf = 1 - their sum is the long-term stiffness), got " +
-                         shortest(sum),
-                     {}});
-  }
+  prony_check("orifice.network", list(s.orifice, "relaxation_weights"), list(s.orifice, "relaxation_times"), out);
   for (std::size_t i = 0; i < n.sections.size(); ++i)
     if (!(n.sections[i].wall_radius < n.outer_radius))
     {
@@ -994,12 +948,12 @@ void network_drawing(const NetworkModel& m, const std::vector<Vec3>& x, Drawing&
   // the body the channel runs through: the foam jaw centred on its band, the
   // pelvis's ring at the entry (the anal verge)
   const Vec3 y = Vec3::UnitY();
-  d.body.mesh = m.type == OrificeType::rectal ? "pelvis" : "foam";
+  d.body.mesh = network_kind().body_mesh(m.type);
   d.body.pose = Iso3::Identity();
   d.body.pose.linear() = Eigen::Quaterniond::FromTwoVectors(y, m.axis).toRotationMatrix();
   d.body.pose.translation() = m.type == OrificeType::rectal ? m.entry : Vec3(m.entry + 0.5 * m.channel_length * m.axis);
   d.body.holding_radius = m.outer_radius;
-  if (m.type != OrificeType::rectal) foam_jaw(m, d.body.boxes);
+  if (m.type != OrificeType::rectal) foam_jaw(m.section_extent, m.outer_radius, d.body.boxes);
   if (m.springs.empty() || x.size() != m.rest.size()) return;
   d.segments.reserve(m.springs.size() + m.anchors.size());
   for (const Spring& sp : m.springs) {
@@ -1129,9 +1083,31 @@ class NetworkKind final : public Kind {
   }
   bool holds_wrist() const override { return false; }
   bool has_body() const override { return true; }
+  const char* body_mesh(OrificeType type) const override { return type == OrificeType::rectal ? "pelvis" : "foam"; }
 };
 
 }  // namespace
+
+// The foam jaw, in the body's frame (origin at the channel's middle, +y along it): per
+// channel section a foam band on each side from the section's wall radius out to
+// outer_radius, and a steel block on each side beyond.
+void foam_jaw(const std::vector<std::pair<double, double>>& sections, double outer_radius,
+              std::vector<DrawBody::Box>& out) {
+  double total = 0.0;
+  for (const auto& [length, wall_radius] : sections) total += length;
+  const double ro = outer_radius;
+  auto place = [&](double x0, double x1, double y0, double y1, double half_z, bool tissue) {
+    for (double side : {-1.0, 1.0})
+      out.push_back(DrawBody::Box{Vec3(side * 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0),
+                                  Vec3(x1 - x0, y1 - y0, 2.0 * half_z), tissue});
+  };
+  double y = -0.5 * total;
+  for (const auto& [length, wall_radius] : sections) {
+    if (wall_radius < ro) place(wall_radius, ro, y, y + length, ro, true);
+    y += length;
+  }
+  place(ro, ro + kJawBlock, -0.5 * total, 0.5 * total, ro + 0.25 * kJawBlock, false);
+}
 
 double arm_factor_of(const NetworkModel& m, double dt) { return arm_factor(m, dt); }
 

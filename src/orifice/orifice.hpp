@@ -165,6 +165,9 @@ class Kind {
   virtual void drawing(const OrificeModel& m, const std::vector<Vec3>& nodes, Drawing& d) const = 0;
   // whether it draws a body (Drawing::body: the foam jaw, the pelvis)
   virtual bool has_body() const { return false; }
+  // the body's built-in mesh for `type` ("foam": the jaw's block, "pelvis"; "": none):
+  // the renderer's and the scene's mesh checks' name for it (Drawing::body.mesh)
+  virtual const char* body_mesh(OrificeType) const { return ""; }
   virtual void wireframe(const OrificeModel&, Wireframe&) const {}
   // a kinematic plant holds the wrist (it exerts no force to turn it); a physical
   // orifice leaves the wrist free and pushes on the shaft

@@ -42,7 +42,7 @@ SceneMeshes scene_meshes(const Scene& s) {
     m.links[static_cast<std::size_t>(i)] = given.empty() ? builtin_link_mesh(i + 1) : given;
   }
   m.instrument = s.render.instrument_mesh.empty() ? builtin_instrument_mesh() : s.render.instrument_mesh;
-  m.orifice = s.render.orifice_mesh.empty() ? builtin_orifice_mesh(to_string(s.orifice.type))
+  m.orifice = s.render.orifice_mesh.empty() ? builtin_orifice_mesh(orifice::kind_of(s.orifice.type).body_mesh(s.orifice.type))
                                             : s.render.orifice_mesh;
   return m;
 }
@@ -82,7 +82,7 @@ Frame build_frame(const sim::WorldModel& model, const sim::TrialResult& result,
   const orifice::Drawing d = orifice::drawing(model.orifice, c.nodes);
   if (!paths.orifice.empty() && !d.body.mesh.empty()) {
     const bool pelvis = d.body.mesh == "pelvis";
-    if (!same_mesh(paths.orifice, builtin_orifice_mesh(to_string(s.orifice.type)))) {
+    if (!same_mesh(paths.orifice, builtin_orifice_mesh(orifice::kind_of(s.orifice.type).body_mesh(s.orifice.type)))) {
       f.meshes.push_back(MeshInstance{paths.orifice, d.body.pose, pelvis ? kPelvis : kFoam});
     } else if (pelvis) {
       // the pelvis holds the tissue: its ring grows with where the network is held

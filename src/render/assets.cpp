@@ -36,9 +36,9 @@ std::string builtin_link_mesh(int i) {
 
 std::string builtin_instrument_mesh() { return asset_dir() + "/instrument/probe.obj"; }
 
-std::string builtin_orifice_mesh(const std::string& orifice_type) {
-  if (orifice_type == "foam") return asset_dir() + "/orifice/block.obj";
-  if (orifice_type == "rectal") return asset_dir() + "/orifice/pelvis.obj";
+std::string builtin_orifice_mesh(const std::string& body) {
+  if (body == "foam") return asset_dir() + "/orifice/block.obj";
+  if (body == "pelvis") return asset_dir() + "/orifice/pelvis.obj";
   return {};
 }
 

@@ -27,10 +27,10 @@ inline constexpr double kProbeMeshRadius = 0.010;  // m
 // assets/orifice/pelvis.obj is drawn at its size for this outer_radius, scaled in
 // proportion to the scene's.
 inline constexpr double kPelvisMeshOuterRadius = 0.05;  // m
-// The orifice's mesh by its type name: "foam" -> block.obj (a unit cube, drawn once
-// per jaw block and foam band), "rectal" -> pelvis.obj; empty for types without a
-// body (jacobian, fulcrum).
-std::string builtin_orifice_mesh(const std::string& orifice_type);
+// The orifice's body mesh by the name its kind gives it (orifice::Kind::body_mesh):
+// "foam" -> block.obj (a unit cube, drawn once per jaw block and foam band),
+// "pelvis" -> pelvis.obj; empty for none (jacobian, fulcrum).
+std::string builtin_orifice_mesh(const std::string& body);
 
 // Whether `path` names the file `builtin` does (both made lexically normal).
 bool same_mesh(const std::string& path, const std::string& builtin);

@@ -19,8 +19,8 @@ src = os.path.join(os.path.abspath(sys.argv[1]), "src")
 # the layers, bottom first (docs/architecture.md, "The layers")
 LAYERS = [
     ["core"],
-    ["render", "scene"],
-    ["robot", "control", "orifice", "fem"],
+    ["render", "scene", "fem"],
+    ["robot", "control", "orifice"],
     ["target", "sensor"],
     ["sim", "parse", "meshing"],
     ["plot"],

@@ -188,6 +188,40 @@ TEST(NoAlloc, QuasiStaticNetworkStep) {
   EXPECT_GT(contacts, 0);  // the probe really touched the wall inside the counted steps
 }
 
+TEST(NoAlloc, FemStep) {
+  // the finite-element foam's wall with the probe swinging across and along the
+  // channel, and its nodes read every step (the field's recovery from the wall)
+  OrificeConfig cfg = orifice::default_config(OrificeType::fem);
+  orifice::set(cfg, "element_size", 0.005);
+  const orifice::OrificeModel m = orifice::build_orifice(cfg);
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::Shaft sh;
+  sh.u = m.axis;
+  sh.length = 0.30;
+  sh.radius = 0.011;
+  sh.W = m.entry - 0.2 * m.axis;
+  orifice::relax(m, st, sh);
+  long n = 0;
+  int contacts = 0;
+  double moved = 0.0;
+  const Vec3 first = orifice::nodes(m, st)[0];
+  {
+    CountAllocations c;
+    for (int k = 0; k < 300; ++k) {
+      sh.W = m.entry - 0.2 * m.axis + Vec3(0.002 * std::sin(0.02 * k), 0.003 * std::sin(0.01 * k), 0.0);
+      sh.v_W = Vec3(0.04 * std::cos(0.02 * k), 0.03 * std::cos(0.01 * k), 0.0);
+      const orifice::Load l = orifice::step(m, st, sh, 1e-3);
+      contacts = std::max(contacts, l.contacts);
+      moved = std::max(moved, (orifice::nodes(m, st)[0] - first).norm());
+      keep(l);
+    }
+    n = c.count();
+  }
+  EXPECT_EQ(n, 0);
+  EXPECT_GT(contacts, 0);
+  EXPECT_GT(moved, 0.0);  // the recovered field really moved
+}
+
 class NoAllocAdjust : public ::testing::TestWithParam<ControllerType> {};
 
 TEST_P(NoAllocAdjust, ControlAdjust) {

@@ -73,7 +73,7 @@ void expect_in_range(std::span<const ParamSpec> params, const ParamValues& v, co
 }
 
 TEST(OrificeTable, EachTypeIsAKindWhoseDefaultsLieInTheirRanges) {
-  ASSERT_EQ(std::size(kOrificeNames), 4u);
+  ASSERT_EQ(std::size(kOrificeNames), 5u);
   for (std::size_t t = 0; t < std::size(kOrificeNames); ++t) {
     const auto type = static_cast<OrificeType>(t);
     EXPECT_STREQ(to_string(type), kOrificeNames[t]);

@@ -151,7 +151,10 @@ EnergyRun run_actuators_off(OrificeType type, bool tissue, bool quasi_static = f
   Scene s = default_scene();
   s.name = "energy";
   s.orifice = orifice::default_config(type);
-  if (quasi_static) orifice::set(s.orifice, "solver", 1.0);
+  if (quasi_static && type != OrificeType::fem) orifice::set(s.orifice, "solver", 1.0);
+  // the continuum at twice its shipped element size: the energy's bookkeeping does not
+  // depend on it, and the test stays quick
+  if (type == OrificeType::fem) orifice::set(s.orifice, "element_size", 0.005);
   if (!tissue) {
     if (type == OrificeType::fulcrum)
       for (const char* k : {"stiffness", "damping", "axial_damping"}) orifice::set(s.orifice, k, 0.0);
@@ -214,6 +217,8 @@ TEST(Energy, RectalNeverGainsEnergy) { expect_no_energy_gain(OrificeType::rectal
 // the massless quasi-static wall: what the probe does to it is stored in its springs
 // and arms or lost in friction and relaxation, never made
 TEST(Energy, FoamQuasiStaticNeverGainsEnergy) { expect_no_energy_gain(OrificeType::foam, true); }
+// the finite-element tissue: massless and quasi-static as well
+TEST(Energy, FemNeverGainsEnergy) { expect_no_energy_gain(OrificeType::fem, true); }
 
 TEST(Energy, NetworkRelaxesMonotonicallyEvenBeyondTheRelaxationTime) {
   // the implicit step has no stability limit: at 5 relaxation times a step, a shaft

@@ -12,7 +12,9 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "fem/linear.hpp"
 #include "orifice/contact.hpp"
+#include "orifice/fem_tissue.hpp"
 #include "orifice/network.hpp"
 #include "orifice/orifice.hpp"
 #include "scene/scene.hpp"
@@ -20,9 +22,15 @@
 namespace keyhole {
 namespace {
 
-// the network kind's own model and state (orifice/network.hpp)
+// the kinds' own models and states (orifice/network.hpp, orifice/fem_tissue.hpp): the
+// quasi-static network and the finite elements share the condensed wall
 const orifice::NetworkModel& net(const orifice::OrificeModel& m) { return orifice::network_of(m); }
-const orifice::NetworkState& net(const orifice::OrificeState& s) { return orifice::network_of(s); }
+bool is_fem(const orifice::OrificeModel& m) { return m.type == OrificeType::fem; }
+const orifice::Relaxation& relaxation(const orifice::OrificeModel& m) {
+  return is_fem(m) ? orifice::fem_of(m).relaxation : net(m).relaxation;
+}
+double mu_s(const orifice::OrificeModel& m) { return is_fem(m) ? orifice::fem_of(m).mu_s : net(m).static_friction; }
+double mu_k(const orifice::OrificeModel& m) { return is_fem(m) ? orifice::fem_of(m).mu_k : net(m).friction; }
 
 constexpr double kDt = 1e-3;
 
@@ -56,14 +64,19 @@ Probe inserted(double spacing = 0.0, int spokes = 0, const std::vector<double>& 
   return p;
 }
 
+const orifice::Wall& wall_of(const Probe& p) {
+  return is_fem(p.m) ? orifice::fem_of(p.st).wall : orifice::network_of(p.st).wall;
+}
+
 double normal_sum(const Probe& p) {
+  const orifice::Wall& wall = wall_of(p);
   double n = 0.0;
-  for (int wi = 0; wi < net(p.st).wall.w; ++wi) {
-    if (net(p.st).wall.bond[std::size_t(wi)] == orifice::Bond::open) continue;
+  for (int wi = 0; wi < wall.w; ++wi) {
+    if (wall.bond[std::size_t(wi)] == orifice::Bond::open) continue;
     Vec3 at, nrm;
     double d = 0.0;
-    if (orifice::shaft_nearest(p.sh, net(p.st).wall.x.segment<3>(3 * wi), at, nrm, d))
-      n += net(p.st).wall.lam.segment<3>(3 * wi).dot(nrm);
+    if (orifice::shaft_nearest(p.sh, wall.x.segment<3>(3 * wi), at, nrm, d))
+      n += wall.lam.segment<3>(3 * wi).dot(nrm);
   }
   return n;
 }
@@ -71,6 +84,8 @@ double normal_sum(const Probe& p) {
 struct Pull {
   double k0 = 0.0;                               // N/m, the lateral force per offset at once
   double peak = 0.0, slide = 0.0, normal = 0.0;  // N
+  double normal_end = 0.0;                       // N, sum N when the pull ends
+  double slide_total = 0.0;  // N, the sliding force itself (slide is less the force at rest)
 };
 
 // A 0.1 mm lateral offset held from one step on: the force, over its value at once,
@@ -83,7 +98,7 @@ void expect_held_offset_relaxes_as_the_material(Probe p) {
   const double f0 = l.F.x() - l0.F.x();
   ASSERT_LT(f0, 0.0) << "the tissue pushes back";
   std::printf("lateral stiffness at once: %.1f N/m\n", -f0 / 1e-4);
-  const orifice::Relaxation& rel = net(p.m).relaxation;
+  const orifice::Relaxation& rel = relaxation(p.m);
   ASSERT_LT(rel.g_inf, 1.0);
   ASSERT_GE(rel.arms(), 1);
   double t = kDt;
@@ -107,8 +122,8 @@ TEST(QuasiStatic, HeldOffsetRelaxesAsTheMaterial) { expect_held_offset_relaxes_a
 // wall's relaxation over a minute (a fast and a slow arm)
 TEST(QuasiStatic, HeldOffsetRelaxesAsATwoArmPronySeries) {
   Probe p = inserted(0.0, 0, {0.25, 0.25}, {1.0, 10.0});
-  ASSERT_EQ(net(p.m).relaxation.arms(), 2);
-  EXPECT_DOUBLE_EQ(net(p.m).relaxation.g_inf, 0.5);
+  ASSERT_EQ(relaxation(p.m).arms(), 2);
+  EXPECT_DOUBLE_EQ(relaxation(p.m).g_inf, 0.5);
   expect_held_offset_relaxes_as_the_material(std::move(p));
 }
 
@@ -165,7 +180,7 @@ TEST(QuasiStatic, CreepUnderAConstantLoadIsTheMaterialsWithoutFriction) {
   // its material (one relaxation function for every spring: the correspondence
   // principle holds node by node)
   Probe p = inserted(0.0, 0, {}, {}, true);
-  const orifice::Relaxation rel = net(p.m).relaxation;
+  const orifice::Relaxation rel = relaxation(p.m);
   ASSERT_EQ(rel.arms(), 1);
   const Creep c = creep_under(std::move(p), 0.1);
   std::printf("x at %.2f s: %.2f um (0.1 N, no friction)\n", kCreepFrom, 1e6 * c.x_ref);
@@ -183,7 +198,7 @@ TEST(QuasiStatic, CreepUnderAConstantLoadWithFriction) {
   // the material's again; what friction changes is the offset, stiffer by the stuck
   // nodes' tangential hold
   Probe p = inserted();
-  const orifice::Relaxation rel = net(p.m).relaxation;
+  const orifice::Relaxation rel = relaxation(p.m);
   const Creep c = creep_under(std::move(p), 0.1);
   const Creep free = creep_under(inserted(0.0, 0, {}, {}, true), 0.1);
   std::printf("x at %.2f s: %.2f um with friction, %.2f um without\n", kCreepFrom, 1e6 * c.x_ref, 1e6 * free.x_ref);
@@ -204,17 +219,20 @@ void axial(Probe& p, Pull& r) {
   for (int k = 1; k <= 8000; ++k) {
     s.W.y() = p.sh.W.y() + 1e-6 * k;
     s.v_W = Vec3(0, 1e-3, 0);
-    const double f = -(orifice::step(p.m, p.st, s, kDt).F.y() - l0.F.y());
+    const double F = orifice::step(p.m, p.st, s, kDt).F.y();
+    const double f = -(F - l0.F.y());
     r.peak = std::max(r.peak, f);
     r.slide = f;
+    r.slide_total = -F;
   }
+  r.normal_end = normal_sum(p);
 }
 
 TEST(QuasiStatic, AxialPullBreaksAwayAtStaticAndSlidesAtKineticFriction) {
   Probe p = inserted();
   Pull r;
   axial(p, r);
-  const double mu_s = net(p.m).static_friction, mu_k = net(p.m).friction;
+  const double mu_s = ::keyhole::mu_s(p.m), mu_k = ::keyhole::mu_k(p.m);
   std::printf("sum N %.4f N: peak %.4f (mu_s sum N %.4f), sliding %.4f (mu_k sum N %.4f)\n", r.normal, r.peak,
               mu_s * r.normal, r.slide, mu_k * r.normal);
   ASSERT_GT(mu_s, mu_k);
@@ -247,6 +265,78 @@ TEST(QuasiStatic, FoamAnswersHoldWhenTheMeshIsHalved) {
   EXPECT_NEAR(fine.k0 / coarse.k0, 1.0, 0.01);
   EXPECT_NEAR(fine.slide / coarse.slide, 1.0, 0.03);
   EXPECT_NEAR(fine.peak / fine.slide, coarse.peak / coarse.slide, 0.01);
+}
+
+// ---- the finite-element tissue (orifice.type: fem) against the same laws: the foam's
+// channel as tetrahedra at element size h. The laws hold at any h (the wall's
+// condensation is exact): these run at 5 mm, twice the shipped size, to stay quick.
+constexpr double kCoarse = 0.005;  // m
+
+Probe fem_inserted(double h = 0.0, bool frictionless = false, fem::Law law = fem::Law::neo_hookean,
+                   double modulus = 0.0) {
+  OrificeConfig cfg = orifice::default_config(OrificeType::fem);
+  if (h > 0.0) orifice::set(cfg, "element_size", h);
+  if (modulus > 0.0) orifice::set(cfg, "modulus", modulus);
+  orifice::set(cfg, "law", law == fem::Law::corotational ? 0.0 : 1.0);
+  if (frictionless) {
+    orifice::set(cfg, "friction", 0.0);
+    orifice::set(cfg, "static_friction", 0.0);
+  }
+  Probe p{orifice::build_orifice(cfg), {}, {}};
+  p.st = orifice::initial_state(p.m);
+  p.sh.W = Vec3(cfg.point.x(), 0.0, cfg.point.z());
+  p.sh.u = Vec3::UnitY();
+  p.sh.length = 0.30;
+  p.sh.radius = 0.011;
+  orifice::relax(p.m, p.st, p.sh);
+  return p;
+}
+
+TEST(FemTissue, HeldOffsetRelaxesAsTheMaterial) {
+  Probe p = fem_inserted(kCoarse);
+  std::printf("%zu tetrahedra, %zu wall nodes\n", orifice::fem_of(p.m).mesh.tets.size(), orifice::fem_of(p.m).wall.size());
+  expect_held_offset_relaxes_as_the_material(std::move(p));
+}
+
+TEST(FemTissue, CreepUnderAConstantLoadIsTheMaterialsWithoutFriction) {
+  Probe p = fem_inserted(kCoarse, true);
+  const orifice::Relaxation rel = relaxation(p.m);
+  ASSERT_EQ(rel.arms(), 1);
+  const Creep c = creep_under(std::move(p), 0.1);
+  std::printf("x at %.2f s: %.2f um (0.1 N, no friction)\n", kCreepFrom, 1e6 * c.x_ref);
+  EXPECT_GT(c.x_ref, 0.0);
+  for (std::size_t i = 0; i < std::size(kCreepTimes); ++i) {
+    const double law = creep_law(rel, kCreepTimes[i]);
+    std::printf("t %.1f s: x/x_ref %.5f, the material's %.5f\n", kCreepTimes[i], c.ratio[i], law);
+    EXPECT_NEAR(c.ratio[i] / law, 1.0, 0.01) << "at " << kCreepTimes[i] << " s";
+  }
+}
+
+// Coulomb's law at the probe, pulled 8 mm along its axis: once the whole wall slides the
+// force is mu_k sum N (sum N as the pull ends: dragging the wall changes it; the force
+// itself, not less the one at rest: the squeezed channel's Poisson stretch already
+// holds the probe axially). Breakaway is partial slip (as in Cattaneo and Mindlin's
+// contact): a wall bound to the probe loads its ends first, they slip while the rest
+// still sticks, so the peak lies between mu_k and mu_s sum N, at every stiffness alike
+// (with the contact rigid, the continuum has no other stiffness to compare E with:
+// 1000 times the modulus gives the same ratios). See docs/orifices.md.
+TEST(FemTissue, AxialPullSlidesAtKineticFrictionAfterAPartialSlip) {
+  double peak_ratio[2];
+  int k = 0;
+  for (double E : {30e3, 30e6}) {
+    Probe p = fem_inserted(kCoarse, false, fem::Law::neo_hookean, E);
+    const double mu_s = ::keyhole::mu_s(p.m), mu_k = ::keyhole::mu_k(p.m);
+    Pull r;
+    axial(p, r);
+    std::printf("E %.0f kPa: sum N %.4f N (%.4f at the end): peak %.4f (mu_s sum N %.4f), sliding %.4f (mu_k sum N "
+                "%.4f)\n", 1e-3 * E, r.normal, r.normal_end, r.peak, mu_s * r.normal, r.slide_total, mu_k * r.normal_end);
+    EXPECT_GT(r.normal, 0.0);
+    EXPECT_NEAR(r.slide_total / (mu_k * r.normal_end), 1.0, 0.02);
+    EXPECT_GT(r.peak, mu_k * r.normal);
+    EXPECT_LT(r.peak, mu_s * r.normal);
+    peak_ratio[k++] = r.peak / r.normal;
+  }
+  EXPECT_NEAR(peak_ratio[1] / peak_ratio[0], 1.0, 1e-6);
 }
 
 TEST(ContactKernels, InverseAndSolveAreEigens) {

@@ -597,7 +597,7 @@ orifice:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {4, 9, "orifice.type", "expected one of jacobian, fulcrum, foam, rectal, got 'sponge'"}));
+)", {4, 9, "orifice.type", "expected one of jacobian, fulcrum, foam, rectal, fem, got 'sponge'"}));
 }
 
 TEST(SceneErrors, OrificeKeysBelongToTheirType) {
@@ -657,7 +657,7 @@ orifice:
 trials:
   - name: a
     delta_T: [0, 0, 0]
-)", {4, 9, "orifice.type", "expected one of jacobian, fulcrum, foam, rectal, got 'sponge'"}));
+)", {4, 9, "orifice.type", "expected one of jacobian, fulcrum, foam, rectal, fem, got 'sponge'"}));
 }
 
 TEST(SceneErrors, DuplicateKey) {

@@ -151,7 +151,7 @@ TEST(DidYouMean, AMisspeltChoiceToo) {
   EXPECT_EQ(ds[0].message.substr(ds[0].message.find(", got")), ", got 'adaptiv': did you mean 'adaptive'?");
   // far from every value: the list alone
   EXPECT_EQ(errors(kHead + "orifice: {type: sponge}\ntrials:\n  - {name: a, delta_T: [0.01, 0, 0]}\n")[0].message,
-            "expected one of jacobian, fulcrum, foam, rectal, got 'sponge'");
+            "expected one of jacobian, fulcrum, foam, rectal, fem, got 'sponge'");
 }
 
 // ---- a missing trials list ---------------------------------------------------------
