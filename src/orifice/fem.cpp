@@ -81,11 +81,6 @@ double tet_count(const Shape& s) {
   return 6.0 * n_theta * n_r * n_z;
 }
 
-fem::LinearProblem problem(const FemModel& m) {
-  fem::LinearProblem p = fem::linear_problem(m.mesh, m.material);
-  return p;
-}
-
 void build_fem(const OrificeConfig& cfg, FemModel& m) {
   const ParamValues v = values_of(cfg);
   const auto num = [&](const char* k) { return param_number(v, kKeys, k); };
@@ -115,8 +110,7 @@ void build_fem(const OrificeConfig& cfg, FemModel& m) {
       m.wall.push_back(static_cast<std::int32_t>(i));
     }
   }
-  fem::LinearProblem p = problem(m);
-  m.ke = fem::rest_stiffness(p);
+  m.ke = fem::rest_stiffness(fem::linear_problem(m.mesh, m.material));
   // each wall node's share of the wall (a third of each wall triangle), the wall's
   // edges and the drawn ones (every surface edge off the jaw)
   m.wall_area.assign(m.wall.size(), 0.0);
@@ -142,8 +136,10 @@ void build_fem(const OrificeConfig& cfg, FemModel& m) {
   }
 }
 
+// the problem on the mesh with the jaw held (a copy of 3 numbers a node: nothing beside
+// the solves it is made for)
 fem::LinearProblem held_problem(const FemModel& m) {
-  fem::LinearProblem p = problem(m);
+  fem::LinearProblem p = fem::linear_problem(m.mesh, m.material);
   for (std::size_t i = 0; i < m.held.size(); ++i)
     if (m.held[i])
       for (int a = 0; a < 3; ++a) fem::fix(p, static_cast<std::int32_t>(i), a, 0.0);
@@ -388,20 +384,8 @@ const Kind& fem_kind() {
 
 }  // namespace detail
 
-const FemModel& fem_of(const OrificeModel& m) {
-  const FemModel* n = std::any_cast<FemModel>(&m.own);
-  if (!n) std::abort();
-  return *n;
-}
-const FemState& fem_of(const OrificeState& s) {
-  const FemState* n = std::any_cast<FemState>(&s.own);
-  if (!n) std::abort();
-  return *n;
-}
-FemState& fem_of(OrificeState& s) {
-  FemState* n = std::any_cast<FemState>(&s.own);
-  if (!n) std::abort();
-  return *n;
-}
+const FemModel& fem_of(const OrificeModel& m) { return own_as<FemModel>(m.own); }
+const FemState& fem_of(const OrificeState& s) { return own_as<FemState>(s.own); }
+FemState& fem_of(OrificeState& s) { return own_as<FemState>(s.own); }
 
 }  // namespace keyhole::orifice

@@ -62,7 +62,7 @@ constexpr ParamSpec kKeys[] = {
     {"axial_damping", ParamType::number, "N s/m", 0, 1e4, false, {5.0}, "damping of sliding along the shaft"},
 };
 
-const Model& own(const OrificeModel& m) { return std::any_cast<const Model&>(m.own); }
+const Model& own(const OrificeModel& m) { return own_as<Model>(m.own); }
 
 class FulcrumKind final : public Kind {
  public:

@@ -34,11 +34,11 @@ class JacobianKind final : public Kind {
   void init(const OrificeModel&, OrificeState& s) const override { s.own = State{}; }
   bool fits(const OrificeModel&, const OrificeState& s) const override { return std::any_cast<State>(&s.own); }
   Vec3 tip(const OrificeModel& m, const OrificeState& s, const Vec3& W, const Vec3&) const override {
-    const State& st = *std::any_cast<State>(&s.own);
-    return st.T0 + std::any_cast<const Model&>(m.own).J * (W - st.W0);
+    const State& st = own_as<State>(s.own);
+    return st.T0 + own_as<Model>(m.own).J * (W - st.W0);
   }
   void start(const OrificeModel&, OrificeState& s, const Vec3& W, const Vec3& T) const override {
-    *std::any_cast<State>(&s.own) = State{W, T};  // in place: no allocation
+    own_as<State>(s.own) = State{W, T};  // in place: no allocation
   }
   Load step(const OrificeModel&, OrificeState&, const Shaft&, double) const override { return Load{}; }
   void relax(const OrificeModel&, OrificeState&, const Shaft&) const override {}

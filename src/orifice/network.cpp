@@ -1128,21 +1128,9 @@ const Kind& network_kind() {
 
 }  // namespace detail
 
-const NetworkModel& network_of(const OrificeModel& m) {
-  const NetworkModel* n = std::any_cast<NetworkModel>(&m.own);
-  if (!n) std::abort();
-  return *n;
-}
-const NetworkState& network_of(const OrificeState& s) {
-  const NetworkState* n = std::any_cast<NetworkState>(&s.own);
-  if (!n) std::abort();
-  return *n;
-}
-NetworkState& network_of(OrificeState& s) {
-  NetworkState* n = std::any_cast<NetworkState>(&s.own);
-  if (!n) std::abort();
-  return *n;
-}
+const NetworkModel& network_of(const OrificeModel& m) { return own_as<NetworkModel>(m.own); }
+const NetworkState& network_of(const OrificeState& s) { return own_as<NetworkState>(s.own); }
+NetworkState& network_of(OrificeState& s) { return own_as<NetworkState>(s.own); }
 
 OrificeModel network_orifice(NetworkModel n) {
   finish_network(n);

@@ -21,6 +21,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/own.hpp"
 #include "scene/scene.hpp"
 
 namespace keyhole::orifice {

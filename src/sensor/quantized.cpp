@@ -3,6 +3,7 @@
 // angles through the kinematics).
 #include <cmath>
 
+#include "core/own.hpp"
 #include "sensor/kinds.hpp"
 
 namespace keyhole::sensor::detail {
@@ -28,7 +29,7 @@ class QuantizedKind final : public Kind {
     return number(c, "resolution_rad");
   }
   void joints(const std::any& m, std::span<double> q) const override {
-    const double r = *std::any_cast<double>(&m);
+    const double r = own_as<double>(m);
     for (double& x : q) x = r * std::round(x / r);
   }
 };

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/own.hpp"
 #include "core/text.hpp"
 #include "sensor/kinds.hpp"
 
@@ -176,7 +177,7 @@ class SampledKind final : public Kind {
     return m;
   }
   void start(std::any& st, PositionOut& out, std::int64_t k0, const Vec3& x0) const override {
-    Sampled& m = *std::any_cast<Sampled>(&st);
+    Sampled& m = own_as<Sampled>(st);
     m.k0 = k0;
     for (auto& h : m.history) h = x0;
     out.held = x0;
@@ -186,7 +187,7 @@ class SampledKind final : public Kind {
     read(st, out, k0, x0);
   }
   void read(std::any& st, PositionOut& out, std::int64_t k, const Vec3& x) const override {
-    Sampled& m = *std::any_cast<Sampled>(&st);
+    Sampled& m = own_as<Sampled>(st);
     const auto n = static_cast<std::int64_t>(m.history.size());
     m.history[static_cast<std::size_t>(((k % n) + n) % n)] = x;
     const std::int64_t i = k - m.k0;

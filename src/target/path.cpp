@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/own.hpp"
 #include "target/kinds.hpp"
 
 namespace keyhole::target::detail {
@@ -78,8 +79,8 @@ class PathKind final : public Kind {
   std::any build(const TargetConfig& g) const override {
     return Path{list(g, "times"), points(g, "points"), number(g, "interpolation") == 1};
   }
-  Vec3 offset(const std::any& m, double t) const override { return on_path(*std::any_cast<Path>(&m), t, 0); }
-  Vec3 velocity(const std::any& m, double t) const override { return on_path(*std::any_cast<Path>(&m), t, 1); }
+  Vec3 offset(const std::any& m, double t) const override { return on_path(own_as<Path>(m), t, 0); }
+  Vec3 velocity(const std::any& m, double t) const override { return on_path(own_as<Path>(m), t, 1); }
 };
 
 }  // namespace

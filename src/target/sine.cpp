@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 
+#include "core/own.hpp"
 #include "target/kinds.hpp"
 #include "core/text.hpp"
 
@@ -42,11 +43,11 @@ class SineKind final : public Kind {
     return Sine{vec3(g, "amplitude"), number(g, "frequency_hz"), number(g, "phase_rad")};
   }
   Vec3 offset(const std::any& m, double t) const override {
-    const Sine& c = *std::any_cast<Sine>(&m);
+    const Sine& c = own_as<Sine>(m);
     return c.amplitude * std::sin(2.0 * std::numbers::pi * c.frequency_hz * t + c.phase_rad);
   }
   Vec3 velocity(const std::any& m, double t) const override {
-    const Sine& c = *std::any_cast<Sine>(&m);
+    const Sine& c = own_as<Sine>(m);
     const double w = 2.0 * std::numbers::pi * c.frequency_hz;
     return c.amplitude * (w * std::cos(w * t + c.phase_rad));
   }

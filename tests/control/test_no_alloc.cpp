@@ -158,41 +158,11 @@ TEST(NoAlloc, TissueNetworkStep) {
   EXPECT_GT(refreshed, 1);  // the factor was really refreshed inside the counted steps
 }
 
-TEST(NoAlloc, QuasiStaticNetworkStep) {
-  // the foam's quasi-static wall with the probe swinging across and along the channel:
-  // contacts bound and let go, sliders, the bound set's updates and refactors
-  OrificeConfig cfg = orifice::default_config(OrificeType::foam);
-  orifice::set(cfg, "solver", 1.0);
-  const orifice::OrificeModel m = orifice::build_orifice(cfg);
-  orifice::OrificeState st = orifice::initial_state(m);
-  orifice::Shaft sh;
-  sh.u = m.axis;
-  sh.length = 0.30;
-  sh.radius = 0.011;
-  sh.W = m.entry - 0.2 * m.axis;
-  orifice::relax(m, st, sh);
-  long n = 0;
-  int contacts = 0;
-  {
-    CountAllocations c;
-    for (int k = 0; k < 300; ++k) {
-      sh.W = m.entry - 0.2 * m.axis + Vec3(0.002 * std::sin(0.02 * k), 0.003 * std::sin(0.01 * k), 0.0);
-      sh.v_W = Vec3(0.04 * std::cos(0.02 * k), 0.03 * std::cos(0.01 * k), 0.0);
-      const orifice::Load l = orifice::step(m, st, sh, 1e-3);
-      contacts = std::max(contacts, l.contacts);
-      keep(l);
-    }
-    n = c.count();
-  }
-  EXPECT_EQ(n, 0);
-  EXPECT_GT(contacts, 0);  // the probe really touched the wall inside the counted steps
-}
-
-TEST(NoAlloc, FemStep) {
-  // the finite-element foam's wall with the probe swinging across and along the
-  // channel, and its nodes read every step (the field's recovery from the wall)
-  OrificeConfig cfg = orifice::default_config(OrificeType::fem);
-  orifice::set(cfg, "element_size", 0.005);
+// A condensed wall (the quasi-static network's, the finite elements') with the probe
+// swinging across and along the channel: contacts bound and let go, sliders, the bound
+// set's updates and refactors; with `read_nodes`, the tissue's nodes read every step
+// (the field's recovery from the wall). No allocation in the counted steps.
+void expect_wall_steps_allocate_nothing(const OrificeConfig& cfg, bool read_nodes) {
   const orifice::OrificeModel m = orifice::build_orifice(cfg);
   orifice::OrificeState st = orifice::initial_state(m);
   orifice::Shaft sh;
@@ -212,14 +182,26 @@ TEST(NoAlloc, FemStep) {
       sh.v_W = Vec3(0.04 * std::cos(0.02 * k), 0.03 * std::cos(0.01 * k), 0.0);
       const orifice::Load l = orifice::step(m, st, sh, 1e-3);
       contacts = std::max(contacts, l.contacts);
-      moved = std::max(moved, (orifice::nodes(m, st)[0] - first).norm());
+      if (read_nodes) moved = std::max(moved, (orifice::nodes(m, st)[0] - first).norm());
       keep(l);
     }
     n = c.count();
   }
   EXPECT_EQ(n, 0);
-  EXPECT_GT(contacts, 0);
-  EXPECT_GT(moved, 0.0);  // the recovered field really moved
+  EXPECT_GT(contacts, 0);  // the probe really touched the wall inside the counted steps
+  if (read_nodes) EXPECT_GT(moved, 0.0);  // the recovered field really moved
+}
+
+TEST(NoAlloc, QuasiStaticNetworkStep) {
+  OrificeConfig cfg = orifice::default_config(OrificeType::foam);
+  orifice::set(cfg, "solver", 1.0);
+  expect_wall_steps_allocate_nothing(cfg, false);
+}
+
+TEST(NoAlloc, FemStep) {
+  OrificeConfig cfg = orifice::default_config(OrificeType::fem);
+  orifice::set(cfg, "element_size", 0.005);
+  expect_wall_steps_allocate_nothing(cfg, true);
 }
 
 class NoAllocAdjust : public ::testing::TestWithParam<ControllerType> {};

@@ -175,11 +175,10 @@ double creep_law(const orifice::Relaxation& rel, double t) {
   return sls_creep(rel.g_inf, rel.tau[0], t - kDt) / sls_creep(rel.g_inf, rel.tau[0], kCreepFrom - kDt);
 }
 
-TEST(QuasiStatic, CreepUnderAConstantLoadIsTheMaterialsWithoutFriction) {
-  // 0.1 N across the foam at its defaults, friction off: the whole network creeps as
-  // its material (one relaxation function for every spring: the correspondence
-  // principle holds node by node)
-  Probe p = inserted(0.0, 0, {}, {}, true);
+// 0.1 N across the tissue at its defaults, friction off: the whole tissue creeps as its
+// material (one relaxation function for all of it: the correspondence principle holds
+// node by node), to 1 % of the creep function
+void expect_creep_follows_the_material(Probe p) {
   const orifice::Relaxation rel = relaxation(p.m);
   ASSERT_EQ(rel.arms(), 1);
   const Creep c = creep_under(std::move(p), 0.1);
@@ -190,6 +189,10 @@ TEST(QuasiStatic, CreepUnderAConstantLoadIsTheMaterialsWithoutFriction) {
     std::printf("t %.1f s: x/x_ref %.5f, the material's %.5f\n", kCreepTimes[i], c.ratio[i], law);
     EXPECT_NEAR(c.ratio[i] / law, 1.0, 0.01) << "at " << kCreepTimes[i] << " s";
   }
+}
+
+TEST(QuasiStatic, CreepUnderAConstantLoadIsTheMaterialsWithoutFriction) {
+  expect_creep_follows_the_material(inserted(0.0, 0, {}, {}, true));
 }
 
 TEST(QuasiStatic, CreepUnderAConstantLoadWithFriction) {
@@ -298,18 +301,26 @@ TEST(FemTissue, HeldOffsetRelaxesAsTheMaterial) {
   expect_held_offset_relaxes_as_the_material(std::move(p));
 }
 
+// the corotational law: the same relaxation (the law changes the preload, not the
+// wall's linear viscoelasticity about it), a stiffness within a few % of the
+// neo-Hookean one (both Hooke's at small strain; the squeeze is 5 %)
+TEST(FemTissue, CorotationalLawRelaxesAsTheMaterialToo) {
+  // the force across under a 0.1 mm offset, less the one before it, per offset
+  const auto stiffness = [](Probe p) {
+    const orifice::Load l0 = orifice::step(p.m, p.st, p.sh, kDt);
+    orifice::Shaft off = p.sh;
+    off.W.x() += 1e-4;
+    return -(orifice::step(p.m, p.st, off, kDt).F.x() - l0.F.x()) / 1e-4;
+  };
+  const double k_co = stiffness(fem_inserted(kCoarse, false, fem::Law::corotational));
+  const double k_nh = stiffness(fem_inserted(kCoarse, false, fem::Law::neo_hookean));
+  std::printf("lateral stiffness: corotational %.1f N/m, neo-Hookean %.1f N/m\n", k_co, k_nh);
+  EXPECT_NEAR(k_co / k_nh, 1.0, 0.05);
+  expect_held_offset_relaxes_as_the_material(fem_inserted(kCoarse, false, fem::Law::corotational));
+}
+
 TEST(FemTissue, CreepUnderAConstantLoadIsTheMaterialsWithoutFriction) {
-  Probe p = fem_inserted(kCoarse, true);
-  const orifice::Relaxation rel = relaxation(p.m);
-  ASSERT_EQ(rel.arms(), 1);
-  const Creep c = creep_under(std::move(p), 0.1);
-  std::printf("x at %.2f s: %.2f um (0.1 N, no friction)\n", kCreepFrom, 1e6 * c.x_ref);
-  EXPECT_GT(c.x_ref, 0.0);
-  for (std::size_t i = 0; i < std::size(kCreepTimes); ++i) {
-    const double law = creep_law(rel, kCreepTimes[i]);
-    std::printf("t %.1f s: x/x_ref %.5f, the material's %.5f\n", kCreepTimes[i], c.ratio[i], law);
-    EXPECT_NEAR(c.ratio[i] / law, 1.0, 0.01) << "at " << kCreepTimes[i] << " s";
-  }
+  expect_creep_follows_the_material(fem_inserted(kCoarse, true));
 }
 
 // Coulomb's law at the probe, pulled 8 mm along its axis: once the whole wall slides the
