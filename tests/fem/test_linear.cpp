@@ -1,5 +1,6 @@
 // Linear tetrahedral elasticity against the exact solutions of elasticity: the patch
-// test, Lamé's thick-walled cylinder, a cantilever against beam theory; and what an
+// test, Lamé's thick-walled cylinder (its error falling as h^2 in L2), a cantilever
+// against beam theory; and what an
 // element must be (symmetric, its rigid motions free of force).
 #include <gtest/gtest.h>
 
@@ -278,10 +279,14 @@ double lame_ur(double r, double a, double b, double p, const Material& m) {
   return (1.0 + m.nu) * p * a * a / (m.E * (b * b - a * a)) * ((1.0 - 2.0 * m.nu) * r + b * b / r);
 }
 
-// a quarter of the cylinder, plane strain (u_z = 0 on both ends), symmetric about
-// x = 0 and y = 0; the largest error of u_r at the nodes against Lamé's, relative to
-// u_r at the bore
-double lame_error(int n_r, int n_theta) {
+// The errors of the displacement against Lamé's on a quarter of the cylinder (plane
+// strain: u_z = 0 on both ends; symmetric about x = 0 and y = 0), n_r x n_theta cells:
+// the largest error of u_r at the nodes and the field's L2 error over the mesh, each
+// relative to its measure of the exact field (u_r at the bore, the exact field's L2 norm).
+struct LameErrors {
+  double nodal = 1.0, l2 = 1.0;
+};
+LameErrors lame_errors(int n_r, int n_theta) {
   const double a = 0.01, b = 0.02, p = 1e3;
   const Material mat{3e4, 0.3};
   const TetMesh m = tube_mesh(a, b, 0.5 * std::numbers::pi, 0.002, n_r, n_theta, 1);
@@ -300,26 +305,63 @@ double lame_error(int n_r, int n_theta) {
   }
   add_pressure(pr.force, m.x, bore, p);
   const LinearSolution s = solve(pr);
-  if (!s.ok) return 1.0;
+  LameErrors e;
+  if (!s.ok) return e;
   double worst = 0.0;
   for (std::size_t i = 0; i < m.x.size(); ++i) {
     const Eigen::Vector2d x = m.x[i].head<2>();
     const double ur = s.u[i].head<2>().dot(x.normalized());
     worst = std::max(worst, std::abs(ur - lame_ur(x.norm(), a, b, p, mat)));
   }
-  return worst / lame_ur(a, a, b, p, mat);
+  e.nodal = worst / lame_ur(a, a, b, p, mat);
+  // L2 by the 4-point rule of degree 2 in each tetrahedron: the element's field is
+  // linear (its corners' displacements at the point's barycentric weights), the exact
+  // one u_r(r) along the radius (taken beyond the bore where a chord cuts inside it)
+  const auto exact = [&](const Vec3& x) {
+    const Eigen::Vector2d q = x.head<2>();
+    return Vec3(Vec3(q.x(), q.y(), 0.0).normalized() * lame_ur(q.norm(), a, b, p, mat));
+  };
+  constexpr double kA = 0.5854101966249685, kB = 0.1381966011250105;  // the rule's weights
+  double err2 = 0.0, norm2 = 0.0;
+  for (const auto& t : m.tets) {
+    const double vol = six_volume(m.x[t[0]], m.x[t[1]], m.x[t[2]], m.x[t[3]]) / 6.0;
+    for (int q = 0; q < 4; ++q) {
+      Vec3 x = Vec3::Zero(), uh = Vec3::Zero();
+      for (int c = 0; c < 4; ++c) {
+        const double w = c == q ? kA : kB;
+        x += w * m.x[t[c]];
+        uh += w * s.u[t[c]];
+      }
+      const Vec3 u = exact(x);
+      err2 += 0.25 * vol * (uh - u).squaredNorm();
+      norm2 += 0.25 * vol * u.squaredNorm();
+    }
+  }
+  e.l2 = std::sqrt(err2 / norm2);
+  return e;
 }
 
 TEST(Linear, ThickCylinderUnderPressureIsLames) {
   // a = 10 mm, b = 20 mm, E = 30 kPa, nu = 0.3, p = 1 kPa; the error is the mesh's,
   // polygonal bore included, and falls as h^2
-  const double coarse = lame_error(8, 16), fine = lame_error(16, 32);
+  const double coarse = lame_errors(8, 16).nodal, fine = lame_errors(16, 32).nodal;
   std::printf("Lamé cylinder, largest error of u_r relative to the bore's: %.3f %% (8 x 16), %.3f %% (16 x 32)\n",
               100 * coarse, 100 * fine);
   // within 1 % at 16 x 32 elements (radial x quarter circumference: h = 0.63 mm radially,
   // 2.8 degrees around), second order
   EXPECT_LT(fine, 0.01);
   EXPECT_GT(coarse / fine, 2.5);
+}
+
+TEST(Linear, DisplacementErrorFallsAsHSquaredInL2) {
+  // the same cylinder on three meshes, h halved twice (4 x 8, 8 x 16, 16 x 32 cells):
+  // linear elements' displacement converges as h^2 in L2 (the bore's polygon with it)
+  const LameErrors e[3] = {lame_errors(4, 8), lame_errors(8, 16), lame_errors(16, 32)};
+  const double order[2] = {std::log2(e[0].l2 / e[1].l2), std::log2(e[1].l2 / e[2].l2)};
+  std::printf("Lamé cylinder, L2 error of u: %.3e, %.3e, %.3e; observed order %.3f, %.3f\n", e[0].l2, e[1].l2,
+              e[2].l2, order[0], order[1]);
+  for (double o : order) EXPECT_NEAR(o, 2.0, 0.15);
+  EXPECT_LT(e[2].l2, 0.01);
 }
 
 // a cantilever along z clamped at z = 0, a load P along -y spread over its free end by
