@@ -143,6 +143,37 @@ TubeMesh tube(double r_in, double r_out, double length, double angle, double h) 
   return t;
 }
 
+fem::TetMesh graded_block(const Vec3& size, double h_fine, double h_coarse, double r_fine, double r_coarse) {
+  if (!(size.minCoeff() > 0.0 && 0.0 < h_fine && h_fine <= h_coarse && 0.0 <= r_fine && r_fine < r_coarse))
+    throw MeshError("a graded block needs a positive size, 0 < h_fine <= h_coarse and 0 <= r_fine < r_coarse");
+  Session gmsh_session;
+  gmsh::model::add("block");
+  gmsh::model::occ::addBox(0, 0, 0, size.x(), size.y(), size.z());
+  const int corner = gmsh::model::occ::addPoint(0, 0, size.z(), h_fine);
+  gmsh::model::occ::synchronize();
+  gmsh::vectorpair out;
+  std::vector<gmsh::vectorpair> map;
+  gmsh::model::occ::fragment({{3, 1}}, {{0, corner}}, out, map);
+  gmsh::model::occ::synchronize();
+  // the size field: h_fine near the corner, h_coarse far from it
+  const int distance = gmsh::model::mesh::field::add("Distance");
+  gmsh::model::mesh::field::setNumbers(distance, "PointsList", {static_cast<double>(corner)});
+  const int threshold = gmsh::model::mesh::field::add("Threshold");
+  gmsh::model::mesh::field::setNumber(threshold, "InField", distance);
+  gmsh::model::mesh::field::setNumber(threshold, "SizeMin", h_fine);
+  gmsh::model::mesh::field::setNumber(threshold, "SizeMax", h_coarse);
+  gmsh::model::mesh::field::setNumber(threshold, "DistMin", r_fine);
+  gmsh::model::mesh::field::setNumber(threshold, "DistMax", r_coarse);
+  gmsh::model::mesh::field::setAsBackgroundMesh(threshold);
+  gmsh::option::setNumber("Mesh.MeshSizeExtendFromBoundary", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeFromPoints", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 0);
+  gmsh::model::mesh::generate(3);
+  fem::TetMesh m = extract(false);
+  check(m);
+  return m;
+}
+
 fem::TetMesh read_msh(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": no such file");
   Session gmsh_session;

@@ -29,6 +29,12 @@ struct TubeMesh {
 // every call), region 0.
 TubeMesh tube(double r_in, double r_out, double length, double angle, double h);
 
+// The box [0, size.x] x [0, size.y] x [0, size.z], linear tetrahedra graded from h_fine
+// within r_fine of the corner (0, 0, size.z) to h_coarse beyond r_coarse (a size field
+// by the distance to that point; linear between): a block for a contact at that
+// corner, its two faces through it planes of symmetry. Region 0, deterministic.
+fem::TetMesh graded_block(const Vec3& size, double h_fine, double h_coarse, double r_fine, double r_coarse);
+
 // The linear tetrahedra of a Gmsh .msh file; region r is the r-th 3-D physical group
 // (in tag order; tetrahedra in none: MeshError). An inverted or degenerate
 // tetrahedron is an error naming its index and quality.
