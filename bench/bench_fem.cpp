@@ -7,6 +7,8 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 #include "bench_common.hpp"
 #include "fem/linear.hpp"
 #include "fem/tet.hpp"
@@ -65,6 +67,20 @@ void element(benchmark::State& state, fem::Law law) {
 void BM_fem_element_corotational(benchmark::State& state) { element(state, fem::Law::corotational); }
 void BM_fem_element_neo_hookean(benchmark::State& state) { element(state, fem::Law::neo_hookean); }
 
+// the corotational element's rotation: Newton's polar iteration against the SVD it is
+// checked against (a 10 % strain, turned 30 degrees)
+void polar(benchmark::State& state, Mat3 (*rotation)(const Mat3&)) {
+  Mat3 F = Eigen::AngleAxisd(0.5, Vec3(1, 2, 3).normalized()).toRotationMatrix() *
+           (Mat3::Identity() + 0.1 * (Mat3() << 1, 0.3, -0.2, 0.3, -0.5, 0.1, -0.2, 0.1, 0.4).finished());
+  for (auto _ : state) {
+    Mat3 R = rotation(F);
+    benchmark::DoNotOptimize(R.data());
+    F(0, 0) += 1e-15;  // not hoisted out of the loop
+  }
+}
+void BM_fem_polar_newton(benchmark::State& state) { polar(state, fem::polar_rotation); }
+void BM_fem_polar_svd(benchmark::State& state) { polar(state, fem::polar_rotation_svd); }
+
 // arg: h in 0.1 mm
 void BM_fem_tangent(benchmark::State& state) {
   Channel c = channel(1e-4 * static_cast<double>(state.range(0)));
@@ -99,6 +115,8 @@ void BM_fem_static_warm(benchmark::State& state) {
 
 BENCHMARK(BM_fem_element_corotational);
 BENCHMARK(BM_fem_element_neo_hookean);
+BENCHMARK(BM_fem_polar_newton);
+BENCHMARK(BM_fem_polar_svd);
 BENCHMARK(BM_fem_tangent)->ArgName("h_0.1mm")->Arg(50)->Arg(25)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_fem_static_warm)->ArgName("h_0.1mm")->Arg(50)->Arg(25)->Unit(benchmark::kMillisecond);
 

@@ -130,11 +130,9 @@ bool element_forces(Law law, const std::array<Vec3, 4>& X, const Mat12& K0, cons
 }
 
 namespace {
-// the element's rotation: F's polar decomposition's (corotational_forces gives it)
-Mat3 rotation_of(const std::array<Vec3, 4>& X, const Mat12& K0, const std::array<Vec3, 4>& x) {
-  Mat3 R;
-  corotational_forces(X, K0, x, &R);
-  return R;
+// the element's rotation: F's polar decomposition's
+Mat3 rotation_of(const std::array<Vec3, 4>& X, const Mat12&, const std::array<Vec3, 4>& x) {
+  return polar_rotation(deformation_gradient(X, x));
 }
 }  // namespace
 

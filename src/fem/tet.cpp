@@ -160,14 +160,43 @@ Mat3 deformation_gradient(const std::array<Vec3, 4>& X, const std::array<Vec3, 4
   return current_edges(x) * rest_of(X).Dm_inv;
 }
 
-Eigen::Matrix<double, 12, 1> corotational_forces(const std::array<Vec3, 4>& X, const Mat12& K,
-                                                 const std::array<Vec3, 4>& x, Mat3* rotation) {
-  const Mat3 F = deformation_gradient(X, x);
+Mat3 polar_rotation_svd(const Mat3& F) {
   const Eigen::JacobiSVD<Mat3> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 U = svd.matrixU();
   const Mat3 V = svd.matrixV();
   if ((U * V.transpose()).determinant() < 0.0) U.col(2) = -U.col(2);  // a rotation, not a reflection
-  const Mat3 R = U * V.transpose();
+  return U * V.transpose();
+}
+
+Mat3 polar_rotation(const Mat3& F) {
+  // Higham's Newton iteration on the polar factor, X <- (g X + X^-T / g) / 2, scaled by
+  // g = (|X^-1| / |X|)^(1/2) (Frobenius) while far from converged: quadratic, a handful
+  // of 3 x 3 inverses for any strain a tissue takes, where a Jacobi SVD costs several
+  // times more. X^-T is the cofactor matrix over the determinant.
+  double det = F.determinant();
+  if (!(det > 0.0)) return polar_rotation_svd(F);  // a reflection (an inverted element): the SVD's
+  Mat3 X = F;
+  for (int it = 0; it < 30; ++it) {
+    Mat3 cof;
+    cof.col(0) = X.col(1).cross(X.col(2));
+    cof.col(1) = X.col(2).cross(X.col(0));
+    cof.col(2) = X.col(0).cross(X.col(1));
+    const Mat3 inv_t = cof / det;  // X^-T
+    const double nx = X.squaredNorm(), ni = inv_t.squaredNorm();
+    const double g = it < 6 ? std::sqrt(std::sqrt(ni / nx)) : 1.0;
+    const Mat3 next = 0.5 * (g * X + inv_t / g);
+    const double change = (next - X).squaredNorm();
+    X = next;
+    // quadratic: a step of 1e-12 leaves an error of ~1e-24 (|X| = sqrt(3) at a rotation)
+    if (change < 1e-24) break;
+    det = X.determinant();
+  }
+  return X;
+}
+
+Eigen::Matrix<double, 12, 1> corotational_forces(const std::array<Vec3, 4>& X, const Mat12& K,
+                                                 const std::array<Vec3, 4>& x, Mat3* rotation) {
+  const Mat3 R = polar_rotation(deformation_gradient(X, x));
   if (rotation) *rotation = R;
   Eigen::Matrix<double, 12, 1> d;  // R^T x - X, node by node
   for (int a = 0; a < 4; ++a)

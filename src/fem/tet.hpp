@@ -57,6 +57,13 @@ Mat12 tet_stiffness(const std::array<Vec3, 4>& X, const Material& m);
 // The deformation gradient F = dx/dX of the element (rest X, now x).
 Mat3 deformation_gradient(const std::array<Vec3, 4>& X, const std::array<Vec3, 4>& x);
 
+// The rotation R of F's polar decomposition F = R U (U symmetric positive definite),
+// det F > 0: by Newton's iteration on the polar factor (fast); and by the SVD
+// (F = P S Qᵀ, R = P Qᵀ, the reference it is tested against, which also turns a
+// reflecting F's factor into a rotation: polar_rotation falls back on it there).
+Mat3 polar_rotation(const Mat3& F);
+Mat3 polar_rotation_svd(const Mat3& F);
+
 // Corotational linear elasticity: the element's rotation R, the rotation of F's polar
 // decomposition (det R = +1), takes the linear element to the current frame, so a
 // rigid motion costs nothing while small strains stay Hooke's. The nodal forces on the

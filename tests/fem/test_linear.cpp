@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <random>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -51,6 +52,32 @@ std::array<Vec3, 4> deformed(const std::array<Vec3, 4>& X, const Mat3& R, double
 
 const std::array<Vec3, 4> kRestTet{Vec3(0, 0, 0), Vec3(0.011, 0.001, -0.002), Vec3(0.002, 0.009, 0.001),
                                    Vec3(-0.001, 0.002, 0.012)};
+
+TEST(Tet, PolarRotationByNewtonIsTheSvds) {
+  // F = R0 U over random rotations and stretches 0.3 ... 3 (far beyond a tissue's),
+  // and reflecting F (an inverted element): the fast iteration's rotation is the SVD's
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), stretch(std::log(0.3), std::log(3.0));
+  double worst = 0.0, worst_orth = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    const Mat3 R0 = Eigen::AngleAxisd(3.0 * u(rng), Vec3(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+    const Mat3 Q = Eigen::AngleAxisd(3.0 * u(rng), Vec3(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+    const Vec3 s(std::exp(stretch(rng)), std::exp(stretch(rng)), std::exp(stretch(rng)));
+    Mat3 F = R0 * Q * s.asDiagonal() * Q.transpose();
+    if (k % 10 == 0) F.col(0) = -F.col(0);  // reflecting
+    const Mat3 R = polar_rotation(F), ref = polar_rotation_svd(F);
+    worst = std::max(worst, (R - ref).cwiseAbs().maxCoeff());
+    worst_orth = std::max(worst_orth, (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff());
+    EXPECT_GT(R.determinant(), 0.0);
+    if (k % 10 != 0) {
+      EXPECT_LT((R - R0).cwiseAbs().maxCoeff(), 1e-10);  // F = R0 (Q S Q^T): R0 is its rotation
+    }
+  }
+  std::printf("polar rotation, Newton against SVD: largest difference %.2e, orthogonality %.2e\n", worst,
+              worst_orth);
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_LT(worst_orth, 1e-13);
+}
 
 TEST(Tet, RigidRotationsCostNothingForTheNonlinearMaterials) {
   // 50° about a skew axis: the linear element resists it, the corotational and the
