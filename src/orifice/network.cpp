@@ -879,8 +879,9 @@ void network_preset(OrificeType type, OrificeConfig& c) {
     // 30 mm of relaxed muscle (E ~ 30 kPa: shear modulus ~10 kPa by supersonic shear imaging, Gennisson et al., Ultrasound Med
     // Biol 36:789, 2010, times 3) squeezing the probe 3 mm. Rectum: a wider channel
     // (12 mm) held by perirectal fat (3.25 kPa, Samani et al., Phys Med Biol 52:1565,
-    // 2007) laterally and posteriorly, and by the prostate anteriorly (55-63 kPa,
-    // Krouskop et al., Ultrasonic Imaging 20:260, 1998). The rectal wall itself is a
+    // 2007) laterally and posteriorly, and by the prostate anteriorly (24.8 kPa in vivo,
+    // Proc IMechE H 237:571, 2023; 17 +- 9 kPa ex vivo, Urology 76:1007, 2010; the
+    // 55-63 kPa of Krouskop et al., 1998, are 2-4 times these). The rectal wall itself is a
     // 3 mm layer of 5.18 MPa (human rectal and sigmoid tissue in tension, Christensen
     // et al., SpringerPlus 4, 2015, doi:10.1186/s40064-015-0922-x): a tube that moves
     // as a whole in the soft fat.
@@ -889,11 +890,14 @@ void network_preset(OrificeType type, OrificeConfig& c) {
     set("spacing", 0.01);
     set("outer_radius", 0.05);
     // quasi-linear viscoelastic wall (see docs/orifices.md): relaxes to half its
-    // instantaneous stiffness in ~5 s; lubricated stiction above sliding
+    // instantaneous stiffness in ~5 s; a lubricated probe on mucosa slides at 0.09
+    // (a colonoscope's, Tribology Letters 51:377, 2013), breaks away at 1.5 times that
     set("long_term_ratio", 0.5);
     set("creep_time", 5.0);
+    set("friction", 0.09);
+    set("static_friction", 0.135);
     c.records = {section_values(0.03, 0.008, 30e3, 30e3, 0.005, Vec3(30e3, 30e3, 30e3)),
-                 section_values(0.10, 0.012, 10e3, 5.18e6, 0.003, Vec3(3.25e3, 60e3, 3.25e3))};
+                 section_values(0.10, 0.012, 10e3, 5.18e6, 0.003, Vec3(3.25e3, 24.8e3, 3.25e3))};
     return;
   }
   // foam, paper §V: a clamping jaw covered with ~2 cm of foam; its near face 0.10 m

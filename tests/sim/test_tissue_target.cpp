@@ -96,7 +96,9 @@ TEST(TissueTarget, MovesWithThePushAndLessFartherBehindTheWall) {
   EXPECT_GT(b.target.z(), a.target.z());
   // more of the push reaches it as the wall is pressed harder
   EXPECT_GT(b.target.z() / b.tip.z(), a.target.z() / a.tip.z());
-  EXPECT_LT(deep.target.z(), 0.15 * b.target.z());
+  // (the softer the tissue anteriorly, the more reaches 35 mm: 17 % of the 20 mm
+  // point's motion with the prostate's 24.8 kPa, 8 % with 60 kPa)
+  EXPECT_LT(deep.target.z(), 0.25 * b.target.z());
 }
 
 }  // namespace
