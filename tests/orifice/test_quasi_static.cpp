@@ -40,6 +40,18 @@ struct Probe {
   orifice::Shaft sh;
 };
 
+// the probe along the channel's axis through the tissue `cfg` builds, relaxed there
+Probe probe_through(const OrificeConfig& cfg) {
+  Probe p{orifice::build_orifice(cfg), {}, {}};
+  p.st = orifice::initial_state(p.m);
+  p.sh.W = Vec3(cfg.point.x(), 0.0, cfg.point.z());
+  p.sh.u = Vec3::UnitY();
+  p.sh.length = 0.30;
+  p.sh.radius = 0.011;
+  orifice::relax(p.m, p.st, p.sh);
+  return p;
+}
+
 Probe inserted(double spacing = 0.0, int spokes = 0, const std::vector<double>& weights = {},
                const std::vector<double>& times = {}, bool frictionless = false) {
   OrificeConfig cfg = orifice::default_config(OrificeType::foam);
@@ -54,14 +66,7 @@ Probe inserted(double spacing = 0.0, int spokes = 0, const std::vector<double>& 
   }
   if (spacing > 0.0) orifice::set(cfg, "spacing", spacing);
   if (spokes > 0) orifice::set(cfg, "spokes", spokes);
-  Probe p{orifice::build_orifice(cfg), {}, {}};
-  p.st = orifice::initial_state(p.m);
-  p.sh.W = Vec3(cfg.point.x(), 0.0, cfg.point.z());
-  p.sh.u = Vec3::UnitY();
-  p.sh.length = 0.30;
-  p.sh.radius = 0.011;
-  orifice::relax(p.m, p.st, p.sh);
-  return p;
+  return probe_through(cfg);
 }
 
 const orifice::Wall& wall_of(const Probe& p) {
@@ -285,14 +290,7 @@ Probe fem_inserted(double h = 0.0, bool frictionless = false, fem::Law law = fem
     orifice::set(cfg, "friction", 0.0);
     orifice::set(cfg, "static_friction", 0.0);
   }
-  Probe p{orifice::build_orifice(cfg), {}, {}};
-  p.st = orifice::initial_state(p.m);
-  p.sh.W = Vec3(cfg.point.x(), 0.0, cfg.point.z());
-  p.sh.u = Vec3::UnitY();
-  p.sh.length = 0.30;
-  p.sh.radius = 0.011;
-  orifice::relax(p.m, p.st, p.sh);
-  return p;
+  return probe_through(cfg);
 }
 
 TEST(FemTissue, HeldOffsetRelaxesAsTheMaterial) {
