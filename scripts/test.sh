@@ -30,7 +30,10 @@ cmake --build build-asan -j "$jobs"
 # the orifice tests run the same code there. So does the real Slurm test (slurm.*,
 # label slurm): its daemons are Debian's, and the keyhole it drives is the Release one.
 # So do the timing tests of `keyhole serve` (label release: the state rate, the browser).
+# Gmsh (uninstrumented, reading a scene's tissue mesh) keeps a few bytes of its parser
+# to the end: tests/lsan.supp leaves its leaks out, no one else's.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  LSAN_OPTIONS=suppressions="$PWD/tests/lsan.supp" \
   ctest --test-dir build-asan --output-on-failure -j "$jobs" -E '^(Experiment|slurm)\.' -LE '^(slurm|release)$'
 python_tests_ran build-asan
 

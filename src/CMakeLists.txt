@@ -166,7 +166,7 @@ set(KEYHOLE_NETWORK_SOURCES ${KEYHOLE_NETWORK_SOURCES} PARENT_SCOPE)
 set(KEYHOLE_NETWORK_OPTIONS ${KEYHOLE_NETWORK_OPTIONS} PARENT_SCOPE)
 target_include_directories(keyhole_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(keyhole_core PUBLIC keyhole_physics keyhole_scene keyhole_readers keyhole_render
-  PRIVATE nlohmann_json::nlohmann_json PkgConfig::CRYPTO)
+  PRIVATE keyhole_meshing nlohmann_json::nlohmann_json PkgConfig::CRYPTO)
 add_dependencies(keyhole_core keyhole_version_info)
 
 # The console's session (one trial driven by the command language) and its stdin

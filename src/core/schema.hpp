@@ -29,6 +29,8 @@ enum class ParamType {
   choice,               // one of `choices` (its value: the index)
   number_list,          // a non-empty list of numbers, each in the range
   vec3_list,            // a non-empty list of 3-number lists, each coordinate in the range
+  tet_mesh,             // a path to a tetrahedral mesh file (Gmsh's .msh), relative to the
+                        // scene; read with the scene (the kind's config holds it, not a slot)
   map,                  // one map with the keys `fields` lists, its values in the list's own
                         // slots (the fields' in order); its keys are named `key.field`
 };
@@ -79,6 +81,7 @@ constexpr int slot_count(ParamType t) {
     case ParamType::records:
     case ParamType::number_list:
     case ParamType::vec3_list:
+    case ParamType::tet_mesh:
     case ParamType::map: return 0;
     default: return 9;
   }

@@ -1,7 +1,8 @@
-// Scene loading with the renderer's mesh checks: kept out of the scene library so
+// Scene loading with the renderer's mesh checks and Gmsh's tissue meshes: kept out of the scene library so
 // that it (and the parser fuzzer) links without render/.
 #include "io/scene_file.hpp"
 
+#include "meshing/gmsh_mesh.hpp"
 #include "orifice/orifice.hpp"
 #include "render/assets.hpp"
 #include "render/mesh.hpp"
@@ -17,6 +18,9 @@ class RenderMeshes : public MeshCheck {
     return render::builtin_orifice_mesh(orifice::kind_of(type).body_mesh(type));
   }
   void load(const std::string& file) const override { (void)render::load_mesh(file); }
+  std::shared_ptr<const TissueMesh> tissue(const std::string& file) const override {
+    return std::make_shared<const TissueMesh>(meshing::read_tissue(file));
+  }
   Eigen::AlignedBox3d bounds(const std::string& file) const override {
     const render::Mesh m = render::load_mesh(file);
     Eigen::AlignedBox3d b;

@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <numbers>
+#include <set>
 
 #include <gmsh.h>
 
@@ -15,6 +16,7 @@ namespace keyhole::meshing {
 namespace {
 
 constexpr int kTet4 = 4;  // Gmsh's element type of the 4-node tetrahedron
+constexpr int kTri3 = 2;  // and of the 3-node triangle
 
 // Gmsh is one model per process: a session holds it from initialise to finalise, one at
 // a time (the lock is the library's constraint, not keyhole's state)
@@ -97,6 +99,16 @@ void check(const fem::TetMesh& m) {
                     std::to_string(m.tets[static_cast<std::size_t>(q.at)][3]) + ")");
 }
 
+void open_msh(const std::string& path) {
+  try {
+    gmsh::open(path);
+  } catch (const std::exception& e) {
+    throw MeshError(path + ": Gmsh cannot read it (" + e.what() + ")");
+  } catch (...) {
+    throw MeshError(path + ": Gmsh cannot read it");
+  }
+}
+
 }  // namespace
 
 Quality worst_quality(const fem::TetMesh& m) {
@@ -177,13 +189,7 @@ fem::TetMesh graded_block(const Vec3& size, double h_fine, double h_coarse, doub
 fem::TetMesh read_msh(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": no such file");
   Session gmsh_session;
-  try {
-    gmsh::open(path);
-  } catch (const std::exception& e) {
-    throw MeshError(path + ": Gmsh cannot read it (" + e.what() + ")");
-  } catch (...) {
-    throw MeshError(path + ": Gmsh cannot read it");
-  }
+  open_msh(path);
   fem::TetMesh m;
   try {
     m = extract(true);
@@ -222,6 +228,111 @@ void write_msh(const fem::TetMesh& mesh, const std::string& path) {
     gmsh::model::mesh::addElementsByType(v, kTet4, elems, nodes);
     gmsh::model::addPhysicalGroup(3, {v}, r + 1);
   }
+  gmsh::option::setNumber("Mesh.MshFileVersion", 4.1);
+  gmsh::write(path);
+}
+
+TissueMesh read_tissue(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": no such file");
+  Session gmsh_session;
+  open_msh(path);
+  TissueMesh t;
+  try {
+    // the tetrahedra through extract (regions in the volume groups' tag order), their
+    // groups' tags back from the order
+    fem::TetMesh m = extract(true);
+    check(m);
+    gmsh::vectorpair all;
+    gmsh::model::getPhysicalGroups(all);
+    std::sort(all.begin(), all.end());
+    std::vector<int> volume_tags;
+    for (const auto& [dim, tag] : all) {
+      std::string name;
+      gmsh::model::getPhysicalName(dim, tag, name);
+      t.groups.push_back({dim, tag, name});
+      if (dim == 3) volume_tags.push_back(tag);
+    }
+    t.x = std::move(m.x);
+    t.tets = std::move(m.tets);
+    t.tet_group.reserve(m.region.size());
+    for (std::int32_t r : m.region)
+      t.tet_group.push_back(volume_tags.empty() ? 0 : volume_tags[static_cast<std::size_t>(r)]);
+    // node tags to indices, as extract numbered them (every node once, in getNodes' order)
+    std::vector<std::size_t> tags;
+    std::vector<double> xyz, par;
+    gmsh::model::mesh::getNodes(tags, xyz, par, -1, -1, false, false);
+    std::map<std::size_t, std::int32_t> index;
+    for (std::size_t i = 0; i < tags.size(); ++i) index[tags[i]] = static_cast<std::int32_t>(i);
+    std::set<std::array<std::int32_t, 3>> tet_faces;
+    for (const auto& q : t.tets)
+      for (int f = 0; f < 4; ++f) {
+        std::array<std::int32_t, 3> k{q[static_cast<std::size_t>((f + 1) % 4)], q[static_cast<std::size_t>((f + 2) % 4)],
+                                      q[static_cast<std::size_t>((f + 3) % 4)]};
+        std::sort(k.begin(), k.end());
+        tet_faces.insert(k);
+      }
+    for (const auto& [dim, tag] : all) {
+      if (dim != 2) continue;
+      std::vector<int> entities;
+      gmsh::model::getEntitiesForPhysicalGroup(dim, tag, entities);
+      for (int e : entities) {
+        std::vector<std::size_t> elems, nodes;
+        gmsh::model::mesh::getElementsByType(kTri3, elems, nodes, e);
+        for (std::size_t k = 0; k < elems.size(); ++k) {
+          std::array<std::int32_t, 3> f{};
+          for (std::size_t a = 0; a < 3; ++a) f[a] = index.at(nodes[3 * k + a]);
+          std::array<std::int32_t, 3> key = f;
+          std::sort(key.begin(), key.end());
+          if (!tet_faces.count(key))
+            throw MeshError("surface group " + std::to_string(tag) + "'s triangle " + std::to_string(elems[k]) +
+                            " is no tetrahedron's face");
+          t.faces.push_back(f);
+          t.face_group.push_back(tag);
+        }
+      }
+    }
+  } catch (const MeshError& e) {
+    throw MeshError(path + ": " + e.what());
+  }
+  return t;
+}
+
+void write_tissue(const TissueMesh& mesh, const std::string& path) {
+  Session gmsh_session;
+  gmsh::model::add("keyhole");
+  std::vector<std::size_t> node_tags(mesh.x.size());
+  std::vector<double> xyz;
+  for (std::size_t i = 0; i < mesh.x.size(); ++i) {
+    node_tags[i] = i + 1;
+    xyz.insert(xyz.end(), {mesh.x[i].x(), mesh.x[i].y(), mesh.x[i].z()});
+  }
+  const auto name_of = [&](int dim, int tag) {
+    for (const TissueMesh::Group& g : mesh.groups)
+      if (g.dim == dim && g.tag == tag) return g.name;
+    return std::string();
+  };
+  // each group one discrete entity of its elements (the nodes on the first), its
+  // physical group of the same tag and name
+  std::size_t next = 1;
+  bool first = true;
+  const auto write_groups = [&](int dim, int type, const auto& elements, const std::vector<std::int32_t>& group) {
+    for (int g : std::set<int>(group.begin(), group.end())) {
+      const int entity = gmsh::model::addDiscreteEntity(dim);
+      if (first) gmsh::model::mesh::addNodes(dim, entity, node_tags, xyz);
+      first = false;
+      std::vector<std::size_t> elems, nodes;
+      for (std::size_t e = 0; e < elements.size(); ++e) {
+        if (group[e] != g) continue;
+        elems.push_back(next++);
+        for (std::int32_t i : elements[e]) nodes.push_back(static_cast<std::size_t>(i) + 1);
+      }
+      gmsh::model::mesh::addElementsByType(entity, type, elems, nodes);
+      gmsh::model::addPhysicalGroup(dim, {entity}, g);
+      if (const std::string n = name_of(dim, g); !n.empty()) gmsh::model::setPhysicalName(dim, g, n);
+    }
+  };
+  write_groups(3, kTet4, mesh.tets, mesh.tet_group);
+  write_groups(2, kTri3, mesh.faces, mesh.face_group);
   gmsh::option::setNumber("Mesh.MshFileVersion", 4.1);
   gmsh::write(path);
 }

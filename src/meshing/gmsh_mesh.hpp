@@ -1,6 +1,6 @@
 // Tetrahedral meshes from Gmsh's C++ API (libgmsh-dev): the channel's tissue, a
 // thick-walled tube, meshed at an element size h; a user's .msh file (its volumes'
-// physical groups as regions). Gmsh keeps one model per process, so every call here
+// physical groups as regions) and a tissue's mesh with its boundaries' groups. Gmsh keeps one model per process, so every call here
 // runs under one lock, from initialise to finalise. Outside keyhole_physics: the
 // physics stays Eigen and Bullet only.
 #pragma once
@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "fem/tet.hpp"
+#include "scene/scene.hpp"
 
 namespace keyhole::meshing {
 
@@ -42,6 +43,15 @@ fem::TetMesh read_msh(const std::string& path);
 
 // Writes a mesh as .msh v4 (its regions as physical groups 1, 2, ...).
 void write_msh(const fem::TetMesh& mesh, const std::string& path);
+
+// A tissue's mesh as a scene names it (orifice.fem.mesh): the tetrahedra with their
+// volume's physical group, the triangles of every surface physical group, the groups'
+// names; in the file's unit. A volume in no group (when the file has groups), no
+// tetrahedron, an inverted or degenerate one (its index and quality), a surface
+// group's triangle on no tetrahedron's face: MeshError.
+TissueMesh read_tissue(const std::string& path);
+// Writes one as .msh v4.1 (the groups with their tags and names): what read_tissue reads.
+void write_tissue(const TissueMesh& mesh, const std::string& path);
 
 // The smallest of a tetrahedron's quality, 6√2 V / l_max³ (1 for the regular one, 0
 // when flat; negative when inverted), and where it is.

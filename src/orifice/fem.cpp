@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <map>
 #include <numbers>
+#include <stdexcept>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -31,6 +32,15 @@ namespace detail {
 namespace {
 
 constexpr const char* kLaws[] = {"corotational", "neo_hookean"};
+constexpr const char* kUnits[] = {"m", "mm"};
+
+// orifice.fem.regions[]: a volume group's material
+constexpr ParamSpec kRegionFields[] = {
+    {.key = "group", .type = ParamType::integer, .unit = "–", .lo = 0, .hi = 2147483647, .lo_open = false,
+     .def = {0}, .doc = "the mesh's volume physical group (its tag)", .required = true},
+    {"modulus", ParamType::number, "Pa", 0, 1e9, true, {30e3}, "its Young's modulus E0 (instantaneous)"},
+    {"poisson", ParamType::number, "–", 0, 0.45, false, {0.3}, "its Poisson's ratio"},
+};
 
 // orifice.fem, in the order the resolved scene writes them
 constexpr ParamSpec kKeys[] = {
@@ -61,10 +71,89 @@ constexpr ParamSpec kKeys[] = {
     {"static_friction", ParamType::number, "–", 0, 5, false, {0.15},
      "μ_s, breakaway; with only `friction` written, the larger of this default and `friction`", nullptr, nullptr, 0,
      "friction"},
+    {.key = "mesh", .type = ParamType::tet_mesh, .unit = "–", .lo = 0, .hi = 0, .lo_open = false, .def = {},
+     .doc = "the tissue as the user's tetrahedral mesh (Gmsh .msh, v4, in the robot frame), relative to the scene: "
+            "its volume groups the regions, its surface groups the boundaries; it replaces the channel "
+            "(`element_size`, `length`, `wall_radius`, `outer_radius`)"},
+    {.key = "mesh_unit", .type = ParamType::choice, .unit = "–", .lo = 0, .hi = 1, .lo_open = false, .def = {0},
+     .doc = "the mesh file's length unit", .choices = kUnits, .choice_count = 2},
+    {.key = "fixed", .type = ParamType::number_list, .unit = "–", .lo = 0, .hi = 2147483647, .lo_open = false,
+     .def = {}, .doc = "the mesh's surface groups held in place (the jaw, the pelvis)",
+     .note = "tags of the mesh's surface groups; required with `mesh`", .max_items = 64},
+    {.key = "wall", .type = ParamType::number_list, .unit = "–", .lo = 0, .hi = 2147483647, .lo_open = false,
+     .def = {}, .doc = "the mesh's surface groups the instrument touches (the channel's wall; their held nodes left out)",
+     .note = "tags of the mesh's surface groups; required with `mesh`", .max_items = 64},
+    {.key = "regions", .type = ParamType::records, .unit = "–", .lo = 0, .hi = 0, .lo_open = false, .def = {},
+     .doc = "each volume group's material (unwritten: every region takes `modulus` and `poisson`); the law and the "
+            "Prony series are the body's",
+     .fields = kRegionFields, .field_count = std::size(kRegionFields)},
 };
 
-// a mesh larger than this is refused (the wall's dense compliance grows as its square)
+// a mesh larger than this is refused, and a wall with more nodes (its dense compliance
+// grows as its square: 1 500 nodes take 160 MB)
 constexpr double kMaxTets = 200000;
+constexpr std::size_t kMaxWallNodes = 1500;
+
+// A user's mesh (orifice.fem.mesh) as the kind reads it: the nodes in metres, the
+// regions (the volume groups in tag order), the held and the wall nodes from the
+// surface groups named (the wall's held nodes left out), the wall's triangles.
+struct UserMesh {
+  fem::TetMesh mesh;
+  std::vector<int> region_tags;
+  std::vector<std::uint8_t> held;
+  std::vector<std::int32_t> wall;
+  std::vector<std::array<std::int32_t, 3>> wall_faces;
+};
+
+bool listed(const std::vector<double>& tags, int tag) {
+  return std::find(tags.begin(), tags.end(), static_cast<double>(tag)) != tags.end();
+}
+
+UserMesh user_mesh(const OrificeConfig& cfg) {
+  const TissueMesh& t = *cfg.mesh;
+  UserMesh u;
+  const double scale = param_number(values_of(cfg), kKeys, "mesh_unit") == 1 ? 1e-3 : 1.0;
+  u.mesh.x.reserve(t.x.size());
+  for (const Vec3& x : t.x) u.mesh.x.push_back(scale * x);
+  u.mesh.tets = t.tets;
+  for (const TissueMesh::Group& g : t.groups)
+    if (g.dim == 3) u.region_tags.push_back(g.tag);
+  if (u.region_tags.empty()) u.region_tags.push_back(0);  // a file without groups: one region
+  u.mesh.region.reserve(t.tets.size());
+  for (std::int32_t g : t.tet_group)
+    u.mesh.region.push_back(static_cast<std::int32_t>(
+        std::find(u.region_tags.begin(), u.region_tags.end(), g) - u.region_tags.begin()));
+  const std::vector<double>& fixed = list(cfg, "fixed");
+  const std::vector<double>& wall = list(cfg, "wall");
+  u.held.assign(t.x.size(), 0);
+  for (std::size_t f = 0; f < t.faces.size(); ++f)
+    if (listed(fixed, t.face_group[f]))
+      for (std::int32_t i : t.faces[f]) u.held[std::size_t(i)] = 1;
+  std::vector<std::uint8_t> on_wall(t.x.size(), 0);
+  for (std::size_t f = 0; f < t.faces.size(); ++f)
+    if (listed(wall, t.face_group[f])) {
+      u.wall_faces.push_back(t.faces[f]);
+      for (std::int32_t i : t.faces[f]) on_wall[std::size_t(i)] = !u.held[std::size_t(i)];
+    }
+  for (std::size_t i = 0; i < on_wall.size(); ++i)
+    if (on_wall[i]) u.wall.push_back(static_cast<std::int32_t>(i));
+  return u;
+}
+
+// per region: the material written for its group, else the body's
+std::vector<fem::Material> region_materials(const OrificeConfig& cfg, const std::vector<int>& region_tags,
+                                            const fem::Material& body) {
+  std::vector<fem::Material> out(region_tags.size(), body);
+  for (const ParamValues& r : cfg.records) {
+    const ParamValues v = values_for(r, kRegionFields);
+    const auto at = std::find(region_tags.begin(), region_tags.end(),
+                              static_cast<int>(param_number(v, kRegionFields, "group")));
+    if (at != region_tags.end())
+      out[std::size_t(at - region_tags.begin())] = {param_number(v, kRegionFields, "modulus"),
+                                                    param_number(v, kRegionFields, "poisson")};
+  }
+  return out;
+}
 
 struct Shape {
   double h, length, r_in, r_out;
@@ -81,46 +170,85 @@ double tet_count(const Shape& s) {
   return 6.0 * n_theta * n_r * n_z;
 }
 
+// the problem on the mesh with the jaw held, each region's material (a copy of 3
+// numbers a node: nothing beside the solves it is made for)
+fem::LinearProblem held_problem(const FemModel& m) {
+  fem::LinearProblem p = fem::linear_problem(m.mesh, m.material);
+  p.materials = m.materials;
+  for (std::size_t i = 0; i < m.held.size(); ++i)
+    if (m.held[i])
+      for (int a = 0; a < 3; ++a) fem::fix(p, static_cast<std::int32_t>(i), a, 0.0);
+  return p;
+}
+
 void build_fem(const OrificeConfig& cfg, FemModel& m) {
   const ParamValues v = values_of(cfg);
   const auto num = [&](const char* k) { return param_number(v, kKeys, k); };
-  const Shape s = shape_of(v);
-  m.h = s.h, m.length = s.length, m.wall_radius = s.r_in, m.outer_radius = s.r_out;
   m.material = fem::Material{num("modulus"), num("poisson")};
   m.law = num("law") == 0 ? fem::Law::corotational : fem::Law::neo_hookean;
   m.mu_k = num("friction");
   m.mu_s = num("static_friction");
   m.relaxation = prony_series(num("long_term_ratio"), num("creep_time"), list(cfg, "relaxation_weights"),
                               list(cfg, "relaxation_times"));
-  // the tube about z, from the entry inwards: z to the axis, x to the channel's
-  // lateral direction
-  m.mesh = fem::channel_mesh(s.r_in, s.r_out, s.length, s.h);
-  const Mat3 R = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), m.axis).toRotationMatrix();
-  std::vector<double> radius(m.mesh.x.size());
-  for (std::size_t i = 0; i < m.mesh.x.size(); ++i) {
-    radius[i] = std::hypot(m.mesh.x[i].x(), m.mesh.x[i].y());
-    m.mesh.x[i] = m.entry + R * m.mesh.x[i];
-  }
-  m.held.assign(m.mesh.x.size(), 0);
-  std::vector<std::int32_t> wall_index(m.mesh.x.size(), -1);
-  for (std::size_t i = 0; i < m.mesh.x.size(); ++i) {
-    if (std::abs(radius[i] - s.r_out) < 1e-9 * s.r_out) m.held[i] = 1;
-    if (std::abs(radius[i] - s.r_in) < 1e-9 * s.r_in) {
-      wall_index[i] = static_cast<std::int32_t>(m.wall.size());
-      m.wall.push_back(static_cast<std::int32_t>(i));
+  std::vector<std::int32_t> wall_index;
+  // the wall's triangles: the user's wall groups', or the channel's boundary faces on
+  // its bore
+  std::vector<std::array<std::int32_t, 3>> wall_faces;
+  if (!cfg.mesh_file.empty()) {
+    // the mesh the scene names (read with the scene: without a mesh reader there is
+    // nothing to build)
+    if (!cfg.mesh) throw std::invalid_argument("orifice.fem.mesh " + cfg.mesh_file + " was not read");
+    UserMesh u = user_mesh(cfg);
+    m.user_mesh = true;
+    m.mesh = std::move(u.mesh);
+    m.materials = region_materials(cfg, u.region_tags, m.material);
+    m.region_tags = std::move(u.region_tags);
+    m.held = std::move(u.held);
+    m.wall = std::move(u.wall);
+    wall_faces = std::move(u.wall_faces);
+    wall_index.assign(m.mesh.x.size(), -1);
+    for (std::size_t a = 0; a < m.wall.size(); ++a) wall_index[std::size_t(m.wall[a])] = static_cast<std::int32_t>(a);
+  } else {
+    const Shape s = shape_of(v);
+    m.h = s.h, m.length = s.length, m.wall_radius = s.r_in, m.outer_radius = s.r_out;
+    m.materials = {m.material};
+    m.region_tags = {0};
+    // the tube about z, from the entry inwards: z to the axis, x to the channel's
+    // lateral direction
+    m.mesh = fem::channel_mesh(s.r_in, s.r_out, s.length, s.h);
+    const Mat3 R = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), m.axis).toRotationMatrix();
+    std::vector<double> radius(m.mesh.x.size());
+    for (std::size_t i = 0; i < m.mesh.x.size(); ++i) {
+      radius[i] = std::hypot(m.mesh.x[i].x(), m.mesh.x[i].y());
+      m.mesh.x[i] = m.entry + R * m.mesh.x[i];
+    }
+    m.held.assign(m.mesh.x.size(), 0);
+    wall_index.assign(m.mesh.x.size(), -1);
+    for (std::size_t i = 0; i < m.mesh.x.size(); ++i) {
+      if (std::abs(radius[i] - s.r_out) < 1e-9 * s.r_out) m.held[i] = 1;
+      if (std::abs(radius[i] - s.r_in) < 1e-9 * s.r_in) {
+        wall_index[i] = static_cast<std::int32_t>(m.wall.size());
+        m.wall.push_back(static_cast<std::int32_t>(i));
+      }
     }
   }
-  m.ke = fem::rest_stiffness(fem::linear_problem(m.mesh, m.material));
-  // each wall node's share of the wall (a third of each wall triangle), the wall's
-  // edges and the drawn ones (every surface edge off the jaw)
+  m.ke = fem::rest_stiffness(held_problem(m));
+  const std::vector<std::array<std::int32_t, 3>> surface = fem::boundary(m.mesh);
+  if (!m.user_mesh)
+    for (const auto& t : surface)
+      if (wall_index[t[0]] >= 0 && wall_index[t[1]] >= 0 && wall_index[t[2]] >= 0) wall_faces.push_back(t);
+  // each wall node's share of the wall (a third of each wall triangle's area on it;
+  // a corner held gives its share to no one)
   m.wall_area.assign(m.wall.size(), 0.0);
+  for (const auto& t : wall_faces) {
+    const double area = 0.5 * (m.mesh.x[t[1]] - m.mesh.x[t[0]]).cross(m.mesh.x[t[2]] - m.mesh.x[t[0]]).norm();
+    for (std::int32_t i : t)
+      if (wall_index[i] >= 0) m.wall_area[std::size_t(wall_index[i])] += area / 3.0;
+  }
+  // the wall's edges and the drawn ones (every surface edge off the held boundary)
   std::map<std::pair<std::int32_t, std::int32_t>, int> seen;
-  for (const auto& t : fem::boundary(m.mesh)) {
+  for (const auto& t : surface) {
     const bool on_wall = wall_index[t[0]] >= 0 && wall_index[t[1]] >= 0 && wall_index[t[2]] >= 0;
-    if (on_wall) {
-      const double area = 0.5 * (m.mesh.x[t[1]] - m.mesh.x[t[0]]).cross(m.mesh.x[t[2]] - m.mesh.x[t[0]]).norm();
-      for (std::int32_t i : t) m.wall_area[std::size_t(wall_index[i])] += area / 3.0;
-    }
     for (int k = 0; k < 3; ++k) {
       const std::int32_t a = std::min(t[k], t[(k + 1) % 3]), b = std::max(t[k], t[(k + 1) % 3]);
       if (m.held[a] && m.held[b]) continue;
@@ -134,16 +262,6 @@ void build_fem(const OrificeConfig& cfg, FemModel& m) {
       }
     }
   }
-}
-
-// the problem on the mesh with the jaw held (a copy of 3 numbers a node: nothing beside
-// the solves it is made for)
-fem::LinearProblem held_problem(const FemModel& m) {
-  fem::LinearProblem p = fem::linear_problem(m.mesh, m.material);
-  for (std::size_t i = 0; i < m.held.size(); ++i)
-    if (m.held[i])
-      for (int a = 0; a < 3; ++a) fem::fix(p, static_cast<std::int32_t>(i), a, 0.0);
-  return p;
 }
 
 FemState fem_state(const FemModel& m) {
@@ -284,8 +402,97 @@ double fem_energy(const FemModel& m, const FemState& st) {
   return m.relaxation.g_inf * fem::strain_energy(held_problem(m), m.law, m.ke, st.x);
 }
 
+// a group as messages name it: 3 ("prostate")
+std::string group_text(const TissueMesh::Group& g) {
+  return std::to_string(g.tag) + (g.name.empty() ? "" : " (\"" + g.name + "\")");
+}
+std::string groups_of(const TissueMesh& t, int dim) {
+  std::string list;
+  for (const TissueMesh::Group& g : t.groups)
+    if (g.dim == dim) list += (list.empty() ? "" : ", ") + group_text(g);
+  return list.empty() ? "none" : list;
+}
+
+// The user's mesh against the keys that name its groups: each tag a group of the
+// mesh's, a material for every region once regions are given, something held, a wall,
+// sizes a scene may have.
+void mesh_check(const OrificeConfig& c, std::vector<KeyProblem>& out) {
+  const std::string base = "orifice.fem.";
+  for (const char* key : {"fixed", "wall"})
+    if (list(c, key).empty())
+      out.push_back({{base + "mesh"}, std::string("needs orifice.fem.") + key + ": the mesh's surface groups " +
+                                           (std::string_view(key) == "fixed" ? "held in place" : "the instrument touches"),
+                     base + key});
+  if (!c.mesh) return;  // not read (a parse without a mesh reader): nothing to check it against
+  const TissueMesh& t = *c.mesh;
+  const auto has = [&](int dim, double tag) {
+    return std::any_of(t.groups.begin(), t.groups.end(), [&](const TissueMesh::Group& g) {
+      return g.dim == dim && static_cast<double>(g.tag) == tag;
+    });
+  };
+  bool ok = true;
+  for (const char* key : {"fixed", "wall"}) {
+    const std::vector<double>& tags = list(c, key);
+    for (std::size_t k = 0; k < tags.size(); ++k) {
+      const std::string at = base + key + "." + std::to_string(k);
+      if (tags[k] != std::floor(tags[k])) {
+        out.push_back({{at}, "must be a whole number, a surface group's tag (got " + shortest(tags[k]) + ")", {}});
+        ok = false;
+      } else if (!has(2, tags[k])) {
+        out.push_back({{at}, "the mesh has no surface group " + shortest(tags[k]) + " (its surface groups: " +
+                                 groups_of(t, 2) + ")", {}});
+        ok = false;
+      }
+    }
+  }
+  std::vector<int> given;
+  for (std::size_t k = 0; k < c.records.size(); ++k) {
+    const ParamValues r = values_for(c.records[k], kRegionFields);
+    const std::string at = base + "regions." + std::to_string(k);
+    const double g = param_number(r, kRegionFields, "group");
+    if (!param_written(r, kRegionFields, "group")) {
+      out.push_back({{at}, "needs `group`: the mesh's volume group it gives the material of", {}});
+      ok = false;
+    } else if (!has(3, g)) {
+      out.push_back({{at + ".group", at}, "the mesh has no volume group " + shortest(g) + " (its volume groups: " +
+                                              groups_of(t, 3) + ")", {}});
+      ok = false;
+    } else if (std::find(given.begin(), given.end(), static_cast<int>(g)) != given.end()) {
+      out.push_back({{at + ".group", at}, "gives volume group " + shortest(g) + " a second material", {}});
+      ok = false;
+    } else {
+      given.push_back(static_cast<int>(g));
+    }
+  }
+  if (!c.records.empty())
+    for (const TissueMesh::Group& g : t.groups)
+      if (g.dim == 3 && std::find(given.begin(), given.end(), g.tag) == given.end()) {
+        out.push_back({{base + "regions"}, "the mesh's volume group " + group_text(g) + " has no material", {}});
+        ok = false;
+      }
+  if (static_cast<double>(t.tets.size()) > kMaxTets)
+    out.push_back({{base + "mesh"}, "has " + std::to_string(t.tets.size()) + " tetrahedra, more than the " +
+                                        shortest(kMaxTets) + " a scene may have", {}});
+  if (!ok || list(c, "fixed").empty() || list(c, "wall").empty()) return;
+  const UserMesh u = user_mesh(c);
+  if (std::none_of(u.held.begin(), u.held.end(), [](std::uint8_t h) { return h != 0; }))
+    out.push_back({{base + "fixed"}, "holds no node (its groups have no triangles): the tissue would float", {}});
+  if (u.wall.empty())
+    out.push_back({{base + "wall"}, "has no node off the held boundary: the instrument touches nothing", {}});
+  else if (u.wall.size() > kMaxWallNodes)
+    out.push_back({{base + "wall"}, "has " + std::to_string(u.wall.size()) + " nodes, more than the " +
+                                        std::to_string(kMaxWallNodes) +
+                                        " a wall may have (its compliance is dense): name only where the "
+                                        "instrument goes",
+                   {}});
+}
+
 void fem_check(const Scene& s, std::vector<KeyProblem>& out) {
   prony_check("orifice.fem", list(s.orifice, "relaxation_weights"), list(s.orifice, "relaxation_times"), out);
+  if (!s.orifice.mesh_file.empty()) {
+    mesh_check(s.orifice, out);
+    return;
+  }
   const Shape sh = shape_of(values_of(s.orifice));
   if (!(sh.r_in < sh.r_out)) {
     out.push_back({{"orifice.fem.wall_radius", "orifice.fem.outer_radius"},
@@ -304,14 +511,24 @@ class FemKind final : public Kind {
   const char* block() const override { return "fem"; }
   std::span<const ParamSpec> params() const override { return kKeys; }
   const char* summary() const override {
-    return "the foam's channel as finite elements (linear tetrahedra), quasi-static, contact and friction as "
-           "constraints (see [orifices](orifices.md))";
+    return "the foam's channel, or the user's tetrahedral mesh, as finite elements (linear tetrahedra), "
+           "quasi-static, contact and friction as constraints (see [orifices](orifices.md))";
   }
   // the foam's band (network's foam type: the same channel, jaw and material)
   void preset(OrificeType, OrificeConfig& c) const override { c.point = Vec3(0.25, 0.20, -0.30); }
   void check(const Scene& s, std::vector<KeyProblem>& out) const override { fem_check(s, out); }
   KeyUse key_use(const OrificeConfig& c, std::string_view key) const override {
     using Is = KeyUse::Is;
+    const bool channel = key == "element_size" || key == "length" || key == "wall_radius" || key == "outer_radius";
+    const bool of_mesh = key == "mesh_unit" || key == "fixed" || key == "wall" || key == "regions";
+    if (!c.mesh_file.empty() && channel)
+      return {Is::refused, "does not apply with orifice.fem.mesh (the mesh file gives the tissue's shape)"};
+    if (c.mesh_file.empty() && of_mesh) {
+      const bool written = key == "mesh_unit" ? false : key == "regions" ? !c.records.empty() : !list(c, key).empty();
+      if (key == "mesh_unit") return {Is::refused, "only applies with orifice.fem.mesh (the mesh file's unit)"};
+      return {written ? Is::refused : Is::left_out, "only applies with orifice.fem.mesh (it names the mesh's groups)"};
+    }
+    if ((key == "fixed" || key == "wall") && list(c, key).empty()) return {Is::left_out};
     const bool series = key == "relaxation_weights" || key == "relaxation_times";
     const bool written = !list(c, "relaxation_weights").empty() || !list(c, "relaxation_times").empty();
     if (series && !written) return {Is::left_out};
@@ -351,12 +568,17 @@ class FemKind final : public Kind {
   }
   void drawing(const OrificeModel& om, const std::vector<Vec3>& x, Drawing& d) const override {
     const FemModel& m = fem_of(om);
-    d.body.mesh = body_mesh(om.type);
+    if (m.user_mesh) {
+      // the user's tissue has no built-in body: its surface is the drawing
+      d.body.mesh.clear();
+    } else {
+      d.body.mesh = body_mesh(om.type);
     d.body.pose = Iso3::Identity();
     d.body.pose.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitY(), m.axis).toRotationMatrix();
     d.body.pose.translation() = m.entry + 0.5 * m.length * m.axis;
     d.body.holding_radius = m.outer_radius;
     foam_jaw({{m.length, m.wall_radius}}, m.outer_radius, d.body.boxes);
+    }
     if (x.size() != m.mesh.x.size()) return;
     d.segments.reserve(m.edges.size());
     for (std::size_t k = 0; k < m.edges.size(); ++k) {

@@ -16,7 +16,10 @@ namespace keyhole::orifice {
 
 struct FemModel {
   fem::TetMesh mesh;                 // m, in the robot frame
-  fem::Material material;            // instantaneous (E0, nu)
+  fem::Material material;            // instantaneous (E0, nu): the body's
+  std::vector<fem::Material> materials;  // per region (the body's where the scene gives none)
+  std::vector<int> region_tags;      // per region: the mesh file's volume group (0: the channel's one)
+  bool user_mesh = false;            // the scene's mesh (orifice.fem.mesh), not the channel
   fem::Law law = fem::Law::neo_hookean;
   std::vector<fem::Mat12> ke;        // Hooke's element stiffness at rest (the corotational law's)
   std::vector<std::uint8_t> held;    // per node: on the held boundary (the jaw)
@@ -30,7 +33,7 @@ struct FemModel {
   std::vector<double> edge_rest;
   Relaxation relaxation;
   double mu_k = 0.0, mu_s = 0.0;
-  double h = 0.0, length = 0.0, wall_radius = 0.0, outer_radius = 0.0;  // m
+  double h = 0.0, length = 0.0, wall_radius = 0.0, outer_radius = 0.0;  // m, the channel's (0 with a user mesh)
   Vec3 entry = Vec3::Zero(), axis = Vec3::UnitY();
 };
 

@@ -21,6 +21,13 @@ class MeshCheck {
   virtual std::string builtin_instrument() const = 0;
   virtual std::string builtin_orifice(OrificeType type) const = 0;  // "" for none
   virtual void load(const std::string& file) const = 0;  // throws std::exception why not
+  // a tissue's tetrahedral mesh (a kind's tet_mesh key: Gmsh's .msh), read and checked
+  // (throws std::exception why not: an inverted tetrahedron, a volume in no group);
+  // null: this checker reads none
+  virtual std::shared_ptr<const TissueMesh> tissue(const std::string& file) const {
+    (void)file;
+    return nullptr;
+  }
   // the mesh's bounding box in its own coordinates (m); empty when unknown
   virtual Eigen::AlignedBox3d bounds(const std::string& file) const {
     (void)file;

@@ -121,7 +121,11 @@ class Reader {
   void instrument(const SNode& n, InstrumentConfig& ins);
 
   // The type, where it sits, and its kind's keys (orifice/<kind>.cpp lists them).
-  void orifice(const SNode& n, OrificeConfig& o);
+  void orifice(const SNode& n, const std::string& file, OrificeConfig& o);
+  // The kind's tet_mesh key in its map `block` (at `path`): the file relative to the
+  // scene's, read by the mesh reader (a mesh it cannot use is an error at the key)
+  void tet_mesh(const SNode& block, const std::string& path, std::span<const ParamSpec> params,
+                const std::string& file, OrificeConfig& o);
   static OrificeType orifice_type(const std::string& name);
 
   // What each kind checks across its keys and the scene (orifice::Kind::check), on a

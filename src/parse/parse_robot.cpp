@@ -33,7 +33,7 @@ void Reader::read(const SNode& root, const std::string& file, Scene& s) {
   }
   if (const SNode* n = root.find("robot")) robot(*n, s.robot);
   if (const SNode* n = root.find("instrument")) instrument(*n, s.instrument);
-  if (const SNode* n = root.find("orifice")) orifice(*n, s.orifice);
+  if (const SNode* n = root.find("orifice")) orifice(*n, file, s.orifice);
   // physical orifices settle the probe in the tissue before t = 0 unless told
   if (!settle_written_ && !orifice::kind_of(s.orifice.type).holds_wrist()) s.settle = 5.0;
   if (const SNode* n = root.find("controller")) controller(*n, "controller", s.controller);
@@ -252,7 +252,7 @@ void Reader::instrument(const SNode& n, InstrumentConfig& ins) {
   }
 }
 
-void Reader::orifice(const SNode& n, OrificeConfig& o) {
+void Reader::orifice(const SNode& n, const std::string& file, OrificeConfig& o) {
   // every kind's map of keys (or its keys, for a kind whose keys sit in this map), and
   // the types whose kind has each
   std::vector<const char*> keys{"type", "point", "axis"};
@@ -310,6 +310,7 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
     const orifice::Kind& k = orifice::kind_of(into.type);
     if (*k.block()) {
       param_map(en.value, path, k.params(), into.values, &into.records, &into.lists);
+      if (en.value.is_map()) tet_mesh(en.value, path, k.params(), file, into);
       // keys that mean nothing with the values read (the network's damping under the
       // quasi-static solver) would silently do nothing: refused
       if (en.value.is_map())
@@ -325,6 +326,24 @@ void Reader::orifice(const SNode& n, OrificeConfig& o) {
       const int i = param_index(k.params(), en.key);
       into.values = values_for(into.values, k.params());
       param_value(en.value, path, k.params(), static_cast<std::size_t>(i), into.values, nullptr);
+    }
+  }
+}
+
+void Reader::tet_mesh(const SNode& block, const std::string& path, std::span<const ParamSpec> params,
+                      const std::string& file, OrificeConfig& o) {
+  for (const ParamSpec& p : params) {
+    if (p.type != ParamType::tet_mesh) continue;
+    const SNode* n = block.find(p.key);
+    if (!n || !n->is_scalar() || n->text.empty()) continue;  // not written, or refused by read_param
+    const std::string kp = join(path, p.key);
+    if (!mesh_path(*n, kp, std::filesystem::path(file).parent_path(), o.mesh_file)) continue;
+    o.mesh.reset();
+    if (!meshes_) continue;
+    try {
+      o.mesh = meshes_->tissue(o.mesh_file);
+    } catch (const std::exception& e) {
+      error(n->loc, kp, std::string("cannot use the mesh: ") + e.what());
     }
   }
 }

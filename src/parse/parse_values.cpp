@@ -376,6 +376,13 @@ bool Reader::read_param(const SNode& n, const std::string& path, std::span<const
       }
       return ok;
     }
+    case ParamType::tet_mesh:
+      // the file is read with the rest of the kind's map (Reader::tet_mesh)
+      if (!n.is_scalar() || n.text.empty()) {
+        error(n.loc, path, "expected the path of a tetrahedral mesh file (.msh), got " + describe(n));
+        return false;
+      }
+      return true;
     case ParamType::records: {
       if (!n.is_sequence() || n.items.empty()) {
         error(n.loc, path, "expected a non-empty list of maps, got " + describe(n));

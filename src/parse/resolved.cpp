@@ -79,6 +79,7 @@ std::string value_text(std::span<const ParamSpec> params, std::size_t i, const P
     case ParamType::records:
     case ParamType::number_list:
     case ParamType::vec3_list:
+    case ParamType::tet_mesh:
     case ParamType::map: return "";
     default: return mat(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&v.v[s]), f);
   }
@@ -98,10 +99,16 @@ std::string list_text(const ParamSpec& p, const std::vector<double>& items, std:
 
 void kind_keys(Out& o, int d, std::span<const ParamSpec> params, const ParamValues& v,
                const std::vector<ParamValues>& records, const std::vector<std::vector<double>>* lists = nullptr,
-               const std::function<bool(const char*)>& used = nullptr) {
+               const std::function<bool(const char*)>& used = nullptr, const std::string* mesh_file = nullptr) {
   for (std::size_t i = 0; i < params.size(); ++i) {
     const ParamSpec& p = params[i];
     if (used && !used(p.key)) continue;
+    if (p.type == ParamType::tet_mesh) {
+      // absolute, so the resolved scene reads it from anywhere
+      if (mesh_file && !mesh_file->empty())
+        o.key(d, p.key, str(std::filesystem::absolute(*mesh_file).lexically_normal().string()));
+      continue;
+    }
     if (p.type == ParamType::number_list || p.type == ParamType::vec3_list) {
       const int at = list_index(params, p.key);
       static const std::vector<double> none;
@@ -255,7 +262,7 @@ std::string resolved_yaml(const Scene& s, const MeshCheck* builtins) {
   const orifice::Kind& ok = orifice::kind_of(of.type);
   if (*ok.block()) o.key(1, ok.block());
   kind_keys(o, *ok.block() ? 2 : 1, ok.params(), orifice::values_of(of), of.records, &of.lists,
-            [&](const char* key) { return ok.uses(of, key); });
+            [&](const char* key) { return ok.uses(of, key); }, &of.mesh_file);
 
   o.key(0, "controller");
   controller(o, 1, s.controller);
@@ -448,6 +455,7 @@ std::string range_text(const ParamSpec& p) {
     case ParamType::covariance: t = "symmetric, positive semidefinite"; break;
     case ParamType::covariance_definite: t = "symmetric, positive definite"; break;
     case ParamType::records:
+    case ParamType::tet_mesh:
     case ParamType::map: break;
   }
   const auto add = [&](const std::string& more) { t += (t.empty() ? "" : ", ") + more; };
@@ -467,6 +475,7 @@ std::string type_text(const ParamSpec& p) {
     case ParamType::integer: return "integer";
     case ParamType::vec3: return "3 numbers";
     case ParamType::records: return "list of maps";
+    case ParamType::tet_mesh: return "path";
     case ParamType::map: return "map";
     default: return "3×3 matrix";
   }
@@ -557,6 +566,12 @@ std::vector<std::string> orifice_reference_rows() {
       // a list no type writes has no default value: it is simply left out
       bool unwritten = p.type == ParamType::number_list || p.type == ParamType::vec3_list;
       for (const auto& [t, v] : dflt) unwritten = unwritten && v == "none";
+      unwritten = unwritten || p.type == ParamType::tet_mesh;  // no type ships a mesh file
+      if (p.type == ParamType::records) {  // an optional list of maps no type writes
+        bool none = true;
+        for (const auto& [t, v] : dflt) none = none && v == "[]";
+        unwritten = unwritten || none;
+      }
       rows.push_back("| `" + base + p.key + "` | " + type_text(p) + " | " + p.unit + " | " + range + " | " +
                      (unwritten ? std::string("none") : per_type(dflt)) + " | " + p.doc + " |");
       for (const ParamSpec& f : p.field_list())

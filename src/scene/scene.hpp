@@ -185,6 +185,23 @@ struct InstrumentConfig {
 // keys (orifice::kind_of(type).params(): the fulcrum's constraint, the network's
 // tissue), their values in the list's slots, at the type's defaults until a scene sets
 // them (orifice::default_config), and its one list of maps (the network's sections).
+// A tetrahedral mesh a scene names (a kind's tet_mesh key: orifice.fem.mesh), as read
+// from its file, in the file's unit: linear tetrahedra, each in a volume's physical
+// group; the triangles of every surface physical group (the boundaries a kind holds or
+// lets the tool touch). Tags are the file's own; names "" where the file has none.
+struct TissueMesh {
+  std::vector<Vec3> x;
+  std::vector<std::array<std::int32_t, 4>> tets;  // node indices, positive volume
+  std::vector<std::int32_t> tet_group;            // the volume group of each tetrahedron
+  std::vector<std::array<std::int32_t, 3>> faces;
+  std::vector<std::int32_t> face_group;           // the surface group of each triangle
+  struct Group {
+    int dim, tag;
+    std::string name;
+  };
+  std::vector<Group> groups;  // every physical group, by dimension then tag
+};
+
 struct OrificeConfig {
   OrificeType type = OrificeType::jacobian;
   Vec3 point = Vec3::Zero();         // m: fulcrum A, or the channel's entry (robot frame)
@@ -192,6 +209,10 @@ struct OrificeConfig {
   ParamValues values;                // written for another list (or none): the kind's defaults
   std::vector<ParamValues> records;  // one per map of the kind's list-of-maps key
   std::vector<std::vector<double>> lists;  // per list key, in the kind's order (empty: not written)
+  // the kind's tet_mesh key: the file (absolute; empty: not written) and what it holds
+  // (null until a mesh reader has read it: parse_scene without one)
+  std::string mesh_file;
+  std::shared_ptr<const TissueMesh> mesh;
 };
 
 // The paper's J (eq. 8), the jacobian orifice's default and J_hat0's.

@@ -313,11 +313,48 @@ double lame_ur(double r, double a, double b, double p, const Material& m) {
 struct LameErrors {
   double nodal = 1.0, l2 = 1.0;
 };
-LameErrors lame_errors(int n_r, int n_theta) {
+
+// The same cylinder of two bonded layers, a < r < c of `inner` and c < r < b of
+// `outer`, in plane strain: in each layer u_r = A r + B / r, so
+// sigma_r = 2 (lambda + mu) A - 2 mu B / r^2; sigma_r(a) = -p, sigma_r(b) = 0, and
+// u_r and sigma_r continuous at c fix the four constants.
+struct TwoLayers {
+  double c;
+  Material inner, outer;
+};
+double two_layer_ur(double r, double a, double b, double p, const TwoLayers& t) {
+  const auto lame = [](const Material& m) {
+    const double mu = m.E / (2.0 * (1.0 + m.nu)), la = m.E * m.nu / ((1.0 + m.nu) * (1.0 - 2.0 * m.nu));
+    return std::pair{la, mu};
+  };
+  const auto [l1, m1] = lame(t.inner);
+  const auto [l2, m2] = lame(t.outer);
+  const double c = t.c;
+  Eigen::Matrix4d M;  // unknowns A1, B1, A2, B2
+  Eigen::Vector4d rhs(-p, 0.0, 0.0, 0.0);
+  M << 2 * (l1 + m1), -2 * m1 / (a * a), 0, 0,
+       0, 0, 2 * (l2 + m2), -2 * m2 / (b * b),
+       c, 1 / c, -c, -1 / c,
+       2 * (l1 + m1), -2 * m1 / (c * c), -2 * (l2 + m2), 2 * m2 / (c * c);
+  const Eigen::Vector4d k = M.fullPivLu().solve(rhs);
+  return r <= c ? k[0] * r + k[1] / r : k[2] * r + k[3] / r;
+}
+
+LameErrors lame_errors(int n_r, int n_theta, const TwoLayers* layers = nullptr) {
   const double a = 0.01, b = 0.02, p = 1e3;
   const Material mat{3e4, 0.3};
-  const TetMesh m = tube_mesh(a, b, 0.5 * std::numbers::pi, 0.002, n_r, n_theta, 1);
+  TetMesh m = tube_mesh(a, b, 0.5 * std::numbers::pi, 0.002, n_r, n_theta, 1);
+  const auto lame_ur = [&](double r, double, double, double, const Material& mm) {
+    return layers ? two_layer_ur(r, a, b, p, *layers) : keyhole::fem::lame_ur(r, a, b, p, mm);
+  };
+  if (layers)
+    for (std::size_t e = 0; e < m.tets.size(); ++e) {
+      Vec3 centre = Vec3::Zero();
+      for (std::int32_t i : m.tets[e]) centre += 0.25 * m.x[std::size_t(i)];
+      m.region[e] = centre.head<2>().norm() < layers->c ? 0 : 1;
+    }
   LinearProblem pr = linear_problem(m, mat);
+  if (layers) pr.materials = {layers->inner, layers->outer};
   for (std::size_t i = 0; i < m.x.size(); ++i) {
     const auto k = static_cast<std::int32_t>(i);
     fix(pr, k, 2, 0.0);
@@ -378,6 +415,21 @@ TEST(Linear, ThickCylinderUnderPressureIsLames) {
   // 2.8 degrees around), second order
   EXPECT_LT(fine, 0.01);
   EXPECT_GT(coarse / fine, 2.5);
+}
+
+TEST(Linear, TwoBondedLayersTakeTheirOwnMaterials) {
+  // the cylinder's inner half soft (30 kPa, nu 0.3), its outer half four times as stiff
+  // and more compressible (120 kPa, nu 0.2): regions per element, each its material
+  const TwoLayers t{0.015, {3e4, 0.3}, {12e4, 0.2}};
+  const double fine = lame_errors(16, 32, &t).nodal;
+  // the exact field differs from the homogeneous one by far more than the tolerance
+  const double a = 0.01, b = 0.02;
+  const double homogeneous = std::abs(two_layer_ur(a, a, b, 1e3, t) / lame_ur(a, a, b, 1e3, {3e4, 0.3}) - 1.0);
+  std::printf("two-layer cylinder: largest error of u_r %.3f %% of the bore's (16 x 32); the bore moves %.1f %% less "
+              "than a homogeneous soft one\n",
+              100 * fine, 100 * homogeneous);
+  EXPECT_GT(homogeneous, 0.2);
+  EXPECT_LT(fine, 0.01);
 }
 
 TEST(Linear, DisplacementErrorFallsAsHSquaredInL2) {

@@ -10,57 +10,25 @@
 #include <gtest/gtest.h>
 
 #include "orifice/fem_tissue.hpp"
+#include "orifice/probe_answers.hpp"
 #include "orifice/orifice.hpp"
 #include "scene/scene.hpp"
 
 namespace keyhole {
 namespace {
 
-constexpr double kDt = 1e-3;
-
-struct Answers {
-  double k0 = 0.0, k_inf = 0.0;  // N/m, the lateral stiffness at once and relaxed
-  double slide = 0.0;            // N, the axial sliding force
+struct Answers : probe_answers::Answers {
   std::size_t tets = 0;
 };
 
 Answers answers(double h) {
   OrificeConfig cfg = orifice::default_config(OrificeType::fem);
   orifice::set(cfg, "element_size", h);
-  const orifice::OrificeModel m = orifice::build_orifice(cfg);
-  orifice::Shaft sh;
-  sh.W = Vec3(cfg.point.x(), 0.0, cfg.point.z());
-  sh.u = Vec3::UnitY();
-  sh.length = 0.30;
-  sh.radius = 0.011;
   Answers a;
-  a.tets = orifice::fem_of(m).mesh.tets.size();
-  {
-    orifice::OrificeState st = orifice::initial_state(m);
-    orifice::relax(m, st, sh);
-    const orifice::Load l0 = orifice::step(m, st, sh, kDt);
-    orifice::Shaft off = sh;
-    off.W.x() += 1e-5;
-    a.k0 = -(orifice::step(m, st, off, kDt).F.x() - l0.F.x()) / 1e-5;
-    // held 30 s (15 creep times): the long-term stiffness, in 0.1 s steps (the law is
-    // exact at any step)
-    orifice::Load l;
-    for (int k = 0; k < 300; ++k) l = orifice::step(m, st, off, 0.1);
-    a.k_inf = -(l.F.x() - l0.F.x()) / 1e-5;
-  }
-  {
-    orifice::OrificeState st = orifice::initial_state(m);
-    orifice::relax(m, st, sh);
-    orifice::Shaft s = sh;
-    // 1 mm/s for 5 mm, in 1 ms steps
-    for (int k = 1; k <= 5000; ++k) {
-      s.W.y() = sh.W.y() + 1e-6 * k;
-      s.v_W = Vec3(0, 1e-3, 0);
-      a.slide = -orifice::step(m, st, s, kDt).F.y();
-    }
-  }
-  std::printf("h %.2f mm (%zu tetrahedra): lateral stiffness %.1f N/m at once, %.1f N/m relaxed; sliding %.5f N\n",
-              1e3 * h, a.tets, a.k0, a.k_inf, a.slide);
+  a.tets = orifice::fem_of(orifice::build_orifice(cfg)).mesh.tets.size();
+  std::printf("h %.2f mm (%zu tetrahedra): ", 1e3 * h, a.tets);
+  // held 30 s (15 creep times) in 0.1 s steps; pulled 5 mm
+  static_cast<probe_answers::Answers&>(a) = probe_answers::answers(cfg, 300, 0.1, 5);
   return a;
 }
 

@@ -48,7 +48,8 @@ void expect_in_range(std::span<const ParamSpec> params, const ParamValues& v, co
         for (std::size_t k = 0; k < 9; ++k) EXPECT_TRUE(in_range(p, v.v[s + k])) << at;
         break;
       case ParamType::records:
-        EXPECT_FALSE(records.empty()) << at << ": a type's preset gives its maps";
+        // a list of maps a type leaves unwritten is optional (the continuum's regions);
+        // the maps a preset gives lie in their ranges
         for (std::size_t r = 0; r < records.size(); ++r)
           expect_in_range(p.field_list(), values_for(records[r], p.field_list()), {}, {},
                           at + "." + std::to_string(r));
