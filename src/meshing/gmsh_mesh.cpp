@@ -11,6 +11,8 @@
 
 #include <gmsh.h>
 
+#include <Eigen/Geometry>
+
 namespace keyhole::meshing {
 
 namespace {
@@ -232,12 +234,13 @@ void write_msh(const fem::TetMesh& mesh, const std::string& path) {
   gmsh::write(path);
 }
 
-TissueMesh read_tissue(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": no such file");
-  Session gmsh_session;
-  open_msh(path);
+namespace {
+
+// The current model as a tissue mesh: its tetrahedra with their volume groups' tags,
+// every surface group's triangles.
+TissueMesh tissue_of_model() {
   TissueMesh t;
-  try {
+  {
     // the tetrahedra through extract (regions in the volume groups' tag order), their
     // groups' tags back from the order
     fem::TetMesh m = extract(true);
@@ -291,9 +294,147 @@ TissueMesh read_tissue(const std::string& path) {
         }
       }
     }
+  }
+  return t;
+}
+
+}  // namespace
+
+TissueMesh read_tissue(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": no such file");
+  Session gmsh_session;
+  open_msh(path);
+  try {
+    return tissue_of_model();
   } catch (const MeshError& e) {
     throw MeshError(path + ": " + e.what());
   }
+}
+
+TissueMesh prostate_anatomy(const Anatomy& a) {
+  if (!(a.h_fine > 0.0 && a.h_fine <= a.h_coarse && a.canal_radius > 0.0 && a.rectum_radius > 0.0 &&
+        a.canal_length > 0.0 && a.rectum_length > 0.0 && a.lesion_radius > 0.0))
+    throw MeshError("an anatomy needs positive sizes and 0 < h_fine <= h_coarse");
+  Session gmsh_session;
+  gmsh::model::add("prostate");
+  namespace occ = gmsh::model::occ;
+  // millimetres (the geometry kernel's tolerances are absolute), the channel along +y
+  // from the verge at the origin, anterior +z
+  const Vec3 lo = 1e3 * a.block_min, hi = 1e3 * a.block_max;
+  const double lc = 1e3 * a.canal_length, lr = 1e3 * a.rectum_length;
+  const double rc = 1e3 * a.canal_radius, rr = 1e3 * a.rectum_radius;
+  const double tc = 1e3 * a.canal_wall, tr = 1e3 * a.rectum_wall;
+  const Vec3 pc = 1e3 * a.prostate_centre, ps = 1e3 * a.prostate_semi_axes, lcen = 1e3 * a.lesion_centre;
+  const double lrad = 1e3 * a.lesion_radius;
+  const int box = occ::addBox(lo.x(), lo.y(), lo.z(), hi.x() - lo.x(), hi.y() - lo.y(), hi.z() - lo.z());
+  const int canal = occ::addCylinder(0, 0, 0, 0, lc, 0, rc);
+  const int rectum = occ::addCylinder(0, lc, 0, 0, lr, 0, rr);
+  const int canal_wall = occ::addCylinder(0, 0, 0, 0, lc, 0, rc + tc);
+  const int rectal_wall = occ::addCylinder(0, lc, 0, 0, lr, 0, rr + tr);
+  const int prostate = occ::addSphere(pc.x(), pc.y(), pc.z(), 1.0);
+  occ::dilate({{3, prostate}}, pc.x(), pc.y(), pc.z(), ps.x(), ps.y(), ps.z());
+  const int lesion = occ::addSphere(lcen.x(), lcen.y(), lcen.z(), lrad);
+  gmsh::vectorpair out;
+  std::vector<gmsh::vectorpair> map;
+  // the channel (canal and rectum) cut out of everything, the rest split at every
+  // interface so that the regions share their faces
+  occ::fuse({{3, canal}}, {{3, rectum}}, out, map);
+  const gmsh::vectorpair bore = out;
+  occ::cut({{3, box}, {3, canal_wall}, {3, rectal_wall}, {3, prostate}, {3, lesion}}, bore, out, map);
+  const gmsh::vectorpair pieces = out;
+  occ::fragment(pieces, {}, out, map);
+  occ::synchronize();
+  // each volume's region: the sleeves by the box they fit in (exact for cylinders),
+  // the organs by their centre and volume (the kernel's boxes of their curved faces
+  // are loose), the rest fat
+  enum { fat = 1, anal_canal, rectal_wall_region, prostate_region, lesion_region };
+  std::map<int, std::vector<int>> regions;
+  gmsh::vectorpair volumes;
+  gmsh::model::getEntities(volumes, 3);
+  const double eps = 1e-6 * (hi - lo).maxCoeff();
+  const double ellipsoid = 4.0 / 3.0 * std::numbers::pi * ps.prod();
+  for (const auto& [dim, tag] : volumes) {
+    Eigen::AlignedBox3d b;
+    gmsh::model::getBoundingBox(dim, tag, b.min().x(), b.min().y(), b.min().z(), b.max().x(), b.max().y(),
+                                b.max().z());
+    const auto within = [&](const Vec3& c0, const Vec3& c1) {
+      return Eigen::AlignedBox3d(c0 - Vec3::Constant(eps), c1 + Vec3::Constant(eps)).contains(b);
+    };
+    Vec3 c;
+    occ::getCenterOfMass(dim, tag, c.x(), c.y(), c.z());
+    double volume = 0.0;
+    occ::getMass(dim, tag, volume);
+    int region = fat;
+    if (within(Vec3(-rc - tc, 0, -rc - tc), Vec3(rc + tc, lc, rc + tc))) region = anal_canal;
+    else if (within(Vec3(-rr - tr, lc, -rr - tr), Vec3(rr + tr, lc + lr, rr + tr))) region = rectal_wall_region;
+    else if ((c - lcen).norm() < lrad && volume < 1.01 * 4.0 / 3.0 * std::numbers::pi * std::pow(lrad, 3))
+      region = lesion_region;
+    else if ((c - pc).cwiseQuotient(ps).norm() < 1.0 && volume < 1.01 * ellipsoid) region = prostate_region;
+    regions[region].push_back(tag);
+  }
+  // the boundaries: the channel's surface (what the probe touches), the pelvis (every
+  // outer face but the perineum's, y = 0, which is free)
+  std::vector<int> channel, pelvis;
+  gmsh::vectorpair surfaces;
+  gmsh::model::getEntities(surfaces, 2);
+  for (const auto& [dim, tag] : surfaces) {
+    double x0, y0, z0, x1, y1, z1;
+    gmsh::model::getBoundingBox(dim, tag, x0, y0, z0, x1, y1, z1);
+    const double reach = std::max(rr, rc) + eps;
+    if (x0 > -reach && x1 < reach && z0 > -reach && z1 < reach && y1 <= lc + lr + eps && y1 > eps) {
+      channel.push_back(tag);
+      continue;
+    }
+    const auto on = [&](double a0, double a1, double plane) { return std::abs(a0 - plane) < eps && std::abs(a1 - plane) < eps; };
+    if (on(x0, x1, lo.x()) || on(x0, x1, hi.x()) || on(z0, z1, lo.z()) || on(z0, z1, hi.z()) || on(y0, y1, hi.y()))
+      pelvis.push_back(tag);
+  }
+  const char* names[] = {"", "perirectal fat", "anal canal", "rectal wall", "prostate", "lesion"};
+  for (const auto& [region, tags] : regions) {
+    gmsh::model::addPhysicalGroup(3, tags, region);
+    gmsh::model::setPhysicalName(3, region, names[region]);
+  }
+  gmsh::model::addPhysicalGroup(2, pelvis, 1);
+  gmsh::model::setPhysicalName(2, 1, "pelvis");
+  gmsh::model::addPhysicalGroup(2, channel, 2);
+  gmsh::model::setPhysicalName(2, 2, "channel");
+  // the size: h_fine on the channel and the prostate, h_lesion on the lesion, each
+  // growing to h_coarse 30 mm away (the smallest of the two)
+  namespace field = gmsh::model::mesh::field;
+  const auto faces_of = [&](int region) {
+    std::vector<double> out;
+    for (int v : regions[region]) {
+      gmsh::vectorpair b;
+      gmsh::model::getBoundary({{3, v}}, b, false, false, false);
+      for (const auto& [d, t] : b) out.push_back(std::abs(t));
+    }
+    return out;
+  };
+  const auto graded = [&](const std::vector<double>& faces, double h) {
+    const int dist = field::add("Distance");
+    field::setNumbers(dist, "FacesList", faces);  // Gmsh 4.8's name
+    const int thr = field::add("Threshold");
+    field::setNumber(thr, "InField", dist);
+    field::setNumber(thr, "SizeMin", 1e3 * h);
+    field::setNumber(thr, "SizeMax", 1e3 * a.h_coarse);
+    field::setNumber(thr, "DistMin", 1e3 * h);
+    field::setNumber(thr, "DistMax", 30.0);
+    return thr;
+  };
+  std::vector<double> near = faces_of(prostate_region);
+  for (int t : channel) near.push_back(t);
+  const int smallest = field::add("Min");
+  field::setNumbers(smallest, "FieldsList",
+                    {static_cast<double>(graded(near, a.h_fine)),
+                     static_cast<double>(graded(faces_of(lesion_region), a.h_lesion))});
+  field::setAsBackgroundMesh(smallest);
+  gmsh::option::setNumber("Mesh.MeshSizeExtendFromBoundary", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeFromPoints", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 0);
+  gmsh::model::mesh::generate(3);
+  TissueMesh t = tissue_of_model();
+  // the channel's entry at the scene's verge: the file holds millimetres, placed
+  for (Vec3& x : t.x) x += 1e3 * a.entry;
   return t;
 }
 

@@ -50,6 +50,30 @@ void write_msh(const fem::TetMesh& mesh, const std::string& path);
 // tetrahedron, an inverted or degenerate one (its index and quality), a surface
 // group's triangle on no tetrahedron's face: MeshError.
 TissueMesh read_tissue(const std::string& path);
+// A pelvis about a transrectal probe's channel (keyhole's prostate scene): a block of
+// perirectal fat held on every face but the perineum's (y = 0 of the channel's frame),
+// through it the channel along +y, the anal canal (a muscular sleeve, canal_wall thick)
+// then the rectum (its wall rectum_wall thick), both cut out; anterior (+z) of the
+// rectum the prostate, an ellipsoid, with a spherical lesion inside. Lengths in metres
+// in the channel's frame (origin at the verge, +y inwards, +z anterior); the mesh,
+// graded from h_fine at the channel and the prostate (h_lesion at the lesion) to
+// h_coarse 30 mm away, is
+// returned in millimetres, translated by `entry` (m, given in the robot frame).
+// Volume groups 1 "perirectal fat", 2 "anal canal", 3 "rectal wall", 4 "prostate",
+// 5 "lesion"; surface groups 1 "pelvis" (the held faces), 2 "channel" (the channel's
+// surface). Deterministic (Gmsh on one thread).
+struct Anatomy {
+  Vec3 entry = Vec3::Zero();
+  double canal_length = 0.03, canal_radius = 0.0095, canal_wall = 0.005;
+  double rectum_length = 0.06, rectum_radius = 0.012, rectum_wall = 0.003;
+  Vec3 prostate_centre = Vec3(0, 0.05, 0.032), prostate_semi_axes = Vec3(0.02, 0.0175, 0.015);
+  Vec3 lesion_centre = Vec3(0.005, 0.05, 0.022);
+  double lesion_radius = 0.004;
+  Vec3 block_min = Vec3(-0.04, 0.0, -0.035), block_max = Vec3(0.04, 0.1, 0.06);
+  double h_fine = 0.005, h_lesion = 0.002, h_coarse = 0.015;
+};
+TissueMesh prostate_anatomy(const Anatomy& a);
+
 // Writes one as .msh v4.1 (the groups with their tags and names): what read_tissue reads.
 void write_tissue(const TissueMesh& mesh, const std::string& path);
 

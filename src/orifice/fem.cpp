@@ -15,9 +15,11 @@
 #include <any>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <stdexcept>
+#include <span>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -262,6 +264,27 @@ void build_fem(const OrificeConfig& cfg, FemModel& m) {
       }
     }
   }
+  // a user's mesh draws its regions too: the edges of the faces between two of them
+  // (the organs inside the body)
+  if (!m.user_mesh) return;
+  std::map<std::array<std::int32_t, 3>, std::int32_t> faces;  // a face seen once: its tetrahedron's region
+  for (std::size_t e = 0; e < m.mesh.tets.size(); ++e)
+    for (int f = 0; f < 4; ++f) {
+      std::array<std::int32_t, 3> k{};
+      for (int c = 0; c < 3; ++c) k[std::size_t(c)] = m.mesh.tets[e][std::size_t((f + 1 + c) % 4)];
+      std::sort(k.begin(), k.end());
+      const auto [at, fresh] = faces.emplace(k, m.mesh.region[e]);
+      if (fresh) continue;
+      if (at->second != m.mesh.region[e])
+        for (int c = 0; c < 3; ++c) {
+          const std::int32_t a = k[std::size_t(c)], b = k[std::size_t((c + 1) % 3)];
+          const auto edge = std::make_pair(std::min(a, b), std::max(a, b));
+          if (!seen.emplace(edge, 0).second) continue;
+          m.edges.push_back(edge);
+          m.edge_rest.push_back((m.mesh.x[edge.second] - m.mesh.x[edge.first]).norm());
+        }
+      faces.erase(at);
+    }
 }
 
 FemState fem_state(const FemModel& m) {
@@ -556,6 +579,28 @@ class FemKind final : public Kind {
     const FemState& st = fem_of(s);
     recover(st);
     return st.x;
+  }
+  bool locate(const OrificeModel& om, std::span<const Vec3> x, const Vec3& p, std::array<int, 4>& nodes,
+              std::array<double, 4>& weights) const override {
+    // the tetrahedron whose least barycentric coordinate of p is largest: the one that
+    // holds p (>= 0), else the nearest by that measure
+    const fem::TetMesh& mesh = fem_of(om).mesh;
+    if (x.size() != mesh.x.size() || mesh.tets.empty()) return false;
+    double best = -std::numeric_limits<double>::infinity();
+    for (const auto& t : mesh.tets) {
+      const Vec3 &a = x[std::size_t(t[0])], &b = x[std::size_t(t[1])], &c = x[std::size_t(t[2])],
+                 &d = x[std::size_t(t[3])];
+      const double v = fem::six_volume(a, b, c, d);
+      if (!(v > 0.0)) continue;
+      const std::array<double, 4> w{fem::six_volume(p, b, c, d) / v, fem::six_volume(a, p, c, d) / v,
+                                    fem::six_volume(a, b, p, d) / v, fem::six_volume(a, b, c, p) / v};
+      const double least = *std::min_element(w.begin(), w.end());
+      if (!(least > best)) continue;
+      best = least;
+      weights = w;
+      for (std::size_t k = 0; k < 4; ++k) nodes[k] = t[k];
+    }
+    return best > -std::numeric_limits<double>::infinity();
   }
   Load step(const OrificeModel& m, OrificeState& s, const Shaft& sh, double dt) const override {
     return fem_step(fem_of(m), fem_of(s), sh, dt);

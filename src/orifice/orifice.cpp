@@ -123,6 +123,10 @@ Load step(const OrificeModel& m, OrificeState& s, const Shaft& shaft, double dt)
 }
 
 void relax(const OrificeModel& m, OrificeState& s, const Shaft& shaft) { m.kind->relax(m, s, shaft); }
+bool locate(const OrificeModel& m, std::span<const Vec3> x, const Vec3& p, std::array<int, 4>& nodes,
+            std::array<double, 4>& weights) {
+  return m.kind->locate(m, x, p, nodes, weights);
+}
 
 double energy(const OrificeModel& m, const OrificeState& s, const Shaft& shaft) {
   return m.kind->energy(m, s, shaft);

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <any>
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -154,6 +155,14 @@ class Kind {
   virtual bool has_nodes() const { return false; }
   virtual std::span<const Vec3> rest_nodes(const OrificeModel&) const { return {}; }
   virtual std::span<const Vec3> nodes(const OrificeState&) const { return {}; }
+  // an element mesh's point p among the nodes x (the model's, as they lie now): the
+  // nodes of the element that holds it (or, outside, of the nearest) and its weights
+  // there, so that the point moves as the continuum does; false: no elements (a
+  // network's point goes by its nearest nodes)
+  virtual bool locate(const OrificeModel&, std::span<const Vec3>, const Vec3&, std::array<int, 4>&,
+                      std::array<double, 4>&) const {
+    return false;
+  }
   virtual Vec3 tip(const OrificeModel&, const OrificeState&, const Vec3&, const Vec3& shaft_tip) const {
     return shaft_tip;
   }
@@ -226,6 +235,8 @@ OrificeState initial_state(const OrificeModel& m);
 // other kinds): what a tissue target follows, a capture keeps and a view draws.
 std::span<const Vec3> rest_nodes(const OrificeModel& m);
 std::span<const Vec3> nodes(const OrificeModel& m, const OrificeState& s);
+bool locate(const OrificeModel& m, std::span<const Vec3> x, const Vec3& p, std::array<int, 4>& nodes,
+            std::array<double, 4>& weights);
 
 // The tip the trial sees with the wrist at W: the shaft's own end (`shaft_tip`) for a
 // physical orifice, the plant's T0 + J (W - W0) for the jacobian kind.

@@ -255,7 +255,8 @@ void Trial::start_clock() {
   g.tracked = cfg.mode == Mode::adjust && (g.motion.moves() || sc.sensors.target.enabled);
   // a tissue target is tied to the network as it lies at t = 0
   const target::Kind& motion = target::kind_of(cfg.target.type);
-  if (motion.follows_tissue()) g.tissue_point = motion.tie(cfg.target, orifice::nodes(m.orifice, d_.tissue.state), g.center);
+  if (motion.follows_tissue())
+    g.tissue_point = motion.tie(cfg.target, m.orifice, orifice::nodes(m.orifice, d_.tissue.state), g.center);
   g.truth = g.center + stage::target_offset(m, d_);
   g.velocity = g.motion.velocity(0.0);
   if (g.tracked) {

@@ -73,6 +73,16 @@ void set_points(TargetConfig& g, std::string_view key, const std::vector<Vec3>& 
   set_list(g, key, v);
 }
 
+TissuePoint::TissuePoint(std::span<const Vec3> x, std::span<const int> nodes, std::span<const double> weights) {
+  n_ = static_cast<int>(std::min({nodes.size(), weights.size(), static_cast<std::size_t>(kMaxNodes)}));
+  for (int i = 0; i < n_; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    index_[u] = nodes[u];
+    weight_[u] = weights[u];
+    x0_[u] = x[static_cast<std::size_t>(nodes[u])];
+  }
+}
+
 TissuePoint::TissuePoint(std::span<const Vec3> x, const Vec3& p, int k) {
   // the k nearest nodes, by a partial selection (k is small), ties to the lower index
   n_ = std::clamp(k, 0, std::min<int>(kMaxNodes, static_cast<int>(x.size())));

@@ -14,6 +14,10 @@
 
 #include "scene/scene.hpp"
 
+namespace keyhole::orifice {
+struct OrificeModel;
+}
+
 namespace keyhole::target {
 
 // A material point of the spring network (a tissue target): tied to the `nodes`
@@ -25,6 +29,8 @@ class TissuePoint {
   TissuePoint() = default;
   // ties the point p (m) to the k nodes nearest to it at the positions x (m)
   TissuePoint(std::span<const Vec3> x, const Vec3& p, int k);
+  // ties it to the given nodes with the given weights (an element's, summing to 1)
+  TissuePoint(std::span<const Vec3> x, std::span<const int> nodes, std::span<const double> weights);
   Vec3 displacement(std::span<const Vec3> x) const;  // m, since tied
   int count() const { return n_; }
   int node(int i) const { return index_[static_cast<std::size_t>(i)]; }
@@ -53,7 +59,10 @@ class Kind {
   // a material point of the tissue: tied at t = 0 to the tissue's nodes, `center`
   // the target's place then (the trial moves it by the point's displacement)
   virtual bool follows_tissue() const { return false; }
-  virtual TissuePoint tie(const TargetConfig&, std::span<const Vec3>, const Vec3&) const { return {}; }
+  virtual TissuePoint tie(const TargetConfig&, const orifice::OrificeModel&, std::span<const Vec3>,
+                          const Vec3&) const {
+    return {};
+  }
 };
 
 const Kind& kind_of(TargetType type);

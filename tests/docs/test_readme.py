@@ -44,7 +44,7 @@ readme = os.path.join(src, "README.md")
 PAGES = ["README.md"] + ["docs/" + p for p in (
     "command-line.md", "scene-format.md", "outputs.md", "paper.md", "pictures.md", "orifices.md",
     "experiment.md", "sweeps-and-clusters.md", "estimators-sensors-targets.md", "python.md", "console.md",
-    "benchmarks.md", "reliability.md", "architecture.md")]
+    "benchmarks.md", "reliability.md", "architecture.md", "anatomy.md")]
 failures = []
 current = "README.md"
 

@@ -11,7 +11,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <numbers>
+#include <span>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -202,6 +208,113 @@ TEST(FemMesh, TheResolvedSceneReadsBackTheSame) {
   EXPECT_EQ(r.find("element_size"), std::string::npos) << r;
   const Scene back = parse_scene(r, "/elsewhere/resolved.yaml", {});
   EXPECT_EQ(resolved_yaml_render(back), r);
+}
+
+}  // namespace
+}  // namespace keyhole
+
+namespace keyhole {
+namespace {
+
+// The prostate scene's pelvis: scenes/meshes/prostate.msh is meshing::prostate_anatomy's
+// at its defaults, the verge at the scene's orifice.point (KEYHOLE_WRITE_MESH=1 writes
+// it again).
+const std::string kAnatomy = std::string(KEYHOLE_SOURCE_DIR) + "/scenes/meshes/prostate.msh";
+const std::string kProstateScene = std::string(KEYHOLE_SOURCE_DIR) + "/scenes/anatomy/prostate.yaml";
+
+meshing::Anatomy scene_anatomy() {
+  meshing::Anatomy a;
+  a.entry = Vec3(0.25, 0.22, -0.30);
+  return a;
+}
+
+TEST(Anatomy, TheShippedMeshIsTheAnatomysAndItsRegionsAreItsOrgans) {
+  const meshing::Anatomy a = scene_anatomy();
+  const TissueMesh made = meshing::prostate_anatomy(a);
+  if (std::getenv("KEYHOLE_WRITE_MESH")) meshing::write_tissue(made, kAnatomy);
+  // the file, written again, is the shipped one to the byte
+  const std::string again = temp_path("prostate.msh");
+  meshing::write_tissue(made, again);
+  const auto text = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(text(again), text(kAnatomy)) << "meshing::prostate_anatomy no longer makes " << kAnatomy;
+  std::filesystem::remove(again);
+  const TissueMesh t = meshing::read_tissue(kAnatomy);
+  EXPECT_GE(t.tets.size(), 10000u);
+  // each region's volume against its solid's (mm^3): the meshes of curved faces are
+  // polygonal, more so the smaller the solid is against h = 5 mm
+  std::map<int, double> volume;
+  for (std::size_t e = 0; e < t.tets.size(); ++e) {
+    const auto& q = t.tets[e];
+    volume[t.tet_group[e]] += fem::six_volume(t.x[q[0]], t.x[q[1]], t.x[q[2]], t.x[q[3]]) / 6.0;
+  }
+  const double pi = std::numbers::pi, mm = 1e3;
+  const double lesion = 4.0 / 3.0 * pi * std::pow(mm * a.lesion_radius, 3);
+  const double prostate = 4.0 / 3.0 * pi * (mm * a.prostate_semi_axes).prod() - lesion;
+  const double canal = pi * (std::pow(mm * (a.canal_radius + a.canal_wall), 2) - std::pow(mm * a.canal_radius, 2)) *
+                       mm * a.canal_length;
+  const double wall = pi * (std::pow(mm * (a.rectum_radius + a.rectum_wall), 2) - std::pow(mm * a.rectum_radius, 2)) *
+                      mm * a.rectum_length;
+  const double box = (mm * (a.block_max - a.block_min)).prod();
+  const double bore = pi * (std::pow(mm * a.canal_radius, 2) * mm * a.canal_length +
+                            std::pow(mm * a.rectum_radius, 2) * mm * a.rectum_length);
+  std::printf("volumes (mL): fat %.2f of %.2f, anal canal %.3f of %.3f, rectal wall %.3f of %.3f, prostate %.3f of "
+              "%.3f, lesion %.4f of %.4f\n",
+              1e-3 * volume[1], 1e-3 * (box - bore - canal - wall - prostate - lesion), 1e-3 * volume[2], 1e-3 * canal,
+              1e-3 * volume[3], 1e-3 * wall, 1e-3 * volume[4], 1e-3 * prostate, 1e-3 * volume[5], 1e-3 * lesion);
+  EXPECT_NEAR(volume[2], canal, 0.05 * canal);
+  EXPECT_NEAR(volume[3], wall, 0.05 * wall);
+  EXPECT_NEAR(volume[4], prostate, 0.05 * prostate);
+  EXPECT_NEAR(volume[5], lesion, 0.1 * lesion);  // an 8 mm sphere at 2 mm
+  EXPECT_NEAR(volume[1] + volume[2] + volume[3] + volume[4] + volume[5], box - bore, 0.01 * (box - bore));
+}
+
+TEST(Anatomy, PressingTheRectalWallMovesTheLesion) {
+  const Scene s = load_scene(kProstateScene);
+  const orifice::OrificeModel m = orifice::build_orifice(s.orifice);
+  const orifice::FemModel& f = orifice::fem_of(m);
+  // the probe along the channel (its tip 80 mm in), relaxed; then pushed 2 mm anterior
+  orifice::Shaft sh;
+  sh.W = Vec3(0.25, 0.0, -0.30);
+  sh.u = Vec3::UnitY();
+  sh.length = 0.30;
+  sh.radius = s.instrument.radius;
+  orifice::OrificeState st = orifice::initial_state(m);
+  orifice::relax(m, st, sh);
+  (void)orifice::step(m, st, sh, 1e-3);
+  const std::vector<Vec3> before(orifice::nodes(m, st).begin(), orifice::nodes(m, st).end());
+  orifice::Shaft pushed = sh;
+  pushed.W.z() += 0.002;
+  const orifice::Load load = orifice::step(m, st, pushed, 1e-3);
+  const std::span<const Vec3> after = orifice::nodes(m, st);
+  // the lesion's nodes (region 5's) and the prostate's, their mean displacement
+  const auto moved = [&](int tag) {
+    const int region = static_cast<int>(std::find(f.region_tags.begin(), f.region_tags.end(), tag) - f.region_tags.begin());
+    std::vector<char> in(f.mesh.x.size(), 0);
+    for (std::size_t e = 0; e < f.mesh.tets.size(); ++e)
+      if (f.mesh.region[e] == region)
+        for (std::int32_t i : f.mesh.tets[e]) in[std::size_t(i)] = 1;
+    Vec3 d = Vec3::Zero();
+    int n = 0;
+    for (std::size_t i = 0; i < in.size(); ++i)
+      if (in[i]) d += after[i] - before[i], ++n;
+    return Vec3(d / n);
+  };
+  const Vec3 lesion = moved(5), prostate = moved(4), fat = moved(1);
+  std::printf("pushed 2 mm anterior (tissue force %.3f N on the probe): the lesion moves [%.3f, %.3f, %.3f] mm, the "
+              "prostate [%.3f, %.3f, %.3f] mm, the fat on average %.3f mm anterior\n",
+              load.F.z(), 1e3 * lesion.x(), 1e3 * lesion.y(), 1e3 * lesion.z(), 1e3 * prostate.x(), 1e3 * prostate.y(),
+              1e3 * prostate.z(), 1e3 * fat.z());
+  EXPECT_LT(load.F.z(), 0.0);  // the tissue pushes back
+  // the lesion goes with the push, less than the probe, mostly anterior
+  EXPECT_GT(lesion.z(), 0.02 * 0.002);
+  EXPECT_LT(lesion.z(), 0.002);
+  EXPECT_LT(std::abs(lesion.x()), lesion.z());
+  EXPECT_LT(std::abs(lesion.y()), lesion.z());
+  // the organ nearer the rectum moves more than the fat as a whole
+  EXPECT_GT(prostate.z(), fat.z());
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 // mu_s sum N and slides at mu_k sum N, and the answers hold when the mesh is halved.
 // The contact solver's dense kernels against Eigen's.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <utility>
@@ -18,6 +19,7 @@
 #include "orifice/network.hpp"
 #include "orifice/orifice.hpp"
 #include "scene/scene.hpp"
+#include "target/target.hpp"
 
 namespace keyhole {
 namespace {
@@ -291,6 +293,37 @@ Probe fem_inserted(double h = 0.0, bool frictionless = false, fem::Law law = fem
     orifice::set(cfg, "static_friction", 0.0);
   }
   return probe_through(cfg);
+}
+
+TEST(FemTissue, ATissuePointMovesAsItsTetrahedron) {
+  // a point of the continuum is carried by the tetrahedron that holds it, with its
+  // barycentric weights: linear elements move every point of an element affinely, so
+  // an affine motion of the nodes moves the point exactly so
+  OrificeConfig cfg = orifice::default_config(OrificeType::fem);
+  orifice::set(cfg, "element_size", 0.005);
+  const orifice::OrificeModel m = orifice::build_orifice(cfg);
+  const std::vector<Vec3>& x = orifice::fem_of(m).mesh.x;
+  const Vec3 p = cfg.point + Vec3(0.02, 0.012, -0.007);  // in the band, off the wall
+  std::array<int, 4> nodes{};
+  std::array<double, 4> w{};
+  ASSERT_TRUE(orifice::locate(m, x, p, nodes, w));
+  Vec3 at = Vec3::Zero();
+  for (std::size_t k = 0; k < 4; ++k) {
+    EXPECT_GE(w[k], -1e-12);
+    at += w[k] * x[std::size_t(nodes[k])];
+  }
+  EXPECT_NEAR(w[0] + w[1] + w[2] + w[3], 1.0, 1e-12);
+  EXPECT_LT((at - p).norm(), 1e-12);
+  const target::TissuePoint tp(x, nodes, w);
+  Mat3 A;
+  A << 1.01, 0.02, -0.01, 0.0, 0.98, 0.03, 0.015, 0.0, 1.02;
+  const Vec3 b(1e-3, -2e-3, 5e-4);
+  std::vector<Vec3> moved(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) moved[i] = A * x[i] + b;
+  EXPECT_LT((tp.displacement(moved) - (A * p + b - p)).norm(), 1e-12);
+  // the network has no elements: its points go by their nearest nodes
+  const orifice::OrificeModel net = orifice::build_orifice(orifice::default_config(OrificeType::foam));
+  EXPECT_FALSE(orifice::locate(net, orifice::rest_nodes(net), p, nodes, w));
 }
 
 TEST(FemTissue, HeldOffsetRelaxesAsTheMaterial) {

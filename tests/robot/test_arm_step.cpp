@@ -52,6 +52,12 @@ TEST(ArmStep, DirectStepIsTheWorldsStepForEveryShippedScene) {
     // the finite-element foam at twice its element size: the arm's step does not
     // depend on the tissue's refinement, and its settle's preloads cost a solve each
     if (s.orifice.type == OrificeType::fem) orifice::set(s.orifice, "element_size", 0.005);
+    // a mesh of one's own (the pelvis: 11 883 tetrahedra) has no element size to
+    // coarsen: its settle's preloads (seconds each) are left out, and 2 s do
+    if (!s.orifice.mesh_file.empty()) {
+      s.settle = 0.0;
+      s.duration = std::min(s.duration, 2.0);
+    }
     const auto model = sim::make_model(s);
     // the first trial that moves (adjust), else the first
     std::size_t pick = 0;
