@@ -38,7 +38,7 @@ controller:
   J_hat0: [[-1.2, 0, 0], [0, 1, 0], [0, 0, -1.2]]
   broyden: {alpha: 0.2, r_eps: 5.0e-4, increment: accumulated}
 # the lesion's centre, carried by its tetrahedron, relative to the target's start
-# T0 + delta_T (the tip 80 mm in, sent 5 mm anterior): 5 mm to the left, 30 mm back
+# T0 + delta_T (the tip 80 mm in, sent 5 mm anterior): 5 mm off the midline (+x), 30 mm back
 # towards the verge, 19 mm anterior
 target: {type: tissue, point: [0.005, -0.030, 0.019]}
 metrics:
