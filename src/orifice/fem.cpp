@@ -580,6 +580,7 @@ class FemKind final : public Kind {
     recover(st);
     return st.x;
   }
+  bool has_elements() const override { return true; }
   bool locate(const OrificeModel& om, std::span<const Vec3> x, const Vec3& p, std::array<int, 4>& nodes,
               std::array<double, 4>& weights) const override {
     // the tetrahedron whose least barycentric coordinate of p is largest: the one that

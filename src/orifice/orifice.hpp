@@ -155,6 +155,8 @@ class Kind {
   virtual bool has_nodes() const { return false; }
   virtual std::span<const Vec3> rest_nodes(const OrificeModel&) const { return {}; }
   virtual std::span<const Vec3> nodes(const OrificeState&) const { return {}; }
+  // whether its nodes are an element mesh's (locate finds a point's element)
+  virtual bool has_elements() const { return false; }
   // an element mesh's point p among the nodes x (the model's, as they lie now): the
   // nodes of the element that holds it (or, outside, of the nearest) and its weights
   // there, so that the point moves as the continuum does; false: no elements (a

@@ -23,8 +23,15 @@ class TissueKind final : public Kind {
  public:
   std::span<const ParamSpec> params() const override { return kKeys; }
   const char* summary() const override { return "a material point of the tissue, moving with it"; }
-  void check(const Scene& s, const TargetConfig&, const std::string& at, std::vector<KeyProblem>& out) const override {
-    if (orifice::kind_of(s.orifice.type).has_nodes()) return;
+  void check(const Scene& s, const TargetConfig& g, const std::string& at, std::vector<KeyProblem>& out) const override {
+    const orifice::Kind& tissue = orifice::kind_of(s.orifice.type);
+    // in elements the point's tetrahedron carries it: a count of nodes would do nothing
+    if (tissue.has_elements() && param_written(g.values, kKeys, "nodes"))
+      out.push_back({{at + ".nodes"},
+                     std::string("applies to a spring network only: in orifice.type ") + to_string(s.orifice.type) +
+                         "'s elements the point's tetrahedron carries it",
+                     {}});
+    if (tissue.has_nodes()) return;
     std::string with;
     for (std::size_t t = 0; t < std::size(kOrificeNames); ++t)
       if (orifice::kind_of(static_cast<OrificeType>(t)).has_nodes())

@@ -51,6 +51,25 @@ Moved run(const Scene& s) {
   return out;
 }
 
+TEST(TissueTarget, ANodeCountMeansNothingInElements) {
+  // in finite elements the point's tetrahedron carries it: `nodes` is refused there
+  const std::string scene = "time: {duration: 1.0, dt: 0.001}\n"
+                            "orifice: {type: fem, point: [0.25, 0.20, -0.30], fem: {element_size: 0.01}}\n"
+                            "target: {type: tissue, nodes: 4}\n"
+                            "trials: [{name: t, delta_T: [0, 0, 0]}]\n";
+  try {
+    (void)parse_scene(scene, "fem_target.yaml");
+    ADD_FAILURE() << "a node count beside a fem orifice was accepted";
+  } catch (const SceneError& e) {
+    const std::string d = format_diagnostics(e.diagnostics());
+    EXPECT_NE(d.find("fem_target.yaml:3:"), std::string::npos) << d;
+    EXPECT_NE(d.find("target.nodes: applies to a spring network only"), std::string::npos) << d;
+  }
+  std::string without = scene;
+  without.replace(without.find(", nodes: 4"), 10, "");
+  EXPECT_NO_THROW((void)parse_scene(without, "fem_target.yaml"));
+}
+
 TEST(TissueTarget, TiedToItsNearestNodesByInverseDistance) {
   const std::vector<Vec3> x{Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 2, 0), Vec3(5, 5, 5)};
   const target::TissuePoint p(x, Vec3(0.5, 0, 0), 2);
