@@ -547,8 +547,8 @@ class FemKind final : public Kind {
     if (!c.mesh_file.empty() && channel)
       return {Is::refused, "does not apply with orifice.fem.mesh (the mesh file gives the tissue's shape)"};
     if (c.mesh_file.empty() && of_mesh) {
-      const bool written = key == "mesh_unit" ? false : key == "regions" ? !c.records.empty() : !list(c, key).empty();
       if (key == "mesh_unit") return {Is::refused, "only applies with orifice.fem.mesh (the mesh file's unit)"};
+      const bool written = key == "regions" ? !c.records.empty() : !list(c, key).empty();
       return {written ? Is::refused : Is::left_out, "only applies with orifice.fem.mesh (it names the mesh's groups)"};
     }
     if ((key == "fixed" || key == "wall") && list(c, key).empty()) return {Is::left_out};

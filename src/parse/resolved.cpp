@@ -67,6 +67,12 @@ class Out {
   std::string text_;
 };
 
+// a mesh path as it resolves from anywhere: absolute; empty for a built-in one
+std::string mesh(const std::string& path, const std::string& builtin) {
+  if (path.empty() || path == builtin) return "";
+  return str(std::filesystem::absolute(path).lexically_normal().string());
+}
+
 // one key's value, as its type writes it
 std::string value_text(std::span<const ParamSpec> params, std::size_t i, const ParamValues& v,
                        std::string (*f)(double) = shortest) {
@@ -105,8 +111,7 @@ void kind_keys(Out& o, int d, std::span<const ParamSpec> params, const ParamValu
     if (used && !used(p.key)) continue;
     if (p.type == ParamType::tet_mesh) {
       // absolute, so the resolved scene reads it from anywhere
-      if (mesh_file && !mesh_file->empty())
-        o.key(d, p.key, str(std::filesystem::absolute(*mesh_file).lexically_normal().string()));
+      if (mesh_file && !mesh_file->empty()) o.key(d, p.key, mesh(*mesh_file, ""));
       continue;
     }
     if (p.type == ParamType::number_list || p.type == ParamType::vec3_list) {
@@ -182,12 +187,6 @@ void sensor_keys(Out& o, int d, const SensorConfig& c) {
   const sensor::Kind& k = sensor::kind_of(c.type);
   o.key(d, "type", to_string(c.type));
   kind_keys(o, d, k.params(), sensor::values_of(c), {}, nullptr, [&](const char* key) { return k.writes(c, key); });
-}
-
-// a mesh path as it resolves from anywhere: absolute; empty for a built-in one
-std::string mesh(const std::string& path, const std::string& builtin) {
-  if (path.empty() || path == builtin) return "";
-  return str(std::filesystem::absolute(path).lexically_normal().string());
 }
 
 }  // namespace
